@@ -1,0 +1,98 @@
+cmake_minimum_required(VERSION 3.22...3.28)
+
+# The version lives in include/rtmba/version.hpp; CMake reads it from there (fmt/spdlog style).
+file(READ "${CMAKE_CURRENT_SOURCE_DIR}/include/rtmba/version.hpp" _rtmba_version_hpp)
+foreach(_part MAJOR MINOR PATCH)
+  string(REGEX MATCH "#define RTMBA_VERSION_${_part} ([0-9]+)" _ "${_rtmba_version_hpp}")
+  set(_rtmba_${_part} "${CMAKE_MATCH_1}")
+endforeach()
+
+project(rtmba
+  VERSION ${_rtmba_MAJOR}.${_rtmba_MINOR}.${_rtmba_PATCH}
+  DESCRIPTION "Real-time model-based reinforcement learning (RTMBA) for robot control"
+  LANGUAGES CXX)
+
+set(CMAKE_CXX_EXTENSIONS OFF)
+
+option(RTMBA_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(RTMBA_BUILD_EXAMPLES "Build the examples" ${PROJECT_IS_TOP_LEVEL})
+option(RTMBA_BUILD_TOOLS "Build the rtmba command-line tool and helper programs" ${PROJECT_IS_TOP_LEVEL})
+option(RTMBA_BUILD_BENCHMARKS "Build the benchmarks (needs Google Benchmark)" OFF)
+option(RTMBA_INSTALL "Generate the install target" ${PROJECT_IS_TOP_LEVEL})
+option(RTMBA_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+
+include(GNUInstallDirs)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+# ---- the library: header-only -------------------------------------------------------------------
+add_library(rtmba INTERFACE)
+add_library(rtmba::rtmba ALIAS rtmba)
+target_compile_features(rtmba INTERFACE cxx_std_20)
+target_include_directories(rtmba INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(rtmba INTERFACE Eigen3::Eigen Threads::Threads)
+
+# ---- warnings for our own programs (tests, tools, examples, benchmarks); never exported ---------
+add_library(rtmba_warnings INTERFACE)
+target_compile_options(rtmba_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wnon-virtual-dtor -Wold-style-cast
+  -Woverloaded-virtual
+  $<$<CONFIG:Debug>:-fconcepts-diagnostics-depth=3>
+  $<$<BOOL:${RTMBA_WARNINGS_AS_ERRORS}>:-Werror>)
+
+# ---- every public header compiles on its own ----------------------------------------------------
+if(RTMBA_BUILD_TESTS)
+  file(GLOB_RECURSE _rtmba_public_headers CONFIGURE_DEPENDS
+    RELATIVE "${PROJECT_SOURCE_DIR}/include" "${PROJECT_SOURCE_DIR}/include/rtmba/*.hpp")
+  set(_rtmba_header_tus "")
+  foreach(_h IN LISTS _rtmba_public_headers)
+    if(_h MATCHES "/detail/")
+      continue()
+    endif()
+    string(MAKE_C_IDENTIFIER "${_h}" _id)
+    set(_tu "${PROJECT_BINARY_DIR}/headers_compile/${_id}.cpp")
+    file(CONFIGURE OUTPUT "${_tu}" CONTENT "#include <${_h}>\n#include <${_h}>  // include guard\n")
+    list(APPEND _rtmba_header_tus "${_tu}")
+  endforeach()
+  add_library(rtmba_headers_compile OBJECT ${_rtmba_header_tus})
+  target_link_libraries(rtmba_headers_compile PRIVATE rtmba::rtmba rtmba_warnings)
+endif()
+
+if(RTMBA_BUILD_TOOLS)
+  add_subdirectory(src)
+  add_subdirectory(tools)
+endif()
+
+if(RTMBA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(RTMBA_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+if(RTMBA_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+# ---- install and export -------------------------------------------------------------------------
+if(RTMBA_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(RTMBA_CMAKE_DIR "${CMAKE_INSTALL_DATADIR}/cmake/rtmba")
+  install(DIRECTORY include/rtmba DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+  install(TARGETS rtmba EXPORT rtmbaTargets)
+  install(EXPORT rtmbaTargets NAMESPACE rtmba:: DESTINATION "${RTMBA_CMAKE_DIR}")
+  configure_package_config_file(cmake/rtmbaConfig.cmake.in
+    "${PROJECT_BINARY_DIR}/rtmbaConfig.cmake"
+    INSTALL_DESTINATION "${RTMBA_CMAKE_DIR}")
+  # 0.x: a minor version may break the API, so only the same minor is compatible.
+  write_basic_package_version_file("${PROJECT_BINARY_DIR}/rtmbaConfigVersion.cmake"
+    COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES "${PROJECT_BINARY_DIR}/rtmbaConfig.cmake" "${PROJECT_BINARY_DIR}/rtmbaConfigVersion.cmake"
+    DESTINATION "${RTMBA_CMAKE_DIR}")
+  export(EXPORT rtmbaTargets NAMESPACE rtmba:: FILE "${PROJECT_BINARY_DIR}/rtmbaTargets.cmake")
+endif()

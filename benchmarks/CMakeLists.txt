@@ -1,0 +1,37 @@
+if(NOT TARGET rtmba::rtmba)
+  cmake_minimum_required(VERSION 3.22)
+  project(rtmba_benchmarks LANGUAGES CXX)
+  find_package(rtmba CONFIG REQUIRED)
+endif()
+find_package(benchmark REQUIRED)
+
+# benchmarks/micro/bench_<what>.cpp -> bench_<what> (Google Benchmark), each run once as a smoke
+# test under the `bench` label; timing numbers are never pass/fail.
+file(GLOB _rtmba_micro CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/micro/bench_*.cpp")
+foreach(_src IN LISTS _rtmba_micro)
+  get_filename_component(_stem "${_src}" NAME_WE)
+  add_executable(${_stem} "${_src}")
+  target_link_libraries(${_stem} PRIVATE rtmba::rtmba benchmark::benchmark_main)
+  if(TARGET rtmba_warnings)
+    target_link_libraries(${_stem} PRIVATE rtmba_warnings)
+  endif()
+  set_target_properties(${_stem} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+  if(BUILD_TESTING OR RTMBA_BUILD_TESTS)
+    add_test(NAME bench:${_stem} COMMAND ${_stem} --benchmark_min_time=0.01)
+    set_tests_properties(bench:${_stem} PROPERTIES LABELS bench TIMEOUT 300)
+  endif()
+endforeach()
+
+# benchmarks/paper/<figure>.cpp -> paper_<figure>: one program per figure of the paper, writing
+# JSON lines; benchmarks/paper/plot.py turns them into PNGs.
+file(GLOB _rtmba_paper CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/paper/*.cpp")
+find_package(nlohmann_json 3.2 REQUIRED)
+foreach(_src IN LISTS _rtmba_paper)
+  get_filename_component(_stem "${_src}" NAME_WE)
+  add_executable(paper_${_stem} "${_src}")
+  target_link_libraries(paper_${_stem} PRIVATE rtmba::rtmba nlohmann_json::nlohmann_json)
+  if(TARGET rtmba_warnings)
+    target_link_libraries(paper_${_stem} PRIVATE rtmba_warnings)
+  endif()
+  set_target_properties(paper_${_stem} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+endforeach()

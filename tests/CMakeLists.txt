@@ -1,0 +1,60 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# Catch's main, built once with the project's flags so the sanitizers cover it too.
+add_library(rtmba_catch_main OBJECT main.cpp)
+target_link_libraries(rtmba_catch_main PUBLIC rtmba::rtmba Catch2::Catch2)
+
+# One executable per area: tests/<area>/*_test.cpp -> <area>_tests, test names "<area>:<case>",
+# labelled with the area. Cases over a second live in *_slow_test.cpp files, built into
+# <area>_slow_tests and labelled `slow` as well; everything under tests/threaded/ starts threads and
+# is labelled `threaded` (the TSan run is `ctest -L threaded`, the ASan run `-LE "slow|threaded"`).
+set(_rtmba_test_areas concepts util env model planner agent threaded experiment cli)
+foreach(_area IN LISTS _rtmba_test_areas)
+  file(GLOB _all CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_test.cpp")
+  file(GLOB _slow CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_slow_test.cpp")
+  set(_fast ${_all})
+  if(_slow)
+    list(REMOVE_ITEM _fast ${_slow})
+  endif()
+  foreach(_kind IN ITEMS fast slow)
+    if(NOT _${_kind})
+      continue()
+    endif()
+    set(_labels ${_area})
+    if(_kind STREQUAL "slow")
+      set(_exe ${_area}_slow_tests)
+      list(APPEND _labels slow)
+    else()
+      set(_exe ${_area}_tests)
+    endif()
+    if(_area STREQUAL "threaded")
+      list(APPEND _labels threaded)
+    endif()
+    add_executable(${_exe} ${_${_kind}} $<TARGET_OBJECTS:rtmba_catch_main>)
+    target_link_libraries(${_exe} PRIVATE rtmba::rtmba rtmba_warnings Catch2::Catch2)
+    target_include_directories(${_exe} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+    if(TARGET rtmba_cli)
+      target_compile_definitions(${_exe} PRIVATE "RTMBA_CLI_PATH=\"$<TARGET_FILE:rtmba_cli>\"")
+      add_dependencies(${_exe} rtmba_cli)
+    endif()
+    catch_discover_tests(${_exe} TEST_PREFIX "${_area}:" PROPERTIES TIMEOUT 600 LABELS "${_labels}")
+  endforeach()
+endforeach()
+
+
+# The install test: install rtmba into the build tree, then build and run a consumer project
+# that finds it with find_package (fmt's find-package-test).
+if(RTMBA_INSTALL)
+  add_test(NAME package:install
+    COMMAND "${CMAKE_COMMAND}" --install "${PROJECT_BINARY_DIR}" --prefix "${PROJECT_BINARY_DIR}/pkg")
+  add_test(NAME package:find_package
+    COMMAND "${CMAKE_CTEST_COMMAND}"
+      --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/package" "${PROJECT_BINARY_DIR}/package-build"
+      --build-generator "${CMAKE_GENERATOR}"
+      --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+                      "-DCMAKE_BUILD_TYPE=Release"
+      --test-command rtmba_package_consumer)
+  set_tests_properties(package:install PROPERTIES FIXTURES_SETUP rtmba_pkg LABELS package)
+  set_tests_properties(package:find_package PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
+endif()

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.22)
+project(rtmba_package_test LANGUAGES CXX)
+find_package(rtmba CONFIG REQUIRED)
+add_executable(rtmba_package_consumer main.cpp)
+target_link_libraries(rtmba_package_consumer PRIVATE rtmba::rtmba)
