@@ -71,23 +71,28 @@ concept ReportsChanges = requires(const M& cm) {
 /// @brief A planner that computes a policy on snapshots of a model `M`.
 ///
 /// `set_model(snapshot)` hands over a new immutable snapshot, which the planner co-owns.
-/// `plan_step(from)` is one bounded unit of work (one UCT rollout, one VI sweep, a batch of Dyna
+/// `plan_step(from, rng)` is one bounded unit of work (one UCT rollout, one VI sweep, a batch of Dyna
 /// backups; about a millisecond at most): the threaded agent's planning thread loops on it.
-/// `plan(from, budget)` loops until the budget is spent (or, for exact planners, until
+/// `plan(from, budget, rng)` loops until the budget is spent (or, for exact planners, until
 /// converged); the sequential agent calls it. `best_action(s)` is the greedy action (ties broken
 /// towards the lowest index); `select_action(s, rng)` is the behaviour policy (greedy with a
 /// random tie-break, or epsilon-greedy for the model-free planners). `observe(e)` shows the
 /// planner a real step (Q-learning learns from it; value iteration records visited states).
-/// A planner that declares `static constexpr bool kConcurrentQueries = true` guards its values
-/// with per-state locks, so `best_action`/`select_action` may run while `plan_step` runs on
-/// another thread.
+/// Randomness comes in through the Rng argument, so each planning thread brings its own stream.
+///
+/// Concurrency is opt-in. A planner that declares `static constexpr bool kConcurrentQueries =
+/// true` guards its values with per-state locks, so `best_action`, `select_action` and `stats`
+/// may run on one thread while `plan_step`, `set_model` or `observe` run on another. One that
+/// also declares `kParallelPlanSteps = true` allows `plan_step` (and `set_model`) from several
+/// threads at once, each with its own Rng. Without these traits the threaded agent serializes
+/// every call under one planner mutex.
 template <class P, class M>
 concept PlannerFor = Model<M> &&
     requires(P& p, const P& cp, std::shared_ptr<const M> m, const State& s, const Experience& e,
              const Budget& b, Rng& rng) {
   { p.set_model(std::move(m)) } -> std::same_as<void>;
-  { p.plan_step(s) } -> std::same_as<void>;
-  { p.plan(s, b) } -> std::same_as<PlanReport>;
+  { p.plan_step(s, rng) } -> std::same_as<void>;
+  { p.plan(s, b, rng) } -> std::same_as<PlanReport>;
   { cp.best_action(s) } -> std::same_as<Action>;
   { cp.select_action(s, rng) } -> std::same_as<Action>;
   { p.observe(e) } -> std::same_as<void>;
@@ -111,8 +116,14 @@ concept Agent = requires(A& agent, const A& cagent, const State& s, double r,
   { cagent.stats() } -> std::same_as<Stats>;
 };
 
-/// @brief Opt-in trait: `P`'s best_action()/select_action() may run concurrently with plan_step().
+/// @brief Opt-in trait: `P`'s best_action()/select_action()/stats() may run concurrently with
+/// plan_step()/set_model()/observe() on another thread.
 template <class P>
 inline constexpr bool kConcurrentPlanner = requires { requires P::kConcurrentQueries; };
+
+/// @brief Opt-in trait: `P::plan_step()` may run on several threads at once (each with its own
+/// Rng), and set_model() concurrently with it. Implies nothing about queries on its own.
+template <class P>
+inline constexpr bool kParallelPlanner = requires { requires P::kParallelPlanSteps; };
 
 }  // namespace rtmba

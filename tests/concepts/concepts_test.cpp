@@ -30,8 +30,8 @@ struct NotCopyable : GoodModel {
 
 struct GoodPlanner {
   void set_model(std::shared_ptr<const GoodModel>) {}
-  void plan_step(const State&) {}
-  PlanReport plan(const State&, const Budget&) { return {}; }
+  void plan_step(const State&, Rng&) {}
+  PlanReport plan(const State&, const Budget&, Rng&) { return {}; }
   Action best_action(const State&) const { return 0; }
   Action select_action(const State&, Rng&) const { return 0; }
   void observe(const Experience&) {}
@@ -40,7 +40,7 @@ struct GoodPlanner {
 
 struct PlannerWithoutPlanStep {
   void set_model(std::shared_ptr<const GoodModel>) {}
-  PlanReport plan(const State&, const Budget&) { return {}; }
+  PlanReport plan(const State&, const Budget&, Rng&) { return {}; }
   Action best_action(const State&) const { return 0; }
   Action select_action(const State&, Rng&) const { return 0; }
   void observe(const Experience&) {}
@@ -49,6 +49,7 @@ struct PlannerWithoutPlanStep {
 
 struct ConcurrentPlanner : GoodPlanner {
   static constexpr bool kConcurrentQueries = true;
+  static constexpr bool kParallelPlanSteps = true;
 };
 
 struct GoodEnv {
@@ -98,6 +99,8 @@ TEST_CASE("concepts: each concept accepts a minimal type and refuses a broken on
   STATIC_REQUIRE_FALSE(Agent<AgentWithoutLastAction>);
   STATIC_REQUIRE(kConcurrentPlanner<ConcurrentPlanner>);
   STATIC_REQUIRE_FALSE(kConcurrentPlanner<GoodPlanner>);
+  STATIC_REQUIRE(kParallelPlanner<ConcurrentPlanner>);
+  STATIC_REQUIRE_FALSE(kParallelPlanner<GoodPlanner>);
 }
 
 TEST_CASE("types: a State keeps its coefficients inline", "[concepts][types]") {
