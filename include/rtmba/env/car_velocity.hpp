@@ -1,0 +1,343 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief CarVelocity: the autonomous car's velocity-control task (SPEC A.1, B.1.2).
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace rtmba {
+
+/// @brief Which velocities an episode starts at and aims for.
+enum class CarTask {
+  kUp2to7,    ///< `car2to7`: from 2 m/s to a target of 7 m/s
+  kDown7to2,  ///< `car7to2`: from 7 m/s to a target of 2 m/s
+  kRandom,    ///< `carrandom`: start and target each an integer drawn from 0..11 m/s
+};
+
+/// @brief Options of CarVelocity.
+struct CarVelocityConfig {
+  /// @brief Start and target velocities.
+  CarTask task = CarTask::kUp2to7;
+  /// @brief Actions per second; each apply() simulates 1/control_hz seconds (SPEC A.1 change 2:
+  /// 20 Hz as in the paper; the reference simulates 10 Hz).
+  double control_hz = 20.0;
+  /// @brief Simulated seconds per episode; max_steps() = round(episode_seconds * control_hz).
+  double episode_seconds = 10.0;
+  /// @brief Model the brake actuator's lag (second-order response) instead of an instant brake.
+  bool brake_lag = false;
+  /// @brief Seed of the environment's own generator (start states, seeds).
+  std::uint64_t seed = 1;
+};
+
+/// @brief The simulated velocity-control task of the autonomous car of Hester, Quinlan & Stone
+/// (ICRA 2012), as the reference implementation simulates it (SPEC B.1.2), with the two changes
+/// of SPEC A.1: pedal targets are quantized by rounding (so the brake can hold 0.7) and the
+/// control period is a parameter.
+///
+/// Observed state [target velocity, current velocity, throttle target, brake target]; hidden the
+/// true pedal positions (and the brake actuator's velocity when lagging). Actions 0 NOTHING,
+/// 1 THROTTLE_UP, 2 THROTTLE_DOWN, 3 BRAKE_UP, 4 BRAKE_DOWN. One apply(), in this order:
+/// the reward -10 |v - v*| is taken from the state before the step; the true pedals move to
+/// their targets (the brake with lag if configured); the velocity integrates
+/// `accel = 0.0961 + 9.81 throttle - 9.81 brake - 0.01 v^2` over dt = 1/control_hz and is clipped
+/// to [0, 12]; then the action changes the targets (one 0.1 step; pressing one pedal releases the
+/// other), which take effect on the next apply(). The task never terminates; episodes end at
+/// max_steps().
+///
+/// @par Thread safety
+/// Single-thread.
+class CarVelocity {
+ public:
+  static constexpr int kNumActions = 5;       ///< the five pedal actions
+  static constexpr Action kNothing = 0;       ///< leave both targets
+  static constexpr Action kThrottleUp = 1;    ///< release the brake, throttle +0.1
+  static constexpr Action kThrottleDown = 2;  ///< release the brake, throttle -0.1
+  static constexpr Action kBrakeUp = 3;       ///< release the throttle, brake +0.1
+  static constexpr Action kBrakeDown = 4;     ///< release the throttle, brake -0.1
+
+  static constexpr double kGravity = 9.81;       ///< g, m/s^2, scales both pedals
+  static constexpr double kIdleAccel = 0.0961;   ///< idle minus rolling resistance, m/s^2
+  static constexpr double kDragCoeff = 0.01;     ///< drag: kDragCoeff * v^2
+  static constexpr double kMaxVelocity = 12.0;   ///< velocity bound (m/s), both features
+  static constexpr double kMaxThrottle = 0.4;    ///< throttle bound
+  static constexpr double kMaxBrake = 1.0;       ///< brake bound
+  static constexpr double kPedalStep = 0.1;      ///< one action's change, and the quantum
+  static constexpr double kRewardScale = -10.0;  ///< reward = kRewardScale * |v - v*|
+  static constexpr double kMinReward = -120.0;   ///< reward_range().min
+  /// @brief Lag model: the brake actuator's target velocity is kBrakeVelocityGain * error...
+  static constexpr double kBrakeVelocityGain = 3.0;
+  /// @brief ... and its velocity tracks that target at kBrakeVelocityRate per second.
+  static constexpr double kBrakeVelocityRate = 3.0;
+  static constexpr int kMaxStartVelocity = 11;      ///< carrandom draws integers 0..11 m/s
+  static constexpr int kNumSeeds = 25;              ///< seed_experiences() size
+  static constexpr double kMaxSeedVelocity = 11.0;  ///< seeds' velocity U(0, 11)
+  static constexpr int kMaxSeedBrakeSteps = 9;      ///< seeds' brake 0..0.9
+  static constexpr double kUpStart = 2.0;           ///< car2to7 start (and car7to2 target)
+  static constexpr double kUpTarget = 7.0;          ///< car2to7 target (and car7to2 start)
+
+  /// @brief Builds the task and starts the first episode.
+  /// @throws std::invalid_argument if control_hz or episode_seconds is not positive and finite,
+  /// or the episode is shorter than one step.
+  explicit CarVelocity(CarVelocityConfig cfg = {}) : cfg_(cfg), rng_(make_rng(cfg.seed)) {
+    if (!(std::isfinite(cfg_.control_hz) && cfg_.control_hz > 0.0)) {
+      throw std::invalid_argument("CarVelocity: control_hz is " + std::to_string(cfg_.control_hz) +
+                                  ", expected a positive finite number");
+    }
+    if (!(std::isfinite(cfg_.episode_seconds) && cfg_.episode_seconds > 0.0)) {
+      throw std::invalid_argument("CarVelocity: episode_seconds is " +
+                                  std::to_string(cfg_.episode_seconds) +
+                                  ", expected a positive finite number");
+    }
+    const double steps = std::round(cfg_.episode_seconds * cfg_.control_hz);
+    if (!(steps >= 1.0 && steps <= 1e9)) {
+      throw std::invalid_argument("CarVelocity: episode_seconds * control_hz is " +
+                                  std::to_string(steps) + ", expected 1 to 1e9 steps");
+    }
+    max_steps_ = static_cast<int>(steps);
+    reset();
+  }
+
+  /// @brief [target velocity, current velocity, throttle target, brake target].
+  [[nodiscard]] State sensation() const {
+    State s(4);
+    s << target_, vel_, throttle_target_, brake_target_;
+    return s;
+  }
+
+  /// @brief One control period with pedal action `a`; returns -10 |v - v*| of the pre-step
+  /// state.
+  /// @throws std::out_of_range if a is outside [0, 5).
+  double apply(Action a) {
+    detail::check_action(a, kNumActions, "CarVelocity::apply");
+    const double r = simulate();
+    switch (a) {
+      case kThrottleUp:
+        brake_target_ = 0.0;
+        if (throttle_target_ < kMaxThrottle) {
+          throttle_target_ += kPedalStep;
+        }
+        break;
+      case kThrottleDown:
+        brake_target_ = 0.0;
+        if (throttle_target_ > 0.0) {
+          throttle_target_ -= kPedalStep;
+        }
+        break;
+      case kBrakeUp:
+        throttle_target_ = 0.0;
+        if (brake_target_ < kMaxBrake) {
+          brake_target_ += kPedalStep;
+        }
+        break;
+      case kBrakeDown:
+        throttle_target_ = 0.0;
+        if (brake_target_ > 0.0) {
+          brake_target_ -= kPedalStep;
+        }
+        break;
+      default:  // kNothing
+        break;
+    }
+    quantize_targets();
+    return r;
+  }
+
+  /// @brief The direct-command variant: one control period like apply(), after which the pedal
+  /// targets are set to the commanded positions (quantized to 0.1 like the actions' targets, so
+  /// only the rate limit differs); they take effect on the next step.
+  /// @returns the reward of the pre-step state.
+  /// @throws std::invalid_argument if throttle is outside [0, 0.4] or brake outside [0, 1].
+  double apply_pedals(double throttle_target, double brake_target) {
+    detail::check_range(throttle_target, 0.0, kMaxThrottle, "throttle target",
+                        "CarVelocity::apply_pedals");
+    detail::check_range(brake_target, 0.0, kMaxBrake, "brake target", "CarVelocity::apply_pedals");
+    const double r = simulate();
+    throttle_target_ = throttle_target;
+    brake_target_ = brake_target;
+    quantize_targets();
+    return r;
+  }
+
+  /// @brief Always false: episodes end at max_steps().
+  [[nodiscard]] bool terminal() const { return false; }
+
+  /// @brief Starts an episode: the task's start and target velocities, a throttle drawn from
+  /// {0, 0.1, .., 0.4}, no brake, true pedals at their targets.
+  void reset() {
+    switch (cfg_.task) {
+      case CarTask::kRandom:
+        target_ = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
+        vel_ = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
+        break;
+      case CarTask::kUp2to7:
+        target_ = kUpTarget;
+        vel_ = kUpStart;
+        break;
+      case CarTask::kDown7to2:
+        target_ = kUpStart;
+        vel_ = kUpTarget;
+        break;
+    }
+    throttle_target_ = pedal_level(uniform_int(rng_, 0, 4));
+    brake_target_ = 0.0;
+    true_throttle_ = throttle_target_;
+    true_brake_ = 0.0;
+    brake_velocity_ = 0.0;
+  }
+
+  /// @brief 5.
+  [[nodiscard]] int num_actions() const { return kNumActions; }
+
+  /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1].
+  [[nodiscard]] FeatureBounds bounds() const {
+    FeatureBounds b{State(4), State(4)};
+    b.min << 0.0, 0.0, 0.0, 0.0;
+    b.max << kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake;
+    return b;
+  }
+
+  /// @brief [-120, 0].
+  [[nodiscard]] RewardRange reward_range() const { return RewardRange{kMinReward, 0.0}; }
+
+  /// @brief round(episode_seconds * control_hz): 200 by default, 100 at 10 Hz.
+  [[nodiscard]] int max_steps() const { return max_steps_; }
+
+  /// @brief The reference's 25 seed transitions (SPEC B.1.2): each from the current episode's
+  /// target, a velocity U(0, 11), and with probability 1/2 a throttle in {0, .., 0.4} and no
+  /// brake, otherwise no throttle and a brake in {0, .., 0.9}; action i mod 5; the environment is
+  /// reset after each and once more at the end.
+  std::vector<Experience> seed_experiences() {
+    std::vector<Experience> seeds;
+    seeds.reserve(kNumSeeds);
+    reset();
+    for (int i = 0; i < kNumSeeds; ++i) {
+      const double v = uniform(rng_, 0.0, kMaxSeedVelocity);
+      double thr = 0.0;
+      double brk = 0.0;
+      if (bernoulli(rng_, 0.5)) {
+        thr = pedal_level(uniform_int(rng_, 0, 4));
+      } else {
+        brk = pedal_level(uniform_int(rng_, 0, kMaxSeedBrakeSteps));
+      }
+      State s(4);
+      s << target_, v, thr, brk;
+      set_state(s);
+      Experience e;
+      e.state = s;
+      e.action = i % kNumActions;
+      e.reward = apply(e.action);
+      e.terminal = terminal();
+      e.next = sensation();
+      seeds.push_back(std::move(e));
+      reset();
+    }
+    reset();
+    return seeds;
+  }
+
+  /// @brief Sets the observed state and puts the true pedals at the targets with the brake at
+  /// rest (as the reference's getExp does).
+  /// @throws std::invalid_argument if s is not 4 finite features inside bounds().
+  void set_state(const State& s) {
+    detail::check_state(s, 4, "CarVelocity::set_state");
+    const FeatureBounds b = bounds();
+    static constexpr const char* kNames[] = {"target velocity", "current velocity",
+                                             "throttle target", "brake target"};
+    for (int i = 0; i < 4; ++i) {
+      detail::check_range(s[i], b.min[i], b.max[i], kNames[i], "CarVelocity::set_state");
+    }
+    target_ = s[0];
+    vel_ = s[1];
+    throttle_target_ = s[2];
+    brake_target_ = s[3];
+    true_throttle_ = throttle_target_;
+    true_brake_ = brake_target_;
+    brake_velocity_ = 0.0;
+  }
+
+  /// @brief The throttle position the last step drove with.
+  [[nodiscard]] double true_throttle() const { return true_throttle_; }
+
+  /// @brief The brake position the last step drove with.
+  [[nodiscard]] double true_brake() const { return true_brake_; }
+
+  /// @brief The planners' grid: bins centred on the target velocity every 0.5 m/s, the current
+  /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values).
+  [[nodiscard]] StateSpace state_space() const {
+    constexpr double kTargetBin = 0.5;
+    constexpr double kVelocityBin = 0.1;
+    return StateSpace(std::vector<Axis>{
+        centred_axis(kMaxVelocity, kTargetBin), centred_axis(kMaxVelocity, kVelocityBin),
+        centred_axis(kMaxThrottle, kPedalStep), centred_axis(kMaxBrake, kPedalStep)});
+  }
+
+  /// @brief The configuration.
+  [[nodiscard]] const CarVelocityConfig& config() const { return cfg_; }
+
+ private:
+  static double clip(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+  // Pedal levels are multiples of kPedalStep = 1 / kLevelsPerUnit.
+  static constexpr double kLevelsPerUnit = 10.0;
+
+  static double pedal_level(std::int64_t k) { return static_cast<double>(k) / kLevelsPerUnit; }
+
+  // SPEC A.1 change 1: round to the nearest level (the reference truncates).
+  static double quantize(double x) { return std::round(x * kLevelsPerUnit) / kLevelsPerUnit; }
+
+  static Axis centred_axis(double max, double width) {
+    const int bins = static_cast<int>(std::lround(max / width)) + 1;
+    return Axis{-width / 2.0, max + width / 2.0, bins};
+  }
+
+  void quantize_targets() {
+    throttle_target_ = quantize(clip(throttle_target_, 0.0, kMaxThrottle));
+    brake_target_ = quantize(clip(brake_target_, 0.0, kMaxBrake));
+  }
+
+  // Steps 1-4 of SPEC B.1.2: reward, actuators, dynamics. Returns the reward.
+  double simulate() {
+    const double r = kRewardScale * std::abs(vel_ - target_);
+    const double hz = cfg_.control_hz;
+    if (cfg_.brake_lag) {
+      const double step = brake_velocity_ / hz;
+      const double velocity_target = kBrakeVelocityGain * (brake_target_ - true_brake_);
+      brake_velocity_ += (velocity_target - brake_velocity_) * kBrakeVelocityRate / hz;
+      true_brake_ += step;
+    } else {
+      true_brake_ = brake_target_;
+    }
+    true_brake_ = clip(true_brake_, 0.0, kMaxBrake);
+    true_throttle_ = clip(throttle_target_, 0.0, kMaxThrottle);
+    const double accel =
+        kIdleAccel + kGravity * true_throttle_ - kGravity * true_brake_ - kDragCoeff * vel_ * vel_;
+    vel_ = clip(vel_ + accel / hz, 0.0, kMaxVelocity);
+    return r;
+  }
+
+  CarVelocityConfig cfg_;
+  Rng rng_;
+  int max_steps_ = 0;
+  double target_ = 0.0;
+  double vel_ = 0.0;
+  double throttle_target_ = 0.0;
+  double brake_target_ = 0.0;
+  double true_throttle_ = 0.0;
+  double true_brake_ = 0.0;
+  double brake_velocity_ = 0.0;  // brake actuator velocity (lag model only)
+};
+
+static_assert(Environment<CarVelocity>, "CarVelocity must satisfy rtmba::Environment");
+
+}  // namespace rtmba

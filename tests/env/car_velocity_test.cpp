@@ -1,0 +1,378 @@
+// SPDX-License-Identifier: MIT
+#include <cmath>
+#include <limits>
+#include <set>
+#include <stdexcept>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/env/car_velocity.hpp>
+
+using namespace rtmba;
+using Catch::Matchers::Contains;
+
+namespace {
+
+State car_state(double target, double v, double thr, double brk) {
+  State s(4);
+  s << target, v, thr, brk;
+  return s;
+}
+
+struct Step {
+  Action action;
+  double reward;
+  double velocity;
+  double throttle;
+  double brake;
+};
+
+// Expected values computed independently (a Python one-off of the SPEC B.1.2 formulas with
+// dt = 1/hz and rounding quantization, double precision) and pasted as literals.
+void check_trajectory(double hz, const std::vector<Step>& steps) {
+  CarVelocity env({.control_hz = hz});
+  env.set_state(car_state(7.0, 2.0, 0.0, 0.0));
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    CAPTURE(hz, i);
+    const Step& st = steps[i];
+    CHECK(env.apply(st.action) == Approx(st.reward).margin(1e-9));
+    const State s = env.sensation();
+    CHECK(s[0] == 7.0);
+    CHECK(s[1] == Approx(st.velocity).margin(1e-9));
+    CHECK(s[2] == Approx(st.throttle).margin(1e-12));
+    CHECK(s[3] == Approx(st.brake).margin(1e-12));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("CarVelocity: acceleration formula with dt equal to the control period", "[env][car]") {
+  CarVelocity env;  // 20 Hz
+  env.set_state(car_state(7.0, 2.0, 0.2, 0.0));
+  // accel = 0.0961 + 9.81*0.2 - 0.01*4 = 2.0181; v = 2 + 2.0181/20
+  REQUIRE(env.apply(CarVelocity::kNothing) == Approx(-50.0));
+  REQUIRE(env.sensation()[1] == Approx(2.100905).margin(1e-12));
+  REQUIRE(env.true_throttle() == 0.2);
+
+  env.set_state(car_state(2.0, 7.0, 0.0, 0.5));
+  // accel = 0.0961 - 9.81*0.5 - 0.01*49 = -5.2989; v = 7 - 5.2989/20
+  REQUIRE(env.apply(CarVelocity::kNothing) == Approx(-50.0));
+  REQUIRE(env.sensation()[1] == Approx(6.735055).margin(1e-12));
+  REQUIRE(env.true_brake() == 0.5);
+
+  CarVelocity ten({.control_hz = 10.0});
+  ten.set_state(car_state(7.0, 2.0, 0.2, 0.0));
+  ten.apply(CarVelocity::kNothing);
+  REQUIRE(ten.sensation()[1] == Approx(2.20181).margin(1e-12));
+}
+
+TEST_CASE("CarVelocity: pinned trajectory at 20 Hz", "[env][car]") {
+  check_trajectory(20.0, {{1, -50.0, 2.002805, 0.1, 0.0},
+                          {1, -49.97194999999999, 2.0546543860659874, 0.2, 0.0},
+                          {1, -49.453456139340126, 2.1554485837428974, 0.3, 0.0},
+                          {0, -48.44551416257103, 2.305080604444318, 0.3, 0.0},
+                          {3, -46.94919395555682, 2.4543789061478254, 0.0, 0.1},
+                          {3, -45.45621093852175, 2.4071219182403536, 0.0, 0.2},
+                          {4, -45.92878081759647, 2.310929800275717, 0.0, 0.1},
+                          {2, -46.89070199724283, 2.2640146020048157, 0.0, 0.0}});
+}
+
+TEST_CASE("CarVelocity: pinned trajectory at 10 Hz", "[env][car]") {
+  check_trajectory(10.0, {{1, -50.0, 2.00561, 0.1, 0.0},
+                          {1, -49.9439, 2.1092975285279, 0.2, 0.0},
+                          {1, -48.907024714721, 2.310658392464046, 0.3, 0.0},
+                          {0, -46.893416075359546, 2.609229250257381, 0.3, 0.0},
+                          {3, -43.90770749742619, 2.9063311729769823, 0.0, 0.1},
+                          {3, -40.93668827023018, 2.8093944120899645, 0.0, 0.2},
+                          {4, -41.90605587910035, 2.614911715127282, 0.0, 0.1},
+                          {2, -43.85088284872718, 2.519583951849372, 0.0, 0.0}});
+}
+
+TEST_CASE("CarVelocity: the reward comes from the state before the step", "[env][car]") {
+  CarVelocity env;
+  env.set_state(car_state(5.0, 3.0, 0.4, 0.0));
+  REQUIRE(env.apply(CarVelocity::kNothing) == -20.0);
+  REQUIRE(env.sensation()[1] > 3.0);
+  const double v = env.sensation()[1];
+  REQUIRE(env.apply(CarVelocity::kNothing) == Approx(-10.0 * (5.0 - v)).margin(1e-12));
+}
+
+TEST_CASE("CarVelocity: each action moves its pedal target one step and releases the other",
+          "[env][car]") {
+  CarVelocity env;
+
+  struct Case {
+    Action a;
+    double thr0, brk0, thr1, brk1;
+  };
+
+  const std::vector<Case> cases{
+      {CarVelocity::kNothing, 0.2, 0.0, 0.2, 0.0},
+      {CarVelocity::kNothing, 0.0, 0.6, 0.0, 0.6},
+      {CarVelocity::kThrottleUp, 0.2, 0.0, 0.3, 0.0},
+      {CarVelocity::kThrottleUp, 0.0, 0.5, 0.1, 0.0},
+      {CarVelocity::kThrottleUp, 0.4, 0.0, 0.4, 0.0},
+      {CarVelocity::kThrottleDown, 0.2, 0.0, 0.1, 0.0},
+      {CarVelocity::kThrottleDown, 0.0, 0.5, 0.0, 0.0},
+      {CarVelocity::kBrakeUp, 0.3, 0.0, 0.0, 0.1},
+      {CarVelocity::kBrakeUp, 0.0, 0.6, 0.0, 0.7},
+      {CarVelocity::kBrakeUp, 0.0, 1.0, 0.0, 1.0},
+      {CarVelocity::kBrakeDown, 0.0, 1.0, 0.0, 0.9},
+      {CarVelocity::kBrakeDown, 0.3, 0.0, 0.0, 0.0},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.a, c.thr0, c.brk0);
+    env.set_state(car_state(7.0, 5.0, c.thr0, c.brk0));
+    env.apply(c.a);
+    // The new targets take effect on the next step; this one drove with the old ones.
+    REQUIRE(env.true_throttle() == c.thr0);
+    REQUIRE(env.true_brake() == c.brk0);
+    REQUIRE(env.sensation()[2] == Approx(c.thr1).margin(1e-12));
+    REQUIRE(env.sensation()[3] == Approx(c.brk1).margin(1e-12));
+  }
+}
+
+TEST_CASE("CarVelocity: rounding quantization lets the brake hold 0.7 and step down by 0.1",
+          "[env][car]") {
+  CarVelocity env;
+  env.set_state(car_state(0.0, 10.0, 0.0, 0.0));
+  for (int i = 0; i < 7; ++i) {
+    env.apply(CarVelocity::kBrakeUp);
+  }
+  REQUIRE(env.sensation()[3] == Approx(0.7).margin(1e-12));
+  for (int i = 0; i < 5; ++i) {
+    env.apply(CarVelocity::kNothing);
+    REQUIRE(env.sensation()[3] == Approx(0.7).margin(1e-12));
+  }
+  REQUIRE(env.true_brake() == Approx(0.7).margin(1e-12));
+  env.apply(CarVelocity::kBrakeUp);
+  env.apply(CarVelocity::kBrakeUp);
+  env.apply(CarVelocity::kBrakeUp);
+  REQUIRE(env.sensation()[3] == 1.0);
+  const std::vector<double> down{0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0, 0.0};
+  for (const double b : down) {
+    env.apply(CarVelocity::kBrakeDown);
+    REQUIRE(env.sensation()[3] == Approx(b).margin(1e-12));
+  }
+  // Throttle levels too: 0 -> 0.4 in four steps, capped, and back.
+  for (const double t : {0.1, 0.2, 0.3, 0.4, 0.4}) {
+    env.apply(CarVelocity::kThrottleUp);
+    REQUIRE(env.sensation()[2] == Approx(t).margin(1e-12));
+  }
+  for (const double t : {0.3, 0.2, 0.1, 0.0, 0.0}) {
+    env.apply(CarVelocity::kThrottleDown);
+    REQUIRE(env.sensation()[2] == Approx(t).margin(1e-12));
+  }
+}
+
+TEST_CASE("CarVelocity: velocity stays within 0 and 12", "[env][car]") {
+  CarVelocity env;
+  env.set_state(car_state(0.0, 0.1, 0.0, 1.0));
+  env.apply(CarVelocity::kNothing);
+  REQUIRE(env.sensation()[1] == 0.0);
+  env.set_state(car_state(0.0, 11.99, 0.4, 0.0));
+  env.apply(CarVelocity::kNothing);
+  REQUIRE(env.sensation()[1] == 12.0);
+}
+
+TEST_CASE("CarVelocity: brake lag changes the trajectory as the second-order model says",
+          "[env][car]") {
+  const std::vector<Action> actions{3, 3, 3, 3, 0, 0, 0, 0, 4, 4};
+  const std::vector<double> v_nolag{6.980305,          6.911697671053488, 6.7945168887054646,
+                                    6.629089158830013, 6.415721747292154, 6.203746004522815,
+                                    5.993107772278498, 5.783754101893425, 5.575633196137841,
+                                    5.417744353368904};
+  const std::vector<double> v_lag{6.980305,          6.960747671053488, 6.940223041983449,
+                                  6.91669573779721,  6.887371866582579, 6.8488658524839074,
+                                  6.798462637570779, 6.734092286322306, 6.654293053919099,
+                                  6.558165229055618};
+  const std::vector<double> b_lag{0.0,
+                                  0.0,
+                                  0.00225,
+                                  0.0086625,
+                                  0.0208125,
+                                  0.03994509375,
+                                  0.0647395171875,
+                                  0.0939160125,
+                                  0.12625939437890626,
+                                  0.16063815869472658};
+  CarVelocity plain;
+  CarVelocity lag({.brake_lag = true});
+  plain.set_state(car_state(2.0, 7.0, 0.0, 0.0));
+  lag.set_state(car_state(2.0, 7.0, 0.0, 0.0));
+  for (std::size_t i = 0; i < actions.size(); ++i) {
+    CAPTURE(i);
+    plain.apply(actions[i]);
+    lag.apply(actions[i]);
+    CHECK(plain.sensation()[1] == Approx(v_nolag[i]).margin(1e-9));
+    CHECK(lag.sensation()[1] == Approx(v_lag[i]).margin(1e-9));
+    CHECK(lag.true_brake() == Approx(b_lag[i]).margin(1e-12));
+    // The observed targets are the same either way.
+    CHECK(lag.sensation()[3] == plain.sensation()[3]);
+  }
+}
+
+TEST_CASE("CarVelocity: episode length is 200 steps at 20 Hz and 100 at 10 Hz", "[env][car]") {
+  REQUIRE(CarVelocity().max_steps() == 200);
+  REQUIRE(CarVelocity({.control_hz = 10.0}).max_steps() == 100);
+  REQUIRE(CarVelocity({.control_hz = 25.0, .episode_seconds = 4.0}).max_steps() == 100);
+  CarVelocity env;
+  for (int i = 0; i < 1000; ++i) {
+    env.apply(i % 5);
+    REQUIRE_FALSE(env.terminal());
+  }
+  REQUIRE(env.num_actions() == 5);
+  REQUIRE(env.reward_range().min == -120.0);
+  REQUIRE(env.reward_range().max == 0.0);
+  const FeatureBounds b = env.bounds();
+  REQUIRE(b.min == car_state(0.0, 0.0, 0.0, 0.0));
+  REQUIRE(b.max == car_state(12.0, 12.0, 0.4, 1.0));
+}
+
+TEST_CASE("CarVelocity: resets of the three tasks", "[env][car]") {
+  std::set<double> throttles;
+  CarVelocity up({.task = CarTask::kUp2to7, .seed = 2});
+  CarVelocity down({.task = CarTask::kDown7to2, .seed = 2});
+  for (int i = 0; i < 200; ++i) {
+    up.apply(CarVelocity::kBrakeUp);
+    up.reset();
+    down.reset();
+    const State s = up.sensation();
+    REQUIRE(s[0] == 7.0);
+    REQUIRE(s[1] == 2.0);
+    REQUIRE(s[3] == 0.0);
+    REQUIRE(up.true_brake() == 0.0);
+    REQUIRE(up.true_throttle() == s[2]);
+    throttles.insert(std::round(s[2] * 10.0));
+    REQUIRE(std::abs(s[2] * 10.0 - std::round(s[2] * 10.0)) < 1e-12);
+    REQUIRE(down.sensation()[0] == 2.0);
+    REQUIRE(down.sensation()[1] == 7.0);
+  }
+  REQUIRE(throttles == std::set<double>{0.0, 1.0, 2.0, 3.0, 4.0});
+
+  CarVelocity rnd({.task = CarTask::kRandom, .seed = 2});
+  std::set<double> targets;
+  std::set<double> starts;
+  int equal = 0;
+  for (int i = 0; i < 500; ++i) {
+    rnd.reset();
+    const State s = rnd.sensation();
+    targets.insert(s[0]);
+    starts.insert(s[1]);
+    equal += s[0] == s[1] ? 1 : 0;
+  }
+  std::set<double> all;
+  for (int v = 0; v <= 11; ++v) {
+    all.insert(v);
+  }
+  REQUIRE(targets == all);
+  REQUIRE(starts == all);
+  REQUIRE(equal > 10);  // drawn independently: about 1 in 12 are equal
+  REQUIRE(equal < 90);
+}
+
+TEST_CASE("CarVelocity: random resets are reproducible from the seed and differ by seed",
+          "[env][car]") {
+  auto starts = [](std::uint64_t seed) {
+    CarVelocity env({.task = CarTask::kRandom, .seed = seed});
+    std::vector<double> xs;
+    for (int i = 0; i < 20; ++i) {
+      env.reset();
+      for (int k = 0; k < 4; ++k) {
+        xs.push_back(env.sensation()[k]);
+      }
+    }
+    return xs;
+  };
+  REQUIRE(starts(3) == starts(3));
+  REQUIRE(starts(3) != starts(4));
+}
+
+TEST_CASE("CarVelocity: 25 seed experiences as the reference", "[env][car]") {
+  for (const CarTask task : {CarTask::kUp2to7, CarTask::kRandom}) {
+    CarVelocity env({.task = task, .seed = 8});
+    const auto seeds = env.seed_experiences();
+    REQUIRE(seeds.size() == 25);
+    int braking = 0;
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+      CAPTURE(i);
+      const Experience& e = seeds[i];
+      REQUIRE(e.action == static_cast<Action>(i % 5));
+      REQUIRE_FALSE(e.terminal);
+      if (task == CarTask::kUp2to7) {
+        REQUIRE(e.state[0] == 7.0);
+      }
+      REQUIRE(e.state[0] == std::round(e.state[0]));
+      REQUIRE(e.state[1] >= 0.0);
+      REQUIRE(e.state[1] < 11.0);
+      REQUIRE((e.state[2] == 0.0 || e.state[3] == 0.0));
+      REQUIRE(e.state[2] <= 0.4 + 1e-12);
+      REQUIRE(e.state[3] <= 0.9 + 1e-12);
+      braking += e.state[3] > 0.0 ? 1 : 0;
+      REQUIRE(e.reward == Approx(-10.0 * std::abs(e.state[1] - e.state[0])));
+      CarVelocity check({.task = task});
+      check.set_state(e.state);
+      check.apply(e.action);
+      REQUIRE(check.sensation() == e.next);
+    }
+    REQUIRE(braking > 3);
+    REQUIRE(braking < 22);
+    if (task == CarTask::kUp2to7) {
+      REQUIRE(env.sensation()[0] == 7.0);  // left reset
+      REQUIRE(env.sensation()[1] == 2.0);
+    }
+  }
+}
+
+TEST_CASE("CarVelocity: direct pedal commands set the targets for the next step", "[env][car]") {
+  CarVelocity env;
+  env.set_state(car_state(7.0, 2.0, 0.0, 0.0));
+  REQUIRE(env.apply_pedals(0.4, 0.0) == -50.0);
+  REQUIRE(env.sensation()[2] == 0.4);
+  REQUIRE(env.true_throttle() == 0.0);
+  env.apply_pedals(0.0, 0.73);
+  REQUIRE(env.true_throttle() == 0.4);
+  REQUIRE(env.sensation()[2] == 0.0);
+  REQUIRE(env.sensation()[3] == Approx(0.7).margin(1e-12));  // quantized by rounding
+  env.apply_pedals(0.0, 0.76);
+  REQUIRE(env.sensation()[3] == Approx(0.8).margin(1e-12));
+  REQUIRE_THROWS_AS(env.apply_pedals(0.5, 0.0), std::invalid_argument);
+  REQUIRE_THROWS_AS(env.apply_pedals(0.0, -0.1), std::invalid_argument);
+  REQUIRE_THROWS_AS(env.apply_pedals(std::numeric_limits<double>::quiet_NaN(), 0.0),
+                    std::invalid_argument);
+}
+
+TEST_CASE("CarVelocity: the state space has bins centred on the pedal and velocity levels",
+          "[env][car]") {
+  const StateSpace space = CarVelocity().state_space();
+  REQUIRE(space.size() == 25 * 121 * 5 * 11);
+  const State s = car_state(7.0, 2.3, 0.3, 0.0);
+  const State c = space.center(space.index(s));
+  for (int i = 0; i < 4; ++i) {
+    CAPTURE(i);
+    REQUIRE(c[i] == Approx(s[i]).margin(1e-9));
+  }
+  REQUIRE(space.index(car_state(7.0, 2.3, 0.0, 0.7)) != space.index(car_state(7.0, 2.3, 0.0, 0.6)));
+  REQUIRE(space.index(car_state(7.2, 2.3, 0.0, 0.7)) == space.index(car_state(7.0, 2.3, 0.0, 0.7)));
+}
+
+TEST_CASE("CarVelocity: bad actions states and configs are refused", "[env][car]") {
+  CarVelocity env;
+  const State before = env.sensation();
+  REQUIRE_THROWS_AS(env.apply(5), std::out_of_range);
+  REQUIRE_THROWS_AS(env.apply(-1), std::out_of_range);
+  REQUIRE_THROWS_WITH(env.apply(5), Contains("action 5") && Contains("[0, 5)"));
+  REQUIRE(env.sensation() == before);
+  REQUIRE_THROWS_AS(env.set_state(State(2)), std::invalid_argument);
+  REQUIRE_THROWS_AS(env.set_state(car_state(7.0, 13.0, 0.0, 0.0)), std::invalid_argument);
+  REQUIRE_THROWS_WITH(env.set_state(car_state(7.0, 2.0, 0.5, 0.0)), Contains("throttle target"));
+  REQUIRE_THROWS_AS(env.set_state(car_state(7.0, std::numeric_limits<double>::infinity(), 0, 0)),
+                    std::invalid_argument);
+  REQUIRE(env.sensation() == before);
+  REQUIRE_THROWS_AS(CarVelocity({.control_hz = 0.0}), std::invalid_argument);
+  REQUIRE_THROWS_AS(CarVelocity({.control_hz = -5.0}), std::invalid_argument);
+  REQUIRE_THROWS_AS(CarVelocity({.episode_seconds = 0.0}), std::invalid_argument);
+  REQUIRE_THROWS_AS(CarVelocity({.control_hz = 1.0, .episode_seconds = 0.2}),
+                    std::invalid_argument);
+}
