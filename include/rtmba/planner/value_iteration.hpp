@@ -1,0 +1,461 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief ValueIteration: exact planning on a model's predictions at the cells of a StateSpace.
+///
+/// Lock order: ValueIteration has two mutexes, `model_mu_` and `visited_mu_`, and its ValueTable
+/// has striped cell locks. No thread ever holds two of them at once: each critical section copies
+/// or swaps one datum and releases it before any other lock is taken.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/planner/value_table.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace rtmba {
+
+/// @brief Parameters of ValueIteration (defaults: the reference, SPEC B.4.1).
+struct ValueIterationConfig {
+  /// @brief The discount factor.
+  double gamma = 0.99;
+  /// @brief plan() stops once a sweep changes no Q value by more than this (reference MIN_ERROR).
+  double tolerance = 1e-4;
+  /// @brief plan() does at most this many sweeps per call (reference: 500,000).
+  std::int64_t max_sweeps = 500000;
+  /// @brief States more than this many model steps from a visited state are not planned on; a
+  /// transition into one is treated as a self-loop (reference MAX_STEPS).
+  int max_steps_away = 100;
+  /// @brief A predicted successor outside the bounds by more than this many bin widths (on any
+  /// feature) is replaced by the state itself (reference: by EPSILON).
+  double bounds_margin_bins = 1e-3;
+  /// @brief Q starts uniform in [q_init_lo, q_init_hi) (reference: U(0, 0.01)).
+  double q_init_lo = 0.0;
+  /// @brief See q_init_lo.
+  double q_init_hi = 0.01;
+  /// @brief Seeds the initial values (a pure function of seed, cell and action).
+  std::uint64_t seed = 0;
+};
+
+/// @brief Value iteration over the discretized states reachable from visited ones:
+/// Q(s, a) = R(s, a) + gamma * (1 - term(s, a)) * sum_s' P(s' | s, a) max_a' Q(s', a'), with the
+/// model's `predict()` queried at cell centres.
+///
+/// The paper's exact-planning baseline (Hester, Quinlan & Stone, ICRA 2012, section V: model update
+/// plus value iteration to convergence every step; Sutton & Barto 1998). As in the reference
+/// (SPEC B.4.1) states are the StateSpace cells within `max_steps_away` model steps of a visited
+/// cell (observe() marks the cell of each real experience, plan_step() the cell it plans from),
+/// successors out of bounds map to the state itself, and sweeps run in place until the largest
+/// change is below `tolerance`. Unlike the reference, predictions are cached per (cell, action)
+/// and re-queried only where the model can have changed: for a model satisfying ReportsChanges
+/// whose version advanced by exactly one, only cells whose box meets a changed region; otherwise
+/// every cached cell. A prediction with no outcomes (the model knows nothing) is a self-loop;
+/// outcome probabilities are normalised to sum to 1.
+///
+/// @par Thread safety
+/// Thread-compatible, plus: best_action(), select_action(), values(), value() and stats() may run
+/// on any thread while plan_step(), plan(), set_model() or observe() run on another
+/// (kConcurrentQueries); set_model() and observe() may also run concurrently with plan_step().
+/// plan_step() and plan() must not overlap each other (kParallelPlanSteps is not declared).
+///
+/// @code
+/// ValueIteration<RandomForest> vi(StateSpace::uniform(env.bounds(), 100), env.num_actions());
+/// vi.set_model(std::make_shared<const RandomForest>(forest));
+/// vi.observe(experience);
+/// PlanReport r = vi.plan(state, Budget::seconds(10), rng);   // sweeps until converged
+/// Action a = vi.best_action(state);
+/// @endcode
+template <Model M>
+class ValueIteration {
+ public:
+  /// @brief best_action() and friends may run concurrently with the mutating members.
+  static constexpr bool kConcurrentQueries = true;
+
+  /// @brief A planner for `num_actions` actions over the cells of `space`.
+  /// @throws std::invalid_argument on gamma outside [0, 1], a negative or non-finite tolerance,
+  /// max_sweeps < 1, max_steps_away < 0, a negative margin, or a bad table setting.
+  ValueIteration(StateSpace space, int num_actions, ValueIterationConfig cfg = {})
+      : cfg_(cfg),
+        table_(space, num_actions, ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
+        num_actions_(num_actions) {
+    detail::check_range(cfg_.gamma, 0.0, 1.0, "gamma", "ValueIteration");
+    detail::check_range(cfg_.tolerance, 0.0, std::numeric_limits<double>::max(), "tolerance",
+                        "ValueIteration");
+    detail::check_range(static_cast<double>(cfg_.max_sweeps), 1.0,
+                        std::numeric_limits<double>::max(), "max_sweeps", "ValueIteration");
+    detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
+                        "ValueIteration");
+    detail::check_range(cfg_.bounds_margin_bins, 0.0, std::numeric_limits<double>::max(),
+                        "bounds_margin_bins", "ValueIteration");
+    const StateSpace& sp = table_.space();
+    for (int i = 0; i < sp.num_features(); ++i) {
+      margin_.push_back(cfg_.bounds_margin_bins * sp.axis(i).width());
+    }
+  }
+
+  /// @brief Hands over a new model snapshot. Thread-safe with respect to plan_step(); the cache
+  /// is refreshed at the start of the next plan_step().
+  void set_model(std::shared_ptr<const M> model) {
+    std::lock_guard lk(model_mu_);
+    snapshot_ = std::move(model);
+  }
+
+  /// @brief Records the cell of `e.state` as visited (a state to plan from).
+  /// @throws std::invalid_argument / std::out_of_range on a bad experience (nothing recorded).
+  void observe(const Experience& e) {
+    detail::check_experience(e, num_features(), num_actions_, "ValueIteration::observe");
+    const std::int64_t id = space().index_unchecked(e.state);
+    std::lock_guard lk(visited_mu_);
+    pending_visited_.push_back(id);
+  }
+
+  /// @brief One sweep over the planned states (after re-querying the model where it changed and
+  /// adding newly visited and newly reachable states). A no-op before the first set_model().
+  /// @throws std::invalid_argument on a bad `from` or a prediction with a non-finite or
+  /// wrongly sized value (the values stay as they were; the cache stays consistent).
+  void plan_step(const State& from, Rng& /*rng*/) {
+    detail::check_state(from, num_features(), "ValueIteration::plan_step");
+    std::shared_ptr<const M> model;
+    {
+      std::lock_guard lk(model_mu_);
+      model = snapshot_;
+    }
+    if (!model) {
+      return;
+    }
+    if (model != planned_model_) {
+      mark_changed(*model);
+      planned_model_ = model;
+    }
+    std::vector<std::int64_t> visited;
+    {
+      std::lock_guard lk(visited_mu_);
+      visited.swap(pending_visited_);
+    }
+    visited.push_back(space().index_unchecked(from));
+    for (const std::int64_t id : visited) {
+      reach(id, 0);
+    }
+    refresh_stale(*model);
+    sweep();
+  }
+
+  /// @brief Sweeps until converged (the largest change is below tolerance), the budget is spent
+  /// or max_sweeps sweeps are done. The iteration unit is one sweep.
+  PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
+    detail::check_state(from, num_features(), "ValueIteration::plan");
+    const auto start = std::chrono::steady_clock::now();
+    PlanReport report;
+    const std::int64_t limit =
+        std::min(budget.iterations.value_or(cfg_.max_sweeps), cfg_.max_sweeps);
+    while (report.iterations < limit) {
+      if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
+        break;
+      }
+      plan_step(from, rng);
+      ++report.iterations;
+      if (nodes_.empty() || last_change_.load() < cfg_.tolerance) {
+        report.converged = !nodes_.empty();
+        break;
+      }
+    }
+    return report;
+  }
+
+  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe.
+  /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
+  [[nodiscard]] Action best_action(const State& s) const {
+    return table_.best_action(space().index(s));
+  }
+
+  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best. Thread-safe.
+  [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
+    return table_.select_action(space().index(s), rng);
+  }
+
+  /// @brief Q(s, ·). Thread-safe.
+  [[nodiscard]] std::vector<double> values(const State& s) const {
+    std::vector<double> q(static_cast<std::size_t>(num_actions_));
+    table_.read_values(space().index(s), q);
+    return q;
+  }
+
+  /// @brief Q(s, a). Thread-safe.
+  /// @throws std::out_of_range if a is not an action.
+  [[nodiscard]] double value(const State& s, Action a) const {
+    detail::check_action(a, num_actions_, "ValueIteration::value");
+    return table_.value(space().index(s), a);
+  }
+
+  /// @brief Work counters: sweeps, model_queries (predict calls), states (planned cells),
+  /// max_change (of the last sweep), table_cells and table_bytes. Thread-safe.
+  [[nodiscard]] Stats stats() const {
+    return Stats{{"sweeps", static_cast<double>(sweeps_.load())},
+                 {"model_queries", static_cast<double>(queries_.load())},
+                 {"states", static_cast<double>(states_.load())},
+                 {"max_change", last_change_.load()},
+                 {"table_cells", static_cast<double>(table_.allocated_cells())},
+                 {"table_bytes", static_cast<double>(table_.memory_bytes())}};
+  }
+
+  /// @brief The grid planned over.
+  [[nodiscard]] const StateSpace& space() const { return table_.space(); }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return num_actions_; }
+
+  /// @brief The parameters.
+  [[nodiscard]] const ValueIterationConfig& config() const { return cfg_; }
+
+ private:
+  struct Successor {
+    std::int32_t node;
+    double probability;
+  };
+
+  struct ActionModel {
+    double reward = 0.0;
+    double continue_probability = 0.0;  // 1 - termination
+    std::vector<Successor> successors;
+  };
+
+  struct Node {
+    std::int64_t id = 0;
+    int depth = 0;
+    bool stale = true;
+    bool published = false;  // its row has been written to the table at least once
+    std::vector<ActionModel> actions;
+  };
+
+  [[nodiscard]] int num_features() const { return table_.space().num_features(); }
+
+  // Adds cell `id` at `depth` steps from a visited cell, or lowers its depth (a lower depth can
+  // reach further, so its successors are resolved again). Returns its node index.
+  std::int32_t reach(std::int64_t id, int depth) {
+    const auto [it, added] = node_of_.try_emplace(id, static_cast<std::int32_t>(nodes_.size()));
+    if (added) {
+      Node n;
+      n.id = id;
+      n.depth = depth;
+      nodes_.push_back(std::move(n));
+      for (int a = 0; a < num_actions_; ++a) {
+        q_.push_back(table_.initial_value(id, a));
+      }
+      v_.push_back(*std::max_element(q_.end() - num_actions_, q_.end()));
+      stale_.push_back(it->second);
+      states_.store(static_cast<std::int64_t>(nodes_.size()));
+    } else if (depth < nodes_[static_cast<std::size_t>(it->second)].depth) {
+      Node& n = nodes_[static_cast<std::size_t>(it->second)];
+      n.depth = depth;
+      mark_stale(it->second);
+    }
+    return it->second;
+  }
+
+  void mark_stale(std::int32_t node) {
+    Node& n = nodes_[static_cast<std::size_t>(node)];
+    if (!n.stale) {
+      n.stale = true;
+      stale_.push_back(node);
+    }
+  }
+
+  // Decides which cached predictions a new snapshot may have changed.
+  void mark_changed(const M& model) {
+    bool all = true;
+    std::vector<Region> regions;
+    if constexpr (ReportsChanges<M>) {
+      const auto version = static_cast<std::uint64_t>(model.version());
+      if (planned_model_ && version == planned_version_) {
+        return;  // same version: no prediction changed
+      }
+      if (planned_model_ && version == planned_version_ + 1U) {
+        const ChangeSet& changes = model.last_changes();
+        all = changes.all;
+        regions = changes.regions;
+      }
+      planned_version_ = version;
+    }
+    const StateSpace& sp = space();
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      if (all || touches(sp, nodes_[i].id, regions)) {
+        mark_stale(static_cast<std::int32_t>(i));
+      }
+    }
+  }
+
+  // Whether the box of cell `id` meets one of `regions`.
+  static bool touches(const StateSpace& sp, std::int64_t id, const std::vector<Region>& regions) {
+    if (regions.empty()) {
+      return false;
+    }
+    const State c = sp.center(id);
+    for (const Region& r : regions) {
+      bool meets = r.lo.size() == c.size() && r.hi.size() == c.size();
+      for (Eigen::Index i = 0; meets && i < c.size(); ++i) {
+        const double half = sp.axis(static_cast<int>(i)).width() / 2.0;
+        meets = r.lo[i] <= c[i] + half && r.hi[i] >= c[i] - half;
+      }
+      if (meets) {
+        return true;
+      }
+    }
+    return false;
+  }
+
+  [[nodiscard]] bool in_bounds(const State& s) const {
+    const StateSpace& sp = space();
+    for (int i = 0; i < sp.num_features(); ++i) {
+      const Axis& ax = sp.axis(i);
+      const double m = margin_[static_cast<std::size_t>(i)];
+      if (!(s[i] >= ax.lo - m && s[i] <= ax.hi + m)) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // Re-queries every stale node; new successors join the planned set (and the queue) as found.
+  void refresh_stale(const M& model) {
+    while (!stale_.empty()) {
+      const std::int32_t node = stale_.back();
+      stale_.pop_back();
+      try {
+        refresh(model, node);
+      } catch (...) {
+        stale_.push_back(node);  // still stale: a later plan_step retries it
+        throw;
+      }
+    }
+  }
+
+  // Queries the model for every action of `node` and resolves its successors.
+  void refresh(const M& model, std::int32_t node) {
+    {
+      Node& n0 = nodes_[static_cast<std::size_t>(node)];
+      const std::int64_t id = n0.id;
+      const int depth = n0.depth;
+      const State centre = space().center(id);
+      std::vector<ActionModel> actions(static_cast<std::size_t>(num_actions_));
+      std::vector<std::pair<std::int64_t, double>> cells;
+      for (int a = 0; a < num_actions_; ++a) {
+        const Prediction p = model.predict(centre, a);
+        queries_.add(1);
+        ActionModel& am = actions[static_cast<std::size_t>(a)];
+        detail::check_finite(p.reward, "predicted reward", "ValueIteration::plan_step");
+        detail::check_range(p.termination, 0.0, 1.0, "predicted termination",
+                            "ValueIteration::plan_step");
+        am.reward = p.reward;
+        am.continue_probability = 1.0 - p.termination;
+        cells.clear();
+        double total = 0.0;
+        for (const Transition& t : p.outcomes) {
+          detail::check_state(t.next, num_features(), "ValueIteration::plan_step");
+          detail::check_range(t.probability, 0.0, std::numeric_limits<double>::max(),
+                              "outcome probability", "ValueIteration::plan_step");
+          total += t.probability;
+          cells.emplace_back(in_bounds(t.next) ? space().index_unchecked(t.next) : id,
+                             t.probability);
+        }
+        if (!(total > 0.0)) {
+          cells.assign(1, {id, 1.0});
+          total = 1.0;
+        }
+        std::sort(cells.begin(), cells.end());
+        for (const auto& [cell, prob] : cells) {
+          std::int32_t succ = node;
+          if (cell != id && depth < cfg_.max_steps_away) {
+            succ = reach(cell, depth + 1);
+          } else if (cell != id) {
+            const auto found = node_of_.find(cell);  // beyond the horizon unless already planned
+            succ = found != node_of_.end() ? found->second : node;
+          }
+          if (!am.successors.empty() && am.successors.back().node == succ) {
+            am.successors.back().probability += prob / total;
+          } else {
+            am.successors.push_back({succ, prob / total});
+          }
+        }
+      }
+      // reach() may have grown nodes_, so index again.
+      Node& n = nodes_[static_cast<std::size_t>(node)];
+      n.actions = std::move(actions);
+      n.stale = false;
+    }
+  }
+
+  // One in-place (Gauss-Seidel) sweep; publishes each changed row to the table.
+  void sweep() {
+    const auto na = static_cast<std::size_t>(num_actions_);
+    double largest = 0.0;
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      const Node& n = nodes_[i];
+      double* q = &q_[i * na];
+      double row_change = 0.0;
+      double best = -std::numeric_limits<double>::infinity();
+      for (std::size_t a = 0; a < na; ++a) {
+        const ActionModel& am = n.actions[a];
+        double future = 0.0;
+        for (const Successor& s : am.successors) {
+          future += s.probability * v_[static_cast<std::size_t>(s.node)];
+        }
+        const double nq = am.reward + cfg_.gamma * am.continue_probability * future;
+        row_change = std::max(row_change, std::abs(nq - q[a]));
+        q[a] = nq;
+        best = std::max(best, nq);
+      }
+      v_[i] = best;
+      largest = std::max(largest, row_change);
+      if (row_change > 0.0 || !n.published) {
+        table_.update(n.id, [&](CellView c) { std::copy(q, q + na, c.q.begin()); });
+        nodes_[i].published = true;
+      }
+    }
+    last_change_.store(largest);
+    sweeps_.add(1);
+  }
+
+  ValueIterationConfig cfg_;
+  ValueTable table_;  // thread-safe (striped locks)
+  int num_actions_;
+  std::vector<double> margin_;
+
+  detail::MovableMutex model_mu_;
+  std::shared_ptr<const M> snapshot_;  // guarded by model_mu_
+
+  detail::MovableMutex visited_mu_;
+  std::vector<std::int64_t> pending_visited_;  // guarded by visited_mu_
+
+  // Owned by the plan_step() caller (plan_step calls never overlap); no other member reads them.
+  std::shared_ptr<const M> planned_model_;  // the snapshot the cache was built from
+  std::uint64_t planned_version_ = 0;
+  std::unordered_map<std::int64_t, std::int32_t> node_of_;  // cell id -> node
+  std::vector<Node> nodes_;
+  std::vector<double> q_;            // node * num_actions + a
+  std::vector<double> v_;            // max_a q_ per node
+  std::vector<std::int32_t> stale_;  // nodes whose predictions must be re-queried
+
+  // Statistics, written by plan_step(), read by stats() on any thread.
+  detail::RelaxedAtomic<std::int64_t> sweeps_;
+  detail::RelaxedAtomic<std::int64_t> queries_;
+  detail::RelaxedAtomic<std::int64_t> states_;
+  detail::RelaxedAtomic<double> last_change_{std::numeric_limits<double>::infinity()};
+};
+
+}  // namespace rtmba

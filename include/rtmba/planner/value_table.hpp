@@ -1,0 +1,402 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief ValueTable: the action values (and UCT visit counts) of every cell of a StateSpace,
+/// behind per-state striped locks, shared by ValueIteration and UCT.
+///
+/// Lock order: there is one kind of lock here, a stripe of `locks_`; a thread never holds two
+/// stripes at once, and no stripe is held while calling out of this file (the callbacks of
+/// `update()`/`inspect()` must not lock anything).
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+#include <rtmba/util/striped_locks.hpp>
+
+namespace rtmba {
+
+namespace detail {
+
+/// @brief A std::mutex whose "move" makes a fresh, unlocked mutex, so that classes guarding
+/// data with one stay movable. Moving is valid only while nobody holds or waits on the source.
+struct MovableMutex : std::mutex {
+  MovableMutex() = default;
+  MovableMutex(const MovableMutex&) = delete;
+  MovableMutex& operator=(const MovableMutex&) = delete;
+
+  MovableMutex(MovableMutex&& /*other*/) noexcept : std::mutex() {}
+
+  MovableMutex& operator=(MovableMutex&& /*other*/) = delete;
+  ~MovableMutex() = default;
+};
+
+/// @brief A relaxed atomic counter or gauge that copies and moves by value (for statistics that
+/// other threads read); moving is valid only while no other thread uses the source.
+template <class T>
+class RelaxedAtomic {
+ public:
+  RelaxedAtomic() = default;
+
+  explicit RelaxedAtomic(T v) : v_(v) {}
+
+  RelaxedAtomic(const RelaxedAtomic& o) noexcept : v_(o.load()) {}
+
+  RelaxedAtomic& operator=(const RelaxedAtomic& o) noexcept {
+    store(o.load());
+    return *this;
+  }
+
+  ~RelaxedAtomic() = default;
+
+  // No move members are declared, so a move is this copy.
+
+  [[nodiscard]] T load() const noexcept { return v_.load(std::memory_order_relaxed); }
+
+  void store(T v) noexcept { v_.store(v, std::memory_order_relaxed); }
+
+  void add(T d) noexcept { v_.fetch_add(d, std::memory_order_relaxed); }
+
+ private:
+  std::atomic<T> v_{};
+};
+
+}  // namespace detail
+
+/// @brief How a ValueTable initialises a cell the first time it is touched.
+struct ValueTableConfig {
+  /// @brief Q(s, a) starts uniform in [q_init_lo, q_init_hi) (the reference: U(0, 0.01)); equal
+  /// ends give a constant.
+  double q_init_lo = 0.0;
+  /// @brief See q_init_lo.
+  double q_init_hi = 0.0;
+  /// @brief The initial values are a pure function of (seed, cell id, action), so they do not
+  /// depend on which thread touches a cell first.
+  std::uint64_t seed = 0;
+  /// @brief The initial visit count of a cell and of each of its actions (the reference: 1).
+  std::int32_t initial_visits = 1;
+};
+
+/// @brief A locked view of one cell, handed to `ValueTable::update()` callbacks.
+struct CellView {
+  /// @brief Q(s, a) for every action.
+  std::span<double> q;
+  /// @brief N(s, a): how often each action was backed up (UCT).
+  std::span<std::int32_t> action_visits;
+  /// @brief N(s): how often the cell was backed up (UCT).
+  std::int32_t& visits;
+  /// @brief A tag the owner may use (UCT: the model epoch the visit counts were last capped at).
+  std::uint32_t& epoch;
+};
+
+/// @brief A read-only view of one cell, handed to `ValueTable::inspect()` callbacks.
+struct ConstCellView {
+  /// @brief Q(s, a) for every action.
+  std::span<const double> q;
+  /// @brief N(s, a).
+  std::span<const std::int32_t> action_visits;
+  /// @brief N(s).
+  std::int32_t visits;
+  /// @brief The owner's tag.
+  std::uint32_t epoch;
+};
+
+/// @brief Dense action values over the cells of a StateSpace, allocated lazily in pages of
+/// kPageCells cells and guarded by StripedLocks.
+///
+/// The value function of the paper's planners (Hester, Quinlan & Stone, ICRA 2012, section III:
+/// the planning thread writes it, the action thread reads the policy for the current state under
+/// that state's lock). Memory is bounded by the grid: a cell is addressed by its StateSpace id,
+/// never by a float vector (the reference keys its table by every distinct state vector and grows
+/// ~70 MB/s on Mountain Car). Pages are created on the first write to one of their cells and
+/// published with an atomic pointer, so reads never allocate; an untouched cell reads as its
+/// deterministic initial values.
+///
+/// @par Thread safety
+/// Thread-safe for `update()`, `inspect()` and every query (each locks the one stripe of the
+/// cell it touches). Construction, moving and destruction need exclusive access.
+///
+/// @code
+/// ValueTable table(space, 3, {.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 7});
+/// table.update(id, [&](CellView c) { c.q[a] += lr * (target - c.q[a]); });
+/// Action a = table.best_action(id);
+/// @endcode
+class ValueTable {
+ public:
+  /// @brief The number of cells per lazily allocated page.
+  static constexpr std::int64_t kPageCells = 1024;
+  /// @brief The largest number of actions a table holds (reads use stack buffers of this size).
+  static constexpr int kMaxActions = 64;
+  /// @brief The largest number of pages (so the page directory stays small): 2^24 pages of
+  /// kPageCells cells.
+  static constexpr std::int64_t kMaxPages = std::int64_t{1} << 24;
+  /// @brief Values within this distance of the maximum count as tied in select_action() (the
+  /// reference's random_max_element).
+  static constexpr double kTieTolerance = 1e-4;
+
+  /// @brief A table for `num_actions` actions over the cells of `space`.
+  /// @throws std::invalid_argument if num_actions is outside [1, kMaxActions], the grid needs more
+  /// than kMaxPages pages, an init bound is not finite or q_init_hi < q_init_lo, or
+  /// initial_visits < 1.
+  ValueTable(StateSpace space, int num_actions, ValueTableConfig cfg = {})
+      : space_(std::move(space)), num_actions_(num_actions), cfg_(cfg) {
+    if (num_actions_ < 1 || num_actions_ > kMaxActions) {
+      throw std::invalid_argument("ValueTable: num_actions is " + std::to_string(num_actions_) +
+                                  ", expected 1 to " + std::to_string(kMaxActions));
+    }
+    detail::check_finite(cfg_.q_init_lo, "q_init_lo", "ValueTable");
+    detail::check_finite(cfg_.q_init_hi, "q_init_hi", "ValueTable");
+    if (cfg_.q_init_hi < cfg_.q_init_lo) {
+      throw std::invalid_argument("ValueTable: q_init_hi " + std::to_string(cfg_.q_init_hi) +
+                                  " is below q_init_lo " + std::to_string(cfg_.q_init_lo));
+    }
+    if (cfg_.initial_visits < 1) {
+      throw std::invalid_argument("ValueTable: initial_visits is " +
+                                  std::to_string(cfg_.initial_visits) + ", expected at least 1");
+    }
+    num_pages_ = (space_.size() + kPageCells - 1) / kPageCells;
+    if (num_pages_ > kMaxPages) {
+      throw std::invalid_argument("ValueTable: the grid has " + std::to_string(space_.size()) +
+                                  " cells, more than the limit of " +
+                                  std::to_string(kMaxPages * kPageCells));
+    }
+    pages_ = std::make_unique<std::atomic<Page*>[]>(static_cast<std::size_t>(num_pages_));
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      pages_[static_cast<std::size_t>(p)].store(nullptr, std::memory_order_relaxed);
+    }
+  }
+
+  ValueTable(const ValueTable&) = delete;
+  ValueTable& operator=(const ValueTable&) = delete;
+
+  /// @brief Takes over `other`'s pages; `other` is left empty (only destruction is valid). Not
+  /// thread-safe: nothing may use either table meanwhile.
+  ValueTable(ValueTable&& other) noexcept
+      : space_(std::move(other.space_)),
+        num_actions_(other.num_actions_),
+        cfg_(other.cfg_),
+        num_pages_(other.num_pages_),
+        pages_(std::move(other.pages_)),
+        allocated_pages_(other.allocated_pages_.load(std::memory_order_relaxed)) {
+    other.num_pages_ = 0;
+    other.allocated_pages_.store(0, std::memory_order_relaxed);
+  }
+
+  ValueTable& operator=(ValueTable&&) = delete;
+
+  ~ValueTable() {
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      delete pages_[static_cast<std::size_t>(p)].load(std::memory_order_relaxed);
+    }
+  }
+
+  /// @brief The grid the table covers.
+  [[nodiscard]] const StateSpace& space() const { return space_; }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return num_actions_; }
+
+  /// @brief The number of grid cells (an upper bound on allocated_cells()).
+  [[nodiscard]] std::int64_t size() const { return space_.size(); }
+
+  /// @brief How many cells have storage (whole pages, never more than size()). Thread-safe.
+  [[nodiscard]] std::int64_t allocated_cells() const {
+    return std::min(allocated_pages_.load(std::memory_order_relaxed) * kPageCells, size());
+  }
+
+  /// @brief The bytes held by allocated pages. Thread-safe.
+  [[nodiscard]] std::size_t memory_bytes() const {
+    const auto pages = static_cast<std::size_t>(allocated_pages_.load(std::memory_order_relaxed));
+    return pages * page_bytes() + static_cast<std::size_t>(num_pages_) * sizeof(void*);
+  }
+
+  /// @brief The value an untouched cell starts with: a pure function of (seed, id, action).
+  [[nodiscard]] double initial_value(std::int64_t id, Action a) const {
+    if (cfg_.q_init_hi == cfg_.q_init_lo) {
+      return cfg_.q_init_lo;
+    }
+    const auto key = static_cast<std::uint64_t>(id) * static_cast<std::uint64_t>(num_actions_) +
+                     static_cast<std::uint64_t>(a);
+    const double u = static_cast<double>(derive_seed(cfg_.seed, key) >> 11U) * 0x1.0p-53;  // [0, 1)
+    return cfg_.q_init_lo + (cfg_.q_init_hi - cfg_.q_init_lo) * u;
+  }
+
+  /// @brief Runs `f(CellView)` on cell `id` under its stripe lock, allocating its page if needed,
+  /// and returns what `f` returns. `f` must not lock anything or call back into the table.
+  /// @throws std::out_of_range if id is outside [0, size()).
+  template <class F>
+  decltype(auto) update(std::int64_t id, F&& f) {
+    check_id(id, "ValueTable::update");
+    Page* page = ensure_page(id / kPageCells);
+    const auto off = static_cast<std::size_t>(id % kPageCells);
+    const auto na = static_cast<std::size_t>(num_actions_);
+    std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+    return std::forward<F>(f)(CellView{std::span<double>(&page->q[off * na], na),
+                                       std::span<std::int32_t>(&page->action_visits[off * na], na),
+                                       page->visits[off], page->epoch[off]});
+  }
+
+  /// @brief Runs `f(ConstCellView)` on a copy-free view of cell `id` under its stripe lock and
+  /// returns what `f` returns; never allocates (an untouched cell shows its initial values).
+  /// @throws std::out_of_range if id is outside [0, size()).
+  template <class F>
+  decltype(auto) inspect(std::int64_t id, F&& f) const {
+    check_id(id, "ValueTable::inspect");
+    const auto na = static_cast<std::size_t>(num_actions_);
+    const auto off = static_cast<std::size_t>(id % kPageCells);
+    std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+    // Loaded under the lock: a page published after this load still holds the initial values
+    // for this cell until someone writes it, and writes take this same lock.
+    const Page* page =
+        pages_[static_cast<std::size_t>(id / kPageCells)].load(std::memory_order_acquire);
+    if (page != nullptr) {
+      return std::forward<F>(f)(
+          ConstCellView{std::span<const double>(&page->q[off * na], na),
+                        std::span<const std::int32_t>(&page->action_visits[off * na], na),
+                        page->visits[off], page->epoch[off]});
+    }
+    std::array<double, kMaxActions> q{};
+    std::array<std::int32_t, kMaxActions> nv{};
+    for (int a = 0; a < num_actions_; ++a) {
+      q[static_cast<std::size_t>(a)] = initial_value(id, a);
+      nv[static_cast<std::size_t>(a)] = cfg_.initial_visits;
+    }
+    return std::forward<F>(f)(ConstCellView{std::span<const double>(q.data(), na),
+                                            std::span<const std::int32_t>(nv.data(), na),
+                                            cfg_.initial_visits, 0U});
+  }
+
+  /// @brief Copies Q(id, ·) into `out` (size num_actions()).
+  /// @throws std::out_of_range on a bad id; std::invalid_argument if out has the wrong size.
+  void read_values(std::int64_t id, std::span<double> out) const {
+    if (out.size() != static_cast<std::size_t>(num_actions_)) {
+      throw std::invalid_argument("ValueTable::read_values: buffer holds " +
+                                  std::to_string(out.size()) + " values, expected " +
+                                  std::to_string(num_actions_));
+    }
+    inspect(id, [&](const ConstCellView& c) { std::copy(c.q.begin(), c.q.end(), out.begin()); });
+  }
+
+  /// @brief Q(id, a).
+  /// @throws std::out_of_range on a bad id or action.
+  [[nodiscard]] double value(std::int64_t id, Action a) const {
+    detail::check_action(a, num_actions_, "ValueTable::value");
+    return inspect(id, [&](const ConstCellView& c) { return c.q[static_cast<std::size_t>(a)]; });
+  }
+
+  /// @brief max_a Q(id, a).
+  [[nodiscard]] double max_value(std::int64_t id) const {
+    return inspect(
+        id, [](const ConstCellView& c) { return *std::max_element(c.q.begin(), c.q.end()); });
+  }
+
+  /// @brief The greedy action of cell id, ties to the lowest index.
+  [[nodiscard]] Action best_action(std::int64_t id) const {
+    return inspect(id, [](const ConstCellView& c) {
+      return static_cast<Action>(std::max_element(c.q.begin(), c.q.end()) - c.q.begin());
+    });
+  }
+
+  /// @brief A greedy action of cell id, uniformly among the actions within kTieTolerance of the
+  /// maximum (the reference's random_max_element). Draws from `rng` only when there is a tie.
+  [[nodiscard]] Action select_action(std::int64_t id, Rng& rng) const {
+    std::array<double, kMaxActions> q{};
+    read_values(id, std::span<double>(q.data(), static_cast<std::size_t>(num_actions_)));
+    return random_max(std::span<const double>(q.data(), static_cast<std::size_t>(num_actions_)),
+                      kTieTolerance, rng);
+  }
+
+  /// @brief A uniform pick among the indices whose value is within `tolerance` of the maximum;
+  /// draws from `rng` only when more than one qualifies.
+  [[nodiscard]] static Action random_max(std::span<const double> v, double tolerance, Rng& rng) {
+    const double best = *std::max_element(v.begin(), v.end());
+    std::array<Action, kMaxActions> ties{};
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] >= best - tolerance) {
+        ties[n++] = static_cast<Action>(i);
+      }
+    }
+    return n == 1 ? ties[0] : ties[static_cast<std::size_t>(uniform_index(rng, n))];
+  }
+
+ private:
+  struct Page {
+    std::unique_ptr<double[]> q;
+    std::unique_ptr<std::int32_t[]> action_visits;
+    std::unique_ptr<std::int32_t[]> visits;
+    std::unique_ptr<std::uint32_t[]> epoch;
+  };
+
+  [[nodiscard]] std::size_t page_bytes() const {
+    const auto cells = static_cast<std::size_t>(kPageCells);
+    const auto na = static_cast<std::size_t>(num_actions_);
+    return sizeof(Page) + cells * na * (sizeof(double) + sizeof(std::int32_t)) +
+           cells * (sizeof(std::int32_t) + sizeof(std::uint32_t));
+  }
+
+  void check_id(std::int64_t id, const char* where) const {
+    if (id < 0 || id >= size()) {
+      throw std::out_of_range(std::string(where) + ": cell id " + std::to_string(id) +
+                              " is outside [0, " + std::to_string(size()) + ")");
+    }
+  }
+
+  // Lock-free publication: a page is fully initialised before the release CAS makes it visible.
+  Page* ensure_page(std::int64_t p) {
+    std::atomic<Page*>& slot = pages_[static_cast<std::size_t>(p)];
+    Page* page = slot.load(std::memory_order_acquire);
+    if (page != nullptr) {
+      return page;
+    }
+    auto fresh = std::make_unique<Page>();
+    const auto cells = static_cast<std::size_t>(kPageCells);
+    const auto na = static_cast<std::size_t>(num_actions_);
+    fresh->q = std::make_unique<double[]>(cells * na);
+    fresh->action_visits = std::make_unique<std::int32_t[]>(cells * na);
+    fresh->visits = std::make_unique<std::int32_t[]>(cells);
+    fresh->epoch = std::make_unique<std::uint32_t[]>(cells);
+    for (std::size_t c = 0; c < cells; ++c) {
+      const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
+      for (std::size_t a = 0; a < na; ++a) {
+        fresh->q[c * na + a] = id < size() ? initial_value(id, static_cast<Action>(a)) : 0.0;
+        fresh->action_visits[c * na + a] = cfg_.initial_visits;
+      }
+      fresh->visits[c] = cfg_.initial_visits;
+      fresh->epoch[c] = 0U;
+    }
+    Page* expected = nullptr;
+    if (slot.compare_exchange_strong(expected, fresh.get(), std::memory_order_acq_rel,
+                                     std::memory_order_acquire)) {
+      allocated_pages_.fetch_add(1, std::memory_order_relaxed);
+      return fresh.release();
+    }
+    return expected;  // another thread published first; ours is freed
+  }
+
+  StateSpace space_;
+  int num_actions_;
+  ValueTableConfig cfg_;
+  std::int64_t num_pages_ = 0;
+  // Each slot is written once (null -> page) by a release CAS; the cells of a page are guarded by
+  // their stripe of locks_.
+  std::unique_ptr<std::atomic<Page*>[]> pages_;
+  std::atomic<std::int64_t> allocated_pages_{0};
+  StripedLocks locks_;  // guards the cells of every page, cell id -> stripe
+};
+
+}  // namespace rtmba
