@@ -1,10 +1,17 @@
 // SPDX-License-Identifier: MIT
-#include <catch2/catch.hpp>
-
 #include <chrono>
 #include <vector>
 
+#include <catch2/catch.hpp>
+
 #include <rtmba/planner/dyna.hpp>
+
+// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
+#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
+  do {                                              \
+    CHECK_THROWS_AS(expr, type);                    \
+    CHECK_THROWS_WITH(expr, matcher);               \
+  } while (false)
 
 using namespace rtmba;
 
@@ -16,7 +23,9 @@ State st(double x) {
   return s;
 }
 
-StateSpace cells(int n) { return StateSpace({Axis{-0.5, n - 0.5, n}}); }
+StateSpace cells(int n) {
+  return StateSpace({Axis{-0.5, n - 0.5, n}});
+}
 
 std::shared_ptr<const ExperienceMemory> memory_of(const std::vector<Experience>& es,
                                                   int actions = 2) {
@@ -68,8 +77,7 @@ TEST_CASE("Dyna: replayed backups match a hand computation on a one-transition m
   CHECK(term.q_learning().value(st(0), 1) == 0.875);
 }
 
-TEST_CASE("Dyna: replays are uniform over the memory and never out of range",
-          "[planner][dyna]") {
+TEST_CASE("Dyna: replays are uniform over the memory and never out of range", "[planner][dyna]") {
   for (int n = 1; n <= 3; ++n) {
     CAPTURE(n);
     std::vector<Experience> es;
@@ -104,8 +112,7 @@ TEST_CASE("Dyna: replays are uniform over the memory and never out of range",
   }
 }
 
-TEST_CASE("Dyna: plans nothing without a memory and stops on its time budget",
-          "[planner][dyna]") {
+TEST_CASE("Dyna: plans nothing without a memory and stops on its time budget", "[planner][dyna]") {
   Dyna dyna(cells(3), 2);
   Rng rng = make_rng(1);
   CHECK(dyna.plan(st(0), Budget{}, rng).iterations == 0);
@@ -121,10 +128,10 @@ TEST_CASE("Dyna: plans nothing without a memory and stops on its time budget",
 
 TEST_CASE("Dyna: refuses a memory of another shape and bad parameters", "[planner][dyna]") {
   Dyna dyna(cells(3), 2);
-  CHECK_THROWS_MATCHES(dyna.set_model(std::make_shared<const ExperienceMemory>(1, 3)),
-                       std::invalid_argument, Catch::Matchers::Contains("3 actions"));
+  CHECK_THROWS_TYPE_WITH(dyna.set_model(std::make_shared<const ExperienceMemory>(1, 3)),
+                         std::invalid_argument, Catch::Matchers::Contains("3 actions"));
   CHECK(dyna.memory() == nullptr);
-  CHECK_THROWS_MATCHES(Dyna(cells(3), 2, DynaConfig{QLearningConfig{}, -1, 64}),
-                       std::invalid_argument, Catch::Matchers::Contains("is -1"));
+  CHECK_THROWS_TYPE_WITH(Dyna(cells(3), 2, DynaConfig{QLearningConfig{}, -1, 64}),
+                         std::invalid_argument, Catch::Matchers::Contains("is -1"));
   CHECK_THROWS_AS(Dyna(cells(3), 2, DynaConfig{QLearningConfig{}, 10, 0}), std::invalid_argument);
 }

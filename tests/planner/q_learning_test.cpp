@@ -1,10 +1,17 @@
 // SPDX-License-Identifier: MIT
-#include <catch2/catch.hpp>
-
 #include <array>
 #include <string>
 
+#include <catch2/catch.hpp>
+
 #include <rtmba/planner/q_learning.hpp>
+
+// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
+#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
+  do {                                              \
+    CHECK_THROWS_AS(expr, type);                    \
+    CHECK_THROWS_WITH(expr, matcher);               \
+  } while (false)
 
 using namespace rtmba;
 
@@ -17,7 +24,9 @@ State st(double x) {
 }
 
 // Two cells: [0, 1) and [1, 2).
-StateSpace two_cells() { return StateSpace({Axis{0.0, 2.0, 2}}); }
+StateSpace two_cells() {
+  return StateSpace({Axis{0.0, 2.0, 2}});
+}
 
 }  // namespace
 
@@ -114,28 +123,28 @@ TEST_CASE("QLearning: bad input names the value and the limit and leaves the tab
   QLearning q(two_cells(), 2);
   State wrong(2);
   wrong << 0.5, 0.5;
-  CHECK_THROWS_MATCHES(q.observe(Experience{wrong, 0, 1.0, st(0.5), false}),
-                       std::invalid_argument, Catch::Matchers::Contains("expected 1"));
-  CHECK_THROWS_MATCHES(q.observe(Experience{st(std::nan("")), 0, 1.0, st(0.5), false}),
-                       std::invalid_argument, Catch::Matchers::Contains("finite"));
-  CHECK_THROWS_MATCHES(q.observe(Experience{st(0.5), 2, 1.0, st(0.5), false}), std::out_of_range,
-                       Catch::Matchers::Contains("action 2") && Catch::Matchers::Contains("[0, 2)"));
+  CHECK_THROWS_TYPE_WITH(q.observe(Experience{wrong, 0, 1.0, st(0.5), false}),
+                         std::invalid_argument, Catch::Matchers::Contains("expected 1"));
+  CHECK_THROWS_TYPE_WITH(q.observe(Experience{st(std::nan("")), 0, 1.0, st(0.5), false}),
+                         std::invalid_argument, Catch::Matchers::Contains("finite"));
+  CHECK_THROWS_TYPE_WITH(
+      q.observe(Experience{st(0.5), 2, 1.0, st(0.5), false}), std::out_of_range,
+      Catch::Matchers::Contains("action 2") && Catch::Matchers::Contains("[0, 2)"));
   CHECK_THROWS_AS(q.observe(Experience{st(0.5), 0, std::nan(""), st(0.5), false}),
                   std::invalid_argument);
   CHECK_THROWS_AS(q.best_action(wrong), std::invalid_argument);
   CHECK(q.value(st(0.5), 0) == 0.0);
   CHECK(q.stats().at("q_backups") == 0.0);
 
-  CHECK_THROWS_MATCHES(QLearning(two_cells(), 2, QLearningConfig{0.3, 1.5, 0.99, 0.0}),
-                       std::invalid_argument,
-                       Catch::Matchers::Contains("epsilon is 1.5") &&
-                           Catch::Matchers::Contains("[0, 1]"));
+  CHECK_THROWS_TYPE_WITH(
+      QLearning(two_cells(), 2, QLearningConfig{0.3, 1.5, 0.99, 0.0}), std::invalid_argument,
+      Catch::Matchers::Contains("epsilon is 1.5") && Catch::Matchers::Contains("[0, 1]"));
   CHECK_THROWS_AS(QLearning(two_cells(), 2, QLearningConfig{0.0, 0.1, 0.99, 0.0}),
                   std::invalid_argument);
   CHECK_THROWS_AS(QLearning(two_cells(), 2, QLearningConfig{0.3, 0.1, 1.01, 0.0}),
                   std::invalid_argument);
-  CHECK_THROWS_MATCHES(QLearning(two_cells(), 0), std::invalid_argument,
-                       Catch::Matchers::Contains("num_actions is 0"));
+  CHECK_THROWS_TYPE_WITH(QLearning(two_cells(), 0), std::invalid_argument,
+                         Catch::Matchers::Contains("num_actions is 0"));
   CHECK_THROWS_AS(QLearning(StateSpace({Axis{0, 1, 1 << 20}, Axis{0, 1, 1 << 20}}), 2),
                   std::invalid_argument);
 }

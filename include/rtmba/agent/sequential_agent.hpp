@@ -1,0 +1,240 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief SequentialAgent: learn, plan, act — in turn, on the caller's thread.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/model/experience_memory.hpp>  // for the static_asserts below
+#include <rtmba/model/no_model.hpp>
+#include <rtmba/planner/dyna.hpp>
+#include <rtmba/planner/q_learning.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+
+namespace rtmba {
+
+/// @brief The experiment seed a SequentialAgent uses unless told otherwise (the reference's
+/// `--seed` default, SPEC B.5).
+inline constexpr std::uint64_t kDefaultAgentSeed = 1;
+/// @brief The sub-stream of the agent's seed that its planner's generator is drawn from.
+inline constexpr std::uint64_t kPlannerRngStream = 1;
+
+/// @brief Parameters of a SequentialAgent.
+struct SequentialAgentConfig {
+  int num_features = 0;  ///< state size, in [1, kMaxFeatures]
+  int num_actions = 0;   ///< actions are [0, num_actions), at least 1
+  Budget budget{};       ///< plan() budget per step; empty = the planner's default
+  std::uint64_t seed = kDefaultAgentSeed;  ///< seeds the planner's generator
+};
+
+/// @brief The sequential architecture the paper compares RTMBA with (Hester, Quinlan & Stone,
+/// ICRA 2012, section III): on every step, update the model with the new experience, plan, then
+/// act — all on the caller's thread, so the world waits for learning and planning.
+///
+/// Any Model `M` and any planner `P` for it compose: `SequentialAgent<NoModel, QLearning>` is
+/// Q-learning, `SequentialAgent<ExperienceMemory, Dyna>` Dyna, and the model-based agents use
+/// the same class with value iteration or UCT. Per step (`next_action(r, s)`):
+///  1. the experience <s_prev, a_prev, r, s, false> goes into `M::update()`; when that returns
+///     true (and always on the first update) the planner gets the new snapshot through
+///     `set_model(std::shared_ptr<const M>)`;
+///  2. `planner.observe(experience)` (Q-learning learns here);
+///  3. `planner.plan(s, budget, rng)`;
+///  4. the action is `planner.select_action(s, rng)`.
+/// `first_action(s)` does steps 3 and 4; `last_action(r)` does steps 1 and 2 with the terminal
+/// experience <s_prev, a_prev, r, s_prev, true> (the reference stores the previous state as
+/// `next`). `seed(experiences)` learns seed transitions (model update, then one observe each)
+/// before the first action. The planner co-owns an immutable snapshot: the agent updates its
+/// model in place only when the planner no longer holds it, and otherwise updates a copy.
+///
+/// All randomness of the agent comes from one generator seeded by `config.seed`, so with an
+/// iteration budget (or none, for planners whose default is a fixed amount of work) a run is
+/// reproducible bit for bit. States of the wrong size or with non-finite features and
+/// non-finite rewards are refused with std::invalid_argument naming the value and the limit;
+/// calling next_action()/last_action() outside an episode throws std::logic_error. A refused
+/// call leaves the agent unchanged.
+///
+/// @par Thread safety
+/// Single-thread.
+///
+/// @code
+/// SequentialAgent<ExperienceMemory, Dyna> agent({2, 3, Budget{}, seed}, ExperienceMemory(2, 3),
+///                                              Dyna(StateSpace::uniform(env.bounds(), 100), 3));
+/// agent.seed(env.seed_experiences());
+/// Action a = agent.first_action(env.sensation());
+/// @endcode
+template <Model M, PlannerFor<M> P>
+class SequentialAgent {
+ public:
+  /// @brief An agent that owns `model` and `planner`; the planner gets the initial model at once.
+  /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures] or
+  /// num_actions < 1.
+  SequentialAgent(SequentialAgentConfig cfg, M model, P planner)
+      : cfg_(std::move(cfg)),
+        model_(std::make_shared<M>(std::move(model))),
+        planner_(std::move(planner)),
+        rng_(make_rng(cfg_.seed, kPlannerRngStream)) {
+    detail::check_range(cfg_.num_features, 1, kMaxFeatures, "num_features", "SequentialAgent");
+    if (cfg_.num_actions < 1) {
+      throw std::invalid_argument("SequentialAgent: num_actions is " +
+                                  std::to_string(cfg_.num_actions) + ", expected at least 1");
+    }
+    planner_.set_model(std::shared_ptr<const M>(model_));
+  }
+
+  /// @brief Learns seed experiences (model update, then planner.observe() for each).
+  /// @throws as the model's update() and the planner's observe() on a bad experience.
+  void seed(std::span<const Experience> seeds) {
+    for (const Experience& e : seeds) {
+      detail::check_experience(e, cfg_.num_features, cfg_.num_actions, "SequentialAgent::seed");
+    }
+    learn(seeds);
+  }
+
+  /// @brief Starts an episode in state `s`: plans from it and returns the first action.
+  /// @throws std::invalid_argument on a bad state.
+  Action first_action(const State& s) {
+    detail::check_state(s, cfg_.num_features, "SequentialAgent::first_action");
+    const auto t0 = Clock::now();
+    const Action a = plan_and_act(s);
+    in_episode_ = true;
+    record_step(t0);
+    return a;
+  }
+
+  /// @brief Learns <s_prev, a_prev, r, s>, plans from `s` and returns the next action.
+  /// @throws std::invalid_argument on a bad state or reward; std::logic_error outside an episode.
+  Action next_action(double r, const State& s) {
+    require_episode("next_action");
+    detail::check_finite(r, "reward", "SequentialAgent::next_action");
+    detail::check_state(s, cfg_.num_features, "SequentialAgent::next_action");
+    const auto t0 = Clock::now();
+    const Experience e{prev_state_, prev_action_, r, s, false};
+    learn(std::span<const Experience>(&e, 1));
+    const Action a = plan_and_act(s);
+    record_step(t0);
+    return a;
+  }
+
+  /// @brief Ends the episode on a terminal step of reward `r`: learns the terminal experience.
+  /// @throws std::invalid_argument on a non-finite reward; std::logic_error outside an episode.
+  void last_action(double r) {
+    require_episode("last_action");
+    detail::check_finite(r, "reward", "SequentialAgent::last_action");
+    const Experience e{prev_state_, prev_action_, r, prev_state_, true};
+    learn(std::span<const Experience>(&e, 1));
+    in_episode_ = false;
+  }
+
+  /// @brief The planner's counters ("planner." + name), the model's ("model." + name) and the
+  /// agent's own: steps (actions returned), experiences (learned, seeds included),
+  /// model_updates (snapshots handed to the planner), plan_iterations (the planner's units),
+  /// step_seconds_total / _mean / _max (wall time of first_action/next_action). Cumulative.
+  [[nodiscard]] Stats stats() const {
+    Stats out;
+    for (const auto& [k, v] : planner_.stats()) {
+      out["planner." + k] = v;
+    }
+    for (const auto& [k, v] : model_->stats()) {
+      out["model." + k] = v;
+    }
+    out["steps"] = static_cast<double>(steps_);
+    out["experiences"] = static_cast<double>(experiences_);
+    out["model_updates"] = static_cast<double>(model_updates_);
+    out["plan_iterations"] = static_cast<double>(plan_iterations_);
+    out["step_seconds_total"] = step_seconds_total_;
+    out["step_seconds_mean"] = steps_ > 0 ? step_seconds_total_ / static_cast<double>(steps_) : 0.0;
+    out["step_seconds_max"] = step_seconds_max_;
+    return out;
+  }
+
+  /// @brief The current model (the newest, possibly newer than the planner's snapshot).
+  [[nodiscard]] const M& model() const { return *model_; }
+
+  /// @brief The planner.
+  [[nodiscard]] const P& planner() const { return planner_; }
+
+  /// @brief The parameters.
+  [[nodiscard]] const SequentialAgentConfig& config() const { return cfg_; }
+
+  /// @brief true between first_action() and last_action().
+  [[nodiscard]] bool in_episode() const { return in_episode_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  void require_episode(const char* what) const {
+    if (!in_episode_) {
+      throw std::logic_error(std::string("SequentialAgent::") + what +
+                             ": no episode in progress (call first_action first)");
+    }
+  }
+
+  void learn(std::span<const Experience> batch) {
+    if (batch.empty()) {
+      return;
+    }
+    // Update in place only when the planner no longer co-owns the model; otherwise update a
+    // copy, so the planner's snapshot stays immutable. Either way a throwing update leaves the
+    // current model as it was (Model's strong guarantee).
+    std::shared_ptr<M> target = model_.use_count() == 1 ? model_ : std::make_shared<M>(*model_);
+    const bool changed = target->update(batch);
+    model_ = std::move(target);
+    if (changed || !updated_once_) {
+      planner_.set_model(std::shared_ptr<const M>(model_));
+      updated_once_ = true;
+      ++model_updates_;
+    }
+    for (const Experience& e : batch) {
+      planner_.observe(e);
+    }
+    experiences_ += static_cast<std::int64_t>(batch.size());
+  }
+
+  Action plan_and_act(const State& s) {
+    const PlanReport report = planner_.plan(s, cfg_.budget, rng_);
+    plan_iterations_ += report.iterations;
+    const Action a = planner_.select_action(s, rng_);
+    prev_state_ = s;
+    prev_action_ = a;
+    return a;
+  }
+
+  void record_step(Clock::time_point t0) {
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    step_seconds_total_ += dt;
+    step_seconds_max_ = std::max(step_seconds_max_, dt);
+    ++steps_;
+  }
+
+  SequentialAgentConfig cfg_;
+  std::shared_ptr<M> model_;
+  P planner_;
+  Rng rng_;
+  State prev_state_;
+  Action prev_action_ = 0;
+  bool in_episode_ = false;
+  bool updated_once_ = false;
+  std::int64_t steps_ = 0;
+  std::int64_t experiences_ = 0;
+  std::int64_t model_updates_ = 0;
+  std::int64_t plan_iterations_ = 0;
+  double step_seconds_total_ = 0.0;
+  double step_seconds_max_ = 0.0;
+};
+
+static_assert(Agent<SequentialAgent<NoModel, QLearning>>,
+              "SequentialAgent<NoModel, QLearning> must satisfy the Agent concept");
+static_assert(Agent<SequentialAgent<ExperienceMemory, Dyna>>,
+              "SequentialAgent<ExperienceMemory, Dyna> must satisfy the Agent concept");
+}  // namespace rtmba

@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief What an experiment records: one StepRecord per step, one EpisodeRecord per episode,
+/// and a summary of returns.
+///
+/// These are plain data; writing them is up to the caller. The `rtmba` CLI writes them as JSON
+/// lines (src/cli, with nlohmann-json), so the header-only library itself depends on no JSON
+/// library.
+
+#include <cstdint>
+#include <span>
+
+#include <rtmba/types.hpp>
+
+namespace rtmba {
+
+/// @brief One step of an episode, as the trace shows it.
+struct StepRecord {
+  int trial = 0;    ///< 0-based trial index
+  int episode = 0;  ///< 0-based episode index within the trial
+  int step = 0;     ///< 0-based step index within the episode
+  State state;      ///< the state the action was chosen in
+  Action action = 0;
+  double reward = 0.0;    ///< the reward the environment returned for the action
+  State next_state;       ///< the state after the action
+  bool terminal = false;  ///< true if the action ended the episode
+};
+
+/// @brief One episode.
+struct EpisodeRecord {
+  int trial = 0;              ///< 0-based trial index
+  int episode = 0;            ///< 0-based episode index within the trial
+  double episode_return = 0;  ///< sum of the rewards (undiscounted)
+  int steps = 0;              ///< actions applied to the environment
+  bool terminal = false;      ///< true if it ended in a terminal state, false at the step cap
+  double wall_seconds = 0;    ///< wall time from the first action to the end of the episode
+  Stats agent_stats;          ///< the agent's stats() at the end of the episode (cumulative)
+};
+
+/// @brief Mean, minimum and maximum of the returns of some episodes.
+struct ReturnSummary {
+  std::int64_t episodes = 0;
+  double mean = 0.0;
+  double min = 0.0;
+  double max = 0.0;
+};
+
+/// @brief Summarizes the returns of `records` (all zero when empty).
+[[nodiscard]] inline ReturnSummary summarize_returns(std::span<const EpisodeRecord> records) {
+  ReturnSummary s;
+  for (const EpisodeRecord& r : records) {
+    if (s.episodes == 0) {
+      s.min = s.max = r.episode_return;
+    }
+    s.min = r.episode_return < s.min ? r.episode_return : s.min;
+    s.max = r.episode_return > s.max ? r.episode_return : s.max;
+    s.mean += r.episode_return;
+    ++s.episodes;
+  }
+  if (s.episodes > 0) {
+    s.mean /= static_cast<double>(s.episodes);
+  }
+  return s;
+}
+
+}  // namespace rtmba

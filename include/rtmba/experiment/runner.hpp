@@ -1,0 +1,159 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief The experiment runner: an Agent against an Environment for N episodes, under a clock
+/// policy, with optional observer hooks.
+
+#include <chrono>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/experiment/clock.hpp>
+#include <rtmba/experiment/results.hpp>
+#include <rtmba/types.hpp>
+
+namespace rtmba {
+
+/// @brief Parameters of one trial of run_episodes().
+struct RunnerConfig {
+  int episodes = 1;              ///< episodes to run, at least 0
+  int trial = 0;                 ///< the trial index written into the records
+  std::optional<int> max_steps;  ///< step cap per episode; unset = the environment's max_steps()
+  bool seed_agent = true;        ///< give the agent env.seed_experiences() before episode 0
+};
+
+/// @brief An observer with no hooks (the runner's default).
+struct NoObserver {};
+
+/// @brief Optional observer hook: called before an episode's first action.
+template <class O>
+concept ObservesEpisodeStart = requires(O& o, int trial, int episode) {
+  o.on_episode_start(trial, episode);
+};
+
+/// @brief Optional observer hook: called after every environment step, before the agent sees its
+/// reward.
+template <class O>
+concept ObservesSteps = requires(O& o, const StepRecord& r) {
+  o.on_step(r);
+};
+
+/// @brief Optional observer hook: called once an episode has ended (after the agent's final call).
+template <class O>
+concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
+  o.on_episode_end(r);
+};
+
+/// @brief Runs `agent` in `env` for `cfg.episodes` episodes and returns one record per episode.
+///
+/// The loop is the reference runner's (SPEC B.5): the agent first learns the environment's seed
+/// experiences (if `cfg.seed_agent`); then per episode a = first_action(s0), r = apply(a),
+/// steps = 1, and while the episode is not terminal and steps < max_steps,
+/// a = next_action(r, s), r = apply(a), steps++. A terminal episode ends with last_action(r);
+/// one stopped at the cap with a final next_action(r, s) whose action is discarded (so the agent
+/// still learns the last transition). Then env.reset(). The environment must be at the start of
+/// an episode when called (freshly constructed, or reset; seed_experiences() leaves it reset).
+///
+/// The clock policy's `tick()` runs between each decision and its apply() (Lockstep: nothing).
+/// Observer hooks are optional and found with `requires`: `on_episode_start(trial, episode)`,
+/// `on_step(const StepRecord&)` (per step: state, action, reward, next state, terminal) and
+/// `on_episode_end(const EpisodeRecord&)`; a missing hook costs nothing (no StepRecord is even
+/// built). Exceptions from the agent, the environment or the observer propagate.
+///
+/// @throws std::invalid_argument if cfg.episodes < 0 or the step cap < 1.
+///
+/// @par Thread safety
+/// Runs on the caller's thread; env, agent and observer must not be used elsewhere meanwhile.
+///
+/// @code
+/// SequentialAgent<ExperienceMemory, Dyna> agent(...);
+/// std::vector<EpisodeRecord> records = run_episodes(env, agent, RunnerConfig{.episodes = 200});
+/// @endcode
+template <Environment E, Agent A, class Observer, ClockPolicy C = Lockstep>
+std::vector<EpisodeRecord> run_episodes(
+    E& env, A& agent, const RunnerConfig& cfg, Observer& observer, C clock = C{}) {
+  const int max_steps = cfg.max_steps.value_or(env.max_steps());
+  if (cfg.episodes < 0) {
+    throw std::invalid_argument("run_episodes: episodes is " + std::to_string(cfg.episodes) +
+                                ", expected at least 0");
+  }
+  if (max_steps < 1) {
+    throw std::invalid_argument("run_episodes: max_steps is " + std::to_string(max_steps) +
+                                ", expected at least 1");
+  }
+  using WallClock = std::chrono::steady_clock;
+  std::vector<EpisodeRecord> records;
+  records.reserve(static_cast<std::size_t>(cfg.episodes));
+  if (cfg.seed_agent) {
+    const std::vector<Experience> seeds = env.seed_experiences();
+    agent.seed(seeds);
+  }
+  for (int episode = 0; episode < cfg.episodes; ++episode) {
+    if constexpr (ObservesEpisodeStart<Observer>) {
+      observer.on_episode_start(cfg.trial, episode);
+    }
+    clock.start_episode();
+    const auto t0 = WallClock::now();
+    EpisodeRecord rec;
+    rec.trial = cfg.trial;
+    rec.episode = episode;
+
+    // One step: apply `a` in the current state, report it, and accumulate the return.
+    auto step = [&](Action a) {
+      clock.tick();
+      if constexpr (ObservesSteps<Observer>) {
+        StepRecord s;
+        s.trial = cfg.trial;
+        s.episode = episode;
+        s.step = rec.steps;
+        s.state = env.sensation();
+        s.action = a;
+        s.reward = env.apply(a);
+        s.next_state = env.sensation();
+        s.terminal = env.terminal();
+        ++rec.steps;
+        rec.episode_return += s.reward;
+        observer.on_step(s);
+        return s.reward;
+      } else {
+        const double r = env.apply(a);
+        ++rec.steps;
+        rec.episode_return += r;
+        return r;
+      }
+    };
+
+    double r = step(agent.first_action(env.sensation()));
+    while (!env.terminal() && rec.steps < max_steps) {
+      r = step(agent.next_action(r, env.sensation()));
+    }
+    rec.terminal = env.terminal();
+    if (rec.terminal) {
+      agent.last_action(r);
+    } else {
+      static_cast<void>(agent.next_action(r, env.sensation()));
+    }
+    rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
+    rec.agent_stats = agent.stats();
+    env.reset();
+    if constexpr (ObservesEpisodeEnd<Observer>) {
+      observer.on_episode_end(rec);
+    }
+    records.push_back(std::move(rec));
+  }
+  return records;
+}
+
+/// @brief run_episodes() with no observer and the Lockstep clock.
+template <Environment E, Agent A>
+std::vector<EpisodeRecord> run_episodes(E& env, A& agent, const RunnerConfig& cfg) {
+  NoObserver none;
+  return run_episodes(env, agent, cfg, none);
+}
+
+}  // namespace rtmba

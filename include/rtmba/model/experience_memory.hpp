@@ -1,0 +1,213 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief ExperienceMemory: the "model" of Dyna, a list of every real transition.
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+
+namespace rtmba {
+
+/// @brief Remembers every real transition in arrival order, so a planner can replay them.
+///
+/// This is Dyna's model (Sutton 1990; the paper's Dyna baseline, SPEC B.4.3): not a learned
+/// distribution but the stored samples themselves. Dyna draws an index uniformly from
+/// [0, size()) and replays `operator[](i)`; unlike the reference (whose generator can return
+/// `size()`, SPEC B.0.1) rtmba's `uniform_index` never leaves the range.
+///
+/// Copies are cheap, because the threaded agent copies the model before every update:
+/// experiences are kept in full chunks of kChunkSize, immutable and shared between copies through
+/// `std::shared_ptr<const ...>` (the list of chunks is itself shared), plus a private tail of fewer
+/// than kChunkSize experiences. A copy therefore costs one reference count and at most
+/// kChunkSize - 1 experience copies, whatever size() is; appending costs O(1) amortized (and
+/// O(size() / kChunkSize) pointer copies once every kChunkSize appends, when a chunk fills and the
+/// shared chunk list is extended copy-on-write). Shared chunks are never written, so a copy may be
+/// updated while the original is read on another thread.
+///
+/// `predict(s, a)` is the empirical distribution of the stored transitions whose state and action
+/// are exactly `s` and `a` (identical doubles): termination = the fraction of terminal ones,
+/// reward = their mean reward, outcomes = their distinct non-terminal next states, each with its
+/// share of the non-terminal ones. `sample(s, a)` returns one of those transitions uniformly. Both
+/// scan the whole memory (O(size())); Dyna uses neither. With no matching transition, `predict`
+/// returns `known == false` and `sample` a self-loop (next = s, reward 0, not terminal).
+///
+/// @par Thread safety
+/// Thread-compatible: const members (including a copy) may run on several threads at once.
+///
+/// @code
+/// ExperienceMemory memory(2, 3);                 // Mountain Car: 2 features, 3 actions
+/// memory.update(std::span(&experience, 1));      // true: there is one more transition to replay
+/// const Experience& e = memory[uniform_index(rng, memory.size())];
+/// @endcode
+class ExperienceMemory {
+ public:
+  /// @brief The number of experiences in one shared, immutable chunk.
+  static constexpr std::size_t kChunkSize = 256;
+
+  /// @brief An empty memory for states of `num_features` features and `num_actions` actions.
+  /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures] or
+  /// num_actions < 1.
+  ExperienceMemory(int num_features, int num_actions)
+      : num_features_(num_features),
+        num_actions_(num_actions),
+        chunks_(std::make_shared<const ChunkList>()) {
+    detail::check_range(num_features, 1, kMaxFeatures, "num_features", "ExperienceMemory");
+    if (num_actions < 1) {
+      throw std::invalid_argument("ExperienceMemory: num_actions is " +
+                                  std::to_string(num_actions) + ", expected at least 1");
+    }
+    tail_.reserve(kChunkSize);
+  }
+
+  /// @brief Appends every experience of `batch`; returns true iff the batch was not empty.
+  /// @throws std::invalid_argument / std::out_of_range (naming the value and the limit) if an
+  /// experience has a state of the wrong size, a non-finite feature or reward, or an action
+  /// outside [0, num_actions()); then nothing is appended.
+  bool update(std::span<const Experience> batch) {
+    for (const Experience& e : batch) {
+      detail::check_experience(e, num_features_, num_actions_, "ExperienceMemory::update");
+    }
+    for (const Experience& e : batch) {
+      append(e);
+    }
+    return !batch.empty();
+  }
+
+  /// @brief The number of stored experiences.
+  [[nodiscard]] std::size_t size() const { return chunks_->size() * kChunkSize + tail_.size(); }
+
+  /// @brief true if nothing is stored.
+  [[nodiscard]] bool empty() const { return size() == 0; }
+
+  /// @brief The i-th stored experience (arrival order); no range check.
+  [[nodiscard]] const Experience& operator[](std::size_t i) const {
+    const std::size_t chunk = i / kChunkSize;
+    if (chunk < chunks_->size()) {
+      return (*(*chunks_)[chunk])[i % kChunkSize];
+    }
+    return tail_[i - chunks_->size() * kChunkSize];
+  }
+
+  /// @brief The i-th stored experience.
+  /// @throws std::out_of_range if i >= size().
+  [[nodiscard]] const Experience& at(std::size_t i) const {
+    if (i >= size()) {
+      throw std::out_of_range("ExperienceMemory::at: index " + std::to_string(i) +
+                              " is outside [0, " + std::to_string(size()) + ")");
+    }
+    return (*this)[i];
+  }
+
+  /// @brief The empirical distribution of the stored transitions from exactly (s, a).
+  [[nodiscard]] Prediction predict(const State& s, Action a) const {
+    Prediction p;
+    std::size_t matches = 0;
+    std::size_t terminals = 0;
+    double reward_sum = 0.0;
+    for_each_match(s, a, [&](const Experience& e) {
+      ++matches;
+      reward_sum += e.reward;
+      if (e.terminal) {
+        ++terminals;
+        return;
+      }
+      for (Transition& t : p.outcomes) {
+        if (t.next == e.next) {
+          t.probability += 1.0;
+          return;
+        }
+      }
+      p.outcomes.push_back(Transition{e.next, 1.0});
+    });
+    if (matches == 0) {
+      return p;
+    }
+    const std::size_t non_terminal = matches - terminals;
+    for (Transition& t : p.outcomes) {
+      t.probability /= static_cast<double>(non_terminal);
+    }
+    p.reward = reward_sum / static_cast<double>(matches);
+    p.termination = static_cast<double>(terminals) / static_cast<double>(matches);
+    p.confidence = 1.0;
+    p.known = true;
+    return p;
+  }
+
+  /// @brief One stored transition from exactly (s, a), chosen uniformly (one draw of `rng`), or a
+  /// self-loop with reward 0 if there is none (then `rng` is not used).
+  [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
+    std::size_t matches = 0;
+    for_each_match(s, a, [&](const Experience& /*e*/) { ++matches; });
+    if (matches == 0) {
+      return Outcome{s, 0.0, false};
+    }
+    std::size_t pick = uniform_index(rng, matches);
+    Outcome out{s, 0.0, false};
+    for_each_match(s, a, [&](const Experience& e) {
+      if (pick-- == 0) {
+        out = Outcome{e.terminal ? s : e.next, e.reward, e.terminal};
+      }
+    });
+    return out;
+  }
+
+  /// @brief {"experiences": size()}.
+  [[nodiscard]] Stats stats() const { return Stats{{"experiences", static_cast<double>(size())}}; }
+
+  /// @brief The number of state features.
+  [[nodiscard]] int num_features() const { return num_features_; }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return num_actions_; }
+
+ private:
+  using Chunk = std::vector<Experience>;
+  using ChunkList = std::vector<std::shared_ptr<const Chunk>>;
+
+  void append(const Experience& e) {
+    tail_.push_back(e);
+    if (tail_.size() == kChunkSize) {
+      // Seal the tail into an immutable chunk; extend a copy of the shared chunk list, so other
+      // copies of this memory keep seeing exactly their own experiences.
+      auto chunk = std::make_shared<const Chunk>(std::move(tail_));
+      auto list = std::make_shared<ChunkList>();
+      list->reserve(chunks_->size() + 1);
+      *list = *chunks_;
+      list->push_back(std::move(chunk));
+      chunks_ = std::move(list);
+      tail_ = Chunk();
+      tail_.reserve(kChunkSize);
+    }
+  }
+
+  template <class F>
+  void for_each_match(const State& s, Action a, F&& f) const {
+    const std::size_t n = size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Experience& e = (*this)[i];
+      if (e.action == a && e.state.size() == s.size() && e.state == s) {
+        f(e);
+      }
+    }
+  }
+
+  int num_features_;
+  int num_actions_;
+  std::shared_ptr<const ChunkList> chunks_;  // full chunks, shared with copies
+  Chunk tail_;                               // fewer than kChunkSize newest experiences
+};
+
+static_assert(Model<ExperienceMemory>, "ExperienceMemory must satisfy the Model concept");
+
+}  // namespace rtmba

@@ -1,0 +1,164 @@
+// SPDX-License-Identifier: MIT
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/experiment/runner.hpp>
+
+#include "experiment/chain_env.hpp"
+
+// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
+#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
+  do {                                              \
+    CHECK_THROWS_AS(expr, type);                    \
+    CHECK_THROWS_WITH(expr, matcher);               \
+  } while (false)
+
+using namespace rtmba;
+using rtmba::test::ChainEnv;
+
+namespace {
+
+// An agent that always goes right (or always left) and logs the protocol calls.
+struct ScriptedAgent {
+  Action action = 1;
+  std::vector<std::string> calls;
+  int seeds = 0;
+
+  void seed(std::span<const Experience> s) {
+    seeds += static_cast<int>(s.size());
+    calls.push_back("seed");
+  }
+
+  Action first_action(const State& s) {
+    calls.push_back("first " + std::to_string(static_cast<int>(s[0])));
+    return action;
+  }
+
+  Action next_action(double r, const State& s) {
+    calls.push_back("next " + std::to_string(static_cast<int>(r)) + " " +
+                    std::to_string(static_cast<int>(s[0])));
+    return action;
+  }
+
+  void last_action(double r) { calls.push_back("last " + std::to_string(static_cast<int>(r))); }
+
+  Stats stats() const { return {{"calls", static_cast<double>(calls.size())}}; }
+};
+
+static_assert(Agent<ScriptedAgent>);
+
+struct RecordingObserver {
+  std::vector<StepRecord> steps;
+  std::vector<EpisodeRecord> episodes;
+  std::vector<int> starts;
+
+  void on_episode_start(int /*trial*/, int episode) { starts.push_back(episode); }
+
+  void on_step(const StepRecord& r) { steps.push_back(r); }
+
+  void on_episode_end(const EpisodeRecord& r) { episodes.push_back(r); }
+};
+
+struct EndOnlyObserver {
+  int ends = 0;
+
+  void on_episode_end(const EpisodeRecord& /*r*/) { ++ends; }
+};
+
+struct CountingClock {
+  int* starts;
+  int* ticks;
+
+  void start_episode() { ++*starts; }
+
+  void tick() { ++*ticks; }
+};
+
+static_assert(ClockPolicy<CountingClock>);
+
+}  // namespace
+
+TEST_CASE("run_episodes: a terminal episode ends with last_action as the reference loop",
+          "[experiment][runner]") {
+  ChainEnv env(4, 10);
+  ScriptedAgent agent;
+  RecordingObserver obs;
+  const auto records = run_episodes(env, agent, RunnerConfig{2, 3, std::nullopt, true}, obs);
+  const std::vector<std::string> episode{"first 0", "next -1 1", "next -1 2", "last 0"};
+  std::vector<std::string> expected{"seed"};
+  expected.insert(expected.end(), episode.begin(), episode.end());
+  expected.insert(expected.end(), episode.begin(), episode.end());
+  CHECK(agent.calls == expected);
+  CHECK(agent.seeds == 1);
+  REQUIRE(records.size() == 2);
+  CHECK(records[0].trial == 3);
+  CHECK(records[1].episode == 1);
+  CHECK(records[0].steps == 3);
+  CHECK(records[0].episode_return == -2.0);
+  CHECK(records[0].terminal);
+  CHECK(records[0].wall_seconds >= 0.0);
+  CHECK(records[0].agent_stats.at("calls") == 5.0);  // seed + 4 calls of episode 0
+  CHECK(obs.starts == std::vector<int>{0, 1});
+  REQUIRE(obs.steps.size() == 6);
+  CHECK(obs.steps[2].step == 2);
+  CHECK(obs.steps[2].state[0] == 2.0);
+  CHECK(obs.steps[2].action == 1);
+  CHECK(obs.steps[2].next_state[0] == 3.0);
+  CHECK(obs.steps[2].reward == 0.0);
+  CHECK(obs.steps[2].terminal);
+  CHECK_FALSE(obs.steps[1].terminal);
+  CHECK(obs.steps[3].episode == 1);
+  CHECK(obs.steps[3].trial == 3);
+  REQUIRE(obs.episodes.size() == 2);
+  CHECK(obs.episodes[1].episode_return == -2.0);
+  CHECK(env.resets() == 3);  // once by seed_experiences, once per episode
+}
+
+TEST_CASE("run_episodes: an episode at the step cap ends with a discarded next_action",
+          "[experiment][runner]") {
+  ChainEnv env(4, 3);
+  ScriptedAgent agent{0, {}, 0};  // always left: never reaches the goal
+  EndOnlyObserver obs;
+  int starts = 0;
+  int ticks = 0;
+  const auto records = run_episodes(env, agent, RunnerConfig{1, 0, std::nullopt, false}, obs,
+                                    CountingClock{&starts, &ticks});
+  CHECK(agent.calls == std::vector<std::string>{"first 0", "next -1 0", "next -1 0", "next -1 0"});
+  REQUIRE(records.size() == 1);
+  CHECK(records[0].steps == 3);
+  CHECK_FALSE(records[0].terminal);
+  CHECK(records[0].episode_return == -3.0);
+  CHECK(obs.ends == 1);
+  CHECK(starts == 1);
+  CHECK(ticks == 3);
+  // A cap from the config overrides the environment's.
+  ScriptedAgent again{0, {}, 0};
+  const auto capped = run_episodes(env, again, RunnerConfig{1, 0, 2, false});
+  CHECK(capped[0].steps == 2);
+}
+
+TEST_CASE("run_episodes: refuses a negative episode count or a step cap below 1",
+          "[experiment][runner]") {
+  ChainEnv env;
+  ScriptedAgent agent;
+  CHECK_THROWS_TYPE_WITH(run_episodes(env, agent, RunnerConfig{-1, 0, std::nullopt, true}),
+                         std::invalid_argument, Catch::Matchers::Contains("episodes is -1"));
+  CHECK_THROWS_TYPE_WITH(run_episodes(env, agent, RunnerConfig{1, 0, 0, true}),
+                         std::invalid_argument, Catch::Matchers::Contains("max_steps is 0"));
+  CHECK(agent.calls.empty());
+}
+
+TEST_CASE("summarize_returns: mean, min and max", "[experiment][results]") {
+  std::vector<EpisodeRecord> rs(3);
+  rs[0].episode_return = -10;
+  rs[1].episode_return = -4;
+  rs[2].episode_return = -1;
+  const ReturnSummary s = summarize_returns(rs);
+  CHECK(s.episodes == 3);
+  CHECK(s.mean == -5.0);
+  CHECK(s.min == -10.0);
+  CHECK(s.max == -1.0);
+  CHECK(summarize_returns({}).episodes == 0);
+}
