@@ -1,0 +1,665 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief RandomForest: TEXPLORE's factored random-forest model of the world (SPEC B.2.2-B.2.4).
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/model/regression_tree.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+
+namespace rtmba {
+
+/// @brief Default trees per forest (TEXPLORE's nmodels, SPEC B.2.6).
+inline constexpr int kDefaultNumTrees = 5;
+/// @brief Default probability that an experience goes to a given tree (EXP_PCT, SPEC B.2.2).
+inline constexpr double kDefaultInstanceProbability = 0.55;
+/// @brief Default merge tolerance, as a fraction of a feature's (or the reward's) range
+/// (treeThresh, SPEC B.2.1/B.2.3).
+inline constexpr double kDefaultMergeTolerance = 1e-4;
+/// @brief Default bound on the joint next-state outcomes predict() enumerates.
+inline constexpr int kDefaultMaxOutcomes = 64;
+/// @brief Default bound on the change regions one update reports before it says "all".
+inline constexpr int kDefaultMaxChangeRegions = 128;
+
+/// @brief Settings of a RandomForest. Defaults are TEXPLORE's (SPEC A.2, B.2.6).
+struct RandomForestConfig {
+  /// @brief Trees per forest (one forest per state feature, one for reward, one for
+  /// termination).
+  int num_trees = kDefaultNumTrees;
+  /// @brief Each experience goes to each tree independently with this probability; if no tree
+  /// got it, one uniformly chosen tree does.
+  double instance_probability = kDefaultInstanceProbability;
+  /// @brief Fraction of candidate split points dropped at random at each node.
+  double split_drop_fraction = kDefaultSplitDropFraction;
+  /// @brief true: feature forests predict the change of the feature (TEXPLORE's default);
+  /// false: the absolute next value.
+  bool relative = true;
+  /// @brief Values closer than merge_tolerance * range merge (feature range for feature
+  /// forests, reward range for the reward forest, 1 for termination).
+  double merge_tolerance = kDefaultMergeTolerance;
+  /// @brief predict() enumerates at most this many joint outcomes: while the product of the
+  /// per-feature value counts exceeds it, the two closest values of the feature with the most
+  /// values (ties: the lowest feature index, then the lowest values) merge into their
+  /// probability-weighted mean, so every feature keeps its expected value exactly.
+  int max_outcomes = kDefaultMaxOutcomes;
+  /// @brief A split must remove at least this fraction of a node's squared error.
+  double min_relative_gain = kDefaultMinRelativeGain;
+  /// @brief BUILD_ON_ERROR threshold (SPEC B.2.4).
+  double contradiction_threshold = kDefaultContradictionThreshold;
+  /// @brief Rebuild a subtree whole once it has grown by this factor (0: only leaf rebuilds).
+  double rebuild_growth_factor = kDefaultRebuildGrowthFactor;
+  /// @brief Depth limit of every tree.
+  int max_depth = kDefaultMaxDepth;
+  /// @brief last_changes() reports at most this many boxes; beyond, it says `all`.
+  int max_change_regions = kDefaultMaxChangeRegions;
+  /// @brief Seed of every tree's generator (tree i of learner l: stream derived from both).
+  std::uint64_t seed = 1;
+};
+
+/// @brief The TEXPLORE model (Hester & Stone, MLJ 2013), as used by RTMBA (Hester, Quinlan &
+/// Stone, ICRA 2012): a factored model with one random forest per state feature predicting that
+/// feature's change (or next value), one for the reward and one for termination.
+///
+/// Each forest has `num_trees` RegressionTrees; every experience goes to each tree with
+/// probability `instance_probability` (at least one tree gets it). Feature forests learn only
+/// from non-terminal experiences; the reward and termination forests from all. A tree's leaf
+/// holds the empirical distribution of its targets; a forest predicts the average of its
+/// (non-empty) trees' distributions, values within the merge tolerance merged. `predict()`
+/// combines the feature forests into a joint next-state distribution as a product of
+/// independent per-feature distributions (bounded by `max_outcomes`, see the config), the
+/// expected reward, the termination probability (expected 0/1 target clipped to [0, 1]) and a
+/// confidence: the mean over the forests of 1 - (mean KL divergence between ordered tree
+/// pairs) / ln(100), a zero probability counting as 0.01 (SPEC B.2.3), clipped to [0, 1].
+/// `sample()` draws one tree per forest uniformly, then a value from its leaf, so it draws from
+/// exactly the averaged (untruncated) distributions without building the joint.
+///
+/// An empty forest predicts what the reference's empty trees do: no change of the feature,
+/// reward 0, no termination; `known` is false until every forest has data.
+///
+/// Improvements over the reference (SPEC B.2.4): O(n log n) split search, one update per batch
+/// that rebuilds only contradicted leaves (and subtrees that doubled), and copies that share
+/// every node and the experience chunks (a copy copies a few pointers per tree).
+///
+/// @par Thread safety
+/// Thread-compatible: predict(), sample() (each caller with its own Rng), stats(), version()
+/// and last_changes() may run concurrently; update() needs exclusive access.
+///
+/// @code
+/// RandomForest model(2, 3, env.bounds(), env.reward_range());
+/// model.update(env.seed_experiences());
+/// Prediction p = model.predict(s, a);
+/// Outcome o = model.sample(s, a, rng);
+/// @endcode
+class RandomForest {
+ public:
+  /// @brief An empty model of a task with `num_features` state features within `bounds`,
+  /// `num_actions` actions and one-step rewards in `rewards`.
+  /// @throws std::invalid_argument on inconsistent bounds or an invalid config.
+  RandomForest(int num_features,
+               int num_actions,
+               FeatureBounds bounds,
+               RewardRange rewards,
+               RandomForestConfig cfg = {})
+      : num_features_(num_features),
+        num_actions_(num_actions),
+        bounds_(std::move(bounds)),
+        rewards_(rewards),
+        cfg_(cfg),
+        store_(num_features, num_features + 2) {
+    validate_arguments();
+    const int learners = num_features_ + 2;
+    tree_cfg_.resize(static_cast<std::size_t>(learners));
+    learners_.reserve(static_cast<std::size_t>(learners));
+    for (int l = 0; l < learners; ++l) {
+      RegressionTreeConfig& tc = tree_cfg_[static_cast<std::size_t>(l)];
+      tc.split_drop_fraction = cfg_.split_drop_fraction;
+      tc.min_relative_gain = cfg_.min_relative_gain;
+      tc.contradiction_threshold = cfg_.contradiction_threshold;
+      tc.rebuild_growth_factor = cfg_.rebuild_growth_factor;
+      tc.max_depth = cfg_.max_depth;
+      double range = 1.0;  // termination
+      if (l < num_features_) {
+        range = bounds_.max[l] - bounds_.min[l];
+      } else if (l == num_features_) {
+        range = rewards_.span();
+      }
+      tc.tolerance = cfg_.merge_tolerance * range;
+      // Streams: learner l uses stream l*(T+1) for its assignment draws, l*(T+1)+1+t for tree t.
+      const auto base =
+          static_cast<std::uint64_t>(l) * static_cast<std::uint64_t>(cfg_.num_trees + 1);
+      Learner learner{std::vector<RegressionTree>{}, make_rng(cfg_.seed, base)};
+      learner.trees.reserve(static_cast<std::size_t>(cfg_.num_trees));
+      for (int t = 0; t < cfg_.num_trees; ++t) {
+        learner.trees.emplace_back(
+            derive_seed(cfg_.seed, base + 1 + static_cast<std::uint64_t>(t)));
+      }
+      learners_.push_back(std::move(learner));
+    }
+  }
+
+  /// @brief Learns a batch of experiences: one rebuild pass per tree.
+  ///
+  /// Every experience is checked first; on bad input nothing is learned (strong guarantee).
+  /// @return true iff predictions may have changed (then version() grew by one and
+  /// last_changes() says where).
+  /// @throws std::invalid_argument on a non-finite value or wrong state size,
+  /// std::out_of_range on an action outside [0, num_actions).
+  bool update(std::span<const Experience> batch) {
+    for (const Experience& e : batch) {
+      detail::check_experience(e, num_features_, num_actions_, "RandomForest::update");
+    }
+    if (batch.empty()) {
+      return false;
+    }
+    if (store_.size() + batch.size() > kMaxExperiences) {
+      throw std::length_error("RandomForest::update: more than " + std::to_string(kMaxExperiences) +
+                              " experiences");
+    }
+    RandomForest next = *this;  // cheap (shared nodes); makes the update all-or-nothing
+    const bool changed = next.learn(batch);
+    *this = std::move(next);
+    return changed;
+  }
+
+  /// @brief The model's prediction for (s, a). Pure; allocates the result.
+  /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
+  [[nodiscard]] Prediction predict(const State& s, Action a) const {
+    detail::check_state(s, num_features_, "RandomForest::predict");
+    detail::check_action(a, num_actions_, "RandomForest::predict");
+    Prediction p;
+    std::vector<std::vector<Weighted>> features(static_cast<std::size_t>(num_features_));
+    double conf_sum = 0.0;
+    bool known = store_.size() > 0;
+    for (int l = 0; l < num_features_ + 2; ++l) {
+      std::vector<Weighted> dist;
+      double conf = 1.0;
+      const bool has_data = averaged(l, s, a, dist, conf);
+      known = known && has_data;
+      conf_sum += conf;
+      if (l < num_features_) {
+        auto& fd = features[static_cast<std::size_t>(l)];
+        if (!has_data) {
+          fd.push_back(Weighted{s[l], 1.0});
+        } else {
+          for (const Weighted& w : dist) {
+            fd.push_back(Weighted{cfg_.relative ? s[l] + w.value : w.value, w.weight});
+          }
+        }
+      } else if (l == num_features_) {
+        for (const Weighted& w : dist) {
+          p.reward += w.weight * w.value;
+        }
+      } else {
+        for (const Weighted& w : dist) {
+          p.termination += w.weight * std::clamp(w.value, 0.0, 1.0);
+        }
+      }
+    }
+    p.termination = std::clamp(p.termination, 0.0, 1.0);
+    p.known = known;
+    p.confidence = known ? conf_sum / (num_features_ + 2) : 0.0;
+    bound_outcomes(features);
+    joint(features, p.outcomes);
+    return p;
+  }
+
+  /// @brief One outcome for (s, a), drawn from the averaged per-feature distributions: per
+  /// forest one non-empty tree uniformly, then one value of its leaf with the leaf's
+  /// frequencies. Draws the features in order, then the reward, then termination. Does not
+  /// allocate.
+  /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
+  [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
+    detail::check_state(s, num_features_, "RandomForest::sample");
+    detail::check_action(a, num_actions_, "RandomForest::sample");
+    Outcome o;
+    o.next = s;
+    for (int l = 0; l < num_features_; ++l) {
+      const RegressionTree::Node* leaf = pick_leaf(l, s, a, rng);
+      if (leaf != nullptr) {
+        const double v = draw(*leaf, rng);
+        o.next[l] = cfg_.relative ? s[l] + v : v;
+      }
+    }
+    if (const auto* leaf = pick_leaf(num_features_, s, a, rng); leaf != nullptr) {
+      o.reward = draw(*leaf, rng);
+    }
+    if (const auto* leaf = pick_leaf(num_features_ + 1, s, a, rng); leaf != nullptr) {
+      o.terminal = draw(*leaf, rng) > 0.5;
+    }
+    return o;
+  }
+
+  /// @brief Size and work counters: model_experiences, model_trees, model_nodes, model_leaves,
+  /// model_bytes (estimated, this copy alone), model_rebuilt_nodes (nodes built by all updates
+  /// so far), model_version.
+  [[nodiscard]] Stats stats() const {
+    double nodes = 0.0;
+    double leaves = 0.0;
+    double rebuilt = 0.0;
+    double bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest));
+    for (const Learner& l : learners_) {
+      bytes += static_cast<double>(sizeof(Learner));
+      for (const RegressionTree& t : l.trees) {
+        nodes += static_cast<double>(t.num_nodes());
+        leaves += static_cast<double>(t.num_leaves());
+        rebuilt += static_cast<double>(t.rebuilt_nodes());
+        bytes += static_cast<double>(t.bytes() + sizeof(RegressionTree));
+      }
+    }
+    return Stats{{"model_experiences", static_cast<double>(store_.size())},
+                 {"model_trees", static_cast<double>(learners_.size()) * cfg_.num_trees},
+                 {"model_nodes", nodes},
+                 {"model_leaves", leaves},
+                 {"model_bytes", bytes},
+                 {"model_rebuilt_nodes", rebuilt},
+                 {"model_version", static_cast<double>(version_)}};
+  }
+
+  /// @brief The number of updates that changed predictions.
+  [[nodiscard]] std::uint64_t version() const { return version_; }
+
+  /// @brief Where the latest changing update changed predictions: the boxes (in state space,
+  /// clipped to the bounds, any action) of the leaves and subtrees it modified; `all` when the
+  /// model was empty before or the boxes exceed `max_change_regions`.
+  [[nodiscard]] const ChangeSet& last_changes() const { return last_changes_; }
+
+  /// @brief The number of experiences learned.
+  [[nodiscard]] std::size_t size() const { return store_.size(); }
+
+  /// @brief The number of state features.
+  [[nodiscard]] int num_features() const { return num_features_; }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return num_actions_; }
+
+  /// @brief The configuration.
+  [[nodiscard]] const RandomForestConfig& config() const { return cfg_; }
+
+  /// @brief Tree `t` of forest `learner` (0..num_features-1 features, then reward, then
+  /// termination), for inspection.
+  [[nodiscard]] const RegressionTree& tree(int learner, int t) const {
+    return learners_.at(static_cast<std::size_t>(learner)).trees.at(static_cast<std::size_t>(t));
+  }
+
+ private:
+  static constexpr std::uint32_t kMaxExperiences = std::numeric_limits<std::uint32_t>::max() / 2;
+  static constexpr double kKlFloor = 0.01;               // SPEC B.2.3: p_j(v) = 0 counts as 0.01
+  static constexpr double kKlScale = 4.605170185988091;  // ln(100)
+
+  struct Learner {
+    std::vector<RegressionTree> trees;
+    Rng rng;  // instance-to-tree assignment draws
+  };
+
+  struct Weighted {
+    double value = 0.0;
+    double weight = 0.0;
+  };
+
+  void validate_arguments() const {
+    if (num_features_ < 1 || num_features_ > kMaxFeatures) {
+      throw std::invalid_argument("RandomForest: num_features is " + std::to_string(num_features_) +
+                                  ", expected 1 to " + std::to_string(kMaxFeatures));
+    }
+    if (num_actions_ < 1) {
+      throw std::invalid_argument("RandomForest: num_actions is " + std::to_string(num_actions_) +
+                                  ", expected at least 1");
+    }
+    if (bounds_.min.size() != num_features_ || bounds_.max.size() != num_features_) {
+      throw std::invalid_argument("RandomForest: bounds have " +
+                                  std::to_string(bounds_.min.size()) + "/" +
+                                  std::to_string(bounds_.max.size()) + " features, expected " +
+                                  std::to_string(num_features_));
+    }
+    for (int i = 0; i < num_features_; ++i) {
+      detail::check_finite(bounds_.min[i], "bounds.min", "RandomForest");
+      detail::check_finite(bounds_.max[i], "bounds.max", "RandomForest");
+      if (!(bounds_.max[i] > bounds_.min[i])) {
+        throw std::invalid_argument("RandomForest: feature " + std::to_string(i) +
+                                    " has max <= min");
+      }
+    }
+    detail::check_finite(rewards_.min, "rewards.min", "RandomForest");
+    detail::check_finite(rewards_.max, "rewards.max", "RandomForest");
+    detail::check_range(rewards_.max, rewards_.min, std::numeric_limits<double>::max(),
+                        "rewards.max", "RandomForest");
+    if (cfg_.num_trees < 1) {
+      throw std::invalid_argument("RandomForest: num_trees is " + std::to_string(cfg_.num_trees) +
+                                  ", expected at least 1");
+    }
+    detail::check_range(cfg_.instance_probability, 0.0, 1.0, "instance_probability",
+                        "RandomForest");
+    detail::check_range(cfg_.split_drop_fraction, 0.0, 0.99, "split_drop_fraction", "RandomForest");
+    detail::check_range(cfg_.merge_tolerance, 0.0, 1.0, "merge_tolerance", "RandomForest");
+    detail::check_range(cfg_.min_relative_gain, 0.0, 1.0, "min_relative_gain", "RandomForest");
+    detail::check_range(cfg_.contradiction_threshold, 0.0, 1.0, "contradiction_threshold",
+                        "RandomForest");
+    detail::check_range(cfg_.rebuild_growth_factor, 0.0, 1e9, "rebuild_growth_factor",
+                        "RandomForest");
+    if (cfg_.rebuild_growth_factor > 0.0 && cfg_.rebuild_growth_factor <= 1.0) {
+      throw std::invalid_argument("RandomForest: rebuild_growth_factor is " +
+                                  std::to_string(cfg_.rebuild_growth_factor) +
+                                  ", expected 0 (off) or more than 1");
+    }
+    if (cfg_.max_outcomes < 1 || cfg_.max_depth < 1 || cfg_.max_change_regions < 0) {
+      throw std::invalid_argument(
+          "RandomForest: max_outcomes and max_depth must be at least 1 and max_change_regions at "
+          "least 0 (got " +
+          std::to_string(cfg_.max_outcomes) + ", " + std::to_string(cfg_.max_depth) + ", " +
+          std::to_string(cfg_.max_change_regions) + ")");
+    }
+  }
+
+  // The real update, on a copy (see update()).
+  bool learn(std::span<const Experience> batch) {
+    const std::uint32_t base = store_.size();
+    const int nf = num_features_;
+    std::vector<double> rows;
+    rows.reserve(batch.size() * store_.stride());
+    for (const Experience& e : batch) {
+      for (int f = 0; f < nf; ++f) {
+        rows.push_back(e.state[f]);
+      }
+      rows.push_back(static_cast<double>(e.action));
+      for (int f = 0; f < nf; ++f) {
+        // Terminal experiences never reach the feature forests; their target is a placeholder.
+        rows.push_back(e.terminal ? 0.0 : (cfg_.relative ? e.next[f] - e.state[f] : e.next[f]));
+      }
+      rows.push_back(e.reward);
+      rows.push_back(e.terminal ? 1.0 : 0.0);
+    }
+    store_.append(rows);
+
+    std::vector<Region> regions;
+    Region full{bounds_.min, bounds_.max};
+    bool changed = false;
+    bool was_empty = true;
+    const auto num_trees = static_cast<std::size_t>(cfg_.num_trees);
+    std::vector<std::vector<std::uint32_t>> assigned(num_trees);
+    for (int l = 0; l < nf + 2; ++l) {
+      Learner& learner = learners_[static_cast<std::size_t>(l)];
+      for (auto& v : assigned) {
+        v.clear();
+      }
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        if (l < nf && batch[i].terminal) {
+          continue;
+        }
+        const auto id = static_cast<std::uint32_t>(base + i);
+        bool any = false;
+        for (std::size_t t = 0; t < num_trees; ++t) {
+          if (bernoulli(learner.rng, cfg_.instance_probability)) {
+            assigned[t].push_back(id);
+            any = true;
+          }
+        }
+        if (!any) {
+          assigned[uniform_index(learner.rng, num_trees)].push_back(id);
+        }
+      }
+      RegressionTree::Context ctx;
+      ctx.store = &store_;
+      ctx.target = l;
+      ctx.num_features = nf;
+      ctx.num_actions = num_actions_;
+      ctx.config = &tree_cfg_[static_cast<std::size_t>(l)];
+      ctx.bounds = full;
+      ctx.changes = &regions;
+      for (std::size_t t = 0; t < num_trees; ++t) {
+        RegressionTree& tree = learner.trees[t];
+        was_empty = was_empty && tree.empty();
+        changed = tree.update(ctx, assigned[t]) || changed;
+      }
+    }
+    if (changed) {
+      ++version_;
+      last_changes_ = summarize(std::move(regions), was_empty);
+    }
+    return changed;
+  }
+
+  [[nodiscard]] ChangeSet summarize(std::vector<Region> regions, bool was_empty) const {
+    ChangeSet cs;
+    cs.all = was_empty;
+    if (!cs.all) {
+      auto less = [](const Region& x, const Region& y) {
+        for (Eigen::Index i = 0; i < x.lo.size(); ++i) {
+          if (x.lo[i] != y.lo[i]) {
+            return x.lo[i] < y.lo[i];
+          }
+          if (x.hi[i] != y.hi[i]) {
+            return x.hi[i] < y.hi[i];
+          }
+        }
+        return false;
+      };
+      std::sort(regions.begin(), regions.end(), less);
+      regions.erase(std::unique(regions.begin(), regions.end(),
+                                [](const Region& x, const Region& y) {
+                                  return x.lo == y.lo && x.hi == y.hi;
+                                }),
+                    regions.end());
+      for (const Region& r : regions) {
+        if (r.lo == bounds_.min && r.hi == bounds_.max) {
+          cs.all = true;
+        }
+      }
+      if (regions.size() > static_cast<std::size_t>(cfg_.max_change_regions)) {
+        cs.all = true;
+      }
+    }
+    if (!cs.all) {
+      cs.regions = std::move(regions);
+    }
+    return cs;
+  }
+
+  // The averaged distribution of forest l at (s, a), merged within the tolerance and sorted by
+  // value, and the forest's confidence. false if every tree is empty.
+  bool averaged(int l, const State& s, Action a, std::vector<Weighted>& out, double& conf) const {
+    const Learner& learner = learners_[static_cast<std::size_t>(l)];
+    const double tol = tree_cfg_[static_cast<std::size_t>(l)].tolerance;
+
+    struct Entry {
+      double value;
+      double p;
+      std::size_t tree;
+    };
+
+    std::vector<Entry> entries;
+    std::size_t nonempty = 0;
+    for (const RegressionTree& t : learner.trees) {
+      nonempty += t.empty() ? 0U : 1U;
+    }
+    conf = 1.0;
+    if (nonempty == 0) {
+      return false;
+    }
+    std::size_t k = 0;
+    for (const RegressionTree& t : learner.trees) {
+      const RegressionTree::Node* leaf = t.leaf(s, a);
+      if (leaf == nullptr) {
+        continue;
+      }
+      const auto total = static_cast<double>(leaf->count);
+      for (const RegressionTree::ValueCount& vc : leaf->hist) {
+        entries.push_back(Entry{vc.value, static_cast<double>(vc.count) / total, k});
+      }
+      ++k;
+    }
+    std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
+      return x.value < y.value || (x.value == y.value && x.tree < y.tree);
+    });
+    // Merge runs within tol of the run's first value; the merged value is the weighted mean.
+    std::vector<std::size_t> key(entries.size());
+    out.clear();
+    double run_start = 0.0;
+    double run_sum = 0.0;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+      if (out.empty() || entries[i].value - run_start > tol) {
+        if (!out.empty()) {
+          out.back().value = run_sum / out.back().weight;
+        }
+        out.push_back(Weighted{0.0, 0.0});
+        run_start = entries[i].value;
+        run_sum = 0.0;
+      }
+      out.back().weight += entries[i].p;
+      run_sum += entries[i].p * entries[i].value;
+      key[i] = out.size() - 1;
+    }
+    out.back().value = run_sum / out.back().weight;
+    for (Weighted& w : out) {
+      w.weight /= static_cast<double>(nonempty);
+    }
+    if (nonempty > 1) {
+      // Tree agreement: 1 - mean KL(p_i || p_j) over ordered pairs / ln(100) (SPEC B.2.3).
+      const std::size_t nk = out.size();
+      std::vector<double> pt(nonempty * nk, 0.0);
+      for (std::size_t i = 0; i < entries.size(); ++i) {
+        pt[entries[i].tree * nk + key[i]] += entries[i].p;
+      }
+      double kl = 0.0;
+      for (std::size_t i = 0; i < nonempty; ++i) {
+        for (std::size_t j = 0; j < nonempty; ++j) {
+          if (i == j) {
+            continue;
+          }
+          for (std::size_t v = 0; v < nk; ++v) {
+            const double pi = pt[i * nk + v];
+            if (pi > 0.0) {
+              const double pj = pt[j * nk + v] > 0.0 ? pt[j * nk + v] : kKlFloor;
+              kl += pi * std::log(pi / pj);
+            }
+          }
+        }
+      }
+      const double pairs = static_cast<double>(nonempty * (nonempty - 1));
+      conf = std::clamp(1.0 - kl / pairs / kKlScale, 0.0, 1.0);
+    }
+    return true;
+  }
+
+  // While the product of the per-feature value counts exceeds max_outcomes, merges the two
+  // closest values of the feature with the most values into their probability-weighted mean
+  // (which keeps every feature's expected value exactly).
+  void bound_outcomes(std::vector<std::vector<Weighted>>& features) const {
+    const auto limit = static_cast<double>(cfg_.max_outcomes);
+    auto product = [&] {
+      double prod = 1.0;
+      for (const auto& f : features) {
+        prod *= static_cast<double>(f.size());
+      }
+      return prod;
+    };
+    while (product() > limit) {
+      std::size_t widest = 0;
+      for (std::size_t j = 1; j < features.size(); ++j) {
+        if (features[j].size() > features[widest].size()) {
+          widest = j;
+        }
+      }
+      auto& f = features[widest];  // sorted by value, at least 2 entries here
+      std::size_t best = 0;
+      for (std::size_t i = 1; i + 1 < f.size(); ++i) {
+        if (f[i + 1].value - f[i].value < f[best + 1].value - f[best].value) {
+          best = i;
+        }
+      }
+      const double w = f[best].weight + f[best + 1].weight;
+      f[best].value = (f[best].weight * f[best].value + f[best + 1].weight * f[best + 1].value) / w;
+      f[best].weight = w;
+      f.erase(f.begin() + static_cast<std::ptrdiff_t>(best + 1));
+    }
+  }
+
+  // The product distribution of the per-feature distributions.
+  void joint(const std::vector<std::vector<Weighted>>& features,
+             std::vector<Transition>& out) const {
+    std::size_t total = 1;
+    for (const auto& f : features) {
+      total *= f.size();
+    }
+    out.reserve(total);
+    std::vector<std::size_t> idx(features.size(), 0);
+    State next(num_features_);
+    for (std::size_t n = 0; n < total; ++n) {
+      double p = 1.0;
+      for (std::size_t j = 0; j < features.size(); ++j) {
+        const Weighted& w = features[j][idx[j]];
+        next[static_cast<Eigen::Index>(j)] = w.value;
+        p *= w.weight;
+      }
+      if (p > 0.0) {
+        out.push_back(Transition{next, p});
+      }
+      for (std::size_t j = features.size(); j-- > 0;) {  // odometer, last feature fastest
+        if (++idx[j] < features[j].size()) {
+          break;
+        }
+        idx[j] = 0;
+      }
+    }
+  }
+
+  // A uniformly chosen non-empty tree's leaf for (s, a) in forest l, or nullptr if all are empty.
+  const RegressionTree::Node* pick_leaf(int l, const State& s, Action a, Rng& rng) const {
+    const Learner& learner = learners_[static_cast<std::size_t>(l)];
+    std::uint64_t nonempty = 0;
+    for (const RegressionTree& t : learner.trees) {
+      nonempty += t.empty() ? 0U : 1U;
+    }
+    if (nonempty == 0) {
+      return nullptr;
+    }
+    std::uint64_t k = uniform_index(rng, nonempty);
+    for (const RegressionTree& t : learner.trees) {
+      if (!t.empty() && k-- == 0) {
+        return t.leaf(s, a);
+      }
+    }
+    return nullptr;  // unreachable
+  }
+
+  // One value of a leaf, with the leaf's frequencies.
+  static double draw(const RegressionTree::Node& leaf, Rng& rng) {
+    std::uint64_t r = uniform_index(rng, leaf.count);
+    for (const RegressionTree::ValueCount& vc : leaf.hist) {
+      if (r < vc.count) {
+        return vc.value;
+      }
+      r -= vc.count;
+    }
+    return leaf.hist.back().value;  // unreachable: the counts sum to leaf.count
+  }
+
+  int num_features_;
+  int num_actions_;
+  FeatureBounds bounds_;
+  RewardRange rewards_;
+  RandomForestConfig cfg_;
+  SampleStore store_;
+  std::vector<RegressionTreeConfig> tree_cfg_;
+  std::vector<Learner> learners_;
+  std::uint64_t version_ = 0;
+  ChangeSet last_changes_;
+};
+
+static_assert(Model<RandomForest>, "RandomForest must satisfy rtmba::Model");
+static_assert(ReportsChanges<RandomForest>, "RandomForest must satisfy rtmba::ReportsChanges");
+
+}  // namespace rtmba
