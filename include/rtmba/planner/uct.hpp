@@ -1,0 +1,450 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief UCT: the TEXPLORE/RTMBA variant of UCT(lambda) with one value per discretized state.
+///
+/// Lock order: UCT has one mutex, `model_mu_`, and its ValueTable has striped cell locks. No
+/// thread ever holds two of them at once: a rollout copies the snapshot under `model_mu_` and
+/// releases it, then takes one cell stripe at a time for a few arithmetic operations.
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/detail/validate.hpp>
+#include <rtmba/planner/value_table.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace rtmba {
+
+/// @brief Which state a rollout carries from step to step.
+enum class RolloutState {
+  /// @brief The real-valued state, moved by the model's predicted change (the reference's
+  /// "actual" variant, which RTMBA uses).
+  kActual,
+  /// @brief The centre of the current cell (the reference without trackActual).
+  kDiscrete,
+};
+
+/// @brief Where the model is queried during a rollout.
+enum class QueryPoint {
+  /// @brief At the centre of the current cell, as the reference does; with RolloutState::kActual
+  /// the predicted change `sample - centre` is added to the real-valued state.
+  kCellCenter,
+  /// @brief At the real-valued rollout state itself; the sample is the next state.
+  kActual,
+};
+
+/// @brief Parameters of UCT (defaults: the reference, SPEC A.2 and B.3).
+struct UCTConfig {
+  /// @brief The discount factor; below 1 unless ucb_constant is given.
+  double gamma = 0.99;
+  /// @brief The eligibility-trace weight: a backed-up return is lambda * ret + (1 - lambda) *
+  /// max_a Q(s, a). 1 gives plain Monte Carlo returns.
+  double lambda = 0.1;
+  /// @brief A rollout ends after max_depth + 1 simulated steps by bootstrapping from max Q.
+  int max_depth = 200;
+  /// @brief The UCB1 constant c in Q + c * sqrt(ln N(s) / N(s, a)); unset derives the reference's
+  /// 2 * max(reward span, 1) / (1 - gamma).
+  std::optional<double> ucb_constant;
+  /// @brief The step size is step_size_offset / (N(s, a) + step_size_offset) (reference: 10).
+  double step_size_offset = 10.0;
+  /// @brief Q starts uniform in [q_init_lo, q_init_hi) (reference: U(0, 0.01)), a pure function
+  /// of (seed, cell, action).
+  double q_init_lo = 0.0;
+  /// @brief See q_init_lo.
+  double q_init_hi = 0.01;
+  /// @brief On a model change N(s) is capped at visit_cap_per_action * num_actions (reference: 10).
+  std::int32_t visit_cap_per_action = 10;
+  /// @brief On a model change each N(s, a) is capped at this (reference MIN_VISITS: 10).
+  std::int32_t action_visit_cap = 10;
+  /// @brief What a rollout carries (default: the real-valued state).
+  RolloutState rollout = RolloutState::kActual;
+  /// @brief Where the model is queried (default: the cell centre, as the reference).
+  QueryPoint query = QueryPoint::kCellCenter;
+  /// @brief A simulated state outside the bounds by more than this many bin widths on any
+  /// feature is replaced by the current state (a self-loop; reference ParallelETUCT: one width).
+  double bounds_margin_bins = 1.0;
+  /// @brief Seeds the initial Q values.
+  std::uint64_t seed = 0;
+};
+
+/// @brief UCT(lambda) planning on samples of a model, with one Q(s, a) per StateSpace cell shared
+/// across depths and across time steps.
+///
+/// The planner of RTMBA (Hester, Quinlan & Stone, ICRA 2012, section IV): Monte Carlo tree search
+/// with UCB1 action selection (Kocsis & Szepesvari 2006), eligibility traces and values
+/// generalised across depths. Each rollout starts from the given real-valued state and follows
+/// UCB1, `argmax_a Q(s, a) + c * sqrt(ln N(s) / N(s, a))` (exact ties broken at random), for up to
+/// max_depth + 1 model samples. Going back up, the first (outermost) occurrence of each cell on
+/// the path updates `Q(s, a) += alpha * (ret - Q(s, a))` with alpha = 10 / (N(s, a) + 10) and
+/// passes up `lambda * ret + (1 - lambda) * max_a Q(s, a)`; a terminal step updates towards its
+/// reward. The values are never reset: on a model change (set_model() with a new snapshot) the
+/// visit counts are capped at 10 |A| and 10, lazily, the next time each cell is touched. The table
+/// is bounded by the grid (the reference keeps an entry per float vector), and the loop guard
+/// is per rollout, so several threads can plan at once (the reference's per-state `visited`
+/// counter is only correct with one planning thread).
+///
+/// @par Thread safety
+/// Thread-compatible, plus: best_action(), select_action(), values(), value(), visits(),
+/// action_visits() and stats() may run on any thread while the other members run
+/// (kConcurrentQueries), and plan_step(), plan() and set_model() may run on several threads at
+/// once, each plan_step() with its own Rng (kParallelPlanSteps). observe() does nothing.
+///
+/// @code
+/// UCT<RandomForest> uct(StateSpace::uniform(env.bounds(), 100), env.num_actions(),
+///                       env.reward_range(), {.seed = 7});
+/// uct.set_model(snapshot);
+/// uct.plan(state, Budget::seconds(0.1), rng);            // or Budget::iterations_only(1000)
+/// Action a = uct.select_action(state, rng);
+/// @endcode
+template <Model M>
+class UCT {
+ public:
+  /// @brief best_action() and friends may run concurrently with the mutating members.
+  static constexpr bool kConcurrentQueries = true;
+  /// @brief plan_step() (and set_model()) may run on several threads at once.
+  static constexpr bool kParallelPlanSteps = true;
+
+  /// @brief A planner for `num_actions` actions over the cells of `space`, for rewards in
+  /// `rewards`.
+  /// @throws std::invalid_argument on gamma outside [0, 1) (or [0, 1] with an explicit constant),
+  /// lambda outside [0, 1], max_depth < 0, a non-positive step-size offset, caps below 1, a
+  /// negative margin, a bad reward range or a bad table setting.
+  UCT(StateSpace space, int num_actions, RewardRange rewards, UCTConfig cfg = {})
+      : cfg_(cfg),
+        table_(std::move(space),
+               num_actions,
+               ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
+        num_actions_(num_actions) {
+    constexpr const char* kWhere = "UCT";
+    constexpr double kBig = std::numeric_limits<double>::max();
+    detail::check_range(cfg_.gamma, 0.0, cfg_.ucb_constant ? 1.0 : std::nextafter(1.0, 0.0),
+                        "gamma", kWhere);
+    detail::check_range(cfg_.lambda, 0.0, 1.0, "lambda", kWhere);
+    detail::check_range(cfg_.max_depth, 0.0, std::numeric_limits<int>::max(), "max_depth", kWhere);
+    detail::check_range(cfg_.step_size_offset, std::numeric_limits<double>::min(), kBig,
+                        "step_size_offset", kWhere);
+    detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
+    detail::check_range(cfg_.action_visit_cap, 1.0, 1e6, "action_visit_cap", kWhere);
+    detail::check_range(cfg_.bounds_margin_bins, 0.0, kBig, "bounds_margin_bins", kWhere);
+    detail::check_finite(rewards.min, "reward_range.min", kWhere);
+    detail::check_finite(rewards.max, "reward_range.max", kWhere);
+    detail::check_range(rewards.span(), 0.0, kBig, "reward span", kWhere);
+    ucb_ = cfg_.ucb_constant ? *cfg_.ucb_constant
+                             : 2.0 * std::max(rewards.span(), 1.0) / (1.0 - cfg_.gamma);
+    detail::check_range(ucb_, 0.0, kBig, "ucb_constant", kWhere);
+    const StateSpace& sp = table_.space();
+    for (int i = 0; i < sp.num_features(); ++i) {
+      margin_.push_back(cfg_.bounds_margin_bins * sp.axis(i).width());
+    }
+    std::size_t cap = 16;
+    while (cap < 2 * static_cast<std::size_t>(cfg_.max_depth + 2)) {
+      cap *= 2;
+    }
+    seen_capacity_ = cap;
+  }
+
+  /// @brief Hands over a new model snapshot; a different snapshot than the current one counts as
+  /// a model change (the visit counts get capped). This member function is thread-safe.
+  void set_model(std::shared_ptr<const M> model) {
+    std::lock_guard lk(model_mu_);
+    if (model != snapshot_) {
+      snapshot_ = std::move(model);
+      ++epoch_;
+      model_changes_.add(1);
+    }
+  }
+
+  /// @brief Does nothing: UCT learns only from its model. Checks the experience all the same.
+  void observe(const Experience& e) const {
+    detail::check_experience(e, num_features(), num_actions_, "UCT::observe");
+  }
+
+  /// @brief One rollout from `from`, drawing from `rng`. A no-op before the first set_model().
+  /// Thread-safe (kParallelPlanSteps).
+  /// @throws std::invalid_argument on a bad `from`, or if the model samples a next state of the
+  /// wrong size or a non-finite value (nothing of that rollout is backed up).
+  void plan_step(const State& from, Rng& rng) {
+    detail::check_state(from, num_features(), "UCT::plan_step");
+    std::shared_ptr<const M> model;
+    std::uint32_t epoch = 0;
+    {
+      std::lock_guard lk(model_mu_);
+      model = snapshot_;
+      epoch = epoch_;
+    }
+    if (model) {
+      rollout(*model, epoch, from, rng);
+    }
+  }
+
+  /// @brief Rollouts from `from` until the budget is spent (at least one when only a time limit
+  /// is given). The iteration unit is one rollout; UCT never reports converged.
+  /// @throws std::invalid_argument if the budget has neither a time nor an iteration limit.
+  PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
+    detail::check_state(from, num_features(), "UCT::plan");
+    if (!budget.time && !budget.iterations) {
+      throw std::invalid_argument(
+          "UCT::plan: the budget has neither a time nor an iteration limit");
+    }
+    PlanReport report;
+    {
+      std::lock_guard lk(model_mu_);
+      if (!snapshot_) {
+        return report;
+      }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const std::int64_t limit = budget.iterations.value_or(std::numeric_limits<std::int64_t>::max());
+    while (report.iterations < limit) {
+      plan_step(from, rng);
+      ++report.iterations;
+      if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
+        break;
+      }
+    }
+    return report;
+  }
+
+  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe.
+  /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
+  [[nodiscard]] Action best_action(const State& s) const {
+    return table_.best_action(space().index(s));
+  }
+
+  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best (the
+  /// reference's random_max_element). Thread-safe.
+  [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
+    return table_.select_action(space().index(s), rng);
+  }
+
+  /// @brief Q(s, ·). Thread-safe.
+  [[nodiscard]] std::vector<double> values(const State& s) const {
+    std::vector<double> q(static_cast<std::size_t>(num_actions_));
+    table_.read_values(space().index(s), q);
+    return q;
+  }
+
+  /// @brief Q(s, a). Thread-safe.
+  /// @throws std::out_of_range if a is not an action.
+  [[nodiscard]] double value(const State& s, Action a) const {
+    detail::check_action(a, num_actions_, "UCT::value");
+    return table_.value(space().index(s), a);
+  }
+
+  /// @brief N(s), with the cap of a pending model change applied. Thread-safe.
+  [[nodiscard]] std::int32_t visits(const State& s) const {
+    const std::uint32_t epoch = current_epoch();
+    return table_.inspect(space().index(s), [&](const ConstCellView& c) {
+      return c.epoch == epoch ? c.visits : std::min(c.visits, visit_cap());
+    });
+  }
+
+  /// @brief N(s, a), with the cap of a pending model change applied. Thread-safe.
+  /// @throws std::out_of_range if a is not an action.
+  [[nodiscard]] std::int32_t action_visits(const State& s, Action a) const {
+    detail::check_action(a, num_actions_, "UCT::action_visits");
+    const std::uint32_t epoch = current_epoch();
+    return table_.inspect(space().index(s), [&](const ConstCellView& c) {
+      const std::int32_t n = c.action_visits[static_cast<std::size_t>(a)];
+      return c.epoch == epoch ? n : std::min(n, cfg_.action_visit_cap);
+    });
+  }
+
+  /// @brief Work counters: rollouts, rollout_steps (model samples), model_changes, table_cells
+  /// and table_bytes. Thread-safe.
+  [[nodiscard]] Stats stats() const {
+    return Stats{{"rollouts", static_cast<double>(rollouts_.load())},
+                 {"rollout_steps", static_cast<double>(steps_.load())},
+                 {"model_changes", static_cast<double>(model_changes_.load())},
+                 {"table_cells", static_cast<double>(table_.allocated_cells())},
+                 {"table_bytes", static_cast<double>(table_.memory_bytes())}};
+  }
+
+  /// @brief The UCB1 constant in use.
+  [[nodiscard]] double ucb_constant() const { return ucb_; }
+
+  /// @brief The grid planned over.
+  [[nodiscard]] const StateSpace& space() const { return table_.space(); }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return num_actions_; }
+
+  /// @brief The parameters.
+  [[nodiscard]] const UCTConfig& config() const { return cfg_; }
+
+ private:
+  struct Step {
+    std::int64_t cell;
+    Action action;
+    bool terminal;
+    bool first;  // the outermost occurrence of `cell` on this rollout's path
+    double reward;
+  };
+
+  [[nodiscard]] int num_features() const { return table_.space().num_features(); }
+
+  [[nodiscard]] std::int32_t visit_cap() const { return cfg_.visit_cap_per_action * num_actions_; }
+
+  [[nodiscard]] std::uint32_t current_epoch() const {
+    std::lock_guard lk(model_mu_);
+    return epoch_;
+  }
+
+  // Applies the visit caps of a model change this cell has not seen yet.
+  void catch_up(CellView& c, std::uint32_t epoch) const {
+    if (c.epoch != epoch) {
+      c.visits = std::min(c.visits, visit_cap());
+      for (std::int32_t& n : c.action_visits) {
+        n = std::min(n, cfg_.action_visit_cap);
+      }
+      c.epoch = epoch;
+    }
+  }
+
+  [[nodiscard]] bool in_bounds(const State& s) const {
+    const StateSpace& sp = space();
+    for (int i = 0; i < sp.num_features(); ++i) {
+      const Axis& ax = sp.axis(i);
+      const double m = margin_[static_cast<std::size_t>(i)];
+      if (!(s[i] >= ax.lo - m && s[i] <= ax.hi + m)) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // UCB1 at `cell`; exact ties are broken uniformly with `rng`.
+  Action select_ucb(std::int64_t cell, std::uint32_t epoch, Rng& rng) {
+    std::array<double, ValueTable::kMaxActions> score{};
+    const auto na = static_cast<std::size_t>(num_actions_);
+    table_.update(cell, [&](CellView c) {
+      catch_up(c, epoch);
+      const double log_n = std::log(static_cast<double>(c.visits));
+      for (std::size_t a = 0; a < na; ++a) {
+        score[a] = c.q[a] + ucb_ * std::sqrt(log_n / static_cast<double>(c.action_visits[a]));
+      }
+    });
+    return ValueTable::random_max(std::span<const double>(score.data(), na), 0.0, rng);
+  }
+
+  // The backup of one step; returns max_a Q(cell, a) after it.
+  double backup(std::int64_t cell, Action a, double target, std::uint32_t epoch) {
+    return table_.update(cell, [&](CellView c) {
+      catch_up(c, epoch);
+      double& q = c.q[static_cast<std::size_t>(a)];
+      std::int32_t& n = c.action_visits[static_cast<std::size_t>(a)];
+      const double alpha = cfg_.step_size_offset / (static_cast<double>(n) + cfg_.step_size_offset);
+      q += alpha * (target - q);
+      ++n;
+      ++c.visits;
+      return *std::max_element(c.q.begin(), c.q.end());
+    });
+  }
+
+  // Inserts `cell` into the open-addressing set `seen`; true if it was not there.
+  static bool insert_once(std::vector<std::int64_t>& seen, std::int64_t cell) {
+    const std::size_t mask = seen.size() - 1;
+    for (std::size_t i =
+             static_cast<std::size_t>(splitmix64(static_cast<std::uint64_t>(cell))) & mask;
+         ; i = (i + 1) & mask) {
+      if (seen[i] == cell) {
+        return false;
+      }
+      if (seen[i] < 0) {
+        seen[i] = cell;
+        return true;
+      }
+    }
+  }
+
+  void rollout(const M& model, std::uint32_t epoch, const State& from, Rng& rng) {
+    const StateSpace& sp = space();
+    const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
+    std::vector<Step> path;
+    path.reserve(static_cast<std::size_t>(cfg_.max_depth) + 1);
+    std::vector<std::int64_t> seen(seen_capacity_, -1);  // the per-rollout loop guard
+
+    std::int64_t cell = sp.index_unchecked(from);
+    State x = discrete ? sp.center(cell) : from;
+    double leaf = 0.0;
+    for (int depth = 0;; ++depth) {
+      if (depth > cfg_.max_depth) {
+        leaf = table_.max_value(cell);
+        break;
+      }
+      const Action a = select_ucb(cell, epoch, rng);
+      const bool first = insert_once(seen, cell);
+      const State query = cfg_.query == QueryPoint::kCellCenter ? sp.center(cell) : x;
+      const Outcome o = model.sample(query, a, rng);
+      steps_.add(1);
+      detail::check_finite(o.reward, "sampled reward", "UCT::plan_step");
+      if (o.terminal) {
+        path.push_back(Step{cell, a, true, first, o.reward});
+        break;
+      }
+      detail::check_state(o.next, num_features(), "UCT::plan_step");
+      State next =
+          discrete || cfg_.query == QueryPoint::kActual ? o.next : State(x + (o.next - query));
+      if (!in_bounds(next)) {
+        next = x;  // as the reference: a state far out of bounds is a self-loop
+      }
+      path.push_back(Step{cell, a, false, first, o.reward});
+      cell = sp.index_unchecked(next);
+      x = discrete ? sp.center(cell) : next;
+    }
+
+    double ret = leaf;
+    for (std::size_t i = path.size(); i-- > 0;) {
+      const Step& st = path[i];
+      if (st.terminal) {
+        backup(st.cell, st.action, st.reward, epoch);  // as the reference, even on a repeat
+        ret = st.reward;
+        continue;
+      }
+      const double target = st.reward + cfg_.gamma * ret;
+      ret = target;
+      if (st.first) {
+        const double best = backup(st.cell, st.action, target, epoch);
+        if (cfg_.lambda < 1.0) {
+          ret = cfg_.lambda * target + (1.0 - cfg_.lambda) * best;
+        }
+      }
+    }
+    rollouts_.add(1);
+  }
+
+  UCTConfig cfg_;
+  ValueTable table_;  // thread-safe (striped locks)
+  int num_actions_;
+  double ucb_ = 0.0;
+  std::vector<double> margin_;
+  std::size_t seen_capacity_ = 0;
+
+  mutable detail::MovableMutex model_mu_;
+  std::shared_ptr<const M> snapshot_;  // guarded by model_mu_
+  std::uint32_t epoch_ = 0;            // guarded by model_mu_; counts snapshot changes
+
+  // Statistics, written by plan_step() and set_model(), read by stats() on any thread.
+  detail::RelaxedAtomic<std::int64_t> rollouts_;
+  detail::RelaxedAtomic<std::int64_t> steps_;
+  detail::RelaxedAtomic<std::int64_t> model_changes_;
+};
+
+}  // namespace rtmba

@@ -1,0 +1,344 @@
+// SPDX-License-Identifier: MIT
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/planner/uct.hpp>
+
+#include "planner/test_models.hpp"
+
+using namespace rtmba;
+using rtmba::test::ChainModel;
+using rtmba::test::ChainValues;
+using rtmba::test::state1;
+using rtmba::test::TwoArmModel;
+
+namespace {
+
+constexpr double kGamma = 0.9;
+
+UCTConfig config() {
+  UCTConfig cfg;
+  cfg.gamma = kGamma;
+  cfg.seed = 11;
+  return cfg;
+}
+
+template <class M>
+UCT<M> planner_for(M model, UCTConfig cfg = config()) {
+  UCT<M> uct(M::space(), M::kActions, M::rewards(), cfg);
+  uct.set_model(std::make_shared<const M>(model));
+  return uct;
+}
+
+// One action over [0, 3) (cells of width 1): a state at or beyond 2.5 ends the episode with
+// reward 1; otherwise the state moves +0.5 with reward 0.5. Queried at cell centres (0.5, 1.5,
+// 2.5), the predicted change is +0.5 everywhere, so a real-valued rollout from 0.25 visits
+// cells 0, 0, 1, 1, 2 while a discrete one visits 0, 1, 2.
+struct HalfStepModel {
+  static constexpr int kActions = 1;
+
+  static StateSpace space() { return StateSpace({Axis{0.0, 3.0, 3}}); }
+
+  static RewardRange rewards() { return {0.0, 1.0}; }
+
+  bool update(std::span<const Experience>) { return false; }
+
+  Prediction predict(const State& s, Action) const {
+    Prediction p;
+    if (s[0] >= 2.5) {
+      p.termination = 1.0;
+      p.reward = 1.0;
+    } else {
+      p.reward = 0.5;
+      p.outcomes.push_back({state1(s[0] + 0.5), 1.0});
+    }
+    return p;
+  }
+
+  Outcome sample(const State& s, Action, Rng&) const {
+    if (s[0] >= 2.5) {
+      return {s, 1.0, true};
+    }
+    return {state1(s[0] + 0.5), 0.5, false};
+  }
+
+  Stats stats() const { return {}; }
+};
+
+static_assert(Model<HalfStepModel>);
+
+// A continuous random walk on [0, 1]^2 that never ends: every sampled state is a new float vector.
+struct WalkModel {
+  bool update(std::span<const Experience>) { return false; }
+
+  Prediction predict(const State& s, Action) const {
+    Prediction p;
+    p.outcomes.push_back({s, 1.0});
+    return p;
+  }
+
+  Outcome sample(const State& s, Action a, Rng& rng) const {
+    State n = s;
+    for (int i = 0; i < 2; ++i) {
+      n[i] = std::clamp(s[i] + uniform(rng, -0.05, 0.05) + (a == 0 ? 0.01 : -0.01), 0.0, 1.0);
+    }
+    return {n, s[0], false};
+  }
+
+  Stats stats() const { return {}; }
+};
+
+static_assert(Model<WalkModel>);
+
+// A model whose samples are NaN, to check that a bad sample is refused.
+struct NaNModel : HalfStepModel {
+  Outcome sample(const State&, Action, Rng&) const {
+    return {state1(std::numeric_limits<double>::quiet_NaN()), 0.0, false};
+  }
+};
+
+static_assert(Model<NaNModel>);
+
+}  // namespace
+
+static_assert(PlannerFor<UCT<ChainModel>, ChainModel>);
+static_assert(kConcurrentPlanner<UCT<ChainModel>>);
+static_assert(kParallelPlanner<UCT<ChainModel>>);
+
+TEST_CASE("UCT: the UCB constant is 2 max(reward span 1) over 1 - gamma", "[planner][uct]") {
+  UCT<ChainModel> a(ChainModel::space(), 2, RewardRange{-1.0, 0.0}, UCTConfig{});
+  CHECK(a.ucb_constant() == Approx(200.0));
+  UCT<ChainModel> b(ChainModel::space(), 2, RewardRange{-120.0, 0.0}, UCTConfig{});
+  CHECK(b.ucb_constant() == Approx(24000.0));
+  UCTConfig cfg;
+  cfg.ucb_constant = 3.0;
+  UCT<ChainModel> c(ChainModel::space(), 2, RewardRange{-120.0, 0.0}, cfg);
+  CHECK(c.ucb_constant() == 3.0);
+}
+
+TEST_CASE("UCT: one real-valued rollout backs up the hand-computed lambda-returns",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  uct.plan_step(state1(0.25), rng);
+  // Path: cell 0 (x 0.25), cell 0 again (0.75), cell 1 (1.25), cell 1 again (1.75), cell 2
+  // (2.25, terminal). lambda 0.1, gamma 0.9, alpha = 10 / (1 + 10) for a first backup; only the
+  // outermost occurrence of a cell is backed up and mixes in its max Q.
+  const double alpha = 10.0 / 11.0;
+  const double q2 = alpha * 1.0;                 // terminal: towards its reward
+  const double ret4 = 1.0;                       // passed up unchanged
+  const double ret3 = 0.5 + 0.9 * ret4;          // repeat of cell 1: 1.4, no backup
+  const double target2 = 0.5 + 0.9 * ret3;       // 1.76
+  const double q1 = alpha * target2;             // 1.6
+  const double ret2 = 0.1 * target2 + 0.9 * q1;  // 1.616
+  const double ret1 = 0.5 + 0.9 * ret2;          // repeat of cell 0: 1.9544
+  const double q0 = alpha * (0.5 + 0.9 * ret1);  // 2.0536
+  CHECK(q1 == Approx(1.6));
+  CHECK(q0 == Approx(2.0536));
+  CHECK(uct.value(state1(0.5), 0) == Approx(q0).epsilon(1e-12));
+  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(state1(2.5), 0) == Approx(q2).epsilon(1e-12));
+  CHECK(uct.visits(state1(0.5)) == 2);  // initial 1, one backup (not one per occurrence)
+  CHECK(uct.action_visits(state1(1.5), 0) == 2);
+  CHECK(uct.stats().at("rollout_steps") == 5.0);
+  CHECK(uct.stats().at("rollouts") == 1.0);
+}
+
+TEST_CASE("UCT: one discrete rollout backs up the hand-computed lambda-returns", "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.rollout = RolloutState::kDiscrete;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  uct.plan_step(state1(0.25), rng);
+  // Path: cells 0, 1, 2 (terminal), from the centres 0.5 -> 1.0 (cell 1, centre 1.5) -> 2.0
+  // (cell 2, centre 2.5).
+  const double alpha = 10.0 / 11.0;
+  const double target1 = 0.5 + 0.9 * 1.0;
+  const double q1 = alpha * target1;
+  const double ret1 = 0.1 * target1 + 0.9 * q1;
+  const double q0 = alpha * (0.5 + 0.9 * ret1);
+  CHECK(q0 == Approx(1.506281).epsilon(1e-6));
+  CHECK(uct.value(state1(0.5), 0) == Approx(q0).epsilon(1e-12));
+  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(state1(2.5), 0) == Approx(alpha).epsilon(1e-12));
+  CHECK(uct.stats().at("rollout_steps") == 3.0);
+}
+
+TEST_CASE("UCT: lambda 1 backs up plain discounted returns", "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.lambda = 1.0;
+  cfg.rollout = RolloutState::kDiscrete;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  uct.plan_step(state1(0.25), rng);
+  const double alpha = 10.0 / 11.0;
+  CHECK(uct.value(state1(0.5), 0) == Approx(alpha * (0.5 + 0.9 * (0.5 + 0.9))).epsilon(1e-12));
+}
+
+TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.max_depth = 1;
+  cfg.rollout = RolloutState::kDiscrete;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  uct.plan_step(state1(0.25), rng);
+  // Steps at depth 0 (cell 0) and 1 (cell 1), then the leaf at cell 2 returns max Q = 0.
+  const double alpha = 10.0 / 11.0;
+  const double q1 = alpha * 0.5;
+  const double ret1 = 0.1 * 0.5 + 0.9 * q1;
+  CHECK(uct.stats().at("rollout_steps") == 2.0);
+  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(state1(0.5), 0) == Approx(alpha * (0.5 + 0.9 * ret1)).epsilon(1e-12));
+  CHECK(uct.value(state1(2.5), 0) == 0.0);
+}
+
+TEST_CASE("UCT: two-armed deterministic values approach the rewards after 2000 rollouts",
+          "[planner][uct]") {
+  auto uct = planner_for(TwoArmModel{1.0, 0.5});
+  Rng rng = make_rng(5);
+  const PlanReport r = uct.plan(state1(0.5), Budget::iterations_only(2000), rng);
+  CHECK(r.iterations == 2000);
+  CHECK_FALSE(r.converged);
+  // Each arm is pulled hundreds of times; with alpha = 10 / (n + 10) the initial error shrinks
+  // like n! 10! / (n + 10)!, far below the tolerance.
+  CHECK(uct.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
+  CHECK(uct.value(state1(0.5), 1) == Approx(0.5).margin(1e-6));
+  CHECK(uct.action_visits(state1(0.5), 1) > 100);
+  CHECK(uct.best_action(state1(0.5)) == 0);
+}
+
+TEST_CASE("UCT: two-armed stochastic values approach the expected rewards after 5000 rollouts",
+          "[planner][uct]") {
+  auto uct = planner_for(TwoArmModel{0.6, 0.5});
+  Rng rng = make_rng(5);
+  uct.plan(state1(0.5), Budget::iterations_only(5000), rng);
+  // Arm 0 pays Bernoulli(0.6) (sd 0.49). With alpha = 10 / (n + 10) the weights of the last
+  // samples grow like k^9, an effective sample of about 0.19 n; with n >= 2000 pulls the
+  // standard error is about 0.025, so 0.1 is four standard errors.
+  CAPTURE(uct.action_visits(state1(0.5), 0), uct.action_visits(state1(0.5), 1));
+  CHECK(uct.action_visits(state1(0.5), 0) >= 2000);
+  CHECK(uct.value(state1(0.5), 0) == Approx(0.6).margin(0.1));
+  CHECK(uct.value(state1(0.5), 1) == Approx(0.5).margin(1e-6));
+}
+
+TEST_CASE("UCT: the table never outgrows the grid on a continuous model", "[planner][uct]") {
+  const StateSpace space({Axis{0.0, 1.0, 10}, Axis{0.0, 1.0, 10}});
+  UCT<WalkModel> uct(space, 2, RewardRange{0.0, 1.0}, config());
+  uct.set_model(std::make_shared<const WalkModel>());
+  Rng rng = make_rng(3);
+  State s(2);
+  s << 0.5, 0.5;
+  uct.plan(s, Budget::iterations_only(500), rng);
+  const double bytes = uct.stats().at("table_bytes");
+  uct.plan(s, Budget::iterations_only(1500), rng);
+  // 2000 rollouts of 201 steps: ~400,000 distinct float vectors, at most 100 cells.
+  CHECK(uct.stats().at("rollout_steps") == 2000.0 * 201.0);
+  CHECK(uct.stats().at("table_cells") <= 100.0);
+  CHECK(uct.stats().at("table_bytes") == bytes);
+  CHECK(bytes < 100000.0);
+}
+
+TEST_CASE("UCT: a new snapshot caps the visit counts at 10 per action and 10 times the actions",
+          "[planner][uct]") {
+  auto uct = planner_for(TwoArmModel{1.0, 0.5});
+  Rng rng = make_rng(5);
+  uct.plan(state1(0.5), Budget::iterations_only(500), rng);
+  REQUIRE(uct.visits(state1(0.5)) == 501);
+  const auto same = std::make_shared<const TwoArmModel>(TwoArmModel{1.0, 0.5});
+  uct.set_model(same);
+  CHECK(uct.visits(state1(0.5)) == 20);
+  CHECK(uct.action_visits(state1(0.5), 0) == 10);
+  CHECK(uct.action_visits(state1(0.5), 1) == 10);
+  uct.plan(state1(0.5), Budget::iterations_only(1), rng);
+  CHECK(uct.visits(state1(0.5)) == 21);
+  uct.set_model(same);  // the same snapshot again is no model change
+  CHECK(uct.visits(state1(0.5)) == 21);
+  CHECK(uct.stats().at("model_changes") == 2.0);
+  // The values survive the change.
+  CHECK(uct.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
+}
+
+TEST_CASE("UCT: the same seeds and iteration budget give bit-identical values", "[planner][uct]") {
+  auto a = planner_for(ChainModel{0.8, 1.0});
+  auto b = planner_for(ChainModel{0.8, 1.0});
+  // Initial values depend only on (seed, cell, action), not on what was touched first.
+  CHECK(b.value(state1(2.5), 1) == a.value(state1(2.5), 1));
+  Rng ra = make_rng(4);
+  Rng rb = make_rng(4);
+  a.plan(state1(0.5), Budget::iterations_only(300), ra);
+  b.plan(state1(0.5), Budget::iterations_only(300), rb);
+  for (int c = 0; c < 3; ++c) {
+    CHECK(a.values(state1(c + 0.5)) == b.values(state1(c + 0.5)));
+  }
+  UCTConfig other = config();
+  other.seed = 12;
+  auto d = planner_for(ChainModel{0.8, 1.0}, other);
+  CHECK(d.value(state1(2.5), 1) != a.value(state1(2.5), 1));
+  CHECK(d.value(state1(2.5), 1) >= 0.0);
+  CHECK(d.value(state1(2.5), 1) < 0.01);
+}
+
+TEST_CASE("UCT: a time budget does at least one rollout and stops", "[planner][uct]") {
+  auto uct = planner_for(ChainModel{});
+  Rng rng = make_rng(1);
+  const PlanReport r = uct.plan(state1(0.5), Budget::seconds(0.005), rng);
+  CHECK(r.iterations >= 1);
+  CHECK(uct.stats().at("rollouts") == static_cast<double>(r.iterations));
+  Budget both = Budget::seconds(10.0);
+  both.iterations = 7;
+  CHECK(uct.plan(state1(0.5), both, rng).iterations == 7);
+}
+
+TEST_CASE("UCT: without a model planning does nothing", "[planner][uct]") {
+  UCT<ChainModel> uct(ChainModel::space(), 2, ChainModel::rewards(), config());
+  Rng rng = make_rng(1);
+  uct.plan_step(state1(0.5), rng);
+  CHECK(uct.plan(state1(0.5), Budget::seconds(0.01), rng).iterations == 0);
+  CHECK(uct.stats().at("rollouts") == 0.0);
+}
+
+TEST_CASE("UCT: refuses bad input", "[planner][uct]") {
+  auto uct = planner_for(ChainModel{});
+  Rng rng = make_rng(1);
+  State two(2);
+  two << 0.5, 0.5;
+  const State nan = state1(std::numeric_limits<double>::quiet_NaN());
+  CHECK_THROWS_AS(uct.best_action(two), std::invalid_argument);
+  CHECK_THROWS_AS(uct.select_action(nan, rng), std::invalid_argument);
+  CHECK_THROWS_AS(uct.plan_step(two, rng), std::invalid_argument);
+  CHECK_THROWS_AS(uct.plan_step(nan, rng), std::invalid_argument);
+  CHECK_THROWS_AS(uct.plan(state1(0.5), Budget{}, rng), std::invalid_argument);
+  CHECK_THROWS_AS(uct.value(state1(0.5), 2), std::out_of_range);
+  CHECK_THROWS_AS(uct.action_visits(state1(0.5), -1), std::out_of_range);
+  CHECK_THROWS_AS(uct.observe(Experience{state1(0.5), 3, 0.0, state1(0.5), false}),
+                  std::out_of_range);
+  CHECK(uct.stats().at("rollouts") == 0.0);
+  UCTConfig bad = config();
+  bad.gamma = 1.0;
+  CHECK_THROWS_AS(UCT<ChainModel>(ChainModel::space(), 2, ChainModel::rewards(), bad),
+                  std::invalid_argument);
+  bad = config();
+  bad.lambda = -0.1;
+  CHECK_THROWS_AS(UCT<ChainModel>(ChainModel::space(), 2, ChainModel::rewards(), bad),
+                  std::invalid_argument);
+  CHECK_THROWS_AS(UCT<ChainModel>(ChainModel::space(), 2, RewardRange{1.0, 0.0}, config()),
+                  std::invalid_argument);
+
+  auto broken = planner_for(NaNModel{});
+  const double before = broken.value(state1(0.5), 0);
+  CHECK_THROWS_AS(broken.plan_step(state1(0.5), rng), std::invalid_argument);
+  CHECK(broken.value(state1(0.5), 0) == before);
+  CHECK(broken.stats().at("rollouts") == 0.0);
+}
