@@ -1,0 +1,242 @@
+// SPDX-License-Identifier: MIT
+// Plumbing tests of ThreadedRTMBA with the fake model and planners of fakes.hpp.
+
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/agent/threaded_rtmba.hpp>
+
+#include <threaded/fakes.hpp>
+
+namespace {
+
+using rtmba::Experience;
+using rtmba::State;
+using rtmba::ThreadedConfig;
+using rtmba::ThreadedRTMBA;
+using rtmba::test::FakeModel;
+using rtmba::test::ParallelPlanner;
+using rtmba::test::SerialPlanner;
+using rtmba::test::state1;
+using Clock = std::chrono::steady_clock;
+
+static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, SerialPlanner>>);
+static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, ParallelPlanner>>);
+
+constexpr auto kWait = std::chrono::seconds(20);
+
+ThreadedConfig config(int planner_threads = 1) {
+  ThreadedConfig c;
+  c.num_features = 1;
+  c.num_actions = 3;
+  c.seed = 7;
+  c.planner_threads = planner_threads;
+  return c;
+}
+
+std::vector<Experience> seeds(int n) {
+  std::vector<Experience> out;
+  for (int i = 0; i < n; ++i) {
+    out.push_back(Experience{state1(i), 1, static_cast<double>(i), state1(i + 1), i == n - 1});
+  }
+  return out;
+}
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+TEST_CASE("ThreadedRTMBA: seeds are learned synchronously before the first action",
+          "[threaded][agent]") {
+  FakeModel model;
+  model.keep_log = true;
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, SerialPlanner{}, config());
+  const auto s = seeds(4);
+  agent.seed(s);
+  CHECK_FALSE(agent.running());
+  REQUIRE(agent.model()->count == 4);
+  CHECK(agent.model()->order_errors == 0);
+  CHECK(agent.model()->log.back().terminal);
+  CHECK(agent.stats().at("experiences_learned") == 4.0);
+  CHECK(agent.stats().at("model_versions") == 1.0);
+  agent.inspect_planner([&](const SerialPlanner& p) {
+    CHECK(p.observed == 4);
+    CHECK(p.steps == 0);
+    CHECK(p.model == agent.model());
+    CHECK(p.seen_counts == std::vector<std::uint64_t>{0, 4});
+  });
+  agent.first_action(state1(0.0));
+  CHECK(agent.running());
+}
+
+TEST_CASE("ThreadedRTMBA: every experience reaches the model once and in order",
+          "[threaded][agent]") {
+  FakeModel model;
+  model.keep_log = true;
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, SerialPlanner{}, config());
+  agent.seed(seeds(2));
+  std::uint64_t reward = 2;
+  const std::uint64_t appended = rtmba::test::drive(agent, 500, 50, &reward);
+  REQUIRE(agent.wait_learned(kWait));
+  const auto learned = agent.model();
+  CHECK(learned->count == appended + 2);
+  CHECK(learned->order_errors == 0);
+  // The experiences are <prev, a, r, s>; the terminal one repeats the previous state.
+  const Experience& e = learned->log[3];
+  CHECK(e.state[0] == 1.0);
+  CHECK(e.next[0] == 2.0);
+  CHECK_FALSE(e.terminal);
+  CHECK(e.action == static_cast<int>(1.0) % 3);
+  const Experience& t = learned->log[2 + 49];
+  CHECK(t.terminal);
+  CHECK(t.next[0] == t.state[0]);
+  const auto stats = agent.stats();
+  CHECK(stats.at("act_calls") == 500.0);
+  CHECK(stats.at("background_errors") == 0.0);
+  CHECK(stats.at("planner_threads") == 1.0);
+  CHECK(stats.at("model.experiences") == static_cast<double>(appended + 2));
+}
+
+TEST_CASE("ThreadedRTMBA: the published snapshot is what the planner sees next",
+          "[threaded][agent]") {
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config());
+  std::uint64_t reward = 0;
+  for (int round = 0; round < 20; ++round) {
+    rtmba::test::drive(agent, 10, 10, &reward);
+    REQUIRE(agent.wait_learned(kWait));
+    agent.inspect_planner([&](const SerialPlanner& p) {
+      CHECK(p.model == agent.model());
+      CHECK(p.observed == reward);
+      CHECK(p.observe_order_errors == 0);
+      CHECK(p.seen_counts.back() == reward);
+      for (std::size_t i = 1; i < p.seen_counts.size(); ++i) {
+        CHECK(p.seen_counts[i] > p.seen_counts[i - 1]);
+      }
+    });
+  }
+  CHECK(agent.stats().at("model_versions") ==
+        Approx(agent.inspect_planner(
+            [](const SerialPlanner& p) { return static_cast<double>(p.seen_counts.size() - 1); })));
+}
+
+TEST_CASE("ThreadedRTMBA: experiences appended while stopped are learned after start",
+          "[threaded][agent]") {
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config());
+  std::uint64_t reward = 0;
+  rtmba::test::drive(agent, 30, 10, &reward);
+  REQUIRE(agent.wait_learned(kWait));
+  agent.stop();
+  CHECK_FALSE(agent.running());
+  rtmba::test::drive(agent, 30, 10, &reward);  // acts while stopped: no automatic restart
+  CHECK_FALSE(agent.running());
+  CHECK(agent.model()->count == 30);
+  CHECK_FALSE(agent.wait_learned(std::chrono::milliseconds(20)));
+  agent.start();
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(agent.model()->count == 60);
+  CHECK(agent.model()->order_errors == 0);
+}
+
+TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then plan",
+          "[threaded][agent]") {
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config(2));
+  agent.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  CHECK(agent.stats().at("plan_steps") == 0.0);
+  agent.first_action(state1(1.0));
+  const auto t0 = Clock::now();
+  while (agent.stats().at("plan_steps") < 100.0 && ms_since(t0) < 20000.0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  CHECK(agent.stats().at("plan_steps") >= 100.0);
+  agent.stop();
+  agent.inspect_planner([](const SerialPlanner& p) {
+    CHECK(p.steps_without_model == 0);
+    CHECK(*p.max_inside == 1);  // no kParallelPlanSteps: the two threads take turns
+  });
+}
+
+TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded][agent]") {
+  FakeModel model;
+  model.probe->update_time = std::chrono::milliseconds(500);
+  ThreadedRTMBA<FakeModel, ParallelPlanner> agent(model, ParallelPlanner{}, config());
+  agent.first_action(state1(0.0));
+  agent.next_action(0.0, state1(1.0));
+  REQUIRE(model.probe->wait_in_update());
+  double worst = 0.0;
+  for (int i = 2; i < 200; ++i) {
+    const auto t0 = Clock::now();
+    agent.next_action(static_cast<double>(i - 1), state1(i));
+    worst = std::max(worst, ms_since(t0));
+  }
+  CHECK(worst < 20.0);
+  CHECK(agent.stats().at("experiences_learned") == 0.0);
+}
+
+TEST_CASE("ThreadedRTMBA: stop returns promptly during a model update and start resumes in order",
+          "[threaded][agent]") {
+  FakeModel model;
+  model.probe->update_time = std::chrono::milliseconds(400);
+  auto probe = model.probe;
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, SerialPlanner{}, config());
+  std::uint64_t reward = 0;
+  rtmba::test::drive(agent, 5, 5, &reward);
+  REQUIRE(probe->wait_in_update());
+  const auto t0 = Clock::now();
+  agent.stop();
+  CHECK(ms_since(t0) < 50.0);
+  CHECK_FALSE(agent.running());
+  rtmba::test::drive(agent, 5, 5, &reward);
+  agent.start();  // the new model thread waits for the detached update, then learns the rest
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(agent.model()->count == 10);
+  CHECK(agent.model()->order_errors == 0);
+  CHECK(agent.stats().at("experiences_learned") == 10.0);
+}
+
+TEST_CASE("ThreadedRTMBA: the destructor returns promptly during a model update",
+          "[threaded][agent]") {
+  FakeModel model;
+  model.probe->update_time = std::chrono::milliseconds(400);
+  auto probe = model.probe;
+  auto agent =
+      std::make_unique<ThreadedRTMBA<FakeModel, SerialPlanner>>(model, SerialPlanner{}, config());
+  std::uint64_t reward = 0;
+  rtmba::test::drive(*agent, 5, 5, &reward);
+  REQUIRE(probe->wait_in_update());
+  const auto t0 = Clock::now();
+  agent.reset();
+  CHECK(ms_since(t0) < 50.0);
+  // The detached update finishes on its own and releases the shared state.
+  REQUIRE(probe->wait_calls(1));
+}
+
+TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and the limit",
+          "[threaded][agent]") {
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config());
+  State two(2);
+  two << 1.0, 2.0;
+  CHECK_THROWS_WITH(agent.first_action(two), Catch::Contains("2 features, expected 1"));
+  CHECK_FALSE(agent.running());
+  CHECK_THROWS_AS(agent.next_action(0.0, state1(0.0)), std::logic_error);
+  agent.first_action(state1(0.0));
+  CHECK_THROWS_WITH(agent.next_action(0.0, state1(std::nan(""))),
+                    Catch::Contains("feature 0 is nan"));
+  CHECK_THROWS_WITH(agent.next_action(std::numeric_limits<double>::infinity(), state1(1.0)),
+                    Catch::Contains("reward is inf"));
+  CHECK(agent.stats().at("act_calls") == 1.0);
+  agent.last_action(0.0);
+  CHECK_THROWS_AS(agent.last_action(0.0), std::logic_error);
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(agent.model()->count == 1);
+  ThreadedConfig bad = config();
+  bad.planner_threads = 0;
+  CHECK_THROWS_WITH((ThreadedRTMBA<FakeModel, SerialPlanner>(FakeModel{}, SerialPlanner{}, bad)),
+                    Catch::Contains("planner_threads is 0"));
+}
