@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: MIT
+#include "cli/output.hpp"
+
+#include <ostream>
+
+#include <rtmba/version.hpp>
+
+#include <unistd.h>
+
+namespace rtmba::cli {
+namespace {
+
+nlohmann::ordered_json state_json(const State& s) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (Eigen::Index i = 0; i < s.size(); ++i) {
+    a.push_back(s[i]);
+  }
+  return a;
+}
+
+}  // namespace
+
+nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered_json& settings) {
+  nlohmann::ordered_json j = {
+      {"type", "config"},
+      {"version", kVersion},
+      {"command", "run"},
+      {"agent", cfg.agent},
+      {"env", cfg.env},
+      {"episodes", cfg.episodes},
+      {"trials", cfg.trials},
+      {"seed", cfg.seed},
+      {"seeds", "trial t: env derive_seed(seed, 2t), agent derive_seed(seed, 2t+1)"},
+      {"clock", "lockstep"},
+      {"out", cfg.out},
+      {"trace",
+       cfg.trace.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.trace)}};
+  if (cfg.is_car()) {
+    j["lag"] = cfg.lag;
+    j["hz"] = cfg.hz;
+  } else {
+    j["stochastic"] = cfg.stochastic;
+    j["delay"] = cfg.delay;
+  }
+  if (cfg.agent == "qlearner" || cfg.agent == "dyna") {
+    j["nstates"] =
+        cfg.nstates ? nlohmann::ordered_json(*cfg.nstates) : nlohmann::ordered_json(nullptr);
+    j["alpha"] = cfg.alpha;
+    j["epsilon"] = cfg.epsilon;
+    j["gamma"] = cfg.gamma;
+    j["initialvalue"] = cfg.initial_value;
+  }
+  if (cfg.agent == "dyna") {
+    j["k"] = cfg.k;
+  }
+  j["settings"] = settings;
+  return j;
+}
+
+nlohmann::ordered_json episode_json(const EpisodeRecord& r) {
+  nlohmann::ordered_json stats = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : r.agent_stats) {
+    stats[k] = v;
+  }
+  return {{"type", "episode"},
+          {"trial", r.trial},
+          {"episode", r.episode},
+          {"return", r.episode_return},
+          {"steps", r.steps},
+          {"terminal", r.terminal},
+          {"wall_seconds", r.wall_seconds},
+          {"stats", std::move(stats)}};
+}
+
+nlohmann::ordered_json step_json(const StepRecord& r) {
+  return {{"trial", r.trial},
+          {"episode", r.episode},
+          {"step", r.step},
+          {"state", state_json(r.state)},
+          {"action", r.action},
+          {"reward", r.reward},
+          {"next_state", state_json(r.next_state)},
+          {"terminal", r.terminal}};
+}
+
+void write_line(std::ostream& os, const nlohmann::ordered_json& j) {
+  os << j.dump() << '\n';
+}
+
+Progress::Progress(int trials, int episodes)
+    : enabled_(isatty(STDERR_FILENO) == 1), trials_(trials), episodes_(episodes) {}
+
+void Progress::episode_done(const EpisodeRecord& r) {
+  if (!enabled_) {
+    return;
+  }
+  ++done_;
+  sum_ += r.episode_return;
+  constexpr int kWidth = 30;
+  const int filled = done_ * kWidth / episodes_;
+  std::fprintf(stderr, "\rtrial %d/%d [%-*s] %d/%d episodes  last %.1f  mean %.1f ", r.trial + 1,
+               trials_, kWidth, std::string(static_cast<std::size_t>(filled), '#').c_str(), done_,
+               episodes_, r.episode_return, sum_ / done_);
+  std::fflush(stderr);
+}
+
+void Progress::trial_done() {
+  if (enabled_) {
+    std::fputc('\n', stderr);
+  }
+  done_ = 0;
+  sum_ = 0.0;
+}
+
+}  // namespace rtmba::cli

@@ -1,0 +1,46 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// JSON lines for the CLI (kept out of the header-only library, which depends on no JSON library)
+// and the progress bar.
+
+#include <cstdio>
+#include <iosfwd>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include <rtmba/experiment/results.hpp>
+
+#include "cli/run_config.hpp"
+
+namespace rtmba::cli {
+
+/// The first line of a run: every option (given or default), the version, and the settings the
+/// environment and agent of trial 0 were built with.
+nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered_json& settings);
+
+/// One episode: trial, episode, return, steps, terminal, wall_seconds, stats (the agent's).
+nlohmann::ordered_json episode_json(const EpisodeRecord& r);
+
+/// One step of the trace: trial, episode, step, state, action, reward, next_state, terminal.
+nlohmann::ordered_json step_json(const StepRecord& r);
+
+/// Writes `j` as one line.
+void write_line(std::ostream& os, const nlohmann::ordered_json& j);
+
+/// A one-line progress bar on stderr, drawn only when stderr is a terminal.
+class Progress {
+ public:
+  Progress(int trials, int episodes);
+  void episode_done(const EpisodeRecord& r);
+  void trial_done();
+
+ private:
+  bool enabled_;
+  int trials_;
+  int episodes_;
+  double sum_ = 0.0;
+  int done_ = 0;
+};
+
+}  // namespace rtmba::cli
