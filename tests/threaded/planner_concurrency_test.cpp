@@ -1,0 +1,120 @@
+// SPDX-License-Identifier: MIT
+// Planners queried while other threads plan and swap models (run under ThreadSanitizer in CI).
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/planner/value_iteration.hpp>
+
+#include "planner/test_models.hpp"
+
+using namespace rtmba;
+using rtmba::test::ChainModel;
+using rtmba::test::state1;
+
+TEST_CASE("UCT: two planning threads and a model swapper while the main thread queries",
+          "[threaded][planner][uct]") {
+  constexpr int kThreads = 2;
+  constexpr int kRolloutsEach = 1500;
+  UCTConfig cfg;
+  cfg.gamma = 0.9;
+  cfg.seed = 21;
+  UCT<ChainModel> uct(ChainModel::space(), 2, ChainModel::rewards(), cfg);
+  const auto m1 = std::make_shared<const ChainModel>(ChainModel{});
+  const auto m2 = std::make_shared<const ChainModel>(ChainModel{});
+  uct.set_model(m1);
+
+  std::atomic<int> planners_done{0};
+  std::atomic<int> swaps{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      Rng rng = make_rng(99, static_cast<std::uint64_t>(t));
+      for (int i = 0; i < kRolloutsEach; ++i) {
+        uct.plan_step(state1(0.5 + (i % 3)), rng);
+      }
+      planners_done.fetch_add(1);
+    });
+  }
+  threads.emplace_back([&] {
+    while (planners_done.load() < kThreads) {
+      uct.set_model(swaps.load() % 2 == 0 ? m2 : m1);
+      swaps.fetch_add(1);
+      std::this_thread::yield();
+    }
+  });
+
+  Rng rng = make_rng(7);
+  std::int64_t queries = 0;
+  std::int64_t bad = 0;
+  while (planners_done.load() < kThreads) {
+    for (int c = 0; c < 3; ++c) {
+      const Action a = uct.best_action(state1(c + 0.5));
+      const Action b = uct.select_action(state1(c + 0.5), rng);
+      const std::vector<double> q = uct.values(state1(c + 0.5));
+      bad += (a < 0 || a > 1 || b < 0 || b > 1 || !std::isfinite(q[0]) || !std::isfinite(q[1]));
+      bad += uct.visits(state1(c + 0.5)) < 1;
+      ++queries;
+    }
+    bad += uct.stats().at("rollouts") > kThreads * kRolloutsEach;
+  }
+  for (std::thread& t : threads) {
+    t.join();
+  }
+  CAPTURE(queries, swaps.load());
+  CHECK(bad == 0);
+  CHECK(uct.stats().at("rollouts") == kThreads * kRolloutsEach);
+  CHECK(uct.stats().at("model_changes") == 1.0 + swaps.load());
+  CHECK(uct.value(state1(2.5), 0) == Approx(1.0).margin(0.02));
+  CHECK(uct.best_action(state1(2.5)) == 0);
+}
+
+TEST_CASE("ValueIteration: queries, observe and set_model run while another thread sweeps",
+          "[threaded][planner][vi]") {
+  ValueIterationConfig cfg;
+  cfg.gamma = 0.9;
+  ValueIteration<ChainModel> vi(ChainModel::space(), 2, cfg);
+  const auto model = std::make_shared<const ChainModel>(ChainModel{});
+  vi.set_model(model);
+
+  std::atomic<bool> done{false};
+  std::thread planner([&] {
+    Rng rng = make_rng(5);
+    for (int i = 0; i < 300; ++i) {
+      vi.plan_step(state1(2.5), rng);
+    }
+    done.store(true);
+  });
+  std::thread learner([&] {
+    for (int i = 0; i < 200 && !done.load(); ++i) {
+      vi.observe(Experience{state1(0.5), 0, 0.0, state1(1.5), false});
+      vi.set_model(std::make_shared<const ChainModel>(ChainModel{}));
+      std::this_thread::yield();
+    }
+  });
+
+  std::int64_t bad = 0;
+  Rng rng = make_rng(8);
+  while (!done.load()) {
+    for (int c = 0; c < 3; ++c) {
+      const Action a = vi.best_action(state1(c + 0.5));
+      const Action b = vi.select_action(state1(c + 0.5), rng);
+      bad += (a < 0 || a > 1 || b < 0 || b > 1 || !std::isfinite(vi.value(state1(c + 0.5), 0)));
+    }
+    bad += vi.stats().at("sweeps") > 300.0;
+  }
+  planner.join();
+  learner.join();
+  CHECK(bad == 0);
+  CHECK(vi.stats().at("sweeps") == 300.0);
+  Rng r = make_rng(1);
+  REQUIRE(vi.plan(state1(2.5), Budget::iterations_only(1000), r).converged);
+  CHECK(vi.value(state1(0.5), 0) == Approx(0.81).margin(1e-3));
+  CHECK(vi.value(state1(2.5), 1) == Approx(0.9).margin(1e-3));
+}
