@@ -14,6 +14,14 @@ using Catch::Matchers::Contains;
 
 namespace {
 
+// A state of `n` features whose whole inline buffer is initialized (g++ -O3 otherwise warns
+// about the unused coefficients of a short state on paths where the size check has thrown).
+State wrong_size(int n) {
+  State s = State::Zero(kMaxFeatures);
+  s.resize(n);
+  return s;
+}
+
 State car_state(double target, double v, double thr, double brk) {
   State s(4);
   s << target, v, thr, brk;
@@ -364,7 +372,7 @@ TEST_CASE("CarVelocity: bad actions states and configs are refused", "[env][car]
   REQUIRE_THROWS_AS(env.apply(-1), std::out_of_range);
   REQUIRE_THROWS_WITH(env.apply(5), Contains("action 5") && Contains("[0, 5)"));
   REQUIRE(env.sensation() == before);
-  REQUIRE_THROWS_AS(env.set_state(State(2)), std::invalid_argument);
+  REQUIRE_THROWS_AS(env.set_state(wrong_size(2)), std::invalid_argument);
   REQUIRE_THROWS_AS(env.set_state(car_state(7.0, 13.0, 0.0, 0.0)), std::invalid_argument);
   REQUIRE_THROWS_WITH(env.set_state(car_state(7.0, 2.0, 0.5, 0.0)), Contains("throttle target"));
   REQUIRE_THROWS_AS(env.set_state(car_state(7.0, std::numeric_limits<double>::infinity(), 0, 0)),

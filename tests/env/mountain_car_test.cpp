@@ -13,6 +13,14 @@ using Catch::Matchers::Contains;
 
 namespace {
 
+// A state of `n` features whose whole inline buffer is initialized (g++ -O3 otherwise warns
+// about the unused coefficients of a short state on paths where the size check has thrown).
+State wrong_size(int n) {
+  State s = State::Zero(kMaxFeatures);
+  s.resize(n);
+  return s;
+}
+
 State mc_state(double x, double v) {
   State s(2);
   s << x, v;
@@ -258,7 +266,7 @@ TEST_CASE("MountainCar: bad actions states and configs are refused", "[env][moun
   REQUIRE_THROWS_AS(env.apply(-1), std::out_of_range);
   REQUIRE_THROWS_WITH(env.apply(3), Contains("action 3") && Contains("[0, 3)"));
   REQUIRE(env.sensation() == mc_state(0.0, 0.0));  // unchanged
-  REQUIRE_THROWS_AS(env.set_state(State(3)), std::invalid_argument);
+  REQUIRE_THROWS_AS(env.set_state(wrong_size(3)), std::invalid_argument);
   REQUIRE_THROWS_AS(env.set_state(mc_state(std::numeric_limits<double>::quiet_NaN(), 0.0)),
                     std::invalid_argument);
   REQUIRE_THROWS_AS(env.set_state(mc_state(0.7, 0.0)), std::invalid_argument);

@@ -12,6 +12,14 @@ using namespace rtmba;
 
 namespace {
 
+// A state of `n` features whose whole inline buffer is initialized (g++ -O3 otherwise warns
+// about the unused coefficients of a short state on paths where the size check has thrown).
+State wrong_size(int n) {
+  State s = State::Zero(kMaxFeatures);
+  s.resize(n);
+  return s;
+}
+
 State car_state(double target, double v, double thr, double brk) {
   State s(4);
   s << target, v, thr, brk;
@@ -146,11 +154,11 @@ TEST_CASE("PidController: first_action clears the memory of the last episode", "
 
 TEST_CASE("PidController: bad states and configs are refused", "[env][pid]") {
   PidController pid;
-  REQUIRE_THROWS_AS(pid.first_action(State(2)), std::invalid_argument);
+  REQUIRE_THROWS_AS(pid.first_action(wrong_size(2)), std::invalid_argument);
   REQUIRE_THROWS_AS(
       pid.next_action(0.0, car_state(std::numeric_limits<double>::quiet_NaN(), 1.0, 0.0, 0.0)),
       std::invalid_argument);
-  REQUIRE_THROWS_AS(pid.pedals(State(5)), std::invalid_argument);
+  REQUIRE_THROWS_AS(pid.pedals(wrong_size(5)), std::invalid_argument);
   REQUIRE_THROWS_AS(PidController(PidConfig{}, 0.0), std::invalid_argument);
   PidConfig bad;
   bad.kp = std::numeric_limits<double>::infinity();
