@@ -111,6 +111,39 @@ TEST_CASE("RandomForest: learns Mountain Car to one planning bin from 2000 rando
   CHECK(term_ok >= 990);
 }
 
+TEST_CASE("RandomForest: learns Mountain Car to one planning bin when fed 10 experiences at a time",
+          "[model][forest][slow]") {
+  rtmba::MountainCar env;
+  const auto train = mountain_car_transitions(2000, 11);
+  const auto test = mountain_car_transitions(1000, 12);
+  rtmba::RandomForest model(2, 3, env.bounds(), env.reward_range());
+  for (std::size_t i = 0; i < train.size(); i += 10) {
+    model.update(std::span<const Experience>(train).subspan(i, 10));
+  }
+  const rtmba::FeatureBounds b = env.bounds();
+  int next_ok = 0;
+  int non_terminal = 0;
+  int reward_ok = 0;
+  int term_ok = 0;
+  for (const Experience& e : test) {
+    const rtmba::Prediction p = model.predict(e.state, e.action);
+    reward_ok += std::abs(p.reward - e.reward) < 0.5 ? 1 : 0;
+    term_ok += (p.termination >= 0.5) == e.terminal ? 1 : 0;
+    if (!e.terminal) {
+      ++non_terminal;
+      const State m = expected_next(p);
+      next_ok += (std::abs(m[0] - e.next[0]) <= (b.max[0] - b.min[0]) / 100.0 &&
+                  std::abs(m[1] - e.next[1]) <= (b.max[1] - b.min[1]) / 100.0)
+                     ? 1
+                     : 0;
+    }
+  }
+  CAPTURE(next_ok, non_terminal, reward_ok, term_ok);
+  CHECK(next_ok >= 0.95 * non_terminal);
+  CHECK(reward_ok >= 990);
+  CHECK(term_ok >= 990);
+}
+
 TEST_CASE("RandomForest: learns the car's velocity change to 0.1 m/s", "[model][forest][slow]") {
   rtmba::CarVelocity env;
   const auto train = car_transitions(2000, 21);

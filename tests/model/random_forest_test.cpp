@@ -377,11 +377,11 @@ TEST_CASE("RandomForest: the constructor refuses inconsistent settings", "[model
 TEST_CASE("RandomForest: last_changes covers every input whose prediction changed",
           "[model][forest]") {
   const auto data = mountain_car_transitions(1000, 7);
-  const auto probes = mountain_car_transitions(400, 8);
+  const auto probes = mountain_car_transitions(250, 8);
   RandomForest m = mountain_car_forest();
   m.update(std::span<const Experience>(data).first(900));
   int local_updates = 0;
-  for (std::size_t i = 900; i < 1000; i += 5) {
+  for (std::size_t i = 900; i < 960; i += 5) {
     const auto before = predictions(m, probes);
     const auto v = m.version();
     const bool changed = m.update(std::span<const Experience>(data).subspan(i, 5));

@@ -178,6 +178,7 @@ TEST_CASE("RegressionTree: identical inputs with different targets give a distri
 TEST_CASE("RegressionTree: the growth rule rebuilds a subtree that doubled", "[model][tree]") {
   Fixture f;
   f.cfg.min_growth_rebuild = 8;
+  f.cfg.rebuild_growth_factor = 2.0;
   std::vector<std::array<double, 3>> rows;
   for (int i = 0; i < 8; ++i) {
     rows.push_back({i / 8.0, 0.0, static_cast<double>(i)});
