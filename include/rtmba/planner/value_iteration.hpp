@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <deque>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -334,12 +335,12 @@ class ValueIteration {
   // Re-queries every stale node; new successors join the planned set (and the queue) as found.
   void refresh_stale(const M& model) {
     while (!stale_.empty()) {
-      const std::int32_t node = stale_.back();
-      stale_.pop_back();
+      const std::int32_t node = stale_.front();  // first in, first out: breadth-first, so a
+      stale_.pop_front();                        // node's first depth is already its lowest
       try {
         refresh(model, node);
       } catch (...) {
-        stale_.push_back(node);  // still stale: a later plan_step retries it
+        stale_.push_front(node);  // still stale: a later plan_step retries it
         throw;
       }
     }
@@ -447,9 +448,9 @@ class ValueIteration {
   std::uint64_t planned_version_ = 0;
   std::unordered_map<std::int64_t, std::int32_t> node_of_;  // cell id -> node
   std::vector<Node> nodes_;
-  std::vector<double> q_;            // node * num_actions + a
-  std::vector<double> v_;            // max_a q_ per node
-  std::vector<std::int32_t> stale_;  // nodes whose predictions must be re-queried
+  std::vector<double> q_;           // node * num_actions + a
+  std::vector<double> v_;           // max_a q_ per node
+  std::deque<std::int32_t> stale_;  // nodes whose predictions must be re-queried
 
   // Statistics, written by plan_step(), read by stats() on any thread.
   detail::RelaxedAtomic<std::int64_t> sweeps_;
