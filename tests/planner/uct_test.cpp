@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
 #include <span>
+#include <type_traits>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -301,6 +303,30 @@ TEST_CASE("UCT: a time budget does at least one rollout and stops", "[planner][u
   CHECK(uct.plan(state1(0.5), both, rng).iterations == 7);
 }
 
+TEST_CASE("UCT: an empty budget plans for the default time up to the rollout cap",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.default_plan_time = std::chrono::milliseconds(2);
+  cfg.max_rollouts_per_plan = 50;
+  auto uct = planner_for(TwoArmModel{}, cfg);
+  Rng rng = make_rng(1);
+  const PlanReport r = uct.plan(state1(0.5), Budget{}, rng);
+  CHECK(r.iterations >= 1);
+  CHECK(r.iterations <= 50);
+  CHECK(uct.plan(state1(0.5), Budget::seconds(10.0), rng).iterations == 50);
+}
+
+TEST_CASE("UCT: a moved planner keeps its values and model", "[planner][uct]") {
+  STATIC_REQUIRE(std::is_move_constructible_v<UCT<TwoArmModel>>);
+  auto uct = planner_for(TwoArmModel{1.0, 0.5});
+  Rng rng = make_rng(1);
+  uct.plan(state1(0.5), Budget::iterations_only(100), rng);
+  UCT<TwoArmModel> moved(std::move(uct));
+  CHECK(moved.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
+  CHECK(moved.plan(state1(0.5), Budget::iterations_only(5), rng).iterations == 5);
+  CHECK(moved.stats().at("rollouts") == 105.0);
+}
+
 TEST_CASE("UCT: without a model planning does nothing", "[planner][uct]") {
   UCT<ChainModel> uct(ChainModel::space(), 2, ChainModel::rewards(), config());
   Rng rng = make_rng(1);
@@ -319,7 +345,6 @@ TEST_CASE("UCT: refuses bad input", "[planner][uct]") {
   CHECK_THROWS_AS(uct.select_action(nan, rng), std::invalid_argument);
   CHECK_THROWS_AS(uct.plan_step(two, rng), std::invalid_argument);
   CHECK_THROWS_AS(uct.plan_step(nan, rng), std::invalid_argument);
-  CHECK_THROWS_AS(uct.plan(state1(0.5), Budget{}, rng), std::invalid_argument);
   CHECK_THROWS_AS(uct.value(state1(0.5), 2), std::out_of_range);
   CHECK_THROWS_AS(uct.action_visits(state1(0.5), -1), std::out_of_range);
   CHECK_THROWS_AS(uct.observe(Experience{state1(0.5), 3, 0.0, state1(0.5), false}),

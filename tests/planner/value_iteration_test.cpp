@@ -262,3 +262,15 @@ TEST_CASE("ValueIteration: refuses bad input", "[planner][vi]") {
   CHECK_THROWS_AS(ValueIteration<ChainModel>(ChainModel::space(), 0, config()),
                   std::invalid_argument);
 }
+
+TEST_CASE("ValueIteration: an empty budget sweeps to convergence and a moved planner keeps going",
+          "[planner][vi]") {
+  auto vi = planner_for(ChainModel{});
+  Rng rng = make_rng(1);
+  CHECK(vi.plan(state1(0.5), Budget{}, rng).converged);
+  ValueIteration<ChainModel> moved(std::move(vi));
+  CHECK(moved.value(state1(0.5), 0) == Approx(0.81).margin(kExact));
+  moved.set_model(std::make_shared<const ChainModel>(ChainModel{1.0, 2.0}));
+  CHECK(moved.plan(state1(0.5), Budget{}, rng).converged);
+  CHECK(moved.value(state1(0.5), 0) == Approx(1.62).margin(kExact));
+}

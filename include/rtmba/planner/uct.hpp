@@ -80,6 +80,12 @@ struct UCTConfig {
   /// @brief A simulated state outside the bounds by more than this many bin widths on any
   /// feature is replaced by the current state (a self-loop; reference ParallelETUCT: one width).
   double bounds_margin_bins = 1.0;
+  /// @brief plan() with a budget that sets neither limit plans this long (reference MAX_TIME:
+  /// 1/actrate = 0.1 s).
+  std::chrono::nanoseconds default_plan_time = std::chrono::milliseconds(100);
+  /// @brief plan() without an iteration limit does at most this many rollouts (reference
+  /// MAX_ITER).
+  std::int64_t max_rollouts_per_plan = 500000;
   /// @brief Seeds the initial Q values.
   std::uint64_t seed = 0;
 };
@@ -143,6 +149,10 @@ class UCT {
     detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
     detail::check_range(cfg_.action_visit_cap, 1.0, 1e6, "action_visit_cap", kWhere);
     detail::check_range(cfg_.bounds_margin_bins, 0.0, kBig, "bounds_margin_bins", kWhere);
+    detail::check_range(static_cast<double>(cfg_.default_plan_time.count()), 0.0, kBig,
+                        "default_plan_time (ns)", kWhere);
+    detail::check_range(static_cast<double>(cfg_.max_rollouts_per_plan), 1.0, kBig,
+                        "max_rollouts_per_plan", kWhere);
     detail::check_finite(rewards.min, "reward_range.min", kWhere);
     detail::check_finite(rewards.max, "reward_range.max", kWhere);
     detail::check_range(rewards.span(), 0.0, kBig, "reward span", kWhere);
@@ -194,14 +204,16 @@ class UCT {
     }
   }
 
-  /// @brief Rollouts from `from` until the budget is spent (at least one when only a time limit
-  /// is given). The iteration unit is one rollout; UCT never reports converged.
-  /// @throws std::invalid_argument if the budget has neither a time nor an iteration limit.
-  PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
+  /// @brief Rollouts from `from` until the budget is spent (at least one when a time limit is
+  /// set). The iteration unit is one rollout; UCT never reports converged. Without an iteration
+  /// limit at most max_rollouts_per_plan rollouts are done; a budget with neither limit means
+  /// default_plan_time (the reference's time-based planning; only an iteration budget makes a run
+  /// reproducible).
+  PlanReport plan(const State& from, const Budget& requested, Rng& rng) {
     detail::check_state(from, num_features(), "UCT::plan");
+    Budget budget = requested;
     if (!budget.time && !budget.iterations) {
-      throw std::invalid_argument(
-          "UCT::plan: the budget has neither a time nor an iteration limit");
+      budget.time = cfg_.default_plan_time;
     }
     PlanReport report;
     {
@@ -211,7 +223,7 @@ class UCT {
       }
     }
     const auto start = std::chrono::steady_clock::now();
-    const std::int64_t limit = budget.iterations.value_or(std::numeric_limits<std::int64_t>::max());
+    const std::int64_t limit = budget.iterations.value_or(cfg_.max_rollouts_per_plan);
     while (report.iterations < limit) {
       plan_step(from, rng);
       ++report.iterations;
