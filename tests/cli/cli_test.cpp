@@ -1,0 +1,154 @@
+// SPDX-License-Identifier: MIT
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_helpers.hpp"
+#include <unistd.h>
+
+using rtmba::test::CliResult;
+using rtmba::test::read_lines;
+using rtmba::test::ScratchDir;
+
+TEST_CASE("cli: rtmba --help and rtmba run --help list every option", "[cli]") {
+  ScratchDir dir("help");
+  for (const std::string args : {"--help", "run --help"}) {
+    CAPTURE(args);
+    const CliResult r = dir.run(args);
+    CHECK(r.exit_code == 0);
+    for (const char* opt :
+         {"--agent",     "--env",    "--deterministic", "--stochastic", "--nstates",
+          "--k",         "--alpha",  "--epsilon",       "--gamma",      "--episodes",
+          "--nepisodes", "--trials", "--seed",          "--out",        "--trace",
+          "--delay",     "--lag",    "--nolag",         "--hz",         "qlearner",
+          "dyna",        "pid",      "carrandom"}) {
+      CAPTURE(opt);
+      CHECK(r.out.find(opt) != std::string::npos);
+    }
+  }
+}
+
+TEST_CASE("cli: bad input exits 2 with a message naming the value and writes nothing", "[cli]") {
+  ScratchDir dir("bad");
+  const std::string good = "--agent qlearner --env mcar --episodes 2";
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"run " + good + " --bogus", "--bogus"},
+      {"run --agent qlearner --env mcar --episodes -5", "--episodes is -5, expected at least 1"},
+      {"run --agent qlearner --env mcar --episodes=0", "--episodes is 0, expected at least 1"},
+      {"run " + good + " --epsilon 1.5", "--epsilon is 1.5, expected a value in [0, 1]"},
+      {"run " + good + " --alpha 0", "--alpha is 0, expected a value in (0, 1]"},
+      {"run " + good + " --gamma -0.1", "--gamma is -0.1, expected a value in [0, 1]"},
+      {"run --agent sarsa --env mcar", "--agent is 'sarsa', expected one of qlearner, dyna, pid"},
+      {"run --agent dyna --env taxi", "--env is 'taxi', expected one of mcar, car2to7"},
+      {"run " + good + " --nstates 0", "--nstates is 0, expected at least 1"},
+      {"run " + good + " --trials 0", "--trials is 0, expected at least 1"},
+      {"run " + good + " --seed -3", "--seed is -3, expected at least 0"},
+      {"run " + good + " --delay -1", "--delay is -1, expected at least 0"},
+      {"run --agent dyna --env mcar --k -2", "--k is -2, expected at least 0"},
+      {"run " + good + " --k 10", "--k applies only to --agent dyna"},
+      {"run --agent pid --env mcar", "--agent pid"},
+      {"run --agent pid --env car2to7 --epsilon 0.2", "--epsilon applies only to"},
+      {"run --agent dyna --env car2to7 --deterministic", "--deterministic applies only to"},
+      {"run " + good + " --lag", "--lag applies only to"},
+      {"run --agent dyna --env car2to7 --hz 0", "--hz is 0, expected a positive"},
+      {"run " + good + " --deterministic --stochastic", "excludes"},
+      {"run --agent qlearner --env mcar --episodes abc", "abc"},
+      {"run --env mcar", "--agent is required"},
+      {"run " + good + " --nstates 1000000", "exceed the table limit"},
+  };
+  for (const auto& [args, message] : cases) {
+    CAPTURE(args);
+    const CliResult r = dir.run(args + " --out refused.jsonl");
+    CHECK(r.exit_code == 2);
+    CHECK(r.err.find(message) != std::string::npos);
+    CAPTURE(r.err);
+    CHECK(r.out.empty());
+    CHECK_FALSE(std::filesystem::exists(dir.path() / "refused.jsonl"));
+  }
+  const CliResult none = dir.run("");
+  CHECK(none.exit_code == 2);
+  CHECK(none.err.find("subcommand") != std::string::npos);
+}
+
+TEST_CASE("cli: writes a config line, one line per episode and a per-step trace", "[cli]") {
+  ScratchDir dir("run");
+  const CliResult r = dir.run(
+      "run --agent qlearner --env mcar --deterministic --episodes 3 --trials 2 --seed 4 "
+      "--out q.jsonl --trace t.jsonl");
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.out.empty());
+  CHECK(r.err.empty());  // stderr is not a terminal here: no progress bar
+  const auto lines = read_lines(dir.path() / "q.jsonl");
+  REQUIRE(lines.size() == 7);
+  const auto config = nlohmann::json::parse(lines[0]);
+  CHECK(config.at("type") == "config");
+  CHECK(config.at("version") == "0.1.0");
+  CHECK(config.at("agent") == "qlearner");
+  CHECK(config.at("stochastic") == false);
+  CHECK(config.at("alpha") == 0.3);
+  CHECK(config.at("seed") == 4);
+  CHECK(config.at("settings").at("agent").at("state_space").size() == 2);
+  CHECK(config.at("settings").at("agent").at("state_space")[0].at("bins") == 100);
+  int total_steps = 0;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const auto e = nlohmann::json::parse(lines[i]);
+    CHECK(e.at("type") == "episode");
+    CHECK(e.at("trial") == static_cast<int>((i - 1) / 3));
+    CHECK(e.at("episode") == static_cast<int>((i - 1) % 3));
+    CHECK(e.at("steps").get<int>() >= 1);
+    CHECK(e.at("steps").get<int>() <= 1000);
+    CHECK(e.at("return").get<double>() <= 0.0);
+    CHECK(e.at("wall_seconds").get<double>() >= 0.0);
+    CHECK(e.at("stats").contains("planner.q_backups"));
+    total_steps += e.at("steps").get<int>();
+  }
+  const auto trace = read_lines(dir.path() / "t.jsonl");
+  CHECK(static_cast<int>(trace.size()) == total_steps);
+  const auto first = nlohmann::json::parse(trace.front());
+  CHECK(first.at("state") == nlohmann::json::array({0.0, 0.0}));
+  CHECK(first.at("step") == 0);
+  for (const char* key : {"trial", "episode", "action", "reward", "next_state", "terminal"}) {
+    CHECK(first.contains(key));
+  }
+}
+
+TEST_CASE("cli: no --out (or --out -) writes to stdout and the same seed gives the same run",
+          "[cli]") {
+  ScratchDir dir("stdout");
+  const CliResult a = dir.run("run --agent dyna --env car2to7 --k 10 --episodes 2 --seed 9");
+  const CliResult b =
+      dir.run("run --agent dyna --env car2to7 --k 10 --episodes 2 --seed 9 --out -");
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  std::vector<nlohmann::json> ea;
+  std::vector<nlohmann::json> eb;
+  std::istringstream sa(a.out);
+  std::istringstream sb(b.out);
+  for (std::string line; std::getline(sa, line);) {
+    ea.push_back(nlohmann::json::parse(line));
+  }
+  for (std::string line; std::getline(sb, line);) {
+    eb.push_back(nlohmann::json::parse(line));
+  }
+  REQUIRE(ea.size() == 3);
+  REQUIRE(eb.size() == 3);
+  CHECK(ea[0].at("settings").at("env").at("max_steps") == 200);
+  for (std::size_t i = 1; i < 3; ++i) {
+    CHECK(ea[i].at("return") == eb[i].at("return"));
+    CHECK(ea[i].at("stats").at("planner.q_backups") == eb[i].at("stats").at("planner.q_backups"));
+  }
+}
+
+TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
+  ScratchDir dir("pid");
+  const CliResult r =
+      dir.run("run --agent pid --env carrandom --reference-timing --episodes 2 --out p.jsonl");
+  REQUIRE(r.exit_code == 0);
+  const auto lines = read_lines(dir.path() / "p.jsonl");
+  REQUIRE(lines.size() == 3);
+  CHECK(nlohmann::json::parse(lines[1]).at("steps") == 100);
+  CHECK(nlohmann::json::parse(lines[0]).at("hz") == 10.0);
+}
