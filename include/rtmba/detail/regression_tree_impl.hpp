@@ -34,12 +34,30 @@ inline void RegressionTree::forget_subtree(const Node& n, std::vector<std::uint3
     if (x->is_leaf()) {
       --num_leaves_;
       hist_entries_ -= x->hist.size();
-      ids.insert(ids.end(), x->ids.begin(), x->ids.end());
+      x->collect_ids(ids);
     } else {
       stack.push_back(x->right.get());
       stack.push_back(x->left.get());
     }
   }
+}
+
+inline std::shared_ptr<const RegressionTree::IdChunk> RegressionTree::append_ids(
+    std::shared_ptr<const IdChunk> list, std::vector<std::uint32_t> fresh) {
+  // Merge while the head chunk is no larger than the new one: sizes then strictly decrease
+  // towards the head, so there are O(log n) chunks and each id is copied O(log n) times.
+  while (list && list->ids.size() <= fresh.size()) {
+    std::vector<std::uint32_t> merged;
+    merged.reserve(list->ids.size() + fresh.size());
+    merged.insert(merged.end(), list->ids.begin(), list->ids.end());
+    merged.insert(merged.end(), fresh.begin(), fresh.end());
+    fresh = std::move(merged);
+    list = list->older;
+  }
+  auto chunk = std::make_shared<IdChunk>();
+  chunk->older = std::move(list);
+  chunk->ids = std::move(fresh);
+  return chunk;
 }
 
 inline RegressionTree::NodePtr RegressionTree::update_node(const NodePtr& node,
@@ -80,7 +98,6 @@ inline RegressionTree::NodePtr RegressionTree::update_node(const NodePtr& node,
     // Agreeing instances join the leaf's histogram (the reference defers this to a later
     // rebuild; doing it now keeps the leaf's distribution the empirical one).
     auto leaf = std::make_shared<Node>(*node);
-    leaf->ids.insert(leaf->ids.end(), ids.begin(), ids.end());
     for (const std::uint32_t id : ids) {
       const double y = ctx.store->target(id, ctx.target);
       auto it = std::find_if(leaf->hist.begin(), leaf->hist.end(), [&](const ValueCount& vc) {
@@ -96,6 +113,7 @@ inline RegressionTree::NodePtr RegressionTree::update_node(const NodePtr& node,
         ++hist_entries_;
       }
     }
+    leaf->ids = append_ids(node->ids, std::move(ids));
     leaf->count = new_count;
     // A pure leaf that received only its own value predicts exactly what it did before.
     if (node->hist.size() > 1 || leaf->hist.size() > 1) {
@@ -169,7 +187,7 @@ inline RegressionTree::NodePtr RegressionTree::make_leaf(std::vector<std::uint32
   leaf->hist.shrink_to_fit();
   leaf->count = static_cast<std::uint32_t>(ids.size());
   leaf->built_count = leaf->count;
-  leaf->ids = std::move(ids);
+  leaf->ids = append_ids(nullptr, std::move(ids));
   ++num_nodes_;
   ++num_leaves_;
   ++rebuilt_nodes_;

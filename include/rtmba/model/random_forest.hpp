@@ -87,8 +87,11 @@ struct RandomForestConfig {
 /// `sample()` draws one tree per forest uniformly, then a value from its leaf, so it draws from
 /// exactly the averaged (untruncated) distributions without building the joint.
 ///
-/// An empty forest predicts what the reference's empty trees do: no change of the feature,
-/// reward 0, no termination; `known` is false until every forest has data.
+/// An empty forest predicts what the reference's empty trees do (SPEC B.2.4): no change of the
+/// feature, reward 0, no termination (the reference's FactoredModel says reward -0.001 before its
+/// very first experience; we keep the trees' 0 throughout). `known` is false until every forest
+/// has data. A forest averages only its non-empty trees (the reference also averages in the
+/// empty trees' "0"), so a tree that has not yet been given data does not bias predictions.
 ///
 /// Improvements over the reference (SPEC B.2.4): O(n log n) split search, one update per batch
 /// that rebuilds only contradicted leaves (and subtrees that doubled), and copies that share

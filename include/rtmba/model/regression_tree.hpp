@@ -180,19 +180,35 @@ class RegressionTree {
     std::uint32_t count = 0;
   };
 
+  /// @brief A leaf's instances as a persistent list of immutable chunks, newest first. Chunk
+  /// sizes decrease strictly towards the head (appending merges smaller chunks, like a binary
+  /// counter), so a list of n ids has O(log n) chunks and adding k ids to a leaf costs amortized
+  /// O(k log n), however large the leaf: a path copy never copies a big leaf's ids.
+  struct IdChunk {
+    std::shared_ptr<const IdChunk> older;  ///< the rest of the list
+    std::vector<std::uint32_t> ids;        ///< this chunk's ids
+  };
+
   /// @brief An immutable node. Leaves have `feature < 0`.
   struct Node {
-    std::shared_ptr<const Node> left;   ///< instances passing the test
-    std::shared_ptr<const Node> right;  ///< the others
-    double threshold = 0.0;             ///< `x_f <= threshold`, or the action for action splits
-    std::int32_t feature = -1;          ///< the tested feature; num_features = the action
-    std::uint32_t count = 0;            ///< instances in the subtree
-    std::uint32_t built_count = 0;      ///< instances when the subtree was last (re)built
-    std::vector<std::uint32_t> ids;     ///< leaf: the instances (rows of the SampleStore)
-    std::vector<ValueCount> hist;       ///< leaf: merged target values, sorted by value
+    std::shared_ptr<const Node> left;    ///< instances passing the test
+    std::shared_ptr<const Node> right;   ///< the others
+    double threshold = 0.0;              ///< `x_f <= threshold`, or the action for action splits
+    std::int32_t feature = -1;           ///< the tested feature; num_features = the action
+    std::uint32_t count = 0;             ///< instances in the subtree
+    std::uint32_t built_count = 0;       ///< instances when the subtree was last (re)built
+    std::shared_ptr<const IdChunk> ids;  ///< leaf: the instances (rows of the SampleStore)
+    std::vector<ValueCount> hist;        ///< leaf: merged target values, sorted by value
 
     /// @brief true for a leaf.
     [[nodiscard]] bool is_leaf() const { return feature < 0; }
+
+    /// @brief Appends a leaf's instance ids to `out`.
+    void collect_ids(std::vector<std::uint32_t>& out) const {
+      for (const IdChunk* c = ids.get(); c != nullptr; c = c->older.get()) {
+        out.insert(out.end(), c->ids.begin(), c->ids.end());
+      }
+    }
   };
 
   /// @brief What one update needs to know besides the new instances.
@@ -228,7 +244,8 @@ class RegressionTree {
   [[nodiscard]] std::size_t bytes() const {
     return num_nodes_ * (sizeof(Node) + kControlBlockBytes) +
            static_cast<std::size_t>(count()) * sizeof(std::uint32_t) +
-           hist_entries_ * sizeof(ValueCount) + num_leaves_ * 2 * kAllocationOverhead;
+           hist_entries_ * sizeof(ValueCount) +
+           num_leaves_ * (sizeof(IdChunk) + kControlBlockBytes + 2 * kAllocationOverhead);
   }
 
   /// @brief The root (nullptr while empty).
@@ -282,6 +299,8 @@ class RegressionTree {
                 Scratch& scratch);
   NodePtr make_leaf(std::vector<std::uint32_t> ids, const Context& ctx);
   void forget_subtree(const Node& n, std::vector<std::uint32_t>& ids);
+  static std::shared_ptr<const IdChunk> append_ids(std::shared_ptr<const IdChunk> list,
+                                                   std::vector<std::uint32_t> fresh);
 
   NodePtr root_;
   Rng rng_;
