@@ -6,11 +6,20 @@
 /// one or more planning threads work in the background.
 ///
 /// Lock order: there is none, because no thread ever holds two of these locks at once:
-/// queue_mu_ (update list), state_mu_ (current state), snapshot_mu_ (model snapshot),
-/// planner_mu_ (the planner) and error_mu_ (error text and callback bookkeeping). Each critical
-/// section copies or swaps a pointer, a State or a vector, or runs one planner call; copying the
-/// model and calling update() happen outside every lock.
+/// queue_mu_ (update list), state_mu_ (only to sleep until a current state exists),
+/// snapshot_mu_ (model snapshot), planner_mu_ (the planner) and error_mu_ (error text and
+/// callback bookkeeping). Each critical section copies or swaps a pointer or a vector, or runs
+/// one planner call; copying the model and calling update() happen outside every lock.
+///
+/// The action thread takes no lock that a background thread can hold for more than a swap
+/// (queue_mu_), no condition variable and no system call: it bumps an atomic counter, which the
+/// planning threads check between steps and relay to the sleeping model thread
+/// (std::atomic::notify_all), and it publishes the current state through a seqlock. Measured on
+/// 2 loaded cores (bench_agent_latency): condition_variable_any::notify_all() takes an internal
+/// mutex that the waking, lower-priority waiter holds, and stalled act() for up to 8 ms, as did
+/// a state mutex; a futex wake on the action path cost 2.6 us at the median, 20 us at p99.
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -77,13 +86,14 @@ struct ThreadedHealth {
 /// @brief The real-time model-based architecture (RTMBA) of Hester, Quinlan & Stone (ICRA 2012,
 /// section III): the caller's thread is the action thread; it appends the experience to the
 /// update list, sets the current state and reads the policy, and never waits for learning or
-/// planning. A model thread waits on a condition variable, takes the whole update list, copies
+/// planning. A model thread sleeps until experiences arrive, takes the whole update list, copies
 /// the current immutable snapshot, updates the copy with no lock held, publishes it, hands it to
 /// the planner and shows the planner each experience (`observe`). Planning threads loop on
 /// `plan_step` from the latest current state, at lower OS priority than the caller.
 ///
-/// Guards (the paper's Table I): update list - queue_mu_ and a condition variable; current state
-/// - state_mu_; model - `std::shared_ptr<const M>` behind snapshot_mu_; policy - the planner's
+/// Guards (the paper's Table I): update list - queue_mu_ (wake-ups: an atomic counter); current
+/// state - a seqlock of atomics; model - `std::shared_ptr<const M>` behind snapshot_mu_; policy -
+/// the planner's
 /// per-state locks when it declares kConcurrentQueries (select_action then takes no agent lock),
 /// else planner_mu_. planner_mu_ is a shared mutex: plan_step holds it shared when the planner
 /// declares kParallelPlanSteps, else exclusively; set_model, observe (the concept allows neither
@@ -146,6 +156,7 @@ class ThreadedRTMBA {
       std::lock_guard lk(core_->queue_mu_);
       core_->appended_ += seeds.size();
     }
+    core_->wake_model();
     core_->queue_cv_.notify_all();
   }
 
@@ -172,6 +183,7 @@ class ThreadedRTMBA {
     detail::check_finite(reward, "reward", "ThreadedRTMBA::last_action");
     const State& prev = in_episode("last_action");
     push(Experience{prev, prev_action_, reward, prev, true});
+    core_->wake_model();  // no new state follows, so wake the model thread directly
     prev_state_.reset();
   }
 
@@ -330,6 +342,53 @@ class ThreadedRTMBA {
       error_cv_.notify_all();
     }
 
+    void wake_model() {
+      queue_signal_.fetch_add(1, std::memory_order_release);
+      queue_signal_.notify_all();  // no system call unless the model thread sleeps
+    }
+
+    // The action thread's wake-up: no system call. A planning thread relays it between steps
+    // (within one plan_step), or right after it wakes for the state published just after this.
+    void signal_model() { queue_signal_.fetch_add(1, std::memory_order_release); }
+
+    // Planning threads: pass a new signal on to the model thread.
+    void relay(std::uint32_t& relayed) {
+      const std::uint32_t now = queue_signal_.load(std::memory_order_acquire);
+      if (now != relayed) {
+        relayed = now;
+        queue_signal_.notify_all();
+      }
+    }
+
+    // Seqlock writer (the action thread only): never waits.
+    void publish_state(const State& s) {
+      const std::uint64_t seq = state_seq_.load(std::memory_order_relaxed);
+      state_seq_.store(seq + 1, std::memory_order_relaxed);  // odd: being written
+      for (int i = 0; i < config_.num_features; ++i) {
+        state_x_[static_cast<std::size_t>(i)].store(s[i], std::memory_order_release);
+      }
+      state_seq_.store(seq + 2, std::memory_order_seq_cst);
+      if (state_sleepers_.load(std::memory_order_seq_cst) > 0) {  // rare: see plan_loop
+        { std::lock_guard lk(state_mu_); }
+        state_cv_.notify_all();
+      }
+    }
+
+    // Seqlock reader: the state and its version (0: none yet); retries only while the action
+    // thread is inside the few stores of publish_state().
+    std::uint64_t read_state(State& out) const {
+      out.resize(config_.num_features);
+      for (;;) {
+        const std::uint64_t seq = state_seq_.load(std::memory_order_acquire);
+        for (int i = 0; i < config_.num_features; ++i) {
+          out[i] = state_x_[static_cast<std::size_t>(i)].load(std::memory_order_acquire);
+        }
+        if ((seq & 1U) == 0 && state_seq_.load(std::memory_order_relaxed) == seq) {
+          return seq / 2;
+        }
+      }
+    }
+
     void lower_priority() {
       if (!config_.lower_priority) {
         return;
@@ -381,13 +440,19 @@ class ThreadedRTMBA {
       std::vector<Experience> batch;
       std::vector<Experience> carry;  // a failed batch, retried with the next experiences
       int failures = 0;
+      const std::stop_callback wake(st, [this] { wake_model(); });
       for (;;) {
+        const std::uint32_t signal = queue_signal_.load(std::memory_order_acquire);
         {
           std::unique_lock lk(queue_mu_);
-          queue_cv_.wait(lk, st, [&] { return !updating_ && !pending_.empty(); });
           if (st.stop_requested()) {  // keep a failed batch, in order, for the next start()
             pending_.insert(pending_.begin(), carry.begin(), carry.end());
             return;
+          }
+          if (updating_ || pending_.empty()) {  // nothing to do, or a detached update runs
+            lk.unlock();
+            queue_signal_.wait(signal, std::memory_order_acquire);
+            continue;
           }
           batch.swap(carry.empty() ? pending_ : carry);
           if (!pending_.empty()) {
@@ -421,6 +486,7 @@ class ThreadedRTMBA {
           }
           batch.clear();
         }
+        wake_model();  // a successor model thread may wait for this one
         queue_cv_.notify_all();
         if (!error.empty()) {
           report("model update", error);
@@ -437,16 +503,18 @@ class ThreadedRTMBA {
       lower_priority();
       Rng rng = make_rng(config_.seed, 1 + index);
       std::uint64_t after = 0;  // plan only from a state newer than this (set after an error)
+      std::uint32_t relayed = 0;
       while (!st.stop_requested()) {
+        relay(relayed);
         State from;
-        std::uint64_t version = 0;
-        {
+        std::uint64_t version = read_state(from);
+        if (version <= after) {  // sleep (no spin) until the action thread publishes a state
           std::unique_lock lk(state_mu_);
-          if (!state_cv_.wait(lk, st, [&] { return state_version_ > after; })) {
-            return;
-          }
-          from = state_;
-          version = state_version_;
+          state_sleepers_.fetch_add(1, std::memory_order_seq_cst);
+          state_cv_.wait(lk, st,
+                         [&] { return state_seq_.load(std::memory_order_seq_cst) / 2 > after; });
+          state_sleepers_.fetch_sub(1, std::memory_order_seq_cst);
+          continue;
         }
         try {
           if (!plan_step(st, from, rng)) {
@@ -485,15 +553,18 @@ class ThreadedRTMBA {
     const ThreadedConfig config_;
 
     std::mutex queue_mu_;
-    std::condition_variable_any queue_cv_;  // waits on queue_mu_
-    std::vector<Experience> pending_;       // guarded by queue_mu_
-    bool updating_ = false;                 // guarded by queue_mu_: a batch is being learned
-    std::uint64_t appended_ = 0;            // guarded by queue_mu_
+    std::condition_variable_any queue_cv_;        // waits on queue_mu_ (wait_learned only)
+    std::vector<Experience> pending_;             // guarded by queue_mu_
+    bool updating_ = false;                       // guarded by queue_mu_: a batch is being learned
+    std::uint64_t appended_ = 0;                  // guarded by queue_mu_
+    std::atomic<std::uint32_t> queue_signal_{0};  // atomic: bumped to wake the model thread
 
-    std::mutex state_mu_;
-    std::condition_variable_any state_cv_;  // waits on state_mu_
-    State state_;                           // guarded by state_mu_
-    std::uint64_t state_version_ = 0;       // guarded by state_mu_; 0 = no state yet
+    // The current state: a seqlock written by the action thread alone.
+    std::atomic<std::uint64_t> state_seq_{0};  // atomic: odd while written; version = seq / 2
+    std::array<std::atomic<double>, kMaxFeatures> state_x_{};  // atomic: the features
+    std::mutex state_mu_;                                      // for state_cv_ only
+    std::condition_variable_any state_cv_;  // waits on state_mu_: planners sleeping for a state
+    std::atomic<int> state_sleepers_{0};    // atomic: planners inside that wait
 
     std::mutex snapshot_mu_;
     std::shared_ptr<const M> snapshot_;  // guarded by snapshot_mu_
@@ -544,16 +615,11 @@ class ThreadedRTMBA {
       core_->pending_.push_back(std::move(e));
       ++core_->appended_;
     }
-    core_->queue_cv_.notify_all();
+    core_->signal_model();
   }
 
   Action act(const State& s) {
-    {
-      std::lock_guard lk(core_->state_mu_);
-      core_->state_ = s;
-      ++core_->state_version_;
-    }
-    core_->state_cv_.notify_all();
+    core_->publish_state(s);
     Action a = 0;
     if constexpr (kConcurrentPlanner<P>) {
       a = std::as_const(core_->planner_).select_action(s, rng_);

@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: MIT
+//
+// act() latency of ThreadedRTMBA<RandomForest, UCT> on deterministic Mountain Car while its model
+// thread and planning thread(s) run flat out, beside the step time of SequentialAgent with the
+// same model and planner (model update + UCT for 1/100 s + act). Each benchmark is one run
+// (Iterations(1)); every call's latency is recorded and the percentiles are counters in
+// microseconds: p50_us, p99_us, p999_us, max_us.
+//   Threaded/unpaced: 100,000 calls back to back.
+//   Threaded/paced:   2,000 calls at 100 Hz (20 s of wall time); 1,000 calls at 100 Hz with the
+//                     background threads not lowered and with SCHED_IDLE, for comparison.
+//   NoiseFloor:       the same loop around a call that does nothing (the machine's own jitter).
+//   Sequential:       300 steps, each planning for 0.01 s (the 100 Hz budget).
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <span>
+#include <thread>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include <rtmba/agent/sequential_agent.hpp>
+#include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/env/mountain_car.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Forest = rtmba::RandomForest;
+using Planner = rtmba::UCT<Forest>;
+
+constexpr int kBins = 100;          // the paper's 100 x 100 Mountain Car grid
+constexpr std::uint64_t kSeed = 1;  // agent, forest and UCT seed
+
+Forest make_forest(const rtmba::MountainCar& env) {
+  rtmba::RandomForestConfig cfg;
+  cfg.seed = kSeed;
+  return Forest(2, rtmba::MountainCar::kNumActions, env.bounds(), env.reward_range(), cfg);
+}
+
+Planner make_uct(const rtmba::MountainCar& env) {
+  rtmba::UCTConfig cfg;
+  cfg.seed = kSeed;
+  return Planner(rtmba::StateSpace::uniform(env.bounds(), kBins), rtmba::MountainCar::kNumActions,
+                 env.reward_range(), cfg);
+}
+
+// Drives `agent` on `env` for `calls` actions, one every `period` (zero: back to back), and
+// returns each call's latency in nanoseconds.
+template <class A>
+std::vector<double> drive(A& agent, rtmba::MountainCar& env, int calls, Clock::duration period) {
+  std::vector<double> latency;
+  latency.reserve(static_cast<std::size_t>(calls));
+  agent.seed(env.seed_experiences());
+  auto next_tick = Clock::now();
+  bool in_episode = false;
+  int episode_steps = 0;
+  rtmba::Action a = 0;
+  for (int i = 0; i < calls; ++i) {
+    if (period.count() > 0) {
+      next_tick += period;
+      std::this_thread::sleep_until(next_tick);
+    }
+    double reward = 0.0;
+    bool terminal = false;
+    if (in_episode) {  // the world's step is not part of the agent's latency
+      reward = env.apply(a);
+      terminal = env.terminal();
+      ++episode_steps;
+    }
+    const auto t0 = Clock::now();
+    if (!in_episode) {
+      a = agent.first_action(env.sensation());
+      in_episode = true;
+    } else if (terminal) {  // one sample: last_action + the next episode's first_action
+      agent.last_action(reward);
+      env.reset();
+      a = agent.first_action(env.sensation());
+      episode_steps = 0;
+    } else {
+      a = agent.next_action(reward, env.sensation());
+    }
+    latency.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    if (episode_steps >= env.max_steps()) {  // the episode cap: start afresh
+      env.reset();
+      in_episode = false;
+      episode_steps = 0;
+    }
+  }
+  return latency;
+}
+
+void report(benchmark::State& state, std::vector<double> latency) {
+  std::sort(latency.begin(), latency.end());
+  const auto at = [&](double q) {
+    const auto k = static_cast<std::size_t>(q * static_cast<double>(latency.size() - 1));
+    return latency[k] / 1e3;
+  };
+  state.counters["calls"] = static_cast<double>(latency.size());
+  state.counters["p50_us"] = at(0.5);
+  state.counters["p99_us"] = at(0.99);
+  state.counters["p999_us"] = at(0.999);
+  state.counters["max_us"] = latency.back() / 1e3;
+}
+
+void BM_ThreadedAct(benchmark::State& state) {
+  const int calls = static_cast<int>(state.range(0));
+  const auto hz = state.range(1);
+  const Clock::duration period =
+      hz > 0 ? std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(1.0 / static_cast<double>(hz)))
+             : Clock::duration::zero();
+  for (auto _ : state) {
+    rtmba::MountainCar env;
+    rtmba::ThreadedConfig cfg;
+    cfg.num_features = 2;
+    cfg.num_actions = rtmba::MountainCar::kNumActions;
+    cfg.seed = kSeed;
+    cfg.planner_threads = static_cast<int>(state.range(2));
+    cfg.lower_priority = state.range(3) != 0;
+    cfg.background_policy =
+        state.range(3) == 2 ? rtmba::BackgroundPolicy::kIdle : rtmba::BackgroundPolicy::kBatch;
+    rtmba::ThreadedRTMBA<Forest, Planner> agent(make_forest(env), make_uct(env), cfg);
+    std::vector<double> latency = drive(agent, env, calls, period);
+    const rtmba::Stats stats = agent.stats();
+    // Let the model thread catch up before the next benchmark (an unpaced run queues a lot).
+    const auto t0 = Clock::now();
+    const bool caught_up = agent.wait_learned(std::chrono::seconds(120));
+    state.counters["catch_up_s"] = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.counters["caught_up"] = caught_up ? 1.0 : 0.0;
+    agent.stop();
+    report(state, std::move(latency));
+    state.counters["plan_steps"] = stats.at("plan_steps");
+    state.counters["model_versions"] = stats.at("model_versions");
+    state.counters["experiences_learned"] = stats.at("experiences_learned");
+    state.counters["priority_lowered"] = stats.at("priority_lowered");
+  }
+}
+
+// priority: 0 = background threads not lowered, 1 = SCHED_BATCH + nice 10 (the default),
+// 2 = SCHED_IDLE.
+BENCHMARK(BM_ThreadedAct)
+    ->ArgNames({"calls", "hz", "planners", "priority"})
+    ->Args({100000, 0, 1, 1})
+    ->Args({2000, 100, 1, 1})
+    ->Args({1000, 100, 1, 0})
+    ->Args({1000, 100, 1, 2})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+// The machine's noise floor: the same loop and clock reads around a call that does nothing.
+struct NullAgent {
+  void seed(std::span<const rtmba::Experience> /*seeds*/) {}
+
+  rtmba::Action first_action(const rtmba::State& s) { return benchmark::DoNotOptimize(s), 0; }
+
+  rtmba::Action next_action(double /*r*/, const rtmba::State& s) {
+    return benchmark::DoNotOptimize(s), 0;
+  }
+
+  void last_action(double /*r*/) {}
+};
+
+void BM_NoiseFloor(benchmark::State& state) {
+  const auto hz = state.range(1);
+  const Clock::duration period =
+      hz > 0 ? std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(1.0 / static_cast<double>(hz)))
+             : Clock::duration::zero();
+  for (auto _ : state) {
+    rtmba::MountainCar env;
+    NullAgent agent;
+    report(state, drive(agent, env, static_cast<int>(state.range(0)), period));
+  }
+}
+
+BENCHMARK(BM_NoiseFloor)
+    ->ArgNames({"calls", "hz"})
+    ->Args({100000, 0})
+    ->Args({1000, 100})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+void BM_SequentialStep(benchmark::State& state) {
+  const int calls = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    rtmba::MountainCar env;
+    rtmba::SequentialAgent<Forest, Planner> agent(
+        rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions,
+                                     rtmba::Budget::seconds(0.01), kSeed},
+        make_forest(env), make_uct(env));
+    report(state, drive(agent, env, calls, Clock::duration::zero()));
+  }
+}
+
+BENCHMARK(BM_SequentialStep)
+    ->ArgNames({"calls"})
+    ->Arg(300)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
