@@ -97,7 +97,7 @@ TEST_CASE("ValueTable: a moved table keeps its values", "[planner][value_table]"
   CHECK(moved.allocated_cells() == 16);
 }
 
-TEST_CASE("ValueTable: refuses bad ids, actions and settings", "[planner][value_table]") {
+TEST_CASE("ValueTable: refuses bad ids and actions and settings", "[planner][value_table]") {
   ValueTable t(grid(4), 2);
   CHECK_THROWS_AS(t.value(16, 0), std::out_of_range);
   CHECK_THROWS_AS(t.value(-1, 0), std::out_of_range);

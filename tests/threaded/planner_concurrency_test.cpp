@@ -75,7 +75,7 @@ TEST_CASE("UCT: two planning threads and a model swapper while the main thread q
   CHECK(uct.best_action(state1(2.5)) == 0);
 }
 
-TEST_CASE("ValueIteration: queries, observe and set_model run while another thread sweeps",
+TEST_CASE("ValueIteration: queries and observe and set_model run while another thread sweeps",
           "[threaded][planner][vi]") {
   ValueIterationConfig cfg;
   cfg.gamma = 0.9;
