@@ -117,17 +117,18 @@ TEST_CASE(
   RegressionTree t(2);
   t.update(f.ctx(), f.add(rows));
   const auto rebuilt = t.rebuilt_nodes();
-  const RegressionTree::Node* right_leaf = t.leaf(x1(0.9), 0);
+  const std::uint32_t right_count = t.leaf(x1(0.9), 0)->count;
 
   // Agrees with its (pure) leaf: no rebuild, predictions unchanged, no change reported.
   f.changes.clear();
   CHECK_FALSE(t.update(f.ctx(), f.add({{0.8, 0.0, 1.0}})));
   CHECK(t.rebuilt_nodes() == rebuilt);
   CHECK(f.changes.empty());
-  CHECK(t.leaf(x1(0.9), 0)->count == right_leaf->count + 1);
+  CHECK(t.leaf(x1(0.9), 0)->count == right_count + 1);
 
   // Contradicts the left leaf: that leaf alone is rebuilt, the right one stays shared and the
   // root is only path-copied.
+  // (The tree keeps this node alive: only the left subtree and the root are replaced.)
   const RegressionTree::Node* right_before = t.leaf(x1(0.9), 0);
   CHECK(t.update(f.ctx(), f.add({{0.1, 0.0, 5.0}})));
   CHECK(t.num_nodes() > 3);
