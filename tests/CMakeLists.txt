@@ -7,8 +7,8 @@ target_link_libraries(rtmba_catch_main PUBLIC rtmba::rtmba Catch2::Catch2)
 
 # One executable per area: tests/<area>/*_test.cpp -> <area>_tests, test names "<area>:<case>",
 # labelled with the area. Cases over a second live in *_slow_test.cpp files, built into
-# <area>_slow_tests and labelled `slow` as well; everything under tests/threaded/ starts threads and
-# is labelled `threaded` (the TSan run is `ctest -L threaded`, the ASan run `-LE "slow|threaded"`).
+# <area>_slow_tests and labelled <area>-slow; everything under tests/threaded/ starts threads
+# (the TSan run is `ctest -L threaded`, the ASan run `-LE "slow|threaded"`).
 set(_rtmba_test_areas concepts util env model planner agent threaded experiment cli)
 foreach(_area IN LISTS _rtmba_test_areas)
   file(GLOB _all CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_test.cpp")
@@ -21,24 +21,24 @@ foreach(_area IN LISTS _rtmba_test_areas)
     if(NOT _${_kind})
       continue()
     endif()
-    set(_labels ${_area})
+    # One label per test (Catch's discovery script splits a list of labels): the area, with
+    # "-slow" appended for slow cases. ctest matches labels as regular expressions, so
+    # `-L threaded` and `-LE slow` select by either part.
     if(_kind STREQUAL "slow")
       set(_exe ${_area}_slow_tests)
-      list(APPEND _labels slow)
+      set(_label ${_area}-slow)
     else()
       set(_exe ${_area}_tests)
-    endif()
-    if(_area STREQUAL "threaded")
-      list(APPEND _labels threaded)
+      set(_label ${_area})
     endif()
     add_executable(${_exe} ${_${_kind}} $<TARGET_OBJECTS:rtmba_catch_main>)
     target_link_libraries(${_exe} PRIVATE rtmba::rtmba rtmba_warnings Catch2::Catch2)
     target_include_directories(${_exe} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
-    if(TARGET rtmba_cli)
+    if(_area STREQUAL "cli" AND TARGET rtmba_cli)
       target_compile_definitions(${_exe} PRIVATE "RTMBA_CLI_PATH=\"$<TARGET_FILE:rtmba_cli>\"")
       add_dependencies(${_exe} rtmba_cli)
     endif()
-    catch_discover_tests(${_exe} TEST_PREFIX "${_area}:" PROPERTIES TIMEOUT 600 LABELS "${_labels}")
+    catch_discover_tests(${_exe} TEST_PREFIX "${_area}:" PROPERTIES TIMEOUT 600 LABELS ${_label})
   endforeach()
 endforeach()
 
