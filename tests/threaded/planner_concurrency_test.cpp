@@ -92,7 +92,7 @@ TEST_CASE("ValueIteration: queries and observe and set_model run while another t
     done.store(true);
   });
   std::thread learner([&] {
-    for (int i = 0; i < 200 && !done.load(); ++i) {
+    for (int i = 0; i < 200; ++i) {  // all 200, so cell 0 is visited however threads interleave
       vi.observe(Experience{state1(0.5), 0, 0.0, state1(1.5), false});
       vi.set_model(std::make_shared<const ChainModel>(ChainModel{}));
       std::this_thread::yield();
