@@ -1,0 +1,308 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief Definitions of RandomForest's longer private members (included by
+/// model/random_forest.hpp).
+
+#include <rtmba/model/random_forest.hpp>
+
+namespace rtmba {
+
+inline void RandomForest::validate_arguments() const {
+  if (num_features_ < 1 || num_features_ > kMaxFeatures) {
+    throw std::invalid_argument("RandomForest: num_features is " + std::to_string(num_features_) +
+                                ", expected 1 to " + std::to_string(kMaxFeatures));
+  }
+  if (num_actions_ < 1) {
+    throw std::invalid_argument("RandomForest: num_actions is " + std::to_string(num_actions_) +
+                                ", expected at least 1");
+  }
+  if (bounds_.min.size() != num_features_ || bounds_.max.size() != num_features_) {
+    throw std::invalid_argument("RandomForest: bounds have " + std::to_string(bounds_.min.size()) +
+                                "/" + std::to_string(bounds_.max.size()) + " features, expected " +
+                                std::to_string(num_features_));
+  }
+  for (int i = 0; i < num_features_; ++i) {
+    detail::check_finite(bounds_.min[i], "bounds.min", "RandomForest");
+    detail::check_finite(bounds_.max[i], "bounds.max", "RandomForest");
+    if (!(bounds_.max[i] > bounds_.min[i])) {
+      throw std::invalid_argument("RandomForest: feature " + std::to_string(i) + " has max <= min");
+    }
+  }
+  detail::check_finite(rewards_.min, "rewards.min", "RandomForest");
+  detail::check_finite(rewards_.max, "rewards.max", "RandomForest");
+  detail::check_range(rewards_.max, rewards_.min, std::numeric_limits<double>::max(), "rewards.max",
+                      "RandomForest");
+  if (cfg_.num_trees < 1) {
+    throw std::invalid_argument("RandomForest: num_trees is " + std::to_string(cfg_.num_trees) +
+                                ", expected at least 1");
+  }
+  detail::check_range(cfg_.instance_probability, 0.0, 1.0, "instance_probability", "RandomForest");
+  detail::check_range(cfg_.split_drop_fraction, 0.0, 0.99, "split_drop_fraction", "RandomForest");
+  detail::check_range(cfg_.merge_tolerance, 0.0, 1.0, "merge_tolerance", "RandomForest");
+  detail::check_range(cfg_.min_relative_gain, 0.0, 1.0, "min_relative_gain", "RandomForest");
+  detail::check_range(cfg_.contradiction_threshold, 0.0, 1.0, "contradiction_threshold",
+                      "RandomForest");
+  detail::check_range(cfg_.rebuild_growth_factor, 0.0, 1e9, "rebuild_growth_factor",
+                      "RandomForest");
+  if (cfg_.rebuild_growth_factor > 0.0 && cfg_.rebuild_growth_factor <= 1.0) {
+    throw std::invalid_argument("RandomForest: rebuild_growth_factor is " +
+                                std::to_string(cfg_.rebuild_growth_factor) +
+                                ", expected 0 (off) or more than 1");
+  }
+  if (cfg_.max_outcomes < 1 || cfg_.max_depth < 1 || cfg_.max_change_regions < 0) {
+    throw std::invalid_argument(
+        "RandomForest: max_outcomes and max_depth must be at least 1 and max_change_regions at "
+        "least 0 (got " +
+        std::to_string(cfg_.max_outcomes) + ", " + std::to_string(cfg_.max_depth) + ", " +
+        std::to_string(cfg_.max_change_regions) + ")");
+  }
+}
+
+inline bool RandomForest::learn(std::span<const Experience> batch) {
+  const std::uint32_t base = store_.size();
+  const int nf = num_features_;
+  std::vector<double> rows;
+  rows.reserve(batch.size() * store_.stride());
+  for (const Experience& e : batch) {
+    for (int f = 0; f < nf; ++f) {
+      rows.push_back(e.state[f]);
+    }
+    rows.push_back(static_cast<double>(e.action));
+    for (int f = 0; f < nf; ++f) {
+      // Terminal experiences never reach the feature forests; their target is a placeholder.
+      rows.push_back(e.terminal ? 0.0 : (cfg_.relative ? e.next[f] - e.state[f] : e.next[f]));
+    }
+    rows.push_back(e.reward);
+    rows.push_back(e.terminal ? 1.0 : 0.0);
+  }
+  store_.append(rows);
+
+  std::vector<Region> regions;
+  Region full{bounds_.min, bounds_.max};
+  bool changed = false;
+  bool was_empty = true;
+  const auto num_trees = static_cast<std::size_t>(cfg_.num_trees);
+  std::vector<std::vector<std::uint32_t>> assigned(num_trees);
+  for (int l = 0; l < nf + 2; ++l) {
+    Learner& learner = learners_[static_cast<std::size_t>(l)];
+    for (auto& v : assigned) {
+      v.clear();
+    }
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      if (l < nf && batch[i].terminal) {
+        continue;
+      }
+      const auto id = static_cast<std::uint32_t>(base + i);
+      bool any = false;
+      for (std::size_t t = 0; t < num_trees; ++t) {
+        if (bernoulli(learner.rng, cfg_.instance_probability)) {
+          assigned[t].push_back(id);
+          any = true;
+        }
+      }
+      if (!any) {
+        assigned[uniform_index(learner.rng, num_trees)].push_back(id);
+      }
+    }
+    RegressionTree::Context ctx;
+    ctx.store = &store_;
+    ctx.target = l;
+    ctx.num_features = nf;
+    ctx.num_actions = num_actions_;
+    ctx.config = &tree_cfg_[static_cast<std::size_t>(l)];
+    ctx.bounds = full;
+    ctx.changes = &regions;
+    for (std::size_t t = 0; t < num_trees; ++t) {
+      RegressionTree& tree = learner.trees[t];
+      was_empty = was_empty && tree.empty();
+      changed = tree.update(ctx, assigned[t]) || changed;
+    }
+  }
+  if (changed) {
+    ++version_;
+    last_changes_ = summarize(std::move(regions), was_empty);
+  }
+  return changed;
+}
+
+inline ChangeSet RandomForest::summarize(std::vector<Region> regions, bool was_empty) const {
+  ChangeSet cs;
+  cs.all = was_empty;
+  if (!cs.all) {
+    auto less = [](const Region& x, const Region& y) {
+      for (Eigen::Index i = 0; i < x.lo.size(); ++i) {
+        if (x.lo[i] != y.lo[i]) {
+          return x.lo[i] < y.lo[i];
+        }
+        if (x.hi[i] != y.hi[i]) {
+          return x.hi[i] < y.hi[i];
+        }
+      }
+      return false;
+    };
+    std::sort(regions.begin(), regions.end(), less);
+    regions.erase(
+        std::unique(regions.begin(), regions.end(),
+                    [](const Region& x, const Region& y) { return x.lo == y.lo && x.hi == y.hi; }),
+        regions.end());
+    for (const Region& r : regions) {
+      if (r.lo == bounds_.min && r.hi == bounds_.max) {
+        cs.all = true;
+      }
+    }
+    if (regions.size() > static_cast<std::size_t>(cfg_.max_change_regions)) {
+      cs.all = true;
+    }
+  }
+  if (!cs.all) {
+    cs.regions = std::move(regions);
+  }
+  return cs;
+}
+
+inline bool RandomForest::averaged(
+    int l, const State& s, Action a, std::vector<Weighted>& out, double& conf) const {
+  const Learner& learner = learners_[static_cast<std::size_t>(l)];
+  const double tol = tree_cfg_[static_cast<std::size_t>(l)].tolerance;
+
+  struct Entry {
+    double value;
+    double p;
+    std::size_t tree;
+  };
+
+  std::vector<Entry> entries;
+  std::size_t nonempty = 0;
+  for (const RegressionTree& t : learner.trees) {
+    nonempty += t.empty() ? 0U : 1U;
+  }
+  conf = 1.0;
+  if (nonempty == 0) {
+    return false;
+  }
+  std::size_t k = 0;
+  for (const RegressionTree& t : learner.trees) {
+    const RegressionTree::Node* leaf = t.leaf(s, a);
+    if (leaf == nullptr) {
+      continue;
+    }
+    const auto total = static_cast<double>(leaf->count);
+    for (const RegressionTree::ValueCount& vc : leaf->hist) {
+      entries.push_back(Entry{vc.value, static_cast<double>(vc.count) / total, k});
+    }
+    ++k;
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
+    return x.value < y.value || (x.value == y.value && x.tree < y.tree);
+  });
+  // Merge runs within tol of the run's first value; the merged value is the weighted mean.
+  std::vector<std::size_t> key(entries.size());
+  out.clear();
+  double run_start = 0.0;
+  double run_sum = 0.0;
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (out.empty() || entries[i].value - run_start > tol) {
+      if (!out.empty()) {
+        out.back().value = run_sum / out.back().weight;
+      }
+      out.push_back(Weighted{0.0, 0.0});
+      run_start = entries[i].value;
+      run_sum = 0.0;
+    }
+    out.back().weight += entries[i].p;
+    run_sum += entries[i].p * entries[i].value;
+    key[i] = out.size() - 1;
+  }
+  out.back().value = run_sum / out.back().weight;
+  for (Weighted& w : out) {
+    w.weight /= static_cast<double>(nonempty);
+  }
+  if (nonempty > 1) {
+    // Tree agreement: 1 - mean KL(p_i || p_j) over ordered pairs / ln(100) (SPEC B.2.3).
+    const std::size_t nk = out.size();
+    std::vector<double> pt(nonempty * nk, 0.0);
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+      pt[entries[i].tree * nk + key[i]] += entries[i].p;
+    }
+    double kl = 0.0;
+    for (std::size_t i = 0; i < nonempty; ++i) {
+      for (std::size_t j = 0; j < nonempty; ++j) {
+        if (i == j) {
+          continue;
+        }
+        for (std::size_t v = 0; v < nk; ++v) {
+          const double pi = pt[i * nk + v];
+          if (pi > 0.0) {
+            const double pj = pt[j * nk + v] > 0.0 ? pt[j * nk + v] : kKlFloor;
+            kl += pi * std::log(pi / pj);
+          }
+        }
+      }
+    }
+    const double pairs = static_cast<double>(nonempty * (nonempty - 1));
+    conf = std::clamp(1.0 - kl / pairs / kKlScale, 0.0, 1.0);
+  }
+  return true;
+}
+
+inline void RandomForest::bound_outcomes(std::vector<std::vector<Weighted>>& features) const {
+  const auto limit = static_cast<double>(cfg_.max_outcomes);
+  auto product = [&] {
+    double prod = 1.0;
+    for (const auto& f : features) {
+      prod *= static_cast<double>(f.size());
+    }
+    return prod;
+  };
+  while (product() > limit) {
+    std::size_t widest = 0;
+    for (std::size_t j = 1; j < features.size(); ++j) {
+      if (features[j].size() > features[widest].size()) {
+        widest = j;
+      }
+    }
+    auto& f = features[widest];  // sorted by value, at least 2 entries here
+    std::size_t best = 0;
+    for (std::size_t i = 1; i + 1 < f.size(); ++i) {
+      if (f[i + 1].value - f[i].value < f[best + 1].value - f[best].value) {
+        best = i;
+      }
+    }
+    const double w = f[best].weight + f[best + 1].weight;
+    f[best].value = (f[best].weight * f[best].value + f[best + 1].weight * f[best + 1].value) / w;
+    f[best].weight = w;
+    f.erase(f.begin() + static_cast<std::ptrdiff_t>(best + 1));
+  }
+}
+
+inline void RandomForest::joint(const std::vector<std::vector<Weighted>>& features,
+                                std::vector<Transition>& out) const {
+  std::size_t total = 1;
+  for (const auto& f : features) {
+    total *= f.size();
+  }
+  out.reserve(total);
+  std::vector<std::size_t> idx(features.size(), 0);
+  State next(num_features_);
+  for (std::size_t n = 0; n < total; ++n) {
+    double p = 1.0;
+    for (std::size_t j = 0; j < features.size(); ++j) {
+      const Weighted& w = features[j][idx[j]];
+      next[static_cast<Eigen::Index>(j)] = w.value;
+      p *= w.weight;
+    }
+    if (p > 0.0) {
+      out.push_back(Transition{next, p});
+    }
+    for (std::size_t j = features.size(); j-- > 0;) {  // odometer, last feature fastest
+      if (++idx[j] < features[j].size()) {
+        break;
+      }
+      idx[j] = 0;
+    }
+  }
+}
+
+}  // namespace rtmba
