@@ -69,6 +69,8 @@ nlohmann::ordered_json episode_json(const EpisodeRecord& r) {
           {"steps", r.steps},
           {"terminal", r.terminal},
           {"wall_seconds", r.wall_seconds},
+          {"act_latency",
+           {{"p50", r.act_latency.p50}, {"p99", r.act_latency.p99}, {"max", r.act_latency.max}}},
           {"stats", std::move(stats)}};
 }
 

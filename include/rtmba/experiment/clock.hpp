@@ -4,7 +4,12 @@
 /// @file
 /// @brief Clock policies of the experiment runner: when the world advances relative to the agent.
 
+#include <chrono>
 #include <concepts>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <thread>
 
 namespace rtmba {
 
@@ -41,5 +46,66 @@ struct Lockstep {
 };
 
 static_assert(ClockPolicy<Lockstep>, "Lockstep must satisfy ClockPolicy");
+
+/// @brief The agent gets 1/hz seconds of wall time per step: the world waits for the agent, but
+/// never advances faster than `hz`.
+///
+/// `tick()` sleeps (no spinning) until the next multiple of the period since the episode started,
+/// so a threaded agent that answers at once leaves its background threads a whole period per
+/// action, as in the paper's RTMBA runs at 10, 25 and 100 Hz (section V-A). A step that overruns
+/// its period is not made up for: the schedule restarts from the late tick (counted in
+/// `overruns()`), so a slow agent is never followed by a burst of unpaced steps.
+///
+/// @par Thread safety
+/// Single-thread.
+///
+/// @code
+/// auto records = run_episodes(env, agent, cfg, observer, FixedRate{25.0});
+/// @endcode
+class FixedRate {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  /// @brief A clock ticking at `hz` steps per second.
+  /// @throws std::invalid_argument unless 0 < hz <= 100000.
+  explicit FixedRate(double hz) : hz_(hz) {
+    if (!(hz > 0.0 && hz <= kMaxHz)) {
+      throw std::invalid_argument("FixedRate: hz is " + std::to_string(hz) +
+                                  ", expected a rate in (0, " + std::to_string(kMaxHz) + "]");
+    }
+    period_ = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+  }
+
+  /// @brief Restarts the schedule: the first tick is one period from now.
+  void start_episode() { next_ = Clock::now() + period_; }
+
+  /// @brief Sleeps until the current tick's deadline, then schedules the next one.
+  void tick() {
+    const auto now = Clock::now();
+    if (now > next_) {
+      ++overruns_;
+      next_ = now + period_;
+      return;
+    }
+    std::this_thread::sleep_until(next_);
+    next_ += period_;
+  }
+
+  /// @brief The rate in steps per second.
+  [[nodiscard]] double hz() const { return hz_; }
+
+  /// @brief The number of ticks that found the agent later than its deadline.
+  [[nodiscard]] std::uint64_t overruns() const { return overruns_; }
+
+ private:
+  static constexpr double kMaxHz = 100000.0;
+
+  double hz_;
+  Clock::duration period_{};
+  Clock::time_point next_{};
+  std::uint64_t overruns_ = 0;
+};
+
+static_assert(ClockPolicy<FixedRate>, "FixedRate must satisfy ClockPolicy");
 
 }  // namespace rtmba

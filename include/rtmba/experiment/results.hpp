@@ -13,6 +13,7 @@
 #include <span>
 
 #include <rtmba/types.hpp>
+#include <rtmba/util/stats.hpp>
 
 namespace rtmba {
 
@@ -30,13 +31,14 @@ struct StepRecord {
 
 /// @brief One episode.
 struct EpisodeRecord {
-  int trial = 0;              ///< 0-based trial index
-  int episode = 0;            ///< 0-based episode index within the trial
-  double episode_return = 0;  ///< sum of the rewards (undiscounted)
-  int steps = 0;              ///< actions applied to the environment
-  bool terminal = false;      ///< true if it ended in a terminal state, false at the step cap
-  double wall_seconds = 0;    ///< wall time from the first action to the end of the episode
-  Stats agent_stats;          ///< the agent's stats() at the end of the episode (cumulative)
+  int trial = 0;               ///< 0-based trial index
+  int episode = 0;             ///< 0-based episode index within the trial
+  double episode_return = 0;   ///< sum of the rewards (undiscounted)
+  int steps = 0;               ///< actions applied to the environment
+  bool terminal = false;       ///< true if it ended in a terminal state, false at the step cap
+  double wall_seconds = 0;     ///< wall time from the first action to the end of the episode
+  LatencySummary act_latency;  ///< seconds per first_action/next_action call (the agent's answer)
+  Stats agent_stats;           ///< the agent's stats() at the end of the episode (cumulative)
 };
 
 /// @brief Mean, minimum and maximum of the returns of some episodes.

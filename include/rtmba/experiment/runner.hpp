@@ -89,6 +89,8 @@ std::vector<EpisodeRecord> run_episodes(
   using WallClock = std::chrono::steady_clock;
   std::vector<EpisodeRecord> records;
   records.reserve(static_cast<std::size_t>(cfg.episodes));
+  std::vector<double> latencies;
+  latencies.reserve(static_cast<std::size_t>(max_steps));
   if (cfg.seed_agent) {
     const std::vector<Experience> seeds = env.seed_experiences();
     agent.seed(seeds);
@@ -128,9 +130,17 @@ std::vector<EpisodeRecord> run_episodes(
       }
     };
 
-    double r = step(agent.first_action(env.sensation()));
+    // Every decision is timed: the act() latency a robot's control loop would see.
+    latencies.clear();
+    auto timed = [&latencies](auto&& decide) {
+      const auto start = WallClock::now();
+      const Action a = decide();
+      latencies.push_back(std::chrono::duration<double>(WallClock::now() - start).count());
+      return a;
+    };
+    double r = step(timed([&] { return agent.first_action(env.sensation()); }));
     while (!env.terminal() && rec.steps < max_steps) {
-      r = step(agent.next_action(r, env.sensation()));
+      r = step(timed([&] { return agent.next_action(r, env.sensation()); }));
     }
     rec.terminal = env.terminal();
     if (rec.terminal) {
@@ -139,6 +149,7 @@ std::vector<EpisodeRecord> run_episodes(
       static_cast<void>(agent.next_action(r, env.sensation()));
     }
     rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
+    rec.act_latency = summarize_latencies(latencies);
     rec.agent_stats = agent.stats();
     env.reset();
     if constexpr (ObservesEpisodeEnd<Observer>) {
