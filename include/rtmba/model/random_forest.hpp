@@ -93,9 +93,18 @@ struct RandomForestConfig {
 /// has data. A forest averages only its non-empty trees (the reference also averages in the
 /// empty trees' "0"), so a tree that has not yet been given data does not bias predictions.
 ///
-/// Improvements over the reference (SPEC B.2.4): O(n log n) split search, one update per batch
-/// that rebuilds only contradicted leaves (and subtrees that doubled), and copies that share
-/// every node and the experience chunks (a copy copies a few pointers per tree).
+/// Inputs are the state features and the action (splits `a == k`, the one-hot equivalent).
+/// Splits minimize the targets' squared error (variance reduction) rather than the reference's
+/// C4.5 gain ratio over distinct float values; leaves still hold empirical distributions, and
+/// the accuracy targets of issue 3 are met (tests/model/random_forest_slow_test.cpp).
+///
+/// Improvements over the reference (SPEC B.2.4): O(n log n) split search by sorting, one update
+/// per batch that rebuilds only contradicted leaves (BUILD_ON_ERROR, threshold 0.75) and
+/// subtrees that grew by `rebuild_growth_factor`, and copies that share every node and the
+/// experience chunks (a copy copies a few pointers and one generator per tree, about 1 us).
+/// Each tree's split-point draws come from its own generator, seeded with
+/// derive_seed(seed, stream of that tree), stored in the model and advanced only by update():
+/// the same seed and the same batches give an identical forest.
 ///
 /// @par Thread safety
 /// Thread-compatible: predict(), sample() (each caller with its own Rng), stats(), version()
