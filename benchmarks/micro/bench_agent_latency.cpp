@@ -8,12 +8,14 @@
 //   Threaded/unpaced: 100,000 calls back to back.
 //   Threaded/paced:   2,000 calls at 100 Hz (20 s of wall time); 1,000 calls at 100 Hz with the
 //                     background threads not lowered and with SCHED_IDLE, for comparison.
-//   NoiseFloor:       the same loop around a call that does nothing (the machine's own jitter).
+//   NoiseFloor:       the same loop around a call that does nothing (the machine's own jitter),
+//                     alone and (load:1) beside a ThreadedRTMBA planning in the background.
 //   Sequential:       300 steps, each planning for 0.01 s (the 100 Hz budget).
 
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <thread>
 #include <vector>
@@ -49,10 +51,14 @@ Planner make_uct(const rtmba::MountainCar& env) {
                  env.reward_range(), cfg);
 }
 
-// Drives `agent` on `env` for `calls` actions, one every `period` (zero: back to back), and
-// returns each call's latency in nanoseconds.
+// Drives `agent` on `env` for `calls` actions, one every `period` (zero: back to back, with
+// `untimed_work` of busy time between calls), and returns each call's latency in nanoseconds.
 template <class A>
-std::vector<double> drive(A& agent, rtmba::MountainCar& env, int calls, Clock::duration period) {
+std::vector<double> drive(A& agent,
+                          rtmba::MountainCar& env,
+                          int calls,
+                          Clock::duration period,
+                          Clock::duration untimed_work = Clock::duration::zero()) {
   std::vector<double> latency;
   latency.reserve(static_cast<std::size_t>(calls));
   agent.seed(env.seed_experiences());
@@ -64,6 +70,8 @@ std::vector<double> drive(A& agent, rtmba::MountainCar& env, int calls, Clock::d
     if (period.count() > 0) {
       next_tick += period;
       std::this_thread::sleep_until(next_tick);
+    }
+    for (const auto until = Clock::now() + untimed_work; Clock::now() < until;) {
     }
     double reward = 0.0;
     bool terminal = false;
@@ -152,7 +160,9 @@ BENCHMARK(BM_ThreadedAct)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
-// The machine's noise floor: the same loop and clock reads around a call that does nothing.
+// The machine's noise floor: the same loop and clock reads around a call that does nothing. The
+// unpaced variant spends 5 us between calls, as the unpaced threaded run does (100,000 calls in
+// about 0.5 s), so that it runs as long and meets the same preemptions of a busy thread.
 struct NullAgent {
   void seed(std::span<const rtmba::Experience> /*seeds*/) {}
 
@@ -173,15 +183,31 @@ void BM_NoiseFloor(benchmark::State& state) {
              : Clock::duration::zero();
   for (auto _ : state) {
     rtmba::MountainCar env;
+    // load: a ThreadedRTMBA planning flat out (and learning) in the background meanwhile.
+    std::optional<rtmba::ThreadedRTMBA<Forest, Planner>> background;
+    if (state.range(2) != 0) {
+      rtmba::MountainCar other;
+      rtmba::ThreadedConfig cfg;
+      cfg.num_features = 2;
+      cfg.num_actions = rtmba::MountainCar::kNumActions;
+      cfg.seed = kSeed;
+      background.emplace(make_forest(other), make_uct(other), cfg);
+      background->seed(other.seed_experiences());
+      background->first_action(other.sensation());
+    }
     NullAgent agent;
-    report(state, drive(agent, env, static_cast<int>(state.range(0)), period));
+    const auto work =
+        hz > 0 ? Clock::duration::zero()
+               : std::chrono::duration_cast<Clock::duration>(std::chrono::microseconds(5));
+    report(state, drive(agent, env, static_cast<int>(state.range(0)), period, work));
   }
 }
 
 BENCHMARK(BM_NoiseFloor)
-    ->ArgNames({"calls", "hz"})
-    ->Args({100000, 0})
-    ->Args({1000, 100})
+    ->ArgNames({"calls", "hz", "load"})
+    ->Args({100000, 0, 0})
+    ->Args({100000, 0, 1})
+    ->Args({1000, 100, 0})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

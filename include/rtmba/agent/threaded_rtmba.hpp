@@ -147,7 +147,7 @@ class ThreadedRTMBA {
       std::lock_guard lk(core_->queue_mu_);
       direct = !running_ && !core_->updating_ && core_->pending_.empty();
       if (!direct) {
-        core_->pending_.insert(core_->pending_.end(), seeds.begin(), seeds.end());
+        core_->pending_.emplace_back(seeds.begin(), seeds.end());
         core_->appended_ += seeds.size();
       }
     }
@@ -439,6 +439,7 @@ class ThreadedRTMBA {
       lower_priority();
       std::vector<Experience> batch;
       std::vector<Experience> carry;  // a failed batch, retried with the next experiences
+      std::vector<Chunk> chunks;      // the update list, taken whole
       int failures = 0;
       const std::stop_callback wake(st, [this] { wake_model(); });
       for (;;) {
@@ -446,7 +447,9 @@ class ThreadedRTMBA {
         {
           std::unique_lock lk(queue_mu_);
           if (st.stop_requested()) {  // keep a failed batch, in order, for the next start()
-            pending_.insert(pending_.begin(), carry.begin(), carry.end());
+            if (!carry.empty()) {
+              pending_.insert(pending_.begin(), std::move(carry));
+            }
             return;
           }
           if (updating_ || pending_.empty()) {  // nothing to do, or a detached update runs
@@ -454,12 +457,12 @@ class ThreadedRTMBA {
             queue_signal_.wait(signal, std::memory_order_acquire);
             continue;
           }
-          batch.swap(carry.empty() ? pending_ : carry);
-          if (!pending_.empty()) {
-            batch.insert(batch.end(), pending_.begin(), pending_.end());
-            pending_.clear();
-          }
+          chunks.swap(pending_);
           updating_ = true;
+        }
+        batch.swap(carry);  // flatten outside the lock: a failed batch first, then the list
+        for (const Chunk& c : chunks) {
+          batch.insert(batch.end(), c.begin(), c.end());
         }
         std::string error;
         try {
@@ -473,6 +476,13 @@ class ThreadedRTMBA {
         {
           std::lock_guard lk(queue_mu_);
           updating_ = false;
+          for (Chunk& c : chunks) {  // recycle: the action thread reuses their memory
+            if (spare_.size() < kSpareChunks) {
+              c.clear();
+              spare_.push_back(std::move(c));
+            }
+          }
+          chunks.clear();
           if (error.empty()) {
             failures = 0;
           } else if (++failures >= config_.max_update_attempts) {
@@ -480,7 +490,7 @@ class ThreadedRTMBA {
             dropped_.fetch_add(dropped, std::memory_order_acq_rel);
             failures = 0;
           } else if (st.stop_requested()) {
-            pending_.insert(pending_.begin(), batch.begin(), batch.end());
+            pending_.insert(pending_.begin(), std::move(batch));
           } else {
             carry.swap(batch);
           }
@@ -553,8 +563,13 @@ class ThreadedRTMBA {
     const ThreadedConfig config_;
 
     std::mutex queue_mu_;
-    std::condition_variable_any queue_cv_;        // waits on queue_mu_ (wait_learned only)
-    std::vector<Experience> pending_;             // guarded by queue_mu_
+    std::condition_variable_any queue_cv_;  // waits on queue_mu_ (wait_learned only)
+    // The update list is kept in chunks, so appending never copies or faults in a big vector.
+    using Chunk = std::vector<Experience>;
+    static constexpr std::size_t kChunk = 256;      // experiences per chunk
+    static constexpr std::size_t kSpareChunks = 8;  // empty chunks kept for reuse
+    std::vector<Chunk> pending_;                    // guarded by queue_mu_; no empty chunk
+    std::vector<Chunk> spare_;                      // guarded by queue_mu_; empty, reserved
     bool updating_ = false;                       // guarded by queue_mu_: a batch is being learned
     std::uint64_t appended_ = 0;                  // guarded by queue_mu_
     std::atomic<std::uint32_t> queue_signal_{0};  // atomic: bumped to wake the model thread
@@ -612,7 +627,16 @@ class ThreadedRTMBA {
   void push(Experience e) {
     {
       std::lock_guard lk(core_->queue_mu_);
-      core_->pending_.push_back(std::move(e));
+      auto& list = core_->pending_;
+      if (list.empty() || list.back().size() >= Core::kChunk) {
+        if (core_->spare_.empty()) {
+          list.emplace_back().reserve(Core::kChunk);
+        } else {
+          list.push_back(std::move(core_->spare_.back()));
+          core_->spare_.pop_back();
+        }
+      }
+      list.back().push_back(std::move(e));
       ++core_->appended_;
     }
     core_->signal_model();
