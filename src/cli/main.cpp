@@ -98,7 +98,8 @@ std::vector<std::pair<std::string, CLI::Option*>> add_run_options(CLI::App& run,
 
   keep("--nstates",
        run.add_option("--nstates", cfg.nstates,
-                      "qlearner/dyna: bins per state feature, >= 1 (default: 100 on mcar as in "
+                      "learning agents: bins per state feature of the tabular/planning grid, >= 1 "
+                      "(default: 100 on mcar as in "
                       "the paper; the car's own grid of 0.5 m/s, 0.1 m/s and pedal levels)")
            ->group("Agent"));
   keep("--alpha", run.add_option("--alpha", cfg.alpha, "qlearner/dyna: step size, in (0, 1]")
@@ -109,7 +110,7 @@ std::vector<std::pair<std::string, CLI::Option*>> add_run_options(CLI::App& run,
            ->capture_default_str()
            ->group("Agent"));
   keep("--gamma", run.add_option("--gamma,--discountfactor", cfg.gamma,
-                                 "qlearner/dyna: discount factor, in [0, 1]")
+                                 "learning agents: discount factor, in [0, 1]")
                       ->capture_default_str()
                       ->group("Agent"));
   keep("--initialvalue",
@@ -119,6 +120,50 @@ std::vector<std::pair<std::string, CLI::Option*>> add_run_options(CLI::App& run,
   keep("--k", run.add_option("--k", cfg.k, "dyna: replayed backups per step, >= 0")
                   ->capture_default_str()
                   ->group("Agent"));
+
+  keep("--model", run.add_option("--model", cfg.model,
+                                 "texplore/modelbased/rmax: " + one_of(model_names()) +
+                                     " (default: tabular for rmax, else the random forest)")
+                      ->group("Model-based"));
+  keep("--planner",
+       run.add_option("--planner", cfg.planner,
+                      "texplore/modelbased/rmax: vi (value iteration to convergence every step), "
+                      "uct (sequential: model update, then 1/actrate s or --rollouts of UCT), "
+                      "parallel-uct (RTMBA: UCT in background threads; aliases paralleluct, "
+                      "realtimeuct, realtime-uct); default: parallel-uct for texplore, vi for "
+                      "modelbased and rmax")
+           ->group("Model-based"));
+  keep("--actrate",
+       run.add_option("--actrate", cfg.actrate,
+                      "Hz: a sequential UCT agent plans 1/actrate s per step; a threaded agent "
+                      "runs at this rate (the world waits at most until the next tick: FixedRate)")
+           ->capture_default_str()
+           ->group("Model-based"));
+  keep("--rollouts",
+       run.add_option("--rollouts", cfg.rollouts,
+                      "sequential UCT: this many rollouts per step instead of 1/actrate s (an "
+                      "iteration budget: the run is reproducible bit for bit from --seed), >= 1")
+           ->group("Model-based"));
+  keep("--lambda", run.add_option("--lambda", cfg.lambda, "UCT eligibility-trace lambda, in [0, 1]")
+                       ->capture_default_str()
+                       ->group("Model-based"));
+  keep("--nmodels",
+       run.add_option("--nmodels", cfg.nmodels, "forest: trees per forest, in [1, 100]")
+           ->capture_default_str()
+           ->group("Model-based"));
+  keep("--m",
+       run.add_option("--m", cfg.m, "tabular (R-Max): visits before a state-action is known, >= 1")
+           ->capture_default_str()
+           ->group("Model-based"));
+  keep("--threaded",
+       run.add_flag("--threaded", cfg.threaded,
+                    "run any learning agent as ThreadedRTMBA (act at once; learn and plan in "
+                    "background threads) at --actrate Hz")
+           ->group("Model-based"));
+  keep("--planner-threads", run.add_option("--planner-threads", cfg.planner_threads,
+                                           "threaded agents: planning threads, in [1, 64]")
+                                ->capture_default_str()
+                                ->group("Model-based"));
   return opts;
 }
 
@@ -191,8 +236,8 @@ int main_impl(int argc, char** argv) {
   RunConfig cfg;
   CLI::App* run = app.add_subcommand(
       "run",
-      "Run an agent in an environment for N episodes (the environment waits for the agent) "
-      "and write JSON lines");
+      "Run an agent in an environment for N episodes and write JSON lines. Sequential agents run "
+      "in lockstep (the environment waits for them); threaded agents at --actrate Hz");
   const auto opts = add_run_options(*run, cfg);
   run->footer(
       "Defaults follow the reference runner (SPEC B.5): --env mcar is the stochastic task unless "

@@ -32,6 +32,7 @@ nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered
       {"seed", cfg.seed},
       {"seeds", "trial t: env derive_seed(seed, 2t), agent derive_seed(seed, 2t+1)"},
       {"clock", "lockstep"},
+      {"clock_hz", nullptr},
       {"out", cfg.out},
       {"trace",
        cfg.trace.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.trace)}};
@@ -52,6 +53,30 @@ nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered
   }
   if (cfg.agent == "dyna") {
     j["k"] = cfg.k;
+  }
+  if (cfg.is_model_based()) {
+    j["model"] = cfg.effective_model();
+    j["planner"] = cfg.effective_planner();
+    j["gamma"] = cfg.gamma;
+    j["nstates"] =
+        cfg.nstates ? nlohmann::ordered_json(*cfg.nstates) : nlohmann::ordered_json(nullptr);
+    if (cfg.effective_planner() != "vi") {
+      j["actrate"] = cfg.actrate;
+      j["lambda"] = cfg.lambda;
+      j["rollouts"] =
+          cfg.rollouts ? nlohmann::ordered_json(*cfg.rollouts) : nlohmann::ordered_json(nullptr);
+    }
+    if (cfg.effective_model() == "forest") {
+      j["nmodels"] = cfg.nmodels;
+    } else {
+      j["m"] = cfg.m;
+    }
+  }
+  j["threaded"] = cfg.runs_threaded();
+  if (cfg.runs_threaded()) {
+    j["planner_threads"] = cfg.planner_threads;
+    j["clock"] = "fixed_rate";
+    j["clock_hz"] = cfg.actrate;
   }
   j["settings"] = settings;
   return j;

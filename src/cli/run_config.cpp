@@ -51,6 +51,30 @@ void only_for(const RunConfig& cfg,
 
 }  // namespace
 
+std::string RunConfig::effective_model() const {
+  if (!model.empty()) {
+    return model;
+  }
+  return agent == "rmax" ? "tabular" : "forest";
+}
+
+std::string RunConfig::effective_planner() const {
+  if (planner.empty()) {
+    return agent == "texplore" ? "parallel-uct" : "vi";
+  }
+  if (planner == "valueiteration") {
+    return "vi";
+  }
+  if (planner == "paralleluct" || planner == "realtimeuct" || planner == "realtime-uct") {
+    return "parallel-uct";
+  }
+  return planner;
+}
+
+bool RunConfig::runs_threaded() const {
+  return threaded || (is_model_based() && effective_planner() == "parallel-uct");
+}
+
 void validate(const RunConfig& cfg) {
   const auto& agents = agent_names();
   if (std::find(agents.begin(), agents.end(), cfg.agent) == agents.end()) {
@@ -67,9 +91,45 @@ void validate(const RunConfig& cfg) {
         cfg.env);
   }
   const bool tabular = cfg.agent == "qlearner" || cfg.agent == "dyna";
-  only_for(cfg, {"--nstates", "--alpha", "--epsilon", "--gamma", "--initialvalue"}, tabular,
-           "--agent qlearner or dyna");
+  const bool model_based = cfg.is_model_based();
+  only_for(cfg, {"--alpha", "--epsilon", "--initialvalue"}, tabular, "--agent qlearner or dyna");
+  only_for(cfg, {"--nstates", "--gamma"}, tabular || model_based,
+           "the learning agents (qlearner, dyna, texplore, modelbased, rmax)");
   only_for(cfg, {"--k"}, cfg.agent == "dyna", "--agent dyna");
+  only_for(cfg, {"--model", "--planner"}, model_based, "--agent texplore, modelbased or rmax");
+  only_for(cfg, {"--threaded", "--planner-threads"}, tabular || model_based,
+           "the learning agents (qlearner, dyna, texplore, modelbased, rmax)");
+  if (model_based) {
+    const auto& models = model_names();
+    if (std::find(models.begin(), models.end(), cfg.effective_model()) == models.end()) {
+      throw UsageError("--model is '" + cfg.model + "', expected one of " + join(models));
+    }
+    const auto& planners = planner_names();
+    if (!cfg.planner.empty() &&
+        std::find(planners.begin(), planners.end(), cfg.planner) == planners.end()) {
+      throw UsageError("--planner is '" + cfg.planner + "', expected one of " + join(planners));
+    }
+  }
+  const bool uct = model_based && cfg.effective_planner() != "vi";
+  const bool forest = model_based && cfg.effective_model() == "forest";
+  const bool paced = cfg.runs_threaded() || uct;
+  only_for(cfg, {"--actrate"}, paced, "UCT planners and threaded agents");
+  only_for(cfg, {"--lambda"}, uct, "the UCT planners (--planner uct or parallel-uct)");
+  only_for(cfg, {"--rollouts"}, uct && !cfg.runs_threaded(),
+           "the sequential UCT planner (--planner uct; a threaded agent plans for 1/actrate s)");
+  only_for(cfg, {"--nmodels"}, forest, "--model forest");
+  only_for(cfg, {"--m"}, model_based && cfg.effective_model() == "tabular", "--model tabular");
+  if (!cfg.runs_threaded()) {
+    only_for(cfg, {"--planner-threads"}, false, "threaded agents (--threaded or parallel-uct)");
+  }
+  in_range(cfg.actrate, 0.0, kMaxActRate, "--actrate", /*open_low=*/true);
+  if (cfg.rollouts) {
+    at_least(static_cast<double>(*cfg.rollouts), 1, "--rollouts");
+  }
+  in_range(cfg.lambda, 0.0, 1.0, "--lambda");
+  in_range(cfg.nmodels, 1, 100, "--nmodels");
+  at_least(cfg.m, 1, "--m");
+  in_range(cfg.planner_threads, 1, kMaxPlannerThreads, "--planner-threads");
   only_for(cfg, {"--deterministic", "--stochastic", "--delay"}, !cfg.is_car(), "--env mcar");
   only_for(cfg, {"--lag", "--nolag", "--hz", "--reference-timing"}, cfg.is_car(),
            "the car environments (car2to7, car7to2, carrandom)");

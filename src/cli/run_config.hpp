@@ -10,8 +10,12 @@
 #include <string>
 #include <vector>
 
+#include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/model/tabular_model.hpp>
 #include <rtmba/planner/dyna.hpp>
 #include <rtmba/planner/q_learning.hpp>
+#include <rtmba/planner/uct.hpp>
 
 namespace rtmba::cli {
 
@@ -30,6 +34,8 @@ inline constexpr std::uint64_t kDefaultSeed = 1;  ///< the reference's --seed de
 inline constexpr int kDefaultMcarBins = 100;      ///< the paper's 100 x 100 Mountain Car grid
 inline constexpr double kDefaultCarHz = 20.0;     ///< SPEC A.1: 20 Hz, 200 steps per episode
 inline constexpr double kReferenceCarHz = 10.0;   ///< the reference's 10 Hz, 100 steps
+inline constexpr double kDefaultActRate = 10.0;   ///< the reference's --actrate default (B.2.6)
+inline constexpr double kMaxActRate = 100000.0;   ///< FixedRate's upper limit
 
 /// Every option of `rtmba run`. `given` holds the long names of the options that were given on
 /// the command line, for the checks that an option applies to the chosen agent and environment.
@@ -51,6 +57,17 @@ struct RunConfig {
   double initial_value = kDefaultQInitialValue;
   std::int64_t k = kDefaultDynaBackups;  ///< dyna backups per step
 
+  // model-based learners (texplore, modelbased, rmax) and the threaded architecture
+  std::string model;                     ///< forest | tabular; empty: the agent's default
+  std::string planner;                   ///< vi | uct | parallel-uct; empty: the agent's default
+  double actrate = kDefaultActRate;      ///< Hz: UCT's time per step, and a threaded agent's rate
+  std::optional<std::int64_t> rollouts;  ///< UCT rollouts per step instead of 1/actrate seconds
+  double lambda = UCTConfig{}.lambda;    ///< UCT eligibility-trace lambda
+  int nmodels = kDefaultNumTrees;        ///< trees per forest
+  int m = kDefaultKnownThreshold;        ///< tabular: visits before a state-action is known
+  bool threaded = false;                 ///< run the agent as ThreadedRTMBA
+  int planner_threads = kDefaultPlannerThreads;  ///< planning threads of a threaded agent
+
   // experiment
   int episodes = kDefaultEpisodes;
   int trials = kDefaultTrials;
@@ -63,17 +80,46 @@ struct RunConfig {
   [[nodiscard]] bool has(const std::string& option) const { return given.count(option) > 0; }
 
   [[nodiscard]] bool is_car() const { return env != "mcar"; }
+
+  [[nodiscard]] bool is_model_based() const {
+    return agent == "texplore" || agent == "modelbased" || agent == "rmax";
+  }
+
+  /// The model actually used: --model, else the agent's default (rmax: tabular, else forest).
+  [[nodiscard]] std::string effective_model() const;
+
+  /// The planner actually used, canonical (vi, uct or parallel-uct): --planner with the
+  /// reference's aliases resolved, else the agent's default (texplore: parallel-uct, as the
+  /// reference's texplore agent; modelbased and rmax: vi).
+  [[nodiscard]] std::string effective_planner() const;
+
+  /// true if the agent runs as ThreadedRTMBA: --threaded, or --planner parallel-uct.
+  [[nodiscard]] bool runs_threaded() const;
 };
 
 /// The names `--agent` accepts, in help order.
 inline const std::vector<std::string>& agent_names() {
-  static const std::vector<std::string> names{"qlearner", "dyna", "pid"};
+  static const std::vector<std::string> names{"qlearner", "dyna",       "texplore",
+                                              "rmax",     "modelbased", "pid"};
   return names;
 }
 
 /// The names `--env` accepts, in help order.
 inline const std::vector<std::string>& env_names() {
   static const std::vector<std::string> names{"mcar", "car2to7", "car7to2", "carrandom"};
+  return names;
+}
+
+/// The names `--model` accepts.
+inline const std::vector<std::string>& model_names() {
+  static const std::vector<std::string> names{"forest", "tabular"};
+  return names;
+}
+
+/// The names `--planner` accepts: vi, uct, parallel-uct and the reference's aliases (SPEC B.5).
+inline const std::vector<std::string>& planner_names() {
+  static const std::vector<std::string> names{
+      "vi", "valueiteration", "uct", "parallel-uct", "paralleluct", "realtimeuct", "realtime-uct"};
   return names;
 }
 

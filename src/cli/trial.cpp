@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: MIT
 // Which agent runs in which environment. To add an agent family: a make_<family>() function
-// template below (it builds the agent for any environment and describes its settings), one line
-// in make_for_env(), its name in agent_names() and its options in main.cpp and validate().
+// template below (it builds the model and planner for any environment and describes its
+// settings; bind_agent() runs them sequentially or threaded), one line in make_for_env(), its
+// name in agent_names() and its options in main.cpp and validate(). The model-based families
+// live in trial_model_based.cpp (a translation unit of their own: they are heavy to compile).
 #include "cli/trial.hpp"
 
 #include <string>
 #include <type_traits>
 
 #include <rtmba/agent/sequential_agent.hpp>
+#include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/env/pid_controller.hpp>
@@ -18,8 +21,9 @@
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 
+#include "cli/bind_agent.hpp"
+
 namespace rtmba::cli {
-namespace {
 
 nlohmann::ordered_json describe(const StateSpace& space) {
   nlohmann::ordered_json axes = nlohmann::ordered_json::array();
@@ -30,26 +34,25 @@ nlohmann::ordered_json describe(const StateSpace& space) {
   return axes;
 }
 
-// The tabular learners' grid: --nstates N bins per feature, else the environment's own (100 per
-// feature on Mountain Car as in the paper; the car's per-feature grid).
-template <Environment E>
-StateSpace tabular_space(const RunConfig& cfg, const E& env) {
-  if (cfg.nstates) {
-    return StateSpace::uniform(env.bounds(), *cfg.nstates);
-  }
-  if constexpr (std::is_same_v<E, MountainCar>) {
-    return env.state_space(kDefaultMcarBins);
-  } else {
-    return env.state_space();
-  }
+StateSpace planning_space(const RunConfig& cfg, const MountainCar& env) {
+  return env.state_space(cfg.nstates.value_or(kDefaultMcarBins));
 }
+
+StateSpace planning_space(const RunConfig& cfg, const CarVelocity& env) {
+  return cfg.nstates ? StateSpace::uniform(env.bounds(), *cfg.nstates) : env.state_space();
+}
+
+std::optional<double> clock_rate(const RunConfig& cfg) {
+  if (cfg.runs_threaded()) {
+    return cfg.actrate;
+  }
+  return std::nullopt;
+}
+
+namespace {
 
 QLearningConfig q_config(const RunConfig& cfg) {
   return QLearningConfig{cfg.alpha, cfg.epsilon, cfg.gamma, cfg.initial_value};
-}
-
-SequentialAgentConfig agent_config(const Environment auto& env, std::uint64_t seed) {
-  return SequentialAgentConfig{env.bounds().num_features(), env.num_actions(), Budget{}, seed};
 }
 
 nlohmann::ordered_json q_settings(const RunConfig& cfg, const StateSpace& space) {
@@ -65,28 +68,26 @@ nlohmann::ordered_json q_settings(const RunConfig& cfg, const StateSpace& space)
 template <Environment E>
 Trial make_qlearner(
     const RunConfig& cfg, E env, std::uint64_t seed, int trial, nlohmann::ordered_json settings) {
-  StateSpace space = tabular_space(cfg, env);
+  StateSpace space = planning_space(cfg, env);
   settings["agent"] = q_settings(cfg, space);
-  settings["agent"]["type"] = "SequentialAgent<NoModel, QLearning>";
-  SequentialAgent<NoModel, QLearning> agent(
-      agent_config(env, seed), NoModel{},
-      QLearning(std::move(space), env.num_actions(), q_config(cfg)));
-  return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings));
+  const int actions = env.num_actions();
+  return bind_agent(cfg, std::move(env), NoModel{},
+                    QLearning(std::move(space), actions, q_config(cfg)), seed, trial,
+                    std::move(settings), "NoModel, QLearning");
 }
 
 template <Environment E>
 Trial make_dyna(
     const RunConfig& cfg, E env, std::uint64_t seed, int trial, nlohmann::ordered_json settings) {
-  StateSpace space = tabular_space(cfg, env);
+  StateSpace space = planning_space(cfg, env);
   settings["agent"] = q_settings(cfg, space);
-  settings["agent"]["type"] = "SequentialAgent<ExperienceMemory, Dyna>";
   settings["agent"]["k"] = cfg.k;
   const int features = env.bounds().num_features();
-  SequentialAgent<ExperienceMemory, Dyna> agent(
-      agent_config(env, seed), ExperienceMemory(features, env.num_actions()),
-      Dyna(std::move(space), env.num_actions(),
-           DynaConfig{q_config(cfg), cfg.k, kDefaultDynaBatch}));
-  return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings));
+  const int actions = env.num_actions();
+  return bind_agent(
+      cfg, std::move(env), ExperienceMemory(features, actions),
+      Dyna(std::move(space), actions, DynaConfig{q_config(cfg), cfg.k, kDefaultDynaBatch}), seed,
+      trial, std::move(settings), "ExperienceMemory, Dyna");
 }
 
 Trial make_pid(const RunConfig& cfg, CarVelocity env, int trial, nlohmann::ordered_json settings) {
@@ -94,7 +95,7 @@ Trial make_pid(const RunConfig& cfg, CarVelocity env, int trial, nlohmann::order
   settings["agent"] = {
       {"type", "PidController"},    {"kp", pid.kp},        {"ki", pid.ki}, {"kd", pid.kd},
       {"tolerance", pid.tolerance}, {"control_hz", cfg.hz}};
-  PidController agent(pid, cfg.hz);
+  auto agent = std::make_shared<PidController>(pid, cfg.hz);
   return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings));
 }
 
@@ -109,6 +110,9 @@ Trial make_for_env(const RunConfig& cfg,
   }
   if (cfg.agent == "dyna") {
     return make_dyna(cfg, std::move(env), agent_seed, trial, std::move(settings));
+  }
+  if (cfg.is_model_based()) {
+    return make_model_based(cfg, std::move(env), agent_seed, trial, std::move(settings));
   }
   if constexpr (std::is_same_v<E, CarVelocity>) {
     if (cfg.agent == "pid") {
