@@ -121,6 +121,8 @@ struct SerialPlanner {
   std::uint64_t observed = 0;
   std::uint64_t observe_order_errors = 0;
   std::uint64_t steps = 0;
+  std::uint64_t attempts = 0;  // plan_step calls, successful or not
+  bool throw_in_plan_step = false;
   std::uint64_t steps_without_model = 0;
   double checksum = 0.0;
   std::shared_ptr<std::atomic<int>> inside = std::make_shared<std::atomic<int>>(0);
@@ -132,6 +134,10 @@ struct SerialPlanner {
   }
 
   void plan_step(const State& from, Rng& rng) {
+    ++attempts;
+    if (throw_in_plan_step) {
+      throw std::runtime_error("SerialPlanner: plan_step fails");
+    }
     const int now = inside->fetch_add(1) + 1;
     int prev = max_inside->load();
     while (now > prev && !max_inside->compare_exchange_weak(prev, now)) {

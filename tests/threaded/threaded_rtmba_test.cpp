@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Plumbing tests of ThreadedRTMBA with the fake model and planners of fakes.hpp.
 
+#include <atomic>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -239,4 +240,49 @@ TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and 
   bad.planner_threads = 0;
   CHECK_THROWS_WITH((ThreadedRTMBA<FakeModel, SerialPlanner>(FakeModel{}, SerialPlanner{}, bad)),
                     Catch::Contains("planner_threads is 0"));
+}
+
+TEST_CASE("ThreadedRTMBA: a throwing plan_step is reported and retried once per new state",
+          "[threaded][agent]") {
+  SerialPlanner planner;
+  planner.throw_in_plan_step = true;
+  std::atomic<int> callbacks{0};
+  ThreadedConfig c = config(2);
+  c.on_error = [&](const std::string& /*message*/) { callbacks.fetch_add(1); };
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, planner, c);
+  std::uint64_t reward = 0;
+  for (int i = 0; i < 20; ++i) {
+    rtmba::test::drive(agent, 5, 5, &reward);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  // Learning goes on although the planning threads, which relay wake-ups, keep failing.
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(agent.model()->count == reward);
+  agent.stop();
+  const auto attempts = agent.inspect_planner([](const SerialPlanner& p) { return p.attempts; });
+  CHECK(attempts >= 1);
+  CHECK(attempts <= 2 * 100);  // at most one attempt per thread per published state: no spin
+  CHECK(agent.health().background_errors == attempts);
+  CHECK(callbacks.load() == static_cast<int>(attempts));
+  CHECK(agent.health().last_error == "plan_step: SerialPlanner: plan_step fails");
+  CHECK(agent.stats().at("plan_steps") == 0.0);
+  CHECK(agent.stats().at("act_calls") == 100.0);
+}
+
+TEST_CASE("ThreadedRTMBA: with a serial planner act waits for at most about one plan_step",
+          "[threaded][agent]") {
+  SerialPlanner planner;
+  planner.step_time = std::chrono::milliseconds(10);
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, planner, config(2));
+  agent.first_action(state1(0.0));
+  double worst = 0.0;
+  for (int i = 1; i < 30; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // planning runs in between
+    const auto t0 = Clock::now();
+    agent.next_action(static_cast<double>(i - 1), state1(i));
+    worst = std::max(worst, ms_since(t0));
+  }
+  CHECK(worst < 100.0);  // the gate lets the action thread in after the running step
+  agent.stop();
+  CHECK(agent.stats().at("plan_steps") >= 1.0);
 }
