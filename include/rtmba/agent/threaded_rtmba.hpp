@@ -93,12 +93,12 @@ struct ThreadedHealth {
 ///
 /// Guards (the paper's Table I): update list - queue_mu_ (wake-ups: an atomic counter); current
 /// state - a seqlock of atomics; model - `std::shared_ptr<const M>` behind snapshot_mu_; policy -
-/// the planner's
-/// per-state locks when it declares kConcurrentQueries (select_action then takes no agent lock),
-/// else planner_mu_. planner_mu_ is a shared mutex: plan_step holds it shared when the planner
-/// declares kParallelPlanSteps, else exclusively; set_model, observe (the concept allows neither
-/// beside plan_step) and non-concurrent queries hold it exclusively, and planning threads stop at
-/// a gate while such a writer waits, so a writer waits for at most one plan_step.
+/// the planner's per-state locks when it declares kConcurrentQueries (select_action then takes
+/// no agent lock), else planner_mu_ (then act() may wait for the running plan_step). planner_mu_ is
+/// a shared mutex: plan_step holds it shared when the planner declares kParallelPlanSteps, else
+/// exclusively; set_model, observe (the concept allows neither beside plan_step) and non-concurrent
+/// queries hold it exclusively, and planning threads stop at a gate while such a writer waits, so a
+/// writer waits for at most one plan_step.
 ///
 /// Lifecycle: seed() before the threads run learns synchronously. The threads start on the first
 /// first_action() or on start(); stop() and the destructor return within about one plan_step:
@@ -112,9 +112,19 @@ struct ThreadedHealth {
 /// wedge the thread. No experience is learned twice.
 ///
 /// @par Thread safety
-/// Thread-safe for stats(), health(), model(), inspect_planner() and wait_learned().
-/// seed(), first_action(), next_action(), last_action(), start() and stop() belong to one
-/// caller thread at a time (the action thread).
+/// Thread-safe for stats(), health(), running(), model(), inspect_planner() and
+/// wait_learned(). seed(), first_action(), next_action(), last_action(), start(), stop() and the
+/// destructor belong to one caller thread at a time (the action thread).
+///
+/// @code
+/// ThreadedConfig cfg;
+/// cfg.num_features = 2;
+/// cfg.num_actions = 3;
+/// ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(forest), std::move(uct), cfg);
+/// agent.seed(env.seed_experiences());              // learned before the threads start
+/// Action a = agent.first_action(env.sensation());  // starts the threads
+/// while (!env.terminal()) a = agent.next_action(env.apply(a), env.sensation());
+/// @endcode
 template <Model M, PlannerFor<M> P>
 class ThreadedRTMBA {
  public:
@@ -137,7 +147,9 @@ class ThreadedRTMBA {
   }
 
   /// @brief Learns seed experiences: synchronously while no background update can run (model
-  /// updated, snapshot published, planner given it and shown each seed), else queued.
+  /// updated, snapshot published, planner given it and shown each seed), else queued. Action
+  /// thread. @throws std::invalid_argument / std::out_of_range on a bad experience, or what the
+  /// model's update() throws (nothing is learned then).
   void seed(std::span<const Experience> seeds) {
     for (const Experience& e : seeds) {
       detail::check_experience(e, features(), actions(), "ThreadedRTMBA::seed");
@@ -160,7 +172,8 @@ class ThreadedRTMBA {
     core_->queue_cv_.notify_all();
   }
 
-  /// @brief Starts an episode in state `s` (and the threads, the first time) and returns an action.
+  /// @brief Starts an episode in state `s` (and the threads, the first time) and returns an
+  /// action. Action thread. @throws std::invalid_argument on a bad state.
   Action first_action(const State& s) {
     detail::check_state(s, features(), "ThreadedRTMBA::first_action");
     if (!started_) {
@@ -169,7 +182,9 @@ class ThreadedRTMBA {
     return act(s);
   }
 
-  /// @brief Queues <previous state, action, reward, s> and returns the action for `s`.
+  /// @brief Queues <previous state, action, reward, s> and returns the action for `s`. Action
+  /// thread. @throws std::invalid_argument on a bad state or reward, std::logic_error outside an
+  /// episode.
   Action next_action(double reward, const State& s) {
     detail::check_state(s, features(), "ThreadedRTMBA::next_action");
     detail::check_finite(reward, "reward", "ThreadedRTMBA::next_action");
@@ -178,7 +193,7 @@ class ThreadedRTMBA {
   }
 
   /// @brief Ends the episode: queues the terminal experience (next = the previous state, as the
-  /// reference). The planning threads keep planning.
+  /// reference). The planning threads keep planning. Action thread.
   void last_action(double reward) {
     detail::check_finite(reward, "reward", "ThreadedRTMBA::last_action");
     const State& prev = in_episode("last_action");
@@ -187,7 +202,7 @@ class ThreadedRTMBA {
     prev_state_.reset();
   }
 
-  /// @brief Starts the model thread and the planning threads (no-op if running).
+  /// @brief Starts the model thread and the planning threads (no-op if running). Action thread.
   void start() {
     if (running_) {
       return;
@@ -208,6 +223,7 @@ class ThreadedRTMBA {
   }
 
   /// @brief Stops the threads and returns within about one plan_step (see the class doc).
+  /// Action thread.
   void stop() {
     if (!running_) {
       return;
@@ -233,7 +249,11 @@ class ThreadedRTMBA {
   /// @brief Whether the background threads run. Thread-safe.
   [[nodiscard]] bool running() const { return running_; }
 
-  /// @brief Work counters (prefixed "planner." / "model." for the planner's and snapshot's own).
+  /// @brief Work counters: experiences_learned, model_versions (snapshots published by the model
+  /// thread), plan_steps, act_calls, background_errors, experiences_dropped, priority_lowered /
+  /// priority_failures (background threads whose priority was / was not lowered),
+  /// planner_threads; then the planner's ("planner." + name) and the latest snapshot's
+  /// ("model." + name). Thread-safe.
   [[nodiscard]] Stats stats() const {
     const Core& c = *core_;
     Stats out{{"experiences_learned", static_cast<double>(c.learned_.load())},
@@ -276,6 +296,7 @@ class ThreadedRTMBA {
   }
 
   /// @brief Returns f(const P&) run with the planner held exclusively (between plan steps).
+  /// Thread-safe.
   template <class F>
   auto inspect_planner(F&& f) const {
     return core_->exclusive([&](P& p) { return std::forward<F>(f)(std::as_const(p)); });
@@ -427,10 +448,8 @@ class ThreadedRTMBA {
             p.observe(e);
           }
         });
-      } catch (const std::exception& e) {
-        report("planner set_model/observe", e.what());
       } catch (...) {
-        report("planner set_model/observe", "unknown exception");
+        report("planner set_model/observe", current_error());
       }
       learned_.fetch_add(batch.size(), std::memory_order_acq_rel);
     }
@@ -467,10 +486,8 @@ class ThreadedRTMBA {
         std::string error;
         try {
           learn(batch);
-        } catch (const std::exception& e) {
-          error = e.what()[0] != '\0' ? e.what() : "exception";
         } catch (...) {
-          error = "unknown exception";
+          error = current_error();
         }
         std::size_t dropped = 0;
         {
@@ -532,32 +549,40 @@ class ThreadedRTMBA {
           }
           after = 0;
           plan_steps_.fetch_add(1, std::memory_order_acq_rel);
-        } catch (const std::exception& e) {
-          report("plan_step", e.what());
-          after = version;
         } catch (...) {
-          report("plan_step", "unknown exception");
+          report("plan_step", current_error());
           after = version;
         }
       }
     }
 
+    // One plan_step past the writer gate: planner_mu_ shared if P allows parallel steps.
     bool plan_step(const std::stop_token& st, const State& from, Rng& rng) {
-      const auto no_writer = [&] { return writers_waiting_.load(std::memory_order_acquire) == 0; };
+      const auto step = [&](auto& lk) {
+        if (!planner_cv_.wait(lk, st, [&] { return writers_waiting_.load() == 0; })) {
+          return false;
+        }
+        planner_.plan_step(from, rng);
+        return true;
+      };
       if constexpr (kParallelPlanner<P>) {
         std::shared_lock lk(planner_mu_);
-        if (!planner_cv_.wait(lk, st, no_writer)) {
-          return false;
-        }
-        planner_.plan_step(from, rng);
+        return step(lk);
       } else {
         std::unique_lock lk(planner_mu_);
-        if (!planner_cv_.wait(lk, st, no_writer)) {
-          return false;
-        }
-        planner_.plan_step(from, rng);
+        return step(lk);
       }
-      return true;
+    }
+
+    // The message of the exception being handled (never empty).
+    static std::string current_error() {
+      try {
+        throw;
+      } catch (const std::exception& e) {
+        return e.what()[0] != '\0' ? e.what() : "exception";
+      } catch (...) {
+        return "unknown exception";
+      }
     }
 
     const ThreadedConfig config_;
