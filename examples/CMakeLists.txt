@@ -14,3 +14,6 @@ foreach(_src IN LISTS _rtmba_example_sources)
     target_link_libraries(example_${_stem} PRIVATE rtmba_warnings)
   endif()
 endforeach()
+
+# The find_package consumer in robot_controller/ is built against an install of rtmba by the
+# package test (tests/CMakeLists.txt), exactly as a separate project would build it.

@@ -55,6 +55,16 @@ if(RTMBA_INSTALL)
       --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
                       "-DCMAKE_BUILD_TYPE=Release"
       --test-command rtmba_package_consumer)
+  # The robot controller example is such a consumer too: built against the install, run for one
+  # 10-second episode of its 20 Hz control loop.
+  add_test(NAME package:robot_controller
+    COMMAND "${CMAKE_CTEST_COMMAND}"
+      --build-and-test "${PROJECT_SOURCE_DIR}/examples/robot_controller" "${PROJECT_BINARY_DIR}/robot-build"
+      --build-generator "${CMAKE_GENERATOR}"
+      --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+                      "-DCMAKE_BUILD_TYPE=Release"
+      --test-command robot_controller 1)
+  set_tests_properties(package:robot_controller PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
   set_tests_properties(package:install PROPERTIES FIXTURES_SETUP rtmba_pkg LABELS package)
   set_tests_properties(package:find_package PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
 endif()

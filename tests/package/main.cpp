@@ -1,13 +1,20 @@
 // SPDX-License-Identifier: MIT
-// A consumer of an installed rtmba: find_package(rtmba CONFIG REQUIRED) and one use of it.
+// A consumer of an installed rtmba: find_package(rtmba CONFIG REQUIRED), the umbrella header, and
+// a few steps of a sequential model-based agent on Mountain Car.
 #include <iostream>
+
 #include <rtmba/rtmba.hpp>
 
 int main() {
-  rtmba::FeatureBounds bounds{rtmba::State(2), rtmba::State(2)};
-  bounds.min << -1.2, -0.07;
-  bounds.max << 0.6, 0.07;
-  const auto space = rtmba::StateSpace::uniform(bounds, 100);
-  std::cout << "rtmba " << rtmba::kVersion << ": " << space.size() << " cells\n";
-  return space.size() == 10000 ? 0 : 1;
+  using namespace rtmba;
+  MountainCar env(MountainCarConfig{.stochastic = false});
+  TabularModel model(env.state_space(20), env.num_actions(), env.reward_range());
+  ValueIteration<TabularModel> planner(env.state_space(20), env.num_actions());
+  SequentialAgent<TabularModel, ValueIteration<TabularModel>> agent(
+      SequentialAgentConfig{2, env.num_actions(), Budget{}, 1}, std::move(model),
+      std::move(planner));
+  const auto records = run_episodes(env, agent, RunnerConfig{.episodes = 1, .max_steps = 50});
+  std::cout << "rtmba " << kVersion << ": " << records.size() << " episode of "
+            << records.front().steps << " steps\n";
+  return records.size() == 1 && records.front().steps == 50 ? 0 : 1;
 }

@@ -21,10 +21,10 @@ namespace rtmba {
 
 /// @brief Parameters of one trial of run_episodes().
 struct RunnerConfig {
-  int episodes = 1;              ///< episodes to run, at least 0
-  int trial = 0;                 ///< the trial index written into the records
-  std::optional<int> max_steps;  ///< step cap per episode; unset = the environment's max_steps()
-  bool seed_agent = true;        ///< give the agent env.seed_experiences() before episode 0
+  int episodes = 1;                ///< episodes to run, at least 0
+  int trial = 0;                   ///< the trial index written into the records
+  std::optional<int> max_steps{};  ///< step cap per episode; unset = the environment's max_steps()
+  bool seed_agent = true;          ///< give the agent env.seed_experiences() before episode 0
 };
 
 /// @brief An observer with no hooks (the runner's default).
