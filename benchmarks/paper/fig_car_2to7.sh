@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Reproduces the paper's Figure "seqcar" (Hester, Quinlan & Stone, ICRA 2012, section V-B): the
+# simulated car's velocity control from 2 to 7 m/s (20 Hz, 10 s episodes, reward -10 x |velocity
+# error|) for Q-learning, Dyna, sequential VI, sequential UCT (model update + 0.05 s of UCT per
+# step, the control period) and RTMBA at 20 Hz (real time).
+# Deviation: `rtmba run` runs sequential agents in lockstep, so here the simulated world WAITS for
+# them (the paper's world does not: a late agent leaves the pedals as they were). The sequential
+# agents are therefore favoured relative to the paper.
+#
+# Usage: fig_car_2to7.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--jobs N] [--seed S]
+#          [--full]
+# Small defaults: 1 trial of 10 episodes (100 s of simulated driving; ~6 min here). The
+# paper's figure (--full) shows 40 episodes; it does not state its trials: --full runs 10.
+# Writes OUT_DIR/car_2to7/<series>.t<k>.jsonl and OUT_DIR/car_2to7.png (+ .summary.md).
+DEF_TRIALS=1
+DEF_EPISODES=10
+FULL_TRIALS=10
+FULL_EPISODES=40
+VALUE_OPTS=()
+usage() { sed -n '3,16p' "$0" | sed 's/^# \{0,1\}//'; }
+source "$(dirname "$0")/lib.sh"
+parse_common "$@"
+if [[ ${#EXTRA_ARGS[@]} -gt 0 ]]; then
+  echo "error: unknown option '${EXTRA_ARGS[0]}'" >&2; usage >&2; exit 2
+fi
+
+begin_figure car_2to7
+C=(--env car2to7)
+run_series qlearner "${EPISODES}" -- --agent qlearner "${C[@]}"
+run_series dyna "${EPISODES}" -- --agent dyna --k 1000 "${C[@]}"
+run_series seq_vi "${EPISODES}" -- --agent modelbased --model forest --planner vi "${C[@]}"
+run_series seq_uct_0.05s "${EPISODES}" -- --agent texplore --planner uct --actrate 20 "${C[@]}"
+run_series rtmba_20hz "${EPISODES}" -- --agent texplore --actrate 20 "${C[@]}"
+wait_all
+end_figure
+
+D="${FIG_DIR}"
+"$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/car_2to7.png" --window 4 \
+  --title "Simulated car, 2 -> 7 m/s: reward per episode (paper Fig. seqcar)" \
+  --note "sequential agents in lockstep (the simulated world waits for them, unlike the paper's)" \
+  --series "Q-learning=${D}/qlearner.t*.jsonl" \
+  --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
+  --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \
+  --series "Sequential UCT, 0.05 s/step=${D}/seq_uct_0.05s.t*.jsonl" \
+  --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.jsonl"

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Reproduces the paper's Figure "mcar-time" (Hester, Quinlan & Stone, ICRA 2012, section V-A):
+# average reward per episode on Mountain Car against cumulative wall-clock time (log x-axis), for
+# the same agents as mcar-ep. It reuses OUT_DIR/mcar_episodes/*.jsonl (the data of
+# fig_mcar_episodes.sh); if that is missing, or with --rerun, it first runs fig_mcar_episodes.sh
+# with the same options (--trials, --episodes, --mf-episodes, --jobs, --seed, --stochastic, --full).
+#
+# Usage: fig_mcar_time.sh [RTMBA_BIN] [OUT_DIR] [--rerun] [fig_mcar_episodes.sh options]
+# Writes OUT_DIR/mcar_time.png (+ .summary.md).
+DEF_TRIALS=2
+DEF_EPISODES=10
+FULL_TRIALS=30
+FULL_EPISODES=1000
+VALUE_OPTS=(--mf-episodes)
+usage() { sed -n '3,10p' "$0" | sed 's/^# \{0,1\}//'; }
+source "$(dirname "$0")/lib.sh"
+ARGS=("$@")
+parse_common "$@"
+RERUN=0
+TASK=deterministic
+PASS=()
+for a in "${ARGS[@]+"${ARGS[@]}"}"; do
+  if [[ "${a}" == --rerun ]]; then RERUN=1; else PASS+=("${a}"); fi
+  if [[ "${a}" == --stochastic ]]; then TASK=stochastic; fi
+done
+D="${OUT_DIR}/mcar_episodes"
+if [[ ${RERUN} -eq 1 ]] || ! compgen -G "${D}/rtmba_25hz.t*.jsonl" >/dev/null; then
+  "${PAPER_DIR}/fig_mcar_episodes.sh" "${PASS[@]+"${PASS[@]}"}" --no-plot
+else
+  echo "== mcar_time: reusing ${D}"
+  if grep -q '"stochastic":true' "${D}"/rtmba_25hz.t0.jsonl; then TASK=stochastic; else TASK=deterministic; fi
+fi
+"$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_time.png" --window 4 --x time \
+  --title "Mountain Car (${TASK}): reward vs wall-clock time (paper Fig. mcar-time)" \
+  --series "Q-learning=${D}/qlearner.t*.jsonl" \
+  --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
+  --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \
+  --series "Sequential UCT, 0.1 s/step=${D}/seq_uct_0.1s.t*.jsonl" \
+  --series "RTMBA 10 Hz=${D}/rtmba_10hz.t*.jsonl" \
+  --series "RTMBA 25 Hz=${D}/rtmba_25hz.t*.jsonl" \
+  --series "RTMBA 100 Hz=${D}/rtmba_100hz.t*.jsonl"

@@ -1,0 +1,84 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: MIT
+"""Turns bench_agent_latency's Google Benchmark JSON into a markdown table (latency.md).
+
+Usage: latency_table.py BENCH.json OUT.md --command "the command that produced BENCH.json"
+"""
+
+import argparse
+import datetime
+import json
+
+# What each benchmark measures (see benchmarks/micro/bench_agent_latency.cpp).
+PRIORITY = {"0": "background threads not lowered", "1": "SCHED_BATCH + nice 10 (default)",
+            "2": "SCHED_IDLE"}
+
+
+def describe(name):
+    parts = name.split("/")
+    base = parts[0]
+    args = dict(p.split(":", 1) for p in parts[1:] if ":" in p and not p.startswith("iterations"))
+    if base == "BM_ThreadedAct":
+        hz = args.get("hz", "0")
+        pace = "unpaced (back to back)" if hz == "0" else f"paced at {hz} Hz"
+        what = (f"ThreadedRTMBA act(), {pace}, {args.get('planners', '1')} planning thread(s), "
+                f"{PRIORITY.get(args.get('priority', '1'), '?')}")
+    elif base == "BM_SequentialStep":
+        what = "SequentialAgent step (model update + 0.01 s UCT + act)"
+    elif base == "BM_NoiseFloor":
+        hz = args.get("hz", "0")
+        pace = "unpaced" if hz == "0" else f"paced at {hz} Hz"
+        load = " beside a planning ThreadedRTMBA" if args.get("load", "0") != "0" else ""
+        what = f"noise floor: empty call, {pace}{load}"
+    else:
+        what = base
+    return what, args
+
+
+def fmt(us):
+    if us >= 1000:
+        return f"{us / 1000:.2f} ms"
+    return f"{us:.2f} µs"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("bench_json")
+    ap.add_argument("out_md")
+    ap.add_argument("--command", required=True)
+    args = ap.parse_args()
+    with open(args.bench_json, encoding="utf-8") as f:
+        data = json.load(f)
+    ctx = data.get("context", {})
+    rows = []
+    for b in data["benchmarks"]:
+        if b.get("run_type") == "aggregate":
+            continue
+        what, _ = describe(b["name"])
+        rows.append((what, b))
+    # ThreadedRTMBA first, then SequentialAgent, then the noise floor.
+    order = {"ThreadedRTMBA": 0, "SequentialAgent": 1, "noise floor": 2}
+    rows.sort(key=lambda r: next((v for k, v in order.items() if r[0].startswith(k)), 3))
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    with open(args.out_md, "w", encoding="utf-8") as f:
+        f.write("# act() latency: ThreadedRTMBA vs SequentialAgent (Mountain Car)\n\n")
+        f.write(f"Generated {now} by `benchmarks/paper/latency_table.sh` from\n\n"
+                f"    {args.command}\n\n")
+        f.write(f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
+                f"load average {', '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} at the "
+                f"start (shared machine); library build: {ctx.get('library_build_type', '?')}.\n\n")
+        f.write("Both agents use the random forest + UCT on the 100 x 100 deterministic Mountain "
+                "Car. ThreadedRTMBA's act() only reads the planner's current values (learning and "
+                "planning run in background threads); SequentialAgent's step does the model update "
+                "and 0.01 s of UCT (the 100 Hz budget) before it can answer.\n\n")
+        f.write("| agent / setting | calls | p50 | p99 | p99.9 | max |\n")
+        f.write("|---|---:|---:|---:|---:|---:|\n")
+        for what, b in rows:
+            f.write(f"| {what} | {int(b.get('calls', 0))} | {fmt(b['p50_us'])} | "
+                    f"{fmt(b['p99_us'])} | {fmt(b['p999_us'])} | {fmt(b['max_us'])} |\n")
+        f.write("\nPercentiles are over every call of one run (Iterations(1)); p99.9 of 300 "
+                "sequential steps is close to their max.\n")
+
+
+if __name__ == "__main__":
+    main()

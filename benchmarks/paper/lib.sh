@@ -1,0 +1,132 @@
+# SPDX-License-Identifier: MIT
+# Shared helpers of the paper-figure scripts (sourced, not run).
+#
+# Every fig_*.sh script takes:
+#   fig_X.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--jobs N] [--seed S] [--full] ...
+# RTMBA_BIN defaults to build/paper-rel/rtmba (relative to the repository root), OUT_DIR to
+# benchmarks/paper/results. Each (agent, trial) pair runs as its own `rtmba run --trials 1`
+# process with seed S + trial, writing OUT_DIR/<figure>/<series>.t<trial>.jsonl; --jobs N runs
+# up to N such processes at once (default 1: the threaded and time-budgeted agents need the
+# cores to themselves for their results to mean anything).
+
+set -euo pipefail
+
+PAPER_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+REPO_ROOT="$(cd "${PAPER_DIR}/../.." && pwd)"
+
+# matplotlib lives in Debian's python3; the pyenv `python3` on PATH may not have it.
+pick_python() {
+  local py
+  for py in /usr/bin/python3 python3; do
+    if command -v "${py}" >/dev/null 2>&1 && "${py}" -c 'import matplotlib' >/dev/null 2>&1; then
+      echo "${py}"
+      return 0
+    fi
+  done
+  echo "error: no python3 with matplotlib found (tried /usr/bin/python3 and python3)" >&2
+  return 1
+}
+
+# parse_common "$@": sets RTMBA_BIN, OUT_DIR, TRIALS, EPISODES, JOBS, SEED, FULL and leaves the
+# options it does not know in EXTRA_ARGS (for the script's own options; those named in the
+# caller's VALUE_OPTS array take a value, kept with them). The caller sets DEF_TRIALS,
+# DEF_EPISODES, FULL_TRIALS, FULL_EPISODES and VALUE_OPTS beforehand.
+parse_common() {
+  RTMBA_BIN="${REPO_ROOT}/build/paper-rel/rtmba"
+  OUT_DIR="${PAPER_DIR}/results"
+  TRIALS=""
+  EPISODES=""
+  JOBS=1
+  SEED=1
+  FULL=0
+  EXTRA_ARGS=()
+  local positional=0
+  while [[ $# -gt 0 ]]; do
+    case "$1" in
+      --trials) TRIALS="$2"; shift 2 ;;
+      --episodes) EPISODES="$2"; shift 2 ;;
+      --jobs) JOBS="$2"; shift 2 ;;
+      --seed) SEED="$2"; shift 2 ;;
+      --full) FULL=1; shift ;;
+      -h|--help) usage; exit 0 ;;
+      --*)
+        if [[ " ${VALUE_OPTS[*]-} " == *" $1 "* ]]; then
+          [[ $# -ge 2 ]] || { echo "error: $1 needs a value" >&2; exit 2; }
+          EXTRA_ARGS+=("$1" "$2"); shift 2
+        else
+          EXTRA_ARGS+=("$1"); shift
+        fi ;;
+      *)
+        if [[ ${positional} -eq 0 ]]; then RTMBA_BIN="$1"
+        elif [[ ${positional} -eq 1 ]]; then OUT_DIR="$1"
+        else echo "error: unexpected argument '$1'" >&2; usage >&2; exit 2
+        fi
+        positional=$((positional + 1)); shift ;;
+    esac
+  done
+  if [[ -z "${TRIALS}" ]]; then
+    if [[ ${FULL} -eq 1 ]]; then TRIALS="${FULL_TRIALS}"; else TRIALS="${DEF_TRIALS}"; fi
+  fi
+  if [[ -z "${EPISODES}" ]]; then
+    if [[ ${FULL} -eq 1 ]]; then EPISODES="${FULL_EPISODES}"; else EPISODES="${DEF_EPISODES}"; fi
+  fi
+  if [[ ! -x "${RTMBA_BIN}" ]]; then
+    echo "error: rtmba binary '${RTMBA_BIN}' not found or not executable (build it: cmake --build" \
+      "build/paper-rel --target rtmba_cli)" >&2
+    exit 2
+  fi
+  RTMBA_BIN="$(cd "$(dirname "${RTMBA_BIN}")" && pwd)/$(basename "${RTMBA_BIN}")"
+  mkdir -p "${OUT_DIR}"
+  OUT_DIR="$(cd "${OUT_DIR}" && pwd)"
+}
+
+# run_series NAME EPISODES -- RTMBA-RUN-ARGS...: queues TRIALS runs of `rtmba run ARGS` writing
+# FIG_DIR/NAME.t<k>.jsonl (k = 0..TRIALS-1, seed SEED + k), at most JOBS at a time.
+run_series() {
+  local name="$1" episodes="$2"
+  shift 3
+  local t
+  for ((t = 0; t < TRIALS; t++)); do
+    while [[ $(jobs -rp | wc -l) -ge ${JOBS} ]]; do wait -n || true; done
+    local out="${FIG_DIR}/${name}.t${t}.jsonl"
+    local log="${FIG_DIR}/${name}.t${t}.log"
+    (
+      local t0 t1
+      t0=$(date +%s%N)
+      if "${RTMBA_BIN}" run "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)) \
+        --out "${out}" 2>"${log}"; then
+        t1=$(date +%s%N)
+        printf '  %-24s trial %d: %5d s\n' "${name}" "${t}" $(((t1 - t0) / 1000000000))
+        rm -f "${log}"
+      else
+        echo "  ${name} trial ${t}: FAILED (see ${log})" >&2
+        touch "${FIG_DIR}/.failed"
+        exit 1
+      fi
+    ) &
+  done
+}
+
+# wait_all: waits for every queued run; fails if any failed.
+wait_all() {
+  wait
+  if [[ -e "${FIG_DIR}/.failed" ]]; then
+    rm -f "${FIG_DIR}/.failed"
+    echo "error: some runs of ${FIGURE} failed" >&2
+    return 1
+  fi
+}
+
+# begin_figure NAME: prepares FIG_DIR (old runs of the figure are removed) and starts the timer.
+begin_figure() {
+  FIGURE="$1"
+  FIG_DIR="${OUT_DIR}/${FIGURE}"
+  rm -rf "${FIG_DIR}"
+  mkdir -p "${FIG_DIR}"
+  FIG_T0=$(date +%s)
+  echo "== ${FIGURE}: trials=${TRIALS} episodes=${EPISODES} jobs=${JOBS} seed=${SEED} bin=${RTMBA_BIN}"
+}
+
+end_figure() {
+  echo "== ${FIGURE}: runs took $(($(date +%s) - FIG_T0)) s"
+}
