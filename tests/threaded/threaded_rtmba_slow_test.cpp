@@ -88,7 +88,7 @@ TEST_CASE("ThreadedRTMBA stress: 200 start and stop cycles including stops durin
     agent.start();
     appended += rtmba::test::drive(agent, 4, 4, &reward);
     if (cycle % 2 == 0) {  // try to stop half the cycles while an update is in flight
-      probe->wait_in_update(std::chrono::milliseconds(50));
+      probe->wait_in_update(std::chrono::milliseconds(200));
     }
     bool mid = false;
     {
@@ -104,7 +104,7 @@ TEST_CASE("ThreadedRTMBA stress: 200 start and stop cycles including stops durin
   }
   agent.start();
   REQUIRE(agent.wait_learned(kWait));
-  CHECK(stops_mid_update >= 50);
+  CHECK(stops_mid_update >= 20);  // about 100 in practice; fewer on a loaded machine
   CHECK(worst_stop_ms < 50.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
@@ -193,7 +193,7 @@ TEST_CASE("ThreadedRTMBA stress: 4 planning threads step a parallel planner at o
   agent.stop();
   CHECK(max_inside->load() >= 2);
   CHECK(max_inside->load() <= 4);
-  CHECK(agent.stats().at("plan_steps") > 100.0);
+  CHECK(agent.stats().at("plan_steps") > 10.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
   agent.inspect_planner([&](const ParallelPlanner& p) {

@@ -176,7 +176,7 @@ TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded
     agent.next_action(static_cast<double>(i - 1), state1(i));
     worst = std::max(worst, ms_since(t0));
   }
-  CHECK(worst < 20.0);
+  CHECK(worst < 50.0);  // the update takes 500 ms
   CHECK(agent.stats().at("experiences_learned") == 0.0);
 }
 

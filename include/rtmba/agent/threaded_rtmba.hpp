@@ -53,6 +53,9 @@ inline constexpr int kDefaultPlannerThreads = 1;
 inline constexpr int kMaxPlannerThreads = 64;
 /// @brief Consecutive failed updates of one batch after which it is dropped (see ThreadedRTMBA).
 inline constexpr int kDefaultMaxUpdateAttempts = 3;
+/// @brief How long stop() waits for the background threads to finish before it leaves the
+/// stragglers (a model update in flight, a thread the OS has not yet scheduled) to finish alone.
+inline constexpr std::chrono::milliseconds kStopWait{20};
 /// @brief The default experiment seed of a ThreadedRTMBA.
 inline constexpr std::uint64_t kDefaultThreadedSeed = 1;
 
@@ -101,15 +104,17 @@ struct ThreadedHealth {
 /// writer waits for at most one plan_step.
 ///
 /// Lifecycle: seed() before the threads run learns synchronously. The threads start on the first
-/// first_action() or on start(); stop() and the destructor return within about one plan_step:
-/// planning threads are joined, the model thread too unless it is inside update() (which cannot
-/// be interrupted); then it is detached, finishes and publishes that batch, and exits. All
-/// shared data lives in one block the threads co-own, so this is safe even after destruction,
-/// and the next model thread waits for it, so batches stay in order. Experiences appended while
-/// stopped are learned after the next start(). A batch whose update throws is not published (the
-/// last good snapshot stays in use) and is retried together with the next experiences; after
-/// max_update_attempts consecutive failures it is dropped and counted, so a poisoned batch cannot
-/// wedge the thread. No experience is learned twice.
+/// first_action() or on start(); stop() and the destructor request a stop and join the threads
+/// if they all finish within kStopWait (they finish within one plan_step once scheduled). A
+/// thread that does not - the model thread inside an update(), which cannot be interrupted, or a
+/// low-priority thread the OS has not yet run - is detached and finishes alone: at most one more
+/// plan_step, or that update, published. All shared data lives in one block the threads co-own,
+/// so this is safe even after destruction, and the next model thread waits for an update in
+/// flight, so batches stay in order. Experiences appended while stopped are learned after the
+/// next start(). A batch whose update throws is not published (the last good snapshot stays in
+/// use) and is retried together with the next experiences; after max_update_attempts
+/// consecutive failures it is dropped and counted, so a poisoned batch cannot wedge the thread.
+/// No experience is learned twice.
 ///
 /// @par Thread safety
 /// Thread-safe for stats(), health(), running(), model(), inspect_planner() and
@@ -209,21 +214,31 @@ class ThreadedRTMBA {
     }
     started_ = true;
     running_ = true;
+    alive_ = std::make_shared<int>(0);  // this run's threads (earlier ones may linger)
     try {
       auto core = core_;
-      model_thread_ = std::jthread([core](std::stop_token st) { core->model_loop(st); });
+      auto alive = alive_;
+      core_->enter(*alive_);
+      model_thread_ = std::jthread([core, alive](std::stop_token st) {
+        core->model_loop(st);
+        core->exit(*alive);
+      });
       for (int i = 0; i < core_->config_.planner_threads; ++i) {
-        plan_threads_.emplace_back(
-            [core, i](std::stop_token st) { core->plan_loop(st, static_cast<std::uint64_t>(i)); });
+        core_->enter(*alive_);
+        plan_threads_.emplace_back([core, alive, i](std::stop_token st) {
+          core->plan_loop(st, static_cast<std::uint64_t>(i));
+          core->exit(*alive);
+        });
       }
     } catch (...) {
+      core_->exit(*alive_);  // the thread that failed to start
       stop();
       throw;
     }
   }
 
-  /// @brief Stops the threads and returns within about one plan_step (see the class doc).
-  /// Action thread.
+  /// @brief Stops the threads and returns within about kStopWait (see the class doc). Action
+  /// thread.
   void stop() {
     if (!running_) {
       return;
@@ -232,17 +247,26 @@ class ThreadedRTMBA {
     for (std::jthread& t : plan_threads_) {
       t.request_stop();
     }
-    plan_threads_.clear();  // joins: each is at most one plan_step from its stop check
-    bool busy = false;
+    bool finished = false;
     {
-      std::lock_guard lk(core_->queue_mu_);
-      busy = core_->updating_;  // stop is requested, so no new update can begin after this
+      std::unique_lock lk(core_->queue_mu_);
+      finished = core_->queue_cv_.wait_for(lk, kStopWait, [&] { return *alive_ == 0; });
     }
-    if (busy) {
-      model_thread_.detach();
-    } else if (model_thread_.joinable()) {
-      model_thread_.join();
+    const auto finish = [finished](std::jthread& t) {
+      if (!t.joinable()) {
+        return;
+      }
+      if (finished) {
+        t.join();  // it has left its loop and is only returning
+      } else {
+        t.detach();
+      }
+    };
+    finish(model_thread_);
+    for (std::jthread& t : plan_threads_) {
+      finish(t);
     }
+    plan_threads_.clear();
     running_ = false;
   }
 
@@ -363,6 +387,20 @@ class ThreadedRTMBA {
       error_cv_.notify_all();
     }
 
+    // Counting a run's threads (`alive` is guarded by queue_mu_).
+    void enter(int& alive) {
+      std::lock_guard lk(queue_mu_);
+      ++alive;
+    }
+
+    void exit(int& alive) {
+      {
+        std::lock_guard lk(queue_mu_);
+        --alive;
+      }
+      queue_cv_.notify_all();
+    }
+
     void wake_model() {
       queue_signal_.fetch_add(1, std::memory_order_release);
       queue_signal_.notify_all();  // no system call unless the model thread sleeps
@@ -457,18 +495,13 @@ class ThreadedRTMBA {
     void model_loop(std::stop_token st) {
       lower_priority();
       std::vector<Experience> batch;
-      std::vector<Experience> carry;  // a failed batch, retried with the next experiences
-      std::vector<Chunk> chunks;      // the update list, taken whole
-      int failures = 0;
+      std::vector<Chunk> chunks;  // the update list, taken whole
       const std::stop_callback wake(st, [this] { wake_model(); });
       for (;;) {
         const std::uint32_t signal = queue_signal_.load(std::memory_order_acquire);
         {
           std::unique_lock lk(queue_mu_);
-          if (st.stop_requested()) {  // keep a failed batch, in order, for the next start()
-            if (!carry.empty()) {
-              pending_.insert(pending_.begin(), std::move(carry));
-            }
+          if (st.stop_requested()) {
             return;
           }
           if (updating_ || pending_.empty()) {  // nothing to do, or a detached update runs
@@ -477,9 +510,10 @@ class ThreadedRTMBA {
             continue;
           }
           chunks.swap(pending_);
+          batch.swap(carry_);
           updating_ = true;
         }
-        batch.swap(carry);  // flatten outside the lock: a failed batch first, then the list
+        // Flatten outside the lock: a failed batch first, then the list.
         for (const Chunk& c : chunks) {
           batch.insert(batch.end(), c.begin(), c.end());
         }
@@ -501,15 +535,13 @@ class ThreadedRTMBA {
           }
           chunks.clear();
           if (error.empty()) {
-            failures = 0;
-          } else if (++failures >= config_.max_update_attempts) {
+            failures_ = 0;
+          } else if (++failures_ >= config_.max_update_attempts) {
             dropped = batch.size();
             dropped_.fetch_add(dropped, std::memory_order_acq_rel);
-            failures = 0;
-          } else if (st.stop_requested()) {
-            pending_.insert(pending_.begin(), std::move(batch));
+            failures_ = 0;
           } else {
-            carry.swap(batch);
+            carry_.swap(batch);  // retried by whichever model thread runs next
           }
           batch.clear();
         }
@@ -595,8 +627,10 @@ class ThreadedRTMBA {
     static constexpr std::size_t kSpareChunks = 8;  // empty chunks kept for reuse
     std::vector<Chunk> pending_;                    // guarded by queue_mu_; no empty chunk
     std::vector<Chunk> spare_;                      // guarded by queue_mu_; empty, reserved
-    bool updating_ = false;                       // guarded by queue_mu_: a batch is being learned
-    std::uint64_t appended_ = 0;                  // guarded by queue_mu_
+    bool updating_ = false;          // guarded by queue_mu_: a batch is being learned
+    std::vector<Experience> carry_;  // guarded by queue_mu_: a failed batch, retried first
+    int failures_ = 0;               // guarded by queue_mu_: consecutive failures of carry_
+    std::uint64_t appended_ = 0;     // guarded by queue_mu_
     std::atomic<std::uint32_t> queue_signal_{0};  // atomic: bumped to wake the model thread
 
     // The current state: a seqlock written by the action thread alone.
@@ -688,6 +722,7 @@ class ThreadedRTMBA {
   Action prev_action_ = 0;            // action thread only
   bool started_ = false;              // action thread only
   std::atomic<bool> running_{false};  // atomic: written by the action thread, read by any
+  std::shared_ptr<int> alive_;        // *alive_ guarded by core_->queue_mu_: this run's threads
   // Declared last: destroyed (joined) first.
   std::jthread model_thread_;
   std::vector<std::jthread> plan_threads_;
