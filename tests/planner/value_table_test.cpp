@@ -1,4 +1,6 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <set>
 #include <stdexcept>
@@ -8,6 +10,7 @@
 #include <catch2/catch.hpp>
 
 #include <rtmba/planner/value_table.hpp>
+#include <rtmba/util/random.hpp>
 #include <rtmba/util/striped_locks.hpp>
 
 using namespace rtmba;
@@ -112,4 +115,137 @@ TEST_CASE("ValueTable: refuses bad ids and actions and settings", "[planner][val
   CHECK_THROWS_AS(ValueTable(StateSpace(std::vector<Axis>(4, Axis{0.0, 1.0, 1000})), 2),
                   std::invalid_argument);  // 10^12 cells: more pages than the table allows
   CHECK(t.allocated_cells() == 0);
+}
+
+namespace {
+
+// The reference answers for cell `id` from its values: (first maximum, greedy mask).
+std::pair<Action, std::uint64_t> from_values(const ValueTable& t, std::int64_t id) {
+  std::vector<double> q(static_cast<std::size_t>(t.num_actions()));
+  t.read_values(id, q);
+  const double best = *std::max_element(q.begin(), q.end());
+  std::uint64_t mask = 0;
+  for (std::size_t a = 0; a < q.size(); ++a) {
+    if (q[a] >= best - ValueTable::kTieTolerance) {
+      mask |= std::uint64_t{1} << a;
+    }
+  }
+  return {static_cast<Action>(std::max_element(q.begin(), q.end()) - q.begin()), mask};
+}
+
+}  // namespace
+
+TEST_CASE("ValueTable: best_action and select_action agree with the values after random updates",
+          "[planner][value_table]") {
+  for (const int na : {1, 2, 3, 7, 64}) {
+    ValueTable t(grid(40), na, ValueTableConfig{0.0, 0.01, 5, 1});
+    Rng gen = make_rng(11, static_cast<std::uint64_t>(na));
+    Rng r1 = make_rng(3);
+    Rng r2 = make_rng(3);
+    std::int64_t mismatches = 0;
+    std::int64_t tie_cells = 0;
+    for (int step = 0; step < 4000; ++step) {
+      const std::int64_t id = uniform_int(gen, 0, 39);  // a few cells, updated many times
+      const auto a = static_cast<std::size_t>(uniform_index(gen, static_cast<std::uint64_t>(na)));
+      // Values on a grid of 0.5e-4 steps near the initial ones (in [0, 0.01)): exact ties, ties
+      // within 1e-4 and just outside it.
+      const double v = 0.0098 + 0.5e-4 * static_cast<double>(uniform_int(gen, 0, 6));
+      t.update(id, [&](CellView c) { c.q[a] = v; });
+      const std::int64_t probe = step % 2 == 0 ? id : uniform_int(gen, 0, t.size() - 1);
+      const auto [first, mask] = from_values(t, probe);
+      tie_cells += std::popcount(mask) > 1 ? 1 : 0;
+      std::vector<double> q(static_cast<std::size_t>(na));
+      t.read_values(probe, q);
+      const Action expected = ValueTable::random_max(q, ValueTable::kTieTolerance, r1);
+      mismatches += t.best_action(probe) != first ? 1 : 0;
+      mismatches += t.greedy_mask(probe) != mask ? 1 : 0;
+      mismatches += t.select_action(probe, r2) != expected ? 1 : 0;
+    }
+    CHECK(mismatches == 0);
+    CHECK(r1() == r2());  // the same number of draws
+    if (na > 1) {
+      CHECK(tie_cells > 100);
+    }
+  }
+}
+
+TEST_CASE("ValueTable: the greedy mask counts values within 1e-4 of the maximum and not beyond",
+          "[planner][value_table]") {
+  ValueTable t(grid(2), 4);
+  t.update(1, [](CellView c) {
+    c.q[0] = 3.0 - 1.5e-4;  // outside the tolerance
+    c.q[1] = 3.0 - 0.9e-4;  // inside
+    c.q[2] = 3.0;
+    c.q[3] = 3.0;  // an exact tie: best_action takes the lower index
+  });
+  CHECK(t.greedy_mask(1) == 0b1110U);
+  CHECK(t.best_action(1) == 2);
+  // A later update that breaks the tie is seen at once.
+  t.update(1, [](CellView c) { c.q[3] = 3.5; });
+  CHECK(t.greedy_mask(1) == 0b1000U);
+  CHECK(t.best_action(1) == 3);
+  Rng rng = make_rng(1);
+  Rng copy = rng;
+  CHECK(t.select_action(1, rng) == 3);
+  CHECK(rng() == copy());  // no tie: no draw
+  // The 64th action is bit 63.
+  ValueTable wide(grid(2), 64);
+  wide.update(0, [](CellView c) { c.q[63] = 1.0; });
+  CHECK(wide.greedy_mask(0) == std::uint64_t{1} << 63U);
+  CHECK(wide.best_action(0) == 63);
+  CHECK(wide.select_action(0, rng) == 63);
+}
+
+TEST_CASE("ValueTable: untouched cells report the greedy actions of their initial values",
+          "[planner][value_table]") {
+  const ValueTableConfig cfg{0.0, 0.01, 42, 1};
+  ValueTable t(grid(50), 5, cfg);
+  ValueTable touched(grid(50), 5, cfg);
+  touched.update(0, [](CellView) {});  // allocates the page holding every cell below
+  for (std::int64_t id = 0; id < 200; ++id) {
+    const auto [first, mask] = from_values(t, id);
+    REQUIRE(t.best_action(id) == first);
+    REQUIRE(t.greedy_mask(id) == mask);
+    REQUIRE(touched.best_action(id) == first);
+    REQUIRE(touched.greedy_mask(id) == mask);
+  }
+  CHECK(t.allocated_cells() == 0);  // the policy reads never allocate
+  ValueTable flat(grid(2), 3);      // constant initial values: all tied
+  CHECK(flat.greedy_mask(2) == 0b111U);
+  CHECK(flat.best_action(2) == 0);
+}
+
+TEST_CASE("ValueTable: an update whose callback throws still republishes the greedy actions",
+          "[planner][value_table]") {
+  ValueTable t(grid(2), 2);
+  CHECK_THROWS_AS(t.update(0,
+                           [](CellView c) {
+                             c.q[1] = 1.0;
+                             throw std::runtime_error("callback failed");
+                           }),
+                  std::runtime_error);
+  CHECK(t.value(0, 1) == 1.0);
+  CHECK(t.best_action(0) == 1);
+  CHECK(t.greedy_mask(0) == 0b10U);
+  CHECK_THROWS_AS(t.best_action(4), std::out_of_range);
+  CHECK_THROWS_AS(t.greedy_mask(-1), std::out_of_range);
+  Rng rng = make_rng(1);
+  CHECK_THROWS_AS(t.select_action(4, rng), std::out_of_range);
+}
+
+TEST_CASE("ValueTable: pick_from_mask matches random_max draw for draw", "[planner][value_table]") {
+  Rng gen = make_rng(8);
+  Rng r1 = make_rng(9);
+  Rng r2 = make_rng(9);
+  int mismatches = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::vector<double> v(static_cast<std::size_t>(uniform_int(gen, 1, 64)));
+    for (double& x : v) {
+      x = static_cast<double>(uniform_int(gen, 0, 2));
+    }
+    const std::uint64_t mask = ValueTable::max_mask(v, 0.0);
+    mismatches += ValueTable::pick_from_mask(mask, r2) != ValueTable::random_max(v, 0.0, r1);
+  }
+  CHECK(mismatches == 0);
+  CHECK(r1() == r2());
 }

@@ -234,14 +234,16 @@ class UCT {
     return report;
   }
 
-  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe.
+  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe and wait-free (no
+  /// lock: ValueTable's atomic per-cell summary).
   /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
   [[nodiscard]] Action best_action(const State& s) const {
     return table_.best_action(space().index(s));
   }
 
   /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best (the
-  /// reference's random_max_element). Thread-safe.
+  /// reference's random_max_element). Thread-safe and wait-free (no lock: ValueTable's atomic
+  /// per-cell greedy mask), so the action thread never waits for a planning thread.
   [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
     return table_.select_action(space().index(s), rng);
   }
@@ -443,7 +445,7 @@ class UCT {
   }
 
   UCTConfig cfg_;
-  ValueTable table_;  // thread-safe (striped locks)
+  ValueTable table_;  // thread-safe (striped locks; wait-free policy reads)
   int num_actions_;
   double ucb_ = 0.0;
   std::vector<double> margin_;

@@ -179,13 +179,15 @@ class ValueIteration {
     return report;
   }
 
-  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe.
+  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe and wait-free (no
+  /// lock: ValueTable's atomic per-cell summary).
   /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
   [[nodiscard]] Action best_action(const State& s) const {
     return table_.best_action(space().index(s));
   }
 
-  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best. Thread-safe.
+  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best. Thread-safe
+  /// and wait-free (no lock: ValueTable's atomic per-cell greedy mask).
   [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
     return table_.select_action(space().index(s), rng);
   }
@@ -433,7 +435,7 @@ class ValueIteration {
   }
 
   ValueIterationConfig cfg_;
-  ValueTable table_;  // thread-safe (striped locks)
+  ValueTable table_;  // thread-safe (striped locks; wait-free policy reads)
   int num_actions_;
   std::vector<double> margin_;
 

@@ -3,15 +3,19 @@
 
 /// @file
 /// @brief ValueTable: the action values (and UCT visit counts) of every cell of a StateSpace,
-/// behind per-state striped locks, shared by ValueIteration and UCT.
+/// behind per-state striped locks, shared by ValueIteration and UCT, with a wait-free policy read
+/// (best_action(), select_action()).
 ///
 /// Lock order: there is one kind of lock here, a stripe of `locks_`; a thread never holds two
 /// stripes at once, and no stripe is held while calling out of this file (the callbacks of
-/// `update()`/`inspect()` must not lock anything).
+/// `update()`/`inspect()` must not lock anything). best_action() and select_action() take no
+/// lock at all: they read a per-cell atomic summary of the greedy actions that every update()
+/// republishes before it releases its stripe.
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -119,16 +123,28 @@ struct ConstCellView {
 /// kPageCells cells and guarded by StripedLocks.
 ///
 /// The value function of the paper's planners (Hester, Quinlan & Stone, ICRA 2012, section III:
-/// the planning thread writes it, the action thread reads the policy for the current state under
-/// that state's lock). Memory is bounded by the grid: a cell is addressed by its StateSpace id,
-/// never by a float vector (the reference keys its table by every distinct state vector and grows
-/// ~70 MB/s on Mountain Car). Pages are created on the first write to one of their cells and
-/// published with an atomic pointer, so reads never allocate; an untouched cell reads as its
-/// deterministic initial values.
+/// the planning thread writes it, the action thread reads the policy for the current state).
+/// Memory is bounded by the grid: a cell is addressed by its StateSpace id, never by a float
+/// vector (the reference keys its table by every distinct state vector and grows ~70 MB/s on
+/// Mountain Car). Pages are created on the first write to one of their cells and published with
+/// an atomic pointer, so reads never allocate; an untouched cell reads as its deterministic
+/// initial values.
+///
+/// The paper guards each state with a lock that the action thread also takes; that lets a
+/// low-priority planning thread, pre-empted while it holds the lock, stall the real-time action
+/// thread (priority inversion). Here the policy read is wait-free instead: each allocated cell
+/// keeps, beside its values, an atomic bitmask of its greedy actions (those within kTieTolerance
+/// of the maximum) and the atomic index of its first maximum, both recomputed from the values and
+/// stored (release) at the end of every update() of that cell, under its stripe. best_action()
+/// and select_action() load them (acquire) with no lock; an untouched cell's summary is computed
+/// from its deterministic initial values. The results and the draws from `rng` are those of
+/// random_max() / std::max_element over the values the last completed update() left.
 ///
 /// @par Thread safety
-/// Thread-safe for `update()`, `inspect()` and every query (each locks the one stripe of the
-/// cell it touches). Construction, moving and destruction need exclusive access.
+/// Thread-safe for `update()`, `inspect()` and every query. `update()`, `inspect()`, `value()`,
+/// `read_values()` and `max_value()` lock the one stripe of the cell they touch; `best_action()`
+/// and `select_action()` are wait-free (atomic loads, no lock, no allocation). Construction,
+/// moving and destruction need exclusive access.
 ///
 /// @code
 /// ValueTable table(space, 3, {.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 7});
@@ -139,7 +155,8 @@ class ValueTable {
  public:
   /// @brief The number of cells per lazily allocated page.
   static constexpr std::int64_t kPageCells = 1024;
-  /// @brief The largest number of actions a table holds (reads use stack buffers of this size).
+  /// @brief The largest number of actions a table holds (reads use stack buffers of this size,
+  /// and the greedy set of a cell is a 64-bit mask, one bit per action).
   static constexpr int kMaxActions = 64;
   /// @brief The largest number of pages (so the page directory stays small): 2^24 pages of
   /// kPageCells cells.
@@ -236,7 +253,9 @@ class ValueTable {
   }
 
   /// @brief Runs `f(CellView)` on cell `id` under its stripe lock, allocating its page if needed,
-  /// and returns what `f` returns. `f` must not lock anything or call back into the table.
+  /// and returns what `f` returns; then (still under the lock, also if `f` throws) republishes
+  /// the cell's greedy actions for best_action()/select_action(). `f` must not lock anything or
+  /// call back into the table.
   /// @throws std::out_of_range if id is outside [0, size()).
   template <class F>
   decltype(auto) update(std::int64_t id, F&& f) {
@@ -245,6 +264,8 @@ class ValueTable {
     const auto off = static_cast<std::size_t>(id % kPageCells);
     const auto na = static_cast<std::size_t>(num_actions_);
     std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+    // Destroyed before `lk`: the summary is stored after `f` and before the unlock.
+    const Republish republish{page, off, na};
     return std::forward<F>(f)(CellView{std::span<double>(&page->q[off * na], na),
                                        std::span<std::int32_t>(&page->action_visits[off * na], na),
                                        page->visits[off], page->epoch[off]});
@@ -304,20 +325,51 @@ class ValueTable {
         id, [](const ConstCellView& c) { return *std::max_element(c.q.begin(), c.q.end()); });
   }
 
-  /// @brief The greedy action of cell id, ties to the lowest index.
+  /// @brief The greedy action of cell id, ties to the lowest index (std::max_element over the
+  /// values). Wait-free: no lock, no allocation.
+  /// @throws std::out_of_range if id is outside [0, size()).
   [[nodiscard]] Action best_action(std::int64_t id) const {
-    return inspect(id, [](const ConstCellView& c) {
-      return static_cast<Action>(std::max_element(c.q.begin(), c.q.end()) - c.q.begin());
-    });
+    check_id(id, "ValueTable::best_action");
+    const Page* page = published_page(id);
+    if (page == nullptr) {
+      return initial_summary(id).first;
+    }
+    return static_cast<Action>(
+        page->first_max[static_cast<std::size_t>(id % kPageCells)].load(std::memory_order_acquire));
   }
 
   /// @brief A greedy action of cell id, uniformly among the actions within kTieTolerance of the
-  /// maximum (the reference's random_max_element). Draws from `rng` only when there is a tie.
+  /// maximum (the reference's random_max_element): the same action and the same draw as
+  /// random_max() on the cell's values. Draws from `rng` only when there is a tie. Wait-free: no
+  /// lock, no allocation.
+  /// @throws std::out_of_range if id is outside [0, size()).
   [[nodiscard]] Action select_action(std::int64_t id, Rng& rng) const {
-    std::array<double, kMaxActions> q{};
-    read_values(id, std::span<double>(q.data(), static_cast<std::size_t>(num_actions_)));
-    return random_max(std::span<const double>(q.data(), static_cast<std::size_t>(num_actions_)),
-                      kTieTolerance, rng);
+    return pick_from_mask(greedy_mask(id), rng);
+  }
+
+  /// @brief The greedy set of cell id as a bitmask (bit a set: Q(id, a) is within kTieTolerance
+  /// of the maximum), as select_action() sees it. Wait-free.
+  /// @throws std::out_of_range if id is outside [0, size()).
+  [[nodiscard]] std::uint64_t greedy_mask(std::int64_t id) const {
+    check_id(id, "ValueTable::greedy_mask");
+    const Page* page = published_page(id);
+    if (page == nullptr) {
+      return initial_summary(id).second;
+    }
+    return page->greedy[static_cast<std::size_t>(id % kPageCells)].load(std::memory_order_acquire);
+  }
+
+  /// @brief The bitmask of the indices whose value is within `tolerance` of the maximum (bit i:
+  /// v[i] >= max - tolerance), the set random_max() picks from. v.size() must be at most 64.
+  [[nodiscard]] static std::uint64_t max_mask(std::span<const double> v, double tolerance) {
+    const double best = *std::max_element(v.begin(), v.end());
+    std::uint64_t mask = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] >= best - tolerance) {
+        mask |= std::uint64_t{1} << i;
+      }
+    }
+    return mask;
   }
 
   /// @brief A uniform pick among the indices whose value is within `tolerance` of the maximum;
@@ -334,19 +386,90 @@ class ValueTable {
     return n == 1 ? ties[0] : ties[static_cast<std::size_t>(uniform_index(rng, n))];
   }
 
+  /// @brief What random_max() returns on values whose max_mask() is `mask`, with the same draw:
+  /// the lowest set bit if there is one, else the k-th set bit (ascending) for k =
+  /// uniform_index(rng, popcount(mask)).
+  /// @throws std::invalid_argument if mask is 0 (as uniform_index(rng, 0)).
+  [[nodiscard]] static Action pick_from_mask(std::uint64_t mask, Rng& rng) {
+    const auto n = static_cast<std::uint64_t>(std::popcount(mask));
+    if (n != 1) {
+      for (std::uint64_t k = uniform_index(rng, n); k > 0; --k) {
+        mask &= mask - 1;  // clear the lowest set bit
+      }
+    }
+    return static_cast<Action>(std::countr_zero(mask));
+  }
+
  private:
   struct Page {
+    // guarded by the cell's stripe of locks_ (cell id -> StripedLocks::stripe(id))
     std::unique_ptr<double[]> q;
+    // guarded by the cell's stripe of locks_
     std::unique_ptr<std::int32_t[]> action_visits;
+    // guarded by the cell's stripe of locks_
     std::unique_ptr<std::int32_t[]> visits;
+    // guarded by the cell's stripe of locks_
     std::unique_ptr<std::uint32_t[]> epoch;
+    // atomic: max_mask(q, kTieTolerance) of each cell; stored (release) only under the cell's
+    // stripe by update(), loaded (acquire) with no lock by select_action()/greedy_mask().
+    std::unique_ptr<std::atomic<std::uint64_t>[]> greedy;
+    // atomic: the first maximum of q of each cell; stored (release) only under the cell's stripe
+    // by update(), loaded (acquire) with no lock by best_action().
+    std::unique_ptr<std::atomic<std::uint8_t>[]> first_max;
+  };
+
+  static_assert(std::atomic<std::uint64_t>::is_always_lock_free &&
+                    std::atomic<std::uint8_t>::is_always_lock_free,
+                "the policy read must be wait-free");
+
+  // Recomputes and publishes the summary of one cell when it goes out of scope (at the end of
+  // update(), under the cell's stripe, also when the callback throws).
+  struct Republish {
+    Page* page;
+    std::size_t off;
+    std::size_t na;
+
+    Republish(Page* p, std::size_t cell, std::size_t actions) : page(p), off(cell), na(actions) {}
+
+    Republish(const Republish&) = delete;
+    Republish& operator=(const Republish&) = delete;
+    Republish(Republish&&) = delete;
+    Republish& operator=(Republish&&) = delete;
+
+    ~Republish() {
+      const std::span<const double> q(&page->q[off * na], na);
+      page->greedy[off].store(max_mask(q, kTieTolerance), std::memory_order_release);
+      page->first_max[off].store(
+          static_cast<std::uint8_t>(std::max_element(q.begin(), q.end()) - q.begin()),
+          std::memory_order_release);
+    }
   };
 
   [[nodiscard]] std::size_t page_bytes() const {
     const auto cells = static_cast<std::size_t>(kPageCells);
     const auto na = static_cast<std::size_t>(num_actions_);
     return sizeof(Page) + cells * na * (sizeof(double) + sizeof(std::int32_t)) +
-           cells * (sizeof(std::int32_t) + sizeof(std::uint32_t));
+           cells * (sizeof(std::int32_t) + sizeof(std::uint32_t) +
+                    sizeof(std::atomic<std::uint64_t>) + sizeof(std::atomic<std::uint8_t>));
+  }
+
+  // The page of cell `id`, or null if none is published yet (then the cell holds its initial
+  // values). Lock-free; the acquire pairs with the release CAS of ensure_page(), so the page's
+  // initial contents are visible. Pages are freed only by the destructor.
+  [[nodiscard]] const Page* published_page(std::int64_t id) const {
+    return pages_[static_cast<std::size_t>(id / kPageCells)].load(std::memory_order_acquire);
+  }
+
+  // (first maximum, greedy mask) of an untouched cell's initial values: pure, no lock.
+  [[nodiscard]] std::pair<Action, std::uint64_t> initial_summary(std::int64_t id) const {
+    std::array<double, kMaxActions> q{};
+    const auto na = static_cast<std::size_t>(num_actions_);
+    for (std::size_t a = 0; a < na; ++a) {
+      q[a] = initial_value(id, static_cast<Action>(a));
+    }
+    const std::span<const double> v(q.data(), na);
+    return {static_cast<Action>(std::max_element(v.begin(), v.end()) - v.begin()),
+            max_mask(v, kTieTolerance)};
   }
 
   void check_id(std::int64_t id, const char* where) const {
@@ -370,6 +493,8 @@ class ValueTable {
     fresh->action_visits = std::make_unique<std::int32_t[]>(cells * na);
     fresh->visits = std::make_unique<std::int32_t[]>(cells);
     fresh->epoch = std::make_unique<std::uint32_t[]>(cells);
+    fresh->greedy = std::make_unique<std::atomic<std::uint64_t>[]>(cells);
+    fresh->first_max = std::make_unique<std::atomic<std::uint8_t>[]>(cells);
     for (std::size_t c = 0; c < cells; ++c) {
       const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
       for (std::size_t a = 0; a < na; ++a) {
@@ -378,6 +503,11 @@ class ValueTable {
       }
       fresh->visits[c] = cfg_.initial_visits;
       fresh->epoch[c] = 0U;
+      // Relaxed: nobody else sees the page before the release CAS below publishes it.
+      const auto [first, mask] =
+          id < size() ? initial_summary(id) : std::pair<Action, std::uint64_t>{0, 1};
+      fresh->greedy[c].store(mask, std::memory_order_relaxed);
+      fresh->first_max[c].store(static_cast<std::uint8_t>(first), std::memory_order_relaxed);
     }
     Page* expected = nullptr;
     if (slot.compare_exchange_strong(expected, fresh.get(), std::memory_order_acq_rel,
@@ -388,15 +518,21 @@ class ValueTable {
     return expected;  // another thread published first; ours is freed
   }
 
+  // space_, num_actions_, cfg_ and num_pages_: set at construction (or by the move constructor,
+  // with exclusive access), read-only after, so any thread reads them without a lock.
   StateSpace space_;
   int num_actions_;
   ValueTableConfig cfg_;
   std::int64_t num_pages_ = 0;
-  // Each slot is written once (null -> page) by a release CAS; the cells of a page are guarded by
-  // their stripe of locks_.
+  // atomic: each slot is written once (null -> page) by a release CAS in ensure_page() and loaded
+  // with acquire by every reader, with or without a lock; a page lives until the destructor. The
+  // cells of a page are guarded as Page says.
   std::unique_ptr<std::atomic<Page*>[]> pages_;
+  // atomic (relaxed): a statistic, incremented once per published page.
   std::atomic<std::int64_t> allocated_pages_{0};
-  StripedLocks locks_;  // guards the cells of every page, cell id -> stripe
+  // Guards the non-atomic fields of every cell (cell id -> stripe) and serialises the writers of
+  // each cell's atomic summary.
+  StripedLocks locks_;
 };
 
 }  // namespace rtmba

@@ -1,0 +1,143 @@
+// SPDX-License-Identifier: MIT
+// ValueTable's policy reads (best_action, select_action) take no lock: a reader completes while a
+// writer sits inside update() holding the cell's stripe (run under ThreadSanitizer in CI).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/planner/value_table.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+using namespace rtmba;
+
+namespace {
+
+StateSpace grid(int bins) {
+  return StateSpace({Axis{0.0, 1.0, bins}, Axis{0.0, 1.0, bins}});
+}
+
+constexpr auto kHoldLimit = std::chrono::seconds(20);  // a blocked reader fails, not hangs
+
+}  // namespace
+
+TEST_CASE("ValueTable: select_action completes while a writer holds the cell's stripe lock",
+          "[threaded][planner][value_table]") {
+  constexpr int kCalls = 20000;
+  constexpr std::int64_t kCell = 5;
+  ValueTable t(grid(10), 3);
+  t.update(kCell, [](CellView c) {
+    c.q[0] = 0.0;
+    c.q[1] = 2.0;
+    c.q[2] = 2.0 - 0.5e-4;  // tied with action 1 within the tolerance
+  });
+  // A cell in the same stripe, never written: it reads as its initial values.
+  std::int64_t same_stripe = kCell + 1;
+  while (StripedLocks::stripe(static_cast<std::uint64_t>(same_stripe)) !=
+         StripedLocks::stripe(static_cast<std::uint64_t>(kCell))) {
+    ++same_stripe;
+  }
+  REQUIRE(same_stripe < t.size());
+  std::vector<double> other_q(3);
+  t.read_values(same_stripe, other_q);
+  const auto other_best =
+      static_cast<Action>(std::max_element(other_q.begin(), other_q.end()) - other_q.begin());
+
+  std::atomic<bool> holding{false};
+  std::atomic<bool> reader_done{false};
+  std::atomic<bool> timed_out{false};
+  std::thread writer([&] {
+    t.update(kCell, [&](CellView c) {
+      c.q[0] = 9.0;  // not published until the update ends
+      holding.store(true, std::memory_order_release);
+      const auto until = std::chrono::steady_clock::now() + kHoldLimit;
+      while (!reader_done.load(std::memory_order_acquire)) {
+        if (std::chrono::steady_clock::now() > until) {
+          timed_out.store(true, std::memory_order_relaxed);
+          break;
+        }
+        std::this_thread::yield();
+      }
+    });
+  });
+  while (!holding.load(std::memory_order_acquire)) {
+    std::this_thread::yield();
+  }
+
+  Rng rng = make_rng(4);
+  int picks[3] = {0, 0, 0};
+  int wrong_best = 0;
+  int wrong_other = 0;
+  for (int i = 0; i < kCalls; ++i) {
+    ++picks[t.select_action(kCell, rng)];
+    wrong_best += t.best_action(kCell) != 1 ? 1 : 0;
+    wrong_other += t.best_action(same_stripe) != other_best ? 1 : 0;
+  }
+  const bool finished_while_held = !timed_out.load(std::memory_order_relaxed);
+  reader_done.store(true, std::memory_order_release);
+  writer.join();
+
+  CHECK(finished_while_held);
+  CHECK(picks[0] == 0);  // the half-written update stays invisible
+  CHECK(picks[1] > kCalls / 3);
+  CHECK(picks[2] > kCalls / 3);
+  CHECK(wrong_best == 0);
+  CHECK(wrong_other == 0);
+  // Once the update ends its result is what the readers see.
+  CHECK(t.best_action(kCell) == 0);
+  CHECK(t.select_action(kCell, rng) == 0);
+}
+
+TEST_CASE("ValueTable: readers see only whole published greedy sets while a writer flips them",
+          "[threaded][planner][value_table]") {
+  constexpr int kFlips = 20000;
+  constexpr std::int64_t kCell = 3;
+  ValueTable t(grid(4), 3);
+  // Configuration A: action 0 alone is greedy. B: actions 1 and 2 tie, 1 first.
+  const auto set_a = [](CellView c) {
+    c.q[0] = 1.0;
+    c.q[1] = 0.0;
+    c.q[2] = 0.0;
+  };
+  const auto set_b = [](CellView c) {
+    c.q[0] = 0.0;
+    c.q[1] = 1.0;
+    c.q[2] = 1.0;
+  };
+  t.update(kCell, set_a);
+  std::atomic<bool> done{false};
+  std::thread writer([&] {
+    for (int i = 0; i < kFlips; ++i) {
+      if (i % 2 == 0) {
+        t.update(kCell, set_b);
+      } else {
+        t.update(kCell, set_a);
+      }
+    }
+    done.store(true, std::memory_order_release);
+  });
+  Rng rng = make_rng(6);
+  std::int64_t reads = 0;
+  std::int64_t torn = 0;
+  bool saw_a = false;
+  while (!done.load(std::memory_order_acquire)) {
+    const std::uint64_t mask = t.greedy_mask(kCell);
+    torn += mask != 0b001U && mask != 0b110U ? 1 : 0;
+    saw_a = saw_a || mask == 0b001U;
+    const Action best = t.best_action(kCell);
+    torn += best != 0 && best != 1 ? 1 : 0;
+    static_cast<void>(t.select_action(kCell, rng));
+    ++reads;
+  }
+  writer.join();
+  CHECK(torn == 0);
+  CHECK(reads > 0);
+  CHECK(saw_a);
+  CHECK(t.greedy_mask(kCell) == 0b001U);  // the last flip (i odd) left configuration A
+  CHECK(t.best_action(kCell) == 0);
+}
