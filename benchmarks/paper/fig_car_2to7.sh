@@ -3,7 +3,7 @@
 # Reproduces the paper's Figure "seqcar" (Hester, Quinlan & Stone, ICRA 2012, section V-B): the
 # simulated car's velocity control from 2 to 7 m/s (20 Hz, 10 s episodes, reward -10 x |velocity
 # error|) for Q-learning, Dyna, sequential VI, sequential UCT (model update + 0.05 s of UCT per
-# step, the control period) and RTMBA at 20 Hz (real time).
+# step, the control period) and RTMBA at 20 Hz (real time); the PID controller for reference.
 # Deviation: `rtmba run` runs sequential agents in lockstep, so here the simulated world WAITS for
 # them (the paper's world does not: a late agent leaves the pedals as they were). The sequential
 # agents are therefore favoured relative to the paper.
@@ -27,6 +27,7 @@ fi
 
 begin_figure car_2to7
 C=(--env car2to7)
+run_series pid "${EPISODES}" -- --agent pid "${C[@]}"
 run_series qlearner "${EPISODES}" -- --agent qlearner "${C[@]}"
 run_series dyna "${EPISODES}" -- --agent dyna --k 1000 "${C[@]}"
 run_series seq_vi "${EPISODES}" -- --agent modelbased --model forest --planner vi "${C[@]}"
@@ -39,6 +40,7 @@ D="${FIG_DIR}"
 "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/car_2to7.png" --window 4 \
   --title "Simulated car, 2 -> 7 m/s: reward per episode (paper Fig. seqcar)" \
   --note "sequential agents in lockstep (the simulated world waits for them, unlike the paper's)" \
+  --series "PID (hand-tuned, not in the paper's figure)=${D}/pid.t*.jsonl" \
   --series "Q-learning=${D}/qlearner.t*.jsonl" \
   --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
   --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \

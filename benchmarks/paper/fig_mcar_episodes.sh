@@ -57,7 +57,7 @@ end_figure
 if [[ ${PLOT} -eq 1 ]]; then
   D="${FIG_DIR}"
   "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_episodes.png" --window 4 \
-    --xmax 50 \
+    --xmax 50 --zoom "${EPISODES},-300" \
     --title "Mountain Car (${TASK#--}): reward per episode (paper Fig. mcar-ep)" \
     --series "Q-learning=${D}/qlearner.t*.jsonl" \
     --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \

@@ -59,14 +59,18 @@ def main():
     # ThreadedRTMBA first, then SequentialAgent, then the noise floor.
     order = {"ThreadedRTMBA": 0, "SequentialAgent": 1, "noise floor": 2}
     rows.sort(key=lambda r: next((v for k, v in order.items() if r[0].startswith(k)), 3))
-    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    # The benchmark's own start time (its JSON context), else now.
+    now = ctx.get("date") or datetime.datetime.now(datetime.timezone.utc).strftime(
+        "%Y-%m-%d %H:%M UTC")
     with open(args.out_md, "w", encoding="utf-8") as f:
         f.write("# act() latency: ThreadedRTMBA vs SequentialAgent (Mountain Car)\n\n")
-        f.write(f"Generated {now} by `benchmarks/paper/latency_table.sh` from\n\n"
+        f.write(f"Run {now} by `benchmarks/paper/latency_table.sh` from\n\n"
                 f"    {args.command}\n\n")
         f.write(f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
                 f"load average {', '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} at the "
-                f"start (shared machine); library build: {ctx.get('library_build_type', '?')}.\n\n")
+                f"start (shared machine). rtmba built Release (-O3 -DNDEBUG, build/paper-rel); the "
+                f"installed Google Benchmark library reports build type "
+                f"{ctx.get('library_build_type', '?')} (its own code, not rtmba's).\n\n")
         f.write("Both agents use the random forest + UCT on the 100 x 100 deterministic Mountain "
                 "Car. ThreadedRTMBA's act() only reads the planner's current values (learning and "
                 "planning run in background threads); SequentialAgent's step does the model update "

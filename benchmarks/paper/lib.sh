@@ -2,7 +2,9 @@
 # Shared helpers of the paper-figure scripts (sourced, not run).
 #
 # Every fig_*.sh script takes:
-#   fig_X.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--jobs N] [--seed S] [--full] ...
+#   fig_X.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--jobs N] [--seed S] [--full]
+#            [--plot-only] ...
+# (--plot-only: no runs, only replot OUT_DIR/<figure>/; --full: the paper's trials and episodes)
 # RTMBA_BIN defaults to build/paper-rel/rtmba (relative to the repository root), OUT_DIR to
 # benchmarks/paper/results. Each (agent, trial) pair runs as its own `rtmba run --trials 1`
 # process with seed S + trial, writing OUT_DIR/<figure>/<series>.t<trial>.jsonl; --jobs N runs
@@ -39,6 +41,7 @@ parse_common() {
   JOBS=1
   SEED=1
   FULL=0
+  PLOT_ONLY=0
   EXTRA_ARGS=()
   local positional=0
   while [[ $# -gt 0 ]]; do
@@ -48,6 +51,7 @@ parse_common() {
       --jobs) JOBS="$2"; shift 2 ;;
       --seed) SEED="$2"; shift 2 ;;
       --full) FULL=1; shift ;;
+      --plot-only) PLOT_ONLY=1; shift ;;
       -h|--help) usage; exit 0 ;;
       --*)
         if [[ " ${VALUE_OPTS[*]-} " == *" $1 "* ]]; then
@@ -85,6 +89,7 @@ parse_common() {
 run_series() {
   local name="$1" episodes="$2"
   shift 3
+  [[ ${PLOT_ONLY} -eq 0 ]] || return 0
   local t
   for ((t = 0; t < TRIALS; t++)); do
     while [[ $(jobs -rp | wc -l) -ge ${JOBS} ]]; do wait -n || true; done
@@ -121,6 +126,10 @@ wait_all() {
 begin_figure() {
   FIGURE="$1"
   FIG_DIR="${OUT_DIR}/${FIGURE}"
+  if [[ ${PLOT_ONLY} -eq 1 ]]; then
+    echo "== ${FIGURE}: --plot-only, replotting ${FIG_DIR}"
+    return 0
+  fi
   rm -rf "${FIG_DIR}"
   mkdir -p "${FIG_DIR}"
   FIG_T0=$(date +%s)
@@ -128,5 +137,6 @@ begin_figure() {
 }
 
 end_figure() {
+  [[ ${PLOT_ONLY} -eq 0 ]] || return 0
   echo "== ${FIGURE}: runs took $(($(date +%s) - FIG_T0)) s"
 }
