@@ -18,7 +18,6 @@ DEF_EPISODES=10
 FULL_TRIALS=10
 FULL_EPISODES=40
 VALUE_OPTS=()
-usage() { sed -n '3,16p' "$0" | sed 's/^# \{0,1\}//'; }
 source "$(dirname "$0")/lib.sh"
 parse_common "$@"
 if [[ ${#EXTRA_ARGS[@]} -gt 0 ]]; then

@@ -19,7 +19,6 @@ DEF_EPISODES=100
 FULL_TRIALS=5
 FULL_EPISODES=1500
 VALUE_OPTS=(--actrate --window)
-usage() { sed -n '3,17p' "$0" | sed 's/^# \{0,1\}//'; }
 source "$(dirname "$0")/lib.sh"
 parse_common "$@"
 ACTRATE=""

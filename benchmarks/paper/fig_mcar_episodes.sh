@@ -22,7 +22,6 @@ DEF_EPISODES=10
 FULL_TRIALS=30
 FULL_EPISODES=1000
 VALUE_OPTS=(--mf-episodes)
-usage() { sed -n '3,21p' "$0" | sed 's/^# \{0,1\}//'; }
 source "$(dirname "$0")/lib.sh"
 parse_common "$@"
 MF_EPISODES=""

@@ -13,7 +13,6 @@ DEF_EPISODES=10
 FULL_TRIALS=30
 FULL_EPISODES=1000
 VALUE_OPTS=(--mf-episodes)
-usage() { sed -n '3,10p' "$0" | sed 's/^# \{0,1\}//'; }
 source "$(dirname "$0")/lib.sh"
 ARGS=("$@")
 parse_common "$@"

@@ -17,7 +17,6 @@ DEF_EPISODES=10
 FULL_TRIALS=30
 FULL_EPISODES=30
 VALUE_OPTS=()
-usage() { sed -n '3,15p' "$0" | sed 's/^# \{0,1\}//'; }
 source "$(dirname "$0")/lib.sh"
 parse_common "$@"
 TASK=--deterministic

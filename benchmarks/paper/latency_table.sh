@@ -12,12 +12,12 @@
 set -euo pipefail
 PAPER_DIR="$(cd "$(dirname "$0")" && pwd)"
 source "${PAPER_DIR}/lib.sh"
+if [[ "${1-}" == -h || "${1-}" == --help ]]; then usage; exit 0; fi
 BENCH="${REPO_ROOT}/build/paper-rel/bench/bench_agent_latency"
 OUT="${PAPER_DIR}/results"
 if [[ $# -gt 0 && "$1" != -- ]]; then BENCH="$1"; shift; fi
 if [[ $# -gt 0 && "$1" != -- ]]; then OUT="$1"; shift; fi
 if [[ $# -gt 0 && "$1" == -- ]]; then shift; fi
-if [[ "${1-}" == -h || "${1-}" == --help ]]; then sed -n '3,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 [[ -x "${BENCH}" ]] || { echo "error: ${BENCH} not found (build target bench_agent_latency)" >&2; exit 2; }
 mkdir -p "${OUT}"
 CMD=("${BENCH}" --benchmark_format=json "$@")

@@ -16,6 +16,11 @@ set -euo pipefail
 PAPER_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 REPO_ROOT="$(cd "${PAPER_DIR}/../.." && pwd)"
 
+# usage: prints the calling script's header comment (after the SPDX line).
+usage() {
+  awk 'NR > 2 && /^#/ { sub(/^# ?/, ""); print; next } NR > 2 { exit }' "$0"
+}
+
 # matplotlib lives in Debian's python3; the pyenv `python3` on PATH may not have it.
 pick_python() {
   local py
