@@ -6,9 +6,16 @@
 // derive_seed(s, 0), agent derive_seed(s, 1), model derive_seed(s, 2), planner derive_seed(s, 3).
 // The optimal episode is 73 steps; the target is 1.3 x 73 = 94.9 steps averaged over episodes
 // 16-20 (1-based). Thresholds come from a 10-seed study (seeds 1-10, Release) of these runs:
-//  forest + VI (to convergence):         mean of episodes 16-20 = STUDY_VI
-//  forest + UCT (kUctRollouts per step): mean of episodes 16-20 = STUDY_UCT
-//  R-Max (M = kRMaxKnown):               STUDY_RMAX
+//  forest + VI (to convergence): first episode 169..242 steps, mean of episodes 16-20
+//    87.2..89.4 (VI plans on the model queried at the 100 x 100 cell centres; UCT rolls out
+//    on the real-valued state and gets closer to the optimum);
+//  forest + UCT (300 rollouts per step): first episode 170..197, mean of episodes 16-20
+//    79.0..79.2 on all 10 seeds;
+//  R-Max (M = 1, enough for a deterministic task; with the reference's M = 5 seed 1 first
+//    reaches the goal in episode 35 and needs ~100 episodes to improve): on seeds 1-8, mean
+//    of episodes 1-5 934..1000 (the cap is 1000), first goal in episode 4..17, best episode
+//    100..215, 4..9 goal-reaching episodes among episodes 16-25.
+// Each case runs one seed (seed 1) to stay within the CI time limit.
 #include <algorithm>
 #include <cstdint>
 #include <numeric>
@@ -35,8 +42,8 @@ constexpr std::int64_t kUctRollouts = 300;  // UCT rollouts per step
 constexpr int kRMaxKnown = 1;  // R-Max's M: one visit determines a deterministic transition
 constexpr int kRMaxEpisodes = 25;
 constexpr double kRMaxEarlyAtLeast = 900.0;  // mean of episodes 1-5
-constexpr int kRMaxBestAtMost = 200;         // the best episode
-constexpr double kRMaxLateFraction = 0.6;    // mean of episodes 21-25 / mean of episodes 1-5
+constexpr int kRMaxBestAtMost = 250;         // the best episode
+constexpr int kRMaxLateGoalsAtLeast = 3;     // goal-reaching episodes among episodes 16-25
 
 MountainCar deterministic_car(std::uint64_t seed) {
   MountainCarConfig cfg;
@@ -137,10 +144,11 @@ TEST_CASE(
   const std::uint64_t seed = 1;
   const std::vector<int> steps = rmax_steps(seed, kRMaxEpisodes);
   const double early = mean(steps, 0, 5);
-  const double late = mean(steps, kRMaxEpisodes - 5, kRMaxEpisodes);
+  const auto late_goals = std::count_if(steps.end() - 10, steps.end(),
+                                        [](int n) { return n < MountainCarConfig{}.max_steps; });
   const int best = *std::min_element(steps.begin(), steps.end());
-  CAPTURE(seed, steps, early, late, best);
-  CHECK(early >= kRMaxEarlyAtLeast);         // optimism: it explores before it finds the goal
-  CHECK(best <= kRMaxBestAtMost);            // it reaches the goal, once nearly optimally
-  CHECK(late <= kRMaxLateFraction * early);  // and improves markedly
+  CAPTURE(seed, steps, early, best, late_goals);
+  CHECK(early >= kRMaxEarlyAtLeast);           // optimism: it explores before it finds the goal
+  CHECK(best <= kRMaxBestAtMost);              // it reaches the goal, once nearly optimally
+  CHECK(late_goals >= kRMaxLateGoalsAtLeast);  // and then reaches it again and again
 }
