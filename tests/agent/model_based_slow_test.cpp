@@ -12,7 +12,7 @@
 //  forest + UCT (300 rollouts per step): first episode 170..197, mean of episodes 16-20
 //    79.0..79.2 on all 10 seeds;
 //  R-Max (M = 1, enough for a deterministic task; with the reference's M = 5 seed 1 first
-//    reaches the goal in episode 35 and needs ~100 episodes to improve): on seeds 1-8, mean
+//    reaches the goal in episode 35 and needs ~100 episodes to improve): on seeds 1-10, mean
 //    of episodes 1-5 934..1000 (the cap is 1000), first goal in episode 4..17, best episode
 //    100..215, 4..9 goal-reaching episodes among episodes 16-25.
 // Each case runs one seed (seed 1) to stay within the CI time limit.
