@@ -49,9 +49,8 @@ concept Environment = requires(E& e, const E& ce, Action a) {
 /// from several threads at once, with no mutable RNG or cache inside; randomness comes in through
 /// the Rng argument. `stats()` reports the model's size (experiences, nodes...).
 template <class M>
-concept Model = std::copyable<M> &&
-    requires(M& m, const M& cm, std::span<const Experience> batch, const State& s, Action a,
-             Rng& rng) {
+concept Model = std::copyable<M> && requires(
+    M& m, const M& cm, std::span<const Experience> batch, const State& s, Action a, Rng& rng) {
   { m.update(batch) } -> std::same_as<bool>;
   { cm.predict(s, a) } -> std::same_as<Prediction>;
   { cm.sample(s, a, rng) } -> std::same_as<Outcome>;
@@ -71,8 +70,8 @@ concept ReportsChanges = requires(const M& cm) {
 /// @brief A planner that computes a policy on snapshots of a model `M`.
 ///
 /// `set_model(snapshot)` hands over a new immutable snapshot, which the planner co-owns.
-/// `plan_step(from, rng)` is one bounded unit of work (one UCT rollout, one VI sweep, a batch of Dyna
-/// backups; about a millisecond at most): the threaded agent's planning thread loops on it.
+/// `plan_step(from, rng)` is one bounded unit of work (one UCT rollout, one VI sweep, a batch of
+/// Dyna backups; about a millisecond at most): the threaded agent's planning thread loops on it.
 /// `plan(from, budget, rng)` loops until the budget is spent (or, for exact planners, until
 /// converged); the sequential agent calls it. `best_action(s)` is the greedy action (ties broken
 /// towards the lowest index); `select_action(s, rng)` is the behaviour policy (greedy with a
@@ -87,9 +86,13 @@ concept ReportsChanges = requires(const M& cm) {
 /// threads at once, each with its own Rng. Without these traits the threaded agent serializes
 /// every call under one planner mutex.
 template <class P, class M>
-concept PlannerFor = Model<M> &&
-    requires(P& p, const P& cp, std::shared_ptr<const M> m, const State& s, const Experience& e,
-             const Budget& b, Rng& rng) {
+concept PlannerFor = Model<M> && requires(P& p,
+                                          const P& cp,
+                                          std::shared_ptr<const M> m,
+                                          const State& s,
+                                          const Experience& e,
+                                          const Budget& b,
+                                          Rng& rng) {
   { p.set_model(std::move(m)) } -> std::same_as<void>;
   { p.plan_step(s, rng) } -> std::same_as<void>;
   { p.plan(s, b, rng) } -> std::same_as<PlanReport>;
@@ -107,8 +110,8 @@ concept PlannerFor = Model<M> &&
 /// step. States of the wrong size or with non-finite features are refused with
 /// std::invalid_argument. `stats()` reports the agent's work counters.
 template <class A>
-concept Agent = requires(A& agent, const A& cagent, const State& s, double r,
-                         std::span<const Experience> seeds) {
+concept Agent = requires(
+    A& agent, const A& cagent, const State& s, double r, std::span<const Experience> seeds) {
   { agent.seed(seeds) } -> std::same_as<void>;
   { agent.first_action(s) } -> std::same_as<Action>;
   { agent.next_action(r, s) } -> std::same_as<Action>;
@@ -119,11 +122,15 @@ concept Agent = requires(A& agent, const A& cagent, const State& s, double r,
 /// @brief Opt-in trait: `P`'s best_action()/select_action()/stats() may run concurrently with
 /// plan_step()/set_model()/observe() on another thread.
 template <class P>
-inline constexpr bool kConcurrentPlanner = requires { requires P::kConcurrentQueries; };
+inline constexpr bool kConcurrentPlanner = requires {
+  requires P::kConcurrentQueries;
+};
 
 /// @brief Opt-in trait: `P::plan_step()` may run on several threads at once (each with its own
 /// Rng), and set_model() concurrently with it. Implies nothing about queries on its own.
 template <class P>
-inline constexpr bool kParallelPlanner = requires { requires P::kParallelPlanSteps; };
+inline constexpr bool kParallelPlanner = requires {
+  requires P::kParallelPlanSteps;
+};
 
 }  // namespace rtmba

@@ -5,13 +5,14 @@
 /// @brief Vocabulary types shared by every component: states, actions, experiences, predictions,
 /// planning budgets and statistics.
 
-#include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 namespace rtmba {
 
@@ -99,9 +100,9 @@ struct Budget {
 
   /// @brief A budget of `seconds` of wall time and no iteration limit.
   static Budget seconds(double s) {
-    return Budget{std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::duration<double>(s)),
-                  std::nullopt};
+    return Budget{
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(s)),
+        std::nullopt};
   }
 };
 

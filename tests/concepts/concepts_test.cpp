@@ -10,15 +10,22 @@ namespace {
 
 struct GoodModel {
   bool update(std::span<const Experience>) { return false; }
+
   Prediction predict(const State&, Action) const { return {}; }
+
   Outcome sample(const State&, Action, Rng&) const { return {}; }
+
   Stats stats() const { return {}; }
 };
 
 struct MutatingQuery {  // predict() is not const
+
   bool update(std::span<const Experience>) { return false; }
+
   Prediction predict(const State&, Action) { return {}; }
+
   Outcome sample(const State&, Action, Rng&) const { return {}; }
+
   Stats stats() const { return {}; }
 };
 
@@ -30,20 +37,31 @@ struct NotCopyable : GoodModel {
 
 struct GoodPlanner {
   void set_model(std::shared_ptr<const GoodModel>) {}
+
   void plan_step(const State&, Rng&) {}
+
   PlanReport plan(const State&, const Budget&, Rng&) { return {}; }
+
   Action best_action(const State&) const { return 0; }
+
   Action select_action(const State&, Rng&) const { return 0; }
+
   void observe(const Experience&) {}
+
   Stats stats() const { return {}; }
 };
 
 struct PlannerWithoutPlanStep {
   void set_model(std::shared_ptr<const GoodModel>) {}
+
   PlanReport plan(const State&, const Budget&, Rng&) { return {}; }
+
   Action best_action(const State&) const { return 0; }
+
   Action select_action(const State&, Rng&) const { return 0; }
+
   void observe(const Experience&) {}
+
   Stats stats() const { return {}; }
 };
 
@@ -54,39 +72,54 @@ struct ConcurrentPlanner : GoodPlanner {
 
 struct GoodEnv {
   State sensation() const { return State::Zero(2); }
+
   double apply(Action) { return 0.0; }
+
   bool terminal() const { return false; }
+
   void reset() {}
+
   int num_actions() const { return 3; }
+
   FeatureBounds bounds() const { return {}; }
+
   RewardRange reward_range() const { return {}; }
+
   int max_steps() const { return 10; }
+
   std::vector<Experience> seed_experiences() { return {}; }
 };
 
 struct EnvWithFloatReward : GoodEnv {  // apply() must return double
+
   float apply(Action) { return 0.0F; }
 };
 
 struct GoodAgent {
   void seed(std::span<const Experience>) {}
+
   Action first_action(const State&) { return 0; }
+
   Action next_action(double, const State&) { return 0; }
+
   void last_action(double) {}
+
   Stats stats() const { return {}; }
 };
 
 struct AgentWithoutLastAction {
   void seed(std::span<const Experience>) {}
+
   Action first_action(const State&) { return 0; }
+
   Action next_action(double, const State&) { return 0; }
+
   Stats stats() const { return {}; }
 };
 
 }  // namespace
 
-TEST_CASE("concepts: each concept accepts a minimal type and refuses a broken one",
-          "[concepts]") {
+TEST_CASE("concepts: each concept accepts a minimal type and refuses a broken one", "[concepts]") {
   STATIC_REQUIRE(Model<GoodModel>);
   STATIC_REQUIRE_FALSE(Model<MutatingQuery>);
   STATIC_REQUIRE_FALSE(Model<NotCopyable>);

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+
+#include <catch2/catch.hpp>
 
 #include <rtmba/util/state_space.hpp>
 
@@ -47,7 +48,8 @@ TEST_CASE("StateSpace: center maps back into the same cell", "[util][state_space
   REQUIRE_THROWS_AS(space.center(-1), std::out_of_range);
 }
 
-TEST_CASE("StateSpace: values outside the bounds are clamped to the edge bins", "[util][state_space]") {
+TEST_CASE("StateSpace: values outside the bounds are clamped to the edge bins",
+          "[util][state_space]") {
   const auto space = StateSpace::uniform(mcar_bounds(), 10);
   REQUIRE(space.index(make_state(-5.0, 0.0)) == space.index(make_state(-1.2, 0.0)));
   REQUIRE(space.index(make_state(5.0, 1.0)) == space.size() - 1);

@@ -49,8 +49,8 @@ inline void check_finite(double x, std::string_view what, std::string_view where
 }
 
 /// @brief Throws std::invalid_argument unless lo <= x <= hi.
-inline void check_range(double x, double lo, double hi, std::string_view what,
-                        std::string_view where) {
+inline void check_range(
+    double x, double lo, double hi, std::string_view what, std::string_view where) {
   if (!(x >= lo && x <= hi)) {
     std::ostringstream os;
     os << where << ": " << what << " is " << x << ", expected a value in [" << lo << ", " << hi
@@ -60,7 +60,9 @@ inline void check_range(double x, double lo, double hi, std::string_view what,
 }
 
 /// @brief Checks every field of an experience (both states, the action and the reward).
-inline void check_experience(const Experience& e, int features, int num_actions,
+inline void check_experience(const Experience& e,
+                             int features,
+                             int num_actions,
                              std::string_view where) {
   check_state(e.state, features, where);
   check_action(e.action, num_actions, where);

@@ -32,7 +32,8 @@ using Rng = std::mt19937_64;
 }
 
 /// @brief The seed of sub-stream `stream` of `seed`: distinct streams give unrelated sequences.
-[[nodiscard]] constexpr std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) noexcept {
+[[nodiscard]] constexpr std::uint64_t derive_seed(std::uint64_t seed,
+                                                  std::uint64_t stream) noexcept {
   return splitmix64(splitmix64(seed) ^ splitmix64(stream + 0x632be59bd9b4e019ULL));
 }
 
@@ -53,7 +54,8 @@ using Rng = std::mt19937_64;
 }
 
 namespace detail {
-__extension__ using Uint128 = unsigned __int128;  // g++/clang builtin; __extension__ silences -Wpedantic
+__extension__ using Uint128 =
+    unsigned __int128;  // g++/clang builtin; __extension__ silences -Wpedantic
 }  // namespace detail
 
 /// @brief An index uniform in [0, n), by Lemire's multiply-and-reject method (unbiased).
@@ -85,6 +87,8 @@ __extension__ using Uint128 = unsigned __int128;  // g++/clang builtin; __extens
 }
 
 /// @brief true with probability p.
-[[nodiscard]] inline bool bernoulli(Rng& rng, double p) { return uniform01(rng) < p; }
+[[nodiscard]] inline bool bernoulli(Rng& rng, double p) {
+  return uniform01(rng) < p;
+}
 
 }  // namespace rtmba

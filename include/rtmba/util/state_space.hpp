@@ -124,8 +124,8 @@ class StateSpace {
   /// @throws std::out_of_range if id is outside [0, size()).
   [[nodiscard]] State center(std::int64_t id) const {
     if (id < 0 || id >= size_) {
-      throw std::out_of_range("StateSpace::center: id " + std::to_string(id) +
-                              " is outside [0, " + std::to_string(size_) + ")");
+      throw std::out_of_range("StateSpace::center: id " + std::to_string(id) + " is outside [0, " +
+                              std::to_string(size_) + ")");
     }
     State s(num_features());
     for (std::size_t i = 0; i < axes_.size(); ++i) {
