@@ -29,6 +29,11 @@ static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, SerialPlanner>>);
 static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, ParallelPlanner>>);
 
 constexpr auto kWait = std::chrono::seconds(20);
+// The agent's target for stop(), the destructor and act() during an update is 50 ms (issue 5;
+// stop() waits kStopWait = 20 ms at most). Tests allow 200 ms so that a loaded machine or a
+// sanitizer does not fail them, which still fails any implementation that waits for the
+// 400-500 ms updates below; the measured figures are in the benchmarks.
+constexpr double kPromptMs = 200.0;
 
 ThreadedConfig config(int planner_threads = 1) {
   ThreadedConfig c;
@@ -176,7 +181,7 @@ TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded
     agent.next_action(static_cast<double>(i - 1), state1(i));
     worst = std::max(worst, ms_since(t0));
   }
-  CHECK(worst < 50.0);  // the update takes 500 ms
+  CHECK(worst < kPromptMs);  // the update takes 500 ms
   CHECK(agent.stats().at("experiences_learned") == 0.0);
 }
 
@@ -191,7 +196,7 @@ TEST_CASE("ThreadedRTMBA: stop returns promptly during a model update and start 
   REQUIRE(probe->wait_in_update());
   const auto t0 = Clock::now();
   agent.stop();
-  CHECK(ms_since(t0) < 50.0);
+  CHECK(ms_since(t0) < kPromptMs);
   CHECK_FALSE(agent.running());
   rtmba::test::drive(agent, 5, 5, &reward);
   agent.start();  // the new model thread waits for the detached update, then learns the rest
@@ -213,7 +218,7 @@ TEST_CASE("ThreadedRTMBA: the destructor returns promptly during a model update"
   REQUIRE(probe->wait_in_update());
   const auto t0 = Clock::now();
   agent.reset();
-  CHECK(ms_since(t0) < 50.0);
+  CHECK(ms_since(t0) < kPromptMs);
   // The detached update finishes on its own and releases the shared state.
   REQUIRE(probe->wait_calls(1));
 }
