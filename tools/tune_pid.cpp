@@ -17,8 +17,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/env/car_velocity.hpp>
-#include <rtmba/env/pid_controller.hpp>
 
 namespace {
 

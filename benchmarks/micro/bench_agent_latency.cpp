@@ -216,9 +216,9 @@ void BM_SequentialStep(benchmark::State& state) {
   for (auto _ : state) {
     rtmba::MountainCar env;
     rtmba::SequentialAgent<Forest, Planner> agent(
+        make_forest(env), make_uct(env),
         rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions,
-                                     rtmba::Budget::seconds(0.01), kSeed},
-        make_forest(env), make_uct(env));
+                                     rtmba::Budget::seconds(0.01), kSeed});
     report(state, drive(agent, env, calls, Clock::duration::zero()));
   }
 }

@@ -10,6 +10,7 @@
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/model/experience_memory.hpp>
+#include <rtmba/model/no_model.hpp>
 #include <rtmba/planner/dyna.hpp>
 #include <rtmba/planner/q_learning.hpp>
 
@@ -70,8 +71,8 @@ void run_agent_steps(benchmark::State& state, A& agent, MountainCar& env) {
 
 void BM_QLearningAgentStep(benchmark::State& state) {
   MountainCar env(MountainCarConfig{});
-  SequentialAgent<NoModel, QLearning> agent({2, 3, Budget{}, 1}, NoModel{},
-                                            QLearning(env.state_space(100), 3));
+  SequentialAgent<NoModel, QLearning> agent(NoModel{}, QLearning(env.state_space(100), 3),
+                                            {2, 3, Budget{}, 1});
   agent.seed(env.seed_experiences());
   run_agent_steps(state, agent, env);
 }
@@ -81,8 +82,8 @@ BENCHMARK(BM_QLearningAgentStep);
 // Dyna at k = 1000 with a memory pre-filled with range(0) random transitions.
 void BM_DynaAgentStep(benchmark::State& state) {
   MountainCar env(MountainCarConfig{});
-  SequentialAgent<ExperienceMemory, Dyna> agent({2, 3, Budget{}, 1}, ExperienceMemory(2, 3),
-                                                Dyna(env.state_space(100), 3));
+  SequentialAgent<ExperienceMemory, Dyna> agent(ExperienceMemory(2, 3),
+                                                Dyna(env.state_space(100), 3), {2, 3, Budget{}, 1});
   agent.seed(random_transitions(static_cast<std::size_t>(state.range(0)), 2));
   run_agent_steps(state, agent, env);
   state.counters["backups"] = benchmark::Counter(

@@ -8,9 +8,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
-#include <rtmba/env/pid_controller.hpp>
 
 namespace {
 

@@ -58,8 +58,8 @@ void first_episode(benchmark::State& state, rtmba::MountainCar& env, AgentT& age
   state.counters["steps"] = static_cast<double>(r.steps);
   state.counters["goal"] = r.terminal ? 1.0 : 0.0;
   state.counters["seconds_per_step"] = r.wall_seconds / static_cast<double>(r.steps);
-  state.counters["plan_iterations"] = stats.at("plan_iterations");
-  state.counters["model_updates"] = stats.at("model_updates");
+  state.counters["plan_iterations"] = stats.at("plan_steps");
+  state.counters["model_updates"] = stats.at("model_versions");
 }
 
 void BM_SequentialVIFirstEpisode(benchmark::State& state) {
@@ -67,10 +67,10 @@ void BM_SequentialVIFirstEpisode(benchmark::State& state) {
   rtmba::ValueIterationConfig vi;
   vi.seed = rtmba::derive_seed(kSeed, 3);
   rtmba::SequentialAgent<Forest, rtmba::ValueIteration<Forest>> agent(
-      rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions, rtmba::Budget{},
-                                   rtmba::derive_seed(kSeed, 1)},
       make_forest(env),
-      rtmba::ValueIteration<Forest>(env.state_space(kBins), rtmba::MountainCar::kNumActions, vi));
+      rtmba::ValueIteration<Forest>(env.state_space(kBins), rtmba::MountainCar::kNumActions, vi),
+      rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions, rtmba::Budget{},
+                                   rtmba::derive_seed(kSeed, 1)});
   first_episode(state, env, agent);
   state.counters["model_queries"] = agent.stats().at("planner.model_queries");
 }
@@ -82,12 +82,12 @@ void BM_SequentialUCTFirstEpisode(benchmark::State& state) {
   rtmba::UCTConfig uct;
   uct.seed = rtmba::derive_seed(kSeed, 3);
   rtmba::SequentialAgent<Forest, rtmba::UCT<Forest>> agent(
-      rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions,
-                                   rtmba::Budget::seconds(kUctStepSeconds),
-                                   rtmba::derive_seed(kSeed, 1)},
       make_forest(env),
       rtmba::UCT<Forest>(env.state_space(kBins), rtmba::MountainCar::kNumActions,
-                         env.reward_range(), uct));
+                         env.reward_range(), uct),
+      rtmba::SequentialAgentConfig{2, rtmba::MountainCar::kNumActions,
+                                   rtmba::Budget::seconds(kUctStepSeconds),
+                                   rtmba::derive_seed(kSeed, 1)});
   first_episode(state, env, agent);
   state.counters["rollout_steps"] = agent.stats().at("planner.rollout_steps");
 }

@@ -4,12 +4,12 @@
 /// @file
 /// @brief Umbrella header: includes every public header of rtmba.
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
-#include <rtmba/env/pid_controller.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/results.hpp>
 #include <rtmba/experiment/runner.hpp>
@@ -25,8 +25,10 @@
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/stats.hpp>
 #include <rtmba/util/striped_locks.hpp>
 #include <rtmba/util/thread_priority.hpp>
+#include <rtmba/util/validate.hpp>
 #include <rtmba/version.hpp>

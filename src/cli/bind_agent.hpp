@@ -56,7 +56,7 @@ Trial bind_agent(const RunConfig& cfg,
   }
   const SequentialAgentConfig ac{features, env.num_actions(), budget,
                                  derive_seed(seed, kAgentStream)};
-  auto agent = std::make_shared<SequentialAgent<M, P>>(ac, std::move(model), std::move(planner));
+  auto agent = std::make_shared<SequentialAgent<M, P>>(std::move(model), std::move(planner), ac);
   return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings),
                     clock_rate(cfg));
 }

@@ -9,11 +9,11 @@
 #include <string>
 #include <type_traits>
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
-#include <rtmba/env/pid_controller.hpp>
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/model/no_model.hpp>
 #include <rtmba/planner/dyna.hpp>

@@ -76,8 +76,9 @@ std::vector<int> forest_vi_steps(std::uint64_t seed, int episodes) {
   ValueIterationConfig vi;
   vi.seed = derive_seed(seed, 3);
   SequentialAgent<RandomForest, ValueIteration<RandomForest>> agent(
-      agent_config(seed, Budget{}), forest(env, seed),
-      ValueIteration<RandomForest>(env.state_space(kBins), MountainCar::kNumActions, vi));
+      forest(env, seed),
+      ValueIteration<RandomForest>(env.state_space(kBins), MountainCar::kNumActions, vi),
+      agent_config(seed, Budget{}));
   return episode_steps(env, agent, episodes);
 }
 
@@ -86,8 +87,9 @@ std::vector<int> forest_uct_steps(std::uint64_t seed, int episodes) {
   UCTConfig uct;
   uct.seed = derive_seed(seed, 3);
   SequentialAgent<RandomForest, UCT<RandomForest>> agent(
-      agent_config(seed, Budget::iterations_only(kUctRollouts)), forest(env, seed),
-      UCT<RandomForest>(env.state_space(kBins), MountainCar::kNumActions, env.reward_range(), uct));
+      forest(env, seed),
+      UCT<RandomForest>(env.state_space(kBins), MountainCar::kNumActions, env.reward_range(), uct),
+      agent_config(seed, Budget::iterations_only(kUctRollouts)));
   return episode_steps(env, agent, episodes);
 }
 
@@ -98,9 +100,9 @@ std::vector<int> rmax_steps(std::uint64_t seed, int episodes) {
   ValueIterationConfig vi;
   vi.seed = derive_seed(seed, 3);
   SequentialAgent<TabularModel, ValueIteration<TabularModel>> agent(
-      agent_config(seed, Budget{}),
       TabularModel(env.state_space(kBins), MountainCar::kNumActions, env.reward_range(), tab),
-      ValueIteration<TabularModel>(env.state_space(kBins), MountainCar::kNumActions, vi));
+      ValueIteration<TabularModel>(env.state_space(kBins), MountainCar::kNumActions, vi),
+      agent_config(seed, Budget{}));
   return episode_steps(env, agent, episodes);
 }
 

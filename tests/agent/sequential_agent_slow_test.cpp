@@ -14,6 +14,10 @@
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/runner.hpp>
+#include <rtmba/model/experience_memory.hpp>
+#include <rtmba/model/no_model.hpp>
+#include <rtmba/planner/dyna.hpp>
+#include <rtmba/planner/q_learning.hpp>
 
 using namespace rtmba;
 
@@ -32,8 +36,8 @@ SequentialAgentConfig agent_config(std::uint64_t seed) {
 
 std::vector<int> q_learning_steps(std::uint64_t seed, int episodes) {
   MountainCar env = deterministic_car(seed);
-  SequentialAgent<NoModel, QLearning> agent(agent_config(seed), NoModel{},
-                                            QLearning(env.state_space(100), 3));
+  SequentialAgent<NoModel, QLearning> agent(NoModel{}, QLearning(env.state_space(100), 3),
+                                            agent_config(seed));
   std::vector<int> steps;
   for (const EpisodeRecord& r : run_episodes(env, agent, RunnerConfig{episodes, 0, {}, true})) {
     steps.push_back(r.steps);
@@ -43,8 +47,8 @@ std::vector<int> q_learning_steps(std::uint64_t seed, int episodes) {
 
 std::vector<int> dyna_steps(std::uint64_t seed, int episodes) {
   MountainCar env = deterministic_car(seed);
-  SequentialAgent<ExperienceMemory, Dyna> agent(agent_config(seed), ExperienceMemory(2, 3),
-                                                Dyna(env.state_space(100), 3));
+  SequentialAgent<ExperienceMemory, Dyna> agent(ExperienceMemory(2, 3),
+                                                Dyna(env.state_space(100), 3), agent_config(seed));
   std::vector<int> steps;
   for (const EpisodeRecord& r : run_episodes(env, agent, RunnerConfig{episodes, 0, {}, true})) {
     steps.push_back(r.steps);

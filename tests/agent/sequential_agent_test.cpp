@@ -7,16 +7,15 @@
 
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/experiment/runner.hpp>
+#include <rtmba/model/experience_memory.hpp>
+#include <rtmba/model/no_model.hpp>
+#include <rtmba/planner/dyna.hpp>
+#include <rtmba/planner/q_learning.hpp>
 
 #include "experiment/chain_env.hpp"
+#include "support/support.hpp"
 
 // Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
-#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
-  do {                                              \
-    CHECK_THROWS_AS(expr, type);                    \
-    CHECK_THROWS_WITH(expr, matcher);               \
-  } while (false)
-
 using namespace rtmba;
 using rtmba::test::ChainEnv;
 
@@ -96,8 +95,8 @@ State st(double x) {
 TEST_CASE("SequentialAgent: updates the model then observes then plans then acts",
           "[agent][sequential]") {
   auto log = std::make_shared<Log>();
-  SequentialAgent<LoggingModel, LoggingPlanner> agent({1, 2, Budget{}, 1}, LoggingModel{log},
-                                                      LoggingPlanner{log});
+  SequentialAgent<LoggingModel, LoggingPlanner> agent(LoggingModel{log}, LoggingPlanner{log},
+                                                      {1, 2, Budget{}, 1});
   CHECK(*log == Log{"set_model 0"});
   log->clear();
   const std::vector<Experience> seeds{{st(3), 1, 5.0, st(4), true}};
@@ -118,10 +117,10 @@ TEST_CASE("SequentialAgent: updates the model then observes then plans then acts
   CHECK_FALSE(agent.in_episode());
 
   const Stats s = agent.stats();
-  CHECK(s.at("steps") == 3.0);
-  CHECK(s.at("experiences") == 4.0);
-  CHECK(s.at("model_updates") == 2.0);
-  CHECK(s.at("plan_iterations") == 9.0);
+  CHECK(s.at("act_calls") == 3.0);
+  CHECK(s.at("experiences_learned") == 4.0);
+  CHECK(s.at("model_versions") == 2.0);
+  CHECK(s.at("plan_steps") == 9.0);
   CHECK(s.at("model.learned") == 4.0);
   CHECK(s.count("planner.calls") == 1);
   CHECK(s.at("step_seconds_max") >= 0.0);
@@ -131,8 +130,8 @@ TEST_CASE("SequentialAgent: updates the model then observes then plans then acts
 TEST_CASE("SequentialAgent: the planner's snapshot is never modified by later updates",
           "[agent][sequential]") {
   auto log = std::make_shared<Log>();
-  SequentialAgent<LoggingModel, LoggingPlanner> agent({1, 2, Budget{}, 1}, LoggingModel{log},
-                                                      LoggingPlanner{log});
+  SequentialAgent<LoggingModel, LoggingPlanner> agent(LoggingModel{log}, LoggingPlanner{log},
+                                                      {1, 2, Budget{}, 1});
   agent.first_action(st(0));
   agent.next_action(3.0, st(1));  // changed -> snapshot with 1 experience
   const auto& planner = agent.planner();
@@ -146,18 +145,18 @@ TEST_CASE("SequentialAgent: the planner's snapshot is never modified by later up
 
 TEST_CASE("SequentialAgent: passes its budget to the planner", "[agent][sequential]") {
   auto log = std::make_shared<Log>();
-  SequentialAgent<LoggingModel, LoggingPlanner> agent({1, 2, Budget::iterations_only(11), 1},
-                                                      LoggingModel{log}, LoggingPlanner{log});
+  SequentialAgent<LoggingModel, LoggingPlanner> agent(LoggingModel{log}, LoggingPlanner{log},
+                                                      {1, 2, Budget::iterations_only(11), 1});
   agent.first_action(st(0));
   agent.next_action(-1.0, st(1));
-  CHECK(agent.stats().at("plan_iterations") == 22.0);
+  CHECK(agent.stats().at("plan_steps") == 22.0);
 }
 
 TEST_CASE("SequentialAgent: refuses bad states and rewards and stays unchanged",
           "[agent][sequential]") {
   auto log = std::make_shared<Log>();
-  SequentialAgent<LoggingModel, LoggingPlanner> agent({1, 2, Budget{}, 1}, LoggingModel{log},
-                                                      LoggingPlanner{log});
+  SequentialAgent<LoggingModel, LoggingPlanner> agent(LoggingModel{log}, LoggingPlanner{log},
+                                                      {1, 2, Budget{}, 1});
   CHECK_THROWS_AS(agent.next_action(-1.0, st(0)), std::logic_error);
   CHECK_THROWS_AS(agent.last_action(-1.0), std::logic_error);
   State wrong(2);
@@ -172,17 +171,17 @@ TEST_CASE("SequentialAgent: refuses bad states and rewards and stays unchanged",
       Catch::Matchers::Contains("nan") && Catch::Matchers::Contains("expected a finite number"));
   CHECK_THROWS_TYPE_WITH(agent.next_action(std::nan(""), st(1)), std::invalid_argument,
                          Catch::Matchers::Contains("reward"));
-  CHECK(agent.stats().at("steps") == 1.0);
+  CHECK(agent.stats().at("act_calls") == 1.0);
   CHECK(agent.model().learned == 0);
   CHECK(agent.in_episode());
   const std::vector<Experience> bad_seed{{st(0), 2, 0.0, st(1), false}};
   CHECK_THROWS_TYPE_WITH(agent.seed(bad_seed), std::out_of_range,
                          Catch::Matchers::Contains("action 2"));
   CHECK_THROWS_TYPE_WITH((SequentialAgent<LoggingModel, LoggingPlanner>(
-                             {0, 2, Budget{}, 1}, LoggingModel{log}, LoggingPlanner{log})),
+                             LoggingModel{log}, LoggingPlanner{log}, {0, 2, Budget{}, 1})),
                          std::invalid_argument, Catch::Matchers::Contains("num_features is 0"));
   CHECK_THROWS_AS((SequentialAgent<LoggingModel, LoggingPlanner>(
-                      {1, 0, Budget{}, 1}, LoggingModel{log}, LoggingPlanner{log})),
+                      LoggingModel{log}, LoggingPlanner{log}, {1, 0, Budget{}, 1})),
                   std::invalid_argument);
 }
 
@@ -194,13 +193,13 @@ TEST_CASE("SequentialAgent: Q-learning and Dyna learn the chain and are reproduc
     return run_episodes(env, agent, RunnerConfig{40, 0, std::nullopt, true});
   };
   const auto q_agent = [](const ChainEnv& env, std::uint64_t seed) {
-    return SequentialAgent<NoModel, QLearning>({1, 2, Budget{}, seed}, NoModel{},
-                                               QLearning(env.state_space(), 2));
+    return SequentialAgent<NoModel, QLearning>(NoModel{}, QLearning(env.state_space(), 2),
+                                               {1, 2, Budget{}, seed});
   };
   const auto dyna_agent = [](const ChainEnv& env, std::uint64_t seed) {
     return SequentialAgent<ExperienceMemory, Dyna>(
-        {1, 2, Budget{}, seed}, ExperienceMemory(1, 2),
-        Dyna(env.state_space(), 2, DynaConfig{QLearningConfig{}, 200, 64}));
+        ExperienceMemory(1, 2), Dyna(env.state_space(), 2, DynaConfig{QLearningConfig{}, 200, 64}),
+        {1, 2, Budget{}, seed});
   };
   for (std::uint64_t seed : {1U, 2U, 3U}) {
     CAPTURE(seed);
@@ -221,6 +220,7 @@ TEST_CASE("SequentialAgent: Q-learning and Dyna learn the chain and are reproduc
     }
     CHECK(q_late < 8.0);
     CHECK(d_late < 8.0);
-    CHECK(d1.back().agent_stats.at("model.experiences") == d1.back().agent_stats.at("experiences"));
+    CHECK(d1.back().agent_stats.at("model.experiences") ==
+          d1.back().agent_stats.at("experiences_learned"));
   }
 }

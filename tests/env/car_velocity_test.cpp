@@ -9,8 +9,11 @@
 
 #include <rtmba/env/car_velocity.hpp>
 
+#include "support/support.hpp"
+
 using namespace rtmba;
 using Catch::Matchers::Contains;
+using rtmba::test::car_state;
 
 namespace {
 
@@ -19,12 +22,6 @@ namespace {
 State wrong_size(int n) {
   State s = State::Zero(kMaxFeatures);
   s.resize(n);
-  return s;
-}
-
-State car_state(double target, double v, double thr, double brk) {
-  State s(4);
-  s << target, v, thr, brk;
   return s;
 }
 

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/state_space.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba::test {
 

@@ -7,14 +7,9 @@
 #include <rtmba/experiment/runner.hpp>
 
 #include "experiment/chain_env.hpp"
+#include "support/support.hpp"
 
 // Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
-#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
-  do {                                              \
-    CHECK_THROWS_AS(expr, type);                    \
-    CHECK_THROWS_WITH(expr, matcher);               \
-  } while (false)
-
 using namespace rtmba;
 using rtmba::test::ChainEnv;
 

@@ -7,22 +7,13 @@
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/model/no_model.hpp>
 
-// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
-#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
-  do {                                              \
-    CHECK_THROWS_AS(expr, type);                    \
-    CHECK_THROWS_WITH(expr, matcher);               \
-  } while (false)
+#include "support/support.hpp"
 
+// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
 using namespace rtmba;
+using rtmba::test::st;
 
 namespace {
-
-State st(double x, double y) {
-  State s(2);
-  s << x, y;
-  return s;
-}
 
 Experience exp_at(int i) {
   return Experience{st(i, -i), i % 3, 0.5 * i, st(i + 1, 0), false};

@@ -12,6 +12,10 @@
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/util/random.hpp>
 
+#include "support/support.hpp"
+
+using rtmba::test::st;
+
 namespace {
 
 using rtmba::Action;
@@ -77,12 +81,6 @@ bool all_identical(const std::vector<Prediction>& x, const std::vector<Predictio
   return true;
 }
 
-State state2(double a, double b) {
-  State s(2);
-  s << a, b;
-  return s;
-}
-
 }  // namespace
 
 static_assert(rtmba::Model<RandomForest>);
@@ -91,16 +89,16 @@ static_assert(rtmba::ReportsChanges<RandomForest>);
 TEST_CASE("RandomForest: an empty model predicts no change and reward 0 and is not known",
           "[model][forest]") {
   const RandomForest m = mountain_car_forest();
-  const Prediction p = m.predict(state2(-0.5, 0.01), 2);
+  const Prediction p = m.predict(st(-0.5, 0.01), 2);
   CHECK_FALSE(p.known);
   REQUIRE(p.outcomes.size() == 1);
-  CHECK(p.outcomes[0].next == state2(-0.5, 0.01));
+  CHECK(p.outcomes[0].next == st(-0.5, 0.01));
   CHECK(p.outcomes[0].probability == 1.0);
   CHECK(p.reward == 0.0);
   CHECK(p.termination == 0.0);
   rtmba::Rng rng = rtmba::make_rng(3);
-  const rtmba::Outcome o = m.sample(state2(-0.5, 0.01), 1, rng);
-  CHECK(o.next == state2(-0.5, 0.01));
+  const rtmba::Outcome o = m.sample(st(-0.5, 0.01), 1, rng);
+  CHECK(o.next == st(-0.5, 0.01));
   CHECK_FALSE(o.terminal);
   CHECK(m.version() == 0);
   CHECK(m.stats().at("model_experiences") == 0.0);
@@ -109,7 +107,7 @@ TEST_CASE("RandomForest: an empty model predicts no change and reward 0 and is n
 TEST_CASE("RandomForest: one experience is learned by at least one tree of every forest",
           "[model][forest]") {
   RandomForest m = mountain_car_forest();
-  const Experience e{state2(-0.5, 0.0), 2, -1.0, state2(-0.499, 0.001), false};
+  const Experience e{st(-0.5, 0.0), 2, -1.0, st(-0.499, 0.001), false};
   REQUIRE(m.update(std::span<const Experience>(&e, 1)));
   for (int l = 0; l < 4; ++l) {
     int nonempty = 0;
@@ -118,7 +116,7 @@ TEST_CASE("RandomForest: one experience is learned by at least one tree of every
     }
     CHECK(nonempty >= 1);
   }
-  const Prediction p = m.predict(state2(0.1, 0.05), 0);  // generalizes everywhere
+  const Prediction p = m.predict(st(0.1, 0.05), 0);  // generalizes everywhere
   CHECK(p.known);
   REQUIRE(p.outcomes.size() == 1);
   CHECK(p.outcomes[0].next[0] == Approx(0.1 + 0.001));
@@ -132,13 +130,13 @@ TEST_CASE("RandomForest: one experience is learned by at least one tree of every
 
 TEST_CASE("RandomForest: feature forests ignore terminal experiences", "[model][forest]") {
   RandomForest m = mountain_car_forest();
-  const Experience e{state2(0.55, 0.06), 2, 0.0, State(), true};  // next left empty
+  const Experience e{st(0.55, 0.06), 2, 0.0, State(), true};  // next left empty
   REQUIRE(m.update(std::span<const Experience>(&e, 1)));
   for (int t = 0; t < 5; ++t) {
     CHECK(m.tree(0, t).empty());
     CHECK(m.tree(1, t).empty());
   }
-  const Prediction p = m.predict(state2(0.55, 0.06), 2);
+  const Prediction p = m.predict(st(0.55, 0.06), 2);
   CHECK(p.termination == 1.0);
   CHECK(p.reward == 0.0);
   CHECK_FALSE(p.known);  // nothing is known about the next state yet
@@ -153,12 +151,12 @@ TEST_CASE("RandomForest: splits on the action separate per-action outcomes", "[m
   for (int i = 0; i < 20; ++i) {
     const double x = -1.0 + 0.05 * i;
     for (Action a = 0; a < 3; ++a) {
-      batch.push_back(Experience{state2(x, 0.0), a, -1.0, state2(x, 0.001 * (a - 1)), false});
+      batch.push_back(Experience{st(x, 0.0), a, -1.0, st(x, 0.001 * (a - 1)), false});
     }
   }
   m.update(batch);
   for (Action a = 0; a < 3; ++a) {
-    const Prediction p = m.predict(state2(-0.33, 0.0), a);
+    const Prediction p = m.predict(st(-0.33, 0.0), a);
     REQUIRE(p.outcomes.size() == 1);
     CHECK(p.outcomes[0].next[1] == Approx(0.001 * (a - 1)));
     CHECK(p.outcomes[0].next[0] == Approx(-0.33));
@@ -176,10 +174,10 @@ TEST_CASE(
   // Same input, velocity change +0.002 three times out of four, -0.002 once.
   for (int i = 0; i < 40; ++i) {
     const double dv = i % 4 == 0 ? -0.002 : 0.002;
-    batch.push_back(Experience{state2(-0.5, 0.0), 1, -1.0, state2(-0.5, dv), false});
+    batch.push_back(Experience{st(-0.5, 0.0), 1, -1.0, st(-0.5, dv), false});
   }
   m.update(batch);
-  const Prediction p = m.predict(state2(-0.5, 0.0), 1);
+  const Prediction p = m.predict(st(-0.5, 0.0), 1);
   REQUIRE(p.outcomes.size() == 2);
   CHECK(p.outcomes[0].next[1] == Approx(-0.002));
   CHECK(p.outcomes[0].probability == Approx(0.25).margin(1e-12));
@@ -191,7 +189,7 @@ TEST_CASE(
   int up = 0;
   const int n = 20000;
   for (int i = 0; i < n; ++i) {
-    const rtmba::Outcome o = m.sample(state2(-0.5, 0.0), 1, rng);
+    const rtmba::Outcome o = m.sample(st(-0.5, 0.0), 1, rng);
     CHECK_FALSE(o.terminal);
     up += o.next[1] > 0.0 ? 1 : 0;
   }
@@ -207,12 +205,12 @@ TEST_CASE("RandomForest: sample frequencies match predict on learned Mountain Ca
   RandomForest m = mountain_car_forest();
   std::vector<Experience> batch;
   for (int i = 0; i < 300; ++i) {
-    env.set_state(state2(-0.5, 0.0));
+    env.set_state(st(-0.5, 0.0));
     const double r = env.apply(2);
-    batch.push_back(Experience{state2(-0.5, 0.0), 2, r, env.sensation(), env.terminal()});
+    batch.push_back(Experience{st(-0.5, 0.0), 2, r, env.sensation(), env.terminal()});
   }
   m.update(batch);
-  const Prediction p = m.predict(state2(-0.5, 0.0), 2);
+  const Prediction p = m.predict(st(-0.5, 0.0), 2);
   REQUIRE(p.outcomes.size() > 1);
   REQUIRE(p.outcomes.size() <= 64);
   // Compare the expected next velocity and its spread under both.
@@ -227,7 +225,7 @@ TEST_CASE("RandomForest: sample frequencies match predict on learned Mountain Ca
   const int n = 20000;
   double smean = 0.0;
   for (int i = 0; i < n; ++i) {
-    smean += m.sample(state2(-0.5, 0.0), 2, rng).next[1];
+    smean += m.sample(st(-0.5, 0.0), 2, rng).next[1];
   }
   smean /= n;
   // Standard error sd/sqrt(n) ~ sd/141; tolerance 5 standard errors. (predict merged values to
@@ -245,10 +243,10 @@ TEST_CASE("RandomForest: predict bounds the joint outcomes at max_outcomes", "[m
     // Three equally likely position changes and velocity changes: 9 joint outcomes unbounded.
     const double dx = 0.01 * (i % 3);
     const double dv = 0.001 * ((i / 3) % 3);
-    batch.push_back(Experience{state2(0.0, 0.0), 0, -1.0, state2(dx, dv), false});
+    batch.push_back(Experience{st(0.0, 0.0), 0, -1.0, st(dx, dv), false});
   }
   m.update(batch);
-  const Prediction p = m.predict(state2(0.0, 0.0), 0);
+  const Prediction p = m.predict(st(0.0, 0.0), 0);
   CHECK(p.outcomes.size() <= 4);
   double total = 0.0;
   for (const auto& t : p.outcomes) {
@@ -258,7 +256,7 @@ TEST_CASE("RandomForest: predict bounds the joint outcomes at max_outcomes", "[m
   cfg.max_outcomes = 64;
   RandomForest full = mountain_car_forest(cfg);
   full.update(batch);
-  CHECK(full.predict(state2(0.0, 0.0), 0).outcomes.size() == 9);
+  CHECK(full.predict(st(0.0, 0.0), 0).outcomes.size() == 9);
 }
 
 TEST_CASE("RandomForest: same seed and same data give identical predictions", "[model][forest]") {
@@ -357,9 +355,9 @@ TEST_CASE("RandomForest: predict and sample refuse bad queries", "[model][forest
   const RandomForest m = mountain_car_forest();
   rtmba::Rng rng = rtmba::make_rng(1);
   CHECK_THROWS_AS(m.predict(State::Zero(3), 0), std::invalid_argument);
-  CHECK_THROWS_AS(m.predict(state2(std::nan(""), 0.0), 0), std::invalid_argument);
-  CHECK_THROWS_AS(m.predict(state2(0.0, 0.0), 3), std::out_of_range);
-  CHECK_THROWS_AS(m.sample(state2(0.0, 0.0), -1, rng), std::out_of_range);
+  CHECK_THROWS_AS(m.predict(st(std::nan(""), 0.0), 0), std::invalid_argument);
+  CHECK_THROWS_AS(m.predict(st(0.0, 0.0), 3), std::out_of_range);
+  CHECK_THROWS_AS(m.sample(st(0.0, 0.0), -1, rng), std::out_of_range);
 }
 
 TEST_CASE("RandomForest: the constructor refuses inconsistent settings", "[model][forest]") {

@@ -9,17 +9,15 @@
 #include <rtmba/model/tabular_model.hpp>
 #include <rtmba/util/random.hpp>
 
+#include "support/support.hpp"
+
+using rtmba::test::st;
+
 namespace {
 
 using rtmba::Experience;
 using rtmba::State;
 using rtmba::TabularModel;
-
-State s1(double x) {
-  State s(1);
-  s << x;
-  return s;
-}
 
 // A 3-cell line [0, 3) (cells [0,1), [1,2), [2,3]) with 2 actions, rewards in [-1, 0].
 TabularModel line_model(rtmba::TabularModelConfig cfg = {}) {
@@ -40,22 +38,22 @@ TEST_CASE("TabularModel: counts and the known switch are exact on a tiny MDP", "
   // Cell 0, action 0, one visit at a time: four non-terminal visits (next cell 1 three times,
   // cell 2 once) and one terminal visit.
   const std::vector<Experience> visits{
-      {s1(0.2), 0, -1.0, s1(1.1), false}, {s1(0.7), 0, -1.0, s1(1.9), false},
-      {s1(0.5), 0, -0.5, s1(2.5), false}, {s1(0.1), 0, -1.0, s1(1.5), false},
-      {s1(0.9), 0, 0.0, State(), true},
+      {st(0.2), 0, -1.0, st(1.1), false}, {st(0.7), 0, -1.0, st(1.9), false},
+      {st(0.5), 0, -0.5, st(2.5), false}, {st(0.1), 0, -1.0, st(1.5), false},
+      {st(0.9), 0, 0.0, State(), true},
   };
   for (std::size_t i = 0; i < visits.size(); ++i) {
-    const rtmba::Prediction before = m.predict(s1(0.5), 0);
+    const rtmba::Prediction before = m.predict(st(0.5), 0);
     CHECK_FALSE(before.known);
     CHECK(before.reward == Approx(0.0 / (1.0 - 0.9)));  // rmax = reward max = 0
     CHECK(before.termination == 1.0);
     CHECK(before.outcomes.empty());
     CHECK(m.update(std::span<const Experience>(&visits[i], 1)));
-    CHECK(m.visits(s1(0.3), 0) == static_cast<int>(i + 1));
+    CHECK(m.visits(st(0.3), 0) == static_cast<int>(i + 1));
     CHECK(m.version() == i + 1);
   }
-  REQUIRE(m.known(s1(0.5), 0));
-  const rtmba::Prediction p = m.predict(s1(0.5), 0);
+  REQUIRE(m.known(st(0.5), 0));
+  const rtmba::Prediction p = m.predict(st(0.5), 0);
   CHECK(p.known);
   CHECK(p.reward == Approx(-3.5 / 5.0));
   CHECK(p.termination == Approx(0.2));
@@ -65,8 +63,8 @@ TEST_CASE("TabularModel: counts and the known switch are exact on a tiny MDP", "
   CHECK(p.outcomes[1].next[0] == 2.5);
   CHECK(p.outcomes[1].probability == Approx(0.25));
   // The other action and the other cells are untouched.
-  CHECK(m.visits(s1(0.5), 1) == 0);
-  CHECK_FALSE(m.predict(s1(1.5), 0).known);
+  CHECK(m.visits(st(0.5), 1) == 0);
+  CHECK_FALSE(m.predict(st(1.5), 0).known);
   const rtmba::Stats st = m.stats();
   CHECK(st.at("model_experiences") == 5.0);
   CHECK(st.at("model_state_actions") == 1.0);
@@ -85,12 +83,12 @@ TEST_CASE("TabularModel: unknown pairs value rmax over one minus gamma under a V
   cfg.gamma = 0.95;
   const TabularModel m = line_model(cfg);
   CHECK(m.qmax() == Approx(40.0));
-  const rtmba::Prediction p = m.predict(s1(2.5), 1);
+  const rtmba::Prediction p = m.predict(st(2.5), 1);
   // Q = R + gamma * (1 - term) * sum P max Q' = R = rmax / (1 - gamma).
   const double q = p.reward + cfg.gamma * (1.0 - p.termination) * 0.0;
   CHECK(q == Approx(2.0 / (1.0 - 0.95)));
   rtmba::Rng rng = rtmba::make_rng(1);
-  const rtmba::Outcome o = m.sample(s1(2.5), 1, rng);
+  const rtmba::Outcome o = m.sample(st(2.5), 1, rng);
   CHECK(o.terminal);
   CHECK(o.reward == Approx(40.0));
 }
@@ -103,15 +101,15 @@ TEST_CASE("TabularModel: sample frequencies match predict", "[model][tabular]") 
   for (int i = 0; i < 10; ++i) {
     // 5 to cell 2, 3 to cell 0, 2 terminal.
     if (i < 5) {
-      batch.push_back({s1(1.5), 1, -1.0, s1(2.2), false});
+      batch.push_back({st(1.5), 1, -1.0, st(2.2), false});
     } else if (i < 8) {
-      batch.push_back({s1(1.5), 1, -1.0, s1(0.2), false});
+      batch.push_back({st(1.5), 1, -1.0, st(0.2), false});
     } else {
-      batch.push_back({s1(1.5), 1, 0.0, s1(1.5), true});
+      batch.push_back({st(1.5), 1, 0.0, st(1.5), true});
     }
   }
   m.update(batch);
-  const rtmba::Prediction p = m.predict(s1(1.2), 1);
+  const rtmba::Prediction p = m.predict(st(1.2), 1);
   CHECK(p.termination == Approx(0.2));
   CHECK(p.reward == Approx(-0.8));
   REQUIRE(p.outcomes.size() == 2);
@@ -122,7 +120,7 @@ TEST_CASE("TabularModel: sample frequencies match predict", "[model][tabular]") 
   int terminal = 0;
   int low = 0;
   for (int i = 0; i < n; ++i) {
-    const rtmba::Outcome o = m.sample(s1(1.2), 1, rng);
+    const rtmba::Outcome o = m.sample(st(1.2), 1, rng);
     terminal += o.terminal ? 1 : 0;
     low += (!o.terminal && o.next[0] == 0.5) ? 1 : 0;
     CHECK(o.reward == Approx(-0.8));
@@ -135,21 +133,21 @@ TEST_CASE("TabularModel: sample frequencies match predict", "[model][tabular]") 
 TEST_CASE("TabularModel: a batch with one bad experience is refused and changes nothing",
           "[model][tabular]") {
   TabularModel m = line_model();
-  const std::vector<Experience> good{{s1(0.5), 0, -1.0, s1(1.5), false},
-                                     {s1(1.5), 1, -1.0, s1(2.5), false}};
+  const std::vector<Experience> good{{st(0.5), 0, -1.0, st(1.5), false},
+                                     {st(1.5), 1, -1.0, st(2.5), false}};
   m.update(good);
   std::vector<Experience> bad = good;
-  bad.push_back({s1(0.5), 2, -1.0, s1(1.5), false});
+  bad.push_back({st(0.5), 2, -1.0, st(1.5), false});
   CHECK_THROWS_AS(m.update(bad), std::out_of_range);
-  bad.back() = {s1(std::numeric_limits<double>::quiet_NaN()), 0, -1.0, s1(1.5), false};
+  bad.back() = {st(std::numeric_limits<double>::quiet_NaN()), 0, -1.0, st(1.5), false};
   CHECK_THROWS_AS(m.update(bad), std::invalid_argument);
-  bad.back() = {s1(0.5), 0, -1.0, State::Zero(2), false};
+  bad.back() = {st(0.5), 0, -1.0, State::Zero(2), false};
   CHECK_THROWS_AS(m.update(bad), std::invalid_argument);
-  CHECK(m.visits(s1(0.5), 0) == 1);
-  CHECK(m.visits(s1(1.5), 1) == 1);
+  CHECK(m.visits(st(0.5), 0) == 1);
+  CHECK(m.visits(st(1.5), 1) == 1);
   CHECK(m.version() == 1);
   CHECK(m.stats().at("model_experiences") == 2.0);
-  CHECK_THROWS_AS(m.predict(s1(0.5), 2), std::out_of_range);
+  CHECK_THROWS_AS(m.predict(st(0.5), 2), std::out_of_range);
   CHECK_THROWS_AS(line_model(rtmba::TabularModelConfig{0, std::nullopt, 0.99}),
                   std::invalid_argument);
   CHECK_THROWS_AS(line_model(rtmba::TabularModelConfig{5, std::nullopt, 1.0}),
@@ -158,10 +156,10 @@ TEST_CASE("TabularModel: a batch with one bad experience is refused and changes 
 
 TEST_CASE("TabularModel: copies are independent", "[model][tabular]") {
   TabularModel m = line_model();
-  const Experience e{s1(0.5), 0, -1.0, s1(1.5), false};
+  const Experience e{st(0.5), 0, -1.0, st(1.5), false};
   m.update(std::span<const Experience>(&e, 1));
   TabularModel copy = m;
   copy.update(std::span<const Experience>(&e, 1));
-  CHECK(m.visits(s1(0.5), 0) == 1);
-  CHECK(copy.visits(s1(0.5), 0) == 2);
+  CHECK(m.visits(st(0.5), 0) == 1);
+  CHECK(copy.visits(st(0.5), 0) == 2);
 }

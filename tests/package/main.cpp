@@ -11,8 +11,8 @@ int main() {
   TabularModel model(env.state_space(20), env.num_actions(), env.reward_range());
   ValueIteration<TabularModel> planner(env.state_space(20), env.num_actions());
   SequentialAgent<TabularModel, ValueIteration<TabularModel>> agent(
-      SequentialAgentConfig{2, env.num_actions(), Budget{}, 1}, std::move(model),
-      std::move(planner));
+      std::move(model), std::move(planner),
+      SequentialAgentConfig{2, env.num_actions(), Budget{}, 1});
   const auto records = run_episodes(env, agent, RunnerConfig{.episodes = 1, .max_steps = 50});
   std::cout << "rtmba " << kVersion << ": " << records.size() << " episode of "
             << records.front().steps << " steps\n";

@@ -4,24 +4,16 @@
 
 #include <catch2/catch.hpp>
 
+#include <rtmba/model/no_model.hpp>
 #include <rtmba/planner/q_learning.hpp>
 
-// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
-#define CHECK_THROWS_TYPE_WITH(expr, type, matcher) \
-  do {                                              \
-    CHECK_THROWS_AS(expr, type);                    \
-    CHECK_THROWS_WITH(expr, matcher);               \
-  } while (false)
+#include "support/support.hpp"
 
+// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
 using namespace rtmba;
+using rtmba::test::st;
 
 namespace {
-
-State st(double x) {
-  State s(1);
-  s[0] = x;
-  return s;
-}
 
 // Two cells: [0, 1) and [1, 2).
 StateSpace two_cells() {

@@ -12,13 +12,11 @@
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 
-namespace rtmba::test {
+#include "support/support.hpp"
 
-inline State state1(double x) {
-  State s(1);
-  s << x;
-  return s;
-}
+using rtmba::test::st;
+
+namespace rtmba::test {
 
 /// A 3-cell chain over [0, 3) (cells 0, 1, 2 of width 1). Action 0 ("right") moves one cell right
 /// with probability `success` (else stays); in cell 2 it ends the episode with reward
@@ -45,7 +43,7 @@ struct ChainModel {
       p.reward = success * goal_reward;
       p.outcomes.push_back({s, 1.0});
     } else if (a == 0) {
-      p.outcomes.push_back({state1(s[0] + 1.0), success});
+      p.outcomes.push_back({st(s[0] + 1.0), success});
       if (success < 1.0) {
         p.outcomes.push_back({s, 1.0 - success});
       }
@@ -61,7 +59,7 @@ struct ChainModel {
       if (cell >= 2.0) {
         return {s, goal_reward, true};
       }
-      return {state1(s[0] + 1.0), 0.0, false};
+      return {st(s[0] + 1.0), 0.0, false};
     }
     return {s, 0.0, false};
   }

@@ -17,7 +17,7 @@
 using namespace rtmba;
 using rtmba::test::ChainModel;
 using rtmba::test::ChainValues;
-using rtmba::test::state1;
+using rtmba::test::st;
 using rtmba::test::TwoArmModel;
 
 namespace {
@@ -58,7 +58,7 @@ struct HalfStepModel {
       p.reward = 1.0;
     } else {
       p.reward = 0.5;
-      p.outcomes.push_back({state1(s[0] + 0.5), 1.0});
+      p.outcomes.push_back({st(s[0] + 0.5), 1.0});
     }
     return p;
   }
@@ -67,7 +67,7 @@ struct HalfStepModel {
     if (s[0] >= 2.5) {
       return {s, 1.0, true};
     }
-    return {state1(s[0] + 0.5), 0.5, false};
+    return {st(s[0] + 0.5), 0.5, false};
   }
 
   Stats stats() const { return {}; }
@@ -101,7 +101,7 @@ static_assert(Model<WalkModel>);
 // A model whose samples are NaN, to check that a bad sample is refused.
 struct NaNModel : HalfStepModel {
   Outcome sample(const State&, Action, Rng&) const {
-    return {state1(std::numeric_limits<double>::quiet_NaN()), 0.0, false};
+    return {st(std::numeric_limits<double>::quiet_NaN()), 0.0, false};
   }
 };
 
@@ -130,7 +130,7 @@ TEST_CASE("UCT: one real-valued rollout backs up the hand-computed lambda-return
   cfg.q_init_lo = cfg.q_init_hi = 0.0;
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
-  uct.plan_step(state1(0.25), rng);
+  uct.plan_step(st(0.25), rng);
   // Path: cell 0 (x 0.25), cell 0 again (0.75), cell 1 (1.25), cell 1 again (1.75), cell 2
   // (2.25, terminal). lambda 0.1, gamma 0.9, alpha = 10 / (1 + 10) for a first backup; only the
   // outermost occurrence of a cell is backed up and mixes in its max Q.
@@ -145,11 +145,11 @@ TEST_CASE("UCT: one real-valued rollout backs up the hand-computed lambda-return
   const double q0 = alpha * (0.5 + 0.9 * ret1);  // 2.0536
   CHECK(q1 == Approx(1.6));
   CHECK(q0 == Approx(2.0536));
-  CHECK(uct.value(state1(0.5), 0) == Approx(q0).epsilon(1e-12));
-  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
-  CHECK(uct.value(state1(2.5), 0) == Approx(q2).epsilon(1e-12));
-  CHECK(uct.visits(state1(0.5)) == 2);  // initial 1, one backup (not one per occurrence)
-  CHECK(uct.action_visits(state1(1.5), 0) == 2);
+  CHECK(uct.value(st(0.5), 0) == Approx(q0).epsilon(1e-12));
+  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(st(2.5), 0) == Approx(q2).epsilon(1e-12));
+  CHECK(uct.visits(st(0.5)) == 2);  // initial 1, one backup (not one per occurrence)
+  CHECK(uct.action_visits(st(1.5), 0) == 2);
   CHECK(uct.stats().at("rollout_steps") == 5.0);
   CHECK(uct.stats().at("rollouts") == 1.0);
 }
@@ -160,7 +160,7 @@ TEST_CASE("UCT: one discrete rollout backs up the hand-computed lambda-returns",
   cfg.rollout = RolloutState::kDiscrete;
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
-  uct.plan_step(state1(0.25), rng);
+  uct.plan_step(st(0.25), rng);
   // Path: cells 0, 1, 2 (terminal), from the centres 0.5 -> 1.0 (cell 1, centre 1.5) -> 2.0
   // (cell 2, centre 2.5).
   const double alpha = 10.0 / 11.0;
@@ -169,9 +169,9 @@ TEST_CASE("UCT: one discrete rollout backs up the hand-computed lambda-returns",
   const double ret1 = 0.1 * target1 + 0.9 * q1;
   const double q0 = alpha * (0.5 + 0.9 * ret1);
   CHECK(q0 == Approx(1.506281).epsilon(1e-6));
-  CHECK(uct.value(state1(0.5), 0) == Approx(q0).epsilon(1e-12));
-  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
-  CHECK(uct.value(state1(2.5), 0) == Approx(alpha).epsilon(1e-12));
+  CHECK(uct.value(st(0.5), 0) == Approx(q0).epsilon(1e-12));
+  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(st(2.5), 0) == Approx(alpha).epsilon(1e-12));
   CHECK(uct.stats().at("rollout_steps") == 3.0);
 }
 
@@ -182,9 +182,9 @@ TEST_CASE("UCT: lambda 1 backs up plain discounted returns", "[planner][uct]") {
   cfg.rollout = RolloutState::kDiscrete;
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
-  uct.plan_step(state1(0.25), rng);
+  uct.plan_step(st(0.25), rng);
   const double alpha = 10.0 / 11.0;
-  CHECK(uct.value(state1(0.5), 0) == Approx(alpha * (0.5 + 0.9 * (0.5 + 0.9))).epsilon(1e-12));
+  CHECK(uct.value(st(0.5), 0) == Approx(alpha * (0.5 + 0.9 * (0.5 + 0.9))).epsilon(1e-12));
 }
 
 TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps",
@@ -195,44 +195,44 @@ TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps"
   cfg.rollout = RolloutState::kDiscrete;
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
-  uct.plan_step(state1(0.25), rng);
+  uct.plan_step(st(0.25), rng);
   // Steps at depth 0 (cell 0) and 1 (cell 1), then the leaf at cell 2 returns max Q = 0.
   const double alpha = 10.0 / 11.0;
   const double q1 = alpha * 0.5;
   const double ret1 = 0.1 * 0.5 + 0.9 * q1;
   CHECK(uct.stats().at("rollout_steps") == 2.0);
-  CHECK(uct.value(state1(1.5), 0) == Approx(q1).epsilon(1e-12));
-  CHECK(uct.value(state1(0.5), 0) == Approx(alpha * (0.5 + 0.9 * ret1)).epsilon(1e-12));
-  CHECK(uct.value(state1(2.5), 0) == 0.0);
+  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(st(0.5), 0) == Approx(alpha * (0.5 + 0.9 * ret1)).epsilon(1e-12));
+  CHECK(uct.value(st(2.5), 0) == 0.0);
 }
 
 TEST_CASE("UCT: two-armed deterministic values approach the rewards after 2000 rollouts",
           "[planner][uct]") {
   auto uct = planner_for(TwoArmModel{1.0, 0.5});
   Rng rng = make_rng(5);
-  const PlanReport r = uct.plan(state1(0.5), Budget::iterations_only(2000), rng);
+  const PlanReport r = uct.plan(st(0.5), Budget::iterations_only(2000), rng);
   CHECK(r.iterations == 2000);
   CHECK_FALSE(r.converged);
   // Each arm is pulled hundreds of times; with alpha = 10 / (n + 10) the initial error shrinks
   // like n! 10! / (n + 10)!, far below the tolerance.
-  CHECK(uct.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
-  CHECK(uct.value(state1(0.5), 1) == Approx(0.5).margin(1e-6));
-  CHECK(uct.action_visits(state1(0.5), 1) > 100);
-  CHECK(uct.best_action(state1(0.5)) == 0);
+  CHECK(uct.value(st(0.5), 0) == Approx(1.0).margin(1e-6));
+  CHECK(uct.value(st(0.5), 1) == Approx(0.5).margin(1e-6));
+  CHECK(uct.action_visits(st(0.5), 1) > 100);
+  CHECK(uct.best_action(st(0.5)) == 0);
 }
 
 TEST_CASE("UCT: two-armed stochastic values approach the expected rewards after 5000 rollouts",
           "[planner][uct]") {
   auto uct = planner_for(TwoArmModel{0.6, 0.5});
   Rng rng = make_rng(5);
-  uct.plan(state1(0.5), Budget::iterations_only(5000), rng);
+  uct.plan(st(0.5), Budget::iterations_only(5000), rng);
   // Arm 0 pays Bernoulli(0.6) (sd 0.49). With alpha = 10 / (n + 10) the weights of the last
   // samples grow like k^9, an effective sample of about 0.19 n; with n >= 2000 pulls the
   // standard error is about 0.025, so 0.1 is four standard errors.
-  CAPTURE(uct.action_visits(state1(0.5), 0), uct.action_visits(state1(0.5), 1));
-  CHECK(uct.action_visits(state1(0.5), 0) >= 2000);
-  CHECK(uct.value(state1(0.5), 0) == Approx(0.6).margin(0.1));
-  CHECK(uct.value(state1(0.5), 1) == Approx(0.5).margin(1e-6));
+  CAPTURE(uct.action_visits(st(0.5), 0), uct.action_visits(st(0.5), 1));
+  CHECK(uct.action_visits(st(0.5), 0) >= 2000);
+  CHECK(uct.value(st(0.5), 0) == Approx(0.6).margin(0.1));
+  CHECK(uct.value(st(0.5), 1) == Approx(0.5).margin(1e-6));
 }
 
 TEST_CASE("UCT: the table never outgrows the grid on a continuous model", "[planner][uct]") {
@@ -256,51 +256,51 @@ TEST_CASE("UCT: a new snapshot caps the visit counts at 10 per action and 10 tim
           "[planner][uct]") {
   auto uct = planner_for(TwoArmModel{1.0, 0.5});
   Rng rng = make_rng(5);
-  uct.plan(state1(0.5), Budget::iterations_only(500), rng);
-  REQUIRE(uct.visits(state1(0.5)) == 501);
+  uct.plan(st(0.5), Budget::iterations_only(500), rng);
+  REQUIRE(uct.visits(st(0.5)) == 501);
   const auto same = std::make_shared<const TwoArmModel>(TwoArmModel{1.0, 0.5});
   uct.set_model(same);
-  CHECK(uct.visits(state1(0.5)) == 20);
-  CHECK(uct.action_visits(state1(0.5), 0) == 10);
-  CHECK(uct.action_visits(state1(0.5), 1) == 10);
-  uct.plan(state1(0.5), Budget::iterations_only(1), rng);
-  CHECK(uct.visits(state1(0.5)) == 21);
+  CHECK(uct.visits(st(0.5)) == 20);
+  CHECK(uct.action_visits(st(0.5), 0) == 10);
+  CHECK(uct.action_visits(st(0.5), 1) == 10);
+  uct.plan(st(0.5), Budget::iterations_only(1), rng);
+  CHECK(uct.visits(st(0.5)) == 21);
   uct.set_model(same);  // the same snapshot again is no model change
-  CHECK(uct.visits(state1(0.5)) == 21);
+  CHECK(uct.visits(st(0.5)) == 21);
   CHECK(uct.stats().at("model_changes") == 2.0);
   // The values survive the change.
-  CHECK(uct.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
+  CHECK(uct.value(st(0.5), 0) == Approx(1.0).margin(1e-6));
 }
 
 TEST_CASE("UCT: the same seeds and iteration budget give bit-identical values", "[planner][uct]") {
   auto a = planner_for(ChainModel{0.8, 1.0});
   auto b = planner_for(ChainModel{0.8, 1.0});
   // Initial values depend only on (seed, cell, action), not on what was touched first.
-  CHECK(b.value(state1(2.5), 1) == a.value(state1(2.5), 1));
+  CHECK(b.value(st(2.5), 1) == a.value(st(2.5), 1));
   Rng ra = make_rng(4);
   Rng rb = make_rng(4);
-  a.plan(state1(0.5), Budget::iterations_only(300), ra);
-  b.plan(state1(0.5), Budget::iterations_only(300), rb);
+  a.plan(st(0.5), Budget::iterations_only(300), ra);
+  b.plan(st(0.5), Budget::iterations_only(300), rb);
   for (int c = 0; c < 3; ++c) {
-    CHECK(a.values(state1(c + 0.5)) == b.values(state1(c + 0.5)));
+    CHECK(a.values(st(c + 0.5)) == b.values(st(c + 0.5)));
   }
   UCTConfig other = config();
   other.seed = 12;
   auto d = planner_for(ChainModel{0.8, 1.0}, other);
-  CHECK(d.value(state1(2.5), 1) != a.value(state1(2.5), 1));
-  CHECK(d.value(state1(2.5), 1) >= 0.0);
-  CHECK(d.value(state1(2.5), 1) < 0.01);
+  CHECK(d.value(st(2.5), 1) != a.value(st(2.5), 1));
+  CHECK(d.value(st(2.5), 1) >= 0.0);
+  CHECK(d.value(st(2.5), 1) < 0.01);
 }
 
 TEST_CASE("UCT: a time budget does at least one rollout and stops", "[planner][uct]") {
   auto uct = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  const PlanReport r = uct.plan(state1(0.5), Budget::seconds(0.005), rng);
+  const PlanReport r = uct.plan(st(0.5), Budget::seconds(0.005), rng);
   CHECK(r.iterations >= 1);
   CHECK(uct.stats().at("rollouts") == static_cast<double>(r.iterations));
   Budget both = Budget::seconds(10.0);
   both.iterations = 7;
-  CHECK(uct.plan(state1(0.5), both, rng).iterations == 7);
+  CHECK(uct.plan(st(0.5), both, rng).iterations == 7);
 }
 
 TEST_CASE("UCT: an empty budget plans for the default time up to the rollout cap",
@@ -310,28 +310,28 @@ TEST_CASE("UCT: an empty budget plans for the default time up to the rollout cap
   cfg.max_rollouts_per_plan = 50;
   auto uct = planner_for(TwoArmModel{}, cfg);
   Rng rng = make_rng(1);
-  const PlanReport r = uct.plan(state1(0.5), Budget{}, rng);
+  const PlanReport r = uct.plan(st(0.5), Budget{}, rng);
   CHECK(r.iterations >= 1);
   CHECK(r.iterations <= 50);
-  CHECK(uct.plan(state1(0.5), Budget::seconds(10.0), rng).iterations == 50);
+  CHECK(uct.plan(st(0.5), Budget::seconds(10.0), rng).iterations == 50);
 }
 
 TEST_CASE("UCT: a moved planner keeps its values and model", "[planner][uct]") {
   STATIC_REQUIRE(std::is_move_constructible_v<UCT<TwoArmModel>>);
   auto uct = planner_for(TwoArmModel{1.0, 0.5});
   Rng rng = make_rng(1);
-  uct.plan(state1(0.5), Budget::iterations_only(100), rng);
+  uct.plan(st(0.5), Budget::iterations_only(100), rng);
   UCT<TwoArmModel> moved(std::move(uct));
-  CHECK(moved.value(state1(0.5), 0) == Approx(1.0).margin(1e-6));
-  CHECK(moved.plan(state1(0.5), Budget::iterations_only(5), rng).iterations == 5);
+  CHECK(moved.value(st(0.5), 0) == Approx(1.0).margin(1e-6));
+  CHECK(moved.plan(st(0.5), Budget::iterations_only(5), rng).iterations == 5);
   CHECK(moved.stats().at("rollouts") == 105.0);
 }
 
 TEST_CASE("UCT: without a model planning does nothing", "[planner][uct]") {
   UCT<ChainModel> uct(ChainModel::space(), 2, ChainModel::rewards(), config());
   Rng rng = make_rng(1);
-  uct.plan_step(state1(0.5), rng);
-  CHECK(uct.plan(state1(0.5), Budget::seconds(0.01), rng).iterations == 0);
+  uct.plan_step(st(0.5), rng);
+  CHECK(uct.plan(st(0.5), Budget::seconds(0.01), rng).iterations == 0);
   CHECK(uct.stats().at("rollouts") == 0.0);
 }
 
@@ -340,15 +340,14 @@ TEST_CASE("UCT: refuses bad input", "[planner][uct]") {
   Rng rng = make_rng(1);
   State two(2);
   two << 0.5, 0.5;
-  const State nan = state1(std::numeric_limits<double>::quiet_NaN());
+  const State nan = st(std::numeric_limits<double>::quiet_NaN());
   CHECK_THROWS_AS(uct.best_action(two), std::invalid_argument);
   CHECK_THROWS_AS(uct.select_action(nan, rng), std::invalid_argument);
   CHECK_THROWS_AS(uct.plan_step(two, rng), std::invalid_argument);
   CHECK_THROWS_AS(uct.plan_step(nan, rng), std::invalid_argument);
-  CHECK_THROWS_AS(uct.value(state1(0.5), 2), std::out_of_range);
-  CHECK_THROWS_AS(uct.action_visits(state1(0.5), -1), std::out_of_range);
-  CHECK_THROWS_AS(uct.observe(Experience{state1(0.5), 3, 0.0, state1(0.5), false}),
-                  std::out_of_range);
+  CHECK_THROWS_AS(uct.value(st(0.5), 2), std::out_of_range);
+  CHECK_THROWS_AS(uct.action_visits(st(0.5), -1), std::out_of_range);
+  CHECK_THROWS_AS(uct.observe(Experience{st(0.5), 3, 0.0, st(0.5), false}), std::out_of_range);
   CHECK(uct.stats().at("rollouts") == 0.0);
   UCTConfig bad = config();
   bad.gamma = 1.0;
@@ -362,8 +361,8 @@ TEST_CASE("UCT: refuses bad input", "[planner][uct]") {
                   std::invalid_argument);
 
   auto broken = planner_for(NaNModel{});
-  const double before = broken.value(state1(0.5), 0);
-  CHECK_THROWS_AS(broken.plan_step(state1(0.5), rng), std::invalid_argument);
-  CHECK(broken.value(state1(0.5), 0) == before);
+  const double before = broken.value(st(0.5), 0);
+  CHECK_THROWS_AS(broken.plan_step(st(0.5), rng), std::invalid_argument);
+  CHECK(broken.value(st(0.5), 0) == before);
   CHECK(broken.stats().at("rollouts") == 0.0);
 }

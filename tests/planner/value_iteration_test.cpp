@@ -14,7 +14,7 @@
 using namespace rtmba;
 using rtmba::test::ChainModel;
 using rtmba::test::ChainValues;
-using rtmba::test::state1;
+using rtmba::test::st;
 using rtmba::test::TwoArmModel;
 
 namespace {
@@ -60,11 +60,11 @@ struct EscapingModel {
   Prediction predict(const State&, Action) const {
     Prediction p;
     p.reward = 1.0;
-    p.outcomes.push_back({state1(5.0), 1.0});
+    p.outcomes.push_back({st(5.0), 1.0});
     return p;
   }
 
-  Outcome sample(const State&, Action, Rng&) const { return {state1(5.0), 1.0, false}; }
+  Outcome sample(const State&, Action, Rng&) const { return {st(5.0), 1.0, false}; }
 
   Stats stats() const { return {}; }
 };
@@ -81,17 +81,17 @@ TEST_CASE("ValueIteration: reaches the hand-computed Q values of the determinist
           "[planner][vi]") {
   auto vi = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  const PlanReport r = vi.plan(state1(0.5), Budget::iterations_only(1000), rng);
+  const PlanReport r = vi.plan(st(0.5), Budget::iterations_only(1000), rng);
   REQUIRE(r.converged);
   const ChainValues want(kGamma, 1.0);
   for (int c = 0; c < 3; ++c) {
     CAPTURE(c);
-    CHECK(vi.value(state1(c + 0.5), 0) == Approx(want.right(c)).margin(kExact));
-    CHECK(vi.value(state1(c + 0.5), 1) == Approx(want.stay(kGamma, c)).margin(kExact));
-    CHECK(vi.best_action(state1(c + 0.5)) == 0);
+    CHECK(vi.value(st(c + 0.5), 0) == Approx(want.right(c)).margin(kExact));
+    CHECK(vi.value(st(c + 0.5), 1) == Approx(want.stay(kGamma, c)).margin(kExact));
+    CHECK(vi.best_action(st(c + 0.5)) == 0);
   }
-  CHECK(vi.value(state1(0.5), 0) == Approx(0.81).margin(kExact));
-  CHECK(vi.value(state1(0.5), 1) == Approx(0.729).margin(kExact));
+  CHECK(vi.value(st(0.5), 0) == Approx(0.81).margin(kExact));
+  CHECK(vi.value(st(0.5), 1) == Approx(0.729).margin(kExact));
   CHECK(vi.stats().at("states") == 3.0);
 }
 
@@ -99,24 +99,24 @@ TEST_CASE("ValueIteration: reaches the hand-computed Q values of the stochastic 
           "[planner][vi]") {
   auto vi = planner_for(ChainModel{0.8, 1.0});
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
   const ChainValues want(kGamma, 0.8);
   CHECK(want.v[2] == Approx(0.8 / 0.82));
   for (int c = 0; c < 3; ++c) {
     CAPTURE(c);
-    CHECK(vi.value(state1(c + 0.5), 0) == Approx(want.right(c)).margin(kExact));
-    CHECK(vi.value(state1(c + 0.5), 1) == Approx(want.stay(kGamma, c)).margin(kExact));
+    CHECK(vi.value(st(c + 0.5), 0) == Approx(want.right(c)).margin(kExact));
+    CHECK(vi.value(st(c + 0.5), 1) == Approx(want.stay(kGamma, c)).margin(kExact));
   }
 }
 
 TEST_CASE("ValueIteration: two-armed choice values are the expected rewards", "[planner][vi]") {
   auto vi = planner_for(TwoArmModel{0.6, 0.5});
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(100), rng).converged);
-  CHECK(vi.value(state1(0.5), 0) == Approx(0.6).margin(kExact));
-  CHECK(vi.value(state1(0.5), 1) == Approx(0.5).margin(kExact));
-  CHECK(vi.best_action(state1(0.5)) == 0);
-  CHECK(vi.values(state1(0.2)) == vi.values(state1(0.7)));
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(100), rng).converged);
+  CHECK(vi.value(st(0.5), 0) == Approx(0.6).margin(kExact));
+  CHECK(vi.value(st(0.5), 1) == Approx(0.5).margin(kExact));
+  CHECK(vi.best_action(st(0.5)) == 0);
+  CHECK(vi.values(st(0.2)) == vi.values(st(0.7)));
 }
 
 TEST_CASE(
@@ -124,11 +124,11 @@ TEST_CASE(
     "[planner][vi]") {
   auto vi = planner_for(TwoArmModel{0.5, 0.5});
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(100), rng).converged);
-  CHECK(vi.best_action(state1(0.5)) == 0);
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(100), rng).converged);
+  CHECK(vi.best_action(st(0.5)) == 0);
   int picks[2] = {0, 0};
   for (int i = 0; i < 200; ++i) {
-    ++picks[vi.select_action(state1(0.5), rng)];
+    ++picks[vi.select_action(st(0.5), rng)];
   }
   CHECK(picks[0] > 50);
   CHECK(picks[1] > 50);
@@ -138,23 +138,23 @@ TEST_CASE("ValueIteration: plans only on states reachable from visited ones", "[
   auto vi = planner_for(ChainModel{});
   Rng rng = make_rng(1);
   // From cell 2 neither "right" nor "stay" leads back, so cells 0 and 1 are never planned.
-  REQUIRE(vi.plan(state1(2.5), Budget::iterations_only(1000), rng).converged);
+  REQUIRE(vi.plan(st(2.5), Budget::iterations_only(1000), rng).converged);
   CHECK(vi.stats().at("states") == 1.0);
-  CHECK(vi.value(state1(2.5), 0) == Approx(1.0).margin(kExact));
-  CHECK(vi.value(state1(0.5), 0) < 0.01);  // still its initial value in [0, 0.01)
+  CHECK(vi.value(st(2.5), 0) == Approx(1.0).margin(kExact));
+  CHECK(vi.value(st(0.5), 0) < 0.01);  // still its initial value in [0, 0.01)
   // Observing a step from cell 0 makes it (and what it reaches) a planned state.
-  vi.observe(Experience{state1(0.5), 0, 0.0, state1(1.5), false});
-  REQUIRE(vi.plan(state1(2.5), Budget::iterations_only(1000), rng).converged);
+  vi.observe(Experience{st(0.5), 0, 0.0, st(1.5), false});
+  REQUIRE(vi.plan(st(2.5), Budget::iterations_only(1000), rng).converged);
   CHECK(vi.stats().at("states") == 3.0);
-  CHECK(vi.value(state1(0.5), 0) == Approx(0.81).margin(kExact));
+  CHECK(vi.value(st(0.5), 0) == Approx(0.81).margin(kExact));
 }
 
 TEST_CASE("ValueIteration: a successor out of bounds maps to the state itself", "[planner][vi]") {
   ValueIteration<EscapingModel> vi(EscapingModel::space(), 1, config());
   vi.set_model(std::make_shared<const EscapingModel>());
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(100000), rng).converged);
-  CHECK(vi.value(state1(0.5), 0) == Approx(1.0 / (1.0 - kGamma)).margin(kExact));
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(100000), rng).converged);
+  CHECK(vi.value(st(0.5), 0) == Approx(1.0 / (1.0 - kGamma)).margin(kExact));
   CHECK(vi.stats().at("states") == 1.0);
 }
 
@@ -165,30 +165,30 @@ TEST_CASE("ValueIteration: re-queries only the cells a one-version change touche
   ValueIteration<ReportingChain> vi(ReportingChain::space(), 2, config());
   vi.set_model(std::make_shared<const ReportingChain>(m));
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
   REQUIRE(vi.stats().at("model_queries") == 6.0);  // 3 cells x 2 actions
 
   SECTION("same version: nothing is re-queried") {
     vi.set_model(std::make_shared<const ReportingChain>(m));
-    REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+    REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
     CHECK(vi.stats().at("model_queries") == 6.0);
   }
   SECTION("next version changed near cell 2: only cell 2 is re-queried, values follow") {
     ReportingChain next = m;
     next.version_ = 6;
     next.goal_reward = 2.0;
-    next.changes_ = ChangeSet{false, {Region{state1(2.2), state1(2.4)}}};
+    next.changes_ = ChangeSet{false, {Region{st(2.2), st(2.4)}}};
     vi.set_model(std::make_shared<const ReportingChain>(next));
-    REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+    REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
     CHECK(vi.stats().at("model_queries") == 8.0);
-    CHECK(vi.value(state1(0.5), 0) == Approx(1.62).margin(kExact));
+    CHECK(vi.value(st(0.5), 0) == Approx(1.62).margin(kExact));
   }
   SECTION("a region on a cell border touches both cells") {
     ReportingChain next = m;
     next.version_ = 6;
-    next.changes_ = ChangeSet{false, {Region{state1(1.0), state1(1.0)}}};
+    next.changes_ = ChangeSet{false, {Region{st(1.0), st(1.0)}}};
     vi.set_model(std::make_shared<const ReportingChain>(next));
-    REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+    REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
     CHECK(vi.stats().at("model_queries") == 10.0);
   }
   SECTION("a version jump of two re-queries everything") {
@@ -196,7 +196,7 @@ TEST_CASE("ValueIteration: re-queries only the cells a one-version change touche
     next.version_ = 7;
     next.changes_ = ChangeSet{false, {}};
     vi.set_model(std::make_shared<const ReportingChain>(next));
-    REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+    REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
     CHECK(vi.stats().at("model_queries") == 12.0);
   }
   SECTION("a change marked all re-queries everything") {
@@ -204,7 +204,7 @@ TEST_CASE("ValueIteration: re-queries only the cells a one-version change touche
     next.version_ = 6;
     next.changes_ = ChangeSet{true, {}};
     vi.set_model(std::make_shared<const ReportingChain>(next));
-    REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+    REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
     CHECK(vi.stats().at("model_queries") == 12.0);
   }
 }
@@ -214,18 +214,18 @@ TEST_CASE(
     "[planner][vi]") {
   auto vi = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
   REQUIRE(vi.stats().at("model_queries") == 6.0);
   vi.set_model(std::make_shared<const ChainModel>(ChainModel{1.0, 2.0}));
-  REQUIRE(vi.plan(state1(0.5), Budget::iterations_only(1000), rng).converged);
+  REQUIRE(vi.plan(st(0.5), Budget::iterations_only(1000), rng).converged);
   CHECK(vi.stats().at("model_queries") == 12.0);
-  CHECK(vi.value(state1(0.5), 0) == Approx(1.62).margin(kExact));
+  CHECK(vi.value(st(0.5), 0) == Approx(1.62).margin(kExact));
 }
 
 TEST_CASE("ValueIteration: an iteration budget stops before convergence", "[planner][vi]") {
   auto vi = planner_for(ChainModel{0.8, 1.0});
   Rng rng = make_rng(1);
-  const PlanReport r = vi.plan(state1(0.5), Budget::iterations_only(1), rng);
+  const PlanReport r = vi.plan(st(0.5), Budget::iterations_only(1), rng);
   CHECK(r.iterations == 1);
   CHECK_FALSE(r.converged);
   CHECK(vi.stats().at("sweeps") == 1.0);
@@ -234,9 +234,9 @@ TEST_CASE("ValueIteration: an iteration budget stops before convergence", "[plan
 TEST_CASE("ValueIteration: plan_step without a model does nothing", "[planner][vi]") {
   ValueIteration<ChainModel> vi(ChainModel::space(), 2, config());
   Rng rng = make_rng(1);
-  vi.plan_step(state1(0.5), rng);
+  vi.plan_step(st(0.5), rng);
   CHECK(vi.stats().at("sweeps") == 0.0);
-  CHECK_FALSE(vi.plan(state1(0.5), Budget::iterations_only(10), rng).converged);
+  CHECK_FALSE(vi.plan(st(0.5), Budget::iterations_only(10), rng).converged);
 }
 
 TEST_CASE("ValueIteration: refuses bad input", "[planner][vi]") {
@@ -246,14 +246,13 @@ TEST_CASE("ValueIteration: refuses bad input", "[planner][vi]") {
   two << 0.5, 0.5;
   CHECK_THROWS_AS(vi.best_action(two), std::invalid_argument);
   CHECK_THROWS_AS(vi.plan_step(two, rng), std::invalid_argument);
-  CHECK_THROWS_AS(vi.plan_step(state1(std::numeric_limits<double>::quiet_NaN()), rng),
+  CHECK_THROWS_AS(vi.plan_step(st(std::numeric_limits<double>::quiet_NaN()), rng),
                   std::invalid_argument);
-  CHECK_THROWS_AS(vi.select_action(state1(std::numeric_limits<double>::infinity()), rng),
+  CHECK_THROWS_AS(vi.select_action(st(std::numeric_limits<double>::infinity()), rng),
                   std::invalid_argument);
-  CHECK_THROWS_AS(vi.value(state1(0.5), 2), std::out_of_range);
-  CHECK_THROWS_AS(vi.value(state1(0.5), -1), std::out_of_range);
-  CHECK_THROWS_AS(vi.observe(Experience{state1(0.5), 5, 0.0, state1(0.5), false}),
-                  std::out_of_range);
+  CHECK_THROWS_AS(vi.value(st(0.5), 2), std::out_of_range);
+  CHECK_THROWS_AS(vi.value(st(0.5), -1), std::out_of_range);
+  CHECK_THROWS_AS(vi.observe(Experience{st(0.5), 5, 0.0, st(0.5), false}), std::out_of_range);
   CHECK_THROWS_AS(vi.observe(Experience{two, 0, 0.0, two, false}), std::invalid_argument);
   CHECK(vi.stats().at("sweeps") == 0.0);
   ValueIterationConfig bad = config();
@@ -267,10 +266,10 @@ TEST_CASE("ValueIteration: an empty budget sweeps to convergence and a moved pla
           "[planner][vi]") {
   auto vi = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  CHECK(vi.plan(state1(0.5), Budget{}, rng).converged);
+  CHECK(vi.plan(st(0.5), Budget{}, rng).converged);
   ValueIteration<ChainModel> moved(std::move(vi));
-  CHECK(moved.value(state1(0.5), 0) == Approx(0.81).margin(kExact));
+  CHECK(moved.value(st(0.5), 0) == Approx(0.81).margin(kExact));
   moved.set_model(std::make_shared<const ChainModel>(ChainModel{1.0, 2.0}));
-  CHECK(moved.plan(state1(0.5), Budget{}, rng).converged);
-  CHECK(moved.value(state1(0.5), 0) == Approx(1.62).margin(kExact));
+  CHECK(moved.plan(st(0.5), Budget{}, rng).converged);
+  CHECK(moved.value(st(0.5), 0) == Approx(1.62).margin(kExact));
 }

@@ -21,6 +21,10 @@
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 
+#include "support/support.hpp"
+
+using rtmba::test::st;
+
 namespace rtmba::test {
 
 /// @brief Behaviour shared by every copy of a FakeModel (update calls are counted across copies).
@@ -262,13 +266,6 @@ struct ParallelPlanner {
 static_assert(PlannerFor<ParallelPlanner, FakeModel>);
 static_assert(kConcurrentPlanner<ParallelPlanner> && kParallelPlanner<ParallelPlanner>);
 
-/// @brief A one-feature state.
-inline State state1(double x) {
-  State s(1);
-  s << x;
-  return s;
-}
-
 /// @brief Drives an agent through `steps` actions in episodes of `episode` steps, with rewards
 /// 0, 1, 2... continuing from `*next_reward`; returns the number of experiences appended.
 template <class A>
@@ -276,10 +273,10 @@ std::uint64_t drive(A& agent, int steps, int episode, std::uint64_t* next_reward
   std::uint64_t appended = 0;
   int t = 0;
   while (t < steps) {
-    agent.first_action(state1(static_cast<double>(t)));
+    agent.first_action(st(static_cast<double>(t)));
     ++t;
     for (int k = 1; k < episode && t < steps; ++k, ++t) {
-      agent.next_action(static_cast<double>((*next_reward)++), state1(static_cast<double>(t)));
+      agent.next_action(static_cast<double>((*next_reward)++), st(static_cast<double>(t)));
       ++appended;
     }
     agent.last_action(static_cast<double>((*next_reward)++));

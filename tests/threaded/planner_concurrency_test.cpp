@@ -16,7 +16,7 @@
 
 using namespace rtmba;
 using rtmba::test::ChainModel;
-using rtmba::test::state1;
+using rtmba::test::st;
 
 TEST_CASE("UCT: two planning threads and a model swapper while the main thread queries",
           "[threaded][planner][uct]") {
@@ -37,7 +37,7 @@ TEST_CASE("UCT: two planning threads and a model swapper while the main thread q
     threads.emplace_back([&, t] {
       Rng rng = make_rng(99, static_cast<std::uint64_t>(t));
       for (int i = 0; i < kRolloutsEach; ++i) {
-        uct.plan_step(state1(0.5 + (i % 3)), rng);
+        uct.plan_step(st(0.5 + (i % 3)), rng);
       }
       planners_done.fetch_add(1);
     });
@@ -55,11 +55,11 @@ TEST_CASE("UCT: two planning threads and a model swapper while the main thread q
   std::int64_t bad = 0;
   while (planners_done.load() < kThreads) {
     for (int c = 0; c < 3; ++c) {
-      const Action a = uct.best_action(state1(c + 0.5));
-      const Action b = uct.select_action(state1(c + 0.5), rng);
-      const std::vector<double> q = uct.values(state1(c + 0.5));
+      const Action a = uct.best_action(st(c + 0.5));
+      const Action b = uct.select_action(st(c + 0.5), rng);
+      const std::vector<double> q = uct.values(st(c + 0.5));
       bad += (a < 0 || a > 1 || b < 0 || b > 1 || !std::isfinite(q[0]) || !std::isfinite(q[1]));
-      bad += uct.visits(state1(c + 0.5)) < 1;
+      bad += uct.visits(st(c + 0.5)) < 1;
       ++queries;
     }
     bad += uct.stats().at("rollouts") > kThreads * kRolloutsEach;
@@ -71,8 +71,8 @@ TEST_CASE("UCT: two planning threads and a model swapper while the main thread q
   CHECK(bad == 0);
   CHECK(uct.stats().at("rollouts") == kThreads * kRolloutsEach);
   CHECK(uct.stats().at("model_changes") == 1.0 + swaps.load());
-  CHECK(uct.value(state1(2.5), 0) == Approx(1.0).margin(0.02));
-  CHECK(uct.best_action(state1(2.5)) == 0);
+  CHECK(uct.value(st(2.5), 0) == Approx(1.0).margin(0.02));
+  CHECK(uct.best_action(st(2.5)) == 0);
 }
 
 TEST_CASE("ValueIteration: queries and observe and set_model run while another thread sweeps",
@@ -87,13 +87,13 @@ TEST_CASE("ValueIteration: queries and observe and set_model run while another t
   std::thread planner([&] {
     Rng rng = make_rng(5);
     for (int i = 0; i < 300; ++i) {
-      vi.plan_step(state1(2.5), rng);
+      vi.plan_step(st(2.5), rng);
     }
     done.store(true);
   });
   std::thread learner([&] {
     for (int i = 0; i < 200; ++i) {  // all 200, so cell 0 is visited however threads interleave
-      vi.observe(Experience{state1(0.5), 0, 0.0, state1(1.5), false});
+      vi.observe(Experience{st(0.5), 0, 0.0, st(1.5), false});
       vi.set_model(std::make_shared<const ChainModel>(ChainModel{}));
       std::this_thread::yield();
     }
@@ -103,9 +103,9 @@ TEST_CASE("ValueIteration: queries and observe and set_model run while another t
   Rng rng = make_rng(8);
   while (!done.load()) {
     for (int c = 0; c < 3; ++c) {
-      const Action a = vi.best_action(state1(c + 0.5));
-      const Action b = vi.select_action(state1(c + 0.5), rng);
-      bad += (a < 0 || a > 1 || b < 0 || b > 1 || !std::isfinite(vi.value(state1(c + 0.5), 0)));
+      const Action a = vi.best_action(st(c + 0.5));
+      const Action b = vi.select_action(st(c + 0.5), rng);
+      bad += (a < 0 || a > 1 || b < 0 || b > 1 || !std::isfinite(vi.value(st(c + 0.5), 0)));
     }
     bad += vi.stats().at("sweeps") > 300.0;
   }
@@ -114,7 +114,7 @@ TEST_CASE("ValueIteration: queries and observe and set_model run while another t
   CHECK(bad == 0);
   CHECK(vi.stats().at("sweeps") == 300.0);
   Rng r = make_rng(1);
-  REQUIRE(vi.plan(state1(2.5), Budget::iterations_only(1000), r).converged);
-  CHECK(vi.value(state1(0.5), 0) == Approx(0.81).margin(1e-3));
-  CHECK(vi.value(state1(2.5), 1) == Approx(0.9).margin(1e-3));
+  REQUIRE(vi.plan(st(2.5), Budget::iterations_only(1000), r).converged);
+  CHECK(vi.value(st(0.5), 0) == Approx(0.81).margin(1e-3));
+  CHECK(vi.value(st(2.5), 1) == Approx(0.9).margin(1e-3));
 }

@@ -20,7 +20,7 @@ using rtmba::ThreadedRTMBA;
 using rtmba::test::FakeModel;
 using rtmba::test::ParallelPlanner;
 using rtmba::test::SerialPlanner;
-using rtmba::test::state1;
+using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
 constexpr auto kWait = std::chrono::seconds(30);
@@ -143,7 +143,7 @@ TEST_CASE("ThreadedRTMBA stress: a model whose update throws every third time",
   }
   // A failed batch is retried with the next experience, so the last one may need one more.
   if (!agent.wait_learned(std::chrono::seconds(2))) {
-    agent.first_action(state1(0.0));
+    agent.first_action(st(0.0));
     agent.last_action(static_cast<double>(reward++));
     ++appended;
   }
@@ -166,9 +166,9 @@ TEST_CASE("ThreadedRTMBA stress: a model that always throws cannot wedge the mod
   auto probe = model.probe;
   ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, SerialPlanner{}, config());
   const auto initial = agent.model();
-  agent.first_action(state1(0.0));
+  agent.first_action(st(0.0));
   for (int i = 0; i < 9; ++i) {  // three batches of three failed attempts each
-    agent.next_action(static_cast<double>(i), state1(i + 1));
+    agent.next_action(static_cast<double>(i), st(i + 1));
     REQUIRE(probe->wait_calls(i + 1));
   }
   REQUIRE(agent.wait_learned(kWait));
@@ -177,7 +177,7 @@ TEST_CASE("ThreadedRTMBA stress: a model that always throws cannot wedge the mod
   CHECK(health.background_errors >= 9);
   CHECK(agent.model() == initial);  // the last good model stays in use
   CHECK(agent.stats().at("experiences_learned") == 0.0);
-  CHECK(agent.next_action(9.0, state1(10.0)) >= 0);
+  CHECK(agent.next_action(9.0, st(10.0)) >= 0);
 }
 
 TEST_CASE("ThreadedRTMBA stress: 4 planning threads step a parallel planner at once",
@@ -210,7 +210,7 @@ TEST_CASE("ThreadedRTMBA stress: 4 planning threads step a parallel planner at o
 
 TEST_CASE("ThreadedRTMBA stress: background threads run at lower priority", "[threaded][slow]") {
   ThreadedRTMBA<FakeModel, ParallelPlanner> agent(FakeModel{}, ParallelPlanner{}, config(3));
-  agent.first_action(state1(0.0));
+  agent.first_action(st(0.0));
   const auto t0 = Clock::now();
   while (agent.stats().at("priority_lowered") + agent.stats().at("priority_failures") < 4.0 &&
          Clock::now() - t0 < kWait) {

@@ -22,7 +22,7 @@ using rtmba::ThreadedRTMBA;
 using rtmba::test::FakeModel;
 using rtmba::test::ParallelPlanner;
 using rtmba::test::SerialPlanner;
-using rtmba::test::state1;
+using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
 static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, SerialPlanner>>);
@@ -47,7 +47,7 @@ ThreadedConfig config(int planner_threads = 1) {
 std::vector<Experience> seeds(int n) {
   std::vector<Experience> out;
   for (int i = 0; i < n; ++i) {
-    out.push_back(Experience{state1(i), 1, static_cast<double>(i), state1(i + 1), i == n - 1});
+    out.push_back(Experience{st(i), 1, static_cast<double>(i), st(i + 1), i == n - 1});
   }
   return out;
 }
@@ -77,7 +77,7 @@ TEST_CASE("ThreadedRTMBA: seeds are learned synchronously before the first actio
     CHECK(p.model == agent.model());
     CHECK(p.seen_counts == std::vector<std::uint64_t>{0, 4});
   });
-  agent.first_action(state1(0.0));
+  agent.first_action(st(0.0));
   CHECK(agent.running());
 }
 
@@ -155,7 +155,7 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
   agent.start();
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
   CHECK(agent.stats().at("plan_steps") == 0.0);
-  agent.first_action(state1(1.0));
+  agent.first_action(st(1.0));
   const auto t0 = Clock::now();
   while (agent.stats().at("plan_steps") < 100.0 && ms_since(t0) < 20000.0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -172,13 +172,13 @@ TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded
   FakeModel model;
   model.probe->update_time = std::chrono::milliseconds(500);
   ThreadedRTMBA<FakeModel, ParallelPlanner> agent(model, ParallelPlanner{}, config());
-  agent.first_action(state1(0.0));
-  agent.next_action(0.0, state1(1.0));
+  agent.first_action(st(0.0));
+  agent.next_action(0.0, st(1.0));
   REQUIRE(model.probe->wait_in_update());
   double worst = 0.0;
   for (int i = 2; i < 200; ++i) {
     const auto t0 = Clock::now();
-    agent.next_action(static_cast<double>(i - 1), state1(i));
+    agent.next_action(static_cast<double>(i - 1), st(i));
     worst = std::max(worst, ms_since(t0));
   }
   CHECK(worst < kPromptMs);  // the update takes 500 ms
@@ -230,11 +230,11 @@ TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and 
   two << 1.0, 2.0;
   CHECK_THROWS_WITH(agent.first_action(two), Catch::Contains("2 features, expected 1"));
   CHECK_FALSE(agent.running());
-  CHECK_THROWS_AS(agent.next_action(0.0, state1(0.0)), std::logic_error);
-  agent.first_action(state1(0.0));
-  CHECK_THROWS_WITH(agent.next_action(0.0, state1(std::nan(""))),
+  CHECK_THROWS_AS(agent.next_action(0.0, st(0.0)), std::logic_error);
+  agent.first_action(st(0.0));
+  CHECK_THROWS_WITH(agent.next_action(0.0, st(std::nan(""))),
                     Catch::Contains("feature 0 is nan"));
-  CHECK_THROWS_WITH(agent.next_action(std::numeric_limits<double>::infinity(), state1(1.0)),
+  CHECK_THROWS_WITH(agent.next_action(std::numeric_limits<double>::infinity(), st(1.0)),
                     Catch::Contains("reward is inf"));
   CHECK(agent.stats().at("act_calls") == 1.0);
   agent.last_action(0.0);
@@ -279,12 +279,12 @@ TEST_CASE("ThreadedRTMBA: with a serial planner act waits for at most about one 
   SerialPlanner planner;
   planner.step_time = std::chrono::milliseconds(10);
   ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, planner, config(2));
-  agent.first_action(state1(0.0));
+  agent.first_action(st(0.0));
   double worst = 0.0;
   for (int i = 1; i < 30; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));  // planning runs in between
     const auto t0 = Clock::now();
-    agent.next_action(static_cast<double>(i - 1), state1(i));
+    agent.next_action(static_cast<double>(i - 1), st(i));
     worst = std::max(worst, ms_since(t0));
   }
   CHECK(worst < 100.0);  // the gate lets the action thread in after the running step

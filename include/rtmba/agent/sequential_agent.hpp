@@ -14,13 +14,9 @@
 #include <utility>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
-#include <rtmba/model/experience_memory.hpp>  // for the static_asserts below
-#include <rtmba/model/no_model.hpp>
-#include <rtmba/planner/dyna.hpp>
-#include <rtmba/planner/q_learning.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 
@@ -68,8 +64,9 @@ struct SequentialAgentConfig {
 /// Single-thread.
 ///
 /// @code
-/// SequentialAgent<ExperienceMemory, Dyna> agent({2, 3, Budget{}, seed}, ExperienceMemory(2, 3),
-///                                              Dyna(StateSpace::uniform(env.bounds(), 100), 3));
+/// SequentialAgent<ExperienceMemory, Dyna> agent(ExperienceMemory(2, 3),
+///                                              Dyna(StateSpace::uniform(env.bounds(), 100), 3),
+///                                              {2, 3, Budget{}, seed});
 /// agent.seed(env.seed_experiences());
 /// Action a = agent.first_action(env.sensation());
 /// @endcode
@@ -79,7 +76,7 @@ class SequentialAgent {
   /// @brief An agent that owns `model` and `planner`; the planner gets the initial model at once.
   /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures] or
   /// num_actions < 1.
-  SequentialAgent(SequentialAgentConfig cfg, M model, P planner)
+  SequentialAgent(M model, P planner, SequentialAgentConfig cfg)
       : cfg_(std::move(cfg)),
         model_(std::make_shared<M>(std::move(model))),
         planner_(std::move(planner)),
@@ -137,9 +134,10 @@ class SequentialAgent {
   }
 
   /// @brief The planner's counters ("planner." + name), the model's ("model." + name) and the
-  /// agent's own: steps (actions returned), experiences (learned, seeds included),
-  /// model_updates (snapshots handed to the planner), plan_iterations (the planner's units),
-  /// step_seconds_total / _mean / _max (wall time of first_action/next_action). Cumulative.
+  /// agent's own, named as ThreadedRTMBA's: act_calls (actions returned), experiences_learned
+  /// (seeds included), model_versions (snapshots handed to the planner), plan_steps (the
+  /// planner's units of work: rollouts, sweeps, backup batches), step_seconds_total / _mean /
+  /// _max (wall time of first_action/next_action). Cumulative.
   [[nodiscard]] Stats stats() const {
     Stats out;
     for (const auto& [k, v] : planner_.stats()) {
@@ -148,10 +146,10 @@ class SequentialAgent {
     for (const auto& [k, v] : model_->stats()) {
       out["model." + k] = v;
     }
-    out["steps"] = static_cast<double>(steps_);
-    out["experiences"] = static_cast<double>(experiences_);
-    out["model_updates"] = static_cast<double>(model_updates_);
-    out["plan_iterations"] = static_cast<double>(plan_iterations_);
+    out["act_calls"] = static_cast<double>(steps_);
+    out["experiences_learned"] = static_cast<double>(experiences_);
+    out["model_versions"] = static_cast<double>(model_updates_);
+    out["plan_steps"] = static_cast<double>(plan_iterations_);
     out["step_seconds_total"] = step_seconds_total_;
     out["step_seconds_mean"] = steps_ > 0 ? step_seconds_total_ / static_cast<double>(steps_) : 0.0;
     out["step_seconds_max"] = step_seconds_max_;
@@ -233,8 +231,4 @@ class SequentialAgent {
   double step_seconds_max_ = 0.0;
 };
 
-static_assert(Agent<SequentialAgent<NoModel, QLearning>>,
-              "SequentialAgent<NoModel, QLearning> must satisfy the Agent concept");
-static_assert(Agent<SequentialAgent<ExperienceMemory, Dyna>>,
-              "SequentialAgent<ExperienceMemory, Dyna> must satisfy the Agent concept");
 }  // namespace rtmba

@@ -13,9 +13,9 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 

@@ -16,10 +16,10 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 
@@ -390,4 +390,4 @@ static_assert(ReportsChanges<RandomForest>, "RandomForest must satisfy rtmba::Re
 
 }  // namespace rtmba
 
-#include <rtmba/detail/random_forest_impl.hpp>
+#include <rtmba/model/detail/random_forest_impl.hpp>

@@ -312,4 +312,4 @@ class RegressionTree {
 
 }  // namespace rtmba
 
-#include <rtmba/detail/regression_tree_impl.hpp>
+#include <rtmba/model/detail/regression_tree_impl.hpp>

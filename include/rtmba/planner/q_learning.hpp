@@ -15,11 +15,10 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
-#include <rtmba/model/no_model.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 
@@ -209,7 +208,5 @@ class QLearning {
   std::vector<double> q_;  // row-major: cell * num_actions + action
   std::int64_t backups_ = 0;
 };
-
-static_assert(PlannerFor<QLearning, NoModel>, "QLearning must be a planner for NoModel");
 
 }  // namespace rtmba

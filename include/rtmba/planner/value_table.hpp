@@ -26,11 +26,11 @@
 #include <string>
 #include <utility>
 
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/striped_locks.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 

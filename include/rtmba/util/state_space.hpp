@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 

@@ -13,9 +13,9 @@
 #include <utility>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/detail/validate.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/validate.hpp>
 
 namespace rtmba {
 

@@ -5,10 +5,13 @@
 
 #include <catch2/catch.hpp>
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/env/car_velocity.hpp>
-#include <rtmba/env/pid_controller.hpp>
+
+#include "support/support.hpp"
 
 using namespace rtmba;
+using rtmba::test::car_state;
 
 namespace {
 
@@ -17,12 +20,6 @@ namespace {
 State wrong_size(int n) {
   State s = State::Zero(kMaxFeatures);
   s.resize(n);
-  return s;
-}
-
-State car_state(double target, double v, double thr, double brk) {
-  State s(4);
-  s << target, v, thr, brk;
   return s;
 }
 

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
 
+#include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/env/car_velocity.hpp>
-#include <rtmba/env/pid_controller.hpp>
 
 using namespace rtmba;
 
