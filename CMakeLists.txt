@@ -40,11 +40,6 @@ add_library(rtmba_warnings INTERFACE)
 target_compile_options(rtmba_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wnon-virtual-dtor -Wold-style-cast
   -Woverloaded-virtual
-  # g++ 12 at -O2/-O3 reports copies of a State (an Eigen vector with inline storage of
-  # kMaxFeatures doubles, of which only size() are set) as reads of uninitialized memory: a false
-  # positive of its vectorized copy of the whole inline buffer. Off for the project's own
-  # programs; users who build with -Werror -O3 may want the same.
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
   $<$<CONFIG:Debug>:-fconcepts-diagnostics-depth=3>
   $<$<BOOL:${RTMBA_WARNINGS_AS_ERRORS}>:-Werror>)
 

@@ -12,7 +12,7 @@ namespace {
 
 nlohmann::ordered_json state_json(const State& s) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (Eigen::Index i = 0; i < s.size(); ++i) {
+  for (State::Index i = 0; i < s.size(); ++i) {
     a.push_back(s[i]);
   }
   return a;

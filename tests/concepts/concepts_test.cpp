@@ -136,13 +136,7 @@ TEST_CASE("concepts: each concept accepts a minimal type and refuses a broken on
   STATIC_REQUIRE_FALSE(kParallelPlanner<GoodPlanner>);
 }
 
-TEST_CASE("types: a State keeps its coefficients inline", "[concepts][types]") {
-  STATIC_REQUIRE(sizeof(State) >= sizeof(double) * kMaxFeatures);
-  State s(4);
-  s << 1, 2, 3, 4;
-  const State copy = s;
-  REQUIRE(copy.size() == 4);
-  REQUIRE(copy[3] == 4.0);
+TEST_CASE("types: Budget", "[concepts][types]") {
   REQUIRE_THROWS_AS(Budget{}.iterations.value(), std::bad_optional_access);
   REQUIRE(Budget::seconds(0.1).time->count() == 100000000);
 }

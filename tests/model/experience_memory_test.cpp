@@ -120,8 +120,7 @@ TEST_CASE("ExperienceMemory: refuses a bad batch whole and names the value",
       m.update(batch), std::out_of_range,
       Catch::Matchers::Contains("action 3") && Catch::Matchers::Contains("[0, 3)"));
   batch[1] = exp_at(1);
-  batch[1].next = State(3);
-  batch[1].next.setZero();
+  batch[1].next = State(3);  // zero-filled
   CHECK_THROWS_TYPE_WITH(m.update(batch), std::invalid_argument,
                          Catch::Matchers::Contains("3 features, expected 2"));
   CHECK(m.empty());

@@ -13,7 +13,9 @@
 #include <rtmba/util/random.hpp>
 
 #include "support/support.hpp"
+#include "support/transitions.hpp"
 
+using rtmba::test::mountain_car_transitions;
 using rtmba::test::st;
 
 namespace {
@@ -23,23 +25,6 @@ using rtmba::Experience;
 using rtmba::Prediction;
 using rtmba::RandomForest;
 using rtmba::State;
-
-std::vector<Experience> mountain_car_transitions(int n, std::uint64_t seed) {
-  rtmba::MountainCar env;
-  rtmba::Rng rng = rtmba::make_rng(seed);
-  const rtmba::FeatureBounds b = env.bounds();
-  std::vector<Experience> out;
-  for (int i = 0; i < n; ++i) {
-    State s(2);
-    s[0] = rtmba::uniform(rng, b.min[0], b.max[0]);
-    s[1] = rtmba::uniform(rng, b.min[1], b.max[1]);
-    const auto a = static_cast<Action>(rtmba::uniform_index(rng, 3));
-    env.set_state(s);
-    Experience e{s, a, env.apply(a), env.sensation(), env.terminal()};
-    out.push_back(e);
-  }
-  return out;
-}
 
 RandomForest mountain_car_forest(rtmba::RandomForestConfig cfg = {}) {
   rtmba::MountainCar env;
@@ -401,8 +386,12 @@ TEST_CASE("RandomForest: last_changes covers every input whose prediction change
       }
       bool covered = false;
       for (const rtmba::Region& r : cs.regions) {
-        covered = covered || ((probes[k].state.array() >= r.lo.array()).all() &&
-                              (probes[k].state.array() <= r.hi.array()).all());
+        const rtmba::State& x = probes[k].state;
+        bool inside = x.size() == r.lo.size() && x.size() == r.hi.size();
+        for (rtmba::State::Index f = 0; inside && f < x.size(); ++f) {
+          inside = x[f] >= r.lo[f] && x[f] <= r.hi[f];
+        }
+        covered = covered || inside;
       }
       CHECK(covered);
     }

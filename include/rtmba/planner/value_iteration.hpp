@@ -311,7 +311,7 @@ class ValueIteration {
     const State c = sp.center(id);
     for (const Region& r : regions) {
       bool meets = r.lo.size() == c.size() && r.hi.size() == c.size();
-      for (Eigen::Index i = 0; meets && i < c.size(); ++i) {
+      for (State::Index i = 0; meets && i < c.size(); ++i) {
         const double half = sp.axis(static_cast<int>(i)).width() / 2.0;
         meets = r.lo[i] <= c[i] + half && r.hi[i] >= c[i] - half;
       }

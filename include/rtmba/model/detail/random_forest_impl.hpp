@@ -132,7 +132,7 @@ inline ChangeSet RandomForest::summarize(std::vector<Region> regions, bool was_e
   cs.all = was_empty;
   if (!cs.all) {
     auto less = [](const Region& x, const Region& y) {
-      for (Eigen::Index i = 0; i < x.lo.size(); ++i) {
+      for (State::Index i = 0; i < x.lo.size(); ++i) {
         if (x.lo[i] != y.lo[i]) {
           return x.lo[i] < y.lo[i];
         }
@@ -290,7 +290,7 @@ inline void RandomForest::joint(const std::vector<std::vector<Weighted>>& featur
     double p = 1.0;
     for (std::size_t j = 0; j < features.size(); ++j) {
       const Weighted& w = features[j][idx[j]];
-      next[static_cast<Eigen::Index>(j)] = w.value;
+      next[static_cast<State::Index>(j)] = w.value;
       p *= w.weight;
     }
     if (p > 0.0) {
