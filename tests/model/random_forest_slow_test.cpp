@@ -10,34 +10,14 @@
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/util/random.hpp>
 
+#include "support/transitions.hpp"
+
 namespace {
 
 using rtmba::Action;
 using rtmba::Experience;
 using rtmba::State;
-
-// Uniformly random Mountain Car states and actions, one deterministic step each.
-std::vector<Experience> mountain_car_transitions(int n, std::uint64_t seed) {
-  rtmba::MountainCar env;
-  rtmba::Rng rng = rtmba::make_rng(seed);
-  const rtmba::FeatureBounds b = env.bounds();
-  std::vector<Experience> out;
-  for (int i = 0; i < n; ++i) {
-    State s(2);
-    s[0] = rtmba::uniform(rng, b.min[0], b.max[0]);
-    s[1] = rtmba::uniform(rng, b.min[1], b.max[1]);
-    const auto a = static_cast<Action>(rtmba::uniform_index(rng, 3));
-    env.set_state(s);
-    Experience e;
-    e.state = s;
-    e.action = a;
-    e.reward = env.apply(a);
-    e.next = env.sensation();
-    e.terminal = env.terminal();
-    out.push_back(e);
-  }
-  return out;
-}
+using rtmba::test::mountain_car_transitions;
 
 // Random car states with the pedals as the environment leaves them (one pedal pressed, in 0.1
 // steps), random actions, one step each.

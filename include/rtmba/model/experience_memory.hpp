@@ -110,7 +110,10 @@ class ExperienceMemory {
   }
 
   /// @brief The empirical distribution of the stored transitions from exactly (s, a).
+  /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Prediction predict(const State& s, Action a) const {
+    detail::check_state(s, num_features_, "ExperienceMemory::predict");
+    detail::check_action(a, num_actions_, "ExperienceMemory::predict");
     Prediction p;
     std::size_t matches = 0;
     std::size_t terminals = 0;
@@ -146,7 +149,10 @@ class ExperienceMemory {
 
   /// @brief One stored transition from exactly (s, a), chosen uniformly (one draw of `rng`), or a
   /// self-loop with reward 0 if there is none (then `rng` is not used).
+  /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
+    detail::check_state(s, num_features_, "ExperienceMemory::sample");
+    detail::check_action(a, num_actions_, "ExperienceMemory::sample");
     std::size_t matches = 0;
     for_each_match(s, a, [&](const Experience& /*e*/) { ++matches; });
     if (matches == 0) {

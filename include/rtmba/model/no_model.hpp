@@ -21,6 +21,12 @@ namespace rtmba {
 /// returns false (predictions never change), `predict()` returns an unknown, empty prediction and
 /// `sample()` a self-loop with reward 0 that does not terminate.
 ///
+/// Unlike the other models it knows neither the number of state features nor the number of
+/// actions, so it has no `num_features()` or `num_actions()`: code that derives these sizes from
+/// a model tests for the members with a requires-expression
+/// (`requires(const M& m) { m.num_features(); }`) and takes them from elsewhere (the planner or
+/// the agent's config) when they are absent.
+///
 /// @par Thread safety
 /// Thread-compatible (it has no state at all).
 ///

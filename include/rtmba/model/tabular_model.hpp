@@ -242,6 +242,9 @@ class TabularModel {
   /// @brief The state space the model counts over.
   [[nodiscard]] const StateSpace& space() const { return space_; }
 
+  /// @brief The number of state features (the state space's axes).
+  [[nodiscard]] int num_features() const { return space_.num_features(); }
+
   /// @brief The number of actions.
   [[nodiscard]] int num_actions() const { return num_actions_; }
 

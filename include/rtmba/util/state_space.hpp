@@ -77,11 +77,15 @@ class StateSpace {
                                     "] is empty or not finite");
       }
       strides_[i] = size_;
-      size_ *= ax.bins;
-      if (size_ > kMaxCells) {
+      // size_ <= kMaxCells = 2^40 here, so checking before multiplying keeps the product in
+      // range: size_ * bins > kMaxCells iff size_ > kMaxCells / bins (integer division).
+      if (size_ > kMaxCells / ax.bins) {
         throw std::invalid_argument("StateSpace: more than 2^40 cells (limit " +
-                                    std::to_string(kMaxCells) + ")");
+                                    std::to_string(kMaxCells) + "): axis " + std::to_string(i) +
+                                    " with " + std::to_string(ax.bins) + " bins times the " +
+                                    std::to_string(size_) + " cells of the later axes");
       }
+      size_ *= ax.bins;
     }
   }
 
@@ -115,7 +119,7 @@ class StateSpace {
   [[nodiscard]] std::int64_t index_unchecked(const State& s) const {
     std::int64_t id = 0;
     for (std::size_t i = 0; i < axes_.size(); ++i) {
-      id += strides_[i] * bin(static_cast<int>(i), s[static_cast<Eigen::Index>(i)]);
+      id += strides_[i] * bin(static_cast<int>(i), s[static_cast<State::Index>(i)]);
     }
     return id;
   }
@@ -130,7 +134,7 @@ class StateSpace {
     State s(num_features());
     for (std::size_t i = 0; i < axes_.size(); ++i) {
       const auto b = (id / strides_[i]) % axes_[i].bins;
-      s[static_cast<Eigen::Index>(i)] =
+      s[static_cast<State::Index>(i)] =
           axes_[i].lo + (static_cast<double>(b) + 0.5) * axes_[i].width();
     }
     return s;
@@ -142,7 +146,7 @@ class StateSpace {
       return false;
     }
     for (std::size_t i = 0; i < axes_.size(); ++i) {
-      const double x = s[static_cast<Eigen::Index>(i)];
+      const double x = s[static_cast<State::Index>(i)];
       if (!(x >= axes_[i].lo - margin && x <= axes_[i].hi + margin)) {
         return false;
       }
