@@ -17,6 +17,7 @@
 #include <rtmba/planner/q_learning.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>
 
 namespace rtmba {
@@ -48,7 +49,9 @@ struct DynaConfig {
 /// the starting state of planning does not matter.
 ///
 /// @par Thread safety
-/// Thread-compatible, like QLearning.
+/// Thread-compatible, like QLearning (the memory snapshot sits in a SnapshotSlot, as every
+/// planner's model). Copies are independent planners with the same table, counters, settings and
+/// memory snapshot; with a copy of the Rng a copy replays bit for bit as the original would.
 ///
 /// @code
 /// Dyna dyna(StateSpace::uniform(env.bounds(), 100), env.num_actions());
@@ -75,14 +78,14 @@ class Dyna {
   /// @throws std::invalid_argument if the memory's feature or action count differs from the
   /// planner's (the planner is then unchanged).
   void set_model(std::shared_ptr<const ExperienceMemory> memory) {
-    if (memory && (memory->num_features() != q_.space().num_features() ||
-                   memory->num_actions() != q_.num_actions())) {
+    if (memory &&
+        (memory->num_features() != num_features() || memory->num_actions() != num_actions())) {
       throw std::invalid_argument(
           "Dyna::set_model: memory has " + std::to_string(memory->num_features()) +
           " features and " + std::to_string(memory->num_actions()) + " actions, expected " +
-          std::to_string(q_.space().num_features()) + " and " + std::to_string(q_.num_actions()));
+          std::to_string(num_features()) + " and " + std::to_string(num_actions()));
     }
-    memory_ = std::move(memory);
+    memory_.store(std::move(memory));
   }
 
   /// @brief Q-learning's backup on a real step.
@@ -136,18 +139,25 @@ class Dyna {
   /// @brief The parameters.
   [[nodiscard]] const DynaConfig& config() const { return cfg_; }
 
+  /// @brief The number of state features (the grid's axes).
+  [[nodiscard]] int num_features() const { return q_.num_features(); }
+
+  /// @brief The number of actions.
+  [[nodiscard]] int num_actions() const { return q_.num_actions(); }
+
   /// @brief The memory snapshot in use (null before set_model()).
-  [[nodiscard]] const std::shared_ptr<const ExperienceMemory>& memory() const { return memory_; }
+  [[nodiscard]] std::shared_ptr<const ExperienceMemory> memory() const { return memory_.load(); }
 
  private:
   // `n` backups of uniformly drawn stored transitions; returns how many were done.
   std::int64_t replay(std::int64_t n, Rng& rng) {
-    if (!memory_ || memory_->empty() || n <= 0) {
+    const std::shared_ptr<const ExperienceMemory> memory = memory_.load();
+    if (!memory || memory->empty() || n <= 0) {
       return 0;
     }
-    const auto size = static_cast<std::uint64_t>(memory_->size());
+    const auto size = static_cast<std::uint64_t>(memory->size());
     for (std::int64_t i = 0; i < n; ++i) {
-      q_.backup_unchecked((*memory_)[static_cast<std::size_t>(uniform_index(rng, size))]);
+      q_.backup_unchecked((*memory)[static_cast<std::size_t>(uniform_index(rng, size))]);
     }
     replayed_ += n;
     return n;
@@ -155,7 +165,7 @@ class Dyna {
 
   QLearning q_;
   DynaConfig cfg_;
-  std::shared_ptr<const ExperienceMemory> memory_;
+  SnapshotSlot<ExperienceMemory> memory_;  // thread-safe (its own mutex)
   std::int64_t replayed_ = 0;
 };
 

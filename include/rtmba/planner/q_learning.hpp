@@ -57,7 +57,8 @@ struct QLearningConfig {
 ///
 /// @par Thread safety
 /// Thread-compatible: const members (best_action, select_action, value, stats) may run
-/// concurrently with each other, but not with observe()/backup().
+/// concurrently with each other, but not with observe()/backup(). Copies are independent planners
+/// with the same table, counters and settings.
 ///
 /// @code
 /// QLearning q(StateSpace::uniform(env.bounds(), 100), env.num_actions());
@@ -182,6 +183,9 @@ class QLearning {
 
   /// @brief The discretization of the table.
   [[nodiscard]] const StateSpace& space() const { return space_; }
+
+  /// @brief The number of state features (the grid's axes).
+  [[nodiscard]] int num_features() const { return space_.num_features(); }
 
   /// @brief The number of actions.
   [[nodiscard]] int num_actions() const { return num_actions_; }

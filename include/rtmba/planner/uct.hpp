@@ -4,9 +4,10 @@
 /// @file
 /// @brief UCT: the TEXPLORE/RTMBA variant of UCT(lambda) with one value per discretized state.
 ///
-/// Lock order: UCT has one mutex, `model_mu_`, and its ValueTable has striped cell locks. No
-/// thread ever holds two of them at once: a rollout copies the snapshot under `model_mu_` and
-/// releases it, then takes one cell stripe at a time for a few arithmetic operations.
+/// Lock order: UCT has the locks of its detail::GridPlanner base: the mutex of the model
+/// SnapshotSlot and the ValueTable's striped cell locks. No thread ever holds two of them at once:
+/// a rollout copies the snapshot pointer under the slot's mutex and releases it, then takes one
+/// cell stripe at a time for a few arithmetic operations.
 
 #include <algorithm>
 #include <array>
@@ -15,7 +16,6 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -104,13 +105,20 @@ struct UCTConfig {
 /// visit counts are capped at 10 |A| and 10, lazily, the next time each cell is touched. The table
 /// is bounded by the grid (the reference keeps an entry per float vector), and the loop guard
 /// is per rollout, so several threads can plan at once (the reference's per-state `visited`
-/// counter is only correct with one planning thread).
+/// counter is only correct with one planning thread). The value queries (best_action(),
+/// select_action(), values(), value()), model(), space(), num_features() and num_actions() are
+/// those of detail::GridPlanner, shared with ValueIteration.
 ///
 /// @par Thread safety
 /// Thread-compatible, plus: best_action(), select_action(), values(), value(), visits(),
 /// action_visits() and stats() may run on any thread while the other members run
 /// (kConcurrentQueries), and plan_step(), plan() and set_model() may run on several threads at
 /// once, each plan_step() with its own Rng (kParallelPlanSteps). observe() does nothing.
+/// Copying gives an independent planner with the same values, visit counts, settings, statistics
+/// and model snapshot (the locks are fresh), and may run while other threads plan on and query
+/// the original (each cell is copied whole under its stripe); with a copy of the Rng the copy
+/// plans on bit for bit as the original would. Assigning to a planner and moving from one need
+/// exclusive access to it.
 ///
 /// @code
 /// UCT<RandomForest> uct(StateSpace::uniform(env.bounds(), 100), env.num_actions(),
@@ -120,7 +128,9 @@ struct UCTConfig {
 /// Action a = uct.select_action(state, rng);
 /// @endcode
 template <Model M>
-class UCT {
+class UCT : public detail::GridPlanner<M> {
+  using Base = detail::GridPlanner<M>;
+
  public:
   /// @brief best_action() and friends may run concurrently with the mutating members.
   static constexpr bool kConcurrentQueries = true;
@@ -133,11 +143,12 @@ class UCT {
   /// lambda outside [0, 1], max_depth < 0, a non-positive step-size offset, caps below 1, a
   /// negative margin, a bad reward range or a bad table setting.
   UCT(StateSpace space, int num_actions, RewardRange rewards, UCTConfig cfg = {})
-      : cfg_(cfg),
-        table_(std::move(space),
-               num_actions,
-               ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
-        num_actions_(num_actions) {
+      : Base("UCT",
+             std::move(space),
+             num_actions,
+             cfg.bounds_margin_bins,
+             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
+        cfg_(cfg) {
     constexpr const char* kWhere = "UCT";
     constexpr double kBig = std::numeric_limits<double>::max();
     detail::check_range(cfg_.gamma, 0.0, cfg_.ucb_constant ? 1.0 : std::nextafter(1.0, 0.0),
@@ -148,7 +159,6 @@ class UCT {
                         "step_size_offset", kWhere);
     detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
     detail::check_range(cfg_.action_visit_cap, 1.0, 1e6, "action_visit_cap", kWhere);
-    detail::check_range(cfg_.bounds_margin_bins, 0.0, kBig, "bounds_margin_bins", kWhere);
     detail::check_range(static_cast<double>(cfg_.default_plan_time.count()), 0.0, kBig,
                         "default_plan_time (ns)", kWhere);
     detail::check_range(static_cast<double>(cfg_.max_rollouts_per_plan), 1.0, kBig,
@@ -159,10 +169,6 @@ class UCT {
     ucb_ = cfg_.ucb_constant ? *cfg_.ucb_constant
                              : 2.0 * std::max(rewards.span(), 1.0) / (1.0 - cfg_.gamma);
     detail::check_range(ucb_, 0.0, kBig, "ucb_constant", kWhere);
-    const StateSpace& sp = table_.space();
-    for (int i = 0; i < sp.num_features(); ++i) {
-      margin_.push_back(cfg_.bounds_margin_bins * sp.axis(i).width());
-    }
     std::size_t cap = 16;
     while (cap < 2 * static_cast<std::size_t>(cfg_.max_depth + 2)) {
       cap *= 2;
@@ -172,18 +178,11 @@ class UCT {
 
   /// @brief Hands over a new model snapshot; a different snapshot than the current one counts as
   /// a model change (the visit counts get capped). This member function is thread-safe.
-  void set_model(std::shared_ptr<const M> model) {
-    std::lock_guard lk(model_mu_);
-    if (model != snapshot_) {
-      snapshot_ = std::move(model);
-      ++epoch_;
-      model_changes_.add(1);
-    }
-  }
+  void set_model(std::shared_ptr<const M> model) { model_slot().store(std::move(model)); }
 
   /// @brief Does nothing: UCT learns only from its model. Checks the experience all the same.
   void observe(const Experience& e) const {
-    detail::check_experience(e, num_features(), num_actions_, "UCT::observe");
+    detail::check_experience(e, this->num_features(), this->num_actions(), "UCT::observe");
   }
 
   /// @brief One rollout from `from`, drawing from `rng`. A no-op before the first set_model().
@@ -191,16 +190,10 @@ class UCT {
   /// @throws std::invalid_argument on a bad `from`, or if the model samples a next state of the
   /// wrong size or a non-finite value (nothing of that rollout is backed up).
   void plan_step(const State& from, Rng& rng) {
-    detail::check_state(from, num_features(), "UCT::plan_step");
-    std::shared_ptr<const M> model;
-    std::uint32_t epoch = 0;
-    {
-      std::lock_guard lk(model_mu_);
-      model = snapshot_;
-      epoch = epoch_;
-    }
+    detail::check_state(from, this->num_features(), "UCT::plan_step");
+    const auto [model, changes] = model_slot().load_with_changes();
     if (model) {
-      rollout(*model, epoch, from, rng);
+      rollout(*model, static_cast<std::uint32_t>(changes), from, rng);
     }
   }
 
@@ -210,17 +203,14 @@ class UCT {
   /// default_plan_time (the reference's time-based planning; only an iteration budget makes a run
   /// reproducible).
   PlanReport plan(const State& from, const Budget& requested, Rng& rng) {
-    detail::check_state(from, num_features(), "UCT::plan");
+    detail::check_state(from, this->num_features(), "UCT::plan");
     Budget budget = requested;
     if (!budget.time && !budget.iterations) {
       budget.time = cfg_.default_plan_time;
     }
     PlanReport report;
-    {
-      std::lock_guard lk(model_mu_);
-      if (!snapshot_) {
-        return report;
-      }
+    if (!model_slot().load()) {
+      return report;
     }
     const auto start = std::chrono::steady_clock::now();
     const std::int64_t limit = budget.iterations.value_or(cfg_.max_rollouts_per_plan);
@@ -234,38 +224,10 @@ class UCT {
     return report;
   }
 
-  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe and wait-free (no
-  /// lock: ValueTable's atomic per-cell summary).
-  /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
-  [[nodiscard]] Action best_action(const State& s) const {
-    return table_.best_action(space().index(s));
-  }
-
-  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best (the
-  /// reference's random_max_element). Thread-safe and wait-free (no lock: ValueTable's atomic
-  /// per-cell greedy mask), so the action thread never waits for a planning thread.
-  [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
-    return table_.select_action(space().index(s), rng);
-  }
-
-  /// @brief Q(s, ·). Thread-safe.
-  [[nodiscard]] std::vector<double> values(const State& s) const {
-    std::vector<double> q(static_cast<std::size_t>(num_actions_));
-    table_.read_values(space().index(s), q);
-    return q;
-  }
-
-  /// @brief Q(s, a). Thread-safe.
-  /// @throws std::out_of_range if a is not an action.
-  [[nodiscard]] double value(const State& s, Action a) const {
-    detail::check_action(a, num_actions_, "UCT::value");
-    return table_.value(space().index(s), a);
-  }
-
   /// @brief N(s), with the cap of a pending model change applied. Thread-safe.
   [[nodiscard]] std::int32_t visits(const State& s) const {
     const std::uint32_t epoch = current_epoch();
-    return table_.inspect(space().index(s), [&](const ConstCellView& c) {
+    return table().inspect(this->space().index(s), [&](const ConstCellView& c) {
       return c.epoch == epoch ? c.visits : std::min(c.visits, visit_cap());
     });
   }
@@ -273,9 +235,9 @@ class UCT {
   /// @brief N(s, a), with the cap of a pending model change applied. Thread-safe.
   /// @throws std::out_of_range if a is not an action.
   [[nodiscard]] std::int32_t action_visits(const State& s, Action a) const {
-    detail::check_action(a, num_actions_, "UCT::action_visits");
+    detail::check_action(a, this->num_actions(), "UCT::action_visits");
     const std::uint32_t epoch = current_epoch();
-    return table_.inspect(space().index(s), [&](const ConstCellView& c) {
+    return table().inspect(this->space().index(s), [&](const ConstCellView& c) {
       const std::int32_t n = c.action_visits[static_cast<std::size_t>(a)];
       return c.epoch == epoch ? n : std::min(n, cfg_.action_visit_cap);
     });
@@ -286,19 +248,13 @@ class UCT {
   [[nodiscard]] Stats stats() const {
     return Stats{{"rollouts", static_cast<double>(rollouts_.load())},
                  {"rollout_steps", static_cast<double>(steps_.load())},
-                 {"model_changes", static_cast<double>(model_changes_.load())},
-                 {"table_cells", static_cast<double>(table_.allocated_cells())},
-                 {"table_bytes", static_cast<double>(table_.memory_bytes())}};
+                 {"model_changes", static_cast<double>(model_slot().changes())},
+                 {"table_cells", static_cast<double>(table().allocated_cells())},
+                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
   }
 
   /// @brief The UCB1 constant in use.
   [[nodiscard]] double ucb_constant() const { return ucb_; }
-
-  /// @brief The grid planned over.
-  [[nodiscard]] const StateSpace& space() const { return table_.space(); }
-
-  /// @brief The number of actions.
-  [[nodiscard]] int num_actions() const { return num_actions_; }
 
   /// @brief The parameters.
   [[nodiscard]] const UCTConfig& config() const { return cfg_; }
@@ -312,13 +268,17 @@ class UCT {
     double reward;
   };
 
-  [[nodiscard]] int num_features() const { return table_.space().num_features(); }
+  using Base::in_bounds;
+  using Base::model_slot;
+  using Base::table;
 
-  [[nodiscard]] std::int32_t visit_cap() const { return cfg_.visit_cap_per_action * num_actions_; }
+  [[nodiscard]] std::int32_t visit_cap() const {
+    return cfg_.visit_cap_per_action * this->num_actions();
+  }
 
+  // The epoch of the cells' visit caps: the number of model changes (wraps like the cells' tag).
   [[nodiscard]] std::uint32_t current_epoch() const {
-    std::lock_guard lk(model_mu_);
-    return epoch_;
+    return static_cast<std::uint32_t>(model_slot().changes());
   }
 
   // Applies the visit caps of a model change this cell has not seen yet.
@@ -332,23 +292,11 @@ class UCT {
     }
   }
 
-  [[nodiscard]] bool in_bounds(const State& s) const {
-    const StateSpace& sp = space();
-    for (int i = 0; i < sp.num_features(); ++i) {
-      const Axis& ax = sp.axis(i);
-      const double m = margin_[static_cast<std::size_t>(i)];
-      if (!(s[i] >= ax.lo - m && s[i] <= ax.hi + m)) {
-        return false;
-      }
-    }
-    return true;
-  }
-
   // UCB1 at `cell`; exact ties are broken uniformly with `rng`.
   Action select_ucb(std::int64_t cell, std::uint32_t epoch, Rng& rng) {
     std::array<double, ValueTable::kMaxActions> score{};
-    const auto na = static_cast<std::size_t>(num_actions_);
-    table_.update(cell, [&](CellView c) {
+    const auto na = static_cast<std::size_t>(this->num_actions());
+    table().update(cell, [&](CellView c) {
       catch_up(c, epoch);
       const double log_n = std::log(static_cast<double>(c.visits));
       for (std::size_t a = 0; a < na; ++a) {
@@ -360,7 +308,7 @@ class UCT {
 
   // The backup of one step; returns max_a Q(cell, a) after it.
   double backup(std::int64_t cell, Action a, double target, std::uint32_t epoch) {
-    return table_.update(cell, [&](CellView c) {
+    return table().update(cell, [&](CellView c) {
       catch_up(c, epoch);
       double& q = c.q[static_cast<std::size_t>(a)];
       std::int32_t& n = c.action_visits[static_cast<std::size_t>(a)];
@@ -389,7 +337,7 @@ class UCT {
   }
 
   void rollout(const M& model, std::uint32_t epoch, const State& from, Rng& rng) {
-    const StateSpace& sp = space();
+    const StateSpace& sp = this->space();
     const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
     std::vector<Step> path;
     path.reserve(static_cast<std::size_t>(cfg_.max_depth) + 1);
@@ -400,7 +348,7 @@ class UCT {
     double leaf = 0.0;
     for (int depth = 0;; ++depth) {
       if (depth > cfg_.max_depth) {
-        leaf = table_.max_value(cell);
+        leaf = table().max_value(cell);
         break;
       }
       const Action a = select_ucb(cell, epoch, rng);
@@ -413,7 +361,7 @@ class UCT {
         path.push_back(Step{cell, a, true, first, o.reward});
         break;
       }
-      detail::check_state(o.next, num_features(), "UCT::plan_step");
+      detail::check_state(o.next, this->num_features(), "UCT::plan_step");
       State next =
           discrete || cfg_.query == QueryPoint::kActual ? o.next : State(x + (o.next - query));
       if (!in_bounds(next)) {
@@ -444,21 +392,16 @@ class UCT {
     rollouts_.add(1);
   }
 
+  // cfg_, ucb_ and seen_capacity_: set at construction (or by a copy, a move or an assignment,
+  // with exclusive access), read-only after, so any thread reads them without a lock. The values,
+  // the snapshot and its change count (the visit caps' epoch) live in the base.
   UCTConfig cfg_;
-  ValueTable table_;  // thread-safe (striped locks; wait-free policy reads)
-  int num_actions_;
   double ucb_ = 0.0;
-  std::vector<double> margin_;
   std::size_t seen_capacity_ = 0;
 
-  mutable detail::MovableMutex model_mu_;
-  std::shared_ptr<const M> snapshot_;  // guarded by model_mu_
-  std::uint32_t epoch_ = 0;            // guarded by model_mu_; counts snapshot changes
-
-  // Statistics, written by plan_step() and set_model(), read by stats() on any thread.
+  // Statistics, written by plan_step(), read by stats() on any thread (relaxed atomics).
   detail::RelaxedAtomic<std::int64_t> rollouts_;
   detail::RelaxedAtomic<std::int64_t> steps_;
-  detail::RelaxedAtomic<std::int64_t> model_changes_;
 };
 
 }  // namespace rtmba

@@ -4,9 +4,10 @@
 /// @file
 /// @brief ValueIteration: exact planning on a model's predictions at the cells of a StateSpace.
 ///
-/// Lock order: ValueIteration has two mutexes, `model_mu_` and `visited_mu_`, and its ValueTable
-/// has striped cell locks. No thread ever holds two of them at once: each critical section copies
-/// or swaps one datum and releases it before any other lock is taken.
+/// Lock order: ValueIteration has the mutex of its PendingCells (`pending_`) and the locks of its
+/// detail::GridPlanner base: the mutex of the model SnapshotSlot and the ValueTable's striped cell
+/// locks. No thread ever holds two of them at once: each critical section copies or swaps one
+/// datum and releases it before any other lock is taken.
 
 #include <algorithm>
 #include <chrono>
@@ -24,6 +25,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -67,13 +69,20 @@ struct ValueIterationConfig {
 /// and re-queried only where the model can have changed: for a model satisfying ReportsChanges
 /// whose version advanced by exactly one, only cells whose box meets a changed region; otherwise
 /// every cached cell. A prediction with no outcomes (the model knows nothing) is a self-loop;
-/// outcome probabilities are normalised to sum to 1.
+/// outcome probabilities are normalised to sum to 1. The value queries (best_action(),
+/// select_action(), values(), value()), model(), space(), num_features() and num_actions() are
+/// those of detail::GridPlanner, shared with UCT.
 ///
 /// @par Thread safety
 /// Thread-compatible, plus: best_action(), select_action(), values(), value() and stats() may run
 /// on any thread while plan_step(), plan(), set_model() or observe() run on another
 /// (kConcurrentQueries); set_model() and observe() may also run concurrently with plan_step().
 /// plan_step() and plan() must not overlap each other (kParallelPlanSteps is not declared).
+/// Copying gives an independent planner with the same values, planned states, cached predictions,
+/// settings, statistics and model snapshot (the locks are fresh); it may run while queries,
+/// observe() and set_model() run on the original, but not plan_step() or plan() (their cache
+/// belongs to the planning caller). Assigning to a planner and moving from one need exclusive
+/// access to it.
 ///
 /// @code
 /// ValueIteration<RandomForest> vi(StateSpace::uniform(env.bounds(), 100), env.num_actions());
@@ -83,7 +92,9 @@ struct ValueIterationConfig {
 /// Action a = vi.best_action(state);
 /// @endcode
 template <Model M>
-class ValueIteration {
+class ValueIteration : public detail::GridPlanner<M> {
+  using Base = detail::GridPlanner<M>;
+
  public:
   /// @brief best_action() and friends may run concurrently with the mutating members.
   static constexpr bool kConcurrentQueries = true;
@@ -92,9 +103,12 @@ class ValueIteration {
   /// @throws std::invalid_argument on gamma outside [0, 1], a negative or non-finite tolerance,
   /// max_sweeps < 1, max_steps_away < 0, a negative margin, or a bad table setting.
   ValueIteration(StateSpace space, int num_actions, ValueIterationConfig cfg = {})
-      : cfg_(cfg),
-        table_(space, num_actions, ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
-        num_actions_(num_actions) {
+      : Base("ValueIteration",
+             std::move(space),
+             num_actions,
+             cfg.bounds_margin_bins,
+             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
+        cfg_(cfg) {
     detail::check_range(cfg_.gamma, 0.0, 1.0, "gamma", "ValueIteration");
     detail::check_range(cfg_.tolerance, 0.0, std::numeric_limits<double>::max(), "tolerance",
                         "ValueIteration");
@@ -102,28 +116,18 @@ class ValueIteration {
                         std::numeric_limits<double>::max(), "max_sweeps", "ValueIteration");
     detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
                         "ValueIteration");
-    detail::check_range(cfg_.bounds_margin_bins, 0.0, std::numeric_limits<double>::max(),
-                        "bounds_margin_bins", "ValueIteration");
-    const StateSpace& sp = table_.space();
-    for (int i = 0; i < sp.num_features(); ++i) {
-      margin_.push_back(cfg_.bounds_margin_bins * sp.axis(i).width());
-    }
   }
 
   /// @brief Hands over a new model snapshot. Thread-safe with respect to plan_step(); the cache
   /// is refreshed at the start of the next plan_step().
-  void set_model(std::shared_ptr<const M> model) {
-    std::lock_guard lk(model_mu_);
-    snapshot_ = std::move(model);
-  }
+  void set_model(std::shared_ptr<const M> model) { model_slot().store(std::move(model)); }
 
   /// @brief Records the cell of `e.state` as visited (a state to plan from).
   /// @throws std::invalid_argument / std::out_of_range on a bad experience (nothing recorded).
   void observe(const Experience& e) {
-    detail::check_experience(e, num_features(), num_actions_, "ValueIteration::observe");
-    const std::int64_t id = space().index_unchecked(e.state);
-    std::lock_guard lk(visited_mu_);
-    pending_visited_.push_back(id);
+    detail::check_experience(e, this->num_features(), this->num_actions(),
+                             "ValueIteration::observe");
+    pending_.push(this->space().index_unchecked(e.state));
   }
 
   /// @brief One sweep over the planned states (after re-querying the model where it changed and
@@ -131,12 +135,8 @@ class ValueIteration {
   /// @throws std::invalid_argument on a bad `from` or a prediction with a non-finite or
   /// wrongly sized value (the values stay as they were; the cache stays consistent).
   void plan_step(const State& from, Rng& /*rng*/) {
-    detail::check_state(from, num_features(), "ValueIteration::plan_step");
-    std::shared_ptr<const M> model;
-    {
-      std::lock_guard lk(model_mu_);
-      model = snapshot_;
-    }
+    detail::check_state(from, this->num_features(), "ValueIteration::plan_step");
+    const std::shared_ptr<const M> model = model_slot().load();
     if (!model) {
       return;
     }
@@ -144,12 +144,8 @@ class ValueIteration {
       mark_changed(*model);
       planned_model_ = model;
     }
-    std::vector<std::int64_t> visited;
-    {
-      std::lock_guard lk(visited_mu_);
-      visited.swap(pending_visited_);
-    }
-    visited.push_back(space().index_unchecked(from));
+    std::vector<std::int64_t> visited = pending_.take();
+    visited.push_back(this->space().index_unchecked(from));
     for (const std::int64_t id : visited) {
       reach(id, 0);
     }
@@ -160,7 +156,7 @@ class ValueIteration {
   /// @brief Sweeps until converged (the largest change is below tolerance), the budget is spent
   /// or max_sweeps sweeps are done. The iteration unit is one sweep.
   PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
-    detail::check_state(from, num_features(), "ValueIteration::plan");
+    detail::check_state(from, this->num_features(), "ValueIteration::plan");
     const auto start = std::chrono::steady_clock::now();
     PlanReport report;
     const std::int64_t limit =
@@ -179,33 +175,6 @@ class ValueIteration {
     return report;
   }
 
-  /// @brief The greedy action at `s`, ties to the lowest index. Thread-safe and wait-free (no
-  /// lock: ValueTable's atomic per-cell summary).
-  /// @throws std::invalid_argument on a state of the wrong size or with a non-finite feature.
-  [[nodiscard]] Action best_action(const State& s) const {
-    return table_.best_action(space().index(s));
-  }
-
-  /// @brief A greedy action at `s`, uniform among the actions within 1e-4 of the best. Thread-safe
-  /// and wait-free (no lock: ValueTable's atomic per-cell greedy mask).
-  [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
-    return table_.select_action(space().index(s), rng);
-  }
-
-  /// @brief Q(s, ·). Thread-safe.
-  [[nodiscard]] std::vector<double> values(const State& s) const {
-    std::vector<double> q(static_cast<std::size_t>(num_actions_));
-    table_.read_values(space().index(s), q);
-    return q;
-  }
-
-  /// @brief Q(s, a). Thread-safe.
-  /// @throws std::out_of_range if a is not an action.
-  [[nodiscard]] double value(const State& s, Action a) const {
-    detail::check_action(a, num_actions_, "ValueIteration::value");
-    return table_.value(space().index(s), a);
-  }
-
   /// @brief Work counters: sweeps, model_queries (predict calls), states (planned cells),
   /// max_change (of the last sweep), table_cells and table_bytes. Thread-safe.
   [[nodiscard]] Stats stats() const {
@@ -213,15 +182,9 @@ class ValueIteration {
                  {"model_queries", static_cast<double>(queries_.load())},
                  {"states", static_cast<double>(states_.load())},
                  {"max_change", last_change_.load()},
-                 {"table_cells", static_cast<double>(table_.allocated_cells())},
-                 {"table_bytes", static_cast<double>(table_.memory_bytes())}};
+                 {"table_cells", static_cast<double>(table().allocated_cells())},
+                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
   }
-
-  /// @brief The grid planned over.
-  [[nodiscard]] const StateSpace& space() const { return table_.space(); }
-
-  /// @brief The number of actions.
-  [[nodiscard]] int num_actions() const { return num_actions_; }
 
   /// @brief The parameters.
   [[nodiscard]] const ValueIterationConfig& config() const { return cfg_; }
@@ -246,7 +209,52 @@ class ValueIteration {
     std::vector<ActionModel> actions;
   };
 
-  [[nodiscard]] int num_features() const { return table_.space().num_features(); }
+  using Base::in_bounds;
+  using Base::model_slot;
+  using Base::table;
+
+  // The cells observe() marked since the last plan_step(), handed over under their own mutex.
+  // Copying copies the cells under the source's mutex; the mutex itself is fresh.
+  class PendingCells {
+   public:
+    PendingCells() = default;
+
+    PendingCells(const PendingCells& other) : cells_(other.copy()) {}
+
+    PendingCells& operator=(const PendingCells& other) {
+      if (this != &other) {
+        std::vector<std::int64_t> cells = other.copy();
+        std::lock_guard lk(mu_);
+        cells_.swap(cells);
+      }
+      return *this;
+    }
+
+    ~PendingCells() = default;
+
+    // No move members are declared, so a move is this copy.
+
+    void push(std::int64_t id) {
+      std::lock_guard lk(mu_);
+      cells_.push_back(id);
+    }
+
+    [[nodiscard]] std::vector<std::int64_t> take() {
+      std::vector<std::int64_t> out;
+      std::lock_guard lk(mu_);
+      out.swap(cells_);
+      return out;
+    }
+
+   private:
+    [[nodiscard]] std::vector<std::int64_t> copy() const {
+      std::lock_guard lk(mu_);
+      return cells_;
+    }
+
+    mutable std::mutex mu_;
+    std::vector<std::int64_t> cells_;  // guarded by mu_
+  };
 
   // Adds cell `id` at `depth` steps from a visited cell, or lowers its depth (a lower depth can
   // reach further, so its successors are resolved again). Returns its node index.
@@ -257,10 +265,10 @@ class ValueIteration {
       n.id = id;
       n.depth = depth;
       nodes_.push_back(std::move(n));
-      for (int a = 0; a < num_actions_; ++a) {
-        q_.push_back(table_.initial_value(id, a));
+      for (int a = 0; a < this->num_actions(); ++a) {
+        q_.push_back(table().initial_value(id, a));
       }
-      v_.push_back(*std::max_element(q_.end() - num_actions_, q_.end()));
+      v_.push_back(*std::max_element(q_.end() - this->num_actions(), q_.end()));
       stale_.push_back(it->second);
       states_.store(static_cast<std::int64_t>(nodes_.size()));
     } else if (depth < nodes_[static_cast<std::size_t>(it->second)].depth) {
@@ -295,7 +303,7 @@ class ValueIteration {
       }
       planned_version_ = version;
     }
-    const StateSpace& sp = space();
+    const StateSpace& sp = this->space();
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
       if (all || touches(sp, nodes_[i].id, regions)) {
         mark_stale(static_cast<std::int32_t>(i));
@@ -322,18 +330,6 @@ class ValueIteration {
     return false;
   }
 
-  [[nodiscard]] bool in_bounds(const State& s) const {
-    const StateSpace& sp = space();
-    for (int i = 0; i < sp.num_features(); ++i) {
-      const Axis& ax = sp.axis(i);
-      const double m = margin_[static_cast<std::size_t>(i)];
-      if (!(s[i] >= ax.lo - m && s[i] <= ax.hi + m)) {
-        return false;
-      }
-    }
-    return true;
-  }
-
   // Re-queries every stale node; new successors join the planned set (and the queue) as found.
   void refresh_stale(const M& model) {
     while (!stale_.empty()) {
@@ -354,10 +350,10 @@ class ValueIteration {
       Node& n0 = nodes_[static_cast<std::size_t>(node)];
       const std::int64_t id = n0.id;
       const int depth = n0.depth;
-      const State centre = space().center(id);
-      std::vector<ActionModel> actions(static_cast<std::size_t>(num_actions_));
+      const State centre = this->space().center(id);
+      std::vector<ActionModel> actions(static_cast<std::size_t>(this->num_actions()));
       std::vector<std::pair<std::int64_t, double>> cells;
-      for (int a = 0; a < num_actions_; ++a) {
+      for (int a = 0; a < this->num_actions(); ++a) {
         const Prediction p = model.predict(centre, a);
         queries_.add(1);
         ActionModel& am = actions[static_cast<std::size_t>(a)];
@@ -369,11 +365,11 @@ class ValueIteration {
         cells.clear();
         double total = 0.0;
         for (const Transition& t : p.outcomes) {
-          detail::check_state(t.next, num_features(), "ValueIteration::plan_step");
+          detail::check_state(t.next, this->num_features(), "ValueIteration::plan_step");
           detail::check_range(t.probability, 0.0, std::numeric_limits<double>::max(),
                               "outcome probability", "ValueIteration::plan_step");
           total += t.probability;
-          cells.emplace_back(in_bounds(t.next) ? space().index_unchecked(t.next) : id,
+          cells.emplace_back(in_bounds(t.next) ? this->space().index_unchecked(t.next) : id,
                              t.probability);
         }
         if (!(total > 0.0)) {
@@ -405,7 +401,7 @@ class ValueIteration {
 
   // One in-place (Gauss-Seidel) sweep; publishes each changed row to the table.
   void sweep() {
-    const auto na = static_cast<std::size_t>(num_actions_);
+    const auto na = static_cast<std::size_t>(this->num_actions());
     double largest = 0.0;
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
       const Node& n = nodes_[i];
@@ -426,7 +422,7 @@ class ValueIteration {
       v_[i] = best;
       largest = std::max(largest, row_change);
       if (row_change > 0.0 || !n.published) {
-        table_.update(n.id, [&](CellView c) { std::copy(q, q + na, c.q.begin()); });
+        table().update(n.id, [&](CellView c) { std::copy(q, q + na, c.q.begin()); });
         nodes_[i].published = true;
       }
     }
@@ -434,16 +430,11 @@ class ValueIteration {
     sweeps_.add(1);
   }
 
+  // Set at construction (or by a copy, a move or an assignment, with exclusive access), read-only
+  // after. The values and the snapshot live in the base.
   ValueIterationConfig cfg_;
-  ValueTable table_;  // thread-safe (striped locks; wait-free policy reads)
-  int num_actions_;
-  std::vector<double> margin_;
 
-  detail::MovableMutex model_mu_;
-  std::shared_ptr<const M> snapshot_;  // guarded by model_mu_
-
-  detail::MovableMutex visited_mu_;
-  std::vector<std::int64_t> pending_visited_;  // guarded by visited_mu_
+  PendingCells pending_;  // thread-safe (its own mutex)
 
   // Owned by the plan_step() caller (plan_step calls never overlap); no other member reads them.
   std::shared_ptr<const M> planned_model_;  // the snapshot the cache was built from

@@ -36,19 +36,6 @@ namespace rtmba {
 
 namespace detail {
 
-/// @brief A std::mutex whose "move" makes a fresh, unlocked mutex, so that classes guarding
-/// data with one stay movable. Moving is valid only while nobody holds or waits on the source.
-struct MovableMutex : std::mutex {
-  MovableMutex() = default;
-  MovableMutex(const MovableMutex&) = delete;
-  MovableMutex& operator=(const MovableMutex&) = delete;
-
-  MovableMutex(MovableMutex&& /*other*/) noexcept : std::mutex() {}
-
-  MovableMutex& operator=(MovableMutex&& /*other*/) = delete;
-  ~MovableMutex() = default;
-};
-
 /// @brief A relaxed atomic counter or gauge that copies and moves by value (for statistics that
 /// other threads read); moving is valid only while no other thread uses the source.
 template <class T>
@@ -143,8 +130,10 @@ struct ConstCellView {
 /// @par Thread safety
 /// Thread-safe for `update()`, `inspect()` and every query. `update()`, `inspect()`, `value()`,
 /// `read_values()` and `max_value()` lock the one stripe of the cell they touch; `best_action()`
-/// and `select_action()` are wait-free (atomic loads, no lock, no allocation). Construction,
-/// moving and destruction need exclusive access.
+/// and `select_action()` are wait-free (atomic loads, no lock, no allocation). Copying from a
+/// table locks one stripe at a time and may run while it is used; construction, assignment,
+/// moving and destruction need exclusive access to the table constructed, assigned, moved from or
+/// destroyed.
 ///
 /// @code
 /// ValueTable table(space, 3, {.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 7});
@@ -197,29 +186,57 @@ class ValueTable {
     }
   }
 
-  ValueTable(const ValueTable&) = delete;
-  ValueTable& operator=(const ValueTable&) = delete;
+  /// @brief An independent table with `other`'s values, visit counts, tags and greedy summaries.
+  /// Each cell is copied whole under its stripe of `other`, so `other` may be updated and queried
+  /// meanwhile: every cell of the copy then holds a state that cell had during the copy.
+  ValueTable(const ValueTable& other) : ValueTable(other.space_, other.num_actions_, other.cfg_) {
+    // The delegated constructor has completed, so a throw below runs the destructor.
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      const Page* src = other.published_page(p * kPageCells);
+      if (src != nullptr) {
+        pages_[static_cast<std::size_t>(p)].store(other.copy_page(p, *src).release(),
+                                                  std::memory_order_relaxed);
+        allocated_pages_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+  }
 
-  /// @brief Takes over `other`'s pages; `other` is left empty (only destruction is valid). Not
-  /// thread-safe: nothing may use either table meanwhile.
+  /// @brief Replaces this table by a copy of `other` (as the copy constructor). Needs exclusive
+  /// access to this table; `other` may be in use.
+  ValueTable& operator=(const ValueTable& other) {
+    if (this != &other) {
+      *this = ValueTable(other);
+    }
+    return *this;
+  }
+
+  /// @brief Takes over `other`'s pages; `other` is left empty (only destruction and assignment
+  /// are valid). Not thread-safe: nothing may use either table meanwhile.
   ValueTable(ValueTable&& other) noexcept
       : space_(std::move(other.space_)),
         num_actions_(other.num_actions_),
         cfg_(other.cfg_),
-        num_pages_(other.num_pages_),
+        num_pages_(std::exchange(other.num_pages_, 0)),
         pages_(std::move(other.pages_)),
-        allocated_pages_(other.allocated_pages_.load(std::memory_order_relaxed)) {
-    other.num_pages_ = 0;
-    other.allocated_pages_.store(0, std::memory_order_relaxed);
-  }
+        allocated_pages_(other.allocated_pages_.exchange(0, std::memory_order_relaxed)) {}
 
-  ValueTable& operator=(ValueTable&&) = delete;
-
-  ~ValueTable() {
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      delete pages_[static_cast<std::size_t>(p)].load(std::memory_order_relaxed);
+  /// @brief Frees this table's pages and takes over `other`'s, as the move constructor. Not
+  /// thread-safe: nothing may use either table meanwhile.
+  ValueTable& operator=(ValueTable&& other) noexcept {
+    if (this != &other) {
+      free_pages();
+      space_ = std::move(other.space_);
+      num_actions_ = other.num_actions_;
+      cfg_ = other.cfg_;
+      num_pages_ = std::exchange(other.num_pages_, 0);
+      pages_ = std::move(other.pages_);
+      allocated_pages_.store(other.allocated_pages_.exchange(0, std::memory_order_relaxed),
+                             std::memory_order_relaxed);
     }
+    return *this;
   }
+
+  ~ValueTable() { free_pages(); }
 
   /// @brief The grid the table covers.
   [[nodiscard]] const StateSpace& space() const { return space_; }
@@ -479,6 +496,46 @@ class ValueTable {
     }
   }
 
+  // A page with its arrays allocated but not initialised.
+  [[nodiscard]] std::unique_ptr<Page> allocate_page() const {
+    auto page = std::make_unique<Page>();
+    const auto cells = static_cast<std::size_t>(kPageCells);
+    const auto na = static_cast<std::size_t>(num_actions_);
+    page->q = std::make_unique<double[]>(cells * na);
+    page->action_visits = std::make_unique<std::int32_t[]>(cells * na);
+    page->visits = std::make_unique<std::int32_t[]>(cells);
+    page->epoch = std::make_unique<std::uint32_t[]>(cells);
+    page->greedy = std::make_unique<std::atomic<std::uint64_t>[]>(cells);
+    page->first_max = std::make_unique<std::atomic<std::uint8_t>[]>(cells);
+    return page;
+  }
+
+  // A copy of page `p` of this table (`src`), each cell read under its stripe. The copy is
+  // private to the caller until it publishes it, so its atomics are written relaxed.
+  [[nodiscard]] std::unique_ptr<Page> copy_page(std::int64_t p, const Page& src) const {
+    std::unique_ptr<Page> page = allocate_page();
+    const auto na = static_cast<std::size_t>(num_actions_);
+    for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
+      const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
+      std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+      std::copy_n(&src.q[c * na], na, &page->q[c * na]);
+      std::copy_n(&src.action_visits[c * na], na, &page->action_visits[c * na]);
+      page->visits[c] = src.visits[c];
+      page->epoch[c] = src.epoch[c];
+      page->greedy[c].store(src.greedy[c].load(std::memory_order_relaxed),
+                            std::memory_order_relaxed);
+      page->first_max[c].store(src.first_max[c].load(std::memory_order_relaxed),
+                               std::memory_order_relaxed);
+    }
+    return page;
+  }
+
+  void free_pages() noexcept {
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      delete pages_[static_cast<std::size_t>(p)].load(std::memory_order_relaxed);
+    }
+  }
+
   // Lock-free publication: a page is fully initialised before the release CAS makes it visible.
   Page* ensure_page(std::int64_t p) {
     std::atomic<Page*>& slot = pages_[static_cast<std::size_t>(p)];
@@ -486,15 +543,9 @@ class ValueTable {
     if (page != nullptr) {
       return page;
     }
-    auto fresh = std::make_unique<Page>();
+    std::unique_ptr<Page> fresh = allocate_page();
     const auto cells = static_cast<std::size_t>(kPageCells);
     const auto na = static_cast<std::size_t>(num_actions_);
-    fresh->q = std::make_unique<double[]>(cells * na);
-    fresh->action_visits = std::make_unique<std::int32_t[]>(cells * na);
-    fresh->visits = std::make_unique<std::int32_t[]>(cells);
-    fresh->epoch = std::make_unique<std::uint32_t[]>(cells);
-    fresh->greedy = std::make_unique<std::atomic<std::uint64_t>[]>(cells);
-    fresh->first_max = std::make_unique<std::atomic<std::uint8_t>[]>(cells);
     for (std::size_t c = 0; c < cells; ++c) {
       const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
       for (std::size_t a = 0; a < na; ++a) {
@@ -518,15 +569,16 @@ class ValueTable {
     return expected;  // another thread published first; ours is freed
   }
 
-  // space_, num_actions_, cfg_ and num_pages_: set at construction (or by the move constructor,
-  // with exclusive access), read-only after, so any thread reads them without a lock.
+  // space_, num_actions_, cfg_ and num_pages_: set at construction (or by a move or an
+  // assignment, with exclusive access), read-only after, so any thread reads them without a lock.
   StateSpace space_;
   int num_actions_;
   ValueTableConfig cfg_;
   std::int64_t num_pages_ = 0;
-  // atomic: each slot is written once (null -> page) by a release CAS in ensure_page() and loaded
-  // with acquire by every reader, with or without a lock; a page lives until the destructor. The
-  // cells of a page are guarded as Page says.
+  // atomic: each slot is written once (null -> page), by a release CAS in ensure_page() or by the
+  // copy constructor before the table is shared, and loaded with acquire by every reader, with or
+  // without a lock; a page lives until the destructor or an assignment (both with exclusive
+  // access). The cells of a page are guarded as Page says.
   std::unique_ptr<std::atomic<Page*>[]> pages_;
   // atomic (relaxed): a statistic, incremented once per published page.
   std::atomic<std::int64_t> allocated_pages_{0};
