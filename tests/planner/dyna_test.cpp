@@ -9,7 +9,6 @@
 
 #include "support/support.hpp"
 
-// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
 using namespace rtmba;
 using rtmba::test::st;
 

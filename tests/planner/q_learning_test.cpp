@@ -9,7 +9,6 @@
 
 #include "support/support.hpp"
 
-// Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
 using namespace rtmba;
 using rtmba::test::st;
 
@@ -113,8 +112,7 @@ TEST_CASE("QLearning: planning does nothing", "[planner][qlearning]") {
 TEST_CASE("QLearning: bad input names the value and the limit and leaves the table unchanged",
           "[planner][qlearning]") {
   QLearning q(two_cells(), 2);
-  State wrong(2);
-  wrong << 0.5, 0.5;
+  const State wrong = st(0.5, 0.5);
   CHECK_THROWS_TYPE_WITH(q.observe(Experience{wrong, 0, 1.0, st(0.5), false}),
                          std::invalid_argument, Catch::Matchers::Contains("expected 1"));
   CHECK_THROWS_TYPE_WITH(q.observe(Experience{st(std::nan("")), 0, 1.0, st(0.5), false}),

@@ -1,12 +1,11 @@
 // SPDX-License-Identifier: MIT
 // UCT convergence on the hand-made chain (20,000 rollouts each, over a second in Debug).
-#include <memory>
-
 #include <catch2/catch.hpp>
 
 #include <rtmba/planner/uct.hpp>
 
 #include "planner/test_models.hpp"
+#include "planner/uct_support.hpp"
 
 using namespace rtmba;
 using rtmba::test::ChainModel;
@@ -15,15 +14,10 @@ using rtmba::test::st;
 
 namespace {
 
-constexpr double kGamma = 0.9;
+constexpr double kGamma = rtmba::test::kUctGamma;
 
 UCT<ChainModel> planner_for(ChainModel model) {
-  UCTConfig cfg;
-  cfg.gamma = kGamma;
-  cfg.seed = 11;
-  UCT<ChainModel> uct(ChainModel::space(), ChainModel::kActions, ChainModel::rewards(), cfg);
-  uct.set_model(std::make_shared<const ChainModel>(model));
-  return uct;
+  return rtmba::test::uct_for(model);
 }
 
 }  // namespace

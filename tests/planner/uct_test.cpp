@@ -13,6 +13,7 @@
 #include <rtmba/planner/uct.hpp>
 
 #include "planner/test_models.hpp"
+#include "planner/uct_support.hpp"
 
 using namespace rtmba;
 using rtmba::test::ChainModel;
@@ -22,20 +23,13 @@ using rtmba::test::TwoArmModel;
 
 namespace {
 
-constexpr double kGamma = 0.9;
-
 UCTConfig config() {
-  UCTConfig cfg;
-  cfg.gamma = kGamma;
-  cfg.seed = 11;
-  return cfg;
+  return rtmba::test::uct_config();
 }
 
 template <class M>
 UCT<M> planner_for(M model, UCTConfig cfg = config()) {
-  UCT<M> uct(M::space(), M::kActions, M::rewards(), cfg);
-  uct.set_model(std::make_shared<const M>(model));
-  return uct;
+  return rtmba::test::uct_for(model, cfg);
 }
 
 // One action over [0, 3) (cells of width 1): a state at or beyond 2.5 ends the episode with
@@ -240,8 +234,7 @@ TEST_CASE("UCT: the table never outgrows the grid on a continuous model", "[plan
   UCT<WalkModel> uct(space, 2, RewardRange{0.0, 1.0}, config());
   uct.set_model(std::make_shared<const WalkModel>());
   Rng rng = make_rng(3);
-  State s(2);
-  s << 0.5, 0.5;
+  const State s = st(0.5, 0.5);
   uct.plan(s, Budget::iterations_only(500), rng);
   const double bytes = uct.stats().at("table_bytes");
   uct.plan(s, Budget::iterations_only(1500), rng);
@@ -338,8 +331,7 @@ TEST_CASE("UCT: without a model planning does nothing", "[planner][uct]") {
 TEST_CASE("UCT: refuses bad input", "[planner][uct]") {
   auto uct = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  State two(2);
-  two << 0.5, 0.5;
+  const State two = st(0.5, 0.5);
   const State nan = st(std::numeric_limits<double>::quiet_NaN());
   CHECK_THROWS_AS(uct.best_action(two), std::invalid_argument);
   CHECK_THROWS_AS(uct.select_action(nan, rng), std::invalid_argument);

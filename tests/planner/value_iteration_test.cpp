@@ -242,8 +242,7 @@ TEST_CASE("ValueIteration: plan_step without a model does nothing", "[planner][v
 TEST_CASE("ValueIteration: refuses bad input", "[planner][vi]") {
   auto vi = planner_for(ChainModel{});
   Rng rng = make_rng(1);
-  State two(2);
-  two << 0.5, 0.5;
+  const State two = st(0.5, 0.5);
   CHECK_THROWS_AS(vi.best_action(two), std::invalid_argument);
   CHECK_THROWS_AS(vi.plan_step(two, rng), std::invalid_argument);
   CHECK_THROWS_AS(vi.plan_step(st(std::numeric_limits<double>::quiet_NaN()), rng),

@@ -249,3 +249,65 @@ TEST_CASE("ValueTable: pick_from_mask matches random_max draw for draw", "[plann
   CHECK(mismatches == 0);
   CHECK(r1() == r2());
 }
+
+TEST_CASE("ValueTable: a copy holds the same cells and summaries and is independent",
+          "[planner][value_table][copy]") {
+  const ValueTableConfig cfg{0.0, 0.01, 9, 1};
+  ValueTable t(grid(40), 3, cfg);  // 1600 cells: two pages
+  Rng rng = make_rng(2);
+  for (std::int64_t id : {std::int64_t{3}, std::int64_t{1500}}) {
+    t.update(id, [&](CellView c) {
+      c.q[0] = 1.0;
+      c.q[1] = 2.0;
+      c.q[2] = 2.0 - 0.5e-4;  // tied with action 1
+      c.action_visits[1] = 7;
+      c.visits = 12;
+      c.epoch = 4;
+    });
+  }
+  const auto cell = [](const ValueTable& table, std::int64_t id) {
+    return table.inspect(id, [](const ConstCellView& c) {
+      return std::make_pair(
+          std::vector<double>(c.q.begin(), c.q.end()),
+          std::vector<std::int32_t>{c.action_visits[0], c.action_visits[1], c.action_visits[2],
+                                    c.visits, static_cast<std::int32_t>(c.epoch)});
+    });
+  };
+  const ValueTable copy(t);
+  CHECK(copy.allocated_cells() == t.allocated_cells());
+  CHECK(copy.memory_bytes() == t.memory_bytes());
+  for (std::int64_t id : {std::int64_t{3}, std::int64_t{4}, std::int64_t{1500}, std::int64_t{0}}) {
+    CAPTURE(id);
+    CHECK(cell(copy, id) == cell(t, id));
+    CHECK(copy.greedy_mask(id) == t.greedy_mask(id));
+    CHECK(copy.best_action(id) == t.best_action(id));
+  }
+  CHECK(copy.greedy_mask(3) == 0b110U);
+  CHECK(cell(copy, 1500).second == std::vector<std::int32_t>{1, 7, 1, 12, 4});
+
+  // Writes to the original do not reach the copy, nor the other way round.
+  t.update(3, [](CellView c) { c.q[0] = 5.0; });
+  CHECK(copy.value(3, 0) == 1.0);
+  CHECK(copy.best_action(3) == 1);
+  ValueTable other(copy);
+  other.update(1000, [](CellView c) { c.q[2] = 9.0; });
+  CHECK(copy.value(1000, 2) == t.value(1000, 2));
+  CHECK(other.best_action(1000) == 2);
+
+  // Assignment: a copy or a move of another table of another size.
+  ValueTable assigned(grid(2), 1);
+  assigned = t;
+  CHECK(assigned.size() == 1600);
+  CHECK(assigned.num_actions() == 3);
+  CHECK(cell(assigned, 3) == cell(t, 3));
+  CHECK(assigned.select_action(3, rng) == 0);
+  ValueTable moved(grid(2), 1);
+  moved = std::move(assigned);
+  CHECK(cell(moved, 1500) == cell(t, 1500));
+  CHECK(moved.allocated_cells() == t.allocated_cells());
+  // An untouched table copies to an untouched table.
+  const ValueTable fresh(grid(10), 2, cfg);
+  const ValueTable fresh_copy(fresh);
+  CHECK(fresh_copy.allocated_cells() == 0);
+  CHECK(fresh_copy.value(7, 1) == fresh.value(7, 1));
+}
