@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // ValueTable's policy reads (best_action, select_action) take no lock: a reader completes while a
-// writer sits inside update() holding the cell's stripe (run under ThreadSanitizer in CI).
+// writer sits inside update() holding the cell's stripe; a copy taken while a writer updates holds
+// whole cells (run under ThreadSanitizer in CI).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -140,4 +141,44 @@ TEST_CASE("ValueTable: readers see only whole published greedy sets while a writ
   CHECK(saw_a);
   CHECK(t.greedy_mask(kCell) == 0b001U);  // the last flip (i odd) left configuration A
   CHECK(t.best_action(kCell) == 0);
+}
+
+TEST_CASE("ValueTable: a copy taken while a writer updates holds only whole cells",
+          "[threaded][planner][value_table]") {
+  constexpr int kCopies = 30;
+  ValueTable t(grid(40), 3);  // 1600 cells: two pages
+  // Every update writes one value k to all three actions of a cell and k to its visit count, so
+  // a torn cell shows unequal values or a greedy set other than all three actions.
+  const auto write = [&](std::int64_t id, int k) {
+    t.update(id, [&](CellView c) {
+      for (double& q : c.q) {
+        q = static_cast<double>(k);
+      }
+      c.visits = k;
+    });
+  };
+  for (std::int64_t id = 0; id < t.size(); id += 7) {
+    write(id, 1);
+  }
+  std::atomic<bool> done{false};
+  std::thread writer([&] {
+    for (int k = 2; !done.load(std::memory_order_acquire); ++k) {
+      for (std::int64_t id = 0; id < t.size(); id += 7) {
+        write(id, k);
+      }
+    }
+  });
+  std::int64_t torn = 0;
+  for (int i = 0; i < kCopies; ++i) {
+    const ValueTable copy(t);
+    for (std::int64_t id = 0; id < copy.size(); id += 7) {
+      torn += copy.inspect(id, [](const ConstCellView& c) {
+        return c.q[0] != c.q[1] || c.q[1] != c.q[2] || c.q[0] != static_cast<double>(c.visits);
+      });
+      torn += copy.greedy_mask(id) != 0b111U ? 1 : 0;
+    }
+  }
+  done.store(true, std::memory_order_release);
+  writer.join();
+  CHECK(torn == 0);
 }
