@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Planners on Mountain Car with a 100 x 100 grid (issue 4): UCT rollouts per second, one value
 // iteration sweep, value iteration to convergence, and re-planning after one new experience.
-// Each on an exact deterministic Mountain Car model (SPEC B.1.1 written as a Model) and on a
-// RandomForest learned from 5000 random transitions.
+// Each on an exact deterministic Mountain Car model (docs/reference.md#mountain-car written as a
+// Model) and on a RandomForest learned from 5000 random transitions.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -28,7 +28,7 @@ using rtmba::State;
 constexpr int kBins = 100;               // the paper's 100 x 100 discretization
 constexpr std::size_t kTraining = 5000;  // random transitions the forest learns from
 
-// The deterministic Mountain Car dynamics of SPEC B.1.1 as an exact model.
+// The deterministic Mountain Car dynamics (docs/reference.md#mountain-car) as an exact model.
 struct ExactMountainCar {
   static rtmba::Outcome step(const State& s, Action a) {
     double vel = s[1] + 0.001 * (a - 1) - 0.0025 * std::cos(3.0 * s[0]);

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Reproduces the paper's Figure "seqcar" (Hester, Quinlan & Stone, ICRA 2012, section V-B): the
+# Reproduces the paper's Figure "seqcar" (Hester, Quinlan & Stone, ICRA 2012, section IV-B): the
 # simulated car's velocity control from 2 to 7 m/s (20 Hz, 10 s episodes, reward -10 x |velocity
 # error|) for Q-learning, Dyna, sequential VI, sequential UCT (model update + 0.05 s of UCT per
 # step, the control period) and RTMBA at 20 Hz (real time); the PID controller for reference.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Reproduces the paper's Figure "car-rewards" (Hester, Quinlan & Stone, ICRA 2012, section V-B):
+# Reproduces the paper's Figure "car-rewards" (Hester, Quinlan & Stone, ICRA 2012, section IV-B):
 # the simulated car's velocity control between random start and target velocities in 0..11 m/s
 # (20 Hz, 10 s episodes), RTMBA learning vs the hand-tuned PID controller. Both see the same
 # sequence of start/target velocities (trial k of both uses seed S + k).

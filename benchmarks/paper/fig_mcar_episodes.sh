@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Reproduces the paper's Figure "mcar-ep" (Hester, Quinlan & Stone, ICRA 2012, section V-A):
+# Reproduces the paper's Figure "mcar-ep" (Hester, Quinlan & Stone, ICRA 2012, section IV-A):
 # average reward per episode on Mountain Car (100 x 100 discretization, every agent seeded with one
 # experience of reaching the goal, the world waits for the agent) for Q-learning, Dyna (1000
 # backups per step), sequential model-based with value iteration, sequential UCT (model update +

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Reproduces the paper's Figure "mcar-time" (Hester, Quinlan & Stone, ICRA 2012, section V-A):
+# Reproduces the paper's Figure "mcar-time" (Hester, Quinlan & Stone, ICRA 2012, section IV-A):
 # average reward per episode on Mountain Car against cumulative wall-clock time (log x-axis), for
 # the same agents as mcar-ep. It reuses OUT_DIR/mcar_episodes/*.jsonl (the data of
 # fig_mcar_episodes.sh); if that is missing, or with --rerun, it first runs fig_mcar_episodes.sh

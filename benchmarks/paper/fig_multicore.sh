@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Reproduces the paper's Figure "multivsingle" (Hester, Quinlan & Stone, ICRA 2012, section V-A):
+# Reproduces the paper's Figure "multivsingle" (Hester, Quinlan & Stone, ICRA 2012, section IV-A):
 # Mountain Car at 25 Hz, RTMBA with one planning thread vs two (plus its model thread), and the
 # sequential UCT agent given unlimited time for its model update and then 0.04 s of UCT per step
 # (the time RTMBA gets for both at 25 Hz). The paper ran this on a 4-core machine (RTMBA's three

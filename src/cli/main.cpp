@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The `rtmba` command-line tool. `rtmba run` runs an agent in an environment and writes JSON
-// lines; see `rtmba --help`. Flag names follow the reference's runner (SPEC B.5).
+// lines; see `rtmba --help`. Flag names follow the reference's runner
+// (docs/reference.md#experiment-runner).
 #include <exception>
 #include <fstream>
 #include <iostream>
@@ -87,7 +88,7 @@ std::vector<std::pair<std::string, CLI::Option*>> add_run_options(CLI::App& run,
   lag->excludes(nolag);
   auto* hz = keep("--hz", run.add_option("--hz", cfg.hz,
                                          "car: control rate in Hz; an episode is 10 s "
-                                         "(default 20 Hz = 200 steps, SPEC A.1)")
+                                         "(default 20 Hz = 200 steps, as in the paper)")
                               ->capture_default_str()
                               ->group("Environment"));
   auto* ref = keep("--reference-timing",
@@ -240,9 +241,11 @@ int main_impl(int argc, char** argv) {
       "in lockstep (the environment waits for them); threaded agents at --actrate Hz");
   const auto opts = add_run_options(*run, cfg);
   run->footer(
-      "Defaults follow the reference runner (SPEC B.5): --env mcar is the stochastic task unless "
+      "Defaults follow the reference runner (docs/reference.md#experiment-runner): --env mcar is "
+      "the stochastic task unless "
       "--deterministic is given (the paper's and issue examples use --deterministic); the car runs "
-      "at 20 Hz for 10 s episodes (SPEC A.1). Options that do not apply to the chosen agent or "
+      "at 20 Hz for 10 s episodes (docs/protocol.md#car-protocol). Options that do not apply to "
+      "the chosen agent or "
       "environment are refused. Output: the first JSON line is the configuration (type "
       "\"config\", with version and the settings actually built), then one line per episode "
       "(type \"episode\": trial, episode, return, steps, terminal, wall_seconds, and stats, the "

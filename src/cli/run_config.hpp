@@ -28,13 +28,13 @@ class UsageError : public std::invalid_argument {
 inline constexpr int kExitUsage = 2;    ///< bad input: nothing was run or written
 inline constexpr int kExitFailure = 1;  ///< the run failed after it started
 
-inline constexpr int kDefaultEpisodes = 1000;  ///< the reference's --nepisodes default (SPEC B.5)
-inline constexpr int kDefaultTrials = 1;       ///< the reference runs one trial
+inline constexpr int kDefaultEpisodes = 1000;     ///< the reference's --nepisodes default
+inline constexpr int kDefaultTrials = 1;          ///< the reference runs one trial
 inline constexpr std::uint64_t kDefaultSeed = 1;  ///< the reference's --seed default
 inline constexpr int kDefaultMcarBins = 100;      ///< the paper's 100 x 100 Mountain Car grid
-inline constexpr double kDefaultCarHz = 20.0;     ///< SPEC A.1: 20 Hz, 200 steps per episode
+inline constexpr double kDefaultCarHz = 20.0;     ///< the paper's 20 Hz, 200 steps per episode
 inline constexpr double kReferenceCarHz = 10.0;   ///< the reference's 10 Hz, 100 steps
-inline constexpr double kDefaultActRate = 10.0;   ///< the reference's --actrate default (B.2.6)
+inline constexpr double kDefaultActRate = 10.0;   ///< the reference's --actrate default
 inline constexpr double kMaxActRate = 100000.0;   ///< FixedRate's upper limit
 
 /// Every option of `rtmba run`. `given` holds the long names of the options that were given on
@@ -116,7 +116,8 @@ inline const std::vector<std::string>& model_names() {
   return names;
 }
 
-/// The names `--planner` accepts: vi, uct, parallel-uct and the reference's aliases (SPEC B.5).
+/// The names `--planner` accepts: vi, uct, parallel-uct and the reference's aliases
+/// (docs/reference.md#experiment-runner).
 inline const std::vector<std::string>& planner_names() {
   static const std::vector<std::string> names{
       "vi", "valueiteration", "uct", "parallel-uct", "paralleluct", "realtimeuct", "realtime-uct"};

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The type-erased edge of the CLI (STYLE.md section 3): one trial of any (environment, agent)
-// pair behind a std::function, so main() never names an agent or environment type.
+// The type-erased edge of the CLI (docs/architecture.md#type-erasure-at-the-edges): one trial of
+// any (environment, agent) pair behind a std::function, so main() never names an agent or
+// environment type.
 
 #include <functional>
 #include <memory>

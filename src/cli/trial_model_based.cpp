@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// The model-based agent families: texplore, modelbased and rmax (SPEC B.2.1, B.2.6): a model
-// (the TEXPLORE random forest or the R-Max tabular model) and a planner (value iteration, UCT),
-// sequential or threaded (RTMBA).
+// The model-based agent families: texplore, modelbased and rmax
+// (docs/reference.md#texplore-defaults): a model (the TEXPLORE random forest or the R-Max tabular
+// model) and a planner (value iteration, UCT), sequential or threaded (RTMBA).
 #include <string>
 #include <utility>
 

@@ -33,8 +33,9 @@ struct Step {
   double brake;
 };
 
-// Expected values computed independently (a Python one-off of the SPEC B.1.2 formulas with
-// dt = 1/hz and rounding quantization, double precision) and pasted as literals.
+// Expected values computed independently (a Python one-off of the
+// docs/reference.md#car-velocity-control formulas with dt = 1/hz and rounding quantization, double
+// precision) and pasted as literals.
 void check_trajectory(double hz, const std::vector<Step>& steps) {
   CarVelocity env({.control_hz = hz});
   env.set_state(car_state(7.0, 2.0, 0.0, 0.0));

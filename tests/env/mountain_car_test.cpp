@@ -27,8 +27,8 @@ State mc_state(double x, double v) {
   return s;
 }
 
-// Expected values below were computed independently (a Python one-off of the SPEC B.1.1 formulas
-// in double precision) and pasted as literals.
+// Expected values below were computed independently (a Python one-off of the
+// docs/reference.md#mountain-car formulas in double precision) and pasted as literals.
 void require_state(const MountainCar& env, double x, double v) {
   const State s = env.sensation();
   REQUIRE(s.size() == 2);

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // RTMBA learning in real time (issue 5): the threaded forest + UCT agent on deterministic
-// Mountain Car with the world paced at 25 Hz (FixedRate), as in the paper's section V-A. These
+// Mountain Car with the world paced at 25 Hz (FixedRate), as in the paper's section IV-A. These
 // tests measure wall time and learning under a real clock, so they run alone (RUN_SERIAL) and in
 // the Release test run only; their bounds leave room for a loaded machine, and the figures of a
 // 10-seed study are in benchmarks/paper.
@@ -19,7 +19,7 @@ using namespace rtmba;
 
 namespace {
 
-constexpr int kOptimalSteps = 73;  // from (0, 0), SPEC A.1
+constexpr int kOptimalSteps = 73;  // from (0, 0), docs/protocol.md#mountain-car-results
 
 std::vector<EpisodeRecord> run_rtmba(std::uint64_t seed, int episodes, double hz) {
   MountainCar env(MountainCarConfig{.stochastic = false, .seed = derive_seed(seed, 0)});

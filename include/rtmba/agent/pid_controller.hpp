@@ -3,7 +3,7 @@
 
 /// @file
 /// @brief PidController: the PID velocity controller the paper compares RTMBA with on the car
-/// (SPEC A.1).
+/// (Hester, Quinlan & Stone, ICRA 2012, section IV-B; docs/pid.md).
 
 #include <array>
 #include <cmath>
@@ -49,7 +49,7 @@ struct PidConfig {
 };
 
 /// @brief A PID controller on the car's velocity error, the hand-tuned baseline of Hester,
-/// Quinlan & Stone (ICRA 2012), here tuned on the simulator (SPEC A.1).
+/// Quinlan & Stone (ICRA 2012), here tuned on the simulator (docs/pid.md).
 ///
 /// Each tick the PID output `u = kp e + ki integral(e) + kd de/dt` (e = target - current
 /// velocity, dt = 1/control_hz) is a desired pedal position: u > 0 means throttle min(u, 0.4)
@@ -144,7 +144,8 @@ class PidController {
     const double thr = s[2];
     const double brk = s[3];
     const double step = CarVelocity::kPedalStep;
-    // The targets each action leads to (SPEC B.1.2 step 5, with the bounds of step 6).
+    // The targets each action leads to (docs/reference.md#car-velocity-control step 5, with the
+    // bounds of step 6).
     const std::array<std::pair<double, double>, CarVelocity::kNumActions> next{{
         {thr, brk},
         {std::min(thr + step, kMaxThrottle), 0.0},

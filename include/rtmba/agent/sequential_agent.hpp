@@ -21,7 +21,7 @@
 namespace rtmba {
 
 /// @brief The experiment seed a SequentialAgent uses unless told otherwise (the reference's
-/// `--seed` default, SPEC B.5).
+/// `--seed` default, docs/reference.md#experiment-runner).
 inline constexpr std::uint64_t kDefaultAgentSeed = 1;
 /// @brief The sub-stream of the agent's seed that its planner's generator is drawn from.
 inline constexpr std::uint64_t kPlannerRngStream = 1;
@@ -35,8 +35,8 @@ struct SequentialAgentConfig {
 };
 
 /// @brief The sequential architecture the paper compares RTMBA with (Hester, Quinlan & Stone,
-/// ICRA 2012, section III): on every step, update the model with the new experience, plan, then
-/// act — all on the caller's thread, so the world waits for learning and planning.
+/// ICRA 2012, section II, Fig. 1): on every step, update the model with the new experience, plan,
+/// then act — all on the caller's thread, so the world waits for learning and planning.
 ///
 /// Any Model `M` and any planner `P` for it compose: `SequentialAgent<NoModel, QLearning>` is
 /// Q-learning, `SequentialAgent<ExperienceMemory, Dyna>` Dyna, and the model-based agents use

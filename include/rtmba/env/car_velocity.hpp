@@ -2,7 +2,8 @@
 #pragma once
 
 /// @file
-/// @brief CarVelocity: the autonomous car's velocity-control task (SPEC A.1, B.1.2).
+/// @brief CarVelocity: the autonomous car's velocity-control task (Hester, Quinlan & Stone,
+/// ICRA 2012, section IV-B; docs/reference.md#car-velocity-control).
 
 #include <cmath>
 #include <cstdint>
@@ -29,8 +30,9 @@ enum class CarTask {
 struct CarVelocityConfig {
   /// @brief Start and target velocities.
   CarTask task = CarTask::kUp2to7;
-  /// @brief Actions per second; each apply() simulates 1/control_hz seconds (SPEC A.1 change 2:
-  /// 20 Hz as in the paper; the reference simulates 10 Hz).
+  /// @brief Actions per second; each apply() simulates 1/control_hz seconds
+  /// (docs/reference.md#car-velocity-control, change 2: 20 Hz as in the paper; the reference
+  /// simulates 10 Hz).
   double control_hz = 20.0;
   /// @brief Simulated seconds per episode; max_steps() = round(episode_seconds * control_hz).
   double episode_seconds = 10.0;
@@ -41,9 +43,9 @@ struct CarVelocityConfig {
 };
 
 /// @brief The simulated velocity-control task of the autonomous car of Hester, Quinlan & Stone
-/// (ICRA 2012), as the reference implementation simulates it (SPEC B.1.2), with the two changes
-/// of SPEC A.1: pedal targets are quantized by rounding (so the brake can hold 0.7) and the
-/// control period is a parameter.
+/// (ICRA 2012), as the reference implementation simulates it
+/// (docs/reference.md#car-velocity-control), with the two changes described there: pedal targets
+/// are quantized by rounding (so the brake can hold 0.7) and the control period is a parameter.
 ///
 /// Observed state [target velocity, current velocity, throttle target, brake target]; hidden the
 /// true pedal positions (and the brake actuator's velocity when lagging). Actions 0 NOTHING,
@@ -213,10 +215,10 @@ class CarVelocity {
   /// @brief round(episode_seconds * control_hz): 200 by default, 100 at 10 Hz.
   [[nodiscard]] int max_steps() const { return max_steps_; }
 
-  /// @brief The reference's 25 seed transitions (SPEC B.1.2): each from the current episode's
-  /// target, a velocity U(0, 11), and with probability 1/2 a throttle in {0, .., 0.4} and no
-  /// brake, otherwise no throttle and a brake in {0, .., 0.9}; action i mod 5; the environment is
-  /// reset after each and once more at the end.
+  /// @brief The reference's 25 seed transitions (docs/reference.md#car-velocity-control): each
+  /// from the current episode's target, a velocity U(0, 11), and with probability 1/2 a throttle
+  /// in {0, .., 0.4} and no brake, otherwise no throttle and a brake in {0, .., 0.9}; action
+  /// i mod 5; the environment is reset after each and once more at the end.
   std::vector<Experience> seed_experiences() {
     std::vector<Experience> seeds;
     seeds.reserve(kNumSeeds);
@@ -293,7 +295,8 @@ class CarVelocity {
 
   static double pedal_level(std::int64_t k) { return static_cast<double>(k) / kLevelsPerUnit; }
 
-  // SPEC A.1 change 1: round to the nearest level (the reference truncates).
+  // docs/reference.md#car-velocity-control, change 1: round to the nearest level (the reference
+  // truncates).
   static double quantize(double x) { return std::round(x * kLevelsPerUnit) / kLevelsPerUnit; }
 
   static Axis centred_axis(double max, double width) {
@@ -306,7 +309,8 @@ class CarVelocity {
     brake_target_ = quantize(clip(brake_target_, 0.0, kMaxBrake));
   }
 
-  // Steps 1-4 of SPEC B.1.2: reward, actuators, dynamics. Returns the reward.
+  // Steps 1-4 of docs/reference.md#car-velocity-control: reward, actuators, dynamics. Returns the
+  // reward.
   double simulate() {
     const double r = kRewardScale * std::abs(vel_ - target_);
     const double hz = cfg_.control_hz;

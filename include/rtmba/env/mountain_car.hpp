@@ -2,8 +2,8 @@
 #pragma once
 
 /// @file
-/// @brief MountainCar: the classic under-powered car task (SPEC A.1, B.1.1), deterministic,
-/// stochastic and observation-delay variants.
+/// @brief MountainCar: the classic under-powered car task (docs/reference.md#mountain-car),
+/// deterministic, stochastic and observation-delay variants.
 
 #include <cmath>
 #include <cstdint>
@@ -26,9 +26,10 @@ struct MountainCarConfig {
   /// U(-1.2, 0.59) x U(-0.07, 0.07) (the reference's `--stochastic`, its default). false: no
   /// noise and the start (0, 0).
   bool stochastic = false;
-  /// @brief Observation-delay variant (the reference's `--delay k`, SPEC B.1.1): after each
-  /// physics step the state becomes the one `delay` steps old, and the next step starts from it
-  /// (the reference's FIFO quirk, reproduced). 0 turns it off.
+  /// @brief Observation-delay variant (the reference's `--delay k`,
+  /// docs/reference.md#mountain-car): after each physics step the state becomes the one `delay`
+  /// steps old, and the next step starts from it (the reference's FIFO quirk, reproduced). 0 turns
+  /// it off.
   int delay = 0;
   /// @brief The episode cap of the experiment protocol (the reference runner's 1000).
   int max_steps = 1000;
@@ -37,7 +38,7 @@ struct MountainCarConfig {
 };
 
 /// @brief Mountain Car exactly as the reference implementation of Hester, Quinlan & Stone
-/// (ICRA 2012) simulates it (SPEC B.1.1).
+/// (ICRA 2012) simulates it (docs/reference.md#mountain-car).
 ///
 /// State [position, velocity]; actions 0 = reverse, 1 = coast, 2 = forward. One step:
 /// `v' = clip(v + 0.001 (a - 1 [+ U(-0.5, 0.5)]) - 0.0025 cos(3 x), -0.07, 0.07)`,
@@ -162,10 +163,10 @@ class MountainCar {
   /// @brief The episode cap (config().max_steps).
   [[nodiscard]] int max_steps() const { return cfg_.max_steps; }
 
-  /// @brief The reference's 4 seed transitions (SPEC B.1.1), drawn from the environment's own
-  /// generator with the delay off: one from (0.58, 0.03) with action 2, which reaches the goal,
-  /// then one for each action 0, 1, 2 from a state uniform over the bounds. The environment is
-  /// reset after each seed and once more at the end.
+  /// @brief The reference's 4 seed transitions (docs/reference.md#mountain-car), drawn from the
+  /// environment's own generator with the delay off: one from (0.58, 0.03) with action 2, which
+  /// reaches the goal, then one for each action 0, 1, 2 from a state uniform over the bounds. The
+  /// environment is reset after each seed and once more at the end.
   std::vector<Experience> seed_experiences() {
     std::vector<Experience> seeds;
     seeds.reserve(1 + kNumActions);

@@ -17,8 +17,9 @@ namespace rtmba {
 ///
 /// `start_episode()` is called once before an episode's first action; `tick()` once per agent
 /// decision, after the agent has returned its action and before the environment applies it. A
-/// paced policy (DESIGN.md's `FixedRate{hz}`) sleeps in `tick()` until the next tick of its
-/// period, which gives a threaded agent's background threads 1/hz seconds per action.
+/// paced policy (`FixedRate{hz}`, docs/architecture.md#clock-policies) sleeps in `tick()` until the
+/// next tick of its period, which gives a threaded agent's background threads 1/hz seconds per
+/// action.
 template <class C>
 concept ClockPolicy = requires(C& c) {
   { c.start_episode() } -> std::same_as<void>;
@@ -28,8 +29,8 @@ concept ClockPolicy = requires(C& c) {
 /// @brief The world waits for the agent: every step starts as soon as the agent has answered.
 ///
 /// The paper's simulated Mountain Car runs of the sequential methods work this way (Hester,
-/// Quinlan & Stone, ICRA 2012, section V), as does the reference runner (SPEC B.5: it has no
-/// clock at all).
+/// Quinlan & Stone, ICRA 2012, section IV-A), as does the reference runner (it has no clock at
+/// all: docs/reference.md#experiment-runner).
 ///
 /// @par Thread safety
 /// Thread-compatible (no state).
@@ -52,7 +53,7 @@ static_assert(ClockPolicy<Lockstep>, "Lockstep must satisfy ClockPolicy");
 ///
 /// `tick()` sleeps (no spinning) until the next multiple of the period since the episode started,
 /// so a threaded agent that answers at once leaves its background threads a whole period per
-/// action, as in the paper's RTMBA runs at 10, 25 and 100 Hz (section V-A). A step that overruns
+/// action, as in the paper's RTMBA runs at 10, 25 and 100 Hz (section IV-A). A step that overruns
 /// its period is not made up for: the schedule restarts from the late tick (counted in
 /// `overruns()`), so a slow agent is never followed by a burst of unpaced steps.
 ///

@@ -51,13 +51,13 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 
 /// @brief Runs `agent` in `env` for `cfg.episodes` episodes and returns one record per episode.
 ///
-/// The loop is the reference runner's (SPEC B.5): the agent first learns the environment's seed
-/// experiences (if `cfg.seed_agent`); then per episode a = first_action(s0), r = apply(a),
-/// steps = 1, and while the episode is not terminal and steps < max_steps,
-/// a = next_action(r, s), r = apply(a), steps++. A terminal episode ends with last_action(r);
-/// one stopped at the cap with a final next_action(r, s) whose action is discarded (so the agent
-/// still learns the last transition). Then env.reset(). The environment must be at the start of
-/// an episode when called (freshly constructed, or reset; seed_experiences() leaves it reset).
+/// The loop is the reference runner's (docs/reference.md#experiment-runner): the agent first learns
+/// the environment's seed experiences (if `cfg.seed_agent`); then per episode a = first_action(s0),
+/// r = apply(a), steps = 1, and while the episode is not terminal and steps < max_steps, a =
+/// next_action(r, s), r = apply(a), steps++. A terminal episode ends with last_action(r); one
+/// stopped at the cap with a final next_action(r, s) whose action is discarded (so the agent still
+/// learns the last transition). Then env.reset(). The environment must be at the start of an
+/// episode when called (freshly constructed, or reset; seed_experiences() leaves it reset).
 ///
 /// The clock policy's `tick()` runs between each decision and its apply() (Lockstep: nothing).
 /// Observer hooks are optional and found with `requires`: `on_episode_start(trial, episode)`,

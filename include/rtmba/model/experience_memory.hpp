@@ -21,10 +21,10 @@ namespace rtmba {
 
 /// @brief Remembers every real transition in arrival order, so a planner can replay them.
 ///
-/// This is Dyna's model (Sutton 1990; the paper's Dyna baseline, SPEC B.4.3): not a learned
-/// distribution but the stored samples themselves. Dyna draws an index uniformly from
+/// This is Dyna's model (Sutton 1990; the paper's Dyna baseline, docs/reference.md#dyna): not a
+/// learned distribution but the stored samples themselves. Dyna draws an index uniformly from
 /// [0, size()) and replays `operator[](i)`; unlike the reference (whose generator can return
-/// `size()`, SPEC B.0.1) rtmba's `uniform_index` never leaves the range.
+/// `size()`, docs/reference.md#random-numbers) rtmba's `uniform_index` never leaves the range.
 ///
 /// Copies are cheap, because the threaded agent copies the model before every update:
 /// experiences are kept in full chunks of kChunkSize, immutable and shared between copies through

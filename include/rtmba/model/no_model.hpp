@@ -15,11 +15,11 @@ namespace rtmba {
 /// @brief A model that learns nothing and knows nothing: the partner of the model-free planner
 /// QLearning inside an agent.
 ///
-/// DESIGN.md composes every algorithm of the paper (Hester, Quinlan & Stone, ICRA 2012) from a
-/// Model and a Planner. Q-learning (Watkins 1989) learns only from the real steps the agent shows
-/// it through `observe()`, so its model is this empty one: `update()` ignores its batch and
-/// returns false (predictions never change), `predict()` returns an unknown, empty prediction and
-/// `sample()` a self-loop with reward 0 that does not terminate.
+/// rtmba composes every algorithm of the paper (Hester, Quinlan & Stone, ICRA 2012) from a
+/// Model and a Planner (docs/architecture.md#composition). Q-learning (Watkins 1989) learns only
+/// from the real steps the agent shows it through `observe()`, so its model is this empty one:
+/// `update()` ignores its batch and returns false (predictions never change), `predict()` returns
+/// an unknown, empty prediction and `sample()` a self-loop with reward 0 that does not terminate.
 ///
 /// @par Thread safety
 /// Thread-compatible (it has no state at all).

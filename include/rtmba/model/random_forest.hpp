@@ -2,7 +2,8 @@
 #pragma once
 
 /// @file
-/// @brief RandomForest: TEXPLORE's factored random-forest model of the world (SPEC B.2.2-B.2.4).
+/// @brief RandomForest: TEXPLORE's factored random-forest model of the world
+/// (docs/reference.md#factored-model, #random-forest, #classification-tree).
 
 #include <algorithm>
 #include <cmath>
@@ -23,19 +24,21 @@
 
 namespace rtmba {
 
-/// @brief Default trees per forest (TEXPLORE's nmodels, SPEC B.2.6).
+/// @brief Default trees per forest (TEXPLORE's nmodels, docs/reference.md#texplore-defaults).
 inline constexpr int kDefaultNumTrees = 5;
-/// @brief Default probability that an experience goes to a given tree (EXP_PCT, SPEC B.2.2).
+/// @brief Default probability that an experience goes to a given tree
+/// (docs/reference.md#random-forest).
 inline constexpr double kDefaultInstanceProbability = 0.55;
 /// @brief Default merge tolerance, as a fraction of a feature's (or the reward's) range
-/// (treeThresh, SPEC B.2.1/B.2.3).
+/// (docs/reference.md#factored-model).
 inline constexpr double kDefaultMergeTolerance = 1e-4;
 /// @brief Default bound on the joint next-state outcomes predict() enumerates.
 inline constexpr int kDefaultMaxOutcomes = 64;
 /// @brief Default bound on the change regions one update reports before it says "all".
 inline constexpr int kDefaultMaxChangeRegions = 128;
 
-/// @brief Settings of a RandomForest. Defaults are TEXPLORE's (SPEC A.2, B.2.6).
+/// @brief Settings of a RandomForest. Defaults are TEXPLORE's
+/// (docs/reference.md#texplore-defaults).
 struct RandomForestConfig {
   /// @brief Trees per forest (one forest per state feature, one for reward, one for
   /// termination).
@@ -58,7 +61,7 @@ struct RandomForestConfig {
   int max_outcomes = kDefaultMaxOutcomes;
   /// @brief A split must remove at least this fraction of a node's squared error.
   double min_relative_gain = kDefaultMinRelativeGain;
-  /// @brief BUILD_ON_ERROR threshold (SPEC B.2.4).
+  /// @brief BUILD_ON_ERROR threshold (docs/reference.md#classification-tree).
   double contradiction_threshold = kDefaultContradictionThreshold;
   /// @brief Rebuild a subtree whole once it has grown by this factor (0: only leaf rebuilds).
   double rebuild_growth_factor = kDefaultRebuildGrowthFactor;
@@ -83,28 +86,29 @@ struct RandomForestConfig {
 /// independent per-feature distributions (bounded by `max_outcomes`, see the config), the
 /// expected reward, the termination probability (expected 0/1 target clipped to [0, 1]) and a
 /// confidence: the mean over the forests of 1 - (mean KL divergence between ordered tree
-/// pairs) / ln(100), a zero probability counting as 0.01 (SPEC B.2.3), clipped to [0, 1].
-/// `sample()` draws one tree per forest uniformly, then a value from its leaf, so it draws from
-/// exactly the averaged (untruncated) distributions without building the joint.
+/// pairs) / ln(100), a zero probability counting as 0.01 (docs/reference.md#random-forest), clipped
+/// to [0, 1]. `sample()` draws one tree per forest uniformly, then a value from its leaf, so it
+/// draws from exactly the averaged (untruncated) distributions without building the joint.
 ///
-/// An empty forest predicts what the reference's empty trees do (SPEC B.2.4): no change of the
-/// feature, reward 0, no termination (the reference's FactoredModel says reward -0.001 before its
-/// very first experience; we keep the trees' 0 throughout). `known` is false until every forest
-/// has data. A forest averages only its non-empty trees (the reference also averages in the
-/// empty trees' "0"), so a tree that has not yet been given data does not bias predictions.
+/// An empty forest predicts what the reference's empty trees do
+/// (docs/reference.md#classification-tree): no change of the feature, reward 0, no termination (the
+/// reference's FactoredModel says reward -0.001 before its very first experience; we keep the
+/// trees' 0 throughout). `known` is false until every forest has data. A forest averages only its
+/// non-empty trees (the reference also averages in the empty trees' "0"), so a tree that has not
+/// yet been given data does not bias predictions.
 ///
 /// Inputs are the state features and the action (splits `a == k`, the one-hot equivalent).
 /// Splits minimize the targets' squared error (variance reduction) rather than the reference's
 /// C4.5 gain ratio over distinct float values; leaves still hold empirical distributions, and
 /// the accuracy targets of issue 3 are met (tests/model/random_forest_slow_test.cpp).
 ///
-/// Improvements over the reference (SPEC B.2.4): O(n log n) split search by sorting, one update
-/// per batch that rebuilds only contradicted leaves (BUILD_ON_ERROR, threshold 0.75) and
-/// subtrees that grew by `rebuild_growth_factor`, and copies that share every node and the
-/// experience chunks (a copy copies a few pointers and one generator per tree, about 1 us).
-/// Each tree's split-point draws come from its own generator, seeded with
-/// derive_seed(seed, stream of that tree), stored in the model and advanced only by update():
-/// the same seed and the same batches give an identical forest.
+/// Improvements over the reference (docs/reference.md#classification-tree): O(n log n) split search
+/// by sorting, one update per batch that rebuilds only contradicted leaves (BUILD_ON_ERROR,
+/// threshold 0.75) and subtrees that grew by `rebuild_growth_factor`, and copies that share every
+/// node and the experience chunks (a copy copies a few pointers and one generator per tree,
+/// about 1 us). Each tree's split-point draws come from its own generator, seeded with
+/// derive_seed(seed, stream of that tree), stored in the model and advanced only by update(): the
+/// same seed and the same batches give an identical forest.
 ///
 /// @par Thread safety
 /// Thread-compatible: predict(), sample() (each caller with its own Rng), stats(), version()
@@ -309,7 +313,7 @@ class RandomForest {
 
  private:
   static constexpr std::uint32_t kMaxExperiences = std::numeric_limits<std::uint32_t>::max() / 2;
-  static constexpr double kKlFloor = 0.01;               // SPEC B.2.3: p_j(v) = 0 counts as 0.01
+  static constexpr double kKlFloor = 0.01;  // docs/reference.md#random-forest: p_j(v) = 0 is 0.01
   static constexpr double kKlScale = 4.605170185988091;  // ln(100)
 
   struct Learner {

@@ -2,9 +2,10 @@
 #pragma once
 
 /// @file
-/// @brief RegressionTree: one tree of the TEXPLORE-style random forest (SPEC B.2.4), built from
-/// shared immutable nodes so that copying a tree copies one pointer; and SampleStore, the
-/// append-only experience table the trees of a forest index into.
+/// @brief RegressionTree: one tree of the TEXPLORE-style random forest
+/// (docs/reference.md#classification-tree), built from shared immutable nodes so that copying a
+/// tree copies one pointer; and SampleStore, the append-only experience table the trees of a forest
+/// index into.
 
 #include <algorithm>
 #include <cmath>
@@ -23,10 +24,11 @@
 namespace rtmba {
 
 /// @brief Default fraction of candidate split points dropped at random at each node (the
-/// reference's featPct, SPEC B.2.4/B.2.6).
+/// reference's featPct, docs/reference.md#classification-tree).
 inline constexpr double kDefaultSplitDropFraction = 0.2;
 /// @brief Default leaf rebuild trigger: a leaf is rebuilt when fewer than this fraction of its
-/// stored targets equal a new target (the reference's BUILD_ON_ERROR rule, SPEC B.2.4).
+/// stored targets equal a new target (the reference's BUILD_ON_ERROR rule,
+/// docs/reference.md#classification-tree).
 inline constexpr double kDefaultContradictionThreshold = 0.75;
 /// @brief Default minimum relative variance reduction of a split (the counterpart of the
 /// reference's MIN_GAIN_RATIO = 1e-4).

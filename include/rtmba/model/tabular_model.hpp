@@ -24,9 +24,10 @@
 namespace rtmba {
 
 /// @brief Default number of visits after which a (cell, action) is known (R-Max's M, the
-/// reference's M = 5, SPEC B.2.6).
+/// reference's M = 5, docs/reference.md#r-max).
 inline constexpr int kDefaultKnownThreshold = 5;
-/// @brief Default discount the optimistic value of unknown pairs is computed with (SPEC A.2).
+/// @brief Default discount the optimistic value of unknown pairs is computed with
+/// (docs/reference.md#our-decisions).
 inline constexpr double kDefaultTabularGamma = 0.99;
 
 /// @brief Settings of a TabularModel.
@@ -40,8 +41,9 @@ struct TabularModelConfig {
   double gamma = kDefaultTabularGamma;
 };
 
-/// @brief R-Max's model (Brafman & Tennenholtz 2002; the reference's `--agent rmax`, SPEC
-/// B.2.5/B.2.6), the exact planners' reference model in Hester, Quinlan & Stone (ICRA 2012).
+/// @brief R-Max's model (Brafman & Tennenholtz 2002; the reference's `--agent rmax`,
+/// docs/reference.md#r-max), the exact planners' reference model in Hester, Quinlan & Stone (ICRA
+/// 2012).
 ///
 /// Counts, per discretized (cell, action): visits, terminal visits, the reward sum and how often
 /// each next cell followed a non-terminal visit. A pair with at least `known_threshold` visits is

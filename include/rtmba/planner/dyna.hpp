@@ -21,8 +21,8 @@
 
 namespace rtmba {
 
-/// @brief Dyna's planning backups per action, k (SPEC B.4.3: the reference's `--k` default; the
-/// paper: "updates on 1,000 experiences between each action").
+/// @brief Dyna's planning backups per action, k (docs/reference.md#dyna: the reference's `--k`
+/// default; the paper: "updates on 1,000 experiences between each action").
 inline constexpr std::int64_t kDefaultDynaBackups = 1000;
 /// @brief The backups one plan_step() does: a small batch, well under a millisecond.
 inline constexpr std::int64_t kDefaultDynaBatch = 64;
@@ -35,16 +35,16 @@ struct DynaConfig {
 };
 
 /// @brief Dyna-Q (Sutton 1990) as the paper's baseline has it (Hester, Quinlan & Stone, ICRA
-/// 2012; SPEC B.4.3): tabular Q-learning on the real steps, plus k backups per action on
-/// transitions drawn uniformly from every real transition so far.
+/// 2012, section IV-A; docs/reference.md#dyna): tabular Q-learning on the real steps, plus k
+/// backups per action on transitions drawn uniformly from every real transition so far.
 ///
 /// Dyna is composed of a QLearning (its table, its backup and its epsilon-greedy policy) and the
 /// latest ExperienceMemory snapshot. `observe(e)` is Q-learning's backup on the real step;
 /// `plan_step()` replays `batch` uniformly sampled stored transitions (index drawn with
 /// `uniform_index`, always in [0, size()): the reference's generator can return size() and
-/// crash, SPEC B.0.1); `plan(from, budget)` replays up to `budget.iterations` transitions, or k
-/// when the budget sets no iteration limit, stopping early when the budget's time runs out
-/// (checked after each batch). The memory is a replay of samples, not a learned model, and
+/// crash, docs/reference.md#random-numbers); `plan(from, budget)` replays up to `budget.iterations`
+/// transitions, or k when the budget sets no iteration limit, stopping early when the budget's time
+/// runs out (checked after each batch). The memory is a replay of samples, not a learned model, and
 /// the starting state of planning does not matter.
 ///
 /// @par Thread safety

@@ -22,16 +22,17 @@
 
 namespace rtmba {
 
-/// @brief Q-learning's step size alpha (SPEC B.4.2, the reference's rl.cc default).
+/// @brief Q-learning's step size alpha (docs/reference.md#q-learning, the reference's default).
 inline constexpr double kDefaultQAlpha = 0.3;
-/// @brief The exploration rate epsilon of the epsilon-greedy behaviour policy (SPEC B.4.2).
+/// @brief The exploration rate epsilon of the epsilon-greedy behaviour policy
+/// (docs/reference.md#q-learning).
 inline constexpr double kDefaultQEpsilon = 0.1;
-/// @brief The discount factor gamma (SPEC A.2).
+/// @brief The discount factor gamma (docs/reference.md#our-decisions).
 inline constexpr double kDefaultGamma = 0.99;
-/// @brief The initial value Q0 of every (state, action) (SPEC B.4.2).
+/// @brief The initial value Q0 of every (state, action) (docs/reference.md#q-learning).
 inline constexpr double kDefaultQInitialValue = 0.0;
 
-/// @brief Parameters of QLearning; the defaults are the reference's (SPEC B.4.2).
+/// @brief Parameters of QLearning; the defaults are the reference's (docs/reference.md#q-learning).
 struct QLearningConfig {
   double alpha = kDefaultQAlpha;                 ///< step size, in (0, 1]
   double epsilon = kDefaultQEpsilon;             ///< exploration rate, in [0, 1]
@@ -40,15 +41,16 @@ struct QLearningConfig {
 };
 
 /// @brief Tabular Q-learning (Watkins 1989) over the cells of a StateSpace: the paper's
-/// model-free baseline (Hester, Quinlan & Stone, ICRA 2012, section V; SPEC B.4.2).
+/// model-free baseline (Hester, Quinlan & Stone, ICRA 2012, section IV-A;
+/// docs/reference.md#q-learning).
 ///
-/// As DESIGN.md puts it, Q-learning is a planner that learns only from `observe()`: every real
-/// step <s, a, r, s'> moves Q(s, a) by alpha toward r + gamma * max_a' Q(s', a') (toward r alone
-/// when the step terminated). `plan()` and `plan_step()` do nothing, so its model is NoModel
-/// (any model is accepted and ignored). The behaviour policy `select_action()` is epsilon-greedy:
-/// with probability epsilon a uniformly random action, otherwise a greedy one with a uniform
-/// tie-break among exactly equal maxima (as the reference). `best_action()` is greedy with ties
-/// going to the lowest index.
+/// Q-learning (docs/architecture.md#composition) is a planner that learns only from `observe()`:
+/// every real step <s, a, r, s'> moves Q(s, a) by alpha toward r + gamma * max_a' Q(s', a') (toward
+/// r alone when the step terminated). `plan()` and `plan_step()` do nothing, so its model is
+/// NoModel (any model is accepted and ignored). The behaviour policy `select_action()` is
+/// epsilon-greedy: with probability epsilon a uniformly random action, otherwise a greedy one with
+/// a uniform tie-break among exactly equal maxima (as the reference). `best_action()` is greedy
+/// with ties going to the lowest index.
 ///
 /// States are mapped to cells by the StateSpace (the paper: 100 x 100 on Mountain Car; the
 /// reference's `--nstates`); the table is dense, one double per cell and action, and refused when

@@ -50,7 +50,7 @@ enum class QueryPoint {
   kActual,
 };
 
-/// @brief Parameters of UCT (defaults: the reference, SPEC A.2 and B.3).
+/// @brief Parameters of UCT (defaults: the reference, docs/reference.md#uct).
 struct UCTConfig {
   /// @brief The discount factor; below 1 unless ucb_constant is given.
   double gamma = 0.99;
@@ -93,8 +93,8 @@ struct UCTConfig {
 /// @brief UCT(lambda) planning on samples of a model, with one Q(s, a) per StateSpace cell shared
 /// across depths and across time steps.
 ///
-/// The planner of RTMBA (Hester, Quinlan & Stone, ICRA 2012, section IV): Monte Carlo tree search
-/// with UCB1 action selection (Kocsis & Szepesvari 2006), eligibility traces and values
+/// The planner of RTMBA (Hester, Quinlan & Stone, ICRA 2012, sections III and IV-A): Monte Carlo
+/// tree search with UCB1 action selection (Kocsis & Szepesvari 2006), eligibility traces and values
 /// generalised across depths. Each rollout starts from the given real-valued state and follows
 /// UCB1, `argmax_a Q(s, a) + c * sqrt(ln N(s) / N(s, a))` (exact ties broken at random), for up to
 /// max_depth + 1 model samples. Going back up, the first (outermost) occurrence of each cell on

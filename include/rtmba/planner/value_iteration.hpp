@@ -32,7 +32,8 @@
 
 namespace rtmba {
 
-/// @brief Parameters of ValueIteration (defaults: the reference, SPEC B.4.1).
+/// @brief Parameters of ValueIteration (defaults: the reference,
+/// docs/reference.md#value-iteration).
 struct ValueIterationConfig {
   /// @brief The discount factor.
   double gamma = 0.99;
@@ -58,16 +59,16 @@ struct ValueIterationConfig {
 /// Q(s, a) = R(s, a) + gamma * (1 - term(s, a)) * sum_s' P(s' | s, a) max_a' Q(s', a'), with the
 /// model's `predict()` queried at cell centres.
 ///
-/// The paper's exact-planning baseline (Hester, Quinlan & Stone, ICRA 2012, section V: model update
-/// plus value iteration to convergence every step; Sutton & Barto 1998). As in the reference
-/// (SPEC B.4.1) states are the StateSpace cells within `max_steps_away` model steps of a visited
-/// cell (observe() marks the cell of each real experience, plan_step() the cell it plans from),
-/// successors out of bounds map to the state itself, and sweeps run in place until the largest
-/// change is below `tolerance`. Unlike the reference, predictions are cached per (cell, action)
-/// and re-queried only where the model can have changed: for a model satisfying ReportsChanges
-/// whose version advanced by exactly one, only cells whose box meets a changed region; otherwise
-/// every cached cell. A prediction with no outcomes (the model knows nothing) is a self-loop;
-/// outcome probabilities are normalised to sum to 1.
+/// The paper's exact-planning baseline (Hester, Quinlan & Stone, ICRA 2012, section IV-A: model
+/// update plus value iteration to convergence every step; Sutton & Barto 1998). As in the reference
+/// (docs/reference.md#value-iteration) states are the StateSpace cells within `max_steps_away`
+/// model steps of a visited cell (observe() marks the cell of each real experience, plan_step() the
+/// cell it plans from), successors out of bounds map to the state itself, and sweeps run in place
+/// until the largest change is below `tolerance`. Unlike the reference, predictions are cached per
+/// (cell, action) and re-queried only where the model can have changed: for a model satisfying
+/// ReportsChanges whose version advanced by exactly one, only cells whose box meets a changed
+/// region; otherwise every cached cell. A prediction with no outcomes (the model knows nothing) is
+/// a self-loop; outcome probabilities are normalised to sum to 1.
 ///
 /// @par Thread safety
 /// Thread-compatible, plus: best_action(), select_action(), values(), value() and stats() may run

@@ -8,7 +8,8 @@
 /// the environment...) with `derive_seed(seed, stream)`. The draws below are written out by hand
 /// rather than through `std::uniform_*_distribution`, whose algorithms differ between standard
 /// libraries, so a seed gives the same run on every platform. Unlike the reference's generator
-/// (SPEC B.0.1) `uniform01` is in [0, 1) and `uniform_index(n)` in [0, n): never out of range.
+/// (docs/reference.md#random-numbers) `uniform01` is in [0, 1) and `uniform_index(n)` in [0, n):
+/// never out of range.
 
 #include <cmath>
 #include <cstdint>

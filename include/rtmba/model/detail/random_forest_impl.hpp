@@ -220,7 +220,8 @@ inline bool RandomForest::averaged(
     w.weight /= static_cast<double>(nonempty);
   }
   if (nonempty > 1) {
-    // Tree agreement: 1 - mean KL(p_i || p_j) over ordered pairs / ln(100) (SPEC B.2.3).
+    // Tree agreement: 1 - mean KL(p_i || p_j) over ordered pairs / ln(100)
+    // (docs/reference.md#random-forest).
     const std::size_t nk = out.size();
     std::vector<double> pt(nonempty * nk, 0.0);
     for (std::size_t i = 0; i < entries.size(); ++i) {
