@@ -100,4 +100,7 @@ if(RTMBA_INSTALL)
   install(FILES "${PROJECT_BINARY_DIR}/rtmbaConfig.cmake" "${PROJECT_BINARY_DIR}/rtmbaConfigVersion.cmake"
     DESTINATION "${RTMBA_CMAKE_DIR}")
   export(EXPORT rtmbaTargets NAMESPACE rtmba:: FILE "${PROJECT_BINARY_DIR}/rtmbaTargets.cmake")
+  # The licence, and the docs/ the headers cite (docs/reference.md#..., docs/architecture.md#...).
+  install(FILES LICENSE README.md DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtmba")
+  install(DIRECTORY docs DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtmba")
 endif()
