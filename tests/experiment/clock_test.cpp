@@ -6,6 +6,8 @@
 
 #include <rtmba/experiment/clock.hpp>
 
+#include "experiment/fake_time.hpp"
+
 using namespace rtmba;
 using namespace std::chrono_literals;
 
@@ -44,4 +46,28 @@ TEST_CASE("FixedRate: refuses a rate that is not positive", "[experiment][clock]
   REQUIRE_THROWS_WITH(FixedRate(0.0), Catch::Contains("hz is 0"));
   REQUIRE_THROWS_AS(FixedRate(-5.0), std::invalid_argument);
   REQUIRE_THROWS_AS(FixedRate(1e9), std::invalid_argument);
+}
+
+TEST_CASE("FixedRate: on a controlled time source, sleeps to each deadline and counts late ticks",
+          "[experiment][clock]") {
+  std::chrono::steady_clock::duration now{};
+  int sleeps = 0;
+  BasicFixedRate<test::FakeTime> clock(10.0, test::FakeTime{&now, &sleeps});  // 100 ms
+  clock.start_episode();                                                      // deadline 100 ms
+  clock.tick();  // on time: sleeps to 100 ms, next deadline 200 ms
+  CHECK(now == 100ms);
+  now += 150ms;  // the agent takes 150 ms: 250 ms > 200 ms
+  clock.tick();  // late: no sleep, the schedule restarts, next deadline 350 ms
+  CHECK(now == 250ms);
+  CHECK(clock.overruns() == 1);
+  clock.tick();  // on time again: sleeps a whole period from the late tick
+  CHECK(now == 350ms);
+  CHECK(sleeps == 2);
+  CHECK(clock.overruns() == 1);
+  clock.start_episode();  // a new episode keeps the count (it is the clock's whole history)
+  now += 101ms;
+  clock.tick();
+  CHECK(clock.overruns() == 2);
+  static_assert(CountsOverruns<BasicFixedRate<test::FakeTime>>);
+  static_assert(!CountsOverruns<Lockstep>);
 }

@@ -1,4 +1,6 @@
 // SPDX-License-Identifier: MIT
+#include <chrono>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -7,6 +9,7 @@
 #include <rtmba/experiment/runner.hpp>
 
 #include "experiment/chain_env.hpp"
+#include "experiment/fake_time.hpp"
 #include "support/support.hpp"
 
 // Checks both the exception's type and its message (Catch2 v2 has no single macro for that).
@@ -72,6 +75,44 @@ struct CountingClock {
 };
 
 static_assert(ClockPolicy<CountingClock>);
+
+// An observer that reports through pointers, so a temporary of it can be checked afterwards.
+struct CountingObserverRef {
+  int* steps;
+  int* ends;
+
+  void on_step(const StepRecord& /*r*/) { ++*steps; }
+
+  void on_episode_end(const EpisodeRecord& /*r*/) { ++*ends; }
+};
+
+// Always goes right; each decision "takes" the next of `delays` on a fake clock (0 once they run
+// out), so a FixedRate over that clock misses exactly the deadlines the test chooses.
+struct SlowAgent {
+  std::chrono::steady_clock::duration* now;
+  std::vector<std::chrono::milliseconds> delays;
+  std::size_t decisions = 0;
+
+  void seed(std::span<const Experience> /*s*/) {}
+
+  Action decide() {
+    if (decisions < delays.size()) {
+      *now += delays[decisions];
+    }
+    ++decisions;
+    return 1;
+  }
+
+  Action first_action(const State& /*s*/) { return decide(); }
+
+  Action next_action(double /*r*/, const State& /*s*/) { return decide(); }
+
+  void last_action(double /*r*/) {}
+
+  Stats stats() const { return {}; }
+};
+
+static_assert(Agent<SlowAgent>);
 
 }  // namespace
 
@@ -156,4 +197,53 @@ TEST_CASE("summarize_returns: mean, min and max", "[experiment][results]") {
   CHECK(s.min == -10.0);
   CHECK(s.max == -1.0);
   CHECK(summarize_returns({}).episodes == 0);
+}
+
+TEST_CASE("run_episodes: takes a temporary observer and calls its hooks", "[experiment][runner]") {
+  ChainEnv env(4, 10);
+  ScriptedAgent agent;
+  int steps = 0;
+  int ends = 0;
+  const auto records = run_episodes(env, agent, RunnerConfig{2, 0, std::nullopt, true},
+                                    CountingObserverRef{&steps, &ends});
+  REQUIRE(records.size() == 2);
+  CHECK(steps == 6);  // 3 steps per episode
+  CHECK(ends == 2);
+  // The no-op observer and clock as temporaries.
+  const auto quiet =
+      run_episodes(env, agent, RunnerConfig{1, 0, std::nullopt, false}, NoObserver{}, Lockstep{});
+  CHECK(quiet.size() == 1);
+  CHECK(quiet[0].clock_overruns == 0);
+}
+
+TEST_CASE("run_episodes: records each episode's clock overruns; the clock is readable after",
+          "[experiment][runner]") {
+  using namespace std::chrono_literals;
+  std::chrono::steady_clock::duration now{};
+  int sleeps = 0;
+  // 3 decisions per episode at 10 Hz (100 ms): episode 0 is late once, episode 1 on every step,
+  // episode 2 never (each late decision takes 150 ms).
+  const std::vector<std::chrono::milliseconds> delays{0ms,   150ms, 0ms, 150ms, 150ms,
+                                                      150ms, 0ms,   0ms, 0ms};
+  ChainEnv env(4, 10);
+  SlowAgent agent{&now, delays};
+  BasicFixedRate<test::FakeTime> clock(10.0, test::FakeTime{&now, &sleeps});
+  const auto records =
+      run_episodes(env, agent, RunnerConfig{3, 0, std::nullopt, false}, NoObserver{}, clock);
+  REQUIRE(records.size() == 3);
+  CHECK(records[0].clock_overruns == 1);
+  CHECK(records[1].clock_overruns == 3);
+  CHECK(records[2].clock_overruns == 0);
+  CHECK(clock.overruns() == 4);  // the caller's clock, used in place
+  CHECK(sleeps == 5);            // every tick that was on time slept to its deadline
+  CHECK(agent.decisions == 9);
+
+  // A temporary clock still works, and its overruns still reach the records.
+  ChainEnv env2(4, 10);
+  SlowAgent late{&now, {150ms, 150ms, 150ms}};
+  const auto again =
+      run_episodes(env2, late, RunnerConfig{1, 0, std::nullopt, false}, NoObserver{},
+                   BasicFixedRate<test::FakeTime>(10.0, test::FakeTime{&now, &sleeps}));
+  REQUIRE(again.size() == 1);
+  CHECK(again[0].clock_overruns == 3);
 }

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 
 namespace rtmba {
 
@@ -48,6 +49,32 @@ struct Lockstep {
 
 static_assert(ClockPolicy<Lockstep>, "Lockstep must satisfy ClockPolicy");
 
+/// @brief Optional clock hook: the number of ticks so far that found the agent past its
+/// deadline. The runner records the difference over each episode in
+/// EpisodeRecord::clock_overruns (0 for a clock without the hook).
+template <class C>
+concept CountsOverruns = requires(const C& c) {
+  { c.overruns() } -> std::convertible_to<std::uint64_t>;
+};
+
+/// @brief The time source of FixedRate: std::chrono::steady_clock, sleeping with
+/// std::this_thread::sleep_until.
+///
+/// A time source has a `Clock` type, `now()` and `sleep_until(Clock::time_point)`; a test can
+/// substitute one whose time only moves when told to, so missed deadlines are deterministic.
+///
+/// @par Thread safety
+/// Thread-safe (no state).
+struct SteadyTime {
+  using Clock = std::chrono::steady_clock;
+
+  /// @brief The current time.
+  [[nodiscard]] static Clock::time_point now() { return Clock::now(); }
+
+  /// @brief Sleeps (no spinning) until `t`.
+  static void sleep_until(Clock::time_point t) { std::this_thread::sleep_until(t); }
+};
+
 /// @brief The agent gets 1/hz seconds of wall time per step: the world waits for the agent, but
 /// never advances faster than `hz`.
 ///
@@ -57,56 +84,68 @@ static_assert(ClockPolicy<Lockstep>, "Lockstep must satisfy ClockPolicy");
 /// its period is not made up for: the schedule restarts from the late tick (counted in
 /// `overruns()`), so a slow agent is never followed by a burst of unpaced steps.
 ///
+/// @tparam Time the time source (SteadyTime; tests substitute a controllable one).
+///
 /// @par Thread safety
 /// Single-thread.
 ///
 /// @code
-/// auto records = run_episodes(env, agent, cfg, observer, FixedRate{25.0});
+/// FixedRate clock(25.0);
+/// auto records = run_episodes(env, agent, cfg, observer, clock);
+/// std::uint64_t late = clock.overruns();  // also per episode: records[i].clock_overruns
 /// @endcode
-class FixedRate {
+template <class Time = SteadyTime>
+class BasicFixedRate {
  public:
-  using Clock = std::chrono::steady_clock;
+  using Clock = typename Time::Clock;
 
-  /// @brief A clock ticking at `hz` steps per second.
+  /// @brief A clock ticking at `hz` steps per second, reading and sleeping through `time`.
   /// @throws std::invalid_argument unless 0 < hz <= 100000.
-  explicit FixedRate(double hz) : hz_(hz) {
+  explicit BasicFixedRate(double hz, Time time = Time{}) : hz_(hz), time_(std::move(time)) {
     if (!(hz > 0.0 && hz <= kMaxHz)) {
       throw std::invalid_argument("FixedRate: hz is " + std::to_string(hz) +
                                   ", expected a rate in (0, " + std::to_string(kMaxHz) + "]");
     }
-    period_ = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+    period_ = std::chrono::duration_cast<typename Clock::duration>(
+        std::chrono::duration<double>(1.0 / hz));
   }
 
   /// @brief Restarts the schedule: the first tick is one period from now.
-  void start_episode() { next_ = Clock::now() + period_; }
+  void start_episode() { next_ = time_.now() + period_; }
 
   /// @brief Sleeps until the current tick's deadline, then schedules the next one.
   void tick() {
-    const auto now = Clock::now();
+    const auto now = time_.now();
     if (now > next_) {
       ++overruns_;
       next_ = now + period_;
       return;
     }
-    std::this_thread::sleep_until(next_);
+    time_.sleep_until(next_);
     next_ += period_;
   }
 
   /// @brief The rate in steps per second.
   [[nodiscard]] double hz() const { return hz_; }
 
-  /// @brief The number of ticks that found the agent later than its deadline.
+  /// @brief The number of ticks that found the agent later than its deadline, over every episode
+  /// this clock has run.
   [[nodiscard]] std::uint64_t overruns() const { return overruns_; }
 
  private:
   static constexpr double kMaxHz = 100000.0;
 
   double hz_;
-  Clock::duration period_{};
-  Clock::time_point next_{};
+  Time time_;
+  typename Clock::duration period_{};
+  typename Clock::time_point next_{};
   std::uint64_t overruns_ = 0;
 };
 
+/// @brief The FixedRate clock policy on the steady clock (see BasicFixedRate).
+using FixedRate = BasicFixedRate<>;
+
 static_assert(ClockPolicy<FixedRate>, "FixedRate must satisfy ClockPolicy");
+static_assert(CountsOverruns<FixedRate>, "FixedRate must report its overruns");
 
 }  // namespace rtmba

@@ -39,6 +39,9 @@ struct EpisodeRecord {
   double wall_seconds = 0;     ///< wall time from the first action to the end of the episode
   LatencySummary act_latency;  ///< seconds per first_action/next_action call (the agent's answer)
   Stats agent_stats;           ///< the agent's stats() at the end of the episode (cumulative)
+  /// Ticks of this episode that found the agent past its deadline (a clock with `overruns()`,
+  /// e.g. FixedRate; always 0 under Lockstep).
+  std::uint64_t clock_overruns = 0;
 };
 
 /// @brief Mean, minimum and maximum of the returns of some episodes.

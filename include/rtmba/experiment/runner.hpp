@@ -6,9 +6,11 @@
 /// policy, with optional observer hooks.
 
 #include <chrono>
+#include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -65,6 +67,11 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 /// `on_episode_end(const EpisodeRecord&)`; a missing hook costs nothing (no StepRecord is even
 /// built). Exceptions from the agent, the environment or the observer propagate.
 ///
+/// The observer and the clock are taken by forwarding reference: pass a temporary
+/// (`NoObserver{}`, `FixedRate(25.0)`) or an lvalue, which the runner uses in place, so its state
+/// is readable afterwards (e.g. `FixedRate::overruns()`). A clock with an `overruns()` count
+/// (CountsOverruns) has each episode's share recorded in EpisodeRecord::clock_overruns.
+///
 /// @throws std::invalid_argument if cfg.episodes < 0 or the step cap < 1.
 ///
 /// @par Thread safety
@@ -73,98 +80,109 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 /// @code
 /// SequentialAgent<ExperienceMemory, Dyna> agent(...);
 /// std::vector<EpisodeRecord> records = run_episodes(env, agent, RunnerConfig{.episodes = 200});
+/// FixedRate clock(25.0);
+/// records = run_episodes(env, agent, RunnerConfig{.episodes = 10}, NoObserver{}, clock);
 /// @endcode
-template <Environment E, Agent A, class Observer, ClockPolicy C = Lockstep>
-std::vector<EpisodeRecord> run_episodes(
-    E& env, A& agent, const RunnerConfig& cfg, Observer& observer, C clock = C{}) {
-  const int max_steps = cfg.max_steps.value_or(env.max_steps());
-  if (cfg.episodes < 0) {
-    throw std::invalid_argument("run_episodes: episodes is " + std::to_string(cfg.episodes) +
-                                ", expected at least 0");
-  }
-  if (max_steps < 1) {
-    throw std::invalid_argument("run_episodes: max_steps is " + std::to_string(max_steps) +
-                                ", expected at least 1");
-  }
-  using WallClock = std::chrono::steady_clock;
-  std::vector<EpisodeRecord> records;
-  records.reserve(static_cast<std::size_t>(cfg.episodes));
-  std::vector<double> latencies;
-  latencies.reserve(static_cast<std::size_t>(max_steps));
-  if (cfg.seed_agent) {
-    const std::vector<Experience> seeds = env.seed_experiences();
-    agent.seed(seeds);
-  }
-  for (int episode = 0; episode < cfg.episodes; ++episode) {
-    if constexpr (ObservesEpisodeStart<Observer>) {
-      observer.on_episode_start(cfg.trial, episode);
-    }
-    clock.start_episode();
-    const auto t0 = WallClock::now();
-    EpisodeRecord rec;
-    rec.trial = cfg.trial;
-    rec.episode = episode;
+template <Environment E, Agent A, class Observer, class C = Lockstep>
 
-    // One step: apply `a` in the current state, report it, and accumulate the return.
-    auto step = [&](Action a) {
-      clock.tick();
-      if constexpr (ObservesSteps<Observer>) {
-        StepRecord s;
-        s.trial = cfg.trial;
-        s.episode = episode;
-        s.step = rec.steps;
-        s.state = env.sensation();
-        s.action = a;
-        s.reward = env.apply(a);
-        s.next_state = env.sensation();
-        s.terminal = env.terminal();
-        ++rec.steps;
-        rec.episode_return += s.reward;
-        observer.on_step(s);
-        return s.reward;
-      } else {
-        const double r = env.apply(a);
-        ++rec.steps;
-        rec.episode_return += r;
-        return r;
+  requires ClockPolicy<std::remove_reference_t<C>> std::vector<EpisodeRecord> run_episodes(
+      E& env, A& agent, const RunnerConfig& cfg, Observer&& observer, C&& clock = C{}) {
+    using O = std::remove_reference_t<Observer>;
+    using Clock = std::remove_reference_t<C>;
+    const int max_steps = cfg.max_steps.value_or(env.max_steps());
+    if (cfg.episodes < 0) {
+      throw std::invalid_argument("run_episodes: episodes is " + std::to_string(cfg.episodes) +
+                                  ", expected at least 0");
+    }
+    if (max_steps < 1) {
+      throw std::invalid_argument("run_episodes: max_steps is " + std::to_string(max_steps) +
+                                  ", expected at least 1");
+    }
+    using WallClock = std::chrono::steady_clock;
+    std::vector<EpisodeRecord> records;
+    records.reserve(static_cast<std::size_t>(cfg.episodes));
+    std::vector<double> latencies;
+    latencies.reserve(static_cast<std::size_t>(max_steps));
+    if (cfg.seed_agent) {
+      const std::vector<Experience> seeds = env.seed_experiences();
+      agent.seed(seeds);
+    }
+    for (int episode = 0; episode < cfg.episodes; ++episode) {
+      if constexpr (ObservesEpisodeStart<O>) {
+        observer.on_episode_start(cfg.trial, episode);
       }
-    };
+      std::uint64_t overruns_before = 0;
+      if constexpr (CountsOverruns<Clock>) {
+        overruns_before = static_cast<std::uint64_t>(clock.overruns());
+      }
+      clock.start_episode();
+      const auto t0 = WallClock::now();
+      EpisodeRecord rec;
+      rec.trial = cfg.trial;
+      rec.episode = episode;
 
-    // Every decision is timed: the act() latency a robot's control loop would see.
-    latencies.clear();
-    auto timed = [&latencies](auto&& decide) {
-      const auto start = WallClock::now();
-      const Action a = decide();
-      latencies.push_back(std::chrono::duration<double>(WallClock::now() - start).count());
-      return a;
-    };
-    double r = step(timed([&] { return agent.first_action(env.sensation()); }));
-    while (!env.terminal() && rec.steps < max_steps) {
-      r = step(timed([&] { return agent.next_action(r, env.sensation()); }));
+      // One step: apply `a` in the current state, report it, and accumulate the return.
+      auto step = [&](Action a) {
+        clock.tick();
+        if constexpr (ObservesSteps<O>) {
+          StepRecord s;
+          s.trial = cfg.trial;
+          s.episode = episode;
+          s.step = rec.steps;
+          s.state = env.sensation();
+          s.action = a;
+          s.reward = env.apply(a);
+          s.next_state = env.sensation();
+          s.terminal = env.terminal();
+          ++rec.steps;
+          rec.episode_return += s.reward;
+          observer.on_step(s);
+          return s.reward;
+        } else {
+          const double r = env.apply(a);
+          ++rec.steps;
+          rec.episode_return += r;
+          return r;
+        }
+      };
+
+      // Every decision is timed: the act() latency a robot's control loop would see.
+      latencies.clear();
+      auto timed = [&latencies](auto&& decide) {
+        const auto start = WallClock::now();
+        const Action a = decide();
+        latencies.push_back(std::chrono::duration<double>(WallClock::now() - start).count());
+        return a;
+      };
+      double r = step(timed([&] { return agent.first_action(env.sensation()); }));
+      while (!env.terminal() && rec.steps < max_steps) {
+        r = step(timed([&] { return agent.next_action(r, env.sensation()); }));
+      }
+      rec.terminal = env.terminal();
+      if (rec.terminal) {
+        agent.last_action(r);
+      } else {
+        static_cast<void>(agent.next_action(r, env.sensation()));
+      }
+      rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
+      rec.act_latency = summarize_latencies(latencies);
+      rec.agent_stats = agent.stats();
+      if constexpr (CountsOverruns<Clock>) {
+        rec.clock_overruns = static_cast<std::uint64_t>(clock.overruns()) - overruns_before;
+      }
+      env.reset();
+      if constexpr (ObservesEpisodeEnd<O>) {
+        observer.on_episode_end(rec);
+      }
+      records.push_back(std::move(rec));
     }
-    rec.terminal = env.terminal();
-    if (rec.terminal) {
-      agent.last_action(r);
-    } else {
-      static_cast<void>(agent.next_action(r, env.sensation()));
-    }
-    rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
-    rec.act_latency = summarize_latencies(latencies);
-    rec.agent_stats = agent.stats();
-    env.reset();
-    if constexpr (ObservesEpisodeEnd<Observer>) {
-      observer.on_episode_end(rec);
-    }
-    records.push_back(std::move(rec));
+    return records;
   }
-  return records;
-}
 
 /// @brief run_episodes() with no observer and the Lockstep clock.
 template <Environment E, Agent A>
 std::vector<EpisodeRecord> run_episodes(E& env, A& agent, const RunnerConfig& cfg) {
-  NoObserver none;
-  return run_episodes(env, agent, cfg, none);
+  return run_episodes(env, agent, cfg, NoObserver{});
 }
 
 }  // namespace rtmba
