@@ -162,7 +162,7 @@ void tune(bool direct, const Options& opt) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   Options opt;
   CLI::App app{"Tune the PID velocity controller's gains on the simulated random-velocities task"};
   app.add_option("--episodes", opt.episodes, "episodes per evaluation")
@@ -173,16 +173,23 @@ int main(int argc, char** argv) {
   app.add_flag("--direct", opt.direct, "tune the direct pedal-command variant instead");
   app.add_flag("--both", opt.both, "tune both variants (pedal actions, then direct)");
   CLI11_PARSE(app, argc, argv);
-  try {
-    if (opt.both || !opt.direct) {
-      tune(false, opt);
-    }
-    if (opt.both || opt.direct) {
-      tune(true, opt);
-    }
-  } catch (const std::exception& e) {
-    std::cerr << "rtmba-tune-pid: " << e.what() << '\n';
-    return 2;
+  if (opt.both || !opt.direct) {
+    tune(false, opt);
+  }
+  if (opt.both || opt.direct) {
+    tune(true, opt);
   }
   return 0;
+}
+
+// Everything, the command line's set-up included, may throw; main() reports it and exits with 2.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "rtmba-tune-pid: " << e.what() << '\n';
+  } catch (...) {
+    std::cerr << "rtmba-tune-pid: unknown error\n";
+  }
+  return 2;
 }

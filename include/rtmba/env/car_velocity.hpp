@@ -5,7 +5,9 @@
 /// @brief CarVelocity: the autonomous car's velocity-control task (Hester, Quinlan & Stone,
 /// ICRA 2012, section IV-B; docs/reference.md#car-velocity-control).
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -254,10 +256,11 @@ class CarVelocity {
   void set_state(const State& s) {
     detail::check_state(s, 4, "CarVelocity::set_state");
     const FeatureBounds b = bounds();
-    static constexpr const char* kNames[] = {"target velocity", "current velocity",
-                                             "throttle target", "brake target"};
+    static constexpr std::array<const char*, 4> kNames{"target velocity", "current velocity",
+                                                       "throttle target", "brake target"};
     for (int i = 0; i < 4; ++i) {
-      detail::check_range(s[i], b.min[i], b.max[i], kNames[i], "CarVelocity::set_state");
+      detail::check_range(s[i], b.min[i], b.max[i], kNames[static_cast<std::size_t>(i)],
+                          "CarVelocity::set_state");
     }
     target_ = s[0];
     vel_ = s[1];

@@ -105,7 +105,7 @@ class MountainCar {
   /// @throws std::out_of_range if a is outside [0, 3).
   double apply(Action a) {
     detail::check_action(a, kNumActions, "MountainCar::apply");
-    double act = static_cast<double>(a - 1);
+    auto act = static_cast<double>(a - 1);
     if (cfg_.stochastic) {
       act += uniform(rng_, -kNoise, kNoise);
     }
