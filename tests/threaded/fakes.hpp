@@ -2,9 +2,10 @@
 #pragma once
 
 /// @file
-/// @brief Fake models and planners for the ThreadedRTMBA plumbing and stress tests. Each
-/// experience the tests produce carries its sequence number as its reward, so a model or planner
-/// can check cheaply that it sees every experience exactly once and in order.
+/// @brief Fake models and planners for the ThreadedRTMBA plumbing and stress tests, and their
+/// shared config and timing helpers. Each experience the tests produce carries its sequence
+/// number as its reward, so a model or planner can check cheaply that it sees every experience
+/// exactly once and in order.
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -26,6 +28,29 @@
 using rtmba::test::st;
 
 namespace rtmba::test {
+
+/// @brief How long a test waits for the background threads before it fails (a timeout only).
+inline constexpr auto kWait = std::chrono::seconds(30);
+/// @brief The agent's target for stop(), the destructor and act() during an update is 50 ms
+/// (stop() waits kStopWait = 20 ms at most). Tests allow 200 ms so that a loaded machine or a
+/// sanitizer does not fail them, which still fails any implementation that waits for the
+/// 400-500 ms updates of the plumbing tests; the measured figures are in the benchmarks.
+inline constexpr double kPromptMs = 200.0;
+
+/// @brief The tests' agent config: one feature, three actions.
+inline ThreadedConfig config(int planner_threads = 1, std::uint64_t seed = 7) {
+  ThreadedConfig c;
+  c.num_features = 1;
+  c.num_actions = 3;
+  c.seed = seed;
+  c.planner_threads = planner_threads;
+  return c;
+}
+
+/// @brief Milliseconds since `t0`.
+inline double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
 
 /// @brief Behaviour shared by every copy of a FakeModel (update calls are counted across copies).
 struct Probe {

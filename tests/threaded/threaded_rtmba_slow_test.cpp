@@ -20,24 +20,16 @@ using rtmba::ThreadedRTMBA;
 using rtmba::test::FakeModel;
 using rtmba::test::ParallelPlanner;
 using rtmba::test::SerialPlanner;
+using rtmba::test::kPromptMs;
+using rtmba::test::kWait;
+using rtmba::test::ms_since;
 using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
-constexpr auto kWait = std::chrono::seconds(30);
-// The agent's target for stop(), the destructor and act() during an update is 50 ms (issue 5;
-// stop() waits kStopWait = 20 ms at most). Tests allow 200 ms so that a loaded machine or a
-// sanitizer does not fail them (threaded_rtmba_test.cpp checks, with 400-500 ms updates, that
-// nothing waits for an update); the measured figures are in the benchmarks.
-constexpr double kPromptMs = 200.0;
+// The stress tests' seed.
+constexpr std::uint64_t kSeed = 11;
 
-ThreadedConfig config(int planner_threads = 1) {
-  ThreadedConfig c;
-  c.num_features = 1;
-  c.num_actions = 3;
-  c.seed = 11;
-  c.planner_threads = planner_threads;
-  return c;
-}
+ThreadedConfig config(int planner_threads = 1) { return rtmba::test::config(planner_threads, kSeed); }
 
 }  // namespace
 
@@ -103,8 +95,7 @@ TEST_CASE("ThreadedRTMBA stress: 200 start and stop cycles including stops durin
     stops_mid_update += mid ? 1 : 0;
     const auto t0 = Clock::now();
     agent.stop();
-    worst_stop_ms = std::max(worst_stop_ms,
-                             std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    worst_stop_ms = std::max(worst_stop_ms, ms_since(t0));
     appended += rtmba::test::drive(agent, 3, 3, &reward);  // while stopped
   }
   agent.start();

@@ -22,27 +22,15 @@ using rtmba::ThreadedRTMBA;
 using rtmba::test::FakeModel;
 using rtmba::test::ParallelPlanner;
 using rtmba::test::SerialPlanner;
+using rtmba::test::config;
+using rtmba::test::kPromptMs;
+using rtmba::test::kWait;
+using rtmba::test::ms_since;
 using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
 static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, SerialPlanner>>);
 static_assert(rtmba::Agent<ThreadedRTMBA<FakeModel, ParallelPlanner>>);
-
-constexpr auto kWait = std::chrono::seconds(20);
-// The agent's target for stop(), the destructor and act() during an update is 50 ms (issue 5;
-// stop() waits kStopWait = 20 ms at most). Tests allow 200 ms so that a loaded machine or a
-// sanitizer does not fail them, which still fails any implementation that waits for the
-// 400-500 ms updates below; the measured figures are in the benchmarks.
-constexpr double kPromptMs = 200.0;
-
-ThreadedConfig config(int planner_threads = 1) {
-  ThreadedConfig c;
-  c.num_features = 1;
-  c.num_actions = 3;
-  c.seed = 7;
-  c.planner_threads = planner_threads;
-  return c;
-}
 
 std::vector<Experience> seeds(int n) {
   std::vector<Experience> out;
@@ -50,10 +38,6 @@ std::vector<Experience> seeds(int n) {
     out.push_back(Experience{st(i), 1, static_cast<double>(i), st(i + 1), i == n - 1});
   }
   return out;
-}
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
 }  // namespace

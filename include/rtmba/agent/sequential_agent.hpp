@@ -8,11 +8,16 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <utility>
 
+#include <rtmba/agent/detail/input_check.hpp>
+#include <rtmba/agent/detail/part_sizes.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -21,17 +26,20 @@
 namespace rtmba {
 
 /// @brief The experiment seed a SequentialAgent uses unless told otherwise (the reference's
-/// `--seed` default, SPEC B.5).
+/// `--seed` default).
 inline constexpr std::uint64_t kDefaultAgentSeed = 1;
 /// @brief The sub-stream of the agent's seed that its planner's generator is drawn from.
 inline constexpr std::uint64_t kPlannerRngStream = 1;
 
 /// @brief Parameters of a SequentialAgent.
 struct SequentialAgentConfig {
-  int num_features = 0;  ///< state size, in [1, kMaxFeatures]
-  int num_actions = 0;   ///< actions are [0, num_actions), at least 1
+  int num_features = 0;  ///< state size, in [1, kMaxFeatures]; 0: the model's or planner's
+  int num_actions = 0;   ///< actions are [0, num_actions), at least 1; 0: the model's or planner's
   Budget budget{};       ///< plan() budget per step; empty = the planner's default
-  std::uint64_t seed = kDefaultAgentSeed;  ///< seeds the planner's generator
+  std::uint64_t seed = kDefaultAgentSeed;   ///< seeds the planner's generator
+  std::optional<FeatureBounds> bounds{};      ///< if set, states outside are counted (or refused)
+  std::optional<RewardRange> reward_range{};  ///< if set, rewards outside are counted (or refused)
+  bool strict_bounds = false;  ///< refuse (std::invalid_argument) instead of counting
 };
 
 /// @brief The sequential architecture the paper compares RTMBA with (Hester, Quinlan & Stone,
@@ -55,10 +63,14 @@ struct SequentialAgentConfig {
 ///
 /// All randomness of the agent comes from one generator seeded by `config.seed`, so with an
 /// iteration budget (or none, for planners whose default is a fixed amount of work) a run is
-/// reproducible bit for bit. States of the wrong size or with non-finite features and
-/// non-finite rewards are refused with std::invalid_argument naming the value and the limit;
+/// reproducible bit for bit. A config num_features / num_actions of 0 is taken from the model's
+/// and planner's num_features() / num_actions() where they have them; two values that disagree
+/// are refused. States of the wrong size or with non-finite features and non-finite rewards are
+/// refused with std::invalid_argument naming the value and the limit; with config.bounds /
+/// config.reward_range, inputs outside them are counted (and refused with strict_bounds);
 /// calling next_action()/last_action() outside an episode throws std::logic_error. A refused
-/// call leaves the agent unchanged.
+/// call leaves the agent unchanged. The stats are described in docs/agents.md. Movable (a
+/// moved-from agent may only be destroyed or assigned to), not copyable.
 ///
 /// @par Thread safety
 /// Single-thread.
@@ -74,37 +86,45 @@ template <Model M, PlannerFor<M> P>
 class SequentialAgent {
  public:
   /// @brief An agent that owns `model` and `planner`; the planner gets the initial model at once.
-  /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures] or
-  /// num_actions < 1.
+  /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures], num_actions < 1,
+  /// a config size disagrees with the model's or planner's, or the bounds are malformed.
   SequentialAgent(M model, P planner, SequentialAgentConfig cfg)
-      : cfg_(std::move(cfg)),
+      : cfg_(check(std::move(cfg), model, planner)),
+        input_(cfg_.num_features, cfg_.bounds, cfg_.reward_range, cfg_.strict_bounds,
+               "SequentialAgent"),
         model_(std::make_shared<M>(std::move(model))),
         planner_(std::move(planner)),
         rng_(make_rng(cfg_.seed, kPlannerRngStream)) {
-    detail::check_range(cfg_.num_features, 1, kMaxFeatures, "num_features", "SequentialAgent");
-    if (cfg_.num_actions < 1) {
-      throw std::invalid_argument("SequentialAgent: num_actions is " +
-                                  std::to_string(cfg_.num_actions) + ", expected at least 1");
-    }
     planner_.set_model(std::shared_ptr<const M>(model_));
   }
+
+  SequentialAgent(const SequentialAgent&) = delete;
+  SequentialAgent& operator=(const SequentialAgent&) = delete;
+  SequentialAgent(SequentialAgent&&) noexcept(std::is_nothrow_move_constructible_v<P>) = default;
+  SequentialAgent& operator=(SequentialAgent&&) noexcept(std::is_nothrow_move_assignable_v<P>) =
+      default;
+  ~SequentialAgent() = default;
 
   /// @brief Learns seed experiences (model update, then planner.observe() for each).
   /// @throws as the model's update() and the planner's observe() on a bad experience.
   void seed(std::span<const Experience> seeds) {
+    detail::Outside out;
     for (const Experience& e : seeds) {
-      detail::check_experience(e, cfg_.num_features, cfg_.num_actions, "SequentialAgent::seed");
+      input_.experience(e, cfg_.num_actions, "SequentialAgent::seed", out);
     }
     learn(seeds);
+    input_.commit(out);
   }
 
   /// @brief Starts an episode in state `s`: plans from it and returns the first action.
   /// @throws std::invalid_argument on a bad state.
   Action first_action(const State& s) {
-    detail::check_state(s, cfg_.num_features, "SequentialAgent::first_action");
+    detail::Outside out;
+    input_.state(s, "SequentialAgent::first_action", out);
     const auto t0 = Clock::now();
     const Action a = plan_and_act(s);
     in_episode_ = true;
+    input_.commit(out);
     record_step(t0);
     return a;
   }
@@ -113,11 +133,13 @@ class SequentialAgent {
   /// @throws std::invalid_argument on a bad state or reward; std::logic_error outside an episode.
   Action next_action(double r, const State& s) {
     require_episode("next_action");
-    detail::check_finite(r, "reward", "SequentialAgent::next_action");
-    detail::check_state(s, cfg_.num_features, "SequentialAgent::next_action");
+    detail::Outside out;
+    input_.state(s, "SequentialAgent::next_action", out);
+    input_.reward(r, "SequentialAgent::next_action", out);
     const auto t0 = Clock::now();
     const Experience e{prev_state_, prev_action_, r, s, false};
     learn(std::span<const Experience>(&e, 1));
+    input_.commit(out);
     const Action a = plan_and_act(s);
     record_step(t0);
     return a;
@@ -127,17 +149,20 @@ class SequentialAgent {
   /// @throws std::invalid_argument on a non-finite reward; std::logic_error outside an episode.
   void last_action(double r) {
     require_episode("last_action");
-    detail::check_finite(r, "reward", "SequentialAgent::last_action");
+    detail::Outside out;
+    input_.reward(r, "SequentialAgent::last_action", out);
     const Experience e{prev_state_, prev_action_, r, prev_state_, true};
     learn(std::span<const Experience>(&e, 1));
+    input_.commit(out);
     in_episode_ = false;
   }
 
-  /// @brief The planner's counters ("planner." + name), the model's ("model." + name) and the
-  /// agent's own, named as ThreadedRTMBA's: act_calls (actions returned), experiences_learned
-  /// (seeds included), model_versions (snapshots handed to the planner), plan_steps (the
-  /// planner's units of work: rollouts, sweeps, backup batches), step_seconds_total / _mean /
-  /// _max (wall time of first_action/next_action). Cumulative.
+  /// @brief Always true at once: this agent learns every experience before its call returns.
+  /// (The same call as ThreadedRTMBA::wait_learned, so code can wait on either agent.)
+  bool wait_learned(std::chrono::nanoseconds /*timeout*/) const { return true; }
+
+  /// @brief The agent's counters, named as ThreadedRTMBA's (see docs/agents.md), then the
+  /// planner's ("planner." + name) and the model's ("model." + name). Cumulative.
   [[nodiscard]] Stats stats() const {
     Stats out;
     for (const auto& [k, v] : planner_.stats()) {
@@ -153,6 +178,7 @@ class SequentialAgent {
     out["step_seconds_total"] = step_seconds_total_;
     out["step_seconds_mean"] = steps_ > 0 ? step_seconds_total_ / static_cast<double>(steps_) : 0.0;
     out["step_seconds_max"] = step_seconds_max_;
+    input_.add_stats(out);
     return out;
   }
 
@@ -170,6 +196,20 @@ class SequentialAgent {
 
  private:
   using Clock = std::chrono::steady_clock;
+
+  static SequentialAgentConfig check(SequentialAgentConfig c, const M& model, const P& planner) {
+    constexpr std::string_view kWhere = "SequentialAgent";
+    const detail::PartSizes sizes =
+        detail::derive_sizes(c.num_features, c.num_actions, model, planner, kWhere);
+    c.num_features = sizes.num_features;
+    c.num_actions = sizes.num_actions;
+    detail::check_range(c.num_features, 1, kMaxFeatures, "num_features", kWhere);
+    if (c.num_actions < 1) {
+      throw std::invalid_argument("SequentialAgent: num_actions is " +
+                                  std::to_string(c.num_actions) + ", expected at least 1");
+    }
+    return c;
+  }
 
   void require_episode(const char* what) const {
     if (!in_episode_) {
@@ -216,6 +256,7 @@ class SequentialAgent {
   }
 
   SequentialAgentConfig cfg_;
+  detail::InputCheck input_;
   std::shared_ptr<M> model_;
   P planner_;
   Rng rng_;
