@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Planners on Mountain Car with a 100 x 100 grid (issue 4): UCT rollouts per second, one value
-// iteration sweep, value iteration to convergence, and re-planning after one new experience.
+// Planners on Mountain Car with a 100 x 100 grid (issue 4): UCT rollouts per second, copying a
+// planned UCT, one value iteration sweep, value iteration to convergence, and re-planning after
+// one new experience.
 // Each on an exact deterministic Mountain Car model (SPEC B.1.1 written as a Model) and on a
 // RandomForest learned from 5000 random transitions.
 #include <algorithm>
@@ -132,6 +133,20 @@ void BM_UCT_Rollouts(benchmark::State& state) {
   state.counters["table_cells"] = st.at("table_cells");
 }
 
+// Copying a UCT after 2000 rollouts from the start (its table cell by cell, each under its stripe).
+void BM_UCT_Copy(benchmark::State& state) {
+  rtmba::MountainCar env;
+  rtmba::UCT<ExactMountainCar> uct(grid(), 3, env.reward_range(), rtmba::UCTConfig{});
+  uct.set_model(model<ExactMountainCar>());
+  rtmba::Rng rng = rtmba::make_rng(7);
+  uct.plan(start(), rtmba::Budget::iterations_only(2000), rng);
+  for (auto _ : state) {
+    rtmba::UCT<ExactMountainCar> copy(uct);
+    benchmark::DoNotOptimize(copy);
+  }
+  state.counters["table_cells"] = uct.stats().at("table_cells");
+}
+
 // One sweep over the states reachable from the start, with the predictions already cached.
 template <class M>
 void BM_VI_Sweep(benchmark::State& state) {
@@ -214,6 +229,7 @@ void BM_VI_ReplanAfterOneExperience_Forest(benchmark::State& state) {
 
 BENCHMARK_TEMPLATE(BM_UCT_Rollouts, ExactMountainCar)->Name("UCT_Rollouts/exact");
 BENCHMARK_TEMPLATE(BM_UCT_Rollouts, rtmba::RandomForest)->Name("UCT_Rollouts/forest");
+BENCHMARK(BM_UCT_Copy)->Name("UCT_Copy/exact")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_VI_Sweep, ExactMountainCar)
     ->Name("VI_Sweep/exact")
     ->Unit(benchmark::kMicrosecond);
