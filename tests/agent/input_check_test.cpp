@@ -31,6 +31,7 @@ struct Sized {
   int a = 3;
 
   [[nodiscard]] int num_features() const { return f; }
+
   [[nodiscard]] int num_actions() const { return a; }
 };
 
@@ -39,8 +40,8 @@ struct FeaturesOnly {
 };
 
 InputCheck bounded(bool strict) {
-  return InputCheck(2, FeatureBounds{st(-1.0, 0.0), st(1.0, 10.0)}, RewardRange{-1.0, 0.0},
-                    strict, "Agent");
+  return InputCheck(2, FeatureBounds{st(-1.0, 0.0), st(1.0, 10.0)}, RewardRange{-1.0, 0.0}, strict,
+                    "Agent");
 }
 
 }  // namespace
@@ -105,16 +106,15 @@ TEST_CASE("InputCheck: strict refuses naming the feature, the value and the boun
 }
 
 TEST_CASE("InputCheck: malformed bounds are refused", "[agent][input]") {
-  CHECK_THROWS_TYPE_WITH(InputCheck(1, FeatureBounds{st(0.0, 0.0), st(1.0, 1.0)}, std::nullopt,
-                                    false, "Agent"),
-                         std::invalid_argument,
-                         Catch::Equals("Agent: config.bounds has 2 features, expected 1"));
+  CHECK_THROWS_TYPE_WITH(
+      InputCheck(1, FeatureBounds{st(0.0, 0.0), st(1.0, 1.0)}, std::nullopt, false, "Agent"),
+      std::invalid_argument, Catch::Equals("Agent: config.bounds has 2 features, expected 1"));
   CHECK_THROWS_WITH(
       InputCheck(1, FeatureBounds{st(2.0), st(1.0)}, std::nullopt, false, "Agent"),
       Catch::Equals("Agent: config.bounds of feature 0 are [2, 1], expected min <= max"));
-  CHECK_THROWS_WITH(InputCheck(1, FeatureBounds{st(std::nan("")), st(1.0)}, std::nullopt, false,
-                               "Agent"),
-                    Catch::Contains("config.bounds.min[0] is nan"));
+  CHECK_THROWS_WITH(
+      InputCheck(1, FeatureBounds{st(std::nan("")), st(1.0)}, std::nullopt, false, "Agent"),
+      Catch::Contains("config.bounds.min[0] is nan"));
   CHECK_THROWS_WITH(InputCheck(1, std::nullopt, RewardRange{0.0, -1.0}, false, "Agent"),
                     Catch::Equals("Agent: config.reward_range is [0, -1], expected min <= max"));
 }

@@ -37,6 +37,7 @@ struct SizedModel : FakeModel {
   int actions = 3;
 
   [[nodiscard]] int num_features() const { return features; }
+
   [[nodiscard]] int num_actions() const { return actions; }
 };
 
@@ -44,6 +45,7 @@ struct SizedPlanner : SerialPlanner {
   int features = 1;
 
   [[nodiscard]] int num_features() const { return features; }
+
   [[nodiscard]] int num_actions() const { return SerialPlanner::num_actions; }
 };
 
@@ -60,8 +62,8 @@ using Sequential = Kind<SequentialAgent>;
 using Threaded = Kind<ThreadedRTMBA>;
 
 template <class K>
-using ConfigOf = std::conditional_t<std::is_same_v<K, Threaded>, ThreadedConfig,
-                                    SequentialAgentConfig>;
+using ConfigOf =
+    std::conditional_t<std::is_same_v<K, Threaded>, ThreadedConfig, SequentialAgentConfig>;
 
 template <class K>
 ConfigOf<K> config(int features = 1, int actions = 3) {
@@ -98,8 +100,10 @@ std::vector<Experience> seeds(int n) {
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("Agent contract: protocol errors outside an episode", "[threaded][contract]",
-                   Sequential, Threaded) {
+TEMPLATE_TEST_CASE("Agent contract: protocol errors outside an episode",
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   auto agent = make<TestType>();
   static_assert(rtmba::Agent<decltype(agent)>);
   CHECK_THROWS_AS(agent.next_action(0.0, st(0.0)), std::logic_error);
@@ -113,7 +117,9 @@ TEMPLATE_TEST_CASE("Agent contract: protocol errors outside an episode", "[threa
 }
 
 TEMPLATE_TEST_CASE("Agent contract: bad states and rewards are refused and change nothing",
-                   "[threaded][contract]", Sequential, Threaded) {
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   auto agent = make<TestType>();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
@@ -144,7 +150,9 @@ TEMPLATE_TEST_CASE("Agent contract: bad states and rewards are refused and chang
 }
 
 TEMPLATE_TEST_CASE("Agent contract: counters and seeds after a known sequence",
-                   "[threaded][contract]", Sequential, Threaded) {
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   FakeModel model;
   model.keep_log = true;
   auto agent = make<TestType>(config<TestType>(), model);
@@ -168,8 +176,10 @@ TEMPLATE_TEST_CASE("Agent contract: counters and seeds after a known sequence",
   CHECK(stats.count("model_versions") == 1);
 }
 
-TEMPLATE_TEST_CASE("Agent contract: a moved agent keeps working", "[threaded][contract]",
-                   Sequential, Threaded) {
+TEMPLATE_TEST_CASE("Agent contract: a moved agent keeps working",
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   auto first = make<TestType>();
   first.first_action(st(0.0));
   first.next_action(0.0, st(1.0));
@@ -189,7 +199,9 @@ TEMPLATE_TEST_CASE("Agent contract: a moved agent keeps working", "[threaded][co
 }
 
 TEMPLATE_TEST_CASE("Agent contract: sizes are derived from the parts, disagreements refused",
-                   "[threaded][contract]", Sequential, Threaded) {
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   const char* name = std::is_same_v<TestType, Threaded> ? "ThreadedRTMBA" : "SequentialAgent";
   CAPTURE(name);
   auto derived = make<TestType, SizedModel, SizedPlanner>(config<TestType>(0, 0));
@@ -198,10 +210,9 @@ TEMPLATE_TEST_CASE("Agent contract: sizes are derived from the parts, disagreeme
   derived.last_action(0.0);
   CHECK(learned_count(derived) == 1);
 
-  CHECK_THROWS_TYPE_WITH((make<TestType, SizedModel, SizedPlanner>(config<TestType>(3, 0))),
-                         std::invalid_argument,
-                         Catch::Equals(std::string(name) +
-                                       ": config.num_features is 3 but the model has 1 features"));
+  CHECK_THROWS_TYPE_WITH(
+      (make<TestType, SizedModel, SizedPlanner>(config<TestType>(3, 0))), std::invalid_argument,
+      Catch::Equals(std::string(name) + ": config.num_features is 3 but the model has 1 features"));
   CHECK_THROWS_TYPE_WITH((make<TestType, SizedModel, SizedPlanner>(config<TestType>(0, 5))),
                          std::invalid_argument,
                          Catch::Contains("config.num_actions is 5 but the model has 3 actions"));
@@ -221,13 +232,15 @@ TEMPLATE_TEST_CASE("Agent contract: sizes are derived from the parts, disagreeme
 }
 
 TEMPLATE_TEST_CASE("Agent contract: inputs outside the bounds are counted, or refused if strict",
-                   "[threaded][contract]", Sequential, Threaded) {
+                   "[threaded][contract]",
+                   Sequential,
+                   Threaded) {
   auto c = config<TestType>();
   c.bounds = FeatureBounds{st(-1.0), st(1.0)};
   c.reward_range = RewardRange{-1.0, 0.0};
   SECTION("counted") {
     auto agent = make<TestType>(c);
-    agent.first_action(st(2.0));      // out
+    agent.first_action(st(2.0));       // out
     agent.next_action(-0.5, st(0.5));  // in, in
     agent.next_action(3.0, st(-1.5));  // out, out
     agent.last_action(-2.0);           // out

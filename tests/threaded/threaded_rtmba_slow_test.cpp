@@ -18,18 +18,20 @@ namespace {
 using rtmba::ThreadedConfig;
 using rtmba::ThreadedRTMBA;
 using rtmba::test::FakeModel;
-using rtmba::test::ParallelPlanner;
-using rtmba::test::SerialPlanner;
 using rtmba::test::kPromptMs;
 using rtmba::test::kWait;
 using rtmba::test::ms_since;
+using rtmba::test::ParallelPlanner;
+using rtmba::test::SerialPlanner;
 using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
 // The stress tests' seed.
 constexpr std::uint64_t kSeed = 11;
 
-ThreadedConfig config(int planner_threads = 1) { return rtmba::test::config(planner_threads, kSeed); }
+ThreadedConfig config(int planner_threads = 1) {
+  return rtmba::test::config(planner_threads, kSeed);
+}
 
 }  // namespace
 

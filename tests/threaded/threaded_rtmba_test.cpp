@@ -19,13 +19,13 @@ using rtmba::Experience;
 using rtmba::State;
 using rtmba::ThreadedConfig;
 using rtmba::ThreadedRTMBA;
-using rtmba::test::FakeModel;
-using rtmba::test::ParallelPlanner;
-using rtmba::test::SerialPlanner;
 using rtmba::test::config;
+using rtmba::test::FakeModel;
 using rtmba::test::kPromptMs;
 using rtmba::test::kWait;
 using rtmba::test::ms_since;
+using rtmba::test::ParallelPlanner;
+using rtmba::test::SerialPlanner;
 using rtmba::test::st;
 using Clock = std::chrono::steady_clock;
 
@@ -216,8 +216,7 @@ TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and 
   CHECK_FALSE(agent.running());
   CHECK_THROWS_AS(agent.next_action(0.0, st(0.0)), std::logic_error);
   agent.first_action(st(0.0));
-  CHECK_THROWS_WITH(agent.next_action(0.0, st(std::nan(""))),
-                    Catch::Contains("feature 0 is nan"));
+  CHECK_THROWS_WITH(agent.next_action(0.0, st(std::nan(""))), Catch::Contains("feature 0 is nan"));
   CHECK_THROWS_WITH(agent.next_action(std::numeric_limits<double>::infinity(), st(1.0)),
                     Catch::Contains("reward is inf"));
   CHECK(agent.stats().at("act_calls") == 1.0);

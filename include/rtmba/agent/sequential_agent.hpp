@@ -36,7 +36,7 @@ struct SequentialAgentConfig {
   int num_features = 0;  ///< state size, in [1, kMaxFeatures]; 0: the model's or planner's
   int num_actions = 0;   ///< actions are [0, num_actions), at least 1; 0: the model's or planner's
   Budget budget{};       ///< plan() budget per step; empty = the planner's default
-  std::uint64_t seed = kDefaultAgentSeed;   ///< seeds the planner's generator
+  std::uint64_t seed = kDefaultAgentSeed;     ///< seeds the planner's generator
   std::optional<FeatureBounds> bounds{};      ///< if set, states outside are counted (or refused)
   std::optional<RewardRange> reward_range{};  ///< if set, rewards outside are counted (or refused)
   bool strict_bounds = false;  ///< refuse (std::invalid_argument) instead of counting
@@ -90,7 +90,10 @@ class SequentialAgent {
   /// a config size disagrees with the model's or planner's, or the bounds are malformed.
   SequentialAgent(M model, P planner, SequentialAgentConfig cfg)
       : cfg_(check(std::move(cfg), model, planner)),
-        input_(cfg_.num_features, cfg_.bounds, cfg_.reward_range, cfg_.strict_bounds,
+        input_(cfg_.num_features,
+               cfg_.bounds,
+               cfg_.reward_range,
+               cfg_.strict_bounds,
                "SequentialAgent"),
         model_(std::make_shared<M>(std::move(model))),
         planner_(std::move(planner)),

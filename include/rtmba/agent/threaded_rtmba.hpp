@@ -17,18 +17,12 @@
 /// lock. Copying the model and calling update() happen outside every lock.
 ///
 /// The action thread takes no lock that a background thread can hold for more than a swap (the
-/// update list's), no condition variable and no system call: it bumps an atomic counter, which
-/// the planning threads check between steps and relay to the sleeping model thread
-/// (std::atomic::notify_all), and it publishes the current state through the seqlock. Measured
-/// on 2 loaded cores (bench_agent_latency): condition_variable_any::notify_all() takes an
-/// internal mutex that the waking, lower-priority waiter holds, and stalled act() for up to 8 ms,
-/// as did a state mutex; a futex wake on the action path cost 2.6 us at the median, 20 us at p99.
+/// update list's), no condition variable and no system call (see agent/detail/update_list.hpp).
 
 #include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
-#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -46,6 +40,7 @@
 #include <rtmba/agent/detail/policy_gate.hpp>
 #include <rtmba/agent/detail/update_list.hpp>
 #include <rtmba/agent/detail/workers.hpp>
+#include <rtmba/agent/threaded_config.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -54,48 +49,6 @@
 #include <rtmba/util/validate.hpp>
 
 namespace rtmba {
-
-/// @brief Planning threads by default (the paper runs one).
-inline constexpr int kDefaultPlannerThreads = 1;
-/// @brief The most planning threads an agent accepts.
-inline constexpr int kMaxPlannerThreads = 64;
-/// @brief Consecutive failed updates of one batch after which it is dropped (see ThreadedRTMBA).
-inline constexpr int kDefaultMaxUpdateAttempts = 3;
-/// @brief How long stop() waits for the background threads to finish before it leaves the
-/// stragglers (a model update in flight, a thread the OS has not yet scheduled) to finish alone.
-inline constexpr std::chrono::milliseconds kStopWait{20};
-/// @brief The default experiment seed of a ThreadedRTMBA.
-inline constexpr std::uint64_t kDefaultThreadedSeed = 1;
-
-/// @brief Configuration of a ThreadedRTMBA.
-struct ThreadedConfig {
-  int num_features = 0;  ///< state size, in [1, kMaxFeatures]; 0: the model's or planner's
-  int num_actions = 0;   ///< actions are in [0, num_actions); 0: the model's or planner's
-  std::uint64_t seed = kDefaultThreadedSeed;     ///< action thread: stream 0; planner i: 1 + i
-  int planner_threads = kDefaultPlannerThreads;  ///< in [1, kMaxPlannerThreads]
-  bool lower_priority = true;                    ///< lower background threads' OS priority
-  int background_nice = kBackgroundNice;         ///< their nice value, in [0, 19]
-  BackgroundPolicy background_policy = BackgroundPolicy::kBatch;  ///< their scheduling class
-  int max_update_attempts = kDefaultMaxUpdateAttempts;            ///< at least 1
-  /// Called on a background thread, outside every lock, with each background error's message.
-  /// It must not call start(), stop() or destroy the agent; exceptions it throws are ignored.
-  std::function<void(const std::string&)> on_error;
-  std::optional<FeatureBounds> bounds;      ///< if set, states outside are counted (or refused)
-  std::optional<RewardRange> reward_range;  ///< if set, rewards outside are counted (or refused)
-  bool strict_bounds = false;  ///< refuse (std::invalid_argument) instead of counting
-};
-
-/// @brief What went wrong in the background, if anything (ThreadedRTMBA::health()).
-struct ThreadedHealth {
-  bool running = false;
-  std::uint64_t background_errors = 0;    ///< exceptions from update, plan_step or observe
-  std::uint64_t experiences_dropped = 0;  ///< in batches that failed max_update_attempts times
-  std::string last_error;                 ///< the latest error message, empty if none
-  std::string priority_error;             ///< why a thread's priority was not lowered, if so
-
-  /// @brief true iff no background error happened.
-  [[nodiscard]] bool ok() const { return background_errors == 0; }
-};
 
 /// @brief The real-time model-based architecture (RTMBA) of Hester, Quinlan & Stone (ICRA 2012,
 /// section III): the caller's thread is the action thread; it appends the experience to the
@@ -123,13 +76,8 @@ struct ThreadedHealth {
 /// consecutive failures it is dropped and counted, so a poisoned batch cannot wedge the thread.
 /// No experience is learned twice.
 ///
-/// Sizes: a config num_features / num_actions of 0 is taken from the model's and planner's
-/// num_features() / num_actions() where they have them; two values that disagree are refused.
-/// Inputs: states of the wrong size or with non-finite features and non-finite rewards are
-/// refused with std::invalid_argument; with config.bounds / config.reward_range, inputs outside
-/// them are counted (and refused with strict_bounds). A refused call changes nothing. The stats
-/// are described in docs/agents.md. Movable (a moved-from agent may only be destroyed or
-/// assigned to), not copyable.
+/// Sizes derived from the parts, refused input, bounds, moves and the stats are as for every
+/// agent: see docs/agents.md.
 ///
 /// @par Thread safety
 /// Thread-safe for stats(), health(), running(), model(), inspect_planner() and
@@ -309,7 +257,10 @@ class ThreadedRTMBA {
   struct Core {
     Core(M m, P planner, ThreadedConfig c)
         : config(std::move(c)),
-          input(config.num_features, config.bounds, config.reward_range, config.strict_bounds,
+          input(config.num_features,
+                config.bounds,
+                config.reward_range,
+                config.strict_bounds,
                 "ThreadedRTMBA"),
           updates(config.max_update_attempts),
           state(config.num_features),
@@ -393,13 +344,13 @@ class ThreadedRTMBA {
       }
     }
 
-    const ThreadedConfig config;     // immutable
-    detail::InputCheck input;        // its own atomics (counts), else immutable
-    detail::UpdateList updates;      // Table I "update list": its own mutex and signal
-    detail::CurrentState state;      // Table I "current state": its own seqlock
-    SnapshotSlot<M> model;           // Table I "model": its own mutex
-    detail::PolicyGate<P> policy;    // Table I "policy": its own shared mutex and gate
-    detail::ErrorSink errors;        // its own mutex and atomics
+    const ThreadedConfig config;               // immutable
+    detail::InputCheck input;                  // its own atomics (counts), else immutable
+    detail::UpdateList updates;                // Table I "update list": its own mutex and signal
+    detail::CurrentState state;                // Table I "current state": its own seqlock
+    SnapshotSlot<M> model;                     // Table I "model": its own mutex
+    detail::PolicyGate<P> policy;              // Table I "policy": its own shared mutex and gate
+    detail::ErrorSink errors;                  // its own mutex and atomics
     std::atomic<std::uint64_t> plan_steps{0};  // atomic
     std::atomic<std::uint64_t> acts{0};        // atomic
   };
@@ -446,11 +397,11 @@ class ThreadedRTMBA {
     workers_.stop();
   }
 
-  std::shared_ptr<Core> core_;       // co-owned by the background threads; null once moved from
-  Rng rng_;                          // action thread only
-  std::optional<State> prev_state_;  // action thread only; empty outside an episode
-  Action prev_action_ = 0;           // action thread only
-  bool started_ = false;             // action thread only
+  std::shared_ptr<Core> core_;          // co-owned by the background threads; null once moved from
+  Rng rng_;                             // action thread only
+  std::optional<State> prev_state_;     // action thread only; empty outside an episode
+  Action prev_action_ = 0;              // action thread only
+  bool started_ = false;                // action thread only
   detail::Workers workers_{kStopWait};  // its own guards (see Workers)
 };
 

@@ -68,9 +68,7 @@ class CurrentState {
   }
 
   /// @brief The version of the latest complete publish.
-  [[nodiscard]] std::uint64_t version() const {
-    return seq_.load(std::memory_order_seq_cst) / 2;
-  }
+  [[nodiscard]] std::uint64_t version() const { return seq_.load(std::memory_order_seq_cst) / 2; }
 
   /// @brief Sleeps (no spin) until a state newer than version `after` is published; returns
   /// false if `st` was stopped first.
@@ -87,11 +85,11 @@ class CurrentState {
 
  private:
   const int size_;
-  std::atomic<std::uint64_t> seq_{0};                // atomic: odd while written; version seq/2
-  std::unique_ptr<std::atomic<double>[]> x_;         // atomics: the features (the array is const)
-  std::mutex sleep_mu_;                              // for sleep_cv_ only
-  std::condition_variable_any sleep_cv_;             // waits on sleep_mu_: readers in wait_newer
-  std::atomic<int> sleepers_{0};                     // atomic: readers inside wait_newer()
+  std::atomic<std::uint64_t> seq_{0};         // atomic: odd while written; version seq/2
+  std::unique_ptr<std::atomic<double>[]> x_;  // atomics: the features (the array is const)
+  std::mutex sleep_mu_;                       // for sleep_cv_ only
+  std::condition_variable_any sleep_cv_;      // waits on sleep_mu_: readers in wait_newer
+  std::atomic<int> sleepers_{0};              // atomic: readers inside wait_newer()
 };
 
 }  // namespace rtmba::detail

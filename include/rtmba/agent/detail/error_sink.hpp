@@ -109,14 +109,14 @@ class ErrorSink {
  private:
   const std::function<void(const std::string&)> on_error_;  // immutable
   mutable std::mutex mu_;
-  std::condition_variable cv_;          // waits on mu_: close() waits for callbacks_running_
-  std::string last_error_;              // guarded by mu_
-  std::string priority_error_;          // guarded by mu_
-  bool closed_ = false;                 // guarded by mu_: no callback starts once set
-  int callbacks_running_ = 0;           // guarded by mu_
-  std::atomic<std::uint64_t> errors_{0};     // atomic
-  std::atomic<int> priority_lowered_{0};     // atomic
-  std::atomic<int> priority_failures_{0};    // atomic
+  std::condition_variable cv_;             // waits on mu_: close() waits for callbacks_running_
+  std::string last_error_;                 // guarded by mu_
+  std::string priority_error_;             // guarded by mu_
+  bool closed_ = false;                    // guarded by mu_: no callback starts once set
+  int callbacks_running_ = 0;              // guarded by mu_
+  std::atomic<std::uint64_t> errors_{0};   // atomic
+  std::atomic<int> priority_lowered_{0};   // atomic
+  std::atomic<int> priority_failures_{0};  // atomic
 };
 
 }  // namespace rtmba::detail

@@ -45,17 +45,13 @@ class InputCheck {
              std::optional<RewardRange> reward_range,
              bool strict,
              std::string_view who)
-      : features_(features),
-        bounds_(std::move(bounds)),
-        rewards_(reward_range),
-        strict_(strict) {
+      : features_(features), bounds_(std::move(bounds)), rewards_(reward_range), strict_(strict) {
     const std::string name(who);
     if (bounds_) {
       for (const State* side : {&bounds_->min, &bounds_->max}) {
         if (side->size() != features) {
-          throw std::invalid_argument(name + ": config.bounds has " +
-                                      std::to_string(side->size()) + " features, expected " +
-                                      std::to_string(features));
+          throw std::invalid_argument(name + ": config.bounds has " + std::to_string(side->size()) +
+                                      " features, expected " + std::to_string(features));
         }
       }
       for (int i = 0; i < features; ++i) {
@@ -120,8 +116,8 @@ class InputCheck {
       if (s[i] < bounds_->min[i] || s[i] > bounds_->max[i]) {
         if (strict_) {
           std::ostringstream os;
-          os << where << ": state feature " << i << " is " << s[i]
-             << ", outside its bounds [" << bounds_->min[i] << ", " << bounds_->max[i] << "]";
+          os << where << ": state feature " << i << " is " << s[i] << ", outside its bounds ["
+             << bounds_->min[i] << ", " << bounds_->max[i] << "]";
           throw std::invalid_argument(os.str());
         }
         ++out.states;
@@ -138,8 +134,8 @@ class InputCheck {
     }
     if (strict_) {
       std::ostringstream os;
-      os << where << ": reward is " << r << ", outside the reward range [" << rewards_->min
-         << ", " << rewards_->max << "]";
+      os << where << ": reward is " << r << ", outside the reward range [" << rewards_->min << ", "
+         << rewards_->max << "]";
       throw std::invalid_argument(os.str());
     }
     ++out.rewards;

@@ -163,6 +163,7 @@ class Workers {
     Run& run;
 
     explicit Leave(Run& r) : run(r) {}
+
     Leave(const Leave&) = delete;
     Leave& operator=(const Leave&) = delete;
 
