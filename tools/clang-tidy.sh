@@ -77,7 +77,8 @@ printf '%s\n' "${units[@]}" |
     _ "$tidy" "$work" {} >"$log" || status=$?
 
 # A header's findings repeat in every unit that includes it: print each once.
-findings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: (warning|error):' "$log" | sort -u || true)
+# Driver errors (an unknown flag, a file that does not parse) have no position: keep them too.
+findings=$(grep -E '^([^ ]+:[0-9]+:[0-9]+: )?(warning|error):' "$log" | sort -u || true)
 failures=$(grep -E '^clang-tidy.sh: failed on' "$log" || true)
 if [ -n "$findings" ]; then
   printf '%s\n' "$findings" | sed "s|^$root/||"
@@ -86,7 +87,7 @@ if [ -n "$findings" ]; then
   printf '%s\n' "$findings" | grep -oE '\[[a-z0-9.,-]+\]$' | sort | uniq -c | sort -rn
 fi
 if [ -n "$findings" ] || [ -n "$failures" ] || [ "$status" -ne 0 ]; then
-  [ -n "$failures" ] && printf '%s\n' "$failures"
+  if [ -z "$findings" ] && [ -n "$failures" ]; then printf '%s\n' "$failures"; fi
   echo "clang-tidy.sh: $(printf '%s' "$findings" | grep -c . || true) distinct findings" >&2
   exit 1
 fi
