@@ -13,21 +13,11 @@ int main(int argc, char** argv) {
   const int episodes = argc > 1 ? std::atoi(argv[1]) : 20;
   constexpr std::uint64_t kSeed = 1;
   constexpr double kHz = 20.0;
-  const CarVelocityConfig car{.task = CarTask::kUp2to7, .control_hz = kHz, .seed = kSeed};
+  const TrialSeeds seeds = trial_seeds(kSeed, 0);
+  const CarVelocityConfig car{.task = CarTask::kUp2to7, .control_hz = kHz, .seed = seeds.env};
 
   CarVelocity env(car);
-  RandomForestConfig forest;
-  forest.seed = derive_seed(kSeed, 1);
-  RandomForest model(4, env.num_actions(), env.bounds(), env.reward_range(), forest);
-  UCTConfig uct;
-  uct.seed = derive_seed(kSeed, 2);
-  UCT<RandomForest> planner(env.state_space(), env.num_actions(), env.reward_range(), uct);
-  ThreadedConfig config;
-  config.num_features = 4;
-  config.num_actions = env.num_actions();
-  config.seed = derive_seed(kSeed, 3);
-  ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(model), std::move(planner),
-                                                       config);
+  auto agent = make_texplore_threaded(describe_task(env), TexploreOptions{.seed = seeds.agent});
   NoObserver observer;
   const auto learned =
       run_episodes(env, agent, RunnerConfig{.episodes = episodes}, observer, FixedRate(kHz));

@@ -14,19 +14,10 @@ int main(int argc, char** argv) {
   const double hz = argc > 2 ? std::atof(argv[2]) : 25.0;
   constexpr std::uint64_t kSeed = 1;
 
-  MountainCar env(MountainCarConfig{.stochastic = false, .seed = derive_seed(kSeed, 0)});
-  RandomForestConfig forest;
-  forest.seed = derive_seed(kSeed, 1);
-  RandomForest model(2, env.num_actions(), env.bounds(), env.reward_range(), forest);
-  UCTConfig uct;
-  uct.seed = derive_seed(kSeed, 2);
-  UCT<RandomForest> planner(env.state_space(100), env.num_actions(), env.reward_range(), uct);
-  ThreadedConfig config;
-  config.num_features = 2;
-  config.num_actions = env.num_actions();
-  config.seed = derive_seed(kSeed, 3);
-  ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(model), std::move(planner),
-                                                       config);
+  // Trial 0 of experiment seed kSeed, by the seed layout of rtmba/agent/texplore.hpp.
+  const TrialSeeds seeds = trial_seeds(kSeed, 0);
+  MountainCar env(MountainCarConfig{.stochastic = false, .seed = seeds.env});
+  auto agent = make_texplore_threaded(describe_task(env), TexploreOptions{.seed = seeds.agent});
 
   NoObserver observer;
   const auto records =

@@ -17,13 +17,8 @@ int main(int argc, char** argv) {
   const int episodes = argc > 1 ? std::atoi(argv[1]) : 5;
 
   CarVelocity robot(CarVelocityConfig{.task = CarTask::kUp2to7, .control_hz = kHz, .seed = 7});
-  RandomForest model(4, robot.num_actions(), robot.bounds(), robot.reward_range());
-  UCT<RandomForest> planner(robot.state_space(), robot.num_actions(), robot.reward_range());
-  ThreadedConfig config;
-  config.num_features = 4;
-  config.num_actions = robot.num_actions();
-  ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(model), std::move(planner),
-                                                       config);
+  // The paper's forest + UCT in a ThreadedRTMBA, sized from the robot's description.
+  auto agent = make_texplore_threaded(describe_task(robot), TexploreOptions{.seed = 7});
   agent.seed(robot.seed_experiences());
 
   const auto period =

@@ -6,8 +6,10 @@
 
 #include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/sequential_agent.hpp>
+#include <rtmba/agent/texplore.hpp>
 #include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/clock.hpp>

@@ -1,64 +1,80 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// bind_agent(): a model and a planner, run as the configuration asks (SequentialAgent in
-// lockstep, or ThreadedRTMBA at --actrate Hz), behind the type-erased Trial.
+// bind_agent(): a model and a planner, assembled by the one factory of rtmba/agent/texplore.hpp
+// (sizes from the task, seeds from the agent seed's streams) and run as the configuration asks:
+// SequentialAgent in lockstep, or ThreadedRTMBA at --actrate Hz.
 
-#include <memory>
+#include <cstdint>
+#include <optional>
 #include <string>
-#include <type_traits>
 #include <utility>
 
 #include <nlohmann/json.hpp>
 
-#include <rtmba/agent/sequential_agent.hpp>
-#include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/agent/texplore.hpp>
 #include <rtmba/concepts.hpp>
-#include <rtmba/planner/uct.hpp>
-#include <rtmba/util/random.hpp>
 
+#include "cli/registry.hpp"
 #include "cli/run_config.hpp"
 #include "cli/trial.hpp"
 
 namespace rtmba::cli {
 
-// Runs model `M` with planner `P` in the agent the configuration asks for: SequentialAgent in
-// lockstep, or ThreadedRTMBA at --actrate Hz.
-template <Environment E, Model M, PlannerFor<M> P>
+/// How a family runs its agent.
+struct AgentRun {
+  bool threaded = false;  ///< ThreadedRTMBA at --actrate Hz, else SequentialAgent
+  Budget budget{};        ///< the sequential agent's plan() budget per step
+  nlohmann::ordered_json
+      budget_settings;     ///< its description ("budget" of the settings); null: none
+  std::uint64_t seed = 0;  ///< the agent seed
+  int trial = 0;
+};
+
+/// Runs `model` and `planner` (type names in `name`, "RandomForest, UCT") in `env`.
+template <Model M, PlannerFor<M> P>
 Trial bind_agent(const RunConfig& cfg,
-                 E env,
+                 const AgentRun& run,
+                 BuiltEnv env,
+                 const TaskDescription& task,
                  M model,
                  P planner,
-                 std::uint64_t seed,
-                 int trial,
                  nlohmann::ordered_json settings,
                  const std::string& name) {
-  const int features = env.bounds().num_features();
-  if (cfg.runs_threaded()) {
-    ThreadedConfig tc;
-    tc.num_features = features;
-    tc.num_actions = env.num_actions();
-    tc.seed = derive_seed(seed, kAgentStream);
-    tc.planner_threads = cfg.planner_threads;
+  if (run.threaded) {
+    const int threads = cfg.int32("--planner-threads");
     settings["agent"]["type"] = "ThreadedRTMBA<" + name + ">";
-    settings["agent"]["planner_threads"] = cfg.planner_threads;
-    auto agent = std::make_shared<ThreadedRTMBA<M, P>>(std::move(model), std::move(planner), tc);
-    return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings),
-                      clock_rate(cfg));
+    settings["agent"]["planner_threads"] = threads;
+    return bind_trial(
+        std::move(env.env),
+        [&] {
+          ThreadedConfig tc;
+          tc.planner_threads = threads;
+          return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
+        },
+        run.trial, cfg.episodes, std::move(settings), cfg.real("--actrate"));
   }
   settings["agent"]["type"] = "SequentialAgent<" + name + ">";
-  Budget budget;
-  if constexpr (std::is_same_v<P, UCT<M>>) {
-    budget =
-        cfg.rollouts ? Budget::iterations_only(*cfg.rollouts) : Budget::seconds(1.0 / cfg.actrate);
-    settings["agent"]["budget"] = cfg.rollouts
-                                      ? nlohmann::ordered_json{{"rollouts", *cfg.rollouts}}
-                                      : nlohmann::ordered_json{{"seconds", 1.0 / cfg.actrate}};
+  if (!run.budget_settings.is_null()) {
+    settings["agent"]["budget"] = run.budget_settings;
   }
-  const SequentialAgentConfig ac{features, env.num_actions(), budget,
-                                 derive_seed(seed, kAgentStream)};
-  auto agent = std::make_shared<SequentialAgent<M, P>>(std::move(model), std::move(planner), ac);
-  return bind_trial(std::move(env), std::move(agent), trial, cfg.episodes, std::move(settings),
-                    clock_rate(cfg));
+  return bind_trial(
+      std::move(env.env),
+      [&] {
+        return assemble_sequential(std::move(model), std::move(planner), task, run.seed,
+                                   run.budget);
+      },
+      run.trial, cfg.episodes, std::move(settings));
 }
+
+/// The description of `env` with the grid of --nstates N bins per feature, else its own.
+inline TaskDescription planning_task(const RunConfig& cfg, const AnyEnvironment& env) {
+  if (const auto n = cfg.maybe_integer("--nstates")) {
+    return describe_task(env, StateSpace::uniform(env.bounds(), static_cast<int>(*n)));
+  }
+  return describe_task(env);
+}
+
+/// The JSON description of a grid (its axes).
+nlohmann::ordered_json describe(const StateSpace& space);
 
 }  // namespace rtmba::cli

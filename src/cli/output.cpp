@@ -20,7 +20,9 @@ nlohmann::ordered_json state_json(const State& s) {
 
 }  // namespace
 
-nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered_json& settings) {
+nlohmann::ordered_json config_json(const Registry& registry,
+                                   const RunConfig& cfg,
+                                   const nlohmann::ordered_json& settings) {
   nlohmann::ordered_json j = {
       {"type", "config"},
       {"version", kVersion},
@@ -36,47 +38,15 @@ nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered
       {"out", cfg.out},
       {"trace",
        cfg.trace.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.trace)}};
-  if (cfg.is_car()) {
-    j["lag"] = cfg.lag;
-    j["hz"] = cfg.hz;
-  } else {
-    j["stochastic"] = cfg.stochastic;
-    j["delay"] = cfg.delay;
-  }
-  if (cfg.agent == "qlearner" || cfg.agent == "dyna") {
-    j["nstates"] =
-        cfg.nstates ? nlohmann::ordered_json(*cfg.nstates) : nlohmann::ordered_json(nullptr);
-    j["alpha"] = cfg.alpha;
-    j["epsilon"] = cfg.epsilon;
-    j["gamma"] = cfg.gamma;
-    j["initialvalue"] = cfg.initial_value;
-  }
-  if (cfg.agent == "dyna") {
-    j["k"] = cfg.k;
-  }
-  if (cfg.is_model_based()) {
-    j["model"] = cfg.effective_model();
-    j["planner"] = cfg.effective_planner();
-    j["gamma"] = cfg.gamma;
-    j["nstates"] =
-        cfg.nstates ? nlohmann::ordered_json(*cfg.nstates) : nlohmann::ordered_json(nullptr);
-    if (cfg.effective_planner() != "vi") {
-      j["actrate"] = cfg.actrate;
-      j["lambda"] = cfg.lambda;
-      j["rollouts"] =
-          cfg.rollouts ? nlohmann::ordered_json(*cfg.rollouts) : nlohmann::ordered_json(nullptr);
-    }
-    if (cfg.effective_model() == "forest") {
-      j["nmodels"] = cfg.nmodels;
-    } else {
-      j["m"] = cfg.m;
-    }
-  }
-  j["threaded"] = cfg.runs_threaded();
-  if (cfg.runs_threaded()) {
-    j["planner_threads"] = cfg.planner_threads;
+  const FamilyEntry& family = *registry.family(cfg.agent);
+  registry.env(cfg.env)->config_fields(cfg, j);
+  family.config_fields(cfg, j);
+  const bool threaded = family.threaded && family.threaded(cfg);
+  j["threaded"] = threaded;
+  if (threaded) {
+    j["planner_threads"] = cfg.int32("--planner-threads");
     j["clock"] = "fixed_rate";
-    j["clock_hz"] = cfg.actrate;
+    j["clock_hz"] = cfg.real("--actrate");
   }
   j["settings"] = settings;
   return j;

@@ -11,13 +11,17 @@
 
 #include <rtmba/experiment/results.hpp>
 
+#include "cli/registry.hpp"
 #include "cli/run_config.hpp"
 
 namespace rtmba::cli {
 
-/// The first line of a run: every option (given or default), the version, and the settings the
+/// The first line of a run: every option of the experiment, the chosen environment and family
+/// (given or default, as their registry entries write them), the version, and the settings the
 /// environment and agent of trial 0 were built with.
-nlohmann::ordered_json config_json(const RunConfig& cfg, const nlohmann::ordered_json& settings);
+nlohmann::ordered_json config_json(const Registry& registry,
+                                   const RunConfig& cfg,
+                                   const nlohmann::ordered_json& settings);
 
 /// One episode: trial, episode, return, steps, terminal, wall_seconds, stats (the agent's).
 nlohmann::ordered_json episode_json(const EpisodeRecord& r);

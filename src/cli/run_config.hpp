@@ -1,25 +1,23 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The `rtmba run` configuration: every option of the command, with its default, in one struct,
-// and the checks that refuse a bad one before anything is built or written.
+// The `rtmba run` configuration: the experiment's own options (agent, environment, episodes,
+// trials, seed, output) as fields, and every option an agent family or environment of the
+// registry declares (registry.hpp) as a value looked up by its long name.
 
 #include <cstdint>
+#include <limits>
+#include <map>
 #include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include <rtmba/agent/threaded_rtmba.hpp>
-#include <rtmba/model/random_forest.hpp>
-#include <rtmba/model/tabular_model.hpp>
-#include <rtmba/planner/dyna.hpp>
-#include <rtmba/planner/q_learning.hpp>
-#include <rtmba/planner/uct.hpp>
+#include <rtmba/defaults.hpp>
 
 namespace rtmba::cli {
 
-/// Bad command-line input: main() prints the message and exits with kExitUsage.
+/// Bad command-line input: the command prints the message and exits with kExitUsage.
 class UsageError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
@@ -28,102 +26,107 @@ class UsageError : public std::invalid_argument {
 inline constexpr int kExitUsage = 2;    ///< bad input: nothing was run or written
 inline constexpr int kExitFailure = 1;  ///< the run failed after it started
 
-inline constexpr int kDefaultEpisodes = 1000;  ///< the reference's --nepisodes default (SPEC B.5)
+inline constexpr int kDefaultEpisodes = 1000;  ///< the reference runner's --nepisodes default
 inline constexpr int kDefaultTrials = 1;       ///< the reference runs one trial
-inline constexpr std::uint64_t kDefaultSeed = 1;  ///< the reference's --seed default
-inline constexpr int kDefaultMcarBins = 100;      ///< the paper's 100 x 100 Mountain Car grid
-inline constexpr double kDefaultCarHz = 20.0;     ///< SPEC A.1: 20 Hz, 200 steps per episode
-inline constexpr double kReferenceCarHz = 10.0;   ///< the reference's 10 Hz, 100 steps
-inline constexpr double kDefaultActRate = 10.0;   ///< the reference's --actrate default (B.2.6)
-inline constexpr double kMaxActRate = 100000.0;   ///< FixedRate's upper limit
+
+/// What kind of value an option holds.
+enum class OptionKind {
+  kFlag,   ///< present or not
+  kInt,    ///< an integer that fits an int
+  kInt64,  ///< a 64-bit integer
+  kReal,   ///< a double
+  kText,   ///< a string
+};
+
+/// The accepted values of a numeric option.
+struct OptionRange {
+  enum class Kind {
+    kAny,             ///< no check
+    kAtLeast,         ///< lo <= x
+    kClosed,          ///< lo <= x <= hi
+    kOpenLow,         ///< lo < x <= hi
+    kFinite,          ///< a finite number
+    kPositiveFinite,  ///< 0 < x < inf
+  };
+  Kind kind = Kind::kAny;
+  double lo = 0.0;
+  double hi = 0.0;
+};
+
+/// One option an entry of the registry declares: its names, kind, default, range and help.
+struct OptionSpec {
+  std::string name;     ///< the long name, "--gamma"; values are looked up by it
+  std::string aliases;  ///< further CLI11 names, ",--discountfactor"; empty if none
+  OptionKind kind = OptionKind::kFlag;
+  std::string group;      ///< the help section: "Environment", "Agent" or "Model-based"
+  std::string help;       ///< what it does and its range (the help prefixes who takes it)
+  bool optional = false;  ///< no default: the value is unset unless given
+  std::int64_t default_integer = 0;
+  double default_real = 0.0;
+  std::string default_text;
+  OptionRange range;
+  std::vector<std::string> choices;  ///< kText: the accepted values (empty: any)
+  std::string excludes;              ///< an option that may not be given with this one
+};
+
+/// The value of one option (the field its kind names is the live one).
+struct OptionValue {
+  bool flag = false;
+  std::int64_t integer = 0;
+  double real = 0.0;
+  std::string text;
+};
 
 /// Every option of `rtmba run`. `given` holds the long names of the options that were given on
-/// the command line, for the checks that an option applies to the chosen agent and environment.
+/// the command line; `values` one entry per option of the registry, its default unless given.
 struct RunConfig {
-  std::string agent;  ///< qlearner | dyna | pid
-  std::string env;    ///< mcar | car2to7 | car7to2 | carrandom
-
-  // environment
-  bool stochastic = true;     ///< mcar: the reference's default (rl.cc: stochastic = true)
-  int delay = 0;              ///< mcar observation delay
-  bool lag = false;           ///< car: brake lag
-  double hz = kDefaultCarHz;  ///< car control rate
-
-  // tabular learners (qlearner, dyna)
-  std::optional<int> nstates;  ///< bins per feature; unset: 100 (mcar) or the car's own grid
-  double alpha = kDefaultQAlpha;
-  double epsilon = kDefaultQEpsilon;
-  double gamma = kDefaultGamma;
-  double initial_value = kDefaultQInitialValue;
-  std::int64_t k = kDefaultDynaBackups;  ///< dyna backups per step
-
-  // model-based learners (texplore, modelbased, rmax) and the threaded architecture
-  std::string model;                     ///< forest | tabular; empty: the agent's default
-  std::string planner;                   ///< vi | uct | parallel-uct; empty: the agent's default
-  double actrate = kDefaultActRate;      ///< Hz: UCT's time per step, and a threaded agent's rate
-  std::optional<std::int64_t> rollouts;  ///< UCT rollouts per step instead of 1/actrate seconds
-  double lambda = UCTConfig{}.lambda;    ///< UCT eligibility-trace lambda
-  int nmodels = kDefaultNumTrees;        ///< trees per forest
-  int m = kDefaultKnownThreshold;        ///< tabular: visits before a state-action is known
-  bool threaded = false;                 ///< run the agent as ThreadedRTMBA
-  int planner_threads = kDefaultPlannerThreads;  ///< planning threads of a threaded agent
-
-  // experiment
+  std::string agent;  ///< a family of the registry
+  std::string env;    ///< an environment of the registry
   int episodes = kDefaultEpisodes;
   int trials = kDefaultTrials;
-  std::int64_t seed = static_cast<std::int64_t>(kDefaultSeed);  ///< at least 0
-  std::string out = "-";                                        ///< "-" = stdout
-  std::string trace;                                            ///< empty = no trace
+  std::int64_t seed = static_cast<std::int64_t>(kDefaultExperimentSeed);  ///< at least 0
+  std::string out = "-";                                                  ///< "-" = stdout
+  std::string trace;                                                      ///< empty = no trace
 
+  std::map<std::string, OptionValue> values;
   std::set<std::string> given;
 
   [[nodiscard]] bool has(const std::string& option) const { return given.count(option) > 0; }
 
-  [[nodiscard]] bool is_car() const { return env != "mcar"; }
+  /// The value of a flag: true iff given.
+  [[nodiscard]] bool flag(const std::string& option) const { return has(option); }
 
-  [[nodiscard]] bool is_model_based() const {
-    return agent == "texplore" || agent == "modelbased" || agent == "rmax";
+  [[nodiscard]] std::int64_t integer(const std::string& option) const {
+    return value(option).integer;
   }
 
-  /// The model actually used: --model, else the agent's default (rmax: tabular, else forest).
-  [[nodiscard]] std::string effective_model() const;
+  [[nodiscard]] int int32(const std::string& option) const {
+    return static_cast<int>(value(option).integer);
+  }
 
-  /// The planner actually used, canonical (vi, uct or parallel-uct): --planner with the
-  /// reference's aliases resolved, else the agent's default (texplore: parallel-uct, as the
-  /// reference's texplore agent; modelbased and rmax: vi).
-  [[nodiscard]] std::string effective_planner() const;
+  [[nodiscard]] double real(const std::string& option) const { return value(option).real; }
 
-  /// true if the agent runs as ThreadedRTMBA: --threaded, or --planner parallel-uct.
-  [[nodiscard]] bool runs_threaded() const;
+  [[nodiscard]] const std::string& text(const std::string& option) const {
+    return value(option).text;
+  }
+
+  /// The integer of an optional option, or nothing if it was not given.
+  [[nodiscard]] std::optional<std::int64_t> maybe_integer(const std::string& option) const {
+    return has(option) ? std::optional<std::int64_t>(integer(option)) : std::nullopt;
+  }
+
+  /// @throws std::logic_error if no entry of the registry declares `option`.
+  [[nodiscard]] const OptionValue& value(const std::string& option) const;
 };
 
-/// The names `--agent` accepts, in help order.
-inline const std::vector<std::string>& agent_names() {
-  static const std::vector<std::string> names{"qlearner", "dyna",       "texplore",
-                                              "rmax",     "modelbased", "pid"};
-  return names;
-}
+/// A configuration holding the default of every option in `specs`.
+RunConfig default_config(const std::vector<OptionSpec>& specs);
 
-/// The names `--env` accepts, in help order.
-inline const std::vector<std::string>& env_names() {
-  static const std::vector<std::string> names{"mcar", "car2to7", "car7to2", "carrandom"};
-  return names;
-}
+/// Throws UsageError naming the value and the limit if a given value of `spec` is out of its
+/// range or not one of its choices.
+void check_value(const RunConfig& cfg, const OptionSpec& spec);
 
-/// The names `--model` accepts.
-inline const std::vector<std::string>& model_names() {
-  static const std::vector<std::string> names{"forest", "tabular"};
-  return names;
-}
-
-/// The names `--planner` accepts: vi, uct, parallel-uct and the reference's aliases (SPEC B.5).
-inline const std::vector<std::string>& planner_names() {
-  static const std::vector<std::string> names{
-      "vi", "valueiteration", "uct", "parallel-uct", "paralleluct", "realtimeuct", "realtime-uct"};
-  return names;
-}
-
-/// Throws UsageError naming the value and the limit for anything out of range or inconsistent.
-void validate(const RunConfig& cfg);
+/// Throws UsageError on a bad experiment option (episodes, trials, seed, out, trace).
+void check_experiment(const RunConfig& cfg);
 
 }  // namespace rtmba::cli

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The type-erased edge of the CLI (STYLE.md section 3): one trial of any (environment, agent)
-// pair behind a std::function, so main() never names an agent or environment type.
+// One trial of any (environment, agent) pair of the registry behind a std::function, so the
+// command never names an agent or environment type.
 
 #include <functional>
 #include <memory>
@@ -12,17 +12,18 @@
 #include <nlohmann/json.hpp>
 
 #include <rtmba/concepts.hpp>
-#include <rtmba/env/car_velocity.hpp>
-#include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/clock.hpp>
+#include <rtmba/experiment/results.hpp>
 #include <rtmba/experiment/runner.hpp>
-#include <rtmba/util/state_space.hpp>
 
+#include "cli/any_environment.hpp"
 #include "cli/run_config.hpp"
 
 namespace rtmba::cli {
 
-/// What main() wants to hear about while a trial runs; either may be empty.
+struct Registry;
+
+/// What the command wants to hear about while a trial runs; either may be empty.
 struct TrialHooks {
   std::function<void(const StepRecord&)> on_step;
   std::function<void(const EpisodeRecord&)> on_episode_end;
@@ -35,22 +36,26 @@ struct Trial {
   nlohmann::ordered_json settings;  ///< effective environment and agent parameters
 };
 
-/// Wraps an environment (moved in) and an agent (shared, since a threaded agent cannot move) into
-/// a Trial running `episodes` episodes: in lockstep, or at `rate_hz` steps per second
+/// Runs `env` and the agent `make_agent()` returns (constructed in place: a threaded agent cannot
+/// move) as a Trial of `episodes` episodes: in lockstep, or at `rate_hz` steps per second
 /// (FixedRate) when given.
-template <Environment E, Agent A>
-Trial bind_trial(E env,
-                 std::shared_ptr<A> agent,
+template <class MakeAgent>
+Trial bind_trial(AnyEnvironment env,
+                 MakeAgent make_agent,
                  int trial,
                  int episodes,
                  nlohmann::ordered_json settings,
                  std::optional<double> rate_hz = std::nullopt) {
+  using A = decltype(make_agent());
+  static_assert(Agent<A>);
+
   struct Pair {
-    E env;
-    std::shared_ptr<A> agent;
+    AnyEnvironment env;
+    A agent;
   };
 
-  auto pair = std::make_shared<Pair>(Pair{std::move(env), std::move(agent)});
+  // `new` with a prvalue initializer builds the agent in place; make_shared would move it.
+  std::shared_ptr<Pair> pair(new Pair{std::move(env), make_agent()});
   Trial t;
   t.settings = std::move(settings);
   t.run = [pair, trial, episodes, rate_hz](const TrialHooks& hooks) {
@@ -69,9 +74,9 @@ Trial bind_trial(E env,
     };
     auto run = [&](auto& obs) {
       if (rate_hz) {
-        return run_episodes(pair->env, *pair->agent, rc, obs, FixedRate(*rate_hz));
+        return run_episodes(pair->env, pair->agent, rc, obs, FixedRate(*rate_hz));
       }
-      return run_episodes(pair->env, *pair->agent, rc, obs, Lockstep{});
+      return run_episodes(pair->env, pair->agent, rc, obs, Lockstep{});
     };
     if (hooks.on_step) {
       StepObserver obs{{&hooks}};
@@ -83,40 +88,9 @@ Trial bind_trial(E env,
   return t;
 }
 
-/// The agent seed streams a trial's components draw from (derive_seed(agent seed, stream)).
-enum AgentStream : std::uint64_t { kAgentStream = 0, kModelStream = 1, kPlannerStream = 2 };
-
-/// Builds a model-based agent (texplore, modelbased, rmax) for `env`; defined in
-/// trial_model_based.cpp.
-Trial make_model_based(const RunConfig& cfg,
-                       MountainCar env,
-                       std::uint64_t seed,
-                       int trial,
-                       nlohmann::ordered_json settings);
-
-/// The same for the car.
-Trial make_model_based(const RunConfig& cfg,
-                       CarVelocity env,
-                       std::uint64_t seed,
-                       int trial,
-                       nlohmann::ordered_json settings);
-
-/// The grid of the tabular learners and planners: --nstates N bins per feature, else the
-/// environment's own (100 per feature on Mountain Car as in the paper; the car's per-feature
-/// grid of 0.5 m/s, 0.1 m/s and pedal levels).
-StateSpace planning_space(const RunConfig& cfg, const MountainCar& env);
-
-/// The same for the car.
-StateSpace planning_space(const RunConfig& cfg, const CarVelocity& env);
-
-/// The JSON description of a grid (its axes).
-nlohmann::ordered_json describe(const StateSpace& space);
-
-/// The rate a trial runs at: --actrate for threaded agents (FixedRate), none (lockstep) else.
-std::optional<double> clock_rate(const RunConfig& cfg);
-
-/// Builds trial `trial` of `cfg` (environment seed derive_seed(seed, 2 trial), agent seed
-/// derive_seed(seed, 2 trial + 1)). Throws UsageError or std::invalid_argument on bad settings.
-Trial make_trial(const RunConfig& cfg, int trial);
+/// Builds trial `trial` of `cfg` from the registry's entries for cfg.agent and cfg.env, with the
+/// seeds of rtmba::trial_seeds(cfg.seed, trial). Validates `cfg` first. Throws UsageError or
+/// std::invalid_argument on bad settings.
+Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial);
 
 }  // namespace rtmba::cli

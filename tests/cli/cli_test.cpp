@@ -28,6 +28,11 @@ TEST_CASE("cli: rtmba --help and rtmba run --help list every option", "[cli]") {
       CAPTURE(opt);
       CHECK(r.out.find(opt) != std::string::npos);
     }
+    // The help cites the paper and the repository's docs/, nothing outside it.
+    for (const char* outside : {"SPEC", "DESIGN.md", "STYLE.md"}) {
+      CAPTURE(outside);
+      CHECK(r.out.find(outside) == std::string::npos);
+    }
   }
 }
 

@@ -8,33 +8,21 @@
 
 #include <catch2/catch.hpp>
 
-#include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/agent/texplore.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/runner.hpp>
-#include <rtmba/model/random_forest.hpp>
-#include <rtmba/planner/uct.hpp>
 
 using namespace rtmba;
 
 namespace {
 
-constexpr int kOptimalSteps = 73;  // from (0, 0), SPEC A.1
+constexpr int kOptimalSteps = 73;  // from (0, 0), the optimum of deterministic Mountain Car
 
 std::vector<EpisodeRecord> run_rtmba(std::uint64_t seed, int episodes, double hz) {
-  MountainCar env(MountainCarConfig{.stochastic = false, .seed = derive_seed(seed, 0)});
-  RandomForestConfig forest;
-  forest.seed = derive_seed(seed, 1);
-  RandomForest model(2, env.num_actions(), env.bounds(), env.reward_range(), forest);
-  UCTConfig uct;
-  uct.seed = derive_seed(seed, 2);
-  UCT<RandomForest> planner(env.state_space(100), env.num_actions(), env.reward_range(), uct);
-  ThreadedConfig config;
-  config.num_features = 2;
-  config.num_actions = env.num_actions();
-  config.seed = derive_seed(seed, 3);
-  ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(model), std::move(planner),
-                                                       config);
+  const TrialSeeds seeds = trial_seeds(seed, 0);
+  MountainCar env(MountainCarConfig{.stochastic = false, .seed = seeds.env});
+  auto agent = make_texplore_threaded(describe_task(env), TexploreOptions{.seed = seeds.agent});
   NoObserver none;
   return run_episodes(env, agent, RunnerConfig{.episodes = episodes}, none, FixedRate(hz));
 }

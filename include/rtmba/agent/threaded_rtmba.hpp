@@ -40,6 +40,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/thread_priority.hpp>
@@ -47,10 +48,6 @@
 
 namespace rtmba {
 
-/// @brief Planning threads by default (the paper runs one).
-inline constexpr int kDefaultPlannerThreads = 1;
-/// @brief The most planning threads an agent accepts.
-inline constexpr int kMaxPlannerThreads = 64;
 /// @brief Consecutive failed updates of one batch after which it is dropped (see ThreadedRTMBA).
 inline constexpr int kDefaultMaxUpdateAttempts = 3;
 /// @brief How long stop() waits for the background threads to finish before it leaves the

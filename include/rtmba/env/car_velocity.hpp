@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -31,7 +32,7 @@ struct CarVelocityConfig {
   CarTask task = CarTask::kUp2to7;
   /// @brief Actions per second; each apply() simulates 1/control_hz seconds (SPEC A.1 change 2:
   /// 20 Hz as in the paper; the reference simulates 10 Hz).
-  double control_hz = 20.0;
+  double control_hz = kDefaultCarHz;
   /// @brief Simulated seconds per episode; max_steps() = round(episode_seconds * control_hz).
   double episode_seconds = 10.0;
   /// @brief Model the brake actuator's lag (second-order response) instead of an instant brake.

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -201,7 +202,7 @@ class MountainCar {
   [[nodiscard]] const MountainCarConfig& config() const { return cfg_; }
 
   /// @brief The paper's discretization: 100 bins per feature.
-  static constexpr int kDefaultBins = 100;
+  static constexpr int kDefaultBins = kDefaultGridBins;
 
  private:
   static double clip(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }

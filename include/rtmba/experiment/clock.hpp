@@ -11,6 +11,8 @@
 #include <string>
 #include <thread>
 
+#include <rtmba/defaults.hpp>
+
 namespace rtmba {
 
 /// @brief What the runner asks of a clock policy.
@@ -98,7 +100,7 @@ class FixedRate {
   [[nodiscard]] std::uint64_t overruns() const { return overruns_; }
 
  private:
-  static constexpr double kMaxHz = 100000.0;
+  static constexpr double kMaxHz = kMaxClockHz;
 
   double hz_;
   Clock::duration period_{};

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -23,8 +24,6 @@
 
 namespace rtmba {
 
-/// @brief Default trees per forest (TEXPLORE's nmodels, SPEC B.2.6).
-inline constexpr int kDefaultNumTrees = 5;
 /// @brief Default probability that an experience goes to a given tree (EXP_PCT, SPEC B.2.2).
 inline constexpr double kDefaultInstanceProbability = 0.55;
 /// @brief Default merge tolerance, as a fraction of a feature's (or the reward's) range

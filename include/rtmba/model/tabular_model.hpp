@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -23,11 +24,8 @@
 
 namespace rtmba {
 
-/// @brief Default number of visits after which a (cell, action) is known (R-Max's M, the
-/// reference's M = 5, SPEC B.2.6).
-inline constexpr int kDefaultKnownThreshold = 5;
 /// @brief Default discount the optimistic value of unknown pairs is computed with (SPEC A.2).
-inline constexpr double kDefaultTabularGamma = 0.99;
+inline constexpr double kDefaultTabularGamma = kDefaultGamma;
 
 /// @brief Settings of a TabularModel.
 struct TabularModelConfig {

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/planner/q_learning.hpp>
 #include <rtmba/types.hpp>
@@ -20,12 +21,6 @@
 #include <rtmba/util/state_space.hpp>
 
 namespace rtmba {
-
-/// @brief Dyna's planning backups per action, k (SPEC B.4.3: the reference's `--k` default; the
-/// paper: "updates on 1,000 experiences between each action").
-inline constexpr std::int64_t kDefaultDynaBackups = 1000;
-/// @brief The backups one plan_step() does: a small batch, well under a millisecond.
-inline constexpr std::int64_t kDefaultDynaBatch = 64;
 
 /// @brief Parameters of Dyna.
 struct DynaConfig {

@@ -15,21 +15,13 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
 
 namespace rtmba {
-
-/// @brief Q-learning's step size alpha (SPEC B.4.2, the reference's rl.cc default).
-inline constexpr double kDefaultQAlpha = 0.3;
-/// @brief The exploration rate epsilon of the epsilon-greedy behaviour policy (SPEC B.4.2).
-inline constexpr double kDefaultQEpsilon = 0.1;
-/// @brief The discount factor gamma (SPEC A.2).
-inline constexpr double kDefaultGamma = 0.99;
-/// @brief The initial value Q0 of every (state, action) (SPEC B.4.2).
-inline constexpr double kDefaultQInitialValue = 0.0;
 
 /// @brief Parameters of QLearning; the defaults are the reference's (SPEC B.4.2).
 struct QLearningConfig {

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -53,10 +54,10 @@ enum class QueryPoint {
 /// @brief Parameters of UCT (defaults: the reference, SPEC A.2 and B.3).
 struct UCTConfig {
   /// @brief The discount factor; below 1 unless ucb_constant is given.
-  double gamma = 0.99;
+  double gamma = kDefaultGamma;
   /// @brief The eligibility-trace weight: a backed-up return is lambda * ret + (1 - lambda) *
   /// max_a Q(s, a). 1 gives plain Monte Carlo returns.
-  double lambda = 0.1;
+  double lambda = kDefaultUctLambda;
   /// @brief A rollout ends after max_depth + 1 simulated steps by bootstrapping from max Q.
   int max_depth = 200;
   /// @brief The UCB1 constant c in Q + c * sqrt(ln N(s) / N(s, a)); unset derives the reference's

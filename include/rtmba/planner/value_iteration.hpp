@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -35,7 +36,7 @@ namespace rtmba {
 /// @brief Parameters of ValueIteration (defaults: the reference, SPEC B.4.1).
 struct ValueIterationConfig {
   /// @brief The discount factor.
-  double gamma = 0.99;
+  double gamma = kDefaultGamma;
   /// @brief plan() stops once a sweep changes no Q value by more than this (reference MIN_ERROR).
   double tolerance = 1e-4;
   /// @brief plan() does at most this many sweeps per call (reference: 500,000).

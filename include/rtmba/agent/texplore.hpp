@@ -1,0 +1,188 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief One way to assemble an agent: the paper's TEXPLORE stack (random forest + UCT, run by
+/// ThreadedRTMBA or by SequentialAgent) from a description of the task and a seed, and the
+/// seed-stream layout every assembled agent follows.
+///
+/// Seed streams (docs/seeds.md). An experiment seed S gives trial t two seeds:
+/// `derive_seed(S, 2t)` for the environment and `derive_seed(S, 2t + 1)` for the agent
+/// (trial_seeds()). An agent seed A gives each component its own stream:
+/// - `derive_seed(A, kAgentSeedStream)` (stream 0): the agent's config seed (SequentialAgent's
+///   generator; ThreadedRTMBA's action thread and planning threads);
+/// - `derive_seed(A, kModelSeedStream)` (stream 1): the model (the forest's bagging and splits);
+/// - `derive_seed(A, kPlannerSeedStream)` (stream 2): the planner (UCT's or value iteration's
+///   initial values).
+/// The factories below, the `rtmba` command, the examples and the tests all use this layout, so
+/// an agent built from the same agent seed makes the same draws wherever it is built.
+
+#include <chrono>
+#include <concepts>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include <rtmba/agent/sequential_agent.hpp>
+#include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace rtmba {
+
+/// @brief Stream of an agent seed that seeds the agent itself (see the file comment).
+inline constexpr std::uint64_t kAgentSeedStream = 0;
+/// @brief Stream of an agent seed that seeds the model.
+inline constexpr std::uint64_t kModelSeedStream = 1;
+/// @brief Stream of an agent seed that seeds the planner.
+inline constexpr std::uint64_t kPlannerSeedStream = 2;
+
+/// @brief The seeds of one trial of an experiment.
+struct TrialSeeds {
+  std::uint64_t env = 0;    ///< the environment's own generator
+  std::uint64_t agent = 0;  ///< the agent seed A, split into streams by the factories
+};
+
+/// @brief The seeds of trial `trial` (from 0) of experiment seed `seed`: environment
+/// derive_seed(seed, 2 trial), agent derive_seed(seed, 2 trial + 1).
+/// @throws std::invalid_argument if trial < 0.
+[[nodiscard]] inline TrialSeeds trial_seeds(std::uint64_t seed, int trial) {
+  if (trial < 0) {
+    throw std::invalid_argument("trial_seeds: trial is " + std::to_string(trial) +
+                                ", expected at least 0");
+  }
+  const auto t = static_cast<std::uint64_t>(trial);
+  return TrialSeeds{derive_seed(seed, 2 * t), derive_seed(seed, 2 * t + 1)};
+}
+
+/// @brief What an agent needs to know about its task before it acts: the state bounds, the
+/// reward range, the actions and the grid its planner and tabular parts discretize with.
+/// The number of features is that of the bounds.
+struct TaskDescription {
+  FeatureBounds bounds;  ///< per-feature bounds of the state
+  RewardRange rewards;   ///< one-step reward range
+  int num_actions = 0;   ///< actions are [0, num_actions)
+  StateSpace grid;       ///< the planning grid
+
+  /// @brief The state size.
+  [[nodiscard]] int num_features() const { return bounds.num_features(); }
+};
+
+/// @brief The description of `env` with the planning grid `grid`.
+template <Environment E>
+[[nodiscard]] TaskDescription describe_task(const E& env, StateSpace grid) {
+  return TaskDescription{env.bounds(), env.reward_range(), env.num_actions(), std::move(grid)};
+}
+
+/// @brief The description of `env` with its own planning grid: `env.state_space()` when the
+/// environment has one (Mountain Car: the paper's 100 x 100; the car: its per-feature grid),
+/// else kDefaultGridBins bins per feature over its bounds.
+template <Environment E>
+[[nodiscard]] TaskDescription describe_task(const E& env) {
+  if constexpr (requires {
+                  { env.state_space() } -> std::convertible_to<StateSpace>;
+                }) {
+    return describe_task(env, StateSpace(env.state_space()));
+  } else {
+    return describe_task(env, StateSpace::uniform(env.bounds(), kDefaultGridBins));
+  }
+}
+
+/// @brief The settings of a TEXPLORE agent: the forest's, UCT's, the threaded agent's and the
+/// agent seed. The sizes (features, actions) come from the task, the component seeds from
+/// `seed` by the stream layout of this header.
+struct TexploreOptions {
+  double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
+  double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
+  /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
+  /// Budget{}): 1/kDefaultActRate s.
+  double seconds_per_step = 1.0 / kDefaultActRate;
+  int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
+  /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
+  RandomForestConfig forest{};
+  std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
+};
+
+/// @brief The TEXPLORE random forest for `task`, seeded by the model stream of `options.seed`.
+[[nodiscard]] inline RandomForest make_texplore_model(const TaskDescription& task,
+                                                      const TexploreOptions& options) {
+  RandomForestConfig fc = options.forest;
+  fc.seed = derive_seed(options.seed, kModelSeedStream);
+  return RandomForest(task.num_features(), task.num_actions, task.bounds, task.rewards, fc);
+}
+
+/// @brief UCT(lambda) over `task`'s grid for a model `M`, seeded by the planner stream.
+template <Model M>
+[[nodiscard]] UCT<M> make_texplore_planner(const TaskDescription& task,
+                                           const TexploreOptions& options) {
+  UCTConfig uc;
+  uc.gamma = options.gamma;
+  uc.lambda = options.lambda;
+  uc.seed = derive_seed(options.seed, kPlannerSeedStream);
+  uc.default_plan_time = std::chrono::duration_cast<std::chrono::nanoseconds>(
+      std::chrono::duration<double>(options.seconds_per_step));
+  return UCT<M>(task.grid, task.num_actions, task.rewards, uc);
+}
+
+/// @brief Runs any model and planner for `task` as a ThreadedRTMBA: the sizes come from the
+/// task and `config.seed` is replaced by the agent stream of `agent_seed`; the other fields of
+/// `config` (planner threads, priorities, error callback) are kept.
+///
+/// The agent is returned by value, constructed in place (C++17 guaranteed copy elision): hold
+/// it in a variable, `auto agent = assemble_threaded(...)`.
+template <Model M, PlannerFor<M> P>
+[[nodiscard]] ThreadedRTMBA<M, P> assemble_threaded(M model,
+                                                    P planner,
+                                                    const TaskDescription& task,
+                                                    std::uint64_t agent_seed,
+                                                    ThreadedConfig config = {}) {
+  config.num_features = task.num_features();
+  config.num_actions = task.num_actions;
+  config.seed = derive_seed(agent_seed, kAgentSeedStream);
+  return ThreadedRTMBA<M, P>(std::move(model), std::move(planner), std::move(config));
+}
+
+/// @brief Runs any model and planner for `task` as a SequentialAgent planning `budget` per step;
+/// the sizes come from the task and the seed from the agent stream of `agent_seed`.
+template <Model M, PlannerFor<M> P>
+[[nodiscard]] SequentialAgent<M, P> assemble_sequential(
+    M model, P planner, const TaskDescription& task, std::uint64_t agent_seed, Budget budget) {
+  return SequentialAgent<M, P>(std::move(model), std::move(planner),
+                               SequentialAgentConfig{task.num_features(), task.num_actions, budget,
+                                                     derive_seed(agent_seed, kAgentSeedStream)});
+}
+
+/// @brief The threaded TEXPLORE agent the paper evaluates (RTMBA): random forest + UCT(lambda)
+/// in a ThreadedRTMBA with options.planner_threads planning threads.
+///
+/// @code
+/// MountainCar env(MountainCarConfig{.seed = seeds.env});
+/// auto agent = make_texplore_threaded(describe_task(env), {.seed = seeds.agent});
+/// NoObserver none;
+/// run_episodes(env, agent, RunnerConfig{.episodes = 10}, none, FixedRate(25.0));
+/// @endcode
+[[nodiscard]] inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> make_texplore_threaded(
+    const TaskDescription& task, const TexploreOptions& options) {
+  ThreadedConfig config;
+  config.planner_threads = options.planner_threads;
+  return assemble_threaded(make_texplore_model(task, options),
+                           make_texplore_planner<RandomForest>(task, options), task, options.seed,
+                           std::move(config));
+}
+
+/// @brief The sequential TEXPLORE agent: the same forest and UCT, planning `budget` per step on
+/// the caller's thread (Budget::iterations_only(n) makes the run reproducible bit for bit).
+[[nodiscard]] inline SequentialAgent<RandomForest, UCT<RandomForest>> make_texplore_sequential(
+    const TaskDescription& task, const TexploreOptions& options, Budget budget) {
+  return assemble_sequential(make_texplore_model(task, options),
+                             make_texplore_planner<RandomForest>(task, options), task, options.seed,
+                             budget);
+}
+
+}  // namespace rtmba

@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// AnyEnvironment: any Environment behind one type, so that the agent families of the registry
+// are compiled once and run in every environment, including ones added later.
+
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/concepts.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace rtmba::cli {
+
+/// An Environment holding any Environment `E` (moved in). state_space() is the planning grid of
+/// `E` as describe_task() finds it (its own state_space(), else a uniform grid).
+///
+/// @par Thread safety
+/// Single-thread, as every Environment.
+class AnyEnvironment {
+ public:
+  template <Environment E>
+  explicit AnyEnvironment(E env)
+      : grid_(describe_task(env).grid), impl_(std::make_unique<Impl<E>>(std::move(env))) {}
+
+  [[nodiscard]] State sensation() const { return impl_->sensation(); }
+
+  double apply(Action a) { return impl_->apply(a); }
+
+  [[nodiscard]] bool terminal() const { return impl_->terminal(); }
+
+  void reset() { impl_->reset(); }
+
+  [[nodiscard]] int num_actions() const { return impl_->num_actions(); }
+
+  [[nodiscard]] FeatureBounds bounds() const { return impl_->bounds(); }
+
+  [[nodiscard]] RewardRange reward_range() const { return impl_->reward_range(); }
+
+  [[nodiscard]] int max_steps() const { return impl_->max_steps(); }
+
+  std::vector<Experience> seed_experiences() { return impl_->seed_experiences(); }
+
+  [[nodiscard]] const StateSpace& state_space() const { return grid_; }
+
+ private:
+  struct Base {
+    Base() = default;
+    Base(const Base&) = delete;
+    Base& operator=(const Base&) = delete;
+    Base(Base&&) = delete;
+    Base& operator=(Base&&) = delete;
+    virtual ~Base() = default;
+    [[nodiscard]] virtual State sensation() const = 0;
+    virtual double apply(Action a) = 0;
+    [[nodiscard]] virtual bool terminal() const = 0;
+    virtual void reset() = 0;
+    [[nodiscard]] virtual int num_actions() const = 0;
+    [[nodiscard]] virtual FeatureBounds bounds() const = 0;
+    [[nodiscard]] virtual RewardRange reward_range() const = 0;
+    [[nodiscard]] virtual int max_steps() const = 0;
+    virtual std::vector<Experience> seed_experiences() = 0;
+  };
+
+  template <Environment E>
+  struct Impl final : Base {
+    explicit Impl(E e) : env(std::move(e)) {}
+
+    [[nodiscard]] State sensation() const override { return env.sensation(); }
+
+    double apply(Action a) override { return env.apply(a); }
+
+    [[nodiscard]] bool terminal() const override { return env.terminal(); }
+
+    void reset() override { env.reset(); }
+
+    [[nodiscard]] int num_actions() const override { return env.num_actions(); }
+
+    [[nodiscard]] FeatureBounds bounds() const override { return env.bounds(); }
+
+    [[nodiscard]] RewardRange reward_range() const override { return env.reward_range(); }
+
+    [[nodiscard]] int max_steps() const override { return env.max_steps(); }
+
+    std::vector<Experience> seed_experiences() override { return env.seed_experiences(); }
+
+    E env;
+  };
+
+  StateSpace grid_;
+  std::unique_ptr<Base> impl_;
+};
+
+static_assert(Environment<AnyEnvironment>);
+
+}  // namespace rtmba::cli

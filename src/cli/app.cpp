@@ -1,0 +1,231 @@
+// SPDX-License-Identifier: MIT
+// The `rtmba` command. `rtmba run` runs an agent in an environment and writes JSON lines; see
+// `rtmba --help`. Flag names follow the authors' reference runner; the agent families,
+// environments and their options come from the registry.
+#include "cli/app.hpp"
+
+#include <exception>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include <rtmba/version.hpp>
+
+#include "cli/output.hpp"
+#include "cli/text.hpp"
+#include "cli/trial.hpp"
+
+namespace rtmba::cli {
+namespace {
+
+std::string entry_list(const std::vector<std::pair<std::string, std::string>>& entries) {
+  std::string out;
+  for (const auto& [name, help] : entries) {
+    out += (out.empty() ? "" : "; ") + name + ": " + help;
+  }
+  return out;
+}
+
+void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& cfg) {
+  std::vector<std::pair<std::string, std::string>> families;
+  for (const FamilyEntry& f : registry.families) {
+    families.emplace_back(f.name, f.help);
+  }
+  std::vector<std::pair<std::string, std::string>> envs;
+  for (const EnvEntry& e : registry.envs) {
+    envs.emplace_back(e.name, e.help);
+  }
+  run.add_option("--agent", cfg.agent,
+                 "Agent: " + join(registry.family_names(), "|") + " (" + entry_list(families) + ")")
+      ->required()
+      ->group("Experiment");
+  run.add_option("--env", cfg.env,
+                 "Environment: " + join(registry.env_names(), "|") + " (" + entry_list(envs) + ")")
+      ->required()
+      ->group("Experiment");
+  run.add_option("--episodes,--nepisodes", cfg.episodes, "Episodes per trial, at least 1")
+      ->capture_default_str()
+      ->group("Experiment");
+  run.add_option("--trials", cfg.trials,
+                 "Independent trials (fresh environment and agent each), at least 1")
+      ->capture_default_str()
+      ->group("Experiment");
+  run.add_option("--seed", cfg.seed,
+                 "Experiment seed; trial t uses derive_seed(seed, 2t) for the environment and "
+                 "derive_seed(seed, 2t+1) for the agent (docs/seeds.md)")
+      ->capture_default_str()
+      ->group("Experiment");
+  run.add_option("--out", cfg.out,
+                 "JSON-lines output: a config line, then one line per episode; - = stdout")
+      ->capture_default_str()
+      ->group("Experiment");
+  run.add_option("--trace", cfg.trace,
+                 "Also write one JSON line per step (trial, episode, step, state, action, reward, "
+                 "next_state, terminal) to this file")
+      ->group("Experiment");
+}
+
+// Registers every option of the registry on `run`, bound to cfg.values; returns them by name
+// so that the given ones can be recorded after parsing.
+std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App& run,
+                                                                       const Registry& registry,
+                                                                       RunConfig& cfg) {
+  std::vector<std::pair<std::string, CLI::Option*>> opts;
+  for (const OptionSpec& spec : registry.options) {
+    OptionValue& v = cfg.values.at(spec.name);
+    const std::string names = spec.name + spec.aliases;
+    const std::string help = spec.help + " [" + registry.accepted_by(spec.name) + "]";
+    CLI::Option* o = nullptr;
+    switch (spec.kind) {
+      case OptionKind::kFlag:
+        o = run.add_flag(names, v.flag, help);
+        break;
+      case OptionKind::kInt:
+      case OptionKind::kInt64:
+        o = run.add_option(names, v.integer, help);
+        break;
+      case OptionKind::kReal:
+        o = run.add_option(names, v.real, help);
+        break;
+      case OptionKind::kText:
+        o = run.add_option(names, v.text, help);
+        break;
+    }
+    if (spec.kind != OptionKind::kFlag && !spec.optional &&
+        !(spec.kind == OptionKind::kText && spec.default_text.empty())) {
+      o->capture_default_str();
+    }
+    o->group(spec.group);
+    opts.emplace_back(spec.name, o);
+  }
+  for (const OptionSpec& spec : registry.options) {
+    if (!spec.excludes.empty()) {
+      const auto find = [&](const std::string& n) {
+        for (const auto& [name, o] : opts) {
+          if (name == n) {
+            return o;
+          }
+        }
+        throw std::logic_error("rtmba registry: " + spec.name + " excludes undeclared " + n);
+      };
+      find(spec.name)->excludes(find(spec.excludes));
+    }
+  }
+  return opts;
+}
+
+int run_command(const Registry& registry, const RunConfig& cfg) {
+  // Validate and build trial 0 before anything is opened, so a refused run writes nothing.
+  Trial first;
+  try {
+    first = make_trial(registry, cfg, 0);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitUsage;
+  } catch (const std::out_of_range& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitUsage;
+  }
+  std::ofstream out_file;
+  std::ostream* out = &std::cout;
+  if (cfg.out != "-") {
+    out_file.open(cfg.out);
+    if (!out_file) {
+      std::cerr << "rtmba run: cannot open --out " << cfg.out << " for writing\n";
+      return kExitUsage;
+    }
+    out = &out_file;
+  }
+  std::ofstream trace;
+  if (!cfg.trace.empty()) {
+    trace.open(cfg.trace);
+    if (!trace) {
+      std::cerr << "rtmba run: cannot open --trace " << cfg.trace << " for writing\n";
+      return kExitUsage;
+    }
+  }
+  try {
+    write_line(*out, config_json(registry, cfg, first.settings));
+    out->flush();
+    Progress progress(cfg.trials, cfg.episodes);
+    TrialHooks hooks;
+    hooks.on_episode_end = [&](const EpisodeRecord& r) {
+      write_line(*out, episode_json(r));
+      out->flush();
+      progress.episode_done(r);
+    };
+    if (trace.is_open()) {
+      hooks.on_step = [&](const StepRecord& r) { write_line(trace, step_json(r)); };
+    }
+    for (int t = 0; t < cfg.trials; ++t) {
+      Trial trial = t == 0 ? std::move(first) : make_trial(registry, cfg, t);
+      trial.run(hooks);
+      progress.trial_done();
+    }
+    if (!*out || (trace.is_open() && !trace)) {
+      std::cerr << "rtmba run: writing the output failed\n";
+      return kExitFailure;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitFailure;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_main(const Registry& registry, int argc, const char* const* argv) {
+  CLI::App app{"rtmba " + std::string(kVersion) +
+               ": real-time model-based reinforcement learning (Hester, Quinlan & Stone, "
+               "ICRA 2012). Exit codes: 0 ok, 2 bad input (nothing written), 1 run failed."};
+  app.name("rtmba");
+  app.set_version_flag("--version", std::string(kVersion));
+  app.require_subcommand(1);
+  RunConfig cfg = default_config(registry.options);
+  CLI::App* run = app.add_subcommand(
+      "run",
+      "Run an agent in an environment for N episodes and write JSON lines. Sequential agents run "
+      "in lockstep (the environment waits for them); threaded agents at --actrate Hz");
+  add_experiment_options(*run, registry, cfg);
+  const auto opts = add_registry_options(*run, registry, cfg);
+  run->footer(
+      "Defaults follow the authors' reference runner for the paper (Hester, Quinlan & Stone, "
+      "ICRA 2012): --env mcar is the stochastic task unless --deterministic is given (the "
+      "paper's experiments use --deterministic); the car runs at the paper's 20 Hz for 10 s "
+      "episodes. Each option names, in brackets, the agents or environments it applies to; "
+      "others are refused. Output: the first JSON line is the configuration (type \"config\", "
+      "with version and the settings actually built), then one line per episode (type "
+      "\"episode\": trial, episode, return, steps, terminal, wall_seconds, and stats, the "
+      "agent's cumulative counters). Trials and episodes count from 0. A progress bar is drawn "
+      "on stderr when it is a terminal. Seeds: docs/seeds.md.\n\nExample:\n  rtmba run --agent "
+      "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    // `rtmba --help` lists the options of every command; `rtmba run --help` those of run.
+    std::cout << (run->parsed() ? run->help() : app.help("", CLI::AppFormatMode::All));
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::CallForVersion&) {
+    std::cout << kVersion << '\n';
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "rtmba: " << e.what() << "\nRun 'rtmba --help' for the options.\n";
+    return kExitUsage;
+  }
+  for (const auto& [name, opt] : opts) {
+    if (opt->count() > 0) {
+      cfg.given.insert(name);
+    }
+  }
+  return run_command(registry, cfg);
+}
+
+}  // namespace rtmba::cli

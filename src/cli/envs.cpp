@@ -1,0 +1,120 @@
+// SPDX-License-Identifier: MIT
+// The environments of `rtmba run`: Mountain Car and the car's three velocity-control tasks. To
+// add one: one registry.add_env() call below (or anywhere, e.g. in a test).
+#include <string>
+#include <utility>
+
+#include <rtmba/defaults.hpp>
+#include <rtmba/env/car_velocity.hpp>
+#include <rtmba/env/mountain_car.hpp>
+
+#include "cli/registry.hpp"
+
+namespace rtmba::cli {
+namespace {
+
+/// The reference's car runs at 10 Hz (100 steps per 10-s episode), the paper's at 20 Hz.
+constexpr double kReferenceCarHz = 10.0;
+
+OptionSpec flag(std::string name, std::string help, std::string excludes = "") {
+  OptionSpec s;
+  s.name = std::move(name);
+  s.kind = OptionKind::kFlag;
+  s.group = "Environment";
+  s.help = std::move(help);
+  s.excludes = std::move(excludes);
+  return s;
+}
+
+void add_mountain_car(Registry& r) {
+  OptionSpec delay;
+  delay.name = "--delay";
+  delay.kind = OptionKind::kInt;
+  delay.group = "Environment";
+  delay.range = {OptionRange::Kind::kAtLeast, 0, 0};
+  delay.help = "observation delay in steps, >= 0";
+  EnvEntry e;
+  e.name = "mcar";
+  e.help = "Mountain Car";
+  e.options = {{"--deterministic", {}, {}}, {"--stochastic", {}, {}}, {"--delay", {}, {}}};
+  // The reference's runner is stochastic unless told --deterministic.
+  e.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    j["stochastic"] = !cfg.flag("--deterministic");
+    j["delay"] = cfg.int32("--delay");
+  };
+  e.build = [](const RunConfig& cfg, std::uint64_t seed) {
+    MountainCarConfig mc;
+    mc.stochastic = !cfg.flag("--deterministic");
+    mc.delay = cfg.int32("--delay");
+    mc.seed = seed;
+    MountainCar env(mc);
+    nlohmann::ordered_json settings = {{"type", "MountainCar"},
+                                       {"stochastic", mc.stochastic},
+                                       {"delay", mc.delay},
+                                       {"max_steps", env.max_steps()}};
+    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+  };
+  r.add_env(std::move(e),
+            {flag("--deterministic", "no action noise, start at (0, 0)", "--stochastic"),
+             flag("--stochastic",
+                  "action noise U(-0.5, 0.5) and random starts (the reference's default, and "
+                  "rtmba's)"),
+             delay});
+}
+
+void add_car(Registry& r, const std::string& name, CarTask task, const std::string& help) {
+  EnvEntry e;
+  e.name = name;
+  e.help = help;
+  e.traits = {"car-velocity"};
+  e.options = {
+      {"--lag", {}, {}}, {"--nolag", {}, {}}, {"--hz", {}, {}}, {"--reference-timing", {}, {}}};
+  const auto hz = [](const RunConfig& cfg) {
+    return cfg.flag("--reference-timing") ? kReferenceCarHz : cfg.real("--hz");
+  };
+  e.config_fields = [hz](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    j["lag"] = cfg.flag("--lag");
+    j["hz"] = hz(cfg);
+  };
+  e.build = [hz, name, task](const RunConfig& cfg, std::uint64_t seed) {
+    CarVelocityConfig cc;
+    cc.task = task;
+    cc.control_hz = hz(cfg);
+    cc.brake_lag = cfg.flag("--lag");
+    cc.seed = seed;
+    CarVelocity env(cc);
+    nlohmann::ordered_json settings = {
+        {"type", "CarVelocity"},       {"task", name},
+        {"control_hz", cc.control_hz}, {"episode_seconds", cc.episode_seconds},
+        {"brake_lag", cc.brake_lag},   {"max_steps", env.max_steps()}};
+    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), cc.control_hz};
+  };
+  std::vector<OptionSpec> specs;
+  if (r.option("--hz") == nullptr) {  // the three car tasks share their options
+    OptionSpec rate;
+    rate.name = "--hz";
+    rate.kind = OptionKind::kReal;
+    rate.group = "Environment";
+    rate.default_real = kDefaultCarHz;
+    rate.range = {OptionRange::Kind::kPositiveFinite, 0, 0};
+    rate.help =
+        "control rate in Hz; an episode is 10 s (default 20 Hz = 200 steps, as in the paper)";
+    rate.excludes = "--reference-timing";
+    specs = {flag("--lag", "model the brake actuator's lag", "--nolag"),
+             flag("--nolag", "instant brake (default)"), rate,
+             flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)")};
+  }
+  r.add_env(std::move(e), std::move(specs));
+}
+
+}  // namespace
+
+void add_builtin_envs(Registry& registry) {
+  add_mountain_car(registry);
+  add_car(registry, "car2to7", CarTask::kUp2to7, "car velocity control from 2 to 7 m/s");
+  add_car(registry, "car7to2", CarTask::kDown7to2, "car velocity control from 7 to 2 m/s");
+  add_car(registry, "carrandom", CarTask::kRandom,
+          "car velocity control between random velocities in 0..11 m/s");
+}
+
+}  // namespace rtmba::cli

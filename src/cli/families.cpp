@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: MIT
+// The model-free agent families (qlearner, dyna) and the car's PID baseline. To add a family:
+// one registry.add_family() call (its options, config fields and build function) and its tests.
+#include <string>
+#include <utility>
+
+#include <rtmba/agent/pid_controller.hpp>
+#include <rtmba/defaults.hpp>
+#include <rtmba/model/experience_memory.hpp>
+#include <rtmba/model/no_model.hpp>
+#include <rtmba/planner/dyna.hpp>
+#include <rtmba/planner/q_learning.hpp>
+
+#include "cli/bind_agent.hpp"
+#include "cli/registry.hpp"
+
+namespace rtmba::cli {
+
+nlohmann::ordered_json describe(const StateSpace& space) {
+  nlohmann::ordered_json axes = nlohmann::ordered_json::array();
+  for (int i = 0; i < space.num_features(); ++i) {
+    const Axis& a = space.axis(i);
+    axes.push_back({{"lo", a.lo}, {"hi", a.hi}, {"bins", a.bins}});
+  }
+  return axes;
+}
+
+namespace {
+
+OptionSpec agent_option(
+    std::string name, OptionKind kind, double def, OptionRange range, std::string help) {
+  OptionSpec s;
+  s.name = std::move(name);
+  s.kind = kind;
+  s.group = "Agent";
+  s.default_real = def;
+  s.default_integer = static_cast<std::int64_t>(def);
+  s.range = range;
+  s.help = std::move(help);
+  return s;
+}
+
+bool tabular_threaded(const RunConfig& cfg) {
+  return cfg.flag("--threaded");
+}
+
+QLearningConfig q_config(const RunConfig& cfg) {
+  return QLearningConfig{cfg.real("--alpha"), cfg.real("--epsilon"), cfg.real("--gamma"),
+                         cfg.real("--initialvalue")};
+}
+
+// The options, config fields and settings qlearner and dyna share.
+std::vector<EntryOption> tabular_options() {
+  std::vector<EntryOption> o = learning_options(tabular_threaded);
+  o.push_back({"--alpha", {}, {}});
+  o.push_back({"--epsilon", {}, {}});
+  o.push_back({"--initialvalue", {}, {}});
+  o.push_back({"--actrate", tabular_threaded, "UCT planners and threaded agents"});
+  return o;
+}
+
+void tabular_fields(const RunConfig& cfg, nlohmann::ordered_json& j) {
+  const auto n = cfg.maybe_integer("--nstates");
+  j["nstates"] = n ? nlohmann::ordered_json(*n) : nlohmann::ordered_json(nullptr);
+  j["alpha"] = cfg.real("--alpha");
+  j["epsilon"] = cfg.real("--epsilon");
+  j["gamma"] = cfg.real("--gamma");
+  j["initialvalue"] = cfg.real("--initialvalue");
+}
+
+nlohmann::ordered_json q_settings(const RunConfig& cfg, const StateSpace& space) {
+  return {{"alpha", cfg.real("--alpha")},
+          {"epsilon", cfg.real("--epsilon")},
+          {"gamma", cfg.real("--gamma")},
+          {"initial_value", cfg.real("--initialvalue")},
+          {"state_space", describe(space)}};
+}
+
+void add_qlearner(Registry& r) {
+  FamilyEntry f;
+  f.name = "qlearner";
+  f.help = "tabular Q-learning";
+  f.options = tabular_options();
+  f.threaded = tabular_threaded;
+  f.config_fields = tabular_fields;
+  f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
+               nlohmann::ordered_json settings) {
+    const TaskDescription task = planning_task(cfg, env.env);
+    settings["agent"] = q_settings(cfg, task.grid);
+    QLearning planner(task.grid, task.num_actions, q_config(cfg));
+    return bind_agent(cfg, AgentRun{tabular_threaded(cfg), Budget{}, nullptr, seed, trial},
+                      std::move(env), task, NoModel{}, std::move(planner), std::move(settings),
+                      "NoModel, QLearning");
+  };
+  r.add_family(std::move(f),
+               {agent_option("--alpha", OptionKind::kReal, kDefaultQAlpha,
+                             {OptionRange::Kind::kOpenLow, 0, 1}, "step size, in (0, 1]"),
+                agent_option("--epsilon", OptionKind::kReal, kDefaultQEpsilon,
+                             {OptionRange::Kind::kClosed, 0, 1}, "exploration rate, in [0, 1]"),
+                agent_option("--initialvalue", OptionKind::kReal, kDefaultQInitialValue,
+                             {OptionRange::Kind::kFinite, 0, 0}, "initial Q value")});
+}
+
+void add_dyna(Registry& r) {
+  FamilyEntry f;
+  f.name = "dyna";
+  f.help = "Dyna-Q: Q-learning plus --k replayed backups per step";
+  f.options = tabular_options();
+  f.options.push_back({"--k", {}, {}});
+  f.threaded = tabular_threaded;
+  f.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    tabular_fields(cfg, j);
+    j["k"] = cfg.integer("--k");
+  };
+  f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
+               nlohmann::ordered_json settings) {
+    const TaskDescription task = planning_task(cfg, env.env);
+    settings["agent"] = q_settings(cfg, task.grid);
+    settings["agent"]["k"] = cfg.integer("--k");
+    Dyna planner(task.grid, task.num_actions,
+                 DynaConfig{q_config(cfg), cfg.integer("--k"), kDefaultDynaBatch});
+    return bind_agent(cfg, AgentRun{tabular_threaded(cfg), Budget{}, nullptr, seed, trial},
+                      std::move(env), task, ExperienceMemory(task.num_features(), task.num_actions),
+                      std::move(planner), std::move(settings), "ExperienceMemory, Dyna");
+  };
+  OptionSpec k = agent_option("--k", OptionKind::kInt64, 0, {OptionRange::Kind::kAtLeast, 0, 0},
+                              "replayed backups per step, >= 0");
+  k.default_integer = kDefaultDynaBackups;
+  r.add_family(std::move(f), {k});
+}
+
+void add_pid(Registry& r) {
+  FamilyEntry f;
+  f.name = "pid";
+  f.help = "the car's PID baseline";
+  f.requires_trait = "car-velocity";
+  f.requirement = "the car's PID baseline";
+  f.config_fields = [](const RunConfig&, nlohmann::ordered_json&) {};
+  f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t, int trial,
+               nlohmann::ordered_json settings) {
+    const PidConfig pid;
+    if (!env.control_hz) {
+      throw UsageError("--agent pid needs an environment with a control rate, got --env " +
+                       cfg.env);
+    }
+    const double hz = *env.control_hz;
+    settings["agent"] = {
+        {"type", "PidController"},    {"kp", pid.kp},    {"ki", pid.ki}, {"kd", pid.kd},
+        {"tolerance", pid.tolerance}, {"control_hz", hz}};
+    return bind_trial(
+        std::move(env.env), [&] { return PidController(pid, hz); }, trial, cfg.episodes,
+        std::move(settings));
+  };
+  r.add_family(std::move(f));
+}
+
+}  // namespace
+
+void add_builtin_families(Registry& registry) {
+  add_qlearner(registry);
+  add_dyna(registry);
+}
+
+void add_pid_family(Registry& registry) {
+  add_pid(registry);
+}
+
+}  // namespace rtmba::cli

@@ -1,0 +1,361 @@
+// SPDX-License-Identifier: MIT
+// The model-based agent families texplore, modelbased and rmax (the reference's agents of those
+// names): a model (the TEXPLORE random forest or the R-Max tabular model) and a planner (value
+// iteration or UCT), sequential or threaded (RTMBA), assembled by rtmba/agent/texplore.hpp.
+//
+// Each model and each planner is one "choice" struct below, listed in ModelChoices or
+// PlannerChoices: its names, the options it takes, its config fields and how to build it. To
+// add a planner: one struct and its name in PlannerChoices (plus its tests).
+#include <algorithm>
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <utility>
+
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/defaults.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/model/tabular_model.hpp>
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/planner/value_iteration.hpp>
+
+#include "cli/bind_agent.hpp"
+#include "cli/registry.hpp"
+#include "cli/text.hpp"
+
+namespace rtmba::cli {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
+  TexploreOptions o;
+  o.gamma = cfg.real("--gamma");
+  o.lambda = cfg.real("--lambda");
+  o.seconds_per_step = 1.0 / cfg.real("--actrate");
+  o.planner_threads = cfg.int32("--planner-threads");
+  o.forest.num_trees = cfg.int32("--nmodels");
+  o.seed = seed;
+  return o;
+}
+
+// ---- models -----------------------------------------------------------------------------------
+
+struct ForestChoice {
+  static constexpr std::array<std::string_view, 1> kNames{"forest"};
+  static constexpr std::string_view kType = "RandomForest";
+  static constexpr std::array<std::string_view, 1> kOptions{"--nmodels"};
+
+  static void fields(const RunConfig& cfg, Json& j) { j["nmodels"] = cfg.int32("--nmodels"); }
+
+  static RandomForest make(const RunConfig& cfg,
+                           const TaskDescription& task,
+                           std::uint64_t seed,
+                           Json& agent) {
+    agent["nmodels"] = cfg.int32("--nmodels");
+    return make_texplore_model(task, texplore_options(cfg, seed));
+  }
+};
+
+struct TabularChoice {
+  static constexpr std::array<std::string_view, 1> kNames{"tabular"};
+  static constexpr std::string_view kType = "TabularModel";
+  static constexpr std::array<std::string_view, 1> kOptions{"--m"};
+
+  static void fields(const RunConfig& cfg, Json& j) { j["m"] = cfg.int32("--m"); }
+
+  static TabularModel make(const RunConfig& cfg,
+                           const TaskDescription& task,
+                           std::uint64_t /*seed*/,
+                           Json& agent) {
+    TabularModelConfig tc;
+    tc.known_threshold = cfg.int32("--m");
+    tc.gamma = cfg.real("--gamma");
+    agent["m"] = cfg.int32("--m");
+    return TabularModel(task.grid, task.num_actions, task.rewards, tc);
+  }
+};
+
+using ModelChoices = std::tuple<ForestChoice, TabularChoice>;
+
+// ---- planners ---------------------------------------------------------------------------------
+
+struct ValueIterationChoice {
+  static constexpr std::array<std::string_view, 2> kNames{"vi", "valueiteration"};
+  static constexpr std::string_view kType = "ValueIteration";
+  static constexpr bool kThreaded = false;  // threaded only with --threaded
+  static constexpr std::array<std::string_view, 0> kOptions{};
+
+  static void fields(const RunConfig& /*cfg*/, Json& /*j*/) {}
+
+  template <Model M>
+  static ValueIteration<M> make(const RunConfig& cfg,
+                                const TaskDescription& task,
+                                std::uint64_t seed,
+                                Json& /*agent*/) {
+    ValueIterationConfig vc;
+    vc.gamma = cfg.real("--gamma");
+    vc.seed = derive_seed(seed, kPlannerSeedStream);
+    return ValueIteration<M>(task.grid, task.num_actions, vc);
+  }
+
+  // Value iteration runs to convergence: the planner's own budget.
+  static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
+};
+
+struct UctChoice {
+  static constexpr std::array<std::string_view, 1> kNames{"uct"};
+  static constexpr std::string_view kType = "UCT";
+  static constexpr bool kThreaded = false;
+  static constexpr std::array<std::string_view, 3> kOptions{"--actrate", "--lambda", "--rollouts"};
+
+  static void fields(const RunConfig& cfg, Json& j) {
+    const auto rollouts = cfg.maybe_integer("--rollouts");
+    j["actrate"] = cfg.real("--actrate");
+    j["lambda"] = cfg.real("--lambda");
+    j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
+  }
+
+  template <Model M>
+  static UCT<M> make(const RunConfig& cfg,
+                     const TaskDescription& task,
+                     std::uint64_t seed,
+                     Json& agent) {
+    agent["lambda"] = cfg.real("--lambda");
+    agent["actrate"] = cfg.real("--actrate");
+    return make_texplore_planner<M>(task, texplore_options(cfg, seed));
+  }
+
+  // 1/actrate s of rollouts per step, or --rollouts N (reproducible bit for bit).
+  static Budget budget(const RunConfig& cfg, Json& description) {
+    if (const auto n = cfg.maybe_integer("--rollouts")) {
+      description = {{"rollouts", *n}};
+      return Budget::iterations_only(*n);
+    }
+    const double seconds = 1.0 / cfg.real("--actrate");
+    description = {{"seconds", seconds}};
+    return Budget::seconds(seconds);
+  }
+};
+
+// RTMBA: UCT in background threads (the reference's parallel / real-time UCT).
+struct ParallelUctChoice : UctChoice {
+  static constexpr std::array<std::string_view, 4> kNames{"parallel-uct", "paralleluct",
+                                                          "realtimeuct", "realtime-uct"};
+  static constexpr bool kThreaded = true;
+};
+
+using PlannerChoices = std::tuple<ValueIterationChoice, UctChoice, ParallelUctChoice>;
+
+// ---- lookups over the choices -----------------------------------------------------------------
+
+template <class Choices>
+std::vector<std::string> choice_names() {
+  std::vector<std::string> names;
+  std::apply(
+      [&](auto... c) {
+        ((names.insert(names.end(), decltype(c)::kNames.begin(), decltype(c)::kNames.end())), ...);
+      },
+      Choices{});
+  return names;
+}
+
+// Calls f(choice) for the choice named `name` (any of its names); false if none is.
+template <class Choices, class F>
+bool with_choice(const std::string& name, F&& f) {
+  bool found = false;
+  const auto visit = [&](auto c) {
+    for (std::string_view n : decltype(c)::kNames) {
+      if (!found && n == name) {
+        found = true;
+        f(c);
+      }
+    }
+  };
+  std::apply([&](auto... c) { (visit(c), ...); }, Choices{});
+  return found;
+}
+
+template <class Choices>
+std::vector<std::string> choices_taking(std::string_view option) {
+  std::vector<std::string> names;
+  const auto visit = [&](auto c) {
+    for (std::string_view o : decltype(c)::kOptions) {
+      if (o == option) {
+        names.emplace_back(decltype(c)::kNames[0]);
+      }
+    }
+  };
+  std::apply([&](auto... c) { (visit(c), ...); }, Choices{});
+  return names;
+}
+
+// A model-based family: its name and its default model and planner.
+struct ModelBased {
+  std::string name;
+  std::string default_model;    // --model unless given
+  std::string default_planner;  // --planner unless given
+
+  [[nodiscard]] std::string effective_model(const RunConfig& cfg) const {
+    return cfg.text("--model").empty() ? default_model : cfg.text("--model");
+  }
+
+  // The canonical name (the first of the choice's names).
+  [[nodiscard]] std::string effective_planner(const RunConfig& cfg) const {
+    std::string out = cfg.text("--planner").empty() ? default_planner : cfg.text("--planner");
+    with_choice<PlannerChoices>(out, [&](auto c) { out = decltype(c)::kNames[0]; });
+    return out;
+  }
+
+  [[nodiscard]] bool threaded(const RunConfig& cfg) const {
+    bool t = cfg.flag("--threaded");
+    with_choice<PlannerChoices>(effective_planner(cfg),
+                                [&](auto c) { t = t || decltype(c)::kThreaded; });
+    return t;
+  }
+
+  [[nodiscard]] bool model_takes(const RunConfig& cfg, std::string_view option) const {
+    const auto names = choices_taking<ModelChoices>(option);
+    return std::find(names.begin(), names.end(), effective_model(cfg)) != names.end();
+  }
+
+  [[nodiscard]] bool planner_takes(const RunConfig& cfg, std::string_view option) const {
+    const auto names = choices_taking<PlannerChoices>(option);
+    return std::find(names.begin(), names.end(), effective_planner(cfg)) != names.end();
+  }
+
+  [[nodiscard]] Trial build(
+      const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial, Json settings) const {
+    const TaskDescription task = planning_task(cfg, env.env);
+    settings["agent"] = {{"family", name}, {"model", effective_model(cfg)}};
+    std::optional<Trial> out;
+    with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
+      using MC = decltype(mc);
+      auto model = MC::make(cfg, task, seed, settings["agent"]);
+      using M = decltype(model);
+      with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
+        using PC = decltype(pc);
+        settings["agent"]["planner"] = effective_planner(cfg);
+        settings["agent"]["gamma"] = cfg.real("--gamma");
+        settings["agent"]["state_space"] = describe(task.grid);
+        auto planner = PC::template make<M>(cfg, task, seed, settings["agent"]);
+        AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
+        if (!run.threaded) {
+          run.budget = PC::budget(cfg, run.budget_settings);
+        }
+        out =
+            bind_agent(cfg, run, std::move(env), task, std::move(model), std::move(planner),
+                       std::move(settings), std::string(MC::kType) + ", " + std::string(PC::kType));
+      });
+    });
+    if (!out) {
+      throw UsageError("--agent " + name + ": no model " + effective_model(cfg) + " with planner " +
+                       effective_planner(cfg));
+    }
+    return std::move(*out);
+  }
+
+  [[nodiscard]] FamilyEntry entry(std::string help) const {
+    const ModelBased self = *this;
+    FamilyEntry f;
+    f.name = name;
+    f.help = std::move(help);
+    const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
+    f.options = learning_options(threaded_fn);
+    f.options.push_back({"--model", {}, {}});
+    f.options.push_back({"--planner", {}, {}});
+    f.options.push_back({"--actrate",
+                         [self](const RunConfig& cfg) {
+                           return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
+                         },
+                         "UCT planners and threaded agents"});
+    f.options.push_back(
+        {"--lambda", [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--lambda"); },
+         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--lambda")) +
+             ")"});
+    f.options.push_back({"--rollouts",
+                         [self](const RunConfig& cfg) {
+                           return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
+                         },
+                         "the sequential UCT planner (--planner uct; a threaded agent plans for "
+                         "1/actrate s)"});
+    for (const char* o : {"--nmodels", "--m"}) {
+      f.options.push_back({o, [self, o](const RunConfig& cfg) { return self.model_takes(cfg, o); },
+                           "--model " + join_or(choices_taking<ModelChoices>(o))});
+    }
+    f.threaded = threaded_fn;
+    f.config_fields = [self](const RunConfig& cfg, Json& j) {
+      j["model"] = self.effective_model(cfg);
+      j["planner"] = self.effective_planner(cfg);
+      j["gamma"] = cfg.real("--gamma");
+      const auto n = cfg.maybe_integer("--nstates");
+      j["nstates"] = n ? Json(*n) : Json(nullptr);
+      with_choice<PlannerChoices>(self.effective_planner(cfg),
+                                  [&](auto c) { decltype(c)::fields(cfg, j); });
+      with_choice<ModelChoices>(self.effective_model(cfg),
+                                [&](auto c) { decltype(c)::fields(cfg, j); });
+    };
+    f.build = [self](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
+                     Json settings) {
+      return self.build(cfg, std::move(env), seed, trial, std::move(settings));
+    };
+    return f;
+  }
+};
+
+std::vector<OptionSpec> model_based_specs() {
+  const auto spec = [](std::string name, OptionKind kind, std::string help) {
+    OptionSpec s;
+    s.name = std::move(name);
+    s.kind = kind;
+    s.group = "Model-based";
+    s.help = std::move(help);
+    return s;
+  };
+  OptionSpec model = spec("--model", OptionKind::kText,
+                          join(choice_names<ModelChoices>(), "|") +
+                              " (default: tabular for rmax, else the random forest)");
+  model.choices = choice_names<ModelChoices>();
+  OptionSpec planner =
+      spec("--planner", OptionKind::kText,
+           "vi (value iteration to convergence every step), uct (sequential: model update, then "
+           "1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT in background threads; "
+           "aliases paralleluct, realtimeuct, realtime-uct); default: parallel-uct for "
+           "texplore, vi for modelbased and rmax");
+  planner.choices = choice_names<PlannerChoices>();
+  OptionSpec rollouts = spec("--rollouts", OptionKind::kInt64,
+                             "sequential UCT: this many rollouts per step instead of 1/actrate s "
+                             "(an iteration budget: the run is reproducible bit for bit from "
+                             "--seed), >= 1");
+  rollouts.optional = true;
+  rollouts.range = {OptionRange::Kind::kAtLeast, 1, 0};
+  OptionSpec lambda =
+      spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda, in [0, 1]");
+  lambda.default_real = kDefaultUctLambda;
+  lambda.range = {OptionRange::Kind::kClosed, 0, 1};
+  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest, in [1, 100]");
+  nmodels.default_integer = kDefaultNumTrees;
+  nmodels.range = {OptionRange::Kind::kClosed, 1, 100};
+  OptionSpec m =
+      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known, >= 1");
+  m.default_integer = kDefaultKnownThreshold;
+  m.range = {OptionRange::Kind::kAtLeast, 1, 0};
+  return {model, planner, rollouts, lambda, nmodels, m};
+}
+
+}  // namespace
+
+void add_model_based_families(Registry& registry) {
+  registry.add_family(
+      ModelBased{"texplore", "forest", "parallel-uct"}.entry(
+          "TEXPLORE: random forest + UCT, run by RTMBA (threaded) unless --planner says"),
+      model_based_specs());
+  registry.add_family(
+      ModelBased{"rmax", "tabular", "vi"}.entry("R-Max: the tabular model + value iteration"));
+  registry.add_family(
+      ModelBased{"modelbased", "forest", "vi"}.entry("the random forest + value iteration"));
+}
+
+}  // namespace rtmba::cli

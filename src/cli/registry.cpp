@@ -1,0 +1,229 @@
+// SPDX-License-Identifier: MIT
+#include "cli/registry.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <utility>
+
+#include "cli/text.hpp"
+
+namespace rtmba::cli {
+namespace {
+
+template <class Entry>
+const Entry* find_entry(const std::vector<Entry>& entries, const std::string& name) {
+  const auto it =
+      std::find_if(entries.begin(), entries.end(), [&](const Entry& e) { return e.name == name; });
+  return it == entries.end() ? nullptr : &*it;
+}
+
+template <class Entry>
+const EntryOption* find_option(const Entry& entry, const std::string& name) {
+  const auto it = std::find_if(entry.options.begin(), entry.options.end(),
+                               [&](const EntryOption& o) { return o.name == name; });
+  return it == entry.options.end() ? nullptr : &*it;
+}
+
+template <class Entry>
+std::vector<std::string> accepting(const std::vector<Entry>& entries, const std::string& option) {
+  std::vector<std::string> names;
+  for (const Entry& e : entries) {
+    if (find_option(e, option) != nullptr) {
+      names.push_back(e.name);
+    }
+  }
+  return names;
+}
+
+// The options every run of a learning family shares, declared once here.
+std::vector<OptionSpec> shared_learning_specs() {
+  std::vector<OptionSpec> specs(5);
+  specs[0].name = "--nstates";
+  specs[0].kind = OptionKind::kInt;
+  specs[0].group = "Agent";
+  specs[0].optional = true;
+  specs[0].range = {OptionRange::Kind::kAtLeast, 1, 0};
+  specs[0].help =
+      "bins per state feature of the tabular/planning grid, >= 1 (default: the environment's "
+      "own grid: 100 per feature on mcar as in the paper; the car's grid of 0.5 m/s, 0.1 m/s and "
+      "pedal levels)";
+  specs[1].name = "--gamma";
+  specs[1].aliases = ",--discountfactor";
+  specs[1].kind = OptionKind::kReal;
+  specs[1].group = "Agent";
+  specs[1].default_real = kDefaultGamma;
+  specs[1].range = {OptionRange::Kind::kClosed, 0, 1};
+  specs[1].help = "discount factor, in [0, 1]";
+  specs[2].name = "--actrate";
+  specs[2].kind = OptionKind::kReal;
+  specs[2].group = "Model-based";
+  specs[2].default_real = kDefaultActRate;
+  specs[2].range = {OptionRange::Kind::kOpenLow, 0, kMaxClockHz};
+  specs[2].help =
+      "Hz: a sequential UCT agent plans 1/actrate s per step; a threaded agent runs at this rate "
+      "(the world waits at most until the next tick: FixedRate)";
+  specs[3].name = "--threaded";
+  specs[3].kind = OptionKind::kFlag;
+  specs[3].group = "Model-based";
+  specs[3].help =
+      "run the agent as ThreadedRTMBA (act at once; learn and plan in background threads) at "
+      "--actrate Hz";
+  specs[4].name = "--planner-threads";
+  specs[4].kind = OptionKind::kInt;
+  specs[4].group = "Model-based";
+  specs[4].default_integer = kDefaultPlannerThreads;
+  specs[4].range = {OptionRange::Kind::kClosed, 1, kMaxPlannerThreads};
+  specs[4].help = "threaded agents: planning threads, in [1, " + str(kMaxPlannerThreads) + "]";
+  return specs;
+}
+
+}  // namespace
+
+std::vector<EntryOption> learning_options(const std::function<bool(const RunConfig&)>& threaded) {
+  return {{"--nstates", {}, {}},
+          {"--gamma", {}, {}},
+          {"--threaded", {}, {}},
+          {"--planner-threads", threaded, "threaded agents (--threaded or parallel-uct)"}};
+}
+
+void Registry::add_options(std::vector<OptionSpec> new_options) {
+  for (OptionSpec& s : new_options) {
+    if (option(s.name) != nullptr) {
+      throw std::logic_error("rtmba registry: option " + s.name + " is declared twice");
+    }
+    options.push_back(std::move(s));
+  }
+}
+
+void Registry::check_declared(const std::vector<EntryOption>& accepted,
+                              const std::string& who) const {
+  for (const EntryOption& o : accepted) {
+    if (option(o.name) == nullptr) {
+      throw std::logic_error("rtmba registry: " + who + " accepts " + o.name +
+                             ", which no entry declares");
+    }
+  }
+}
+
+void Registry::add_env(EnvEntry entry, std::vector<OptionSpec> new_options) {
+  if (env(entry.name) != nullptr) {
+    throw std::logic_error("rtmba registry: environment " + entry.name + " is registered twice");
+  }
+  add_options(std::move(new_options));
+  check_declared(entry.options, "--env " + entry.name);
+  envs.push_back(std::move(entry));
+}
+
+void Registry::add_family(FamilyEntry entry, std::vector<OptionSpec> new_options) {
+  if (family(entry.name) != nullptr) {
+    throw std::logic_error("rtmba registry: agent family " + entry.name + " is registered twice");
+  }
+  add_options(std::move(new_options));
+  check_declared(entry.options, "--agent " + entry.name);
+  families.push_back(std::move(entry));
+}
+
+const FamilyEntry* Registry::family(const std::string& name) const {
+  return find_entry(families, name);
+}
+
+const EnvEntry* Registry::env(const std::string& name) const {
+  return find_entry(envs, name);
+}
+
+const OptionSpec* Registry::option(const std::string& name) const {
+  const auto it = std::find_if(options.begin(), options.end(),
+                               [&](const OptionSpec& s) { return s.name == name; });
+  return it == options.end() ? nullptr : &*it;
+}
+
+std::vector<std::string> Registry::family_names() const {
+  std::vector<std::string> names;
+  for (const FamilyEntry& f : families) {
+    names.push_back(f.name);
+  }
+  return names;
+}
+
+std::vector<std::string> Registry::env_names() const {
+  std::vector<std::string> names;
+  for (const EnvEntry& e : envs) {
+    names.push_back(e.name);
+  }
+  return names;
+}
+
+std::string Registry::accepted_by(const std::string& option) const {
+  std::vector<std::string> parts;
+  const auto fams = accepting(families, option);
+  if (!fams.empty()) {
+    parts.push_back("--agent " + join_or(fams));
+  }
+  const auto es = accepting(envs, option);
+  if (!es.empty()) {
+    parts.push_back("--env " + join_or(es));
+  }
+  return join_or(parts);
+}
+
+Registry builtin_registry() {
+  Registry r;
+  add_builtin_envs(r);
+  r.add_options(shared_learning_specs());
+  add_builtin_families(r);
+  add_model_based_families(r);
+  add_pid_family(r);
+  return r;
+}
+
+void validate(const Registry& registry, const RunConfig& cfg) {
+  const FamilyEntry* family = registry.family(cfg.agent);
+  if (family == nullptr) {
+    throw UsageError("--agent is '" + cfg.agent + "', expected one of " +
+                     join(registry.family_names()));
+  }
+  const EnvEntry* env = registry.env(cfg.env);
+  if (env == nullptr) {
+    throw UsageError("--env is '" + cfg.env + "', expected one of " + join(registry.env_names()));
+  }
+  if (!family->requires_trait.empty() && std::find(env->traits.begin(), env->traits.end(),
+                                                   family->requires_trait) == env->traits.end()) {
+    std::vector<std::string> able;
+    for (const EnvEntry& e : registry.envs) {
+      if (std::find(e.traits.begin(), e.traits.end(), family->requires_trait) != e.traits.end()) {
+        able.push_back(e.name);
+      }
+    }
+    throw UsageError("--agent " + family->name + " is " + family->requirement +
+                     ": expected --env " + join_or(able) + ", got --env " + env->name);
+  }
+  // Choices first: the other checks depend on the model and planner chosen.
+  for (const OptionSpec& spec : registry.options) {
+    if (spec.kind == OptionKind::kText && find_option(*family, spec.name) != nullptr) {
+      check_value(cfg, spec);
+    }
+  }
+  for (const OptionSpec& spec : registry.options) {
+    if (!cfg.has(spec.name)) {
+      continue;
+    }
+    const EntryOption* o = find_option(*family, spec.name);
+    if (o == nullptr) {
+      o = find_option(*env, spec.name);
+    }
+    if (o == nullptr) {
+      throw UsageError(spec.name + " applies only to " + registry.accepted_by(spec.name) +
+                       " (got --agent " + cfg.agent + " --env " + cfg.env + ")");
+    }
+    if (o->applies && !o->applies(cfg)) {
+      throw UsageError(spec.name + " applies only to " + o->where + " (got --agent " + cfg.agent +
+                       " --env " + cfg.env + ")");
+    }
+  }
+  for (const OptionSpec& spec : registry.options) {
+    check_value(cfg, spec);
+  }
+  check_experiment(cfg);
+}
+
+}  // namespace rtmba::cli

@@ -1,0 +1,126 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The registry of `rtmba run`: one entry per agent family and per environment, each with its
+// name, the options it accepts (declared once, with default and range, in the registry's option
+// list), what it writes on the config line and how to build it. The help text, the validation,
+// the config line and the settings are all driven from here.
+//
+// To add an environment: one EnvEntry (registry.add_env(...), in envs.cpp for a built-in one);
+// to add an agent family: one FamilyEntry (families.cpp, families_model_based.cpp); a model or
+// planner of the model-based families: one choice in families_model_based.cpp. New options go
+// into the same call (add_env/add_family take the options the entry introduces).
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/any_environment.hpp"
+#include "cli/run_config.hpp"
+#include "cli/trial.hpp"
+
+namespace rtmba::cli {
+
+/// An option an entry accepts. `applies` (empty: always) says whether it applies to the whole
+/// configuration (e.g. --lambda only with a UCT planner); if not, the option is refused with
+/// "<option> applies only to <where>".
+struct EntryOption {
+  std::string name;
+  std::function<bool(const RunConfig&)> applies;
+  std::string where;
+};
+
+/// An environment, built.
+struct BuiltEnv {
+  AnyEnvironment env;
+  nlohmann::ordered_json settings;   ///< its effective parameters (the "env" of "settings")
+  std::optional<double> control_hz;  ///< its control rate, for controllers that need it
+};
+
+/// One environment of `--env`.
+struct EnvEntry {
+  std::string name;  ///< its --env name
+  std::string help;  ///< one line for the help text
+  /// What agents may rely on beyond the Environment concept, e.g. "car-velocity": the car's
+  /// state layout [target, velocity, throttle, brake] and pedal actions, which the PID needs.
+  std::vector<std::string> traits;
+  std::vector<EntryOption> options;  ///< the options it accepts
+  /// Adds its fields to the config line (every option it takes, given or default).
+  std::function<void(const RunConfig&, nlohmann::ordered_json&)> config_fields;
+  /// Builds it with its own generator seeded by `seed`.
+  std::function<BuiltEnv(const RunConfig&, std::uint64_t seed)> build;
+};
+
+/// One agent family of `--agent`.
+struct FamilyEntry {
+  std::string name;                  ///< its --agent name
+  std::string help;                  ///< one line for the help text
+  std::vector<EntryOption> options;  ///< the options it accepts
+  std::string requires_trait;        ///< an environment trait it needs; empty: any environment
+  std::string requirement;           ///< what it is, for the refusal: "the car's PID baseline"
+  /// true if this configuration runs the agent as ThreadedRTMBA at --actrate Hz; empty: never.
+  std::function<bool(const RunConfig&)> threaded;
+  /// Adds its fields to the config line.
+  std::function<void(const RunConfig&, nlohmann::ordered_json&)> config_fields;
+  /// Builds trial `trial` in `env`, agent seed `seed` (split into streams as
+  /// rtmba/agent/texplore.hpp documents); `settings` has "env" filled in and gets "agent".
+  std::function<Trial(
+      const RunConfig&, BuiltEnv env, std::uint64_t seed, int trial, nlohmann::ordered_json)>
+      build;
+};
+
+/// The agent families, environments and options of `rtmba run`.
+struct Registry {
+  std::vector<OptionSpec> options;  ///< every option an entry accepts, in help order
+  std::vector<FamilyEntry> families;
+  std::vector<EnvEntry> envs;
+
+  /// Adds an environment and the options it introduces.
+  /// @throws std::logic_error if the name is taken, or an option it accepts is not declared.
+  void add_env(EnvEntry entry, std::vector<OptionSpec> new_options = {});
+  /// Adds an agent family and the options it introduces (as add_env).
+  void add_family(FamilyEntry entry, std::vector<OptionSpec> new_options = {});
+
+  /// nullptr if none.
+  [[nodiscard]] const FamilyEntry* family(const std::string& name) const;
+  [[nodiscard]] const EnvEntry* env(const std::string& name) const;
+  [[nodiscard]] const OptionSpec* option(const std::string& name) const;
+  [[nodiscard]] std::vector<std::string> family_names() const;
+  [[nodiscard]] std::vector<std::string> env_names() const;
+  /// The families and environments that accept `option` ("--agent qlearner or dyna").
+  [[nodiscard]] std::string accepted_by(const std::string& option) const;
+
+  /// Declares options that several entries share (before the entries that accept them).
+  /// @throws std::logic_error if one is declared already.
+  void add_options(std::vector<OptionSpec> new_options);
+
+ private:
+  void check_declared(const std::vector<EntryOption>& options, const std::string& who) const;
+};
+
+/// The built-in registry: families qlearner, dyna, texplore, rmax, modelbased, pid;
+/// environments mcar, car2to7, car7to2, carrandom.
+Registry builtin_registry();
+
+/// Adds the built-in environments (envs.cpp).
+void add_builtin_envs(Registry& registry);
+/// Adds the model-free families and the PID (families.cpp).
+void add_builtin_families(Registry& registry);
+/// Adds texplore, rmax and modelbased (families_model_based.cpp).
+void add_model_based_families(Registry& registry);
+/// Adds the car's PID baseline (families.cpp).
+void add_pid_family(Registry& registry);
+
+/// The options every learning family shares (--nstates, --gamma, --threaded, ...), declared once
+/// by builtin_registry(); `threaded` says whether the family runs threaded.
+std::vector<EntryOption> learning_options(const std::function<bool(const RunConfig&)>& threaded);
+
+/// Throws UsageError naming the value and the limit for anything out of range or inconsistent:
+/// unknown names, a family that cannot run in the environment, an option given to an entry that
+/// does not take it (or where it does not apply), a value out of range.
+void validate(const Registry& registry, const RunConfig& cfg);
+
+}  // namespace rtmba::cli

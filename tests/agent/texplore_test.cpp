@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: MIT
+// The TEXPLORE factory: both variants for Mountain Car and the car, sizes derived from the task,
+// the documented seed layout, and the same seed giving the same sequential run bit for bit.
+#include <stdexcept>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/env/car_velocity.hpp>
+#include <rtmba/env/mountain_car.hpp>
+#include <rtmba/util/random.hpp>
+
+#include "support/support.hpp"
+
+using namespace rtmba;
+using rtmba::test::st;
+
+namespace {
+
+// The actions and stats of `steps` steps of the sequential agent on deterministic Mountain Car.
+struct Run {
+  std::vector<Action> actions;
+  Stats stats;
+};
+
+Run sequential_run(std::uint64_t seed, int steps) {
+  MountainCar env(MountainCarConfig{.stochastic = false, .seed = 3});
+  auto agent = make_texplore_sequential(describe_task(env), TexploreOptions{.seed = seed},
+                                        Budget::iterations_only(20));
+  agent.seed(env.seed_experiences());
+  Run run;
+  run.actions.push_back(agent.first_action(env.sensation()));
+  for (int i = 0; i < steps; ++i) {
+    const double r = env.apply(run.actions.back());
+    run.actions.push_back(agent.next_action(r, env.sensation()));
+  }
+  run.stats = agent.stats();
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("texplore: describe_task takes the environment's bounds, rewards, actions and grid",
+          "[agent]") {
+  const MountainCar mcar;
+  const TaskDescription m = describe_task(mcar);
+  CHECK(m.num_features() == 2);
+  CHECK(m.num_actions == 3);
+  CHECK(m.rewards.min == mcar.reward_range().min);
+  CHECK(m.grid.size() == 100 * 100);  // the paper's grid
+  const CarVelocity car;
+  const TaskDescription c = describe_task(car);
+  CHECK(c.num_features() == 4);
+  CHECK(c.num_actions == 5);
+  CHECK(c.grid.size() == car.state_space().size());
+  CHECK(describe_task(car, StateSpace::uniform(car.bounds(), 3)).grid.size() == 81);
+}
+
+TEST_CASE("texplore: the seed layout: trial t gets streams 2t and 2t+1, components 0, 1 and 2",
+          "[agent]") {
+  const TrialSeeds s = trial_seeds(9, 3);
+  CHECK(s.env == derive_seed(9, 6));
+  CHECK(s.agent == derive_seed(9, 7));
+  CHECK(kAgentSeedStream == 0);
+  CHECK(kModelSeedStream == 1);
+  CHECK(kPlannerSeedStream == 2);
+  CHECK_THROWS_TYPE_WITH(trial_seeds(9, -1), std::invalid_argument,
+                         Catch::Contains("trial is -1, expected at least 0"));
+}
+
+TEST_CASE("texplore: both variants build for Mountain Car and the car with their sizes derived",
+          "[agent]") {
+  MountainCar mcar;
+  CarVelocity car;
+  const TaskDescription tm = describe_task(mcar);
+  const TaskDescription tc = describe_task(car);
+
+  auto seq_m = make_texplore_sequential(tm, {}, Budget::iterations_only(5));
+  auto seq_c = make_texplore_sequential(tc, {}, Budget::iterations_only(5));
+  const Action am = seq_m.first_action(mcar.sensation());
+  CHECK(am >= 0);
+  CHECK(am < 3);
+  const Action ac = seq_c.first_action(car.sensation());
+  CHECK(ac >= 0);
+  CHECK(ac < 5);
+  // A state of the other task's size is refused: the sizes come from the task.
+  CHECK_THROWS_AS(seq_m.first_action(car.sensation()), std::invalid_argument);
+  CHECK_THROWS_AS(seq_c.first_action(mcar.sensation()), std::invalid_argument);
+
+  // The threaded variant refuses a state of the other size before it starts a thread (the
+  // threaded run is in tests/threaded/texplore_threaded_test.cpp).
+  TexploreOptions two;
+  two.planner_threads = 2;
+  auto thr_m = make_texplore_threaded(tm, two);
+  auto thr_c = make_texplore_threaded(tc, {});
+  CHECK_THROWS_AS(thr_m.first_action(car.sensation()), std::invalid_argument);
+  CHECK_THROWS_AS(thr_c.first_action(st(0.0, 0.0)), std::invalid_argument);
+  CHECK_FALSE(thr_m.running());
+  CHECK_FALSE(thr_c.running());
+}
+
+TEST_CASE("texplore: the same seed gives the same sequential run bit for bit", "[agent]") {
+  const Run a = sequential_run(11, 40);
+  const Run b = sequential_run(11, 40);
+  CHECK(a.actions == b.actions);
+  CHECK(a.stats == b.stats);
+  CHECK(a.stats.at("planner.rollouts") >= 20.0 * 41);
+  // Another seed draws another forest and other initial values: the runs differ somewhere.
+  const Run c = sequential_run(12, 40);
+  CHECK((c.actions != a.actions || c.stats != a.stats));
+}
