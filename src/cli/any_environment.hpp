@@ -3,27 +3,34 @@
 // AnyEnvironment: any Environment behind one type, so that the agent families of the registry
 // are compiled once and run in every environment, including ones added later.
 
+#include <concepts>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
-#include <rtmba/agent/texplore.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/state_space.hpp>
 
 namespace rtmba::cli {
 
-/// An Environment holding any Environment `E` (moved in). state_space() is the planning grid of
-/// `E` as describe_task() finds it (its own state_space(), else a uniform grid).
+/// An Environment holding any Environment `E` (moved in). own_grid() is the planning grid of `E`
+/// if it has one (a state_space() member), for describe_task().
 ///
 /// @par Thread safety
 /// Single-thread, as every Environment.
 class AnyEnvironment {
  public:
   template <Environment E>
-  explicit AnyEnvironment(E env)
-      : grid_(describe_task(env).grid), impl_(std::make_unique<Impl<E>>(std::move(env))) {}
+  explicit AnyEnvironment(E env) {
+    if constexpr (requires {
+                    { env.state_space() } -> std::convertible_to<StateSpace>;
+                  }) {
+      grid_.emplace(env.state_space());
+    }
+    impl_ = std::make_unique<Impl<E>>(std::move(env));
+  }
 
   [[nodiscard]] State sensation() const { return impl_->sensation(); }
 
@@ -43,7 +50,8 @@ class AnyEnvironment {
 
   std::vector<Experience> seed_experiences() { return impl_->seed_experiences(); }
 
-  [[nodiscard]] const StateSpace& state_space() const { return grid_; }
+  /// The planning grid of the environment inside, if it has its own.
+  [[nodiscard]] const std::optional<StateSpace>& own_grid() const { return grid_; }
 
  private:
   struct Base {
@@ -89,7 +97,7 @@ class AnyEnvironment {
     E env;
   };
 
-  StateSpace grid_;
+  std::optional<StateSpace> grid_;
   std::unique_ptr<Base> impl_;
 };
 

@@ -66,10 +66,14 @@ Trial bind_agent(const RunConfig& cfg,
       run.trial, cfg.episodes, std::move(settings));
 }
 
-/// The description of `env` with the grid of --nstates N bins per feature, else its own.
+/// The description of `env` with the grid of --nstates N bins per feature, else its own grid
+/// (describe_task's default when it has none).
 inline TaskDescription planning_task(const RunConfig& cfg, const AnyEnvironment& env) {
   if (const auto n = cfg.maybe_integer("--nstates")) {
     return describe_task(env, StateSpace::uniform(env.bounds(), static_cast<int>(*n)));
+  }
+  if (env.own_grid()) {
+    return describe_task(env, *env.own_grid());
   }
   return describe_task(env);
 }

@@ -2,6 +2,7 @@
 // The TEXPLORE factory: both variants for Mountain Car and the car, sizes derived from the task,
 // the documented seed layout, and the same seed giving the same sequential run bit for bit.
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -35,7 +36,11 @@ Run sequential_run(std::uint64_t seed, int steps) {
     const double r = env.apply(run.actions.back());
     run.actions.push_back(agent.next_action(r, env.sensation()));
   }
-  run.stats = agent.stats();
+  for (const auto& [name, value] : agent.stats()) {
+    if (name.find("seconds") == std::string::npos) {  // wall time differs from run to run
+      run.stats.emplace(name, value);
+    }
+  }
   return run;
 }
 
