@@ -110,13 +110,9 @@ int main(int argc, char** argv) {
   const double count = argc > arg ? std::atof(argv[arg]) : (continuing ? 0.0 : 5.0);
 
   CarVelocity robot(CarVelocityConfig{.task = CarTask::kUp2to7, .control_hz = kHz, .seed = 7});
-  RandomForest model(4, robot.num_actions(), robot.bounds(), robot.reward_range());
-  UCT<RandomForest> planner(robot.state_space(), robot.num_actions(), robot.reward_range());
-  ThreadedConfig config;
-  config.num_features = 4;
-  config.num_actions = robot.num_actions();
-  RobotAgent agent(std::move(model), std::move(planner), config);
-  agent.seed(robot.seed_experiences());  // learned before the background threads start
+  // The paper's forest + UCT in a ThreadedRTMBA, sized from the robot's description.
+  auto agent = make_texplore_threaded(describe_task(robot), TexploreOptions{.seed = 7});
+  agent.seed(robot.seed_experiences());
 
   if (continuing) {
     std::signal(SIGINT, request_stop);

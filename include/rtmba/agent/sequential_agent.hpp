@@ -19,6 +19,7 @@
 #include <rtmba/agent/detail/input_check.hpp>
 #include <rtmba/agent/detail/part_sizes.hpp>
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
@@ -27,7 +28,7 @@ namespace rtmba {
 
 /// @brief The experiment seed a SequentialAgent uses unless told otherwise (the reference's
 /// `--seed` default, docs/reference.md#experiment-runner).
-inline constexpr std::uint64_t kDefaultAgentSeed = 1;
+inline constexpr std::uint64_t kDefaultAgentSeed = kDefaultExperimentSeed;
 /// @brief The sub-stream of the agent's seed that its planner's generator is drawn from.
 inline constexpr std::uint64_t kPlannerRngStream = 1;
 

@@ -11,22 +11,19 @@
 #include <optional>
 #include <string>
 
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/thread_priority.hpp>
 
 namespace rtmba {
 
-/// @brief Planning threads by default (the paper runs one).
-inline constexpr int kDefaultPlannerThreads = 1;
-/// @brief The most planning threads an agent accepts.
-inline constexpr int kMaxPlannerThreads = 64;
 /// @brief Consecutive failed updates of one batch after which it is dropped (see ThreadedRTMBA).
 inline constexpr int kDefaultMaxUpdateAttempts = 3;
 /// @brief How long stop() waits for the background threads to finish before it leaves the
 /// stragglers (a model update in flight, a thread the OS has not yet scheduled) to finish alone.
 inline constexpr std::chrono::milliseconds kStopWait{20};
 /// @brief The default experiment seed of a ThreadedRTMBA.
-inline constexpr std::uint64_t kDefaultThreadedSeed = 1;
+inline constexpr std::uint64_t kDefaultThreadedSeed = kDefaultExperimentSeed;
 
 /// @brief Configuration of a ThreadedRTMBA.
 struct ThreadedConfig {

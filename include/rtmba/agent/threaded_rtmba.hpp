@@ -42,6 +42,7 @@
 #include <rtmba/agent/detail/workers.hpp>
 #include <rtmba/agent/threaded_config.hpp>
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>

@@ -12,6 +12,8 @@
 #include <thread>
 #include <utility>
 
+#include <rtmba/defaults.hpp>
+
 namespace rtmba {
 
 /// @brief What the runner asks of a clock policy.
@@ -133,7 +135,7 @@ class BasicFixedRate {
   [[nodiscard]] std::uint64_t overruns() const { return overruns_; }
 
  private:
-  static constexpr double kMaxHz = 100000.0;
+  static constexpr double kMaxHz = kMaxClockHz;
 
   double hz_;
   Time time_;

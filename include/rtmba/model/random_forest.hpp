@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -24,10 +25,8 @@
 
 namespace rtmba {
 
-/// @brief Default trees per forest (TEXPLORE's nmodels, docs/reference.md#texplore-defaults).
-inline constexpr int kDefaultNumTrees = 5;
-/// @brief Default probability that an experience goes to a given tree
-/// (docs/reference.md#random-forest).
+/// @brief Default probability that an experience goes to a given tree (EXP_PCT,
+/// docs/reference.md#random-forest).
 inline constexpr double kDefaultInstanceProbability = 0.55;
 /// @brief Default merge tolerance, as a fraction of a feature's (or the reward's) range
 /// (docs/reference.md#factored-model).

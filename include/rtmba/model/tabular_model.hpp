@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -23,12 +24,9 @@
 
 namespace rtmba {
 
-/// @brief Default number of visits after which a (cell, action) is known (R-Max's M, the
-/// reference's M = 5, docs/reference.md#r-max).
-inline constexpr int kDefaultKnownThreshold = 5;
 /// @brief Default discount the optimistic value of unknown pairs is computed with
 /// (docs/reference.md#our-decisions).
-inline constexpr double kDefaultTabularGamma = 0.99;
+inline constexpr double kDefaultTabularGamma = kDefaultGamma;
 
 /// @brief Settings of a TabularModel.
 struct TabularModelConfig {

@@ -15,22 +15,13 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
 
 namespace rtmba {
-
-/// @brief Q-learning's step size alpha (docs/reference.md#q-learning, the reference's default).
-inline constexpr double kDefaultQAlpha = 0.3;
-/// @brief The exploration rate epsilon of the epsilon-greedy behaviour policy
-/// (docs/reference.md#q-learning).
-inline constexpr double kDefaultQEpsilon = 0.1;
-/// @brief The discount factor gamma (docs/reference.md#our-decisions).
-inline constexpr double kDefaultGamma = 0.99;
-/// @brief The initial value Q0 of every (state, action) (docs/reference.md#q-learning).
-inline constexpr double kDefaultQInitialValue = 0.0;
 
 /// @brief Parameters of QLearning; the defaults are the reference's (docs/reference.md#q-learning).
 struct QLearningConfig {

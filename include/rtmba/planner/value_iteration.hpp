@@ -25,6 +25,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/defaults.hpp>
 #include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
@@ -38,7 +39,7 @@ namespace rtmba {
 /// docs/reference.md#value-iteration).
 struct ValueIterationConfig {
   /// @brief The discount factor.
-  double gamma = 0.99;
+  double gamma = kDefaultGamma;
   /// @brief plan() stops once a sweep changes no Q value by more than this (reference MIN_ERROR).
   double tolerance = 1e-4;
   /// @brief plan() does at most this many sweeps per call (reference: 500,000).
