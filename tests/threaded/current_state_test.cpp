@@ -35,7 +35,7 @@ TEST_CASE("CurrentState: versions count publishes and reads return the latest st
     State out;
     CHECK(cs.read(out) == 0);
     REQUIRE(out.size() == n);
-    CHECK(out.isZero());
+    CHECK(out == State::Zero(n));
     cs.publish(filled(n, 1.0));
     cs.publish(filled(n, 5.0));
     CHECK(cs.version() == 2);
