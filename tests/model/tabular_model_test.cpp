@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -81,12 +82,54 @@ TEST_CASE("TabularModel: unknown pairs value rmax over one minus gamma under a V
   rtmba::TabularModelConfig cfg;
   cfg.rmax = 2.0;
   cfg.gamma = 0.95;
-  const TabularModel m = line_model(cfg);
+  cfg.known_threshold = 1;
+  TabularModel m = line_model(cfg);
   CHECK(m.qmax() == Approx(40.0));
-  const rtmba::Prediction p = m.predict(st(2.5), 1);
-  // Q = R + gamma * (1 - term) * sum P max Q' = R = rmax / (1 - gamma).
-  const double q = p.reward + cfg.gamma * (1.0 - p.termination) * 0.0;
-  CHECK(q == Approx(2.0 / (1.0 - 0.95)));
+  // One visit makes (cell 1, action 0) known: reward -1, next cell 2, not terminal.
+  const std::vector<Experience> visit{{st(1.5), 0, -1.0, st(2.5), false}};
+  REQUIRE(m.update(visit));
+
+  // Value iteration's backup Q(s, a) = R + gamma (1 - term) sum_s' P(s') V(s').
+  const auto backup = [&](const rtmba::Prediction& p, const std::vector<double>& v) {
+    double succ = 0.0;
+    for (const rtmba::Transition& t : p.outcomes) {
+      succ += t.probability * v[static_cast<std::size_t>(t.next[0])];  // cell of the centre
+    }
+    return p.reward + cfg.gamma * (1.0 - p.termination) * succ;
+  };
+
+  // An unknown pair predicts termination with probability 1 and reward qmax, so its backup is
+  // qmax = rmax / (1 - gamma) whatever the successor values are (here nonzero everywhere).
+  const rtmba::Prediction u = m.predict(st(2.5), 1);
+  CHECK_FALSE(u.known);
+  CHECK(u.termination == 1.0);
+  CHECK(u.outcomes.empty());
+  CHECK(u.reward == Approx(40.0));
+  for (const std::vector<double>& v :
+       {std::vector<double>{7.0, 7.0, 7.0}, std::vector<double>{-100.0, 3.0, 1e6}}) {
+    CHECK(backup(u, v) == Approx(2.0 / (1.0 - 0.95)));
+  }
+
+  // One sweep from V = 0: every pair of cells 0 and 2 is unknown (Q = 40), so V(2) = 40 and
+  // the known pair backs up the optimistic successor: Q(1, 0) = -1 + 0.95 * 40 = 37.
+  const std::vector<double> zero{0.0, 0.0, 0.0};
+  std::vector<double> v(3, 0.0);
+  for (int c = 0; c < 3; ++c) {
+    const State s = st(c + 0.5);
+    v[static_cast<std::size_t>(c)] =
+        std::max(backup(m.predict(s, 0), zero), backup(m.predict(s, 1), zero));
+  }
+  CHECK(v[0] == Approx(40.0));
+  CHECK(v[2] == Approx(40.0));
+  const rtmba::Prediction k = m.predict(st(1.5), 0);
+  REQUIRE(k.known);
+  CHECK(k.termination == 0.0);
+  REQUIRE(k.outcomes.size() == 1);
+  CHECK(k.outcomes[0].next[0] == 2.5);
+  CHECK(backup(k, v) == Approx(-1.0 + 0.95 * 40.0));
+  // The unknown pair's value stays qmax under the new successor values: the fixed point.
+  CHECK(backup(u, v) == Approx(40.0));
+
   rtmba::Rng rng = rtmba::make_rng(1);
   const rtmba::Outcome o = m.sample(st(2.5), 1, rng);
   CHECK(o.terminal);
