@@ -6,6 +6,9 @@
 # fig_mcar_episodes.sh); if that is missing, or with --rerun, it first runs fig_mcar_episodes.sh
 # with the same options (--trials, --episodes, --mf-episodes, --jobs, --seed, --stochastic, --full).
 #
+# The summary also sets each RTMBA series' first-episode wall time (mean and slowest trial)
+# against the paper's "all three versions using it complete the first episode within 20 seconds".
+#
 # Usage: fig_mcar_time.sh [RTMBA_BIN] [OUT_DIR] [--rerun] [fig_mcar_episodes.sh options]
 # Writes OUT_DIR/mcar_time.png (+ .summary.md).
 DEF_TRIALS=2
@@ -31,6 +34,7 @@ else
   if grep -q '"stochastic":true' "${D}"/rtmba_25hz.t0.jsonl; then TASK=stochastic; else TASK=deterministic; fi
 fi
 "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_time.png" --window 4 --x time \
+  --first-episode-bound "RTMBA=20" \
   --title "Mountain Car (${TASK}): reward vs wall-clock time (paper Fig. mcar-time)" \
   --series "Q-learning=${D}/qlearner.t*.jsonl" \
   --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \

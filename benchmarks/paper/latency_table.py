@@ -3,6 +3,11 @@
 """Turns bench_agent_latency's Google Benchmark JSON into a markdown table (latency.md).
 
 Usage: latency_table.py BENCH.json OUT.md --command "the command that produced BENCH.json"
+           [--commit SHA --dirty true|false]
+
+The table names the commit the benchmark was built from (rtmba_commit and rtmba_dirty in the
+benchmark's JSON context, which benchmarks/build_info_context.cpp adds) and, with --commit, the
+repository's commit when the table was made (latency_table.sh passes it).
 """
 
 import argparse
@@ -46,6 +51,9 @@ def main():
     ap.add_argument("bench_json")
     ap.add_argument("out_md")
     ap.add_argument("--command", required=True)
+    ap.add_argument("--commit", default=None, help="the repository's commit (git rev-parse HEAD)")
+    ap.add_argument("--dirty", choices=["true", "false"], default="true",
+                    help="whether the repository had uncommitted changes")
     args = ap.parse_args()
     with open(args.bench_json, encoding="utf-8") as f:
         data = json.load(f)
@@ -66,11 +74,20 @@ def main():
         f.write("# act() latency: ThreadedRTMBA vs SequentialAgent (Mountain Car)\n\n")
         f.write(f"Run {now} by `benchmarks/paper/latency_table.sh` from\n\n"
                 f"    {args.command}\n\n")
+        if "rtmba_commit" in ctx:
+            built = (f"rtmba commit {ctx['rtmba_commit']}, "
+                     f"{'dirty tree (uncommitted changes)' if ctx.get('rtmba_dirty') != 'false' else 'clean tree'}")
+        else:
+            built = "an rtmba commit the benchmark did not record"
+        f.write(f"Built Release (-O3 -DNDEBUG) from {built}.")
+        if args.commit:
+            f.write(f" Table made at commit {args.commit}, "
+                    f"{'dirty tree (uncommitted changes)' if args.dirty == 'true' else 'clean tree'}.")
+        f.write("\n\n")
         f.write(f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
                 f"load average {', '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} at the "
-                f"start (shared machine). rtmba built Release (-O3 -DNDEBUG, build/paper-rel); the "
-                f"installed Google Benchmark library reports build type "
-                f"{ctx.get('library_build_type', '?')} (its own code, not rtmba's).\n\n")
+                f"start (shared machine). The installed Google Benchmark library reports build "
+                f"type {ctx.get('library_build_type', '?')} (its own code, not rtmba's).\n\n")
         f.write("Both agents use the random forest + UCT on the 100 x 100 deterministic Mountain "
                 "Car. ThreadedRTMBA's act() only reads the planner's current values (learning and "
                 "planning run in background threads); SequentialAgent's step does the model update "

@@ -8,7 +8,9 @@
 # Usage: latency_table.sh [BENCH_BIN] [OUT_DIR] [-- extra benchmark flags]
 #   BENCH_BIN defaults to build/paper-rel/bench/bench_agent_latency (build it with
 #   cmake --build build/paper-rel --target bench_agent_latency). ~1.5 min.
-# Writes OUT_DIR/latency.json (the raw benchmark output) and OUT_DIR/latency.md.
+# Writes OUT_DIR/latency.json (the raw benchmark output) and OUT_DIR/latency.md, which names the
+# commit the benchmark was built from (its JSON context, rtmba_commit/rtmba_dirty) and the one
+# the repository was at when this script ran, each with whether the tree was dirty.
 set -euo pipefail
 PAPER_DIR="$(cd "$(dirname "$0")" && pwd)"
 source "${PAPER_DIR}/lib.sh"
@@ -25,8 +27,8 @@ echo "== latency: ${CMD[*]}"
 T0=$(date +%s)
 "${CMD[@]}" >"${OUT}/latency.json"
 echo "== latency: benchmark took $(($(date +%s) - T0)) s"
-REL_CMD="${CMD[*]}"
-REL_CMD="${REL_CMD//${REPO_ROOT}\//}"
+REL_CMD="$(basename "${BENCH}") ${CMD[*]:1}"
+git_provenance
 "$(pick_python)" "${PAPER_DIR}/latency_table.py" "${OUT}/latency.json" "${OUT}/latency.md" \
-  --command "${REL_CMD}"
+  --command "${REL_CMD}" --commit "${GIT_COMMIT}" --dirty "${GIT_DIRTY}"
 cat "${OUT}/latency.md"

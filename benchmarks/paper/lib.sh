@@ -34,11 +34,46 @@ pick_python() {
   return 1
 }
 
+# git_provenance: sets GIT_COMMIT (`git rev-parse HEAD` of the repository, "unknown" outside a
+# checkout) and GIT_DIRTY ("false" iff `git status --porcelain` prints nothing, else "true").
+# The results directory benchmarks/paper/results/ does not count: regenerating results there
+# does not make the code that produces them dirty.
+git_provenance() {
+  GIT_COMMIT="unknown"
+  GIT_DIRTY="true"
+  local commit status
+  if commit="$(git -C "${REPO_ROOT}" rev-parse HEAD 2>/dev/null)" &&
+    status="$(git -C "${REPO_ROOT}" status --porcelain -- . ':(exclude)benchmarks/paper/results' \
+      2>/dev/null)"; then
+    GIT_COMMIT="${commit}"
+    if [[ -z "${status}" ]]; then GIT_DIRTY="false"; fi
+  fi
+}
+
+# write_provenance FILE: records in FILE (one JSON object) the repository's commit and dirty flag
+# (git_provenance), the date, the rtmba binary and the script with its arguments that produced
+# the results beside it. plot.py and latency_table.py put it into the summaries.
+write_provenance() {
+  git_provenance
+  python3 - "$1" "${GIT_COMMIT}" "${GIT_DIRTY}" "${RTMBA_BIN-}" "${REPO_ROOT}" "$0" \
+    "${SCRIPT_ARGS[@]+"${SCRIPT_ARGS[@]}"}" <<'PY'
+import datetime, json, os, sys
+out, commit, dirty, binary, root, script, *args = sys.argv[1:]
+rel = lambda p: os.path.relpath(p, root) if p.startswith(root + os.sep) else p
+with open(out, "w", encoding="utf-8") as f:
+    json.dump({"commit": commit, "dirty": dirty == "true",
+               "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+               "rtmba_bin": rel(binary), "script": rel(os.path.abspath(script)), "args": args}, f)
+    f.write("\n")
+PY
+}
+
 # parse_common "$@": sets RTMBA_BIN, OUT_DIR, TRIALS, EPISODES, JOBS, SEED, FULL and leaves the
 # options it does not know in EXTRA_ARGS (for the script's own options; those named in the
 # caller's VALUE_OPTS array take a value, kept with them). The caller sets DEF_TRIALS,
 # DEF_EPISODES, FULL_TRIALS, FULL_EPISODES and VALUE_OPTS beforehand.
 parse_common() {
+  SCRIPT_ARGS=("$@")
   RTMBA_BIN="${REPO_ROOT}/build/paper-rel/rtmba"
   OUT_DIR="${PAPER_DIR}/results"
   TRIALS=""
@@ -127,7 +162,8 @@ wait_all() {
   fi
 }
 
-# begin_figure NAME: prepares FIG_DIR (old runs of the figure are removed) and starts the timer.
+# begin_figure NAME: prepares FIG_DIR (old runs of the figure are removed), records where the
+# runs come from in FIG_DIR/provenance.json (write_provenance) and starts the timer.
 begin_figure() {
   FIGURE="$1"
   FIG_DIR="${OUT_DIR}/${FIGURE}"
@@ -137,6 +173,7 @@ begin_figure() {
   fi
   rm -rf "${FIG_DIR}"
   mkdir -p "${FIG_DIR}"
+  write_provenance "${FIG_DIR}/provenance.json"
   FIG_T0=$(date +%s)
   echo "== ${FIGURE}: trials=${TRIALS} episodes=${EPISODES} jobs=${JOBS} seed=${SEED} bin=${RTMBA_BIN}"
 }
