@@ -216,7 +216,8 @@ int run_command(RunConfig& cfg) {
       progress.trial_done();
     }
     if (!*out || (trace.is_open() && !trace)) {
-      std::cerr << "rtmba run: writing the output failed\n";
+      std::cerr << "rtmba run: writing " << (!*out ? "--out " + cfg.out : "--trace " + cfg.trace)
+                << " failed\n";
       return kExitFailure;
     }
   } catch (const std::exception& e) {

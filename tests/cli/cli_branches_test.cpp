@@ -1,0 +1,199 @@
+// SPDX-License-Identifier: MIT
+// Branches of `rtmba` that cli_test.cpp does not reach: --version, a failing write (exit 1),
+// refused --out "" and non-finite --initialvalue (exit 2), and the environment flags --lag,
+// --delay N and the default stochastic Mountain Car, each checked by an effect that would vanish
+// if the flag were ignored.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <rtmba/version.hpp>
+
+#include "cli/cli_helpers.hpp"
+
+using rtmba::test::CliResult;
+using rtmba::test::read_lines;
+using rtmba::test::ScratchDir;
+
+namespace {
+
+std::vector<nlohmann::json> read_json_lines(const std::filesystem::path& p) {
+  std::vector<nlohmann::json> out;
+  for (const std::string& line : read_lines(p)) {
+    out.push_back(nlohmann::json::parse(line));
+  }
+  return out;
+}
+
+// The episode lines of a run's output (every line after the config line).
+std::vector<nlohmann::json> episodes_of(const std::vector<nlohmann::json>& lines) {
+  return {lines.begin() + 1, lines.end()};
+}
+
+}  // namespace
+
+TEST_CASE("cli: --version prints the library version and exits 0", "[cli]") {
+  ScratchDir dir("version");
+  const CliResult r = dir.run("--version");
+  CHECK(r.exit_code == 0);
+  CHECK(r.out == std::string(rtmba::kVersion) + "\n");
+  CHECK(r.err.empty());
+}
+
+TEST_CASE("cli: a run whose output cannot be written exits 1 naming the file", "[cli]") {
+  // /dev/full opens for writing, and every write to it fails with ENOSPC: the failure comes
+  // while the run writes, not when it opens the file (which would be the exit-2 usage path).
+  REQUIRE(std::filesystem::exists("/dev/full"));
+  ScratchDir dir("devfull");
+  const CliResult r =
+      dir.run("run --agent qlearner --env mcar --deterministic --episodes 1 --out /dev/full");
+  CHECK(r.exit_code == 1);
+  CAPTURE(r.err);
+  CHECK(r.err.find("/dev/full") != std::string::npos);
+  CHECK(r.out.empty());
+}
+
+TEST_CASE("cli: an empty --out is refused with exit 2 and writes nothing", "[cli]") {
+  ScratchDir dir("emptyout");
+  const CliResult r = dir.run("run --agent qlearner --env mcar --episodes 1 --out ''");
+  CHECK(r.exit_code == 2);
+  CAPTURE(r.err);
+  CHECK(r.err.find("--out is empty") != std::string::npos);
+  CHECK(r.out.empty());
+  // Nothing but the helper's own capture files (already removed) was created.
+  CHECK(std::filesystem::is_empty(dir.path()));
+}
+
+TEST_CASE("cli: a non-finite --initialvalue is refused with exit 2", "[cli]") {
+  ScratchDir dir("initialvalue");
+  for (const std::string v : {"nan", "inf", "-inf"}) {
+    CAPTURE(v);
+    const CliResult r = dir.run("run --agent qlearner --env mcar --episodes 1 --initialvalue " + v +
+                                " --out refused.jsonl");
+    CHECK(r.exit_code == 2);
+    CAPTURE(r.err);
+    CHECK(r.err.find("--initialvalue") != std::string::npos);
+    CHECK(r.out.empty());
+    CHECK_FALSE(std::filesystem::exists(dir.path() / "refused.jsonl"));
+  }
+  // A finite value runs (the check above is about finiteness, not about the option).
+  const CliResult ok = dir.run(
+      "run --agent qlearner --env mcar --deterministic --episodes 1 --initialvalue -5 "
+      "--out ok.jsonl");
+  CHECK(ok.exit_code == 0);
+  const auto lines = read_json_lines(dir.path() / "ok.jsonl");
+  REQUIRE(lines.size() == 2);
+  CHECK(lines[0].at("initialvalue") == -5.0);
+}
+
+TEST_CASE("cli: --lag changes the PID's episodes on the car (the brake lags)", "[cli]") {
+  // From 7 to 2 m/s the PID must brake; with the lag model the brake pedal follows its target
+  // through a second-order response, so the car slows later and the same controller, the same
+  // seed and the same target velocities give a different return.
+  ScratchDir dir("lag");
+  const std::string common = "run --agent pid --env car7to2 --episodes 2 --seed 5";
+  const CliResult lag = dir.run(common + " --lag --out lag.jsonl");
+  const CliResult nolag = dir.run(common + " --out nolag.jsonl");
+  const CliResult nolag2 = dir.run(common + " --nolag --out nolag2.jsonl");
+  REQUIRE(lag.exit_code == 0);
+  REQUIRE(nolag.exit_code == 0);
+  REQUIRE(nolag2.exit_code == 0);
+  const auto with = read_json_lines(dir.path() / "lag.jsonl");
+  const auto without = read_json_lines(dir.path() / "nolag.jsonl");
+  const auto without2 = read_json_lines(dir.path() / "nolag2.jsonl");
+  REQUIRE(with.size() == 3);
+  REQUIRE(without.size() == 3);
+  REQUIRE(without2.size() == 3);
+  CHECK(with[0].at("lag") == true);
+  CHECK(with[0].at("settings").at("env").at("brake_lag") == true);
+  CHECK(without[0].at("settings").at("env").at("brake_lag") == false);
+  for (std::size_t i = 1; i < 3; ++i) {
+    CAPTURE(i);
+    // --nolag is the default: the same run, bit for bit.
+    CHECK(without[i].at("return") == without2[i].at("return"));
+    CHECK(with[i].at("return").get<double>() != without[i].at("return").get<double>());
+  }
+}
+
+TEST_CASE("cli: --delay N observes the state N steps late", "[cli]") {
+  // Deterministic Mountain Car starts at (0, 0). Without a delay the first step moves the car
+  // (v' = 0.001 (a - 1) - 0.0025 cos(0) is nonzero for every action a), so the first observed
+  // next state is not (0, 0). With --delay 3 the environment reports the state 3 steps old, its
+  // history filled with the start: the first 3 observed next states are exactly (0, 0), the 4th
+  // is not.
+  ScratchDir dir("delay");
+  const std::string common =
+      "run --agent qlearner --env mcar --deterministic --episodes 1 --seed 2 --out o.jsonl";
+  const nlohmann::json start = nlohmann::json::array({0.0, 0.0});
+
+  const CliResult plain = dir.run(common + " --trace plain.jsonl");
+  REQUIRE(plain.exit_code == 0);
+  const auto p = read_json_lines(dir.path() / "plain.jsonl");
+  REQUIRE(p.size() >= 4);
+  CHECK(p[0].at("state") == start);
+  CHECK(p[0].at("next_state") != start);
+
+  const CliResult delayed = dir.run(common + " --delay 3 --trace delayed.jsonl");
+  REQUIRE(delayed.exit_code == 0);
+  CHECK(read_json_lines(dir.path() / "o.jsonl")[0].at("delay") == 3);
+  const auto d = read_json_lines(dir.path() / "delayed.jsonl");
+  REQUIRE(d.size() >= 4);
+  for (std::size_t i = 0; i < 3; ++i) {
+    CAPTURE(i);
+    CHECK(d[i].at("next_state") == start);
+  }
+  CHECK(d[3].at("next_state") != start);
+}
+
+TEST_CASE("cli: Mountain Car is stochastic unless --deterministic is given", "[cli]") {
+  // The stochastic task (the default) starts each episode at a random state; the deterministic
+  // one at (0, 0). Same agent, same seed.
+  ScratchDir dir("stochastic");
+  const std::string common = "run --agent qlearner --env mcar --episodes 3 --seed 3";
+  const nlohmann::json start = nlohmann::json::array({0.0, 0.0});
+
+  REQUIRE(dir.run(common + " --out s.jsonl --trace s_trace.jsonl").exit_code == 0);
+  REQUIRE(dir.run(common + " --deterministic --out d.jsonl --trace d_trace.jsonl").exit_code == 0);
+  REQUIRE(dir.run(common + " --stochastic --out s2.jsonl --trace s2_trace.jsonl").exit_code == 0);
+  const auto s = read_json_lines(dir.path() / "s.jsonl");
+  const auto d = read_json_lines(dir.path() / "d.jsonl");
+  const auto s2 = read_json_lines(dir.path() / "s2.jsonl");
+  CHECK(s[0].at("stochastic") == true);
+  CHECK(d[0].at("stochastic") == false);
+
+  // First state of each episode, from the traces.
+  const auto starts = [](const std::vector<nlohmann::json>& trace) {
+    std::vector<nlohmann::json> out;
+    for (const auto& step : trace) {
+      if (step.at("step") == 0) {
+        out.push_back(step.at("state"));
+      }
+    }
+    return out;
+  };
+  const auto s_starts = starts(read_json_lines(dir.path() / "s_trace.jsonl"));
+  const auto d_starts = starts(read_json_lines(dir.path() / "d_trace.jsonl"));
+  REQUIRE(s_starts.size() == 3);
+  REQUIRE(d_starts.size() == 3);
+  for (std::size_t e = 0; e < 3; ++e) {
+    CAPTURE(e);
+    CHECK(d_starts[e] == start);
+    CHECK(s_starts[e] != start);
+  }
+  CHECK(s_starts[0] != s_starts[1]);
+  CHECK(s_starts[1] != s_starts[2]);
+
+  // The default is --stochastic: the same run, bit for bit.
+  const auto se = episodes_of(s);
+  const auto s2e = episodes_of(s2);
+  REQUIRE(se.size() == 3);
+  REQUIRE(s2e.size() == 3);
+  for (std::size_t e = 0; e < 3; ++e) {
+    CHECK(se[e].at("return") == s2e[e].at("return"));
+    CHECK(se[e].at("steps") == s2e[e].at("steps"));
+  }
+}
