@@ -66,9 +66,17 @@ if(RTMBA_BUILD_TESTS)
   target_link_libraries(rtmba_headers_compile PRIVATE rtmba::rtmba rtmba_warnings)
 endif()
 
+# ---- provenance of the programs' results: the commit and dirty flag (build tree only) ----------
+if(RTMBA_BUILD_TOOLS OR RTMBA_BUILD_BENCHMARKS)
+  include(cmake/rtmba_build_info.cmake)
+endif()
+
 if(RTMBA_BUILD_TOOLS)
   add_subdirectory(src)
   add_subdirectory(tools)
+  if(TARGET rtmba_cli)
+    target_link_libraries(rtmba_cli PRIVATE rtmba_build_info)
+  endif()
 endif()
 
 if(RTMBA_BUILD_TESTS)

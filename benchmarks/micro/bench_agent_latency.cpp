@@ -28,6 +28,7 @@
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/util/state_space.hpp>
+#include <rtmba/util/stats.hpp>
 
 namespace {
 
@@ -102,17 +103,15 @@ std::vector<double> drive(A& agent,
   return latency;
 }
 
+// The percentiles by the library's rule (rtmba::summarize_latencies, nearest rank), so the
+// benchmark's figures and the agents' own latency stats mean the same thing.
 void report(benchmark::State& state, std::vector<double> latency) {
-  std::sort(latency.begin(), latency.end());
-  const auto at = [&](double q) {
-    const auto k = static_cast<std::size_t>(q * static_cast<double>(latency.size() - 1));
-    return latency[k] / 1e3;
-  };
-  state.counters["calls"] = static_cast<double>(latency.size());
-  state.counters["p50_us"] = at(0.5);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["p999_us"] = at(0.999);
-  state.counters["max_us"] = latency.back() / 1e3;
+  const rtmba::LatencySummary s = rtmba::summarize_latencies(latency);
+  state.counters["calls"] = static_cast<double>(s.count);
+  state.counters["p50_us"] = s.p50 / 1e3;
+  state.counters["p99_us"] = s.p99 / 1e3;
+  state.counters["p999_us"] = s.p999 / 1e3;
+  state.counters["max_us"] = s.max / 1e3;
 }
 
 void BM_ThreadedAct(benchmark::State& state) {
