@@ -39,7 +39,11 @@ double mean_return(const PidConfig& cfg, int episodes, std::uint64_t seed) {
 
 TEST_CASE("PidController: default gains reproduce the tuned mean return of docs/pid.md",
           "[env][pid][slow]") {
-  // rtmba-tune-pid --both (1000 episodes, seed 1, 20 Hz): refined stage.
+  // A regression pin, not an independent check: these values are what the project's own tuning
+  // tool printed (rtmba-tune-pid --both: 1000 episodes, seed 1, 20 Hz, its refined stage, the
+  // same evaluation as mean_return above), so they catch any change of the controller, the car
+  // or the seeds, but they would also have pinned a wrong controller. The independent check is
+  // the hand-computed episode in pid_controller_test.cpp.
   CHECK(mean_return(PidConfig{}, 1000, 1) == Approx(-576.7881479665872).margin(1e-6));
   CHECK(mean_return(PidConfig::tuned_direct(), 1000, 1) == Approx(-489.8890810376169).margin(1e-6));
 }

@@ -122,6 +122,57 @@ TEST_CASE("PidController: drives the car from 2 to 7 m/s and holds it", "[env][p
   REQUIRE(ret > -800.0);
 }
 
+TEST_CASE("PidController: a short episode matches a hand computation of the PID and the car",
+          "[env][pid]") {
+  // An independent check of the tuned controller (the mean returns of
+  // pid_controller_slow_test.cpp are pinned from the project's own tuning tool): three ticks at
+  // 20 Hz (dt = 0.05) with the default gains kp = 1, ki = 1.8253119, kd = 0.0193939, from
+  // (target, v, throttle, brake) = (7, 6.95, 0.2, 0), through the car dynamics of
+  // include/rtmba/env/car_velocity.hpp (reward -10 |v - 7| of the pre-step state, then
+  // v += (0.0961 + 9.81 thr - 9.81 brk - 0.01 v^2) dt with the pedals at their targets, then the
+  // action moves the targets) and the PID of docs/pid.md (u = kp e + ki I + kd de/dt; u > 0 a
+  // throttle, u < 0 a brake position; the action whose targets get nearest it in L1, NOTHING
+  // within 0.05; brake actions first when braking).
+  //
+  // tick 0: e = 0.05, I = 0.0025, no derivative yet: u = 0.05 + 1.8253 * 0.0025 = 0.054563.
+  //   From throttle 0.2: NOTHING is 0.1454 away, THROTTLE_DOWN (0.1) 0.0454, BRAKE_DOWN (0)
+  //   0.0546 -> THROTTLE_DOWN. Reward -10 * 0.05 = -0.5; accel = 0.0961 + 1.962 - 0.483025
+  //   = 1.575075, v = 6.95 + 0.07875375 = 7.02875375; throttle target 0.1.
+  // tick 1: e = -0.02875375, de/dt = (e - 0.05) / 0.05 = -1.575075, I = 0.0025 - 0.00143769 =
+  //   0.00106231: u = -0.02875375 + 0.00193904 - 0.03054691 = -0.0573616, a brake of 0.0574.
+  //   From (0.1, 0): BRAKE_UP (0, 0.1) is 0.0426 away, BRAKE_DOWN (0, 0) 0.0574 -> BRAKE_UP.
+  //   Reward -0.2875375; accel = 0.0961 + 0.981 - 0.49403384 = 0.58306616,
+  //   v = 7.02875375 + 0.02915331 = 7.05790706; targets (0, 0.1).
+  // tick 2: e = -0.05790706, de/dt = -0.58306621, I = -0.00183304: u = -0.05790706 - 0.00334587
+  //   - 0.01130795 = -0.0725609. The brake target 0.1 is 0.0274 away, within 0.05 -> NOTHING.
+  //   Reward -0.5790706; accel = 0.0961 - 0.981 - 0.49814052 = -1.38304052,
+  //   v = 7.05790706 - 0.06915203 = 6.98875503.
+  CarVelocity env({.task = CarTask::kUp2to7, .seed = 3});
+  env.set_state(car_state(7.0, 6.95, 0.2, 0.0));
+  PidController pid;
+  Action a = pid.first_action(env.sensation());
+  CHECK(pid.stats().at("pid_output") == Approx(0.054563279857).margin(1e-9));
+  CHECK(a == CarVelocity::kThrottleDown);
+  CHECK(env.apply(a) == Approx(-0.5).margin(1e-9));
+  CHECK(env.sensation()[1] == Approx(7.02875375).margin(1e-9));
+  CHECK(env.sensation()[2] == Approx(0.1).margin(1e-12));
+
+  a = pid.next_action(-0.5, env.sensation());
+  CHECK(pid.stats().at("pid_integral") == Approx(0.0010623125).margin(1e-12));
+  CHECK(pid.stats().at("pid_output") == Approx(-0.0573616074).margin(1e-9));
+  CHECK(a == CarVelocity::kBrakeUp);
+  CHECK(env.apply(a) == Approx(-0.2875375).margin(1e-9));
+  CHECK(env.sensation()[1] == Approx(7.05790706036).margin(1e-9));
+  CHECK(env.sensation()[2] == 0.0);
+  CHECK(env.sensation()[3] == Approx(0.1).margin(1e-12));
+
+  a = pid.next_action(-0.2875375, env.sensation());
+  CHECK(pid.stats().at("pid_output") == Approx(-0.0725608818).margin(1e-9));
+  CHECK(a == CarVelocity::kNothing);
+  CHECK(env.apply(a) == Approx(-0.5790706036).margin(1e-9));
+  CHECK(env.sensation()[1] == Approx(6.98875503432).margin(1e-9));
+}
+
 TEST_CASE("PidController: direct variant brakes from 7 to 2 m/s through apply_pedals",
           "[env][pid]") {
   CarVelocity env({.task = CarTask::kDown7to2, .seed = 3});
