@@ -5,6 +5,7 @@
 
 #include <rtmba/version.hpp>
 
+#include <rtmba_build_info.hpp>
 #include <unistd.h>
 
 namespace rtmba::cli {
@@ -26,6 +27,8 @@ nlohmann::ordered_json config_json(const Registry& registry,
   nlohmann::ordered_json j = {
       {"type", "config"},
       {"version", kVersion},
+      {"commit", build_info::kCommit},
+      {"dirty", build_info::kDirty},
       {"command", "run"},
       {"agent", cfg.agent},
       {"env", cfg.env},
