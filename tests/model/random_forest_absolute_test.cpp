@@ -87,7 +87,7 @@ TEST_CASE("RandomForest absolute: one experience predicts its next state, not s 
   REQUIRE(relative.update(one));
 
   for (const State& s : {st(0.6, 0.9), st(0.9, 0.4), st(0.0, 1.0)}) {
-    CAPTURE(s.transpose());
+    CAPTURE(s);
     const Prediction pa = absolute.predict(s, 0);
     REQUIRE(pa.outcomes.size() == 1);
     CHECK(pa.outcomes[0].probability == Approx(1.0));
@@ -120,7 +120,7 @@ TEST_CASE("RandomForest absolute: exact predictions and samples of a determinist
   for (const State& s :
        {st(0.1, 0.1), st(0.5, 0.7), st(0.0, 0.0), st(1.0, 1.0), st(0.42, 0.05), st(0.95, 0.61)}) {
     for (Action a = 0; a < 2; ++a) {
-      CAPTURE(s.transpose(), a);
+      CAPTURE(s, a);
       const Prediction p = model.predict(s, a);
       CHECK(p.known);
       REQUIRE(p.outcomes.size() == 1);
