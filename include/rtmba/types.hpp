@@ -34,7 +34,8 @@ inline constexpr int kInlineFeatures = 15;
 /// Up to kInlineFeatures features live inside the object, so creating, copying or moving a small
 /// State (2 features for Mountain Car, 4 for the car, 14 for a 7-joint arm) never allocates;
 /// larger states, up to kMaxFeatures, keep theirs on the heap (a move then steals the block).
-/// A size outside [0, kMaxFeatures] is refused with an exception in every build type.
+/// `State(n)` is n zeros; a moved-from State is empty (size 0). A size outside [0, kMaxFeatures]
+/// is refused with an exception in every build type.
 ///
 /// Element access (`s[i]`, `s(i)`) is unchecked, as for std::vector; `at(i)` checks. Arithmetic
 /// (`+`, `-`, `* scalar`) is feature-wise and refuses states of different sizes. The comma
@@ -329,9 +330,11 @@ class State {
     }
   }
 
+  // heap_ starts as nullptr (one store) so that data()'s branch-free select never reads an
+  // uninitialized word, which g++ -O2 would report as maybe-uninitialized.
   union {
     double inline_[kInlineFeatures];  // the features while size_ <= kInlineFeatures
-    double* heap_;                    // the features' block (size_ doubles) otherwise
+    double* heap_ = nullptr;          // the features' block (size_ doubles) otherwise
   };
 
   std::int32_t size_ = 0;

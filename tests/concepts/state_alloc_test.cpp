@@ -50,6 +50,28 @@ std::size_t allocations_of(F&& f) {
 
 }  // namespace
 
+// Every unaligned form is replaced, so that no allocation of one family is freed by another
+// (AddressSanitizer checks that); the aligned forms keep the library's new and delete.
+void* operator new(std::size_t n, const std::nothrow_t& /*tag*/) noexcept {
+  try {
+    return counted_alloc(n);
+  } catch (const std::bad_alloc&) {
+    return nullptr;
+  }
+}
+
+void* operator new[](std::size_t n, const std::nothrow_t& tag) noexcept {
+  return operator new(n, tag);
+}
+
+void operator delete(void* p, const std::nothrow_t& /*tag*/) noexcept {
+  std::free(p);
+}
+
+void operator delete[](void* p, const std::nothrow_t& /*tag*/) noexcept {
+  std::free(p);
+}
+
 void* operator new(std::size_t n) {
   return counted_alloc(n);
 }
