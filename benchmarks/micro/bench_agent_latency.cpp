@@ -33,6 +33,14 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The pacing period of a benchmark argument in Hz (0: unpaced).
+Clock::duration period_of(std::int64_t hz) {
+  return hz > 0 ? std::chrono::duration_cast<Clock::duration>(
+                      std::chrono::duration<double>(1.0 / static_cast<double>(hz)))
+                : Clock::duration::zero();
+}
+
 using Forest = rtmba::RandomForest;
 using Planner = rtmba::UCT<Forest>;
 
@@ -117,10 +125,7 @@ void report(benchmark::State& state, std::vector<double> latency) {
 void BM_ThreadedAct(benchmark::State& state) {
   const int calls = static_cast<int>(state.range(0));
   const auto hz = state.range(1);
-  const Clock::duration period =
-      hz > 0 ? std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(1.0 / static_cast<double>(hz)))
-             : Clock::duration::zero();
+  const Clock::duration period = period_of(hz);
   for (auto _ : state) {
     rtmba::MountainCar env;
     rtmba::ThreadedConfig cfg;
@@ -176,10 +181,7 @@ struct NullAgent {
 
 void BM_NoiseFloor(benchmark::State& state) {
   const auto hz = state.range(1);
-  const Clock::duration period =
-      hz > 0 ? std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(1.0 / static_cast<double>(hz)))
-             : Clock::duration::zero();
+  const Clock::duration period = period_of(hz);
   for (auto _ : state) {
     rtmba::MountainCar env;
     // load: a ThreadedRTMBA planning flat out (and learning) in the background meanwhile.

@@ -55,14 +55,9 @@ end_figure
 
 if [[ ${PLOT} -eq 1 ]]; then
   D="${FIG_DIR}"
+  mcar_series "${D}"
   "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_episodes.png" --window 4 \
     --xmax 50 --zoom "${EPISODES},-300" \
     --title "Mountain Car (${TASK#--}): reward per episode (paper Fig. mcar-ep)" \
-    --series "Q-learning=${D}/qlearner.t*.jsonl" \
-    --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
-    --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \
-    --series "Sequential UCT, 0.1 s/step=${D}/seq_uct_0.1s.t*.jsonl" \
-    --series "RTMBA 10 Hz=${D}/rtmba_10hz.t*.jsonl" \
-    --series "RTMBA 25 Hz=${D}/rtmba_25hz.t*.jsonl" \
-    --series "RTMBA 100 Hz=${D}/rtmba_100hz.t*.jsonl"
+    "${MCAR_SERIES[@]}"
 fi

@@ -33,13 +33,8 @@ else
   echo "== mcar_time: reusing ${D}"
   if grep -q '"stochastic":true' "${D}"/rtmba_25hz.t0.jsonl; then TASK=stochastic; else TASK=deterministic; fi
 fi
+mcar_series "${D}"
 "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_time.png" --window 4 --x time \
   --first-episode-bound "RTMBA=20" \
   --title "Mountain Car (${TASK}): reward vs wall-clock time (paper Fig. mcar-time)" \
-  --series "Q-learning=${D}/qlearner.t*.jsonl" \
-  --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
-  --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \
-  --series "Sequential UCT, 0.1 s/step=${D}/seq_uct_0.1s.t*.jsonl" \
-  --series "RTMBA 10 Hz=${D}/rtmba_10hz.t*.jsonl" \
-  --series "RTMBA 25 Hz=${D}/rtmba_25hz.t*.jsonl" \
-  --series "RTMBA 100 Hz=${D}/rtmba_100hz.t*.jsonl"
+  "${MCAR_SERIES[@]}"

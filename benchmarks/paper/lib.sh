@@ -17,6 +17,20 @@ PAPER_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 REPO_ROOT="$(cd "${PAPER_DIR}/../.." && pwd)"
 
 # usage: prints the calling script's header comment (after the SPDX line).
+# mcar_series DIR: sets MCAR_SERIES to plot.py's --series arguments for the Mountain Car series
+# that fig_mcar_episodes.sh writes into DIR (the episode and the wall-time figures plot the same).
+mcar_series() {
+  local d="$1"
+  MCAR_SERIES=(
+    --series "Q-learning=${d}/qlearner.t*.jsonl"
+    --series "Dyna (k=1000)=${d}/dyna.t*.jsonl"
+    --series "Sequential VI (forest)=${d}/seq_vi.t*.jsonl"
+    --series "Sequential UCT, 0.1 s/step=${d}/seq_uct_0.1s.t*.jsonl"
+    --series "RTMBA 10 Hz=${d}/rtmba_10hz.t*.jsonl"
+    --series "RTMBA 25 Hz=${d}/rtmba_25hz.t*.jsonl"
+    --series "RTMBA 100 Hz=${d}/rtmba_100hz.t*.jsonl")
+}
+
 usage() {
   awk 'NR > 2 && /^#/ { sub(/^# ?/, ""); print; next } NR > 2 { exit }' "$0"
 }

@@ -207,11 +207,6 @@ class SequentialAgent {
         detail::derive_sizes(c.num_features, c.num_actions, model, planner, kWhere);
     c.num_features = sizes.num_features;
     c.num_actions = sizes.num_actions;
-    detail::check_range(c.num_features, 1, kMaxFeatures, "num_features", kWhere);
-    if (c.num_actions < 1) {
-      throw std::invalid_argument("SequentialAgent: num_actions is " +
-                                  std::to_string(c.num_actions) + ", expected at least 1");
-    }
     return c;
   }
 

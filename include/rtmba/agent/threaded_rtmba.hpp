@@ -362,8 +362,6 @@ class ThreadedRTMBA {
         detail::derive_sizes(c.num_features, c.num_actions, model, planner, kWhere);
     c.num_features = sizes.num_features;
     c.num_actions = sizes.num_actions;
-    detail::check_range(c.num_features, 1, kMaxFeatures, "num_features", kWhere);
-    detail::check_range(c.num_actions, 1, std::numeric_limits<int>::max(), "num_actions", kWhere);
     detail::check_range(c.planner_threads, 1, kMaxPlannerThreads, "planner_threads", kWhere);
     detail::check_range(c.background_nice, 0, kMaxNice, "background_nice", kWhere);
     detail::check_range(c.max_update_attempts, 1, std::numeric_limits<int>::max(),

@@ -11,6 +11,9 @@
 #include <string>
 #include <string_view>
 
+#include <rtmba/types.hpp>
+#include <rtmba/util/validate.hpp>
+
 namespace rtmba::detail {
 
 /// @brief `T` reports its state size through `int num_features() const`.
@@ -66,8 +69,10 @@ inline int resolve_size(int configured,
 }
 
 /// @brief The agent's sizes: `features`/`actions` from its config (0: derive from the parts),
-/// checked against the model's and the planner's num_features()/num_actions() where declared.
-/// @throws std::invalid_argument if two of them disagree, naming both values.
+/// checked against the model's and the planner's num_features()/num_actions() where declared,
+/// then against the limits (features in [1, kMaxFeatures], at least one action).
+/// @throws std::invalid_argument if two of them disagree, naming both values, or if a size is
+/// out of range.
 template <class M, class P>
 PartSizes derive_sizes(
     int features, int actions, const M& model, const P& planner, std::string_view who) {
@@ -84,9 +89,15 @@ PartSizes derive_sizes(
   if constexpr (HasNumActions<P>) {
     planner_actions = static_cast<int>(planner.num_actions());
   }
-  return PartSizes{
+  const PartSizes sizes{
       resolve_size(features, model_features, planner_features, "num_features", "features", who),
       resolve_size(actions, model_actions, planner_actions, "num_actions", "actions", who)};
+  check_range(sizes.num_features, 1, kMaxFeatures, "num_features", who);
+  if (sizes.num_actions < 1) {
+    throw std::invalid_argument(std::string(who) + ": num_actions is " +
+                                std::to_string(sizes.num_actions) + ", expected at least 1");
+  }
+  return sizes;
 }
 
 }  // namespace rtmba::detail
