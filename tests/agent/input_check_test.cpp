@@ -123,7 +123,11 @@ TEST_CASE("derive_sizes: config, model and planner agree or are refused", "[agen
   const Plain plain;
   const Sized sized;
   CHECK(derive_sizes(4, 5, plain, plain, "A").num_features == 4);
-  CHECK(derive_sizes(0, 0, plain, plain, "A").num_features == 0);  // the range check refuses it
+  // Nothing to derive from and nothing configured: the range check refuses it.
+  CHECK_THROWS_TYPE_WITH(derive_sizes(0, 0, plain, plain, "A"), std::invalid_argument,
+                         Catch::Contains("A: num_features is 0, expected a value in [1, "));
+  CHECK_THROWS_WITH(derive_sizes(2, 0, plain, plain, "A"),
+                    Catch::Equals("A: num_actions is 0, expected at least 1"));
   const auto from_model = derive_sizes(0, 0, sized, plain, "A");
   CHECK(from_model.num_features == 2);
   CHECK(from_model.num_actions == 3);
