@@ -82,7 +82,9 @@ class State {
     /// @brief Checks that every feature was written.
     /// @throws std::length_error if fewer than size() values were given (unless an exception is
     /// already propagating).
-    ~CommaInitializer() noexcept(false) {
+    // Throwing here is the point (too few values is an error the caller must see) and is safe:
+    // never while another exception propagates.
+    ~CommaInitializer() noexcept(false) {  // NOLINT(bugprone-exception-escape)
       if (!done_ && next_ != s_.size() && std::uncaught_exceptions() == uncaught_) {
         throw std::length_error("State: comma initializer given " + std::to_string(next_) +
                                 " values for a state of size " + std::to_string(s_.size()));

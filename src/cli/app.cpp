@@ -25,7 +25,10 @@ namespace {
 std::string entry_list(const std::vector<std::pair<std::string, std::string>>& entries) {
   std::string out;
   for (const auto& [name, help] : entries) {
-    out += (out.empty() ? "" : "; ") + name + ": " + help;
+    out += out.empty() ? "" : "; ";
+    out += name;
+    out += ": ";
+    out += help;
   }
   return out;
 }
@@ -161,9 +164,10 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     if (trace.is_open()) {
       hooks.on_step = [&](const StepRecord& r) { write_line(trace, step_json(r)); };
     }
-    for (int t = 0; t < cfg.trials; ++t) {
-      Trial trial = t == 0 ? std::move(first) : make_trial(registry, cfg, t);
-      trial.run(hooks);
+    first.run(hooks);  // trial 0, built before any output was opened
+    progress.trial_done();
+    for (int t = 1; t < cfg.trials; ++t) {
+      make_trial(registry, cfg, t).run(hooks);
       progress.trial_done();
     }
     if (!*out || (trace.is_open() && !trace)) {

@@ -87,7 +87,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         {"type", "CarVelocity"},       {"task", name},
         {"control_hz", cc.control_hz}, {"episode_seconds", cc.episode_seconds},
         {"brake_lag", cc.brake_lag},   {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), cc.control_hz};
+    return BuiltEnv{AnyEnvironment(env), std::move(settings), cc.control_hz};
   };
   std::vector<OptionSpec> specs;
   if (r.option("--hz") == nullptr) {  // the three car tasks share their options

@@ -74,7 +74,7 @@ struct TabularChoice {
     tc.known_threshold = cfg.int32("--m");
     tc.gamma = cfg.real("--gamma");
     agent["m"] = cfg.int32("--m");
-    return TabularModel(task.grid, task.num_actions, task.rewards, tc);
+    return {task.grid, task.num_actions, task.rewards, tc};
   }
 };
 

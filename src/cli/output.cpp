@@ -13,8 +13,8 @@ namespace {
 
 nlohmann::ordered_json state_json(const State& s) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (State::Index i = 0; i < s.size(); ++i) {
-    a.push_back(s[i]);
+  for (const double x : s) {
+    a.push_back(x);
   }
   return a;
 }

@@ -75,7 +75,7 @@ class PidController {
   /// @brief A controller ticking at `control_hz`.
   /// @throws std::invalid_argument if a gain is not finite, the tolerance is negative, or
   /// control_hz is not positive and finite.
-  explicit PidController(PidConfig cfg = {}, double control_hz = 20.0) : cfg_(cfg), dt_(0.0) {
+  explicit PidController(PidConfig cfg = {}, double control_hz = 20.0) : cfg_(cfg) {
     detail::check_finite(cfg_.kp, "kp", "PidController");
     detail::check_finite(cfg_.ki, "ki", "PidController");
     detail::check_finite(cfg_.kd, "kd", "PidController");
@@ -207,7 +207,7 @@ class PidController {
   }
 
   PidConfig cfg_;
-  double dt_;
+  double dt_ = 0.0;
   double integral_ = 0.0;
   double last_error_ = 0.0;
   bool has_last_ = false;

@@ -163,7 +163,7 @@ class SequentialAgent {
 
   /// @brief Always true at once: this agent learns every experience before its call returns.
   /// (The same call as ThreadedRTMBA::wait_learned, so code can wait on either agent.)
-  bool wait_learned(std::chrono::nanoseconds /*timeout*/) const { return true; }
+  [[nodiscard]] bool wait_learned(std::chrono::nanoseconds /*timeout*/) const { return true; }
 
   /// @brief The agent's counters, named as ThreadedRTMBA's (see docs/agents.md), then the
   /// planner's ("planner." + name) and the model's ("model." + name). Cumulative.

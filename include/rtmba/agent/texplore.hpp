@@ -114,7 +114,7 @@ struct TexploreOptions {
                                                       const TexploreOptions& options) {
   RandomForestConfig fc = options.forest;
   fc.seed = derive_seed(options.seed, kModelSeedStream);
-  return RandomForest(task.num_features(), task.num_actions, task.bounds, task.rewards, fc);
+  return {task.num_features(), task.num_actions, task.bounds, task.rewards, fc};
 }
 
 /// @brief UCT(lambda) over `task`'s grid for a model `M`, seeded by the planner stream.

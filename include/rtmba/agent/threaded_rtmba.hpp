@@ -249,7 +249,7 @@ class ThreadedRTMBA {
 
   /// @brief Waits until every appended experience is learned or dropped; false on timeout (a
   /// failed batch waits for the next experience to be retried). Thread-safe.
-  bool wait_learned(std::chrono::nanoseconds timeout) const {
+  [[nodiscard]] bool wait_learned(std::chrono::nanoseconds timeout) const {
     return core_->updates.wait_learned(timeout);
   }
 
@@ -371,7 +371,7 @@ class ThreadedRTMBA {
 
   [[nodiscard]] int actions() const { return core_->config.num_actions; }
 
-  const State& in_episode(std::string_view where) const {
+  [[nodiscard]] const State& in_episode(std::string_view where) const {
     if (!prev_state_) {
       throw std::logic_error("ThreadedRTMBA::" + std::string(where) + " outside an episode");
     }

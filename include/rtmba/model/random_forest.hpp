@@ -265,7 +265,7 @@ class RandomForest {
     double nodes = 0.0;
     double leaves = 0.0;
     double rebuilt = 0.0;
-    double bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest));
+    auto bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest));
     for (const Learner& l : learners_) {
       bytes += static_cast<double>(sizeof(Learner));
       for (const RegressionTree& t : l.trees) {

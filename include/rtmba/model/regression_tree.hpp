@@ -80,7 +80,6 @@ class SampleStore {
   /// @brief An empty store of rows with `num_features` features and `num_targets` targets.
   SampleStore(int num_features, int num_targets)
       : num_features_(num_features),
-        num_targets_(num_targets),
         stride_(static_cast<std::size_t>(num_features + 1 + num_targets)) {}
 
   /// @brief The number of rows.
@@ -145,7 +144,6 @@ class SampleStore {
 
   std::vector<std::shared_ptr<const Chunk>> chunks_;
   int num_features_ = 0;
-  int num_targets_ = 0;
   std::size_t stride_ = 1;
   std::uint32_t size_ = 0;
 };

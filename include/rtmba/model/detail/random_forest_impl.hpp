@@ -242,7 +242,7 @@ inline bool RandomForest::averaged(
         }
       }
     }
-    const double pairs = static_cast<double>(nonempty * (nonempty - 1));
+    const auto pairs = static_cast<double>(nonempty * (nonempty - 1));
     conf = std::clamp(1.0 - kl / pairs / kKlScale, 0.0, 1.0);
   }
   return true;
