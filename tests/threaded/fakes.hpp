@@ -11,6 +11,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -63,6 +64,29 @@ struct Probe {
   std::condition_variable cv;
   int calls = 0;           // guarded by mu
   bool in_update = false;  // guarded by mu
+  bool hold = false;       // guarded by mu: while set, an update that starts waits at the gate
+  int held = 0;            // guarded by mu: updates waiting at the gate now
+
+  /// Closes the gate: every update that starts from now on waits until release().
+  void close_gate() {
+    std::lock_guard lk(mu);
+    hold = true;
+  }
+
+  /// Opens the gate and lets the updates waiting at it go on.
+  void release() {
+    {
+      std::lock_guard lk(mu);
+      hold = false;
+    }
+    cv.notify_all();
+  }
+
+  /// Waits until an update is waiting at the closed gate (so it is certainly in progress).
+  bool wait_held(std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+    std::unique_lock lk(mu);
+    return cv.wait_for(lk, timeout, [&] { return held > 0; });
+  }
 
   /// Waits until `calls >= n` (or the timeout); returns whether it happened.
   bool wait_calls(int n, std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
@@ -91,6 +115,8 @@ struct FakeModel {
   std::uint64_t updates = 0;       // successful updates of this lineage
   bool keep_log = false;
   std::vector<Experience> log;  // every experience, if keep_log
+  /// Shared by every copy; its deleter runs when the last copy is gone (see released_signal).
+  std::shared_ptr<void> lifetime;
 
   bool update(std::span<const Experience> batch) {
     int call = 0;
@@ -100,6 +126,15 @@ struct FakeModel {
       probe->in_update = true;
     }
     probe->cv.notify_all();
+    {
+      std::unique_lock lk(probe->mu);
+      if (probe->hold) {
+        ++probe->held;
+        probe->cv.notify_all();
+        probe->cv.wait(lk, [&] { return !probe->hold; });
+        --probe->held;
+      }
+    }
     if (probe->update_time.count() > 0) {
       std::this_thread::sleep_for(probe->update_time);
     }
@@ -140,6 +175,63 @@ struct FakeModel {
 
 static_assert(Model<FakeModel>);
 
+/// @brief Gives `model` a lifetime token and returns a future that becomes ready when the last
+/// copy of `model` (the test's, the agent's, every published snapshot) has been destroyed.
+inline std::future<void> released_signal(FakeModel& model) {
+  auto done = std::make_shared<std::promise<void>>();
+  std::future<void> f = done->get_future();
+  model.lifetime = std::shared_ptr<void>(nullptr, [done](void*) { done->set_value(); });
+  return f;
+}
+
+/// @brief Counts plan steps across every copy of a planner, for tests that wait for progress.
+struct StepSignal {
+  std::mutex mu;
+  std::condition_variable cv;
+  std::uint64_t steps = 0;  // guarded by mu
+
+  void add() {
+    {
+      std::lock_guard lk(mu);
+      ++steps;
+    }
+    cv.notify_all();
+  }
+
+  /// Waits until `steps >= n` (or the timeout); returns whether it happened.
+  bool wait_steps(std::uint64_t n, std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+    std::unique_lock lk(mu);
+    return cv.wait_for(lk, timeout, [&] { return steps >= n; });
+  }
+};
+
+/// @brief A rendezvous of `parties` plan steps: the first `parties` callers wait inside their
+/// step until all of them have arrived (or kWait has passed), so steps that can overlap must.
+struct Rendezvous {
+  explicit Rendezvous(int n) : parties(n) {}
+
+  const int parties;
+  std::mutex mu;
+  std::condition_variable cv;
+  int arrived = 0;  // guarded by mu
+
+  void arrive() {
+    std::unique_lock lk(mu);
+    if (arrived >= parties) {
+      return;
+    }
+    ++arrived;
+    cv.notify_all();
+    cv.wait_for(lk, kWait, [&] { return arrived >= parties; });
+  }
+
+  /// Waits until every party has arrived (or the timeout); returns whether it happened.
+  bool wait_met(std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+    std::unique_lock lk(mu);
+    return cv.wait_for(lk, timeout, [&] { return arrived >= parties; });
+  }
+};
+
 /// @brief A planner without concurrency traits: every call is serialized by the agent, so plain
 /// fields are enough and ThreadSanitizer flags any call the agent fails to serialize.
 struct SerialPlanner {
@@ -153,7 +245,9 @@ struct SerialPlanner {
   std::uint64_t attempts = 0;  // plan_step calls, successful or not
   bool throw_in_plan_step = false;
   std::uint64_t steps_without_model = 0;
+  std::uint64_t steps_without_state = 0;  // plan steps from a state that is not one feature
   double checksum = 0.0;
+  std::shared_ptr<StepSignal> signal = std::make_shared<StepSignal>();
   std::shared_ptr<std::atomic<int>> inside = std::make_shared<std::atomic<int>>(0);
   std::shared_ptr<std::atomic<int>> max_inside = std::make_shared<std::atomic<int>>(0);
 
@@ -177,9 +271,14 @@ struct SerialPlanner {
     if (step_time.count() > 0) {
       std::this_thread::sleep_for(step_time);
     }
-    checksum += from[0] * uniform01(rng);
+    if (from.size() != 1) {
+      ++steps_without_state;
+    } else {
+      checksum += from[0] * uniform01(rng);
+    }
     ++steps;
     inside->fetch_sub(1);
+    signal->add();
   }
 
   PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
@@ -231,6 +330,7 @@ struct ParallelPlanner {
       std::make_shared<std::atomic<std::uint64_t>>(0);
   std::shared_ptr<std::atomic<int>> inside = std::make_shared<std::atomic<int>>(0);
   std::shared_ptr<std::atomic<int>> max_inside = std::make_shared<std::atomic<int>>(0);
+  std::shared_ptr<Rendezvous> meet;  // if set, the first meet->parties steps wait for each other
 
   static int index(const State& s) {
     return static_cast<int>(static_cast<std::int64_t>(std::abs(s[0])) % kStates);
@@ -242,6 +342,9 @@ struct ParallelPlanner {
     const int now = inside->fetch_add(1) + 1;
     int prev = max_inside->load();
     while (now > prev && !max_inside->compare_exchange_weak(prev, now)) {
+    }
+    if (meet) {
+      meet->arrive();
     }
     if (step_time.count() > 0) {
       std::this_thread::sleep_for(step_time);

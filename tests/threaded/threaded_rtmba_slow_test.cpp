@@ -84,25 +84,32 @@ TEST_CASE("ThreadedRTMBA stress: 200 start and stop cycles including stops durin
   double worst_stop_ms = 0.0;
   int stops_mid_update = 0;
   for (int cycle = 0; cycle < 200; ++cycle) {
+    const bool gated = cycle % 2 == 0;  // half the cycles stop while an update is held open
+    if (gated) {
+      probe->close_gate();
+    }
     agent.start();
     appended += rtmba::test::drive(agent, 4, 4, &reward);
-    if (cycle % 2 == 0) {  // try to stop half the cycles while an update is in flight
-      probe->wait_in_update(std::chrono::milliseconds(200));
+    if (gated) {
+      REQUIRE(probe->wait_held());
     }
     bool mid = false;
     {
       std::lock_guard lk(probe->mu);
       mid = probe->in_update;
     }
-    stops_mid_update += mid ? 1 : 0;
+    stops_mid_update += gated && mid ? 1 : 0;
     const auto t0 = Clock::now();
     agent.stop();
     worst_stop_ms = std::max(worst_stop_ms, ms_since(t0));
+    if (gated) {
+      probe->release();  // the detached update finishes; the next start() waits for it
+    }
     appended += rtmba::test::drive(agent, 3, 3, &reward);  // while stopped
   }
   agent.start();
   REQUIRE(agent.wait_learned(kWait));
-  CHECK(stops_mid_update >= 20);  // about 100 in practice; fewer on a loaded machine
+  CHECK(stops_mid_update == 100);  // every gated cycle stopped during its update
   CHECK(worst_stop_ms < kPromptMs);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
@@ -178,19 +185,26 @@ TEST_CASE("ThreadedRTMBA stress: 4 planning threads step a parallel planner at o
   FakeModel model;
   model.probe->update_time = std::chrono::microseconds(200);
   ParallelPlanner planner;
-  planner.step_time = std::chrono::microseconds(500);  // sleeping steps overlap on any core count
+  planner.step_time = std::chrono::microseconds(500);
+  // The first four plan steps wait inside plan_step for each other: only an agent that lets all
+  // four threads step at once gets them together (a serializing one leaves them waiting, in vain).
+  auto meet = std::make_shared<rtmba::test::Rendezvous>(4);
+  planner.meet = meet;
   auto max_inside = planner.max_inside;
   ThreadedRTMBA<FakeModel, ParallelPlanner> agent(model, planner, config(4));
   std::uint64_t reward = 0;
   std::uint64_t appended = 0;
+  // A first state and no experience: no model update, so no set_model closes the planner gate.
+  agent.first_action(st(0.0));
+  REQUIRE(meet->wait_met(kWait));
+  CHECK(max_inside->load() == 4);
+  agent.last_action(static_cast<double>(reward++));
+  ++appended;
   for (int round = 0; round < 200; ++round) {
     appended += rtmba::test::drive(agent, 50, 25, &reward);
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   REQUIRE(agent.wait_learned(kWait));
   agent.stop();
-  CHECK(max_inside->load() >= 2);
-  CHECK(max_inside->load() <= 4);
   CHECK(agent.stats().at("plan_steps") > 10.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);

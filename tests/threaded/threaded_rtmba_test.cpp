@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <future>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -135,18 +137,18 @@ TEST_CASE("ThreadedRTMBA: experiences appended while stopped are learned after s
 
 TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then plan",
           "[threaded][agent]") {
-  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config(2));
+  SerialPlanner planner;
+  auto signal = planner.signal;
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, planner, config(2));
   agent.start();
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
   CHECK(agent.stats().at("plan_steps") == 0.0);
   agent.first_action(st(1.0));
-  const auto t0 = Clock::now();
-  while (agent.stats().at("plan_steps") < 100.0 && ms_since(t0) < 20000.0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  CHECK(agent.stats().at("plan_steps") >= 100.0);
+  REQUIRE(signal->wait_steps(100));
   agent.stop();
+  CHECK(agent.stats().at("plan_steps") >= 100.0);
   agent.inspect_planner([](const SerialPlanner& p) {
+    // A planning thread that ran before the first state would plan from an empty state.
+    CHECK(p.steps_without_state == 0);
     CHECK(p.steps_without_model == 0);
     CHECK(*p.max_inside == 1);  // no kParallelPlanSteps: the two threads take turns
   });
@@ -154,34 +156,40 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
 
 TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded][agent]") {
   FakeModel model;
-  model.probe->update_time = std::chrono::milliseconds(500);
+  auto probe = model.probe;
+  probe->close_gate();  // the first update lasts until the test releases it
   ThreadedRTMBA<FakeModel, ParallelPlanner> agent(model, ParallelPlanner{}, config());
   agent.first_action(st(0.0));
   agent.next_action(0.0, st(1.0));
-  REQUIRE(model.probe->wait_in_update());
+  REQUIRE(probe->wait_held());
   double worst = 0.0;
   for (int i = 2; i < 200; ++i) {
     const auto t0 = Clock::now();
     agent.next_action(static_cast<double>(i - 1), st(i));
     worst = std::max(worst, ms_since(t0));
   }
-  CHECK(worst < kPromptMs);  // the update takes 500 ms
+  CHECK(worst < kPromptMs);  // the update is still running: act did not wait for it
   CHECK(agent.stats().at("experiences_learned") == 0.0);
+  probe->release();
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(agent.stats().at("experiences_learned") == 199.0);
+  CHECK(agent.model()->order_errors == 0);
 }
 
 TEST_CASE("ThreadedRTMBA: stop returns promptly during a model update and start resumes in order",
           "[threaded][agent]") {
   FakeModel model;
-  model.probe->update_time = std::chrono::milliseconds(400);
   auto probe = model.probe;
+  probe->close_gate();  // the update lasts until the test releases it
   ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, SerialPlanner{}, config());
   std::uint64_t reward = 0;
   rtmba::test::drive(agent, 5, 5, &reward);
-  REQUIRE(probe->wait_in_update());
+  REQUIRE(probe->wait_held());
   const auto t0 = Clock::now();
   agent.stop();
   CHECK(ms_since(t0) < kPromptMs);
   CHECK_FALSE(agent.running());
+  probe->release();
   rtmba::test::drive(agent, 5, 5, &reward);
   agent.start();  // the new model thread waits for the detached update, then learns the rest
   REQUIRE(agent.wait_learned(kWait));
@@ -192,19 +200,29 @@ TEST_CASE("ThreadedRTMBA: stop returns promptly during a model update and start 
 
 TEST_CASE("ThreadedRTMBA: the destructor returns promptly during a model update",
           "[threaded][agent]") {
-  FakeModel model;
-  model.probe->update_time = std::chrono::milliseconds(400);
-  auto probe = model.probe;
-  auto agent =
-      std::make_unique<ThreadedRTMBA<FakeModel, SerialPlanner>>(model, SerialPlanner{}, config());
+  std::future<void> released;
+  std::shared_ptr<rtmba::test::Probe> probe;
+  std::unique_ptr<ThreadedRTMBA<FakeModel, SerialPlanner>> agent;
+  {
+    FakeModel model;
+    probe = model.probe;
+    released = rtmba::test::released_signal(model);
+    probe->close_gate();  // the update lasts until the test releases it
+    agent = std::make_unique<ThreadedRTMBA<FakeModel, SerialPlanner>>(std::move(model),
+                                                                      SerialPlanner{}, config());
+  }
   std::uint64_t reward = 0;
   rtmba::test::drive(*agent, 5, 5, &reward);
-  REQUIRE(probe->wait_in_update());
+  REQUIRE(probe->wait_held());
   const auto t0 = Clock::now();
   agent.reset();
   CHECK(ms_since(t0) < kPromptMs);
-  // The detached update finishes on its own and releases the shared state.
-  REQUIRE(probe->wait_calls(1));
+  // The update is still running, so the shared state and its models are still alive.
+  CHECK(released.wait_for(std::chrono::seconds(0)) == std::future_status::timeout);
+  // Released, the detached update finishes on its own and frees the shared state: the last copy
+  // of the model (in the shared state, in every snapshot) is destroyed.
+  probe->release();
+  REQUIRE(released.wait_for(kWait) == std::future_status::ready);
 }
 
 TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and the limit",
