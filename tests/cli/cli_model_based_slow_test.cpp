@@ -89,8 +89,13 @@ TEST_CASE("cli: texplore runs RTMBA threaded at --actrate by default", "[cli][sl
   // At 100 Hz an episode of n steps takes at least n / 100 s of wall time.
   CHECK(ep["wall_seconds"].get<double>() >= steps / 100.0 - 0.01);
   CHECK(ep["stats"]["plan_steps"].get<double>() > 0.0);
-  CHECK(ep["stats"]["model_versions"].get<double>() > 0.0);
-  CHECK(ep["act_latency"]["p50"].get<double>() < ep["act_latency"]["max"].get<double>() + 1e-12);
+  // The seeds publish version 1; the model thread must have published more during the episode.
+  CHECK(ep["stats"]["model_versions"].get<double>() > 1.0);
+  const double p50 = ep["act_latency"]["p50"].get<double>();
+  const double p99 = ep["act_latency"]["p99"].get<double>();
+  CHECK(p50 > 0.0);
+  CHECK(p50 <= p99);
+  CHECK(p99 <= ep["act_latency"]["max"].get<double>());
 }
 
 TEST_CASE("cli: dyna runs threaded with --threaded", "[cli][slow]") {

@@ -125,20 +125,40 @@ TEST_CASE("cli: writes a config line, one line per episode and a per-step trace"
   CHECK(config.at("settings").at("agent").at("state_space").size() == 2);
   CHECK(config.at("settings").at("agent").at("state_space")[0].at("bins") == 100);
   int total_steps = 0;
+  std::vector<nlohmann::json> episodes;
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const auto e = nlohmann::json::parse(lines[i]);
     CHECK(e.at("type") == "episode");
     CHECK(e.at("trial") == static_cast<int>((i - 1) / 3));
     CHECK(e.at("episode") == static_cast<int>((i - 1) % 3));
-    CHECK(e.at("steps").get<int>() >= 1);
-    CHECK(e.at("steps").get<int>() <= 1000);
-    CHECK(e.at("return").get<double>() <= 0.0);
-    CHECK(e.at("wall_seconds").get<double>() >= 0.0);
+    const int steps = e.at("steps").get<int>();
+    CHECK(steps >= 1);
+    // Mountain Car pays -1 a step and 0 on the goal step; the run cuts an episode at 1000 steps.
+    const bool terminal = e.at("terminal").get<bool>();
+    CHECK(terminal == (steps < 1000));
+    CHECK(e.at("return").get<double>() == -static_cast<double>(terminal ? steps - 1 : steps));
+    CHECK(e.at("wall_seconds").get<double>() > 0.0);
     CHECK(e.at("stats").contains("planner.q_backups"));
-    total_steps += e.at("steps").get<int>();
+    total_steps += steps;
+    episodes.push_back(e);
   }
   const auto trace = read_lines(dir.path() / "t.jsonl");
   CHECK(static_cast<int>(trace.size()) == total_steps);
+  // Each episode's return and step count are those of its steps in the trace.
+  std::vector<double> traced_return(episodes.size(), 0.0);
+  std::vector<int> traced_steps(episodes.size(), 0);
+  for (const auto& line : trace) {
+    const auto t = nlohmann::json::parse(line);
+    const auto k =
+        static_cast<std::size_t>(t.at("trial").get<int>() * 3 + t.at("episode").get<int>());
+    REQUIRE(k < episodes.size());
+    traced_return[k] += t.at("reward").get<double>();
+    ++traced_steps[k];
+  }
+  for (std::size_t k = 0; k < episodes.size(); ++k) {
+    CHECK(traced_return[k] == episodes[k].at("return").get<double>());
+    CHECK(traced_steps[k] == episodes[k].at("steps").get<int>());
+  }
   const auto first = nlohmann::json::parse(trace.front());
   CHECK(first.at("state") == nlohmann::json::array({0.0, 0.0}));
   CHECK(first.at("step") == 0);
