@@ -123,8 +123,12 @@ TEST_CASE("SequentialAgent: updates the model then observes then plans then acts
   CHECK(s.at("plan_steps") == 9.0);
   CHECK(s.at("model.learned") == 4.0);
   CHECK(s.count("planner.calls") == 1);
-  CHECK(s.at("step_seconds_max") >= 0.0);
+  // Every act call is timed: a positive mean of the three, no more than the largest, and a total
+  // that is the mean times the calls (a step left untimed or counted twice breaks one of these).
+  CHECK(s.at("step_seconds_mean") > 0.0);
   CHECK(s.at("step_seconds_mean") <= s.at("step_seconds_max"));
+  CHECK(s.at("step_seconds_max") <= s.at("step_seconds_total"));
+  CHECK(s.at("step_seconds_total") == Approx(s.at("step_seconds_mean") * s.at("act_calls")));
 }
 
 TEST_CASE("SequentialAgent: the planner's snapshot is never modified by later updates",

@@ -20,9 +20,46 @@ TEST_CASE("FixedRate: ticks are one period apart when the agent answers at once"
     clock.tick();
   }
   const double elapsed = std::chrono::duration<double>(FixedRate::Clock::now() - t0).count();
-  // 10 ticks of 5 ms: never earlier than the schedule; a loaded machine may be late, not 100x.
+  // 10 ticks of 5 ms on the real clock: never earlier than the schedule. The exact schedule is
+  // tested on the fake time source below; this bound only catches a tick that hangs, and is 100x
+  // the 50 ms so that a loaded CI machine or a sanitizer build cannot fail it.
   REQUIRE(elapsed >= 0.050 - 1e-4);
   REQUIRE(elapsed < 5.0);
+}
+
+TEST_CASE("FixedRate: on a controlled time source, ticks are exactly one period apart",
+          "[experiment][clock]") {
+  std::chrono::steady_clock::duration now{};
+  int sleeps = 0;
+  BasicFixedRate<test::FakeTime> clock(200.0, test::FakeTime{&now, &sleeps});  // 5 ms
+  clock.start_episode();
+  for (int i = 0; i < 10; ++i) {
+    clock.tick();
+    CHECK(now == (i + 1) * 5ms);
+  }
+  CHECK(sleeps == 10);
+  CHECK(clock.overruns() == 0);
+}
+
+TEST_CASE("FixedRate: on a controlled time source, a late step restarts the schedule",
+          "[experiment][clock]") {
+  std::chrono::steady_clock::duration now{};
+  int sleeps = 0;
+  BasicFixedRate<test::FakeTime> clock(1000.0, test::FakeTime{&now, &sleeps});  // 1 ms
+  clock.start_episode();
+  now += 20ms;  // the agent overran by 19 periods
+  clock.tick();
+  CHECK(clock.overruns() == 1);
+  CHECK(sleeps == 0);
+  CHECK(now == 20ms);
+  // A catching-up clock would return at once for the missed deadlines; this one keeps a full
+  // period between ticks from the late one on.
+  for (int i = 0; i < 5; ++i) {
+    clock.tick();
+    CHECK(now == 20ms + (i + 1) * 1ms);
+  }
+  CHECK(sleeps == 5);
+  CHECK(clock.overruns() == 1);
 }
 
 TEST_CASE("FixedRate: a late step restarts the schedule instead of bursting",

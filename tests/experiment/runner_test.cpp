@@ -134,7 +134,9 @@ TEST_CASE("run_episodes: a terminal episode ends with last_action as the referen
   CHECK(records[0].steps == 3);
   CHECK(records[0].episode_return == -2.0);
   CHECK(records[0].terminal);
-  CHECK(records[0].wall_seconds >= 0.0);
+  // The episode's wall time includes each timed act call.
+  CHECK(records[0].act_latency.max > 0.0);
+  CHECK(records[0].act_latency.max <= records[0].wall_seconds);
   CHECK(records[0].agent_stats.at("calls") == 5.0);  // seed + 4 calls of episode 0
   CHECK(obs.starts == std::vector<int>{0, 1});
   REQUIRE(obs.steps.size() == 6);
