@@ -218,7 +218,7 @@ class State {
 
   /// @brief Starts a comma initializer: `s << a, b, c;` writes exactly size() values.
   /// @throws std::length_error if the state has size 0.
-  CommaInitializer operator<<(double v) { return CommaInitializer(*this, v); }
+  CommaInitializer operator<<(double v) { return {*this, v}; }
 
   void swap(State& o) noexcept {
     State tmp(std::move(o));

@@ -31,9 +31,9 @@ struct TrialHooks {
 
 /// One trial, ready to run: environment and agent are built (so construction errors surface
 /// before any output is opened) and `settings` describes what they were built with.
-// NOLINTNEXTLINE(bugprone-exception-escape): the implicit moves of std::function and the JSON
-// value, which clang-tidy cannot see to be non-throwing; nothing declares them noexcept.
-struct Trial {
+// bugprone-exception-escape flags the implicit moves of std::function and the JSON value, which
+// it cannot see to be non-throwing; nothing here declares them noexcept.
+struct Trial {  // NOLINT(bugprone-exception-escape)
   std::function<std::vector<EpisodeRecord>(const TrialHooks&)> run;
   nlohmann::ordered_json settings;  ///< effective environment and agent parameters
 };
