@@ -250,6 +250,8 @@ struct SerialPlanner {
   std::shared_ptr<StepSignal> signal = std::make_shared<StepSignal>();
   std::shared_ptr<std::atomic<int>> inside = std::make_shared<std::atomic<int>>(0);
   std::shared_ptr<std::atomic<int>> max_inside = std::make_shared<std::atomic<int>>(0);
+  /// When set, each plan step waits at this gate while it is closed (Probe::close_gate()).
+  std::shared_ptr<Probe> step_gate;
 
   void set_model(std::shared_ptr<const FakeModel> m) {
     seen_counts.push_back(m->count);
@@ -270,6 +272,15 @@ struct SerialPlanner {
     }
     if (step_time.count() > 0) {
       std::this_thread::sleep_for(step_time);
+    }
+    if (step_gate) {
+      std::unique_lock lk(step_gate->mu);
+      if (step_gate->hold) {
+        ++step_gate->held;
+        step_gate->cv.notify_all();
+        step_gate->cv.wait(lk, [&] { return !step_gate->hold; });
+        --step_gate->held;
+      }
     }
     if (from.size() != 1) {
       ++steps_without_state;

@@ -225,6 +225,44 @@ TEST_CASE("ThreadedRTMBA: the destructor returns promptly during a model update"
   REQUIRE(released.wait_for(kWait) == std::future_status::ready);
 }
 
+TEST_CASE("ThreadedRTMBA: stop and the destructor return promptly during a slow plan_step",
+          "[threaded][agent]") {
+  FakeModel model;
+  std::future<void> released = rtmba::test::released_signal(model);
+  SerialPlanner planner;
+  auto gate = std::make_shared<rtmba::test::Probe>();
+  planner.step_gate = gate;
+  const auto signal = planner.signal;
+  auto agent = std::make_unique<ThreadedRTMBA<FakeModel, SerialPlanner>>(
+      std::move(model), std::move(planner), config());
+  agent->first_action(st(0.5));
+  gate->close_gate();          // the next plan step cannot finish until the test releases it
+  REQUIRE(gate->wait_held());  // a planning thread is inside plan_step
+  const auto t0 = Clock::now();
+  agent->stop();  // the planning thread cannot leave its step: it is detached
+  CHECK(ms_since(t0) < kPromptMs);
+  CHECK_FALSE(agent->running());
+  gate->release();  // the detached thread finishes its step alone and leaves
+  std::uint64_t before = 0;
+  {
+    std::lock_guard lk(signal->mu);
+    before = signal->steps;
+  }
+  agent->start();
+  REQUIRE(signal->wait_steps(before + 5, kWait));  // planning resumes after the restart
+
+  gate->close_gate();
+  REQUIRE(gate->wait_held());
+  const auto t1 = Clock::now();
+  agent.reset();  // the destructor, with a plan step in progress
+  CHECK(ms_since(t1) < kPromptMs);
+  // The step still runs, so the shared state (and the model it co-owns) is still alive...
+  CHECK(released.wait_for(std::chrono::seconds(0)) == std::future_status::timeout);
+  gate->release();
+  // ...and once the step ends the detached thread frees it: the last model copy is destroyed.
+  REQUIRE(released.wait_for(kWait) == std::future_status::ready);
+}
+
 TEST_CASE("ThreadedRTMBA: bad states and rewards are refused with the value and the limit",
           "[threaded][agent]") {
   ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config());
