@@ -5,7 +5,8 @@
 /// @brief Definitions of RandomForest's longer private members (included by
 /// model/random_forest.hpp).
 
-#include <rtmba/model/random_forest.hpp>
+// Only the end of <rtmba/model/random_forest.hpp> includes this file (the class is declared there),
+// so it includes nothing of its own: no include cycle.
 
 namespace rtmba {
 

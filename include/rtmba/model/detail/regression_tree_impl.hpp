@@ -4,7 +4,8 @@
 /// @file
 /// @brief Definitions of RegressionTree's update and build (included by model/regression_tree.hpp).
 
-#include <rtmba/model/regression_tree.hpp>
+// Only the end of <rtmba/model/regression_tree.hpp> includes this file (the class is declared
+// there), so it includes nothing of its own: no include cycle.
 
 namespace rtmba {
 
