@@ -40,6 +40,10 @@ add_library(rtmba_warnings INTERFACE)
 target_compile_options(rtmba_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wnon-virtual-dtor -Wold-style-cast
   -Woverloaded-virtual
+  # g++ 12 at -O2/-O3 reports members of objects it has inlined through std::optional or
+  # std::shared_ptr (e.g. an std::optional<ThreadedRTMBA> in bench_stop) as maybe-uninitialized:
+  # false positives of its flow analysis. Off for the project's own programs.
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
   $<$<CONFIG:Debug>:-fconcepts-diagnostics-depth=3>
   $<$<BOOL:${RTMBA_WARNINGS_AS_ERRORS}>:-Werror>)
 
