@@ -97,6 +97,7 @@ TEST_CASE("ValueTable: select_action completes while a writer holds the cell's s
 TEST_CASE("ValueTable: readers see only whole published greedy sets while a writer flips them",
           "[threaded][planner][value_table]") {
   constexpr int kFlips = 20000;
+  constexpr std::int64_t kReads = 20000;
   constexpr std::int64_t kCell = 3;
   ValueTable t(grid(4), 3);
   // Configuration A: action 0 alone is greedy. B: actions 1 and 2 tie, 1 first.
@@ -111,14 +112,21 @@ TEST_CASE("ValueTable: readers see only whole published greedy sets while a writ
     c.q[2] = 1.0;
   };
   t.update(kCell, set_a);
-  std::atomic<bool> done{false};
+  // The writer flips B, A, B, A... at least kFlips times and until the reader has read kReads
+  // times and seen both configurations, so the reads overlap the flips however the threads are
+  // scheduled (a writer that simply flipped kFlips times could finish before the reader starts).
+  std::atomic<bool> enough{false};  // set by the reader
+  std::atomic<bool> done{false};    // set by the writer after its last flip
+  std::atomic<bool> timed_out{false};
   std::thread writer([&] {
-    for (int i = 0; i < kFlips; ++i) {
-      if (i % 2 == 0) {
-        t.update(kCell, set_b);
-      } else {
-        t.update(kCell, set_a);
+    const auto until = std::chrono::steady_clock::now() + kHoldLimit;
+    for (int i = 0; i < kFlips || !enough.load(std::memory_order_acquire); i += 2) {
+      if (std::chrono::steady_clock::now() > until) {
+        timed_out.store(true, std::memory_order_relaxed);
+        break;
       }
+      t.update(kCell, set_b);
+      t.update(kCell, set_a);
     }
     done.store(true, std::memory_order_release);
   });
@@ -126,20 +134,27 @@ TEST_CASE("ValueTable: readers see only whole published greedy sets while a writ
   std::int64_t reads = 0;
   std::int64_t torn = 0;
   bool saw_a = false;
+  bool saw_b = false;
   while (!done.load(std::memory_order_acquire)) {
     const std::uint64_t mask = t.greedy_mask(kCell);
     torn += mask != 0b001U && mask != 0b110U ? 1 : 0;
     saw_a = saw_a || mask == 0b001U;
+    saw_b = saw_b || mask == 0b110U;
     const Action best = t.best_action(kCell);
     torn += best != 0 && best != 1 ? 1 : 0;
     static_cast<void>(t.select_action(kCell, rng));
     ++reads;
+    if (reads >= kReads && saw_a && saw_b) {
+      enough.store(true, std::memory_order_release);
+    }
   }
   writer.join();
+  CHECK_FALSE(timed_out.load(std::memory_order_relaxed));
   CHECK(torn == 0);
-  CHECK(reads > 0);
+  CHECK(reads >= kReads);
   CHECK(saw_a);
-  CHECK(t.greedy_mask(kCell) == 0b001U);  // the last flip (i odd) left configuration A
+  CHECK(saw_b);
+  CHECK(t.greedy_mask(kCell) == 0b001U);  // every flip pair ends on configuration A
   CHECK(t.best_action(kCell) == 0);
 }
 
