@@ -8,8 +8,9 @@ target_link_libraries(rtmba_catch_main PUBLIC rtmba::rtmba Catch2::Catch2)
 # One executable per area: tests/<area>/*_test.cpp -> <area>_tests, test names "<area>:<case>",
 # labelled with the area. Cases over a second live in *_slow_test.cpp files, built into
 # <area>_slow_tests and labelled <area>-slow; everything under tests/threaded/ starts threads
-# (the TSan run is `ctest -L threaded`, the ASan run `-LE "slow|threaded"`); tests/realtime/ runs
-# threaded agents against a wall clock, alone, in the Release run only (label realtime-slow).
+# (the TSan run is `ctest -L threaded`, the ASan run `-LE slow`: both run the fast threaded
+# tests); tests/realtime/ runs threaded agents against a wall clock, alone, in the Release run only
+# (label realtime-slow).
 set(_rtmba_test_areas concepts util env model planner agent threaded experiment cli realtime)
 foreach(_area IN LISTS _rtmba_test_areas)
   file(GLOB _all CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_test.cpp")
