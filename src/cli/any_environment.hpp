@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/experiment/clock.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/state_space.hpp>
 
@@ -50,6 +51,12 @@ class AnyEnvironment {
 
   std::vector<Experience> seed_experiences() { return impl_->seed_experiences(); }
 
+  /// The environment's action for a tick a real-time agent has not answered (rtmba::held_action).
+  [[nodiscard]] Action held_action(Action last) const { return impl_->held_action(last); }
+
+  /// The environment's action before a real-time agent's first answer (rtmba::idle_action).
+  [[nodiscard]] Action idle_action() const { return impl_->idle_action(); }
+
   /// The planning grid of the environment inside, if it has its own.
   [[nodiscard]] const std::optional<StateSpace>& own_grid() const { return grid_; }
 
@@ -70,6 +77,8 @@ class AnyEnvironment {
     [[nodiscard]] virtual RewardRange reward_range() const = 0;
     [[nodiscard]] virtual int max_steps() const = 0;
     virtual std::vector<Experience> seed_experiences() = 0;
+    [[nodiscard]] virtual Action held_action(Action last) const = 0;
+    [[nodiscard]] virtual Action idle_action() const = 0;
   };
 
   template <Environment E>
@@ -93,6 +102,12 @@ class AnyEnvironment {
     [[nodiscard]] int max_steps() const override { return env.max_steps(); }
 
     std::vector<Experience> seed_experiences() override { return env.seed_experiences(); }
+
+    [[nodiscard]] Action held_action(Action last) const override {
+      return rtmba::held_action(env, last);
+    }
+
+    [[nodiscard]] Action idle_action() const override { return rtmba::idle_action(env); }
 
     E env;
   };

@@ -67,6 +67,9 @@ struct PidConfig {
 /// Single-thread.
 class PidController {
  public:
+  /// @brief Its calls compute one control law and never block (answers_at_once_v).
+  static constexpr bool kAnswersAtOnce = true;
+
   /// @brief The throttle bound of the car (CarVelocity::kMaxThrottle).
   static constexpr double kMaxThrottle = CarVelocity::kMaxThrottle;
   /// @brief The brake bound of the car (CarVelocity::kMaxBrake).

@@ -98,6 +98,10 @@ namespace rtmba {
 template <Model M, PlannerFor<M> P>
 class ThreadedRTMBA {
  public:
+  /// @brief Its act() calls never wait for learning or planning, so a real-time runner may call
+  /// it on the world's own thread (answers_at_once_v).
+  static constexpr bool kAnswersAtOnce = true;
+
   /// @brief Takes the initial model (published as the first snapshot) and the planner.
   /// @throws std::invalid_argument if a config field is out of range or disagrees with the
   /// model or planner.

@@ -204,6 +204,15 @@ class CarVelocity {
   /// @brief 5.
   [[nodiscard]] int num_actions() const { return kNumActions; }
 
+  /// @brief The action before a real-time agent's first answer of an episode: NOTHING.
+  [[nodiscard]] static Action idle_action() { return kNothing; }
+
+  /// @brief The action on a tick a real-time agent has not answered: NOTHING, whatever came
+  /// before, since the actuators hold the pedal targets the last action set (Hester, Quinlan &
+  /// Stone, ICRA 2012, section IV-B: a sequential agent thinking leaves the pedals where they
+  /// were).
+  [[nodiscard]] static Action held_action(Action /*last*/) { return kNothing; }
+
   /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1].
   [[nodiscard]] FeatureBounds bounds() const {
     FeatureBounds b{State(4), State(4)};

@@ -150,6 +150,11 @@ class MountainCar {
   /// @brief 3.
   [[nodiscard]] int num_actions() const { return kNumActions; }
 
+  /// @brief The action before a real-time agent's first answer of an episode: coast (no force).
+  /// A later unanswered tick repeats the last action (the motor keeps pushing), RealTime's
+  /// default.
+  [[nodiscard]] static Action idle_action() { return 1; }
+
   /// @brief [-1.2, -0.07] .. [0.6, 0.07].
   [[nodiscard]] FeatureBounds bounds() const {
     FeatureBounds b{State(2), State(2)};

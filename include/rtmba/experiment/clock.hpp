@@ -4,15 +4,19 @@
 /// @file
 /// @brief Clock policies of the experiment runner: when the world advances relative to the agent.
 
+#include <algorithm>
 #include <chrono>
 #include <concepts>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <utility>
 
+#include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/types.hpp>
 
 namespace rtmba {
 
@@ -57,6 +61,14 @@ static_assert(ClockPolicy<Lockstep>, "Lockstep must satisfy ClockPolicy");
 template <class C>
 concept CountsOverruns = requires(const C& c) {
   { c.overruns() } -> std::convertible_to<std::uint64_t>;
+};
+
+/// @brief Optional clock hook: how late (seconds past its deadline) the latest answer of the
+/// episode in progress came; reset by start_episode(). The runner records it in
+/// EpisodeRecord::max_lateness_seconds (0 for a clock without the hook).
+template <class C>
+concept MeasuresLateness = requires(const C& c) {
+  { c.max_lateness() } -> std::convertible_to<double>;
 };
 
 /// @brief The time source of FixedRate: std::chrono::steady_clock, sleeping with
@@ -113,13 +125,17 @@ class BasicFixedRate {
   }
 
   /// @brief Restarts the schedule: the first tick is one period from now.
-  void start_episode() { next_ = time_.now() + period_; }
+  void start_episode() {
+    next_ = time_.now() + period_;
+    max_lateness_ = {};
+  }
 
   /// @brief Sleeps until the current tick's deadline, then schedules the next one.
   void tick() {
     const auto now = time_.now();
     if (now > next_) {
       ++overruns_;
+      max_lateness_ = std::max(max_lateness_, now - next_);
       next_ = now + period_;
       return;
     }
@@ -134,6 +150,12 @@ class BasicFixedRate {
   /// this clock has run.
   [[nodiscard]] std::uint64_t overruns() const { return overruns_; }
 
+  /// @brief How far past its deadline the latest answer of the current episode came, in seconds
+  /// (0 if every answer was on time).
+  [[nodiscard]] double max_lateness() const {
+    return std::chrono::duration<double>(max_lateness_).count();
+  }
+
  private:
   static constexpr double kMaxHz = kMaxClockHz;
 
@@ -141,6 +163,7 @@ class BasicFixedRate {
   Time time_;
   typename Clock::duration period_{};
   typename Clock::time_point next_{};
+  typename Clock::duration max_lateness_{};
   std::uint64_t overruns_ = 0;
 };
 
@@ -149,5 +172,132 @@ using FixedRate = BasicFixedRate<>;
 
 static_assert(ClockPolicy<FixedRate>, "FixedRate must satisfy ClockPolicy");
 static_assert(CountsOverruns<FixedRate>, "FixedRate must report its overruns");
+static_assert(MeasuresLateness<FixedRate>, "FixedRate must report its lateness");
+
+/// @brief The world does not wait: it advances every 1/hz seconds of (simulated) time whether or
+/// not the agent has answered, as a robot's does (Hester, Quinlan & Stone, ICRA 2012, section
+/// IV-B: the car keeps moving while a sequential agent thinks).
+///
+/// This clock is a description that run_episodes() recognises (IsRealTime) and runs with its own
+/// loop, documented in docs/architecture.md#real-time: the world ticks on the caller's thread
+/// every period; an agent whose calls may block is called on a thread of its own beside it, and
+/// each tick on which it has not answered applies the held action (a deadline miss). An agent
+/// that declares its calls never block (`static constexpr bool kAnswersAtOnce = true`, as
+/// ThreadedRTMBA does) is called on the world's thread right after each tick.
+///
+/// `speedup` k runs the simulated world k times faster than wall time: the wall period is
+/// 1/(hz k) seconds (a 20 Hz car at speedup 5 ticks every 10 ms). The agent's own computation is
+/// not scaled, so it has k times less simulated time per decision.
+///
+/// @tparam Time the time source (SteadyTime). It must be thread-safe (the agent's thread reads
+/// it). It may define `agent_called()` and `agent_answered()`, which the runner calls when it
+/// hands the agent a call and once the answer is posted; a simulated time source uses them to
+/// advance its time only when the agent has answered or waits on the time source itself.
+///
+/// @par Thread safety
+/// The clock itself is read-only after construction; see Time for the time source.
+///
+/// @code
+/// auto records = run_episodes(car, agent, cfg, NoObserver{}, RealTime(20.0));
+/// std::uint64_t missed = records[0].deadline_misses;  // ticks the agent had not answered
+/// @endcode
+template <class Time = SteadyTime>
+class BasicRealTime {
+ public:
+  using Clock = typename Time::Clock;
+
+  /// @brief A world ticking `hz` times per simulated second, `speedup` times faster than wall
+  /// time.
+  /// @throws std::invalid_argument unless 0 < hz, 0.01 <= speedup <= 1000 and
+  /// hz * speedup <= 100000.
+  explicit BasicRealTime(double hz, double speedup = 1.0, Time time = Time{})
+      : hz_(hz), speedup_(speedup), time_(std::move(time)) {
+    if (!(speedup >= kMinSpeedup && speedup <= kMaxSpeedup)) {
+      throw std::invalid_argument("RealTime: speedup is " + std::to_string(speedup) +
+                                  ", expected a factor in [" + std::to_string(kMinSpeedup) + ", " +
+                                  std::to_string(kMaxSpeedup) + "]");
+    }
+    if (!(hz > 0.0 && hz * speedup <= kMaxClockHz)) {
+      throw std::invalid_argument("RealTime: hz is " + std::to_string(hz) + " at speedup " +
+                                  std::to_string(speedup) + ", expected hz in (0, " +
+                                  std::to_string(kMaxClockHz / speedup) + "]");
+    }
+    period_ = std::chrono::duration_cast<typename Clock::duration>(
+        std::chrono::duration<double>(1.0 / (hz * speedup)));
+  }
+
+  /// @brief Part of ClockPolicy; the runner's real-time loop keeps its own schedule.
+  void start_episode() {}
+
+  /// @brief Part of ClockPolicy; the runner's real-time loop keeps its own schedule.
+  void tick() {}
+
+  /// @brief The world's rate in ticks per simulated second.
+  [[nodiscard]] double hz() const { return hz_; }
+
+  /// @brief How many times faster than wall time the world runs.
+  [[nodiscard]] double speedup() const { return speedup_; }
+
+  /// @brief The wall time between two ticks: 1/(hz speedup) seconds.
+  [[nodiscard]] typename Clock::duration period() const { return period_; }
+
+  /// @brief The time source (shared by the world's thread and the agent's).
+  [[nodiscard]] Time& time() { return time_; }
+
+  static constexpr double kMinSpeedup = 0.01;  ///< slowest world: 100 times slower than wall time
+  static constexpr double kMaxSpeedup = 1000;  ///< fastest world
+
+ private:
+  double hz_;
+  double speedup_;
+  Time time_;
+  typename Clock::duration period_{};
+};
+
+/// @brief The RealTime clock policy on the steady clock (see BasicRealTime).
+using RealTime = BasicRealTime<>;
+
+/// @brief True for the real-time clocks (BasicRealTime over any time source).
+template <class C>
+inline constexpr bool is_real_time_v = false;
+
+template <class Time>
+inline constexpr bool is_real_time_v<BasicRealTime<Time>> = true;
+
+static_assert(ClockPolicy<RealTime>, "RealTime must satisfy ClockPolicy");
+
+/// @brief True if `A` declares that its calls never block (`static constexpr bool
+/// kAnswersAtOnce = true`): the real-time runner then calls it on the world's thread.
+template <class A>
+inline constexpr bool answers_at_once_v = requires {
+  requires std::remove_cvref_t<A>::kAnswersAtOnce;
+};
+
+/// @brief The action the actuators apply on a tick the agent has not answered, after `last` was
+/// applied: `env.held_action(last)` if the environment defines it (the car: leave the pedals
+/// where they are), else `last` again (Mountain Car: the motor keeps pushing).
+template <Environment E>
+[[nodiscard]] Action held_action(const E& env, Action last) {
+  if constexpr (requires {
+                  { env.held_action(last) } -> std::convertible_to<Action>;
+                }) {
+    return env.held_action(last);
+  } else {
+    return last;
+  }
+}
+
+/// @brief The action the actuators apply before the agent's first answer of an episode:
+/// `env.idle_action()` if the environment defines it, else action 0.
+template <Environment E>
+[[nodiscard]] Action idle_action(const E& env) {
+  if constexpr (requires {
+                  { env.idle_action() } -> std::convertible_to<Action>;
+                }) {
+    return env.idle_action();
+  } else {
+    return 0;
+  }
+}
 
 }  // namespace rtmba

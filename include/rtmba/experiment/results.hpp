@@ -27,6 +27,8 @@ struct StepRecord {
   double reward = 0.0;    ///< the reward the environment returned for the action
   State next_state;       ///< the state after the action
   bool terminal = false;  ///< true if the action ended the episode
+  /// true if the agent had not answered by this tick (RealTime), so the held action was applied
+  bool held = false;
 };
 
 /// @brief One episode.
@@ -39,9 +41,23 @@ struct EpisodeRecord {
   double wall_seconds = 0;     ///< wall time from the first action to the end of the episode
   LatencySummary act_latency;  ///< seconds per first_action/next_action call (the agent's answer)
   Stats agent_stats;           ///< the agent's stats() at the end of the episode (cumulative)
+  bool stopped = false;        ///< true if RunnerConfig::stop ended it early
   /// Ticks of this episode that found the agent past its deadline (a clock with `overruns()`,
-  /// e.g. FixedRate; always 0 under Lockstep).
+  /// e.g. FixedRate, where the world then waited); under RealTime, ticks the world itself ran
+  /// more than a period late (the machine could not keep up); always 0 under Lockstep.
   std::uint64_t clock_overruns = 0;
+  /// RealTime: ticks on which the agent had not answered (0 under Lockstep and FixedRate, where
+  /// the world waits for the answer).
+  std::uint64_t deadline_misses = 0;
+  /// RealTime: steps that applied the held action rather than a fresh answer (each deadline miss
+  /// is one; 0 under the other clocks).
+  std::uint64_t held_steps = 0;
+  /// RealTime: decisions answered after their deadline, the tick after the state they were asked
+  /// in (under FixedRate the late answers are its clock_overruns; Lockstep has no deadlines).
+  std::uint64_t late_answers = 0;
+  /// The worst lateness of an answer past its deadline in this episode, in seconds of wall time
+  /// (0 if none was late).
+  double max_lateness_seconds = 0;
 };
 
 /// @brief Mean, minimum and maximum of the returns of some episodes.

@@ -7,8 +7,10 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <stdexcept>
+#include <stop_token>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -16,8 +18,11 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/experiment/clock.hpp>
+#include <rtmba/experiment/detail/agent_worker.hpp>
+#include <rtmba/experiment/detail/realtime_episode.hpp>
 #include <rtmba/experiment/results.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/stats.hpp>
 
 namespace rtmba {
 
@@ -27,7 +32,13 @@ struct RunnerConfig {
   int trial = 0;                   ///< the trial index written into the records
   std::optional<int> max_steps{};  ///< step cap per episode; unset = the environment's max_steps()
   bool seed_agent = true;          ///< give the agent env.seed_experiences() before episode 0
+  /// Requesting a stop ends the episode in progress after its current step and starts no other.
+  std::stop_token stop{};
 };
+
+/// @brief A step cap for a task that runs until stopped (RunnerConfig::max_steps): 2^31 - 1
+/// steps, 248 days at 100 Hz.
+inline constexpr int kNoStepCap = std::numeric_limits<int>::max();
 
 /// @brief An observer with no hooks (the runner's default).
 struct NoObserver {};
@@ -61,21 +72,33 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 /// learns the last transition). Then env.reset(). The environment must be at the start of an
 /// episode when called (freshly constructed, or reset; seed_experiences() leaves it reset).
 ///
-/// The clock policy's `tick()` runs between each decision and its apply() (Lockstep: nothing).
-/// Observer hooks are optional and found with `requires`: `on_episode_start(trial, episode)`,
-/// `on_step(const StepRecord&)` (per step: state, action, reward, next state, terminal) and
-/// `on_episode_end(const EpisodeRecord&)`; a missing hook costs nothing (no StepRecord is even
-/// built). Exceptions from the agent, the environment or the observer propagate.
+/// The clock policy's `tick()` runs between each decision and its apply() (Lockstep: nothing;
+/// FixedRate: sleep to the next tick). Under RealTime the world does not wait: it applies an
+/// action every tick, the held one while the agent is still computing, and the agent is asked
+/// again once its answer has taken effect (detail::realtime_episode and
+/// docs/architecture.md#real-time give the exact rewards and states a late agent receives); the
+/// records then count the deadline misses. Observer hooks are optional and found with `requires`:
+/// `on_episode_start(trial, episode)`, `on_step(const StepRecord&)` (per step: state, action,
+/// reward, next state, terminal, held) and `on_episode_end(const EpisodeRecord&)`; a missing hook
+/// costs nothing (no StepRecord is even built). Exceptions from the agent (under RealTime also
+/// from its thread), the environment or the observer propagate.
 ///
 /// The observer and the clock are taken by forwarding reference: pass a temporary
 /// (`NoObserver{}`, `FixedRate(25.0)`) or an lvalue, which the runner uses in place, so its state
 /// is readable afterwards (e.g. `FixedRate::overruns()`). A clock with an `overruns()` count
 /// (CountsOverruns) has each episode's share recorded in EpisodeRecord::clock_overruns.
 ///
+/// `cfg.stop` ends the run early: the episode in progress ends after its current step (recorded
+/// with `stopped`, as at a step cap) and no further episode starts. A continuing task (one that
+/// never terminates) runs until stopped with `cfg.max_steps = kNoStepCap`; each episode's
+/// latencies are kept in bounded memory (LatencyLog).
+///
 /// @throws std::invalid_argument if cfg.episodes < 0 or the step cap < 1.
 ///
 /// @par Thread safety
-/// Runs on the caller's thread; env, agent and observer must not be used elsewhere meanwhile.
+/// Runs on the caller's thread (and, under RealTime with an agent whose calls may block, on one
+/// thread of its own for the agent's calls, joined before it returns); env, agent and observer
+/// must not be used elsewhere meanwhile.
 ///
 /// @code
 /// SequentialAgent<ExperienceMemory, Dyna> agent(...);
@@ -101,80 +124,113 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
     using WallClock = std::chrono::steady_clock;
     std::vector<EpisodeRecord> records;
     records.reserve(static_cast<std::size_t>(cfg.episodes));
-    std::vector<double> latencies;
-    latencies.reserve(static_cast<std::size_t>(max_steps));
+    LatencyLog latencies;
     if (cfg.seed_agent) {
       const std::vector<Experience> seeds = env.seed_experiences();
       agent.seed(seeds);
     }
-    for (int episode = 0; episode < cfg.episodes; ++episode) {
-      if constexpr (ObservesEpisodeStart<O>) {
-        observer.on_episode_start(cfg.trial, episode);
-      }
-      std::uint64_t overruns_before = 0;
-      if constexpr (CountsOverruns<Clock>) {
-        overruns_before = static_cast<std::uint64_t>(clock.overruns());
-      }
-      clock.start_episode();
-      const auto t0 = WallClock::now();
-      EpisodeRecord rec;
-      rec.trial = cfg.trial;
-      rec.episode = episode;
 
-      // One step: apply `a` in the current state, report it, and accumulate the return.
-      auto step = [&](Action a) {
-        clock.tick();
-        if constexpr (ObservesSteps<O>) {
-          StepRecord s;
-          s.trial = cfg.trial;
-          s.episode = episode;
-          s.step = rec.steps;
-          s.state = env.sensation();
-          s.action = a;
-          s.reward = env.apply(a);
-          s.next_state = env.sensation();
-          s.terminal = env.terminal();
-          ++rec.steps;
-          rec.episode_return += s.reward;
-          observer.on_step(s);
-          return s.reward;
-        } else {
-          const double r = env.apply(a);
-          ++rec.steps;
-          rec.episode_return += r;
-          return r;
+    // Plays every episode; `play(rec, apply)` runs one episode's steps under the clock.
+    const auto run_all = [&](auto&& play) {
+      for (int episode = 0; episode < cfg.episodes && !cfg.stop.stop_requested(); ++episode) {
+        if constexpr (ObservesEpisodeStart<O>) {
+          observer.on_episode_start(cfg.trial, episode);
         }
-      };
+        std::uint64_t overruns_before = 0;
+        if constexpr (CountsOverruns<Clock>) {
+          overruns_before = static_cast<std::uint64_t>(clock.overruns());
+        }
+        clock.start_episode();
+        const auto t0 = WallClock::now();
+        EpisodeRecord rec;
+        rec.trial = cfg.trial;
+        rec.episode = episode;
+        latencies.clear();
 
-      // Every decision is timed: the act() latency a robot's control loop would see.
-      latencies.clear();
-      auto timed = [&latencies](auto&& decide) {
-        const auto start = WallClock::now();
-        const Action a = decide();
-        latencies.push_back(std::chrono::duration<double>(WallClock::now() - start).count());
-        return a;
+        // One step: apply `a` in the current state, report it, and accumulate the return.
+        const auto apply = [&](Action a, bool held) {
+          if constexpr (ObservesSteps<O>) {
+            StepRecord s;
+            s.trial = cfg.trial;
+            s.episode = episode;
+            s.step = rec.steps;
+            s.state = env.sensation();
+            s.action = a;
+            s.reward = env.apply(a);
+            s.next_state = env.sensation();
+            s.terminal = env.terminal();
+            s.held = held;
+            ++rec.steps;
+            rec.episode_return += s.reward;
+            observer.on_step(s);
+            return s.reward;
+          } else {
+            static_cast<void>(held);
+            const double r = env.apply(a);
+            ++rec.steps;
+            rec.episode_return += r;
+            return r;
+          }
+        };
+        play(rec, apply);
+        rec.stopped = cfg.stop.stop_requested() && !rec.terminal && rec.steps < max_steps;
+        rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
+        rec.act_latency = latencies.summarize();
+        rec.agent_stats = agent.stats();
+        if constexpr (CountsOverruns<Clock>) {
+          rec.clock_overruns = static_cast<std::uint64_t>(clock.overruns()) - overruns_before;
+        }
+        if constexpr (MeasuresLateness<Clock>) {
+          rec.max_lateness_seconds = static_cast<double>(clock.max_lateness());
+        }
+        env.reset();
+        if constexpr (ObservesEpisodeEnd<O>) {
+          observer.on_episode_end(rec);
+        }
+        records.push_back(std::move(rec));
+      }
+    };
+
+    if constexpr (is_real_time_v<Clock>) {
+      using Time = std::remove_reference_t<decltype(clock.time())>;
+      const auto play_with = [&](auto& caller) {
+        run_all([&](EpisodeRecord& rec, const auto& apply) {
+          detail::realtime_episode(env, caller, clock.time(), clock.period(), max_steps, cfg.stop,
+                                   latencies, rec, apply);
+        });
       };
-      double r = step(timed([&] { return agent.first_action(env.sensation()); }));
-      while (!env.terminal() && rec.steps < max_steps) {
-        r = step(timed([&] { return agent.next_action(r, env.sensation()); }));
-      }
-      rec.terminal = env.terminal();
-      if (rec.terminal) {
-        agent.last_action(r);
+      if constexpr (answers_at_once_v<A>) {
+        detail::InlineCaller<A, Time> caller(agent, clock.time());
+        play_with(caller);
       } else {
-        static_cast<void>(agent.next_action(r, env.sensation()));
+        detail::AgentWorker<A, Time> caller(agent, clock.time());
+        play_with(caller);
       }
-      rec.wall_seconds = std::chrono::duration<double>(WallClock::now() - t0).count();
-      rec.act_latency = summarize_latencies(latencies);
-      rec.agent_stats = agent.stats();
-      if constexpr (CountsOverruns<Clock>) {
-        rec.clock_overruns = static_cast<std::uint64_t>(clock.overruns()) - overruns_before;
-      }
-      env.reset();
-      if constexpr (ObservesEpisodeEnd<O>) {
-        observer.on_episode_end(rec);
-      }
-      records.push_back(std::move(rec));
+    } else {
+      run_all([&](EpisodeRecord& rec, const auto& apply) {
+        // Every decision is timed: the act() latency a robot's control loop would see. The clock
+        // decides when the world applies it; the world waits for the answer.
+        const auto decide = [&](auto&& call) {
+          const auto start = WallClock::now();
+          const Action a = call();
+          latencies.add(std::chrono::duration<double>(WallClock::now() - start).count());
+          clock.tick();
+          return a;
+        };
+        const auto done = [&] {
+          return env.terminal() || rec.steps >= max_steps || cfg.stop.stop_requested();
+        };
+        double r = apply(decide([&] { return agent.first_action(env.sensation()); }), false);
+        while (!done()) {
+          r = apply(decide([&] { return agent.next_action(r, env.sensation()); }), false);
+        }
+        rec.terminal = env.terminal();
+        if (rec.terminal) {
+          agent.last_action(r);
+        } else {
+          static_cast<void>(agent.next_action(r, env.sensation()));
+        }
+      });
     }
     return records;
   }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace rtmba {
@@ -47,5 +48,73 @@ struct LatencySummary {
   s.p999 = quantile_in_place(samples, 0.999);
   return s;
 }
+
+/// @brief The latencies of one episode in bounded memory: every sample up to `capacity`, then a
+/// uniform sample of that many of them (reservoir sampling, Vitter's algorithm R, with a fixed
+/// seed so two runs of the same samples agree), so an episode that never ends (a continuing task)
+/// keeps a constant footprint. The count and the maximum are always exact.
+///
+/// @par Thread safety
+/// Single-thread.
+class LatencyLog {
+ public:
+  static constexpr std::size_t kDefaultCapacity = std::size_t{1} << 20;  ///< 8 MiB of samples
+
+  /// @brief A log keeping at most `capacity` samples (at least 1).
+  explicit LatencyLog(std::size_t capacity = kDefaultCapacity)
+      : capacity_(std::max<std::size_t>(capacity, 1)) {}
+
+  /// @brief Empties the log, keeping its storage.
+  void clear() {
+    samples_.clear();
+    count_ = 0;
+    max_ = 0.0;
+    state_ = kSeed;
+  }
+
+  /// @brief Records one sample.
+  void add(double x) {
+    ++count_;
+    max_ = count_ == 1 ? x : std::max(max_, x);
+    if (samples_.size() < capacity_) {
+      samples_.push_back(x);
+      return;
+    }
+    // Keep the new sample with probability capacity / count, in a uniformly chosen slot.
+    const std::uint64_t j = next() % count_;
+    if (j < capacity_) {
+      samples_[static_cast<std::size_t>(j)] = x;
+    }
+  }
+
+  /// @brief The samples' summary: exact count and max; percentiles of the samples kept (all of
+  /// them while count <= capacity). Reorders the kept samples.
+  [[nodiscard]] LatencySummary summarize() {
+    LatencySummary s = summarize_latencies(samples_);
+    s.count = static_cast<std::size_t>(count_);
+    s.max = max_;
+    return s;
+  }
+
+  /// @brief How many samples were added since the last clear().
+  [[nodiscard]] std::uint64_t count() const { return count_; }
+
+ private:
+  static constexpr std::uint64_t kSeed = 0x9E3779B97F4A7C15ULL;
+
+  // splitmix64: a fixed, cheap stream; the choice of slots does not touch any experiment's seeds.
+  std::uint64_t next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31U);
+  }
+
+  std::size_t capacity_;
+  std::vector<double> samples_;
+  std::uint64_t count_ = 0;
+  double max_ = 0.0;
+  std::uint64_t state_ = kSeed;
+};
 
 }  // namespace rtmba

@@ -1,0 +1,159 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief One episode under RealTime: the world ticks on schedule, the agent answers when it can
+/// (docs/architecture.md#real-time).
+
+#include <algorithm>
+#include <chrono>
+#include <optional>
+#include <stop_token>
+#include <type_traits>
+#include <utility>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/experiment/clock.hpp>
+#include <rtmba/experiment/detail/agent_worker.hpp>
+#include <rtmba/experiment/results.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/stats.hpp>
+
+namespace rtmba {
+
+namespace detail {
+
+/// @brief The real-time runner's caller for an agent whose calls never block: each call is made
+/// at once on the world's thread, with the interface of AgentWorker.
+///
+/// @par Thread safety
+/// Single-thread (the world's).
+template <Agent A, class Time>
+class InlineCaller {
+ public:
+  using TimePoint = typename Time::Clock::time_point;
+  using Request = RealTimeCall;
+
+  struct Answer {
+    Action action = 0;
+    TimePoint at{};
+    double seconds = 0.0;
+  };
+
+  InlineCaller(A& agent, Time& time) : agent_(agent), time_(time) {}
+
+  void request(const Request& r) {
+    const auto start = std::chrono::steady_clock::now();
+    Answer a;
+    a.action = r.make(agent_);
+    a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    a.at = time_.now();
+    answer_ = a;
+  }
+
+  std::optional<Answer> take(TimePoint deadline) {
+    if (!answer_ || answer_->at > deadline) {
+      return std::nullopt;
+    }
+    return std::exchange(answer_, std::nullopt);
+  }
+
+  [[nodiscard]] bool busy() const { return answer_.has_value(); }
+
+ private:
+  A& agent_;
+  Time& time_;
+  std::optional<Answer> answer_;
+};
+
+/// @brief Plays one episode under RealTime with `caller` (InlineCaller or AgentWorker) and
+/// fills the deadline fields of `rec`; `apply(action, held)` applies one tick's action to the
+/// world and returns its reward (it counts the step into `rec` and reports it).
+///
+/// Every `period` of `time` the world applies an action: the agent's answer if it came at or
+/// before that tick, else the held action (a deadline miss; before the episode's first answer,
+/// the idle action). An answer takes effect on the first tick after it arrives; the agent is then
+/// asked again with the state of that tick and the sum of the rewards of every tick since the
+/// state it last decided in, held ones included. When the episode ends on a tick (terminal, the
+/// step cap, or `stop`), a call still in progress is waited for at tick boundaries and its answer
+/// discarded; then the agent gets last_action(that sum) if terminal, else a discarded
+/// next_action(that sum, state), also through `caller` and waited for at tick boundaries.
+template <Environment E, class Caller, class Time, class Apply>
+void realtime_episode(E& env,
+                      Caller& caller,
+                      Time& time,
+                      typename Time::Clock::duration period,
+                      int max_steps,
+                      const std::stop_token& stop,
+                      LatencyLog& latencies,
+                      EpisodeRecord& rec,
+                      Apply&& apply) {
+  using TimePoint = typename Time::Clock::time_point;
+  TimePoint tick = time.now() + period;  // when the world next applies an action
+  TimePoint deadline = tick;             // the tick the call in progress should answer by
+  const auto account = [&](const auto& answer) {
+    latencies.add(answer.seconds);
+    if (answer.at > deadline) {
+      ++rec.late_answers;
+      rec.max_lateness_seconds = std::max(
+          rec.max_lateness_seconds, std::chrono::duration<double>(answer.at - deadline).count());
+    }
+  };
+  Action actuator = idle_action(env);
+  bool answered = false;  // an answer of this episode has taken effect
+  double reward_since_asked = 0.0;
+  using Kind = RealTimeCall::Kind;
+  caller.request({Kind::kFirst, 0.0, env.sensation()});
+  for (;;) {
+    time.sleep_until(tick);
+    if (time.now() - tick > period) {
+      ++rec.clock_overruns;  // the world itself ran late: this machine cannot keep the rate
+    }
+    const auto answer = caller.take(tick);
+    if (answer) {
+      account(*answer);
+      actuator = answer->action;
+      answered = true;
+    } else {
+      ++rec.deadline_misses;
+      ++rec.held_steps;
+      actuator = answered ? held_action(env, actuator) : idle_action(env);
+    }
+    reward_since_asked += apply(actuator, !answer);
+    tick += period;
+    if (env.terminal() || rec.steps >= max_steps || stop.stop_requested()) {
+      break;
+    }
+    if (answer) {
+      caller.request({Kind::kNext, reward_since_asked, env.sensation()});
+      reward_since_asked = 0.0;
+      deadline = tick;
+    }
+  }
+  // Waits, ticking, for the call in progress; true if there was one.
+  const auto wait_for_answer = [&] {
+    while (caller.busy()) {
+      if (const auto answer = caller.take(TimePoint::max())) {
+        return answer;
+      }
+      time.sleep_until(tick);
+      tick += period;
+    }
+    return decltype(caller.take(tick)){};
+  };
+  if (const auto late = wait_for_answer()) {
+    account(*late);  // its answer has no tick left to take effect on
+  }
+  rec.terminal = env.terminal();
+  // The episode's last call, made on the agent's thread like the others (the world keeps
+  // ticking meanwhile, with nothing left to apply).
+  if (rec.terminal) {
+    caller.request({Kind::kLast, reward_since_asked, State{}});
+  } else {
+    caller.request({Kind::kNext, reward_since_asked, env.sensation()});
+  }
+  static_cast<void>(wait_for_answer());
+}
+
+}  // namespace detail
+}  // namespace rtmba
