@@ -382,3 +382,139 @@ TEST_CASE("CarVelocity: bad actions states and configs are refused", "[env][car]
   REQUIRE_THROWS_AS(CarVelocity({.control_hz = 1.0, .episode_seconds = 0.2}),
                     std::invalid_argument);
 }
+
+TEST_CASE("CarVelocity: configured start and target velocities override the task's", "[env][car]") {
+  // The paper's physical-car run: 2 -> 5 m/s.
+  CarVelocity up({.task = CarTask::kUp2to7, .start_velocity = 2.0, .target_velocity = 5.0});
+  CarVelocity down({.task = CarTask::kDown7to2, .target_velocity = 5.5});
+  CarVelocity start_only({.task = CarTask::kUp2to7, .start_velocity = 0.0});
+  for (int i = 0; i < 20; ++i) {
+    CAPTURE(i);
+    up.apply(CarVelocity::kThrottleUp);
+    up.reset();
+    down.reset();
+    start_only.reset();
+    CHECK(up.sensation()[0] == 5.0);
+    CHECK(up.sensation()[1] == 2.0);
+    CHECK(down.sensation()[0] == 5.5);
+    CHECK(down.sensation()[1] == 7.0);  // the task's start
+    CHECK(start_only.sensation()[0] == 7.0);
+    CHECK(start_only.sensation()[1] == 0.0);
+  }
+  // The effective velocities: the configured one, else the task's, nothing where drawn.
+  CHECK(CarVelocity::fixed_start_velocity({.task = CarTask::kUp2to7}) == 2.0);
+  CHECK(CarVelocity::fixed_target_velocity({.task = CarTask::kUp2to7}) == 7.0);
+  CHECK(CarVelocity::fixed_start_velocity({.task = CarTask::kDown7to2}) == 7.0);
+  CHECK(CarVelocity::fixed_target_velocity({.task = CarTask::kDown7to2}) == 2.0);
+  CHECK_FALSE(CarVelocity::fixed_start_velocity({.task = CarTask::kRandom}).has_value());
+  CHECK_FALSE(CarVelocity::fixed_target_velocity({.task = CarTask::kRandom}).has_value());
+  CHECK(CarVelocity::fixed_target_velocity(down.config()) == 5.5);
+  CHECK(CarVelocity::fixed_start_velocity(down.config()) == 7.0);
+
+  // Only the velocities change: the pedal draws (and so the whole run) follow the same generator
+  // sequence as the task's own.
+  CarVelocity plain({.task = CarTask::kUp2to7, .seed = 6});
+  CarVelocity moved({.task = CarTask::kUp2to7, .start_velocity = 3.5, .seed = 6});
+  for (int i = 0; i < 50; ++i) {
+    CAPTURE(i);
+    plain.reset();
+    moved.reset();
+    CHECK(moved.sensation()[2] == plain.sensation()[2]);
+  }
+}
+
+TEST_CASE("CarVelocity: carrandom with one velocity fixed keeps the other random", "[env][car]") {
+  CarVelocity plain({.task = CarTask::kRandom, .seed = 4});
+  CarVelocity fixed_target({.task = CarTask::kRandom, .target_velocity = 5.5, .seed = 4});
+  CarVelocity fixed_start({.task = CarTask::kRandom, .start_velocity = 2.0, .seed = 4});
+  std::set<double> starts;
+  std::set<double> targets;
+  for (int i = 0; i < 300; ++i) {
+    CAPTURE(i);
+    plain.reset();
+    fixed_target.reset();
+    fixed_start.reset();
+    const State p = plain.sensation();
+    const State t = fixed_target.sensation();
+    const State s = fixed_start.sensation();
+    CHECK(t[0] == 5.5);
+    CHECK(s[1] == 2.0);
+    // Both velocities are still drawn: the random one is the plain task's, step for step, and so
+    // is the throttle.
+    CHECK(t[1] == p[1]);
+    CHECK(s[0] == p[0]);
+    CHECK(t[2] == p[2]);
+    CHECK(s[2] == p[2]);
+    starts.insert(t[1]);
+    targets.insert(s[0]);
+  }
+  std::set<double> all;
+  for (int v = 0; v <= 11; ++v) {
+    all.insert(v);
+  }
+  CHECK(starts == all);
+  CHECK(targets == all);
+}
+
+TEST_CASE("CarVelocity: start and target velocities outside [0, 11] are refused", "[env][car]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double v : {-0.1, 11.5, 12.0, nan, inf, -inf}) {
+    CAPTURE(v);
+    REQUIRE_THROWS_AS(CarVelocity({.start_velocity = v}), std::invalid_argument);
+    REQUIRE_THROWS_AS(CarVelocity({.task = CarTask::kRandom, .target_velocity = v}),
+                      std::invalid_argument);
+  }
+  REQUIRE_THROWS_WITH(CarVelocity({.start_velocity = 11.5}),
+                      Contains("start_velocity is 11.5") && Contains("[0, 11]"));
+  REQUIRE_THROWS_WITH(CarVelocity({.target_velocity = -0.1}),
+                      Contains("target_velocity is -0.1") && Contains("[0, 11]"));
+  REQUIRE_THROWS_WITH(CarVelocity({.target_velocity = nan}),
+                      Contains("target_velocity is nan") && Contains("[0, 11]"));
+  // The bounds themselves are accepted.
+  CarVelocity low({.start_velocity = 0.0, .target_velocity = 11.0});
+  REQUIRE(low.sensation()[0] == 11.0);
+  REQUIRE(low.sensation()[1] == 0.0);
+  CarVelocity high({.start_velocity = 11.0, .target_velocity = 0.0});
+  REQUIRE(high.sensation()[0] == 0.0);
+  REQUIRE(high.sensation()[1] == 11.0);
+}
+
+TEST_CASE("CarVelocity: a non-integer target gives consistent seeds, rewards and grid cells",
+          "[env][car]") {
+  CarVelocity env(
+      {.task = CarTask::kUp2to7, .start_velocity = 2.0, .target_velocity = 5.5, .seed = 8});
+  const auto seeds = env.seed_experiences();
+  REQUIRE(seeds.size() == 25);
+  for (std::size_t i = 0; i < seeds.size(); ++i) {
+    CAPTURE(i);
+    const Experience& e = seeds[i];
+    REQUIRE(e.state[0] == 5.5);
+    REQUIRE(e.next[0] == 5.5);
+    REQUIRE(e.reward == Approx(-10.0 * std::abs(e.state[1] - 5.5)));
+    CarVelocity check;
+    check.set_state(e.state);
+    check.apply(e.action);
+    REQUIRE(check.sensation() == e.next);
+  }
+  REQUIRE(env.sensation()[0] == 5.5);  // left reset
+  REQUIRE(env.sensation()[1] == 2.0);
+
+  // On the target the reward is 0, and the grid has a cell whose centre is exactly there.
+  env.set_state(car_state(5.5, 5.5, 0.0, 0.0));
+  REQUIRE(env.apply(CarVelocity::kNothing) == 0.0);
+  const StateSpace space = env.state_space();
+  const State on_target = car_state(5.5, 5.5, 0.0, 0.0);
+  const State c = space.center(space.index(on_target));
+  for (int i = 0; i < 4; ++i) {
+    CAPTURE(i);
+    REQUIRE(c[i] == Approx(on_target[i]).margin(1e-9));
+  }
+  // 5.5 has a bin of its own on the target axis; 5.3 shares it (the nearest multiple of 0.5).
+  REQUIRE(space.index(car_state(5.5, 5.5, 0.0, 0.0)) != space.index(car_state(5.0, 5.5, 0.0, 0.0)));
+  REQUIRE(space.index(car_state(5.5, 5.5, 0.0, 0.0)) != space.index(car_state(6.0, 5.5, 0.0, 0.0)));
+  REQUIRE(space.index(car_state(5.3, 5.5, 0.0, 0.0)) == space.index(car_state(5.5, 5.5, 0.0, 0.0)));
+  // The velocity bins around the target separate 0.1 m/s steps on either side.
+  REQUIRE(space.index(car_state(5.5, 5.4, 0.0, 0.0)) != space.index(on_target));
+  REQUIRE(space.index(car_state(5.5, 5.6, 0.0, 0.0)) != space.index(on_target));
+}

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -22,7 +23,8 @@
 
 namespace rtmba {
 
-/// @brief Which velocities an episode starts at and aims for.
+/// @brief Which velocities an episode starts at and aims for (CarVelocityConfig::start_velocity
+/// and target_velocity override them).
 enum class CarTask {
   kUp2to7,    ///< `car2to7`: from 2 m/s to a target of 7 m/s
   kDown7to2,  ///< `car7to2`: from 7 m/s to a target of 2 m/s
@@ -33,6 +35,14 @@ enum class CarTask {
 struct CarVelocityConfig {
   /// @brief Start and target velocities.
   CarTask task = CarTask::kUp2to7;
+  /// @brief If set, every episode starts at this velocity (m/s, in [0, 11]) instead of the
+  /// task's. For CarTask::kRandom the target stays random: both velocities are still drawn, so
+  /// the targets follow the same sequence as without the override.
+  std::optional<double> start_velocity = std::nullopt;
+  /// @brief If set, every episode aims for this velocity (m/s, in [0, 11]) instead of the task's;
+  /// for CarTask::kRandom the start stays random (drawn as without the override). With both set
+  /// the task only names the run.
+  std::optional<double> target_velocity = std::nullopt;
   /// @brief Actions per second; each apply() simulates 1/control_hz seconds
   /// (docs/reference.md#car-velocity-control, change 2: 20 Hz as in the paper; the reference
   /// simulates 10 Hz).
@@ -85,6 +95,7 @@ class CarVelocity {
   /// @brief ... and its velocity tracks that target at kBrakeVelocityRate per second.
   static constexpr double kBrakeVelocityRate = 3.0;
   static constexpr int kMaxStartVelocity = 11;      ///< carrandom draws integers 0..11 m/s
+  static constexpr double kMaxTaskVelocity = 11.0;  ///< configured start/target in [0, 11] m/s
   static constexpr int kNumSeeds = 25;              ///< seed_experiences() size
   static constexpr double kMaxSeedVelocity = 11.0;  ///< seeds' velocity U(0, 11)
   static constexpr int kMaxSeedBrakeSteps = 9;      ///< seeds' brake 0..0.9
@@ -93,8 +104,17 @@ class CarVelocity {
 
   /// @brief Builds the task and starts the first episode.
   /// @throws std::invalid_argument if control_hz or episode_seconds is not positive and finite,
-  /// or the episode is shorter than one step.
+  /// the episode is shorter than one step, or a configured start or target velocity is outside
+  /// [0, 11] or not finite.
   explicit CarVelocity(CarVelocityConfig cfg = {}) : cfg_(cfg), rng_(make_rng(cfg.seed)) {
+    if (cfg_.start_velocity) {
+      detail::check_range(*cfg_.start_velocity, 0.0, kMaxTaskVelocity, "start_velocity",
+                          "CarVelocity");
+    }
+    if (cfg_.target_velocity) {
+      detail::check_range(*cfg_.target_velocity, 0.0, kMaxTaskVelocity, "target_velocity",
+                          "CarVelocity");
+    }
     if (!(std::isfinite(cfg_.control_hz) && cfg_.control_hz > 0.0)) {
       throw std::invalid_argument("CarVelocity: control_hz is " + std::to_string(cfg_.control_hz) +
                                   ", expected a positive finite number");
@@ -177,23 +197,18 @@ class CarVelocity {
   /// @brief Always false: episodes end at max_steps().
   [[nodiscard]] bool terminal() const { return false; }
 
-  /// @brief Starts an episode: the task's start and target velocities, a throttle drawn from
-  /// {0, 0.1, .., 0.4}, no brake, true pedals at their targets.
+  /// @brief Starts an episode: the start and target velocities (the configured ones, else the
+  /// task's), a throttle drawn from {0, 0.1, .., 0.4}, no brake, true pedals at their targets.
   void reset() {
-    switch (cfg_.task) {
-      case CarTask::kRandom:
-        target_ = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
-        vel_ = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
-        break;
-      case CarTask::kUp2to7:
-        target_ = kUpTarget;
-        vel_ = kUpStart;
-        break;
-      case CarTask::kDown7to2:
-        target_ = kUpStart;
-        vel_ = kUpTarget;
-        break;
+    double target = 0.0;
+    double start = 0.0;
+    if (cfg_.task == CarTask::kRandom) {
+      // Both are drawn even when one is configured, so the other follows the same sequence.
+      target = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
+      start = static_cast<double>(uniform_int(rng_, 0, kMaxStartVelocity));
     }
+    target_ = fixed_target_velocity(cfg_).value_or(target);
+    vel_ = fixed_start_velocity(cfg_).value_or(start);
     throttle_target_ = pedal_level(uniform_int(rng_, 0, 4));
     brake_target_ = 0.0;
     true_throttle_ = throttle_target_;
@@ -279,7 +294,10 @@ class CarVelocity {
   [[nodiscard]] double true_brake() const { return true_brake_; }
 
   /// @brief The planners' grid: bins centred on the target velocity every 0.5 m/s, the current
-  /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values).
+  /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values). A configured
+  /// target that is not a multiple of 0.5 (5.3) shares the bin of the nearest one (5.5), whose
+  /// centre the planners may query the model at; every experience of such a run has the same
+  /// target, so the model cannot tell the two apart and predicts for the true one.
   [[nodiscard]] StateSpace state_space() const {
     constexpr double kTargetBin = 0.5;
     constexpr double kVelocityBin = 0.1;
@@ -290,6 +308,40 @@ class CarVelocity {
 
   /// @brief The configuration.
   [[nodiscard]] const CarVelocityConfig& config() const { return cfg_; }
+
+  /// @brief The velocity every episode of `cfg` starts at: cfg.start_velocity if set, else the
+  /// task's (2 m/s for car2to7, 7 for car7to2); nothing if it is drawn (carrandom).
+  [[nodiscard]] static std::optional<double> fixed_start_velocity(const CarVelocityConfig& cfg) {
+    if (cfg.start_velocity) {
+      return cfg.start_velocity;
+    }
+    switch (cfg.task) {
+      case CarTask::kUp2to7:
+        return kUpStart;
+      case CarTask::kDown7to2:
+        return kUpTarget;
+      case CarTask::kRandom:
+        break;
+    }
+    return std::nullopt;
+  }
+
+  /// @brief The velocity every episode of `cfg` aims for: cfg.target_velocity if set, else the
+  /// task's (7 m/s for car2to7, 2 for car7to2); nothing if it is drawn (carrandom).
+  [[nodiscard]] static std::optional<double> fixed_target_velocity(const CarVelocityConfig& cfg) {
+    if (cfg.target_velocity) {
+      return cfg.target_velocity;
+    }
+    switch (cfg.task) {
+      case CarTask::kUp2to7:
+        return kUpTarget;
+      case CarTask::kDown7to2:
+        return kUpStart;
+      case CarTask::kRandom:
+        break;
+    }
+    return std::nullopt;
+  }
 
  private:
   static double clip(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
