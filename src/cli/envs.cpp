@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The environments of `rtmba run`: Mountain Car and the car's three velocity-control tasks. To
 // add one: one registry.add_env() call below (or anywhere, e.g. in a test).
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -62,31 +63,72 @@ void add_mountain_car(Registry& r) {
              delay});
 }
 
+OptionSpec velocity(std::string name, const std::string& what) {
+  OptionSpec s;
+  s.name = std::move(name);
+  s.kind = OptionKind::kReal;
+  s.group = "Environment";
+  s.optional = true;
+  s.range = {OptionRange::Kind::kClosed, 0, CarVelocity::kMaxTaskVelocity};
+  s.help = what +
+           " of every episode in m/s, in [0, 11] (default: the task's; on carrandom the "
+           "other velocity stays random)";
+  return s;
+}
+
+// The value of an optional real option, or nothing if it was not given.
+std::optional<double> maybe_real(const RunConfig& cfg, const std::string& option) {
+  return cfg.has(option) ? std::optional<double>(cfg.real(option)) : std::nullopt;
+}
+
+// A fixed velocity, or null where it is drawn.
+nlohmann::ordered_json velocity_json(std::optional<double> v) {
+  return v ? nlohmann::ordered_json(*v) : nlohmann::ordered_json(nullptr);
+}
+
 void add_car(Registry& r, const std::string& name, CarTask task, const std::string& help) {
   EnvEntry e;
   e.name = name;
   e.help = help;
   e.traits = {"car-velocity"};
-  e.options = {
-      {"--lag", {}, {}}, {"--nolag", {}, {}}, {"--hz", {}, {}}, {"--reference-timing", {}, {}}};
+  e.options = {{"--lag", {}, {}},
+               {"--nolag", {}, {}},
+               {"--hz", {}, {}},
+               {"--reference-timing", {}, {}},
+               {"--start-velocity", {}, {}},
+               {"--target-velocity", {}, {}}};
   const auto hz = [](const RunConfig& cfg) {
     return cfg.flag("--reference-timing") ? kReferenceCarHz : cfg.real("--hz");
   };
-  e.config_fields = [hz](const RunConfig& cfg, nlohmann::ordered_json& j) {
-    j["lag"] = cfg.flag("--lag");
-    j["hz"] = hz(cfg);
-  };
-  e.build = [hz, name, task](const RunConfig& cfg, std::uint64_t seed) {
+  const auto car_config = [hz, task](const RunConfig& cfg) {
     CarVelocityConfig cc;
     cc.task = task;
+    cc.start_velocity = maybe_real(cfg, "--start-velocity");
+    cc.target_velocity = maybe_real(cfg, "--target-velocity");
     cc.control_hz = hz(cfg);
     cc.brake_lag = cfg.flag("--lag");
+    return cc;
+  };
+  e.config_fields = [car_config](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    const CarVelocityConfig cc = car_config(cfg);
+    j["lag"] = cc.brake_lag;
+    j["hz"] = cc.control_hz;
+    j["start_velocity"] = velocity_json(CarVelocity::fixed_start_velocity(cc));
+    j["target_velocity"] = velocity_json(CarVelocity::fixed_target_velocity(cc));
+  };
+  e.build = [car_config, name](const RunConfig& cfg, std::uint64_t seed) {
+    CarVelocityConfig cc = car_config(cfg);
     cc.seed = seed;
     CarVelocity env(cc);
     nlohmann::ordered_json settings = {
-        {"type", "CarVelocity"},       {"task", name},
-        {"control_hz", cc.control_hz}, {"episode_seconds", cc.episode_seconds},
-        {"brake_lag", cc.brake_lag},   {"max_steps", env.max_steps()}};
+        {"type", "CarVelocity"},
+        {"task", name},
+        {"start_velocity", velocity_json(CarVelocity::fixed_start_velocity(cc))},
+        {"target_velocity", velocity_json(CarVelocity::fixed_target_velocity(cc))},
+        {"control_hz", cc.control_hz},
+        {"episode_seconds", cc.episode_seconds},
+        {"brake_lag", cc.brake_lag},
+        {"max_steps", env.max_steps()}};
     return BuiltEnv{AnyEnvironment(env), std::move(settings), cc.control_hz};
   };
   std::vector<OptionSpec> specs;
@@ -101,8 +143,11 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         "control rate in Hz; an episode is 10 s (default 20 Hz = 200 steps, as in the paper)";
     rate.excludes = "--reference-timing";
     specs = {flag("--lag", "model the brake actuator's lag", "--nolag"),
-             flag("--nolag", "instant brake (default)"), rate,
-             flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)")};
+             flag("--nolag", "instant brake (default)"),
+             rate,
+             flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)"),
+             velocity("--start-velocity", "the start velocity"),
+             velocity("--target-velocity", "the target velocity")};
   }
   r.add_env(std::move(e), std::move(specs));
 }

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: MIT
 // Branches of `rtmba` that cli_test.cpp does not reach: --version, a failing write (exit 1),
 // refused --out "" and non-finite --initialvalue (exit 2), and the environment flags --lag,
-// --delay N and the default stochastic Mountain Car, each checked by an effect that would vanish
-// if the flag were ignored.
+// --delay N, --start-velocity/--target-velocity and the default stochastic Mountain Car, each
+// checked by an effect that would vanish if the flag were ignored.
 
+#include <cmath>
 #include <filesystem>
+#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -195,5 +198,68 @@ TEST_CASE("cli: Mountain Car is stochastic unless --deterministic is given", "[c
   for (std::size_t e = 0; e < 3; ++e) {
     CHECK(se[e].at("return") == s2e[e].at("return"));
     CHECK(se[e].at("steps") == s2e[e].at("steps"));
+  }
+}
+
+TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities", "[cli]") {
+  // The paper's physical-car run in simulation: 2 -> 5 m/s with brake lag, here with the PID.
+  ScratchDir dir("velocities");
+  const CliResult r = dir.run(
+      "run --agent pid --env car2to7 --start-velocity 2 --target-velocity 5 --lag --episodes 2 "
+      "--seed 3 --out v.jsonl --trace v_trace.jsonl");
+  REQUIRE(r.exit_code == 0);
+  const auto lines = read_json_lines(dir.path() / "v.jsonl");
+  REQUIRE(lines.size() == 3);
+  CHECK(lines[0].at("start_velocity") == 2.0);
+  CHECK(lines[0].at("target_velocity") == 5.0);
+  CHECK(lines[0].at("lag") == true);
+  CHECK(lines[0].at("settings").at("env").at("start_velocity") == 2.0);
+  CHECK(lines[0].at("settings").at("env").at("target_velocity") == 5.0);
+  const auto trace = read_json_lines(dir.path() / "v_trace.jsonl");
+  REQUIRE(trace.size() == 400);
+  for (const auto& step : trace) {
+    CAPTURE(step.dump());
+    CHECK(step.at("state")[0] == 5.0);
+    if (step.at("step") == 0) {
+      CHECK(step.at("state")[1] == 2.0);
+    }
+    // The PID reaches the new target: within 0.5 m/s over the last 5 s of each episode.
+    if (step.at("step").get<int>() >= 100) {
+      CHECK(std::abs(step.at("next_state")[1].get<double>() - 5.0) < 0.5);
+    }
+  }
+
+  // carrandom with the target fixed (a non-integer one): the starts stay random.
+  const CliResult rnd = dir.run(
+      "run --agent pid --env carrandom --target-velocity 5.5 --episodes 6 --seed 3 "
+      "--out r.jsonl --trace r_trace.jsonl");
+  REQUIRE(rnd.exit_code == 0);
+  const auto rlines = read_json_lines(dir.path() / "r.jsonl");
+  REQUIRE(rlines.size() == 7);
+  CHECK(rlines[0].at("start_velocity").is_null());
+  CHECK(rlines[0].at("target_velocity") == 5.5);
+  CHECK(rlines[0].at("settings").at("env").at("start_velocity").is_null());
+  CHECK(rlines[0].at("settings").at("env").at("target_velocity") == 5.5);
+  std::set<double> starts;
+  for (const auto& step : read_json_lines(dir.path() / "r_trace.jsonl")) {
+    CHECK(step.at("state")[0] == 5.5);
+    if (step.at("step") == 0) {
+      starts.insert(step.at("state")[1].get<double>());
+    }
+  }
+  CHECK(starts.size() > 1);
+
+  // Without the options the config line records the task's own velocities (null where drawn).
+  for (const auto& [env, start, target] :
+       std::vector<std::tuple<std::string, nlohmann::json, nlohmann::json>>{
+           {"car2to7", 2.0, 7.0}, {"car7to2", 7.0, 2.0}, {"carrandom", nullptr, nullptr}}) {
+    CAPTURE(env);
+    const std::string out = env + ".jsonl";
+    REQUIRE(dir.run("run --agent pid --env " + env + " --episodes 1 --out " + out).exit_code == 0);
+    const auto config = read_json_lines(dir.path() / out)[0];
+    CHECK(config.at("start_velocity") == start);
+    CHECK(config.at("target_velocity") == target);
+    CHECK(config.at("settings").at("env").at("start_velocity") == start);
+    CHECK(config.at("settings").at("env").at("target_velocity") == target);
   }
 }

@@ -28,6 +28,8 @@ TEST_CASE("cli: rtmba --help and rtmba run --help list every option", "[cli]") {
       CAPTURE(opt);
       CHECK(r.out.find(opt) != std::string::npos);
     }
+    CHECK(r.out.find("--start-velocity") != std::string::npos);
+    CHECK(r.out.find("--target-velocity") != std::string::npos);
     // The help cites the paper and the repository's docs/, nothing outside it: every document
     // it names is under docs/, and it cites no specification (the word is assembled here so that
     // a grep of the repository for outside citations finds none in this test).
@@ -65,6 +67,16 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run --agent dyna --env car2to7 --deterministic", "--deterministic applies only to"},
       {"run " + good + " --lag", "--lag applies only to"},
       {"run --agent dyna --env car2to7 --hz 0", "--hz is 0, expected a positive"},
+      {"run --agent pid --env car2to7 --start-velocity 12",
+       "--start-velocity is 12, expected a value in [0, 11]"},
+      {"run --agent pid --env carrandom --target-velocity -0.5",
+       "--target-velocity is -0.5, expected a value in [0, 11]"},
+      {"run --agent dyna --env car7to2 --target-velocity nan",
+       "--target-velocity is nan, expected a value in [0, 11]"},
+      {"run --agent pid --env car2to7 --start-velocity inf",
+       "--start-velocity is inf, expected a value in [0, 11]"},
+      {"run " + good + " --start-velocity 3",
+       "--start-velocity applies only to --env car2to7, car7to2 or carrandom"},
       {"run " + good + " --deterministic --stochastic", "excludes"},
       {"run --agent qlearner --env mcar --episodes abc", "abc"},
       {"run --env mcar", "--agent is required"},
