@@ -66,9 +66,23 @@ void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& 
                  "JSON-lines output: a config line, then one line per episode; - = stdout")
       ->capture_default_str()
       ->group("Experiment");
+  run.add_option("--clock", cfg.clock,
+                 std::string("When the world advances: ") + kClockNames +
+                     ". lockstep: it waits for every answer; fixed: it waits, but ticks no "
+                     "faster than the rate; realtime: it ticks at the rate whether or not the "
+                     "agent has answered, applying the held action meanwhile (deadline misses). "
+                     "Rate: the car's --hz, else --actrate. Default: realtime on the car; on mcar "
+                     "fixed for threaded agents, lockstep for sequential ones")
+      ->group("Experiment");
+  run.add_option("--speedup", cfg.speedup,
+                 "Run a paced world this many times faster than wall time, in [0.01, 1000] "
+                 "(a 20 Hz car at --speedup 5 ticks every 10 ms); the agent's computation is not "
+                 "scaled")
+      ->capture_default_str()
+      ->group("Experiment");
   run.add_option("--trace", cfg.trace,
                  "Also write one JSON line per step (trial, episode, step, state, action, reward, "
-                 "next_state, terminal) to this file")
+                 "next_state, terminal, held) to this file")
       ->group("Experiment");
 }
 
@@ -194,8 +208,8 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
   RunConfig cfg = default_config(registry.options);
   CLI::App* run = app.add_subcommand(
       "run",
-      "Run an agent in an environment for N episodes and write JSON lines. Sequential agents run "
-      "in lockstep (the environment waits for them); threaded agents at --actrate Hz");
+      "Run an agent in an environment for N episodes and write JSON lines, under the clock of "
+      "--clock (the car runs real time at its control rate)");
   add_experiment_options(*run, registry, cfg);
   const auto opts = add_registry_options(*run, registry, cfg);
   run->footer(
@@ -204,8 +218,9 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
       "paper's experiments use --deterministic); the car runs at the paper's 20 Hz for 10 s "
       "episodes. Each option names, in brackets, the agents or environments it applies to; "
       "others are refused. Output: the first JSON line is the configuration (type \"config\", "
-      "with version and the settings actually built), then one line per episode (type "
-      "\"episode\": trial, episode, return, steps, terminal, wall_seconds, and stats, the "
+      "with version, the clock and the settings actually built), then one line per episode "
+      "(type \"episode\": trial, episode, return, steps, terminal, wall_seconds, act_latency, "
+      "deadline_misses, held_steps, late_answers, max_lateness, clock_overruns, and stats, the "
       "agent's cumulative counters). Trials and episodes count from 0. A progress bar is drawn "
       "on stderr when it is a terminal. Seeds: docs/seeds.md.\n\nExample:\n  rtmba run --agent "
       "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
@@ -230,6 +245,7 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
       cfg.given.insert(name);
     }
   }
+  cfg.speedup_given = run->count("--speedup") > 0;
   return run_command(registry, cfg);
 }
 

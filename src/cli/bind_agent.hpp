@@ -2,7 +2,7 @@
 #pragma once
 // bind_agent(): a model and a planner, assembled by the one factory of rtmba/agent/texplore.hpp
 // (sizes from the task, seeds from the agent seed's streams) and run as the configuration asks:
-// SequentialAgent in lockstep, or ThreadedRTMBA at --actrate Hz.
+// a SequentialAgent or a ThreadedRTMBA, under the run's clock (choose_clock).
 
 #include <cstdint>
 #include <optional>
@@ -22,7 +22,7 @@ namespace rtmba::cli {
 
 /// How a family runs its agent.
 struct AgentRun {
-  bool threaded = false;  ///< ThreadedRTMBA at --actrate Hz, else SequentialAgent
+  bool threaded = false;  ///< ThreadedRTMBA, else SequentialAgent
   Budget budget{};        ///< the sequential agent's plan() budget per step
   nlohmann::ordered_json
       budget_settings;     ///< its description ("budget" of the settings); null: none
@@ -51,7 +51,7 @@ Trial bind_agent(const RunConfig& cfg,
           tc.planner_threads = threads;
           return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
         },
-        run.trial, cfg.episodes, std::move(settings), cfg.real("--actrate"));
+        run.trial, cfg.episodes, std::move(settings), env.clock);
   }
   settings["agent"]["type"] = "SequentialAgent<" + name + ">";
   if (!run.budget_settings.is_null()) {
@@ -63,7 +63,7 @@ Trial bind_agent(const RunConfig& cfg,
         return assemble_sequential(std::move(model), std::move(planner), task, run.seed,
                                    run.budget);
       },
-      run.trial, cfg.episodes, std::move(settings));
+      run.trial, cfg.episodes, std::move(settings), env.clock);
 }
 
 /// The description of `env` with the grid of --nstates N bins per feature, else its own grid

@@ -109,6 +109,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     cc.brake_lag = cfg.flag("--lag");
     return cc;
   };
+  e.control_hz = [hz](const RunConfig& cfg) { return std::optional<double>(hz(cfg)); };
   e.config_fields = [car_config](const RunConfig& cfg, nlohmann::ordered_json& j) {
     const CarVelocityConfig cc = car_config(cfg);
     j["lag"] = cc.brake_lag;

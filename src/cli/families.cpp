@@ -149,7 +149,7 @@ void add_pid(Registry& r) {
         {"tolerance", pid.tolerance}, {"control_hz", hz}};
     return bind_trial(
         std::move(env.env), [&] { return PidController(pid, hz); }, trial, cfg.episodes,
-        std::move(settings));
+        std::move(settings), env.clock);
   };
   r.add_family(std::move(f));
 }

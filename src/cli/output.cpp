@@ -38,6 +38,7 @@ nlohmann::ordered_json config_json(const Registry& registry,
       {"seeds", "trial t: env derive_seed(seed, 2t), agent derive_seed(seed, 2t+1)"},
       {"clock", "lockstep"},
       {"clock_hz", nullptr},
+      {"speedup", nullptr},
       {"out", cfg.out},
       {"trace",
        cfg.trace.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.trace)}};
@@ -48,8 +49,12 @@ nlohmann::ordered_json config_json(const Registry& registry,
   j["threaded"] = threaded;
   if (threaded) {
     j["planner_threads"] = cfg.int32("--planner-threads");
-    j["clock"] = "fixed_rate";
-    j["clock_hz"] = cfg.real("--actrate");
+  }
+  const ClockChoice clock = choose_clock(registry, cfg);
+  j["clock"] = clock.name();
+  if (clock.kind != ClockChoice::Kind::kLockstep) {
+    j["clock_hz"] = clock.hz;
+    j["speedup"] = clock.speedup;
   }
   j["settings"] = settings;
   return j;
@@ -69,6 +74,11 @@ nlohmann::ordered_json episode_json(const EpisodeRecord& r) {
           {"wall_seconds", r.wall_seconds},
           {"act_latency",
            {{"p50", r.act_latency.p50}, {"p99", r.act_latency.p99}, {"max", r.act_latency.max}}},
+          {"deadline_misses", r.deadline_misses},
+          {"held_steps", r.held_steps},
+          {"late_answers", r.late_answers},
+          {"max_lateness", r.max_lateness_seconds},
+          {"clock_overruns", r.clock_overruns},
           {"stats", std::move(stats)}};
 }
 
@@ -80,7 +90,8 @@ nlohmann::ordered_json step_json(const StepRecord& r) {
           {"action", r.action},
           {"reward", r.reward},
           {"next_state", state_json(r.next_state)},
-          {"terminal", r.terminal}};
+          {"terminal", r.terminal},
+          {"held", r.held}};
 }
 
 void write_line(std::ostream& os, const nlohmann::ordered_json& j) {

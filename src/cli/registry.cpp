@@ -60,14 +60,15 @@ std::vector<OptionSpec> shared_learning_specs() {
   specs[2].default_real = kDefaultActRate;
   specs[2].range = {OptionRange::Kind::kOpenLow, 0, kMaxClockHz};
   specs[2].help =
-      "Hz: a sequential UCT agent plans 1/actrate s per step; a threaded agent runs at this rate "
-      "(the world waits at most until the next tick: FixedRate)";
+      "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock (--clock fixed or "
+      "realtime; a threaded agent's default: fixed) ticks at this rate on an environment "
+      "without a control rate of its own (mcar; the car ticks at --hz)";
   specs[3].name = "--threaded";
   specs[3].kind = OptionKind::kFlag;
   specs[3].group = "Model-based";
   specs[3].help =
-      "run the agent as ThreadedRTMBA (act at once; learn and plan in background threads) at "
-      "--actrate Hz";
+      "run the agent as ThreadedRTMBA (act at once; learn and plan in background threads), at "
+      "--actrate Hz on mcar, at the car's --hz on the car";
   specs[4].name = "--planner-threads";
   specs[4].kind = OptionKind::kInt;
   specs[4].group = "Model-based";
@@ -203,8 +204,12 @@ void validate(const Registry& registry, const RunConfig& cfg) {
       check_value(cfg, spec);
     }
   }
+  const ClockChoice clock = choose_clock(registry, cfg);
+  // A paced clock on an environment without a control rate of its own ticks at --actrate, for
+  // every agent.
+  const bool actrate_paces = clock.kind != ClockChoice::Kind::kLockstep && !env->control_hz;
   for (const OptionSpec& spec : registry.options) {
-    if (!cfg.has(spec.name)) {
+    if (!cfg.has(spec.name) || (spec.name == "--actrate" && actrate_paces)) {
       continue;
     }
     const EntryOption* o = find_option(*family, spec.name);

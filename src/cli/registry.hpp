@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/any_environment.hpp"
+#include "cli/clock_choice.hpp"
 #include "cli/run_config.hpp"
 #include "cli/trial.hpp"
 
@@ -38,6 +39,7 @@ struct BuiltEnv {
   AnyEnvironment env;
   nlohmann::ordered_json settings;   ///< its effective parameters (the "env" of "settings")
   std::optional<double> control_hz;  ///< its control rate, for controllers that need it
+  ClockChoice clock{};               ///< the clock the run uses (choose_clock)
 };
 
 /// One environment of `--env`.
@@ -50,6 +52,9 @@ struct EnvEntry {
   std::vector<EntryOption> options;  ///< the options it accepts
   /// Adds its fields to the config line (every option it takes, given or default).
   std::function<void(const RunConfig&, nlohmann::ordered_json&)> config_fields;
+  /// Its control rate in Hz, if it has one of its own (the car's --hz): a paced clock then ticks
+  /// at that rate. Empty: none (Mountain Car; a paced clock ticks at --actrate).
+  std::function<std::optional<double>(const RunConfig&)> control_hz;
   /// Builds it with its own generator seeded by `seed`.
   std::function<BuiltEnv(const RunConfig&, std::uint64_t seed)> build;
 };

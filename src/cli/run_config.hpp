@@ -87,6 +87,9 @@ struct RunConfig {
   std::int64_t seed = static_cast<std::int64_t>(kDefaultExperimentSeed);  ///< at least 0
   std::string out = "-";                                                  ///< "-" = stdout
   std::string trace;                                                      ///< empty = no trace
+  std::string clock;           ///< --clock lockstep|fixed|realtime; empty = the default
+  double speedup = 1.0;        ///< --speedup: the world runs this many times faster than wall time
+  bool speedup_given = false;  ///< whether --speedup was given
 
   std::map<std::string, OptionValue> values;
   std::set<std::string> given;

@@ -13,6 +13,7 @@ Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial) {
   const EnvEntry& env_entry = *registry.env(cfg.env);
   const TrialSeeds seeds = trial_seeds(static_cast<std::uint64_t>(cfg.seed), trial);
   BuiltEnv env = env_entry.build(cfg, seeds.env);
+  env.clock = choose_clock(registry, cfg);
   nlohmann::ordered_json settings = {
       {"env_seed", seeds.env}, {"agent_seed", seeds.agent}, {"env", env.settings}};
   return family.build(cfg, std::move(env), seeds.agent, trial, std::move(settings));

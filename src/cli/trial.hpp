@@ -17,6 +17,7 @@
 #include <rtmba/experiment/runner.hpp>
 
 #include "cli/any_environment.hpp"
+#include "cli/clock_choice.hpp"
 #include "cli/run_config.hpp"
 
 namespace rtmba::cli {
@@ -39,15 +40,14 @@ struct Trial {  // NOLINT(bugprone-exception-escape)
 };
 
 /// Runs `env` and the agent `make_agent()` returns (constructed in place: a threaded agent cannot
-/// move) as a Trial of `episodes` episodes: in lockstep, or at `rate_hz` steps per second
-/// (FixedRate) when given.
+/// move) as a Trial of `episodes` episodes under `clock`.
 template <class MakeAgent>
 Trial bind_trial(AnyEnvironment env,
                  MakeAgent make_agent,
                  int trial,
                  int episodes,
                  nlohmann::ordered_json settings,
-                 std::optional<double> rate_hz = std::nullopt) {
+                 const ClockChoice& clock) {
   using A = decltype(make_agent());
   static_assert(Agent<A>);
 
@@ -60,7 +60,7 @@ Trial bind_trial(AnyEnvironment env,
   std::shared_ptr<Pair> pair(new Pair{std::move(env), make_agent()});
   Trial t;
   t.settings = std::move(settings);
-  t.run = [pair, trial, episodes, rate_hz](const TrialHooks& hooks) {
+  t.run = [pair, trial, episodes, clock](const TrialHooks& hooks) {
     const RunnerConfig rc{episodes, trial, std::nullopt, true};
     struct EndObserver {
       const TrialHooks* hooks;
@@ -75,8 +75,15 @@ Trial bind_trial(AnyEnvironment env,
       void on_step(const StepRecord& r) const { this->hooks->on_step(r); }
     };
     auto run = [&](auto& obs) {
-      if (rate_hz) {
-        return run_episodes(pair->env, pair->agent, rc, obs, FixedRate(*rate_hz));
+      switch (clock.kind) {
+        case ClockChoice::Kind::kFixed:
+          return run_episodes(pair->env, pair->agent, rc, obs,
+                              FixedRate(clock.hz * clock.speedup));
+        case ClockChoice::Kind::kRealTime:
+          return run_episodes(pair->env, pair->agent, rc, obs,
+                              RealTime(clock.hz, clock.speedup));
+        case ClockChoice::Kind::kLockstep:
+          break;
       }
       return run_episodes(pair->env, pair->agent, rc, obs, Lockstep{});
     };

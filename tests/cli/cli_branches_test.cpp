@@ -24,14 +24,6 @@ using rtmba::test::ScratchDir;
 
 namespace {
 
-std::vector<nlohmann::json> read_json_lines(const std::filesystem::path& p) {
-  std::vector<nlohmann::json> out;
-  for (const std::string& line : read_lines(p)) {
-    out.push_back(nlohmann::json::parse(line));
-  }
-  return out;
-}
-
 // The episode lines of a run's output (every line after the config line).
 std::vector<nlohmann::json> episodes_of(const std::vector<nlohmann::json>& lines) {
   return {lines.begin() + 1, lines.end()};
@@ -98,7 +90,7 @@ TEST_CASE("cli: --lag changes the PID's episodes on the car (the brake lags)", "
   // through a second-order response, so the car slows later and the same controller, the same
   // seed and the same target velocities give a different return.
   ScratchDir dir("lag");
-  const std::string common = "run --agent pid --env car7to2 --episodes 2 --seed 5";
+  const std::string common = "run --agent pid --env car7to2 --clock lockstep --episodes 2 --seed 5";
   const CliResult lag = dir.run(common + " --lag --out lag.jsonl");
   const CliResult nolag = dir.run(common + " --out nolag.jsonl");
   const CliResult nolag2 = dir.run(common + " --nolag --out nolag2.jsonl");
@@ -205,7 +197,8 @@ TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities"
   // The paper's physical-car run in simulation: 2 -> 5 m/s with brake lag, here with the PID.
   ScratchDir dir("velocities");
   const CliResult r = dir.run(
-      "run --agent pid --env car2to7 --start-velocity 2 --target-velocity 5 --lag --episodes 2 "
+      "run --agent pid --env car2to7 --start-velocity 2 --target-velocity 5 --lag --clock lockstep "
+      "--episodes 2 "
       "--seed 3 --out v.jsonl --trace v_trace.jsonl");
   REQUIRE(r.exit_code == 0);
   const auto lines = read_json_lines(dir.path() / "v.jsonl");
@@ -231,7 +224,7 @@ TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities"
 
   // carrandom with the target fixed (a non-integer one): the starts stay random.
   const CliResult rnd = dir.run(
-      "run --agent pid --env carrandom --target-velocity 5.5 --episodes 6 --seed 3 "
+      "run --agent pid --env carrandom --target-velocity 5.5 --clock lockstep --episodes 6 --seed 3 "
       "--out r.jsonl --trace r_trace.jsonl");
   REQUIRE(rnd.exit_code == 0);
   const auto rlines = read_json_lines(dir.path() / "r.jsonl");
@@ -255,7 +248,7 @@ TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities"
            {"car2to7", 2.0, 7.0}, {"car7to2", 7.0, 2.0}, {"carrandom", nullptr, nullptr}}) {
     CAPTURE(env);
     const std::string out = env + ".jsonl";
-    REQUIRE(dir.run("run --agent pid --env " + env + " --episodes 1 --out " + out).exit_code == 0);
+    REQUIRE(dir.run("run --agent pid --clock lockstep --env " + env + " --episodes 1 --out " + out).exit_code == 0);
     const auto config = read_json_lines(dir.path() / out)[0];
     CHECK(config.at("start_velocity") == start);
     CHECK(config.at("target_velocity") == target);

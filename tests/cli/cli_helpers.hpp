@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
 #ifndef RTMBA_CLI_PATH
@@ -38,6 +39,15 @@ inline std::vector<std::string> read_lines(const std::filesystem::path& p) {
     lines.push_back(line);
   }
   return lines;
+}
+
+/// Every line of a JSON-lines file, parsed.
+inline std::vector<nlohmann::json> read_json_lines(const std::filesystem::path& p) {
+  std::vector<nlohmann::json> out;
+  for (const std::string& line : read_lines(p)) {
+    out.push_back(nlohmann::json::parse(line));
+  }
+  return out;
 }
 
 /// A scratch directory, removed when the object goes.

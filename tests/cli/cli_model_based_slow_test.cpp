@@ -61,7 +61,8 @@ TEST_CASE("cli: sequential texplore with --rollouts is reproducible bit for bit"
 TEST_CASE("cli: rmax and value iteration run on the car", "[cli][slow]") {
   ScratchDir dir("rmax_car");
   const CliResult r =
-      dir.run("run --agent rmax --env car2to7 --reference-timing --episodes 2 --out r.jsonl");
+      dir.run("run --agent rmax --env car2to7 --reference-timing --clock lockstep --episodes 2 "
+              "--out r.jsonl");
   REQUIRE(r.exit_code == 0);
   const auto lines = read_lines(dir.path() / "r.jsonl");
   REQUIRE(lines.size() == 3);
@@ -81,7 +82,7 @@ TEST_CASE("cli: texplore runs RTMBA threaded at --actrate by default", "[cli][sl
   const auto config = nlohmann::json::parse(lines[0]);
   CHECK(config["planner"] == "parallel-uct");
   CHECK(config["threaded"] == true);
-  CHECK(config["clock"] == "fixed_rate");
+  CHECK(config["clock"] == "fixed");
   CHECK(config["clock_hz"] == 100.0);
   CHECK(config["settings"]["agent"]["type"] == "ThreadedRTMBA<RandomForest, UCT>");
   const auto ep = nlohmann::json::parse(lines[1]);

@@ -102,6 +102,21 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run --agent pid --env car2to7 --threaded", "--threaded applies only to"},
       {"run --agent texplore --env mcar --k 5", "--k applies only to --agent dyna"},
       {"run --agent dyna --env mcar --model forest", "--model applies only to"},
+      // clocks
+      {"run " + good + " --clock wallclock",
+       "--clock is 'wallclock', expected one of lockstep|fixed|realtime"},
+      {"run " + good + " --speedup 2",
+       "--speedup 2 applies only to a paced clock (--clock fixed or realtime)"},
+      {"run " + good + " --clock realtime --speedup 0",
+       "--speedup is 0, expected a factor in [0.01, 1000]"},
+      {"run " + good + " --clock fixed --speedup 5000", "--speedup is 5000, expected a factor"},
+      {"run " + good + " --clock fixed --actrate 1000 --speedup 1000",
+       "ticks 1000000 times per second, expected at most 100000"},
+      {"run --agent texplore --env car2to7 --actrate 10",
+       "--actrate 10 contradicts --env car2to7's control rate of 20 Hz"},
+      {"run --agent texplore --env car2to7 --hz 25 --actrate 20",
+       "--actrate 20 contradicts --env car2to7's control rate of 25 Hz"},
+      {"run --agent pid --env car2to7 --actrate 20", "--actrate applies only to"},
   };
   for (const auto& [args, message] : cases) {
     CAPTURE(args);
@@ -182,9 +197,9 @@ TEST_CASE("cli: writes a config line, one line per episode and a per-step trace"
 TEST_CASE("cli: no --out (or --out -) writes to stdout and the same seed gives the same run",
           "[cli]") {
   ScratchDir dir("stdout");
-  const CliResult a = dir.run("run --agent dyna --env car2to7 --k 10 --episodes 2 --seed 9");
+  const CliResult a = dir.run("run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9");
   const CliResult b =
-      dir.run("run --agent dyna --env car2to7 --k 10 --episodes 2 --seed 9 --out -");
+      dir.run("run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9 --out -");
   REQUIRE(a.exit_code == 0);
   REQUIRE(b.exit_code == 0);
   std::vector<nlohmann::json> ea;
@@ -206,10 +221,84 @@ TEST_CASE("cli: no --out (or --out -) writes to stdout and the same seed gives t
   }
 }
 
+TEST_CASE("cli: --clock chooses when the world advances; the config line says which", "[cli]") {
+  ScratchDir dir("clock");
+  const auto config_of = [&](const std::string& args) {
+    const CliResult r = dir.run("run " + args + " --episodes 1 --out c.jsonl");
+    REQUIRE(r.exit_code == 0);
+    return read_json_lines(dir.path() / "c.jsonl");
+  };
+  // Defaults: lockstep for a sequential agent on mcar, the fixed rate of --actrate for a threaded
+  // one, real time at the car's own rate for every agent.
+  auto lines = config_of("--agent qlearner --env mcar --deterministic");
+  CHECK(lines[0].at("clock") == "lockstep");
+  CHECK(lines[0].at("clock_hz").is_null());
+  CHECK(lines[0].at("speedup").is_null());
+  CHECK(lines[1].at("deadline_misses") == 0);
+  CHECK(lines[1].at("held_steps") == 0);
+  lines = config_of("--agent dyna --env mcar --deterministic --threaded --actrate 200 --k 1");
+  CHECK(lines[0].at("clock") == "fixed");
+  CHECK(lines[0].at("clock_hz") == 200.0);
+  CHECK(lines[0].at("speedup") == 1.0);
+  CHECK(lines[1].at("deadline_misses") == 0);  // the fixed-rate world waits for its answers
+  // The car at --hz 100 and speedup 10 ticks every millisecond: 1000 steps in about 1 s.
+  lines = config_of("--agent pid --env car2to7 --hz 100 --speedup 10");
+  CHECK(lines[0].at("clock") == "realtime");
+  CHECK(lines[0].at("clock_hz") == 100.0);
+  CHECK(lines[0].at("speedup") == 10.0);
+  CHECK(lines[1].at("steps") == 1000);
+  CHECK(lines[1].at("wall_seconds").get<double>() >= 1.0 - 1e-3);
+  // The PID answers on the world's thread at once: on a loaded machine a tick may run late
+  // (clock_overruns), but none is missed.
+  CHECK(lines[1].at("deadline_misses") == 0);
+  // A sequential agent on a paced mcar takes --actrate as the world's rate.
+  lines = config_of("--agent qlearner --env mcar --deterministic --clock realtime --actrate 1000");
+  CHECK(lines[0].at("clock") == "realtime");
+  CHECK(lines[0].at("clock_hz") == 1000.0);
+  CHECK(lines[1].contains("max_lateness"));
+}
+
+TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the car, RTMBA none",
+          "[cli]") {
+  ScratchDir dir("realtime");
+  // At --speedup 5 the 20 Hz car ticks every 10 ms; sequential UCT plans 1/actrate = 0.1 s per
+  // step, so at most one tick in ten can take a fresh answer.
+  const CliResult seq = dir.run(
+      "run --agent texplore --planner uct --env car2to7 --speedup 5 --episodes 1 --out s.jsonl "
+      "--trace s.trace");
+  REQUIRE(seq.exit_code == 0);
+  const auto s = read_json_lines(dir.path() / "s.jsonl");
+  REQUIRE(s.size() == 2);
+  CHECK(s[1].at("steps") == 200);
+  CHECK(s[1].at("deadline_misses").get<int>() >= 150);
+  CHECK(s[1].at("held_steps") == s[1].at("deadline_misses"));
+  CHECK(s[1].at("late_answers").get<int>() >= 15);
+  CHECK(s[1].at("max_lateness").get<double>() > 0.05);
+  const auto trace = read_json_lines(dir.path() / "s.trace");
+  REQUIRE(trace.size() == 200);
+  int held = 0;
+  for (const auto& step : trace) {
+    if (step.at("held").get<bool>()) {
+      ++held;
+      CHECK(step.at("action") == 0);  // the car's actuators hold their pedal targets
+    }
+  }
+  CHECK(held == s[1].at("deadline_misses").get<int>());
+  const CliResult rt =
+      dir.run("run --agent texplore --env car2to7 --speedup 5 --episodes 1 --out r.jsonl");
+  REQUIRE(rt.exit_code == 0);
+  const auto r = read_json_lines(dir.path() / "r.jsonl");
+  REQUIRE(r.size() == 2);
+  CHECK(r[0].at("threaded") == true);
+  CHECK(r[1].at("steps") == 200);
+  CHECK(r[1].at("deadline_misses") == 0);
+}
+
 TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
   ScratchDir dir("pid");
   const CliResult r =
-      dir.run("run --agent pid --env carrandom --reference-timing --episodes 2 --out p.jsonl");
+      dir.run("run --agent pid --env carrandom --reference-timing --clock lockstep --episodes 2 "
+              "--out p.jsonl");
   REQUIRE(r.exit_code == 0);
   const auto lines = read_lines(dir.path() / "p.jsonl");
   REQUIRE(lines.size() == 3);

@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+#include "cli/clock_choice.hpp"
+
+#include <rtmba/experiment/clock.hpp>
+
+#include "cli/registry.hpp"
+#include "cli/text.hpp"
+
+namespace rtmba::cli {
+
+std::string ClockChoice::name() const {
+  switch (kind) {
+    case Kind::kLockstep:
+      return "lockstep";
+    case Kind::kFixed:
+      return "fixed";
+    case Kind::kRealTime:
+      break;
+  }
+  return "realtime";
+}
+
+ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
+  const FamilyEntry& family = *registry.family(cfg.agent);
+  const EnvEntry& env = *registry.env(cfg.env);
+  const bool threaded = family.threaded && family.threaded(cfg);
+  const std::optional<double> control_hz =
+      env.control_hz ? env.control_hz(cfg) : std::optional<double>{};
+  ClockChoice c;
+  if (cfg.clock.empty()) {
+    c.kind = control_hz ? ClockChoice::Kind::kRealTime
+                        : (threaded ? ClockChoice::Kind::kFixed : ClockChoice::Kind::kLockstep);
+  } else if (cfg.clock == "lockstep") {
+    c.kind = ClockChoice::Kind::kLockstep;
+  } else if (cfg.clock == "fixed") {
+    c.kind = ClockChoice::Kind::kFixed;
+  } else if (cfg.clock == "realtime") {
+    c.kind = ClockChoice::Kind::kRealTime;
+  } else {
+    throw UsageError("--clock is '" + cfg.clock + "', expected one of " +
+                     std::string(kClockNames));
+  }
+  if (c.kind == ClockChoice::Kind::kLockstep) {
+    if (cfg.speedup_given) {
+      throw UsageError("--speedup " + str(cfg.speedup) +
+                       " applies only to a paced clock (--clock fixed or realtime), got --clock "
+                       "lockstep");
+    }
+    return c;
+  }
+  c.speedup = cfg.speedup;
+  if (control_hz) {
+    // One rate governs the world and a threaded agent's ticks: the environment's.
+    if (threaded && cfg.has("--actrate") && cfg.real("--actrate") != *control_hz) {
+      throw UsageError("--actrate " + str(cfg.real("--actrate")) + " contradicts --env " +
+                       cfg.env + "'s control rate of " + str(*control_hz) +
+                       " Hz: a threaded agent acts on every tick of the world; set the rate with "
+                       "--hz alone");
+    }
+    c.hz = *control_hz;
+  } else {
+    c.hz = cfg.real("--actrate");
+  }
+  if (!(c.speedup >= RealTime::kMinSpeedup && c.speedup <= RealTime::kMaxSpeedup)) {
+    throw UsageError("--speedup is " + str(c.speedup) + ", expected a factor in [" +
+                     str(RealTime::kMinSpeedup) + ", " + str(RealTime::kMaxSpeedup) + "]");
+  }
+  if (!(c.hz * c.speedup <= kMaxClockHz)) {
+    throw UsageError("--speedup " + str(c.speedup) + " at " + str(c.hz) + " Hz ticks " +
+                     str(c.hz * c.speedup) + " times per second, expected at most " +
+                     str(kMaxClockHz));
+  }
+  return c;
+}
+
+}  // namespace rtmba::cli
