@@ -37,8 +37,7 @@ ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
   } else if (cfg.clock == "realtime") {
     c.kind = ClockChoice::Kind::kRealTime;
   } else {
-    throw UsageError("--clock is '" + cfg.clock + "', expected one of " +
-                     std::string(kClockNames));
+    throw UsageError("--clock is '" + cfg.clock + "', expected one of " + std::string(kClockNames));
   }
   if (c.kind == ClockChoice::Kind::kLockstep) {
     if (cfg.speedup_given) {
@@ -52,8 +51,8 @@ ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
   if (control_hz) {
     // One rate governs the world and a threaded agent's ticks: the environment's.
     if (threaded && cfg.has("--actrate") && cfg.real("--actrate") != *control_hz) {
-      throw UsageError("--actrate " + str(cfg.real("--actrate")) + " contradicts --env " +
-                       cfg.env + "'s control rate of " + str(*control_hz) +
+      throw UsageError("--actrate " + str(cfg.real("--actrate")) + " contradicts --env " + cfg.env +
+                       "'s control rate of " + str(*control_hz) +
                        " Hz: a threaded agent acts on every tick of the world; set the rate with "
                        "--hz alone");
     }

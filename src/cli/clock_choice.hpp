@@ -11,7 +11,8 @@ namespace rtmba::cli {
 
 struct Registry;
 
-/// The clock of a run: rtmba::Lockstep, FixedRate or RealTime (docs/architecture.md#clock-policies).
+/// The clock of a run: rtmba::Lockstep, FixedRate or RealTime
+/// (docs/architecture.md#clock-policies).
 struct ClockChoice {
   enum class Kind { kLockstep, kFixed, kRealTime };
   Kind kind = Kind::kLockstep;

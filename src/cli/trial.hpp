@@ -77,11 +77,9 @@ Trial bind_trial(AnyEnvironment env,
     auto run = [&](auto& obs) {
       switch (clock.kind) {
         case ClockChoice::Kind::kFixed:
-          return run_episodes(pair->env, pair->agent, rc, obs,
-                              FixedRate(clock.hz * clock.speedup));
+          return run_episodes(pair->env, pair->agent, rc, obs, FixedRate(clock.hz * clock.speedup));
         case ClockChoice::Kind::kRealTime:
-          return run_episodes(pair->env, pair->agent, rc, obs,
-                              RealTime(clock.hz, clock.speedup));
+          return run_episodes(pair->env, pair->agent, rc, obs, RealTime(clock.hz, clock.speedup));
         case ClockChoice::Kind::kLockstep:
           break;
       }

@@ -19,6 +19,7 @@
 #include "cli/cli_helpers.hpp"
 
 using rtmba::test::CliResult;
+using rtmba::test::read_json_lines;
 using rtmba::test::read_lines;
 using rtmba::test::ScratchDir;
 
@@ -224,7 +225,8 @@ TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities"
 
   // carrandom with the target fixed (a non-integer one): the starts stay random.
   const CliResult rnd = dir.run(
-      "run --agent pid --env carrandom --target-velocity 5.5 --clock lockstep --episodes 6 --seed 3 "
+      "run --agent pid --env carrandom --target-velocity 5.5 --clock lockstep --episodes 6 --seed "
+      "3 "
       "--out r.jsonl --trace r_trace.jsonl");
   REQUIRE(rnd.exit_code == 0);
   const auto rlines = read_json_lines(dir.path() / "r.jsonl");
@@ -248,7 +250,8 @@ TEST_CASE("cli: --start-velocity and --target-velocity set the car's velocities"
            {"car2to7", 2.0, 7.0}, {"car7to2", 7.0, 2.0}, {"carrandom", nullptr, nullptr}}) {
     CAPTURE(env);
     const std::string out = env + ".jsonl";
-    REQUIRE(dir.run("run --agent pid --clock lockstep --env " + env + " --episodes 1 --out " + out).exit_code == 0);
+    REQUIRE(dir.run("run --agent pid --clock lockstep --env " + env + " --episodes 1 --out " + out)
+                .exit_code == 0);
     const auto config = read_json_lines(dir.path() / out)[0];
     CHECK(config.at("start_velocity") == start);
     CHECK(config.at("target_velocity") == target);

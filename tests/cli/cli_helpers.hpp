@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
 #include <sys/wait.h>
 
 #ifndef RTMBA_CLI_PATH

@@ -60,9 +60,9 @@ TEST_CASE("cli: sequential texplore with --rollouts is reproducible bit for bit"
 
 TEST_CASE("cli: rmax and value iteration run on the car", "[cli][slow]") {
   ScratchDir dir("rmax_car");
-  const CliResult r =
-      dir.run("run --agent rmax --env car2to7 --reference-timing --clock lockstep --episodes 2 "
-              "--out r.jsonl");
+  const CliResult r = dir.run(
+      "run --agent rmax --env car2to7 --reference-timing --clock lockstep --episodes 2 "
+      "--out r.jsonl");
   REQUIRE(r.exit_code == 0);
   const auto lines = read_lines(dir.path() / "r.jsonl");
   REQUIRE(lines.size() == 3);

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 using rtmba::test::CliResult;
+using rtmba::test::read_json_lines;
 using rtmba::test::read_lines;
 using rtmba::test::ScratchDir;
 
@@ -111,7 +112,7 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
        "--speedup is 0, expected a factor in [0.01, 1000]"},
       {"run " + good + " --clock fixed --speedup 5000", "--speedup is 5000, expected a factor"},
       {"run " + good + " --clock fixed --actrate 1000 --speedup 1000",
-       "ticks 1000000 times per second, expected at most 100000"},
+       "--speedup 1000 at 1000 Hz ticks 1e+06 times per second, expected at most 100000"},
       {"run --agent texplore --env car2to7 --actrate 10",
        "--actrate 10 contradicts --env car2to7's control rate of 20 Hz"},
       {"run --agent texplore --env car2to7 --hz 25 --actrate 20",
@@ -197,9 +198,10 @@ TEST_CASE("cli: writes a config line, one line per episode and a per-step trace"
 TEST_CASE("cli: no --out (or --out -) writes to stdout and the same seed gives the same run",
           "[cli]") {
   ScratchDir dir("stdout");
-  const CliResult a = dir.run("run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9");
-  const CliResult b =
-      dir.run("run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9 --out -");
+  const CliResult a =
+      dir.run("run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9");
+  const CliResult b = dir.run(
+      "run --agent dyna --env car2to7 --clock lockstep --k 10 --episodes 2 --seed 9 --out -");
   REQUIRE(a.exit_code == 0);
   REQUIRE(b.exit_code == 0);
   std::vector<nlohmann::json> ea;
@@ -296,9 +298,9 @@ TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the 
 
 TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
   ScratchDir dir("pid");
-  const CliResult r =
-      dir.run("run --agent pid --env carrandom --reference-timing --clock lockstep --episodes 2 "
-              "--out p.jsonl");
+  const CliResult r = dir.run(
+      "run --agent pid --env carrandom --reference-timing --clock lockstep --episodes 2 "
+      "--out p.jsonl");
   REQUIRE(r.exit_code == 0);
   const auto lines = read_lines(dir.path() / "p.jsonl");
   REQUIRE(lines.size() == 3);
