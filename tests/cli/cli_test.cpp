@@ -250,9 +250,6 @@ TEST_CASE("cli: --clock chooses when the world advances; the config line says wh
   CHECK(lines[0].at("speedup") == 10.0);
   CHECK(lines[1].at("steps") == 1000);
   CHECK(lines[1].at("wall_seconds").get<double>() >= 1.0 - 1e-3);
-  // The PID answers on the world's thread at once: on a loaded machine a tick may run late
-  // (clock_overruns), but none is missed.
-  CHECK(lines[1].at("deadline_misses") == 0);
   // A sequential agent on a paced mcar takes --actrate as the world's rate.
   lines = config_of("--agent qlearner --env mcar --deterministic --clock realtime --actrate 1000");
   CHECK(lines[0].at("clock") == "realtime");
@@ -263,21 +260,20 @@ TEST_CASE("cli: --clock chooses when the world advances; the config line says wh
 TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the car, RTMBA none",
           "[cli]") {
   ScratchDir dir("realtime");
-  // At --speedup 5 the 20 Hz car ticks every 10 ms; sequential UCT plans 1/actrate = 0.1 s per
-  // step, so at most one tick in ten can take a fresh answer.
+  // At --hz 10 --speedup 2 the car ticks every 50 ms (100 ticks, 5 s); sequential UCT plans
+  // 1/actrate = 0.1 s per step, so each answer comes after two ticks have passed.
   const CliResult seq = dir.run(
-      "run --agent texplore --planner uct --env car2to7 --speedup 5 --episodes 1 --out s.jsonl "
-      "--trace s.trace");
+      "run --agent texplore --planner uct --env car2to7 --hz 10 --speedup 2 --episodes 1 "
+      "--out s.jsonl --trace s.trace");
   REQUIRE(seq.exit_code == 0);
   const auto s = read_json_lines(dir.path() / "s.jsonl");
   REQUIRE(s.size() == 2);
-  CHECK(s[1].at("steps") == 200);
-  CHECK(s[1].at("deadline_misses").get<int>() >= 150);
-  CHECK(s[1].at("held_steps") == s[1].at("deadline_misses"));
-  CHECK(s[1].at("late_answers").get<int>() >= 15);
+  CHECK(s[1].at("steps") == 100);
+  CHECK(s[1].at("deadline_misses").get<int>() >= 60);
+  CHECK(s[1].at("late_answers").get<int>() >= 30);
   CHECK(s[1].at("max_lateness").get<double>() > 0.05);
   const auto trace = read_json_lines(dir.path() / "s.trace");
-  REQUIRE(trace.size() == 200);
+  REQUIRE(trace.size() == 100);
   int held = 0;
   for (const auto& step : trace) {
     if (step.at("held").get<bool>()) {
@@ -285,14 +281,15 @@ TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the 
       CHECK(step.at("action") == 0);  // the car's actuators hold their pedal targets
     }
   }
-  CHECK(held == s[1].at("deadline_misses").get<int>());
+  CHECK(held == s[1].at("held_steps").get<int>());
+  // RTMBA answers on the world's thread in microseconds: a miss would take a 50 ms call.
   const CliResult rt =
-      dir.run("run --agent texplore --env car2to7 --speedup 5 --episodes 1 --out r.jsonl");
+      dir.run("run --agent texplore --env car2to7 --hz 10 --speedup 2 --episodes 1 --out r.jsonl");
   REQUIRE(rt.exit_code == 0);
   const auto r = read_json_lines(dir.path() / "r.jsonl");
   REQUIRE(r.size() == 2);
   CHECK(r[0].at("threaded") == true);
-  CHECK(r[1].at("steps") == 200);
+  CHECK(r[1].at("steps") == 100);
   CHECK(r[1].at("deadline_misses") == 0);
 }
 

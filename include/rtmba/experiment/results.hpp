@@ -46,11 +46,12 @@ struct EpisodeRecord {
   /// e.g. FixedRate, where the world then waited); under RealTime, ticks the world itself ran
   /// more than a period late (the machine could not keep up); always 0 under Lockstep.
   std::uint64_t clock_overruns = 0;
-  /// RealTime: ticks on which the agent had not answered (0 under Lockstep and FixedRate, where
-  /// the world waits for the answer).
+  /// RealTime: ticks on which the agent, asked before the tick, had not answered (0 under
+  /// Lockstep and FixedRate, where the world waits for the answer).
   std::uint64_t deadline_misses = 0;
-  /// RealTime: steps that applied the held action rather than a fresh answer (each deadline miss
-  /// is one; 0 under the other clocks).
+  /// RealTime: steps that applied the held action rather than a fresh answer: every deadline
+  /// miss, and the ticks a late world thread ran before it had even asked the agent (also counted
+  /// in clock_overruns); 0 under the other clocks.
   std::uint64_t held_steps = 0;
   /// RealTime: decisions answered after their deadline, the tick after the state they were asked
   /// in (under FixedRate the late answers are its clock_overruns; Lockstep has no deadlines).

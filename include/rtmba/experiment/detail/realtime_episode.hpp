@@ -90,7 +90,8 @@ void realtime_episode(E& env,
                       Apply&& apply) {
   using TimePoint = typename Time::Clock::time_point;
   TimePoint tick = time.now() + period;  // when the world next applies an action
-  TimePoint deadline = tick;             // the tick the call in progress should answer by
+  TimePoint asked = time.now();          // when the call in progress was made
+  TimePoint deadline = tick;             // the first tick after `asked`: the call's deadline
   const auto account = [&](const auto& answer) {
     latencies.add(answer.seconds);
     if (answer.at > deadline) {
@@ -115,7 +116,9 @@ void realtime_episode(E& env,
       actuator = answer->action;
       answered = true;
     } else {
-      ++rec.deadline_misses;
+      // A tick before the call was even made (the world itself ran late) is held, but not the
+      // agent's miss.
+      rec.deadline_misses += asked < tick ? 1 : 0;
       ++rec.held_steps;
       actuator = answered ? held_action(env, actuator) : idle_action(env);
     }
@@ -125,9 +128,13 @@ void realtime_episode(E& env,
       break;
     }
     if (answer) {
+      asked = time.now();
+      deadline = tick;
+      if (deadline <= asked) {  // the world runs late: the call's deadline is a later tick
+        deadline += period * ((asked - deadline) / period + 1);
+      }
       caller.request({Kind::kNext, reward_since_asked, env.sensation()});
       reward_since_asked = 0.0;
-      deadline = tick;
     }
   }
   // Waits, ticking, for the call in progress; true if there was one.
