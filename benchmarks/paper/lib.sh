@@ -139,7 +139,9 @@ parse_common() {
 }
 
 # run_series NAME EPISODES -- RTMBA-RUN-ARGS...: queues TRIALS runs of `rtmba run ARGS` writing
-# FIG_DIR/NAME.t<k>.jsonl (k = 0..TRIALS-1, seed SEED + k), at most JOBS at a time.
+# FIG_DIR/NAME.t<k>.jsonl (k = 0..TRIALS-1, seed SEED + k), at most JOBS at a time. With
+# TRACE_STEPS=1 each run also writes its per-step trace to FIG_DIR/NAME.t<k>.trace.jsonl.
+TRACE_STEPS=0
 run_series() {
   local name="$1" episodes="$2"
   shift 3
@@ -149,11 +151,13 @@ run_series() {
     while [[ $(jobs -rp | wc -l) -ge ${JOBS} ]]; do wait -n || true; done
     local out="${FIG_DIR}/${name}.t${t}.jsonl"
     local log="${FIG_DIR}/${name}.t${t}.log"
+    local trace=()
+    if [[ ${TRACE_STEPS} -eq 1 ]]; then trace=(--trace "${FIG_DIR}/${name}.t${t}.trace.jsonl"); fi
     (
       local t0 t1
       t0=$(date +%s%N)
       if "${RTMBA_BIN}" run "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)) \
-        --out "${out}" 2>"${log}"; then
+        --out "${out}" "${trace[@]+"${trace[@]}"}" 2>"${log}"; then
         t1=$(date +%s%N)
         printf '  %-24s trial %d: %5d s\n' "${name}" "${t}" $(((t1 - t0) / 1000000000))
         rm -f "${log}"
