@@ -138,10 +138,16 @@ def summarize(label, trials):
     def avg(field, lo, hi):
         return mean([r[field] for t in trials for r in t[lo:hi]])
 
+    per_trial = [mean([r["return"] for r in t[:n_ep]]) for t in trials]
+    spread = (math.sqrt(sum((x - mean(per_trial)) ** 2 for x in per_trial) / (len(per_trial) - 1))
+              if len(per_trial) > 1 else float("nan"))
     return {
         "label": label,
         "trials": len(trials),
         "episodes": n_ep,
+        "ret_all": mean(per_trial),
+        "ret_all_sd": spread,
+        "misses_per_ep": mean([r.get("deadline_misses", 0) for t in trials for r in t[:n_ep]]),
         "ret_first5": avg("return", 0, k),
         "ret_last5": avg("return", n_ep - k, n_ep),
         "steps_first5": avg("steps", 0, k),
@@ -171,15 +177,18 @@ def write_summary(path, title, rows, args, data_dirs, provenance, bounds):
         f.write("; ".join(f"{label}: {prov}" for label, prov in provenance)
                 if len({prov for _, prov in provenance}) > 1 else provenance[0][1])
         f.write(".\n\n")
-        f.write("| series | trials | episodes | return ep 1-5 | return last 5 | steps ep 1-5 | "
+        f.write("| series | trials | episodes | return ep 1-5 | return last 5 | return, all "
+                "episodes (mean, sd over trials) | deadline misses per episode | steps ep 1-5 | "
                 "steps last 5 | wall s, episode 1 | wall s, all episodes | mean per-episode "
                 "p99 act latency (s) | UCT rollouts per step (all episodes) |\n")
-        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
         for r in rows:
             rps = "-" if math.isnan(r["rollouts_per_step"]) else f"{r['rollouts_per_step']:.0f}"
+            sd = "-" if math.isnan(r["ret_all_sd"]) else f"{r['ret_all_sd']:.1f}"
             f.write(
                 f"| {r['label']} | {r['trials']} | {r['episodes']} | {r['ret_first5']:.1f} | "
-                f"{r['ret_last5']:.1f} | {r['steps_first5']:.1f} | {r['steps_last5']:.1f} | "
+                f"{r['ret_last5']:.1f} | {r['ret_all']:.1f} ({sd}) | {r['misses_per_ep']:.1f} | "
+                f"{r['steps_first5']:.1f} | {r['steps_last5']:.1f} | "
                 f"{r['wall_first']:.2f} | {r['wall_total']:.1f} | {r['p99_act']:.2g} | "
                 f"{rps} |\n"
             )
