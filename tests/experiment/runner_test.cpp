@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -113,6 +114,23 @@ struct SlowAgent {
 };
 
 static_assert(Agent<SlowAgent>);
+
+// A ChainEnv whose every sensation() takes at least `sense` of wall time (a slow sensor).
+class SlowSensorEnv : public ChainEnv {
+ public:
+  SlowSensorEnv(int length, int max_steps, std::chrono::milliseconds sense)
+      : ChainEnv(length, max_steps), sense_(sense) {}
+
+  [[nodiscard]] State sensation() const {
+    std::this_thread::sleep_for(sense_);
+    return ChainEnv::sensation();
+  }
+
+ private:
+  std::chrono::milliseconds sense_;
+};
+
+static_assert(Environment<SlowSensorEnv>);
 
 }  // namespace
 
@@ -248,4 +266,20 @@ TEST_CASE("run_episodes: records each episode's clock overruns; the clock is rea
                    BasicFixedRate<test::FakeTime>(10.0, test::FakeTime{&now, &sleeps}));
   REQUIRE(again.size() == 1);
   CHECK(again[0].clock_overruns == 3);
+}
+
+TEST_CASE("run_episodes: the act latency is the agent's call alone, not the sensation",
+          "[experiment][runner]") {
+  // Every sensation sleeps 100 ms and the agent answers at once, so each timed call is far
+  // shorter than the sensor; the median of the 3 calls is checked, so one call preempted for
+  // 50 ms cannot decide.
+  using namespace std::chrono_literals;
+  SlowSensorEnv env(4, 10, 100ms);
+  ScriptedAgent agent;
+  const auto records = run_episodes(env, agent, RunnerConfig{1, 0, std::nullopt, false});
+  REQUIRE(records.size() == 1);
+  REQUIRE(records[0].act_latency.count == 3);  // first_action + 2 next_action
+  CHECK(records[0].act_latency.p50 < 0.05);
+  // The sensor's time is the world's: it is part of the episode's wall time.
+  CHECK(records[0].wall_seconds >= 0.3);
 }

@@ -146,7 +146,10 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         }
       };
 
-      // Every decision is timed: the act() latency a robot's control loop would see.
+      // Every decision is timed: the act() latency a robot's control loop would see, which is the
+      // agent's call alone. The sensation is read before the clock starts, as a robot reads its
+      // sensors before it asks the agent (through a type-erased environment, a cold read costs
+      // microseconds: docs/latency.md).
       latencies.clear();
       auto timed = [&latencies](auto&& decide) {
         const auto start = WallClock::now();
@@ -154,9 +157,11 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         latencies.push_back(std::chrono::duration<double>(WallClock::now() - start).count());
         return a;
       };
-      double r = step(timed([&] { return agent.first_action(env.sensation()); }));
+      State s = env.sensation();
+      double r = step(timed([&] { return agent.first_action(s); }));
       while (!env.terminal() && rec.steps < max_steps) {
-        r = step(timed([&] { return agent.next_action(r, env.sensation()); }));
+        s = env.sensation();
+        r = step(timed([&] { return agent.next_action(r, s); }));
       }
       rec.terminal = env.terminal();
       if (rec.terminal) {
