@@ -89,19 +89,23 @@ std::vector<double> drive(A& agent,
       terminal = env.terminal();
       ++episode_steps;
     }
-    const auto t0 = Clock::now();
-    if (!in_episode) {
-      a = agent.first_action(env.sensation());
-      in_episode = true;
-    } else if (terminal) {  // one sample: last_action + the next episode's first_action
+    // Only the agent's calls are timed, not the world's reset and sensation (read before the
+    // clock starts, as the runner does).
+    Clock::duration spent{};
+    if (terminal) {  // one sample: last_action + the next episode's first_action
+      const auto t0 = Clock::now();
       agent.last_action(reward);
+      spent = Clock::now() - t0;
       env.reset();
-      a = agent.first_action(env.sensation());
+      in_episode = false;
       episode_steps = 0;
-    } else {
-      a = agent.next_action(reward, env.sensation());
     }
-    latency.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    const rtmba::State s = env.sensation();
+    const auto t0 = Clock::now();
+    a = in_episode ? agent.next_action(reward, s) : agent.first_action(s);
+    spent += Clock::now() - t0;
+    in_episode = true;
+    latency.push_back(std::chrono::duration<double, std::nano>(spent).count());
     if (episode_steps >= env.max_steps()) {  // the episode cap: start afresh
       env.reset();
       in_episode = false;
