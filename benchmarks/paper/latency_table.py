@@ -46,6 +46,30 @@ def fmt(us):
     return f"{us:.2f} µs"
 
 
+def provenance(ctx, script, command, commit, dirty):
+    """The table's header paragraphs: when and by what command it was run, the commit the
+    benchmark was built from (its JSON context), the table's commit, and the machine."""
+    # The benchmark's own start time (its JSON context), else now.
+    now = ctx.get("date") or datetime.datetime.now(datetime.timezone.utc).strftime(
+        "%Y-%m-%d %H:%M UTC")
+    out = f"Run {now} by `{script}` from\n\n    {command}\n\n"
+    if "rtmba_commit" in ctx:
+        built = (f"rtmba commit {ctx['rtmba_commit']}, "
+                 f"{'dirty tree (uncommitted changes)' if ctx.get('rtmba_dirty') != 'false' else 'clean tree'}")
+    else:
+        built = "an rtmba commit the benchmark did not record"
+    out += f"Built Release (-O3 -DNDEBUG) from {built}."
+    if commit:
+        out += (f" Table made at commit {commit}, "
+                f"{'dirty tree (uncommitted changes)' if dirty == 'true' else 'clean tree'}.")
+    out += "\n\n"
+    out += (f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
+            f"load average {', '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} at the "
+            f"start (shared machine). The installed Google Benchmark library reports build "
+            f"type {ctx.get('library_build_type', '?')} (its own code, not rtmba's).\n\n")
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("bench_json")
@@ -67,27 +91,10 @@ def main():
     # ThreadedRTMBA first, then SequentialAgent, then the noise floor.
     order = {"ThreadedRTMBA": 0, "SequentialAgent": 1, "noise floor": 2}
     rows.sort(key=lambda r: next((v for k, v in order.items() if r[0].startswith(k)), 3))
-    # The benchmark's own start time (its JSON context), else now.
-    now = ctx.get("date") or datetime.datetime.now(datetime.timezone.utc).strftime(
-        "%Y-%m-%d %H:%M UTC")
     with open(args.out_md, "w", encoding="utf-8") as f:
         f.write("# act() latency: ThreadedRTMBA vs SequentialAgent (Mountain Car)\n\n")
-        f.write(f"Run {now} by `benchmarks/paper/latency_table.sh` from\n\n"
-                f"    {args.command}\n\n")
-        if "rtmba_commit" in ctx:
-            built = (f"rtmba commit {ctx['rtmba_commit']}, "
-                     f"{'dirty tree (uncommitted changes)' if ctx.get('rtmba_dirty') != 'false' else 'clean tree'}")
-        else:
-            built = "an rtmba commit the benchmark did not record"
-        f.write(f"Built Release (-O3 -DNDEBUG) from {built}.")
-        if args.commit:
-            f.write(f" Table made at commit {args.commit}, "
-                    f"{'dirty tree (uncommitted changes)' if args.dirty == 'true' else 'clean tree'}.")
-        f.write("\n\n")
-        f.write(f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
-                f"load average {', '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} at the "
-                f"start (shared machine). The installed Google Benchmark library reports build "
-                f"type {ctx.get('library_build_type', '?')} (its own code, not rtmba's).\n\n")
+        f.write(provenance(ctx, "benchmarks/paper/latency_table.sh", args.command, args.commit,
+                           args.dirty))
         f.write("Both agents use the random forest + UCT on the 100 x 100 deterministic Mountain "
                 "Car. ThreadedRTMBA's act() only reads the planner's current values (learning and "
                 "planning run in background threads); SequentialAgent's step does the model update "
