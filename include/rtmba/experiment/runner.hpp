@@ -208,8 +208,11 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
       }
     } else {
       run_all([&](EpisodeRecord& rec, const auto& apply) {
-        // Every decision is timed: the act() latency a robot's control loop would see. The clock
-        // decides when the world applies it; the world waits for the answer.
+        // Every decision is timed: the act() latency a robot's control loop would see, which is
+        // the agent's call alone. The sensation is read before the clock starts, as a robot reads
+        // its sensors before it asks the agent (through a type-erased environment, a cold read
+        // costs microseconds: docs/latency.md). The clock decides when the world applies the
+        // answer; the world waits for it.
         const auto decide = [&](auto&& call) {
           const auto start = WallClock::now();
           const Action a = call();
@@ -220,9 +223,11 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         const auto done = [&] {
           return env.terminal() || rec.steps >= max_steps || cfg.stop.stop_requested();
         };
-        double r = apply(decide([&] { return agent.first_action(env.sensation()); }), false);
+        State s = env.sensation();
+        double r = apply(decide([&] { return agent.first_action(s); }), false);
         while (!done()) {
-          r = apply(decide([&] { return agent.next_action(r, env.sensation()); }), false);
+          s = env.sensation();
+          r = apply(decide([&] { return agent.next_action(r, s); }), false);
         }
         rec.terminal = env.terminal();
         if (rec.terminal) {
