@@ -14,6 +14,7 @@ import argparse
 import glob
 import json
 import os
+import re
 
 
 def episodes_of(path):
@@ -65,7 +66,8 @@ def main():
             first = next((i + 1 for i, ok in enumerate(tracked) if ok), None)
             stays = next((i + 1 for i in range(len(tracked)) if all(tracked[i:])), None)
             firsts.append(first)
-            trial = os.path.basename(path).split(".t")[-1].split(".")[0]
+            match = re.search(r"\.t(\d+)\.trace\.jsonl$", path)
+            trial = match.group(1) if match else os.path.basename(path)
             lines.append(
                 f"| {label} | {trial} | {first if first else 'none'} | "
                 f"{stays if stays else 'none'} | {len(errors)} | "
