@@ -1,0 +1,393 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: MIT
+"""The statistics of the paper-figure summaries, as the paper reports them (Hester, Quinlan & Stone,
+ICRA 2012, section V): per series and episode the mean return over trials with a 95 % confidence
+interval (Student's t-distribution over the trials), and comparisons of two series by Welch's
+t-test (scipy.stats.ttest_ind(equal_var=False)) over the per-trial mean return of an exact range
+of episodes: the paper's RTMBA at 10/25/100 Hz against the sequential methods over episodes 1-5
+(Mountain Car), and RTMBA against the PID per window of episodes (random-velocity car).
+
+Needs scipy (Debian's python3-scipy), not matplotlib: plot.py draws the figures from these
+numbers, and this module alone writes a figure's summary:
+
+  paperstats.py --summary OUT.summary.md --title TITLE --series LABEL=GLOB ...
+      [--compare "LABEL A|LABEL B|FIRST-LAST"] [--compare-windows "LABEL A|LABEL B|W"]
+      [--first-episode-bound PREFIX=SECONDS] [--csv OUT.episodes.csv] [--window W]
+
+Each --series LABEL=GLOB is one series (split at the last "="): every (file, trial) pair of the
+`rtmba run` JSON lines matching GLOB is one trial. Episodes are counted from 1 here. The summary
+gives per series the trials, episodes, return of episodes 1-5 and of the last 5 (mean over trials
+of the per-trial mean, with its 95 % CI), steps, wall time, act() latency and rollouts; then each
+comparison: the exact episodes compared, the trials of each side, the means, t, Welch's degrees
+of freedom and the two-sided p-value. The CSV has per series and episode the trials, the mean and
+the 95 % CI of the return (after a trailing --window of episodes per trial, as plotted).
+"""
+
+import argparse
+import csv
+import glob
+import json
+import math
+import os
+import subprocess
+
+from scipy import stats as _st
+
+def read_trials(pattern):
+    """Returns (config, trials): trials is a list of episode-record lists, sorted by episode."""
+    files = sorted(glob.glob(pattern))
+    if not files:
+        raise SystemExit(f"no files match {pattern!r}")
+    config = None
+    trials = []
+    for path in files:
+        per_trial = {}
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                line = line.strip()
+                if not line:
+                    continue
+                rec = json.loads(line)
+                if rec.get("type") == "config":
+                    config = config or rec
+                elif rec.get("type") == "episode":
+                    per_trial.setdefault(rec["trial"], []).append(rec)
+        for key in sorted(per_trial):
+            trials.append(sorted(per_trial[key], key=lambda r: r["episode"]))
+    return config, trials
+
+
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+
+
+def repo_relative(path):
+    """`path` relative to the repository root if it lies inside it, else absolute."""
+    path = os.path.abspath(path)
+    rel = os.path.relpath(path, REPO_ROOT)
+    return path if rel.startswith("..") else rel
+
+
+def git_state():
+    """(commit, dirty) of the repository now; dirty ignores benchmarks/paper/results/."""
+    try:
+        commit = subprocess.run(["git", "-C", REPO_ROOT, "rev-parse", "HEAD"], check=True,
+                                capture_output=True, text=True).stdout.strip()
+        status = subprocess.run(["git", "-C", REPO_ROOT, "status", "--porcelain", "--", ".",
+                                 ":(exclude)benchmarks/paper/results"], check=True,
+                                capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown", True
+    return commit, status != ""
+
+
+def data_provenance(pattern, config):
+    """Where the runs matching `pattern` came from, as a phrase: the commit and dirty flag the
+    rtmba binary put in its config line, else those of the provenance.json beside the files."""
+    if config and "commit" in config:
+        return describe_commit(config["commit"], config.get("dirty", True)) + " (rtmba binary)"
+    path = os.path.join(os.path.dirname(os.path.abspath(pattern)), "provenance.json")
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            prov = json.load(f)
+        return (describe_commit(prov.get("commit", "unknown"), prov.get("dirty", True)) +
+                f" (repository when {prov.get('script', 'the script')} ran, {prov.get('date', '?')})")
+    return "not recorded (these runs predate provenance recording)"
+
+
+def describe_commit(commit, dirty):
+    return f"commit {commit}, {'dirty tree (uncommitted changes)' if dirty else 'clean tree'}"
+
+
+def trailing_window(values, w):
+    out = []
+    for i in range(len(values)):
+        lo = max(0, i - w + 1)
+        chunk = values[lo : i + 1]
+        out.append(sum(chunk) / len(chunk))
+    return out
+
+
+def mean(xs):
+    return sum(xs) / len(xs) if xs else float("nan")
+
+
+def mean_ci(values, level=0.95):
+    """(mean, low, high, n) of `values`: the `level` confidence interval of the mean from
+    Student's t-distribution with n-1 degrees of freedom; low = high = nan for n < 2."""
+    n = len(values)
+    if n == 0:
+        return float("nan"), float("nan"), float("nan"), 0
+    m = sum(values) / n
+    if n < 2:
+        return m, float("nan"), float("nan"), n
+    sd = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1))
+    half = _st.t.ppf(0.5 + level / 2, n - 1) * sd / math.sqrt(n)
+    return m, m - half, m + half, n
+
+
+def per_episode(trials, field="return", window=1, cumulative=False):
+    """Per episode index e (from 0), over the trials that have episode e: (n, mean, low, high) of
+    the trial's value, that is its `field` averaged over its episodes e-window+1..e (a trailing
+    window; with cumulative=True the running sum of `field` instead), with the 95 % CI."""
+    curves = []
+    for t in trials:
+        vals = [r[field] for r in t]
+        if cumulative:
+            run, acc = [], 0.0
+            for v in vals:
+                acc += v
+                run.append(acc)
+            curves.append(run)
+        else:
+            curves.append(trailing_window(vals, window))
+    n_ep = max(len(c) for c in curves)
+    out = []
+    for e in range(n_ep):
+        m, lo, hi, n = mean_ci([c[e] for c in curves if e < len(c)])
+        out.append((n, m, lo, hi))
+    return out
+
+
+def episode_means(trials, first, last, field="return"):
+    """Per trial that has episodes first..last (counted from 1, inclusive): its mean `field`."""
+    return [sum(r[field] for r in t[first - 1:last]) / (last - first + 1)
+            for t in trials if len(t) >= last]
+
+
+def welch(a, b):
+    """(t, degrees of freedom, two-sided p) of Welch's t-test of a against b
+    (scipy.stats.ttest_ind(equal_var=False)); nan where either side has fewer than 2 values or
+    both have no variance."""
+    nan = float("nan")
+    if len(a) < 2 or len(b) < 2:
+        return nan, nan, nan
+    va = _st.tvar(a) / len(a)
+    vb = _st.tvar(b) / len(b)
+    if va + vb == 0:
+        return nan, nan, nan
+    df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    res = _st.ttest_ind(a, b, equal_var=False)
+    return float(res.statistic), df, float(res.pvalue)
+
+
+def compare(label_a, trials_a, label_b, trials_b, first, last):
+    """Welch's t-test of the per-trial mean return of episodes first..last (from 1) of series
+    A against B, as a dict (the episodes are cut to those every trial of both sides has)."""
+    last = min(last, min(len(t) for t in trials_a), min(len(t) for t in trials_b))
+    a = episode_means(trials_a, first, last)
+    b = episode_means(trials_b, first, last)
+    t, df, p = welch(a, b)
+    return {"a": label_a, "b": label_b, "first": first, "last": last, "n_a": len(a),
+            "n_b": len(b), "mean_a": mean(a), "mean_b": mean(b), "t": t, "df": df, "p": p}
+
+
+def summarize(label, trials):
+    """The summary row of one series (means over trials; CIs over the per-trial means)."""
+    n_ep = min(len(t) for t in trials)
+    k = min(5, n_ep)
+
+    def avg(field, lo, hi):
+        return mean([r[field] for t in trials for r in t[lo:hi]])
+
+    first = mean_ci(episode_means(trials, 1, k))
+    last = mean_ci(episode_means(trials, n_ep - k + 1, n_ep))
+    return {
+        "label": label,
+        "trials": len(trials),
+        "episodes": n_ep,
+        "k": k,
+        "ret_first5": first[0],
+        "ret_first5_ci": first[1:3],
+        "ret_last5": last[0],
+        "ret_last5_ci": last[1:3],
+        "steps_first5": avg("steps", 0, k),
+        "steps_last5": avg("steps", n_ep - k, n_ep),
+        "wall_first": mean([t[0]["wall_seconds"] for t in trials]),
+        "wall_first_max": max(t[0]["wall_seconds"] for t in trials),
+        "wall_total": mean([sum(r["wall_seconds"] for r in t[:n_ep]) for t in trials]),
+        "rollouts_per_step": mean(
+            [t[n_ep - 1]["stats"]["planner.rollouts"] / sum(r["steps"] for r in t[:n_ep])
+             for t in trials if "planner.rollouts" in t[n_ep - 1].get("stats", {})]
+        ),
+        "p99_act": mean(
+            [r["act_latency"]["p99"] for t in trials for r in t[:n_ep] if "act_latency" in r]
+        ),
+    }
+
+
+def fmt_ci(ci):
+    lo, hi = ci
+    return "n/a (1 trial)" if math.isnan(lo) else f"[{lo:.1f}, {hi:.1f}]"
+
+
+def fmt_p(p):
+    if math.isnan(p):
+        return "n/a"
+    return f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
+
+
+def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons, generator):
+    commit, dirty = git_state()
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(f"# {title}\n\n")
+        f.write(f"Generated by benchmarks/paper/{generator} from the JSON lines in "
+                f"{', '.join(data_dirs)} "
+                "(means over trials; episodes counted from 1; `last 5` = the last 5 episodes "
+                "every trial has; 95 % CI: Student's t over the trials' mean returns of those "
+                "episodes).\n\n")
+        f.write(f"Summary written at {describe_commit(commit, dirty)}. Data: ")
+        f.write("; ".join(f"{label}: {prov}" for label, prov in provenance)
+                if len({prov for _, prov in provenance}) > 1 else provenance[0][1])
+        f.write(".\n\n")
+        f.write("| series | trials | episodes | return ep 1-5 | 95 % CI ep 1-5 | return last 5 | "
+                "95 % CI last 5 | steps ep 1-5 | "
+                "steps last 5 | wall s, episode 1 | wall s, all episodes | mean per-episode "
+                "p99 act latency (s) | UCT rollouts per step (all episodes) |\n")
+        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+        for r in rows:
+            rps = "-" if math.isnan(r["rollouts_per_step"]) else f"{r['rollouts_per_step']:.0f}"
+            f.write(
+                f"| {r['label']} | {r['trials']} | {r['episodes']} | {r['ret_first5']:.1f} | "
+                f"{fmt_ci(r['ret_first5_ci'])} | "
+                f"{r['ret_last5']:.1f} | {fmt_ci(r['ret_last5_ci'])} | "
+                f"{r['steps_first5']:.1f} | {r['steps_last5']:.1f} | "
+                f"{r['wall_first']:.2f} | {r['wall_total']:.1f} | {r['p99_act']:.2g} | "
+                f"{rps} |\n"
+            )
+        if comparisons:
+            f.write("\nComparisons: Welch's t-test (scipy.stats.ttest_ind, equal_var=False) of "
+                    "the per-trial mean return over the episodes given (counted from 1), two-"
+                    "sided; n/a where a side has fewer than 2 trials or neither varies.\n\n")
+            f.write("| series A | series B | episodes | trials A | trials B | mean return A | "
+                    "mean return B | t | Welch df | p-value | p < 0.05 | p < 0.005 |\n")
+            f.write("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|\n")
+            for c in comparisons:
+                p = c["p"]
+                sig = ("-", "-") if math.isnan(p) else (
+                    "yes" if p < 0.05 else "no", "yes" if p < 0.005 else "no")
+                t = "n/a" if math.isnan(c["t"]) else f"{c['t']:.2f}"
+                df = "n/a" if math.isnan(c["df"]) else f"{c['df']:.1f}"
+                f.write(f"| {c['a']} | {c['b']} | {c['first']}-{c['last']} | {c['n_a']} | "
+                        f"{c['n_b']} | {c['mean_a']:.1f} | {c['mean_b']:.1f} | {t} | {df} | "
+                        f"{fmt_p(p)} | {sig[0]} | {sig[1]} |\n")
+        for prefix, limit in bounds:
+            f.write(f"\nFirst episode against the paper's {limit:g} s (series starting with "
+                    f"\"{prefix}\"; mean and slowest trial):\n\n")
+            f.write(f"| series | trials | wall s, episode 1 (mean) | slowest trial | within "
+                    f"{limit:g} s |\n|---|---:|---:|---:|---|\n")
+            matched = [r for r in rows if r["label"].startswith(prefix)]
+            for r in matched:
+                verdict = "yes" if r["wall_first_max"] <= limit else "**no**"
+                f.write(f"| {r['label']} | {r['trials']} | {r['wall_first']:.2f} | "
+                        f"{r['wall_first_max']:.2f} | {verdict} |\n")
+            if not matched:
+                f.write(f"| (no series starts with \"{prefix}\") | | | | |\n")
+
+
+def write_csv(path, series, window):
+    """Per series and episode: trials, mean and 95 % CI of the (windowed) return."""
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["series", "episode", "trials", "mean_return", "ci95_low", "ci95_high",
+                    "window"])
+        for label, trials in series:
+            for e, (n, m, lo, hi) in enumerate(per_episode(trials, "return", window)):
+                w.writerow([label, e + 1, n, f"{m:.6g}", f"{lo:.6g}", f"{hi:.6g}", window])
+
+
+def add_arguments(ap):
+    """The options plot.py shares with this module's command line."""
+    ap.add_argument("--series", action="append", required=True, metavar="LABEL=GLOB")
+    ap.add_argument("--title", required=True)
+    ap.add_argument("--window", type=int, default=4, help="sliding window in episodes")
+    ap.add_argument("--compare", action="append", default=[], metavar="A|B|FIRST-LAST",
+                    help="Welch's t-test of series A against B over episodes FIRST..LAST\n"
+                         "(from 1; the per-trial mean return), e.g. \"RTMBA 10 Hz|Q-learning|1-5\"")
+    ap.add_argument("--compare-windows", action="append", default=[], metavar="A|B|W",
+                    help="the same test per window of W episodes: 1..W, W+1..2W, ...")
+    ap.add_argument("--first-episode-bound", action="append", default=[], metavar="PREFIX=SECONDS",
+                    help="in the summary, compare the first-episode wall time of every series\n"
+                         "whose label starts with PREFIX with SECONDS (e.g. RTMBA=20)")
+    ap.add_argument("--csv", default=None, help="per-episode means and CIs (default: beside the "
+                    "summary, <name>.episodes.csv)")
+
+
+def load(args):
+    """(series, rows, data_dirs, provenance, bounds, comparisons) from parsed arguments;
+    series is a list of (label, trials)."""
+    bounds = []
+    for spec in args.first_episode_bound:
+        if "=" not in spec:
+            raise SystemExit(f"--first-episode-bound wants PREFIX=SECONDS, got {spec!r}")
+        prefix, limit = spec.rsplit("=", 1)
+        bounds.append((prefix, float(limit)))
+    series, rows, data_dirs, provenance = [], [], [], []
+    for spec in args.series:
+        if "=" not in spec:
+            raise SystemExit(f"--series wants LABEL=GLOB, got {spec!r}")
+        label, pattern = spec.rsplit("=", 1)
+        config, trials = read_trials(pattern)
+        if not trials:
+            raise SystemExit(f"no episode records in {pattern!r}")
+        series.append((label, trials))
+        rows.append(summarize(label, trials))
+        data_dir = repo_relative(os.path.dirname(os.path.abspath(pattern))) + "/"
+        if data_dir not in data_dirs:
+            data_dirs.append(data_dir)
+        provenance.append((label, data_provenance(pattern, config)))
+    by_label = dict(series)
+
+    def lookup(name, spec):
+        if name not in by_label:
+            raise SystemExit(f"comparison {spec!r}: no series labelled {name!r} "
+                             f"(labels: {', '.join(by_label)})")
+        return by_label[name]
+
+    comparisons = []
+    for spec in args.compare:
+        parts = spec.split("|")
+        if len(parts) != 3 or "-" not in parts[2]:
+            raise SystemExit(f"--compare wants A|B|FIRST-LAST, got {spec!r}")
+        first, last = (int(x) for x in parts[2].split("-", 1))
+        if not 1 <= first <= last:
+            raise SystemExit(f"--compare {spec!r}: episodes {first}-{last}, expected "
+                             "1 <= FIRST <= LAST")
+        comparisons.append(compare(parts[0], lookup(parts[0], spec), parts[1],
+                                   lookup(parts[1], spec), first, last))
+    for spec in args.compare_windows:
+        parts = spec.split("|")
+        if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
+            raise SystemExit(f"--compare-windows wants A|B|W with W >= 1, got {spec!r}")
+        w = int(parts[2])
+        ta, tb = lookup(parts[0], spec), lookup(parts[1], spec)
+        n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
+        for first in range(1, n_ep - w + 2, w):
+            comparisons.append(compare(parts[0], ta, parts[1], tb, first, first + w - 1))
+    return series, rows, data_dirs, provenance, bounds, comparisons
+
+
+def write_outputs(args, summary_path, generator):
+    """Loads the series, writes the summary and the per-episode CSV; returns load()'s tuple."""
+    loaded = load(args)
+    series, rows, data_dirs, provenance, bounds, comparisons = loaded
+    write_summary(summary_path, args.title, rows, data_dirs, provenance, bounds, comparisons,
+                  generator)
+    csv_path = args.csv or os.path.splitext(summary_path)[0].removesuffix(".summary") + \
+        ".episodes.csv"
+    write_csv(csv_path, series, args.window)
+    return loaded, csv_path
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    add_arguments(ap)
+    ap.add_argument("--summary", required=True, help="Markdown summary to write")
+    args = ap.parse_args()
+    _, csv_path = write_outputs(args, args.summary, "paperstats.py")
+    print(f"wrote {args.summary} and {csv_path}")
+    with open(args.summary, encoding="utf-8") as f:
+        print(f.read(), end="")
+
+
+if __name__ == "__main__":
+    main()
