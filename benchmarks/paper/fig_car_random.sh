@@ -14,7 +14,11 @@
 # Small defaults: 1 trial of 100 episodes at speedup 5 (~4 min here), 10-episode window. The
 # paper (--full): 1000+ episodes in real time at 20 Hz (its figure shows about 1500; 10 s each,
 # > 4 hours per trial), 50-episode window; it does not state its trials: --full runs 5.
-# Writes OUT_DIR/car_random/<series>.t<k>.jsonl and OUT_DIR/car_random.png (+ .summary.md).
+# The summary tests RTMBA against the PID per window of W episodes (Welch's t-test over the
+# trials' mean return of episodes 1..W, W+1..2W, ...; the paper: significantly better after
+# episode 750); a test needs at least 2 trials per series.
+# Writes OUT_DIR/car_random/<series>.t<k>.jsonl and OUT_DIR/car_random.png (+ .summary.md,
+# + .episodes.csv).
 DEF_TRIALS=1
 DEF_EPISODES=100
 FULL_TRIALS=5
@@ -47,4 +51,5 @@ D="${FIG_DIR}"
   --title "Simulated car, random velocities 0..11 m/s: RTMBA vs PID (paper Fig. car-rewards)" \
   --note "RTMBA in the real-time world at 20 Hz, speedup ${SPEEDUP} (1 = real time)" \
   --series "PID (hand-tuned baseline)=${D}/pid.t*.jsonl" \
-  --series "RTMBA, speedup ${SPEEDUP}=${D}/rtmba.t*.jsonl"
+  --series "RTMBA, speedup ${SPEEDUP}=${D}/rtmba.t*.jsonl" \
+  --compare-windows "RTMBA, speedup ${SPEEDUP}|PID (hand-tuned baseline)|${WINDOW}"

@@ -16,7 +16,10 @@
 # Small defaults: 2 trials, 10 model-based episodes, 200 model-free episodes (~12 min here).
 # The paper's settings (--full): 30 trials of 1000 episodes for every agent (its figure shows the
 # first 50): days of wall time (the 10 Hz agents alone spend 0.1 s per step).
-# Writes OUT_DIR/mcar_episodes/<series>.t<k>.jsonl and OUT_DIR/mcar_episodes.png (+ .summary.md).
+# The summary tests the paper's comparison (Welch's t-test over the trials' mean return of episodes
+# 1-5): RTMBA at 10, 25 and 100 Hz against sequential VI and sequential UCT.
+# Writes OUT_DIR/mcar_episodes/<series>.t<k>.jsonl and OUT_DIR/mcar_episodes.png (+ .summary.md,
+# + .episodes.csv).
 DEF_TRIALS=2
 DEF_EPISODES=10
 FULL_TRIALS=30
@@ -59,5 +62,5 @@ if [[ ${PLOT} -eq 1 ]]; then
   "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_episodes.png" --window 4 \
     --xmax 50 --zoom "${EPISODES},-300" \
     --title "Mountain Car (${TASK#--}): reward per episode (paper Fig. mcar-ep)" \
-    "${MCAR_SERIES[@]}"
+    "${MCAR_SERIES[@]}" "${MCAR_COMPARE[@]}"
 fi

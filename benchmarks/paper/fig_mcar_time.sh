@@ -29,6 +29,8 @@ done
 D="${OUT_DIR}/mcar_episodes"
 if [[ ${RERUN} -eq 1 ]] || ! compgen -G "${D}/rtmba_25hz.t*.jsonl" >/dev/null; then
   "${PAPER_DIR}/fig_mcar_episodes.sh" "${PASS[@]+"${PASS[@]}"}" --no-plot
+  # --jobs-file: the runs were written as a job list, not run; replot once they are done.
+  [[ -z "${JOBS_FILE}" ]] || exit 0
 else
   echo "== mcar_time: reusing ${D}"
   if grep -q '"stochastic":true' "${D}"/rtmba_25hz.t0.jsonl; then TASK=stochastic; else TASK=deterministic; fi

@@ -23,7 +23,8 @@ REPO_ROOT="$(cd "${PAPER_DIR}/../.." && pwd)"
 
 # usage: prints the calling script's header comment (after the SPDX line).
 # mcar_series DIR: sets MCAR_SERIES to plot.py's --series arguments for the Mountain Car series
-# that fig_mcar_episodes.sh writes into DIR (the episode and the wall-time figures plot the same).
+# that fig_mcar_episodes.sh writes into DIR (the episode and the wall-time figures plot the same),
+# and MCAR_COMPARE to its --compare arguments for the paper's tests.
 mcar_series() {
   local d="$1"
   MCAR_SERIES=(
@@ -34,6 +35,15 @@ mcar_series() {
     --series "RTMBA 10 Hz=${d}/rtmba_10hz.t*.jsonl"
     --series "RTMBA 25 Hz=${d}/rtmba_25hz.t*.jsonl"
     --series "RTMBA 100 Hz=${d}/rtmba_100hz.t*.jsonl")
+  # The paper's comparison (section IV-A): RTMBA at each rate against the sequential methods
+  # over episodes 1-5.
+  MCAR_COMPARE=()
+  local r s
+  for r in 10 25 100; do
+    for s in "Sequential VI (forest)" "Sequential UCT, 0.1 s/step"; do
+      MCAR_COMPARE+=(--compare "RTMBA ${r} Hz|${s}|1-5")
+    done
+  done
 }
 
 usage() {
