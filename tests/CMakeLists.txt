@@ -78,3 +78,21 @@ if(RTMBA_INSTALL)
   set_tests_properties(package:install PROPERTIES FIXTURES_SETUP rtmba_pkg LABELS package)
   set_tests_properties(package:find_package PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
 endif()
+
+# The paper scripts' statistics and sweeps (benchmarks/paper/, tests/paper/), in Python with
+# Debian's python3-scipy: the unit tests of paperstats.py and sweep.py (label paper), and a tiny
+# sweep of the rtmba command through GNU parallel (label paper-slow: the Release run only).
+find_program(RTMBA_PYTHON3 python3 HINTS /usr/bin)
+if(NOT RTMBA_PYTHON3)
+  set(RTMBA_PYTHON3 python3)
+endif()
+add_test(NAME paper:stats
+  COMMAND "${RTMBA_PYTHON3}" -m unittest discover -s "${CMAKE_CURRENT_SOURCE_DIR}/paper"
+    -p "test_*.py" -v)
+set_tests_properties(paper:stats PROPERTIES LABELS paper TIMEOUT 120)
+if(TARGET rtmba_cli)
+  add_test(NAME paper:sweep
+    COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/sweep_test.sh" "$<TARGET_FILE:rtmba_cli>"
+      "${CMAKE_CURRENT_BINARY_DIR}/paper-sweep")
+  set_tests_properties(paper:sweep PROPERTIES LABELS paper-slow TIMEOUT 300)
+endif()

@@ -1,0 +1,145 @@
+# SPDX-License-Identifier: MIT
+"""Unit tests of benchmarks/paper/paperstats.py (the summaries' statistics) and of sweep.py's
+trial runner (complete outputs, atomic writes), against values computed by hand.
+
+Run: python3 -m unittest discover -s tests/paper -p 'test_*.py' (ctest: paper:stats).
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PAPER = os.path.join(HERE, "..", "..", "benchmarks", "paper")
+sys.path.insert(0, PAPER)
+import paperstats  # noqa: E402
+
+SWEEP = os.path.join(PAPER, "sweep.py")
+
+
+def t_sf(t, df, steps=20000):
+    """P(T > t) for Student's t with df degrees of freedom, by Simpson's rule on the density
+    over [0, t] (independent of scipy): 0.5 - integral."""
+    c = math.exp(math.lgamma((df + 1) / 2) - math.lgamma(df / 2)) / math.sqrt(df * math.pi)
+
+    def f(x):
+        return c * (1 + x * x / df) ** (-(df + 1) / 2)
+
+    h = t / steps
+    s = f(0) + f(t) + sum((4 if i % 2 else 2) * f(i * h) for i in range(1, steps))
+    return 0.5 - s * h / 3
+
+
+def episodes(returns):
+    return [{"type": "episode", "trial": 0, "episode": e, "return": r, "steps": 1,
+             "wall_seconds": 0.0} for e, r in enumerate(returns)]
+
+
+class ConfidenceInterval(unittest.TestCase):
+    def test_ci_of_one_to_five(self):
+        # mean 3, s = sqrt(2.5), t(0.975; 4) = 2.776445 (tables): half-width 2.776445 * s / sqrt(5)
+        m, lo, hi, n = paperstats.mean_ci([1.0, 2.0, 3.0, 4.0, 5.0])
+        half = 2.776445 * math.sqrt(2.5) / math.sqrt(5)
+        self.assertEqual(n, 5)
+        self.assertAlmostEqual(m, 3.0, places=12)
+        self.assertAlmostEqual(lo, 3.0 - half, places=5)
+        self.assertAlmostEqual(hi, 3.0 + half, places=5)
+        self.assertAlmostEqual(half, 1.963243, places=5)
+
+    def test_one_value_has_no_interval(self):
+        m, lo, hi, n = paperstats.mean_ci([7.0])
+        self.assertEqual((m, n), (7.0, 1))
+        self.assertTrue(math.isnan(lo) and math.isnan(hi))
+
+    def test_per_episode_windows_each_trial(self):
+        trials = [episodes([0, 2, 4]), episodes([2, 4, 6])]
+        rows = paperstats.per_episode(trials, "return", window=2)
+        # trial curves with a trailing window of 2: [0, 1, 3] and [2, 3, 5]
+        self.assertEqual([(n, m) for n, m, _, _ in rows], [(2, 1.0), (2, 2.0), (2, 4.0)])
+        # two values a +- 1: s = sqrt(2), t(0.975; 1) = 12.7062 -> half = 12.7062
+        self.assertAlmostEqual(rows[0][3] - rows[0][1], 12.7062, places=3)
+
+
+class WelchTest(unittest.TestCase):
+    def test_p_value_equal_sizes_table(self):
+        # means 3 and 5, variances 2.5, n = 5: t = -2, Welch df = 8; 2 P(T8 > 2) = 0.0805 (tables)
+        t, df, p = paperstats.welch([1, 2, 3, 4, 5], [3, 4, 5, 6, 7])
+        self.assertAlmostEqual(t, -2.0, places=12)
+        self.assertAlmostEqual(df, 8.0, places=12)
+        self.assertAlmostEqual(p, 0.0805, places=4)
+
+    def test_p_value_unequal_variances_by_hand(self):
+        a, b = [1, 2, 3, 4, 5], [3, 5, 7, 9, 11]
+        # var a = 2.5, var b = 10: se^2 = 0.5 + 2 = 2.5, t = (3 - 7) / sqrt(2.5);
+        # Welch df = 2.5^2 / (0.5^2 / 4 + 2^2 / 4) = 5.882...; the pooled test would use df = 8.
+        t_hand = -4 / math.sqrt(2.5)
+        df_hand = 2.5 ** 2 / (0.5 ** 2 / 4 + 2.0 ** 2 / 4)
+        p_hand = 2 * t_sf(abs(t_hand), df_hand)
+        t, df, p = paperstats.welch(a, b)
+        self.assertAlmostEqual(t, t_hand, places=12)
+        self.assertAlmostEqual(df, df_hand, places=12)
+        self.assertAlmostEqual(p, p_hand, places=6)
+        self.assertNotAlmostEqual(p, 2 * t_sf(abs(t_hand), 8.0), places=3)
+
+    def test_too_few_trials_is_nan(self):
+        self.assertTrue(all(math.isnan(x) for x in paperstats.welch([1.0], [2.0, 3.0])))
+        self.assertTrue(all(math.isnan(x) for x in paperstats.welch([1.0, 1.0], [2.0, 2.0])))
+
+    def test_compare_uses_exact_episodes(self):
+        a = [episodes([10, 0, 0]), episodes([12, 0, 0])]
+        b = [episodes([0, 0, 0, 0]), episodes([2, 0, 0, 0])]
+        c = paperstats.compare("A", a, "B", b, 1, 5)
+        # cut to the 3 episodes every trial has: per-trial means 10/3, 4 vs 0, 2/3
+        self.assertEqual((c["first"], c["last"], c["n_a"], c["n_b"]), (1, 3, 2, 2))
+        self.assertAlmostEqual(c["mean_a"], 11 / 3, places=12)
+        self.assertAlmostEqual(c["mean_b"], 1 / 3, places=12)
+
+
+class SweepTrial(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.TemporaryDirectory()
+        self.out = os.path.join(self.dir.name, "s.t0.jsonl")
+
+    def tearDown(self):
+        self.dir.cleanup()
+
+    def trial(self, script):
+        """Runs `sweep.py trial` on a shell script standing in for rtmba (it gets --out TMP)."""
+        cmd = [sys.executable, SWEEP, "trial", "--series", "s", "--trial", "0", "--episodes",
+               "2", "--out", self.out, "--", "sh", "-c", script, "sh"]
+        return subprocess.run(cmd, capture_output=True, text=True, check=False)
+
+    def write_ok(self):
+        lines = [{"type": "config", "episodes": 2, "trials": 1}] + episodes([1, 2])
+        return "printf '%s\\n' " + " ".join(
+            "'" + json.dumps(x) + "'" for x in lines) + ' > "$2"'
+
+    def test_complete_output_is_renamed_into_place_then_skipped(self):
+        r = self.trial(self.write_ok())
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("done", r.stdout)
+        self.assertEqual(os.listdir(self.dir.name), ["s.t0.jsonl"])
+        r = self.trial("echo must not run >&2; exit 7")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("complete, skipped", r.stdout)
+
+    def test_killed_run_leaves_nothing_that_looks_complete(self):
+        partial = self.write_ok().replace(' > "$2"', ' | head -n 2 > "$2"') + "; kill -9 $$"
+        r = self.trial(partial)
+        self.assertEqual(r.returncode, 1)
+        self.assertFalse(os.path.exists(self.out))
+        self.assertEqual([f for f in os.listdir(self.dir.name) if "part" in f], [])
+
+    def test_short_output_of_a_successful_run_fails(self):
+        r = self.trial(self.write_ok().replace(' > "$2"', ' | head -n 2 > "$2"'))
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("not 2 episodes", r.stderr)
+        self.assertFalse(os.path.exists(self.out))
+
+
+if __name__ == "__main__":
+    unittest.main()
