@@ -12,6 +12,8 @@
 #          [--seed S] [--full]
 # Defaults: 3 trials of 20 episodes (200 s of driving each, real time: ~10 min of wall time with
 # --jobs 1). --full: 10 trials.
+# Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
+# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/car_2to5_lag/<series>.t<k>.jsonl (+ .trace.jsonl) and OUT_DIR/car_2to5_lag.png
 # (+ .summary.md, + .tracking.md).
 DEF_TRIALS=3

@@ -14,6 +14,8 @@
 # Small defaults: 3 trials of 10 episodes (100 s of driving each, real time: ~30 min of wall time
 # with --jobs 1; the threaded agent needs 2 cores for its results to mean anything). The paper's
 # figure (--full) shows 40 episodes; it does not state its trials: --full runs 10.
+# Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
+# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/car_2to7/<series>.t<k>.jsonl and OUT_DIR/car_2to7.png (+ .summary.md).
 DEF_TRIALS=3
 DEF_EPISODES=10

@@ -17,6 +17,8 @@
 # The summary tests RTMBA against the PID per window of W episodes (Welch's t-test over the
 # trials' mean return of episodes 1..W, W+1..2W, ...; the paper: significantly better after
 # episode 750); a test needs at least 2 trials per series.
+# Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
+# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/car_random/<series>.t<k>.jsonl and OUT_DIR/car_random.png (+ .summary.md,
 # + .episodes.csv).
 DEF_TRIALS=1

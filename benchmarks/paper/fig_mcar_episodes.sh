@@ -18,6 +18,8 @@
 # first 50): days of wall time (the 10 Hz agents alone spend 0.1 s per step).
 # The summary tests the paper's comparison (Welch's t-test over the trials' mean return of episodes
 # 1-5): RTMBA at 10, 25 and 100 Hz against sequential VI and sequential UCT.
+# Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
+# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/mcar_episodes/<series>.t<k>.jsonl and OUT_DIR/mcar_episodes.png (+ .summary.md,
 # + .episodes.csv).
 DEF_TRIALS=2

@@ -11,6 +11,8 @@
 #          [--stochastic] [--full]
 # Small defaults: 2 trials of 10 episodes (~5 min here). The paper (--full): 30 trials; its figure
 # shows 30 episodes, so --full runs 30 episodes.
+# Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
+# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/multicore/<series>.t<k>.jsonl and OUT_DIR/multicore.png (+ .summary.md).
 DEF_TRIALS=2
 DEF_EPISODES=10

@@ -168,10 +168,6 @@ parse_common() {
     mkdir -p "$(dirname "${JOBS_FILE}")"
     JOBS_FILE="$(cd "$(dirname "${JOBS_FILE}")" && pwd)/$(basename "${JOBS_FILE}")"
   fi
-  if [[ ${PLOT_ONLY} -eq 0 && -z "${JOBS_FILE}" ]] && ! command -v parallel >/dev/null 2>&1; then
-    echo "error: GNU parallel not found (Debian: apt-get install parallel)" >&2
-    exit 2
-  fi
 }
 
 # cores_of RTMBA-RUN-ARGS...: prints the cores a run needs: 1 for a sequential agent, 1 + its
@@ -284,6 +280,10 @@ wait_all() {
     "${PAPER_DIR}/sweep.py" slurm "${JOBS_FILE}" --name "rtmba-${FIGURE}" | sed 's/^/   /'
     echo "   then plot: $0 ${RTMBA_BIN} ${OUT_DIR} --plot-only (with the same figure options)"
     exit 0
+  fi
+  if ! command -v parallel >/dev/null 2>&1; then
+    echo "error: GNU parallel not found (Debian: apt-get install parallel)" >&2
+    exit 2
   fi
   rm -f "${FIG_DIR}/joblog.txt"
   if ! parallel --jobs "${JOBS}" --joblog "${FIG_DIR}/joblog.txt" <"${FIG_JOBS}"; then
