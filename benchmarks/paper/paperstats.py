@@ -370,6 +370,7 @@ def write_outputs(args, summary_path, generator):
     """Loads the series, writes the summary and the per-episode CSV; returns load()'s tuple."""
     loaded = load(args)
     series, rows, data_dirs, provenance, bounds, comparisons = loaded
+    os.makedirs(os.path.dirname(os.path.abspath(summary_path)), exist_ok=True)
     write_summary(summary_path, args.title, rows, data_dirs, provenance, bounds, comparisons,
                   generator)
     csv_path = args.csv or os.path.splitext(summary_path)[0].removesuffix(".summary") + \

@@ -58,6 +58,7 @@ def main():
         fig, ax = plt.subplots(figsize=(11, 5.5), dpi=100)
         zax = None
     styles = ["-", "--", "-.", ":"]
+    zoom_top = zoom[1] + 1 if zoom else None
     for i, (label, trials) in enumerate(series):
         ret = paperstats.per_episode(trials, "return", args.window)
         y = [m for _, m, _, _ in ret]
@@ -81,6 +82,7 @@ def main():
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.12, linewidth=0)
         if zax is not None:
             zk = [j for j, xv in enumerate(x) if xv <= zoom[0]]
+            zoom_top = max([zoom_top] + [y[j] for j in zk])
             zax.plot([x[j] for j in zk], [y[j] for j in zk], style, color=line.get_color(),
                      linewidth=1.6, marker="o", markersize=3)
             if n > 1:
@@ -101,12 +103,12 @@ def main():
     ax.set_title(f"{args.title}\n{sub}", fontsize=11)
     ax.grid(True, alpha=0.3, which="both")
     if zax is not None:
-        zax.set_ylim(bottom=zoom[1])
+        # the curves set the zoom's top (the CI bands may reach above them)
+        zax.set_ylim(bottom=zoom[1], top=zoom_top + 0.05 * (zoom_top - zoom[1]))
         zax.set_xlabel("Episode")
         zax.set_ylabel(args.ylabel)
         zax.set_title(f"zoom: episodes 1-{zoom[0]:g}, reward >= {zoom[1]:g}", fontsize=11)
         zax.grid(True, alpha=0.3)
-        zax.set_ylim(top=max(zax.get_ylim()[1], zoom[1] + 1))
     fig.legend(*ax.get_legend_handles_labels(), fontsize=9, loc="lower center",
                ncol=min(4, len(series)), frameon=False)
     rows_of_legend = (len(series) + 3) // 4
