@@ -10,8 +10,9 @@ Each line of a job list (written by a fig_*.sh script with --jobs-file FILE) is 
 so the list runs as it is under GNU parallel (`parallel --jobs N --joblog LOG --resume
 [--sshloginfile FILE] < LIST`) or as a Slurm job array (`sweep.py slurm LIST`). Subcommands:
 
-  trial   run one trial: skip it if its output is already complete (a config line, then
-          exactly --episodes episode lines of trial 0), else run RTMBA with --out (and --trace)
+  trial   run one trial: skip it if its output is already complete (a config line with the
+          command's --agent, --env and --seed, then exactly --episodes episode lines of trial
+          0), else run RTMBA with --out (and --trace)
           pointed at temporary files beside the outputs and rename them into place only once the
           run has succeeded and its output is complete (the trace first, the output last), so a
           killed run never looks complete and a rerun of the list resumes the sweep.
@@ -34,9 +35,24 @@ import subprocess
 import sys
 
 
-def output_complete(path, episodes):
-    """True iff `path` holds a config line for `episodes` episodes and 1 trial, then exactly
-    `episodes` episode lines of trial 0 (episodes 0..episodes-1, in order)."""
+# The options of a job's `rtmba run` command that its output's config line records under the
+# same name: an output whose config line disagrees (another seed or agent) is not this job's.
+CHECKED_OPTIONS = ("agent", "env", "seed")
+
+
+def command_options(command):
+    """{name: value} of the CHECKED_OPTIONS given as `--name value` in `command`."""
+    out = {}
+    for i, word in enumerate(command[:-1]):
+        if word.startswith("--") and word[2:] in CHECKED_OPTIONS:
+            out[word[2:]] = command[i + 1]
+    return out
+
+
+def output_complete(path, episodes, command=None):
+    """True iff `path` holds a config line for `episodes` episodes and 1 trial (and, given the
+    job's command, the same agent, env and seed as its options), then exactly `episodes` episode
+    lines of trial 0 (episodes 0..episodes-1, in order)."""
     try:
         with open(path, encoding="utf-8") as f:
             lines = [line for line in f.read().splitlines() if line.strip()]
@@ -53,6 +69,9 @@ def output_complete(path, episodes):
         return False
     if config.get("trials", 1) != 1:
         return False
+    for name, value in command_options(command or []).items():
+        if str(config.get(name)) != value:
+            return False
     return all(r.get("type") == "episode" and r.get("trial") == 0 and r.get("episode") == e
                for e, r in enumerate(rest))
 
@@ -99,7 +118,7 @@ def cmd_trial(argv):
     if not command:
         raise SystemExit("sweep.py trial: empty command after --")
     name = f"{ns.series} trial {ns.trial}"
-    if output_complete(ns.out, ns.episodes):
+    if output_complete(ns.out, ns.episodes, command):
         print(f"  {name:<32} complete, skipped ({ns.out})")
         return 0
     os.makedirs(os.path.dirname(os.path.abspath(ns.out)), exist_ok=True)
@@ -110,7 +129,7 @@ def cmd_trial(argv):
     full = command + ["--out", tmp_out] + (["--trace", tmp_trace] if tmp_trace else [])
     with open(log, "w", encoding="utf-8") as err:
         rc = subprocess.run(full, stderr=err, check=False).returncode
-    ok = rc == 0 and output_complete(tmp_out, ns.episodes)
+    ok = rc == 0 and output_complete(tmp_out, ns.episodes, command)
     if not ok:
         for p in (tmp_out, tmp_trace):
             if p and os.path.exists(p):
@@ -133,7 +152,7 @@ def cmd_status(argv):
     ap.add_argument("jobs")
     a = ap.parse_args(argv)
     jobs = read_jobs(a.jobs)
-    missing = [j for _, j in jobs if not output_complete(j.out, j.episodes)]
+    missing = [j for _, j in jobs if not output_complete(j.out, j.episodes, j.command)]
     print(f"{len(jobs) - len(missing)} of {len(jobs)} trials complete")
     for j in missing:
         print(f"  missing: {j.series} trial {j.trial} ({j.out})")
@@ -162,7 +181,7 @@ def cmd_cost(argv):
                     help="cores of this machine (default: os.cpu_count())")
     a = ap.parse_args(argv)
     all_jobs = [j for _, j in read_jobs(a.jobs)]
-    todo = [j for j in all_jobs if not output_complete(j.out, j.episodes)]
+    todo = [j for j in all_jobs if not output_complete(j.out, j.episodes, j.command)]
     cpu_hours, wall, longest = cost(todo, a.slots)
     series = {}
     for j in todo:

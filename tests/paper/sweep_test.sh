@@ -4,8 +4,8 @@
 # episodes of deterministic Mountain Car) through GNU parallel; checks the output files, the
 # summary's mean / 95 % CI / p-value columns and the per-episode CSV, that a rerun skips every
 # finished trial and leaves its file untouched, that a rerun of the job list after a lost and a
-# truncated output reruns exactly those two (with the same returns), and that --jobs-file writes
-# the list and a Slurm array script.
+# truncated output reruns exactly those two (with the same returns), that --resume with another
+# seed reruns every trial, and that --jobs-file writes the list and a Slurm array script.
 #
 # Usage: sweep_test.sh RTMBA_BIN WORK_DIR
 set -euo pipefail
@@ -61,6 +61,11 @@ grep -q 'qlearner trial 2 .*done' "${WORK}/run3.log" || fail "resume did not rer
 # same seeds, lockstep: the reruns return exactly what the first run did
 [[ "$(returns)" == "${returns_before}" ]] || fail "the rerun trials returned something else"
 "${SWEEP}" status "${D}/jobs.txt" || fail "after the resume: trials missing"
+
+echo "== --resume with another seed: no earlier trial counts as complete"
+"${FIG}" "${BIN}" "${OUT}" --jobs 2 --resume --seed 11 | tee "${WORK}/run5.log"
+[[ "$(grep -c 'done: 3 episodes' "${WORK}/run5.log")" -eq 6 ]] || fail "seed 11: expected 6 runs"
+grep -q '"seed":11,' "${D}/qlearner.t0.jsonl" || fail "seed 11: qlearner.t0 not rerun"
 
 echo "== --jobs-file: a job list and a Slurm array script, nothing run"
 "${FIG}" "${BIN}" "${WORK}/listed" --jobs-file "${WORK}/list/tiny.jobs" | tee "${WORK}/run4.log"

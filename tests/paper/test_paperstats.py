@@ -17,6 +17,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PAPER = os.path.join(HERE, "..", "..", "benchmarks", "paper")
 sys.path.insert(0, PAPER)
 import paperstats  # noqa: E402
+import sweep  # noqa: E402
 
 SWEEP = os.path.join(PAPER, "sweep.py")
 
@@ -133,6 +134,18 @@ class SweepTrial(unittest.TestCase):
         self.assertEqual(r.returncode, 1)
         self.assertFalse(os.path.exists(self.out))
         self.assertEqual([f for f in os.listdir(self.dir.name) if "part" in f], [])
+
+    def test_output_of_another_seed_or_agent_is_not_complete(self):
+        with open(self.out, "w", encoding="utf-8") as f:
+            for rec in [{"type": "config", "episodes": 2, "trials": 1, "seed": 1,
+                         "agent": "dyna"}] + episodes([1, 2]):
+                f.write(json.dumps(rec) + "\n")
+        run = ["rtmba", "run", "--agent", "dyna", "--episodes", "2"]
+        self.assertTrue(sweep.output_complete(self.out, 2, run + ["--seed", "1"]))
+        self.assertFalse(sweep.output_complete(self.out, 2, run + ["--seed", "2"]))
+        self.assertFalse(sweep.output_complete(self.out, 3, run + ["--seed", "1"]))
+        self.assertFalse(sweep.output_complete(
+            self.out, 2, ["rtmba", "run", "--agent", "qlearner", "--seed", "1"]))
 
     def test_short_output_of_a_successful_run_fails(self):
         r = self.trial(self.write_ok().replace(' > "$2"', ' | head -n 2 > "$2"'))
