@@ -191,11 +191,17 @@ def summarize(label, trials):
 
     first = mean_ci(episode_means(trials, 1, k))
     last = mean_ci(episode_means(trials, n_ep - k + 1, n_ep))
+    per_trial = episode_means(trials, 1, n_ep)
+    spread = (math.sqrt(sum((x - mean(per_trial)) ** 2 for x in per_trial) / (len(per_trial) - 1))
+              if len(per_trial) > 1 else float("nan"))
     return {
         "label": label,
         "trials": len(trials),
         "episodes": n_ep,
         "k": k,
+        "ret_all": mean(per_trial),
+        "ret_all_sd": spread,
+        "misses_per_ep": mean([r.get("deadline_misses", 0) for t in trials for r in t[:n_ep]]),
         "ret_first5": first[0],
         "ret_first5_ci": first[1:3],
         "ret_last5": last[0],
@@ -240,16 +246,19 @@ def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons,
                 if len({prov for _, prov in provenance}) > 1 else provenance[0][1])
         f.write(".\n\n")
         f.write("| series | trials | episodes | return ep 1-5 | 95 % CI ep 1-5 | return last 5 | "
-                "95 % CI last 5 | steps ep 1-5 | "
+                "95 % CI last 5 | return, all episodes (mean, sd over trials) | deadline misses "
+                "per episode | steps ep 1-5 | "
                 "steps last 5 | wall s, episode 1 | wall s, all episodes | mean per-episode "
                 "p99 act latency (s) | UCT rollouts per step (all episodes) |\n")
-        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
         for r in rows:
             rps = "-" if math.isnan(r["rollouts_per_step"]) else f"{r['rollouts_per_step']:.0f}"
+            sd = "-" if math.isnan(r["ret_all_sd"]) else f"{r['ret_all_sd']:.1f}"
             f.write(
                 f"| {r['label']} | {r['trials']} | {r['episodes']} | {r['ret_first5']:.1f} | "
                 f"{fmt_ci(r['ret_first5_ci'])} | "
                 f"{r['ret_last5']:.1f} | {fmt_ci(r['ret_last5_ci'])} | "
+                f"{r['ret_all']:.1f} ({sd}) | {r['misses_per_ep']:.1f} | "
                 f"{r['steps_first5']:.1f} | {r['steps_last5']:.1f} | "
                 f"{r['wall_first']:.2f} | {r['wall_total']:.1f} | {r['p99_act']:.2g} | "
                 f"{rps} |\n"
