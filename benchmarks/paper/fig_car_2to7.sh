@@ -48,4 +48,6 @@ D="${FIG_DIR}"
   --series "Dyna (k=1000)=${D}/dyna.t*.jsonl" \
   --series "Sequential VI (forest)=${D}/seq_vi.t*.jsonl" \
   --series "Sequential UCT, 0.05 s/step=${D}/seq_uct_0.05s.t*.jsonl" \
-  --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.jsonl"
+  --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.jsonl" \
+  --compare "RTMBA 20 Hz|Sequential UCT, 0.05 s/step|1-${EPISODES}" \
+  --compare "RTMBA 20 Hz|Sequential VI (forest)|1-${EPISODES}"
