@@ -137,16 +137,17 @@ void realtime_episode(E& env,
       reward_since_asked = 0.0;
     }
   }
-  // Waits, ticking, for the call in progress; true if there was one.
+  // Waits, tick by tick, for the call in progress (if any) and returns its answer. It looks only
+  // after a tick has passed, so the next episode starts on the first tick after the answer
+  // whatever the race between the two threads.
   const auto wait_for_answer = [&] {
-    while (caller.busy()) {
-      if (const auto answer = caller.take(TimePoint::max())) {
-        return answer;
-      }
+    decltype(caller.take(tick)) answer;
+    while (!answer && caller.busy()) {
       time.sleep_until(tick);
       tick += period;
+      answer = caller.take(TimePoint::max());
     }
-    return decltype(caller.take(tick)){};
+    return answer;
   };
   if (const auto late = wait_for_answer()) {
     account(*late);  // its answer has no tick left to take effect on
