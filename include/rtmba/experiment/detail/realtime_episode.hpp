@@ -19,9 +19,7 @@
 #include <rtmba/types.hpp>
 #include <rtmba/util/stats.hpp>
 
-namespace rtmba {
-
-namespace detail {
+namespace rtmba::detail {
 
 /// @brief The real-time runner's caller for an agent whose calls never block: each call is made
 /// at once on the world's thread, with the interface of AgentWorker.
@@ -163,5 +161,4 @@ void realtime_episode(E& env,
   static_cast<void>(wait_for_answer());
 }
 
-}  // namespace detail
-}  // namespace rtmba
+}  // namespace rtmba::detail
