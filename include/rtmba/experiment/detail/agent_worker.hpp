@@ -42,6 +42,28 @@ struct RealTimeCall {
   }
 };
 
+/// @brief An agent's answer to a RealTimeCall: the action, when it came (on the runner's time
+/// source) and how long the call took (seconds).
+template <class TimePoint>
+struct RealTimeAnswer {
+  Action action = 0;
+  TimePoint at{};
+  double seconds = 0.0;
+};
+
+/// @brief Makes `call` of `agent`, timed, and stamps the answer with `time.now()`.
+template <Agent A, class Time>
+RealTimeAnswer<typename Time::Clock::time_point> answer_call(A& agent,
+                                                             const RealTimeCall& call,
+                                                             Time& time) {
+  RealTimeAnswer<typename Time::Clock::time_point> a;
+  const auto start = std::chrono::steady_clock::now();
+  a.action = call.make(agent);
+  a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  a.at = time.now();
+  return a;
+}
+
 /// @brief Calls `agent.first_action` / `agent.next_action` on a thread of its own, one call at a
 /// time, and posts each answer with the time it was given.
 ///
@@ -56,15 +78,9 @@ class AgentWorker {
  public:
   using TimePoint = typename Time::Clock::time_point;
 
-  /// @brief What the world asks: first_action(state) or next_action(reward, state).
+  /// @brief What the world asks: first_action, next_action or last_action.
   using Request = RealTimeCall;
-
-  /// @brief The agent's answer, when it came (on `Time`), and how long the call took (seconds).
-  struct Answer {
-    Action action = 0;
-    TimePoint at{};
-    double seconds = 0.0;
-  };
+  using Answer = RealTimeAnswer<TimePoint>;
 
   /// @brief Starts the thread; it waits for the first request.
   AgentWorker(A& agent, Time& time) : agent_(agent), time_(time), thread_([this] { loop(); }) {}
@@ -131,14 +147,11 @@ class AgentWorker {
       lock.unlock();
       Answer a;
       std::exception_ptr error;
-      const auto start = std::chrono::steady_clock::now();
       try {
-        a.action = r.make(agent_);
+        a = answer_call(agent_, r, time_);
       } catch (...) {
         error = std::current_exception();
       }
-      a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      a.at = time_.now();
       lock.lock();
       if (error) {
         error_ = error;

@@ -31,23 +31,11 @@ class InlineCaller {
  public:
   using TimePoint = typename Time::Clock::time_point;
   using Request = RealTimeCall;
-
-  struct Answer {
-    Action action = 0;
-    TimePoint at{};
-    double seconds = 0.0;
-  };
+  using Answer = RealTimeAnswer<TimePoint>;
 
   InlineCaller(A& agent, Time& time) : agent_(agent), time_(time) {}
 
-  void request(const Request& r) {
-    const auto start = std::chrono::steady_clock::now();
-    Answer a;
-    a.action = r.make(agent_);
-    a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    a.at = time_.now();
-    answer_ = a;
-  }
+  void request(const Request& r) { answer_ = answer_call(agent_, r, time_); }
 
   std::optional<Answer> take(TimePoint deadline) {
     if (!answer_ || answer_->at > deadline) {
