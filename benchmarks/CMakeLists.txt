@@ -28,6 +28,9 @@ foreach(_src IN LISTS _rtmba_micro)
       # Its paced runs sleep through ~90 s of ticks; the smoke run takes the unpaced one (2 s).
       # benchmarks/paper/runner_latency.sh runs them all.
       list(APPEND _smoke_args --benchmark_filter=BM_UnpacedStalls)
+    elseif(_stem STREQUAL "bench_agent_latency")
+      # Likewise: its paced runs sleep through ~50 s; the smoke run takes the unpaced ones.
+      list(APPEND _smoke_args "--benchmark_filter=/hz:0/|BM_SequentialStep")
     endif()
     add_test(NAME bench:${_stem} COMMAND ${_stem} ${_smoke_args})
     set_tests_properties(bench:${_stem} PROPERTIES LABELS bench TIMEOUT 300)

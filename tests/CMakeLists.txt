@@ -4,6 +4,17 @@ include(Catch)
 # Catch's main, built once with the project's flags so the sanitizers cover it too.
 add_library(rtmba_catch_main OBJECT main.cpp)
 target_link_libraries(rtmba_catch_main PUBLIC rtmba::rtmba Catch2::Catch2)
+# Catch's runner is no code under test: unoptimised, it compiles in a fraction of the time (it
+# took 170 s of the ASan build at -O2).
+target_compile_options(rtmba_catch_main PRIVATE -O0)
+
+# What the sanitizer runs need built (the asan build preset's target): the fast test programs,
+# the command they drive, and each public header compiled alone. The slow tests, the examples,
+# the tools and the package tests are the Release run's.
+add_custom_target(rtmba_fast_checks)
+if(TARGET rtmba_headers_compile)
+  add_dependencies(rtmba_fast_checks rtmba_headers_compile)
+endif()
 
 # One executable per area: tests/<area>/*_test.cpp -> <area>_tests, test names "<area>:<case>",
 # labelled with the area. Cases over a second live in *_slow_test.cpp files, built into
@@ -34,6 +45,9 @@ foreach(_area IN LISTS _rtmba_test_areas)
       set(_label ${_area})
     endif()
     add_executable(${_exe} ${_${_kind}} $<TARGET_OBJECTS:rtmba_catch_main>)
+    if(_kind STREQUAL "fast")
+      add_dependencies(rtmba_fast_checks ${_exe})
+    endif()
     target_link_libraries(${_exe} PRIVATE rtmba::rtmba rtmba_warnings Catch2::Catch2)
     target_include_directories(${_exe} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
     if(_area STREQUAL "cli" AND TARGET rtmba_cli)

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Runs clang-tidy (the checks of .clang-tidy) over the library and the programs, and fails on any
-# finding. The headers of include/ are checked through the debug build's one-header translation
-# units (build/debug/headers_compile/*.cpp, one per public header, each including it alone), the
+# finding. The headers of include/ are checked through a build's one-header translation units
+# (BUILD_DIR/headers_compile/*.cpp, one per public header, each including it alone), the
 # programs through their own sources (src/, tools/).
 #
 # Usage: tools/clang-tidy.sh [BUILD_DIR] [-j N] [PATH_REGEX...]
 #   BUILD_DIR   a configured build with compile_commands.json (default build/debug; make one with
-#               `cmake --preset debug`; nothing needs to be built)
+#               `cmake --preset debug`; CI passes build/asan; the programs' generated header
+#               rtmba_build_info.hpp exists once rtmba_cli has been built)
 #   -j N        run N clang-tidy processes at once (default: the number of cores)
 #   PATH_REGEX  check only the translation units whose path matches one of these (default: all)
 set -euo pipefail
