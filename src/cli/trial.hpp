@@ -6,11 +6,13 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include <rtmba/agent/threaded_config.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/results.hpp>
@@ -34,9 +36,114 @@ struct TrialHooks {
 /// before any output is opened) and `settings` describes what they were built with.
 // bugprone-exception-escape flags the implicit moves of std::function and the JSON value, which
 // it cannot see to be non-throwing; nothing here declares them noexcept.
+class AnyAgent;
+
 struct Trial {  // NOLINT(bugprone-exception-escape)
   std::function<std::vector<EpisodeRecord>(const TrialHooks&)> run;
-  nlohmann::ordered_json settings;  ///< effective environment and agent parameters
+  nlohmann::ordered_json settings;      ///< effective environment and agent parameters
+  std::shared_ptr<AnyEnvironment> env;  ///< the environment `run` uses
+  std::shared_ptr<AnyAgent> agent;      ///< the agent `run` uses (also on its own: AnyAgent)
+  ClockChoice clock{};                  ///< the clock `run` uses
+};
+
+/// An agent of the registry behind one type, so that it can be driven from outside a Trial (the
+/// Python module): the Agent protocol, its background health, and episodes of it in any
+/// AnyEnvironment under a clock, run with the agent's own type (so the runner picks the same
+/// real-time caller as for the CLI).
+///
+/// @par Thread safety
+/// As the agent inside: one caller at a time; stats() and health() of a threaded agent may run
+/// beside the protocol calls.
+class AnyAgent {
+ public:
+  AnyAgent() = default;
+  AnyAgent(const AnyAgent&) = delete;
+  AnyAgent& operator=(const AnyAgent&) = delete;
+  AnyAgent(AnyAgent&&) = delete;
+  AnyAgent& operator=(AnyAgent&&) = delete;
+  virtual ~AnyAgent() = default;
+
+  virtual void seed(std::span<const Experience> seeds) = 0;
+  virtual Action first_action(const State& s) = 0;
+  virtual Action next_action(double reward, const State& s) = 0;
+  virtual void last_action(double reward) = 0;
+  [[nodiscard]] virtual Stats stats() const = 0;
+  /// What went wrong in its background threads; empty for an agent without any.
+  [[nodiscard]] virtual std::optional<ThreadedHealth> health() const = 0;
+  /// run_episodes(env, agent, rc, ...) under `clock`, reporting through `hooks`.
+  virtual std::vector<EpisodeRecord> run(AnyEnvironment& env,
+                                         const RunnerConfig& rc,
+                                         const TrialHooks& hooks,
+                                         const ClockChoice& clock) = 0;
+};
+
+/// AnyAgent holding an `A`, built in place from `make_agent()` (a threaded agent is not moved).
+template <Agent A>
+class AgentBox final : public AnyAgent {
+ public:
+  template <class MakeAgent>
+  explicit AgentBox(MakeAgent& make_agent) : agent_(make_agent()) {}
+
+  void seed(std::span<const Experience> seeds) override { agent_.seed(seeds); }
+
+  Action first_action(const State& s) override { return agent_.first_action(s); }
+
+  Action next_action(double reward, const State& s) override {
+    return agent_.next_action(reward, s);
+  }
+
+  void last_action(double reward) override { agent_.last_action(reward); }
+
+  [[nodiscard]] Stats stats() const override { return agent_.stats(); }
+
+  [[nodiscard]] std::optional<ThreadedHealth> health() const override {
+    if constexpr (requires { agent_.health(); }) {
+      return agent_.health();
+    } else {
+      return std::nullopt;
+    }
+  }
+
+  std::vector<EpisodeRecord> run(AnyEnvironment& env,
+                                 const RunnerConfig& rc,
+                                 const TrialHooks& hooks,
+                                 const ClockChoice& clock) override {
+    struct EndObserver {
+      const TrialHooks* hooks;
+
+      void on_episode_end(const EpisodeRecord& r) const {
+        if (hooks->on_episode_end) {
+          hooks->on_episode_end(r);
+        }
+      }
+    };
+
+    // The step hook is compiled in only when someone listens: no StepRecord otherwise.
+    struct StepObserver : EndObserver {
+      void on_step(const StepRecord& r) const { this->hooks->on_step(r); }
+    };
+
+    auto go = [&](auto& obs) {
+      switch (clock.kind) {
+        case ClockChoice::Kind::kFixed:
+          return run_episodes(env, agent_, rc, obs, FixedRate(clock.hz * clock.speedup));
+        case ClockChoice::Kind::kRealTime:
+          return run_episodes(env, agent_, rc, obs, RealTime(clock.hz, clock.speedup));
+        case ClockChoice::Kind::kLockstep:
+          break;
+      }
+      return run_episodes(env, agent_, rc, obs, Lockstep{});
+    };
+    if (hooks.on_step) {
+      StepObserver obs{{&hooks}};
+      return go(obs);
+    }
+    EndObserver obs{&hooks};
+    return go(obs);
+  }
+
+ private:
+  A agent_;
 };
 
 /// Runs `env` and the agent `make_agent()` returns (constructed in place: a threaded agent cannot
@@ -50,47 +157,14 @@ Trial bind_trial(AnyEnvironment env,
                  const ClockChoice& clock) {
   using A = decltype(make_agent());
   static_assert(Agent<A>);
-
-  struct Pair {
-    AnyEnvironment env;
-    A agent;
-  };
-
-  // `new` with a prvalue initializer builds the agent in place; make_shared would move it.
-  std::shared_ptr<Pair> pair(new Pair{std::move(env), make_agent()});
   Trial t;
+  t.env = std::make_shared<AnyEnvironment>(std::move(env));
+  t.agent = std::make_shared<AgentBox<A>>(make_agent);
+  t.clock = clock;
   t.settings = std::move(settings);
-  t.run = [pair, trial, episodes, clock](const TrialHooks& hooks) {
+  t.run = [env_ptr = t.env, agent = t.agent, trial, episodes, clock](const TrialHooks& hooks) {
     const RunnerConfig rc{episodes, trial, std::nullopt, true};
-    struct EndObserver {
-      const TrialHooks* hooks;
-      void on_episode_end(const EpisodeRecord& r) const {
-        if (hooks->on_episode_end) {
-          hooks->on_episode_end(r);
-        }
-      }
-    };
-    // The step hook is compiled in only when someone listens: no StepRecord otherwise.
-    struct StepObserver : EndObserver {
-      void on_step(const StepRecord& r) const { this->hooks->on_step(r); }
-    };
-    auto run = [&](auto& obs) {
-      switch (clock.kind) {
-        case ClockChoice::Kind::kFixed:
-          return run_episodes(pair->env, pair->agent, rc, obs, FixedRate(clock.hz * clock.speedup));
-        case ClockChoice::Kind::kRealTime:
-          return run_episodes(pair->env, pair->agent, rc, obs, RealTime(clock.hz, clock.speedup));
-        case ClockChoice::Kind::kLockstep:
-          break;
-      }
-      return run_episodes(pair->env, pair->agent, rc, obs, Lockstep{});
-    };
-    if (hooks.on_step) {
-      StepObserver obs{{&hooks}};
-      return run(obs);
-    }
-    EndObserver obs{&hooks};
-    return run(obs);
+    return agent->run(*env_ptr, rc, hooks, clock);
   };
   return t;
 }
