@@ -83,6 +83,35 @@ if(RTMBA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# ---- the Python module `rtmba` (pybind11), built on the command's registry ----------------------
+# Found only with Debian's python3-dev and pybind11-dev (python3-pybind11); off in the sanitizer
+# presets (a sanitized module cannot load into an unsanitized python3).
+set(_rtmba_python_found OFF)
+if(RTMBA_BUILD_TOOLS AND TARGET rtmba_cli_lib)
+  if(NOT Python_EXECUTABLE)
+    find_program(_rtmba_python3 python3 HINTS /usr/bin NO_CACHE)
+    if(_rtmba_python3)
+      set(Python_EXECUTABLE "${_rtmba_python3}")
+    endif()
+  endif()
+  find_package(Python 3.8 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 2.6 CONFIG QUIET)
+    set(_rtmba_python_found ${pybind11_FOUND})
+  endif()
+endif()
+option(RTMBA_BUILD_PYTHON "Build the Python module rtmba (needs pybind11 and the tools)"
+  ${_rtmba_python_found})
+if(RTMBA_BUILD_PYTHON)
+  if(NOT _rtmba_python_found)
+    message(FATAL_ERROR "RTMBA_BUILD_PYTHON is ON but pybind11, Python 3 or RTMBA_BUILD_TOOLS is "
+      "missing (apt-get install python3-dev pybind11-dev python3-pybind11)")
+  endif()
+  set_target_properties(rtmba_cli_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  add_subdirectory(python)
+endif()
+
 if(RTMBA_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()

@@ -1,0 +1,39 @@
+# SPDX-License-Identifier: MIT
+"""Run by test_sigint.py: rtmba.run in a long run until SIGINT; prints READY after the first
+episode, then on KeyboardInterrupt the time it was caught (time.monotonic, comparable across
+processes), then runs one more short episode and prints USABLE."""
+import sys
+import time
+
+import rtmba
+from envs import Cart
+
+case = sys.argv[1]
+if case == "python-fixed":
+    env = Cart(max_steps=20)
+    agent = rtmba.make_agent("texplore", env, seed=1, nstates=10)
+    kwargs = dict(clock="fixed", hz=200.0)
+elif case == "python-realtime":
+    env = Cart(max_steps=20)
+    agent = rtmba.make_agent("texplore", env, seed=1, nstates=10, planner="uct", rollouts=10)
+    kwargs = dict(clock="realtime", hz=200.0)
+else:  # a built-in environment at full speed, a sequential agent
+    env = rtmba.make_env("mcar", seed=1)
+    agent = rtmba.make_agent("qlearner", env, seed=1)
+    kwargs = dict(clock="lockstep", max_steps=50)
+
+
+def ready(record):
+    if record["episode"] == 0:
+        print("READY", flush=True)
+
+
+try:
+    rtmba.run(env, agent, 1000000, on_episode=ready, **kwargs)
+    print("FINISHED", flush=True)
+except KeyboardInterrupt:
+    print("CAUGHT", time.monotonic(), flush=True)
+recs = rtmba.run(env, agent, 1, **kwargs)
+assert recs[0]["steps"] <= 50
+assert agent.health()["ok"]
+print("USABLE", flush=True)

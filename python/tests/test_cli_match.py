@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: MIT
+"""Mountain Car through the Python API gives the CLI's episodes for the same seed (a sequential
+agent with an iteration budget is reproducible bit for bit)."""
+import json
+import os
+import subprocess
+
+import pytest
+
+import rtmba
+
+CLI = os.environ.get("RTMBA_CLI")
+
+
+def cli_episodes(tmp_path, args):
+    out = tmp_path / "run.jsonl"
+    subprocess.run([CLI, "run", *args, "--out", str(out)], check=True)
+    lines = [json.loads(line) for line in out.read_text().splitlines()]
+    return lines[0], lines[1:]
+
+
+@pytest.mark.skipif(not CLI, reason="RTMBA_CLI (the rtmba command) not given")
+@pytest.mark.parametrize("family,env_options,agent_options,episodes", [
+    ("dyna", {"deterministic": True}, {}, 4),
+    ("qlearner", {}, {"epsilon": 0.2}, 3),  # the stochastic task: the env seed matters too
+    ("texplore", {"deterministic": True}, {"planner": "uct", "rollouts": 20, "nmodels": 2}, 2),
+])
+def test_mountain_car_matches_the_cli(tmp_path, family, env_options, agent_options, episodes):
+    seed = 11
+    args = ["--agent", family, "--env", "mcar", "--episodes", str(episodes), "--seed", str(seed)]
+    for k, v in {**env_options, **agent_options}.items():
+        args += ["--" + k] if v is True else ["--" + k, str(v)]
+    config, cli = cli_episodes(tmp_path, args)
+    env = rtmba.make_env("mcar", seed=seed, **env_options)
+    agent = rtmba.make_agent(family, env, seed=seed, **agent_options)
+    assert agent.settings == config["settings"]["agent"]
+    py = rtmba.run(env, agent, episodes)
+    assert [r["return"] for r in py] == [r["return"] for r in cli]
+    assert [r["steps"] for r in py] == [r["steps"] for r in cli]
+    counts = lambda stats: {k: v for k, v in stats.items() if "seconds" not in k}  # no timings
+    assert [counts(r["stats"]) for r in py] == [counts(r["stats"]) for r in cli]
