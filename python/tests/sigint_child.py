@@ -17,10 +17,11 @@ elif case == "python-realtime":
     env = Cart(max_steps=20)
     agent = rtmba.make_agent("texplore", env, seed=1, nstates=10, planner="uct", rollouts=10)
     kwargs = dict(clock="realtime", hz=200.0)
-else:  # a built-in environment at full speed, a sequential agent
+else:  # a built-in environment run in C++, a sequential agent; paced, as the Python ones are,
+    # so that a loaded machine's scheduling (not the run) does not decide when the process runs
     env = rtmba.make_env("mcar", seed=1)
     agent = rtmba.make_agent("qlearner", env, seed=1)
-    kwargs = dict(clock="lockstep", max_steps=50)
+    kwargs = dict(clock="fixed", hz=1000.0, max_steps=50)
 
 
 def ready(record):

@@ -12,7 +12,7 @@ import pytest
 HERE = os.path.dirname(__file__)
 
 
-@pytest.mark.parametrize("case", ["python-fixed", "python-realtime", "builtin-lockstep"])
+@pytest.mark.parametrize("case", ["python-fixed", "python-realtime", "builtin-fixed"])
 def test_sigint_stops_a_run_within_100_ms(case):
     child = subprocess.Popen([sys.executable, os.path.join(HERE, "sigint_child.py"), case],
                              stdout=subprocess.PIPE, text=True, env=os.environ.copy())
@@ -22,7 +22,9 @@ def test_sigint_stops_a_run_within_100_ms(case):
         child.send_signal(signal.SIGINT)
         caught = child.stdout.readline().split()
         assert caught and caught[0] == "CAUGHT", caught
-        assert float(caught[1]) - sent < 0.1
+        stopped_after = float(caught[1]) - sent
+        print(f"{case}: KeyboardInterrupt {1e3 * stopped_after:.1f} ms after SIGINT")
+        assert stopped_after < 0.1
         assert child.stdout.readline().strip() == "USABLE"
         assert child.wait(timeout=30) == 0
     finally:
