@@ -8,7 +8,7 @@ NumPy result of env.step). Each call's latency is timed with time.perf_counter_n
 alone; the percentiles use the nearest-rank rule of rtmba::summarize_latencies.
 
     PYTHONPATH=build/release/python/package python3 benchmarks/python/bench_next_action.py \\
-        [--cpp build/release/bench_agent_latency]
+        [--cpp build/release/bench/bench_agent_latency]
 
 With --cpp, the C++ benchmark's BM_ThreadedAct runs too and its figures are printed beside.
 """
@@ -89,7 +89,7 @@ def cpp_figures(binary):
 
 
 def row(name, p):
-    return (f"| {name} | {p['calls']} | {p['p50_us']:.2f} us | {p['p99_us']:.2f} us | "
+    return (f"| {name} | {int(p['calls'])} | {p['p50_us']:.2f} us | {p['p99_us']:.2f} us | "
             f"{p['p999_us']:.2f} us | {p['max_us']:.2f} us |")
 
 
@@ -110,7 +110,7 @@ def main():
           flush=True)
     if args.cpp:
         for name, b in cpp_figures(args.cpp).items():
-            print(row(f"C++ {name}", {k: b[k] for k in
+            print(row(f"C++ {name.replace('/iterations:1', '')}", {k: b[k] for k in
                                        ["calls", "p50_us", "p99_us", "p999_us", "max_us"]}))
     print(f"(unpaced run: {stats['plan_steps']:.0f} plan steps, {stats['model_versions']:.0f} "
           f"model versions in the background)")
