@@ -750,7 +750,8 @@ PYBIND11_MODULE(rtmba, m) {
       py::arg("reward_range") = py::none(),
       "An agent of a family as `rtmba run --agent` names it (texplore, modelbased, rmax, "
       "qlearner, dyna, pid) for `env` (a make_env environment, or a Python one with the "
-      "Gymnasium API; its reward range from `reward_range` or env.reward_range), seeded as trial "
+      "Gymnasium API; its reward range from `reward_range` or env.reward_range, its planning grid "
+      "nstates bins per feature, default 100), seeded as trial "
       "`trial` of the experiment seed `seed` is by the CLI. Keyword options are the CLI's agent "
       "options with _ for - (planner='uct', rollouts=100, planner_threads=2, threaded=True, "
       "nstates=20, gamma=0.99, ...), with the same defaults and checks.");
