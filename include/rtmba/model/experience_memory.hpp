@@ -4,6 +4,7 @@
 /// @file
 /// @brief ExperienceMemory: the "model" of Dyna, a list of every real transition.
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include <rtmba/concepts.hpp>
+#include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
@@ -40,7 +42,13 @@ namespace rtmba {
 /// reward = their mean reward, outcomes = their distinct non-terminal next states, each with its
 /// share of the non-terminal ones. `sample(s, a)` returns one of those transitions uniformly. Both
 /// scan the whole memory (O(size())); Dyna uses neither. With no matching transition, `predict`
-/// returns `known == false` and `sample` a self-loop (next = s, reward 0, not terminal).
+/// returns `known == false` and `sample` a self-loop (next = s, reward 0, not terminal). The
+/// mean reward is computed so that it stays finite for any finite rewards.
+///
+/// With `max_experiences` > 0, an update that leaves more than that many experiences forgets the
+/// oldest, down to max_experiences - max_experiences / 16 (docs/models.md#bounded-memory):
+/// indices then count from the oldest experience kept, and chunks holding only forgotten
+/// experiences are freed once no copy shares them.
 ///
 /// @par Thread safety
 /// Thread-compatible: const members (including a copy) may run on several threads at once.
@@ -55,12 +63,14 @@ class ExperienceMemory {
   /// @brief The number of experiences in one shared, immutable chunk.
   static constexpr std::size_t kChunkSize = 256;
 
-  /// @brief An empty memory for states of `num_features` features and `num_actions` actions.
+  /// @brief An empty memory for states of `num_features` features and `num_actions` actions,
+  /// holding at most `max_experiences` experiences (0: no limit, the paper's Dyna).
   /// @throws std::invalid_argument if num_features is outside [1, kMaxFeatures] or
   /// num_actions < 1.
-  ExperienceMemory(int num_features, int num_actions)
+  ExperienceMemory(int num_features, int num_actions, std::size_t max_experiences = 0)
       : num_features_(num_features),
         num_actions_(num_actions),
+        max_experiences_(max_experiences),
         chunks_(std::make_shared<const ChunkList>()) {
     detail::check_range(num_features, 1, kMaxFeatures, "num_features", "ExperienceMemory");
     if (num_actions < 1) {
@@ -81,17 +91,30 @@ class ExperienceMemory {
     for (const Experience& e : batch) {
       append(e);
     }
+    const std::size_t keep = detail::experiences_to_keep(size(), max_experiences_);
+    if (keep < size()) {
+      forget_oldest(size() - keep);
+    }
     return !batch.empty();
   }
 
   /// @brief The number of stored experiences.
-  [[nodiscard]] std::size_t size() const { return chunks_->size() * kChunkSize + tail_.size(); }
+  [[nodiscard]] std::size_t size() const {
+    return chunks_->size() * kChunkSize + tail_.size() - front_;
+  }
+
+  /// @brief The cap on stored experiences (0: none).
+  [[nodiscard]] std::size_t max_experiences() const { return max_experiences_; }
+
+  /// @brief The number of experiences forgotten under the cap so far.
+  [[nodiscard]] std::uint64_t forgotten() const { return forgotten_; }
 
   /// @brief true if nothing is stored.
   [[nodiscard]] bool empty() const { return size() == 0; }
 
   /// @brief The i-th stored experience (arrival order); no range check.
-  [[nodiscard]] const Experience& operator[](std::size_t i) const {
+  [[nodiscard]] const Experience& operator[](std::size_t index) const {
+    const std::size_t i = index + front_;
     const std::size_t chunk = i / kChunkSize;
     if (chunk < chunks_->size()) {
       return (*(*chunks_)[chunk])[i % kChunkSize];
@@ -116,11 +139,15 @@ class ExperienceMemory {
     detail::check_action(a, num_actions_, "ExperienceMemory::predict");
     Prediction p;
     std::size_t matches = 0;
+    for_each_match(s, a, [&](const Experience& /*e*/) { ++matches; });
+    if (matches == 0) {
+      return p;
+    }
+    // The mean of the rewards divided by their count: finite for any finite rewards.
     std::size_t terminals = 0;
-    double reward_sum = 0.0;
+    double reward_mean = 0.0;
     for_each_match(s, a, [&](const Experience& e) {
-      ++matches;
-      reward_sum += e.reward;
+      reward_mean += e.reward / static_cast<double>(matches);
       if (e.terminal) {
         ++terminals;
         return;
@@ -133,14 +160,11 @@ class ExperienceMemory {
       }
       p.outcomes.push_back(Transition{e.next, 1.0});
     });
-    if (matches == 0) {
-      return p;
-    }
     const std::size_t non_terminal = matches - terminals;
     for (Transition& t : p.outcomes) {
       t.probability /= static_cast<double>(non_terminal);
     }
-    p.reward = reward_sum / static_cast<double>(matches);
+    p.reward = detail::saturate(reward_mean);
     p.termination = static_cast<double>(terminals) / static_cast<double>(matches);
     p.confidence = 1.0;
     p.known = true;
@@ -168,8 +192,16 @@ class ExperienceMemory {
     return out;
   }
 
-  /// @brief {"experiences": size()}.
-  [[nodiscard]] Stats stats() const { return Stats{{"experiences", static_cast<double>(size())}}; }
+  /// @brief {"experiences": size(), "forgotten": forgotten(), "model_bytes": an estimate of the
+  /// bytes the experiences use}.
+  [[nodiscard]] Stats stats() const {
+    const std::size_t per =
+        sizeof(Experience) + 2 * static_cast<std::size_t>(num_features_) * sizeof(double);
+    const std::size_t held = chunks_->size() * kChunkSize + tail_.capacity();
+    return Stats{{"experiences", static_cast<double>(size())},
+                 {"forgotten", static_cast<double>(forgotten_)},
+                 {"model_bytes", static_cast<double>(held * per)}};
+  }
 
   /// @brief The number of state features.
   [[nodiscard]] int num_features() const { return num_features_; }
@@ -197,6 +229,25 @@ class ExperienceMemory {
     }
   }
 
+  // Forgets the k <= size() oldest experiences: whole chunks leave the (copied) chunk list, a
+  // partly forgotten first chunk is skipped by front_, and with no chunk left the tail shrinks.
+  void forget_oldest(std::size_t k) {
+    forgotten_ += k;
+    k += front_;
+    front_ = 0;
+    const std::size_t whole = std::min(k / kChunkSize, chunks_->size());
+    if (whole > 0) {
+      chunks_ = std::make_shared<const ChunkList>(
+          chunks_->begin() + static_cast<std::ptrdiff_t>(whole), chunks_->end());
+      k -= whole * kChunkSize;
+    }
+    if (!chunks_->empty()) {
+      front_ = k;
+    } else {
+      tail_.erase(tail_.begin(), tail_.begin() + static_cast<std::ptrdiff_t>(k));
+    }
+  }
+
   template <class F>
   void for_each_match(const State& s, Action a, F&& f) const {
     const std::size_t n = size();
@@ -210,8 +261,11 @@ class ExperienceMemory {
 
   int num_features_;
   int num_actions_;
+  std::size_t max_experiences_;
+  std::uint64_t forgotten_ = 0;
   std::shared_ptr<const ChunkList> chunks_;  // full chunks, shared with copies
   Chunk tail_;                               // fewer than kChunkSize newest experiences
+  std::size_t front_ = 0;  // forgotten experiences at the start of (*chunks_)[0], < kChunkSize
 };
 
 static_assert(Model<ExperienceMemory>, "ExperienceMemory must satisfy the Model concept");

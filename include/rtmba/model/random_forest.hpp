@@ -18,6 +18,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
@@ -70,6 +71,11 @@ struct RandomForestConfig {
   int max_change_regions = kDefaultMaxChangeRegions;
   /// @brief Seed of every tree's generator (tree i of learner l: stream derived from both).
   std::uint64_t seed = 1;
+  /// @brief The most experiences the model holds; 0: no limit (the paper's model keeps every
+  /// experience). An update that leaves more forgets the oldest, down to max_experiences -
+  /// max_experiences / 16: they leave every tree (RegressionTree::forget) and the sample store
+  /// (docs/memory.md).
+  std::size_t max_experiences = 0;
 };
 
 /// @brief The TEXPLORE model (Hester & Stone, MLJ 2013), as used by RTMBA (Hester, Quinlan &
@@ -180,9 +186,9 @@ class RandomForest {
     if (batch.empty()) {
       return false;
     }
-    if (store_.size() + batch.size() > kMaxExperiences) {
+    if (store_.end_id() + batch.size() > kMaxExperiences) {
       throw std::length_error("RandomForest::update: more than " + std::to_string(kMaxExperiences) +
-                              " experiences");
+                              " experiences learned in the model's lifetime");
     }
     RandomForest next = *this;  // cheap (shared nodes); makes the update all-or-nothing
     const bool changed = next.learn(batch);
@@ -211,7 +217,8 @@ class RandomForest {
           fd.push_back(Weighted{s[l], 1.0});
         } else {
           for (const Weighted& w : dist) {
-            fd.push_back(Weighted{cfg_.relative ? s[l] + w.value : w.value, w.weight});
+            fd.push_back(
+                Weighted{cfg_.relative ? detail::saturate(s[l] + w.value) : w.value, w.weight});
           }
         }
       } else if (l == num_features_) {
@@ -246,7 +253,7 @@ class RandomForest {
       const RegressionTree::Node* leaf = pick_leaf(l, s, a, rng);
       if (leaf != nullptr) {
         const double v = draw(*leaf, rng);
-        o.next[l] = cfg_.relative ? s[l] + v : v;
+        o.next[l] = cfg_.relative ? detail::saturate(s[l] + v) : v;
       }
     }
     if (const auto* leaf = pick_leaf(num_features_, s, a, rng); leaf != nullptr) {
@@ -258,9 +265,9 @@ class RandomForest {
     return o;
   }
 
-  /// @brief Size and work counters: model_experiences, model_trees, model_nodes, model_leaves,
-  /// model_bytes (estimated, this copy alone), model_rebuilt_nodes (nodes built by all updates
-  /// so far), model_version.
+  /// @brief Size and work counters: model_experiences (held), model_forgotten (forgotten under
+  /// max_experiences), model_trees, model_nodes, model_leaves, model_bytes (estimated, this copy
+  /// alone), model_rebuilt_nodes (nodes built by all updates so far), model_version.
   [[nodiscard]] Stats stats() const {
     double nodes = 0.0;
     double leaves = 0.0;
@@ -276,6 +283,9 @@ class RandomForest {
       }
     }
     return Stats{{"model_experiences", static_cast<double>(store_.size())},
+                 {"model_forgotten", static_cast<double>(store_.first_id())},
+                 {"model_clamped_states", static_cast<double>(clamped_states_)},
+                 {"model_clamped_rewards", static_cast<double>(clamped_rewards_)},
                  {"model_trees", static_cast<double>(learners_.size()) * cfg_.num_trees},
                  {"model_nodes", nodes},
                  {"model_leaves", leaves},
@@ -292,7 +302,7 @@ class RandomForest {
   /// model was empty before or the boxes exceed `max_change_regions`.
   [[nodiscard]] const ChangeSet& last_changes() const { return last_changes_; }
 
-  /// @brief The number of experiences learned.
+  /// @brief The number of experiences held (learned and not forgotten).
   [[nodiscard]] std::size_t size() const { return store_.size(); }
 
   /// @brief The number of state features.
@@ -385,6 +395,8 @@ class RandomForest {
   std::vector<RegressionTreeConfig> tree_cfg_;
   std::vector<Learner> learners_;
   std::uint64_t version_ = 0;
+  std::uint64_t clamped_states_ = 0;   // experiences learned with a feature clamped to bounds_
+  std::uint64_t clamped_rewards_ = 0;  // experiences learned with the reward clamped to rewards_
   ChangeSet last_changes_;
 };
 

@@ -64,11 +64,14 @@ struct RegressionTreeConfig {
   int max_depth = kDefaultMaxDepth;
 };
 
-/// @brief An append-only table of learning samples (inputs and one or more targets per row),
-/// stored in fixed-size immutable chunks shared between copies.
+/// @brief A table of learning samples (inputs and one or more targets per row), appended at the
+/// end and forgotten at the front, stored in fixed-size immutable chunks shared between copies.
 ///
-/// A row holds `num_features` state features, the action, and `num_targets` targets. Copying the
-/// store copies one pointer per chunk; appending copies at most the last, partly filled chunk.
+/// A row holds `num_features` state features, the action, and `num_targets` targets. Rows are
+/// named by ids that count every row ever appended: the rows held are [first_id(), end_id()).
+/// forget_before() drops the oldest rows (and frees every chunk it empties) without renumbering
+/// the others. Copying the store copies one pointer per chunk; appending copies at most the last,
+/// partly filled chunk.
 ///
 /// @par Thread safety
 /// Thread-compatible.
@@ -82,8 +85,14 @@ class SampleStore {
       : num_features_(num_features),
         stride_(static_cast<std::size_t>(num_features + 1 + num_targets)) {}
 
-  /// @brief The number of rows.
-  [[nodiscard]] std::uint32_t size() const { return size_; }
+  /// @brief The number of rows held (end_id() - first_id()).
+  [[nodiscard]] std::uint32_t size() const { return end_ - first_; }
+
+  /// @brief The id of the oldest row held (the number of rows forgotten so far).
+  [[nodiscard]] std::uint32_t first_id() const { return first_; }
+
+  /// @brief The id the next appended row gets (the number of rows ever appended).
+  [[nodiscard]] std::uint32_t end_id() const { return end_; }
 
   /// @brief The number of values in one row (features + action + targets).
   [[nodiscard]] std::size_t stride() const { return stride_; }
@@ -125,7 +134,19 @@ class SampleStore {
       chunks_.push_back(std::move(c));
       pos += n;
     }
-    size_ += static_cast<std::uint32_t>(rows.size() / stride_);
+    end_ += static_cast<std::uint32_t>(rows.size() / stride_);
+  }
+
+  /// @brief Forgets the rows with ids below `id` (clamped to [first_id(), end_id()]); chunks
+  /// holding only forgotten rows are released (a copy that shares them keeps them).
+  void forget_before(std::uint32_t id) {
+    first_ = std::clamp(id, first_, end_);
+    std::size_t drop = 0;
+    while (drop < chunks_.size() && base_ + kChunkRows <= first_) {
+      base_ += kChunkRows;
+      ++drop;
+    }
+    chunks_.erase(chunks_.begin(), chunks_.begin() + static_cast<std::ptrdiff_t>(drop));
   }
 
   /// @brief Bytes held by the chunks (capacity, shared or not).
@@ -139,13 +160,16 @@ class SampleStore {
   };
 
   [[nodiscard]] const double* row(std::uint32_t id) const {
-    return chunks_[id / kChunkRows]->data.data() + (id % kChunkRows) * stride_;
+    const std::uint32_t local = id - base_;
+    return chunks_[local / kChunkRows]->data.data() + (local % kChunkRows) * stride_;
   }
 
-  std::vector<std::shared_ptr<const Chunk>> chunks_;
+  std::vector<std::shared_ptr<const Chunk>> chunks_;  // chunks_[0] holds rows from id base_ on
   int num_features_ = 0;
   std::size_t stride_ = 1;
-  std::uint32_t size_ = 0;
+  std::uint32_t base_ = 0;   // id of the first row of chunks_[0] (a multiple of kChunkRows)
+  std::uint32_t first_ = 0;  // id of the oldest row held
+  std::uint32_t end_ = 0;    // id of the next row
 };
 
 /// @brief One regression tree over (state features, action) predicting one target's empirical
@@ -272,6 +296,16 @@ class RegressionTree {
   /// appended to ctx.changes.
   bool update(const Context& ctx, std::span<const std::uint32_t> new_ids);
 
+  /// @brief Forgets every instance with an id below `first_id` (the oldest rows of ctx.store,
+  /// which must still hold the others). A leaf that loses instances is rebuilt as a leaf of the
+  /// ones it keeps (its histogram recounted); a leaf left with none is removed, its parent
+  /// replaced by the sibling subtree (which then covers the parent's box); a tree left with none
+  /// is empty. Counts of the nodes above are decremented; no split is re-chosen (the growth rule
+  /// of later updates does that). Deterministic: draws nothing from the generator.
+  /// @return true iff the tree lost an instance; the boxes whose predictions changed are
+  /// appended to ctx.changes.
+  bool forget(const Context& ctx, std::uint32_t first_id);
+
  private:
   using NodePtr = std::shared_ptr<const Node>;
 
@@ -298,6 +332,11 @@ class RegressionTree {
                 const Context& ctx,
                 Scratch& scratch);
   NodePtr make_leaf(std::vector<std::uint32_t> ids, const Context& ctx);
+  NodePtr forget_node(const NodePtr& node,
+                      std::uint32_t first_id,
+                      const Region& box,
+                      const Context& ctx,
+                      bool& changed);
   void forget_subtree(const Node& n, std::vector<std::uint32_t>& ids);
   static std::shared_ptr<const IdChunk> append_ids(std::shared_ptr<const IdChunk> list,
                                                    std::vector<std::uint32_t> fresh);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -17,6 +18,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -37,6 +39,12 @@ struct TabularModelConfig {
   std::optional<double> rmax;
   /// @brief The planner's discount: an unknown pair's reward is rmax / (1 - gamma).
   double gamma = kDefaultTabularGamma;
+  /// @brief The most experiences the counts are made of; 0: no limit (R-Max counts every
+  /// visit). With a limit the model remembers each counted experience (its pair, next cell and
+  /// reward, 32 bytes) and an update that leaves more than max_experiences takes the oldest
+  /// out of the counts, down to max_experiences - max_experiences / 16
+  /// (docs/models.md#bounded-memory).
+  std::size_t max_experiences = 0;
 };
 
 /// @brief R-Max's model (Brafman & Tennenholtz 2002; the reference's `--agent rmax`,
@@ -52,6 +60,10 @@ struct TabularModelConfig {
 /// termination probability 1 (the reference's EXPLORE_UNKNOWN form): under the backup
 /// Q = R + gamma * (1 - term) * sum P max Q' this gives Q(s, a) = rmax / (1 - gamma), the
 /// optimistic maximum return, whatever the values elsewhere.
+///
+/// Rewards are learned clamped to the reward range and states fall in the edge cells of the
+/// space (docs/models.md#bounded-models), so every prediction is finite; the experiences whose
+/// reward was clamped are counted (model_clamped_rewards).
 ///
 /// A copy copies the table (O(visited pairs)); this model is for exact planners, which do not
 /// copy it per step.
@@ -84,8 +96,11 @@ class TabularModel {
       throw std::invalid_argument("TabularModel: gamma is " + std::to_string(cfg_.gamma) +
                                   ", expected a value in [0, 1)");
     }
+    constexpr double kMag = detail::kMaxDeclaredMagnitude;
+    detail::check_range(rewards_.min, -kMag, kMag, "rewards.min", "TabularModel");
+    detail::check_range(rewards_.max, rewards_.min, kMag, "rewards.max", "TabularModel");
     rmax_ = cfg_.rmax.value_or(rewards_.max);
-    detail::check_finite(rmax_, "rmax", "TabularModel");
+    detail::check_range(rmax_, -kMag, kMag, "rmax", "TabularModel");
     qmax_ = rmax_ / (1.0 - cfg_.gamma);
   }
 
@@ -105,9 +120,15 @@ class TabularModel {
     // Work on copies of the touched entries and commit them at the end (strong guarantee).
     std::unordered_map<std::int64_t, Entry> touched;
     std::vector<std::int64_t> cells;
+    std::vector<Counted> counted;
+    std::uint64_t clamped = 0;
     for (const Experience& e : batch) {
       const std::int64_t cell = space_.index_unchecked(e.state);
       const std::int64_t k = key(cell, e.action);
+      bool clamped_reward = false;
+      const double reward =
+          detail::clamp_into(e.reward, rewards_.min, rewards_.max, clamped_reward);
+      clamped += clamped_reward ? 1U : 0U;
       auto it = touched.find(k);
       if (it == touched.end()) {
         const auto old = table_.find(k);
@@ -115,11 +136,12 @@ class TabularModel {
       }
       Entry& en = it->second;
       ++en.visits;
-      en.reward_sum += e.reward;
+      en.reward_sum += reward;
+      std::int64_t next = -1;
       if (e.terminal) {
         ++en.terminals;
       } else {
-        const std::int64_t next = space_.index_unchecked(e.next);
+        next = space_.index_unchecked(e.next);
         auto pos = std::lower_bound(en.next.begin(), en.next.end(), next,
                                     [](const std::pair<std::int64_t, std::uint32_t>& x,
                                        std::int64_t c) { return x.first < c; });
@@ -130,7 +152,49 @@ class TabularModel {
         }
       }
       cells.push_back(cell);
+      if (cfg_.max_experiences > 0) {
+        counted.push_back(Counted{k, next, reward});
+      }
     }
+    // Commit: create the missing entries first (the only step that can throw, undone on
+    // failure), then swap the new counts in, which cannot throw.
+    std::vector<std::int64_t> inserted;
+    inserted.reserve(touched.size());
+    std::size_t queued = 0;
+    try {
+      for (const auto& [k, en] : touched) {
+        if (table_.try_emplace(k).second) {
+          inserted.push_back(k);
+        }
+      }
+      for (const Counted& c : counted) {
+        history_.push_back(c);
+        ++queued;
+      }
+    } catch (...) {
+      for (const std::int64_t k : inserted) {
+        table_.erase(k);
+      }
+      history_.erase(history_.end() - static_cast<std::ptrdiff_t>(queued), history_.end());
+      throw;
+    }
+    for (auto& [k, en] : touched) {
+      std::swap(table_.find(k)->second, en);
+    }
+    experiences_ += batch.size();
+    clamped_rewards_ += clamped;
+    // Forget the oldest counted experiences under the cap (nothing here allocates or throws
+    // but the change list, built last).
+    const std::size_t keep = detail::experiences_to_keep(history_.size(), cfg_.max_experiences);
+    std::vector<std::int64_t> forgotten_cells;
+    while (history_.size() > keep) {
+      forgotten_cells.push_back(history_.front().key / num_actions_);
+      uncount(history_.front());
+      history_.pop_front();
+      --experiences_;
+      ++forgotten_;
+    }
+    cells.insert(cells.end(), forgotten_cells.begin(), forgotten_cells.end());
     std::sort(cells.begin(), cells.end());
     cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
     ChangeSet cs;
@@ -139,26 +203,6 @@ class TabularModel {
     for (const std::int64_t c : cells) {
       cs.regions.push_back(cell_box(c));
     }
-    // Commit: create the missing entries first (the only step that can throw, undone on
-    // failure), then swap the new counts in, which cannot throw.
-    std::vector<std::int64_t> inserted;
-    inserted.reserve(touched.size());
-    try {
-      for (const auto& [k, en] : touched) {
-        if (table_.try_emplace(k).second) {
-          inserted.push_back(k);
-        }
-      }
-    } catch (...) {
-      for (const std::int64_t k : inserted) {
-        table_.erase(k);
-      }
-      throw;
-    }
-    for (auto& [k, en] : touched) {
-      std::swap(table_.find(k)->second, en);
-    }
-    experiences_ += batch.size();
     last_changes_ = std::move(cs);
     ++version_;
     return true;
@@ -248,17 +292,30 @@ class TabularModel {
   /// @brief The number of actions.
   [[nodiscard]] int num_actions() const { return num_actions_; }
 
-  /// @brief model_experiences, model_state_actions (visited pairs), model_known (known pairs),
+  /// @brief model_experiences (counted now), model_forgotten, model_clamped_rewards,
+  /// model_bytes (an estimate), model_state_actions (visited pairs), model_known (known pairs),
   /// model_version.
   [[nodiscard]] Stats stats() const {
     double known_pairs = 0.0;
     for (const auto& [k, en] : table_) {
       known_pairs += en.visits >= static_cast<std::uint32_t>(cfg_.known_threshold) ? 1.0 : 0.0;
     }
-    return Stats{{"model_experiences", static_cast<double>(experiences_)},
-                 {"model_state_actions", static_cast<double>(table_.size())},
-                 {"model_known", known_pairs},
-                 {"model_version", static_cast<double>(version_)}};
+    const std::size_t bytes =
+        sizeof(TabularModel) + history_.size() * sizeof(Counted) +
+        table_.size() * (sizeof(std::pair<const std::int64_t, Entry>) + 2 * sizeof(void*));
+    std::size_t next_entries = 0;
+    for (const auto& [k, en] : table_) {
+      next_entries += en.next.capacity();
+    }
+    return Stats{
+        {"model_experiences", static_cast<double>(experiences_)},
+        {"model_forgotten", static_cast<double>(forgotten_)},
+        {"model_clamped_rewards", static_cast<double>(clamped_rewards_)},
+        {"model_bytes", static_cast<double>(
+                            bytes + next_entries * sizeof(std::pair<std::int64_t, std::uint32_t>))},
+        {"model_state_actions", static_cast<double>(table_.size())},
+        {"model_known", known_pairs},
+        {"model_version", static_cast<double>(version_)}};
   }
 
   /// @brief The number of updates that changed the model (every non-empty batch).
@@ -274,6 +331,35 @@ class TabularModel {
     double reward_sum = 0.0;
     std::vector<std::pair<std::int64_t, std::uint32_t>> next;  // next cell -> count, sorted
   };
+
+  // One counted experience, remembered under a max_experiences cap.
+  struct Counted {
+    std::int64_t key = 0;    // key(cell, action)
+    std::int64_t next = -1;  // the next cell, -1 for a terminal experience
+    double reward = 0.0;     // as counted (clamped)
+  };
+
+  // Takes a counted experience out of its entry's counts (erasing an entry left with no visit).
+  // Allocates nothing.
+  void uncount(const Counted& c) {
+    const auto it = table_.find(c.key);
+    Entry& en = it->second;
+    --en.visits;
+    en.reward_sum -= c.reward;
+    if (c.next < 0) {
+      --en.terminals;
+    } else {
+      auto pos = std::lower_bound(en.next.begin(), en.next.end(), c.next,
+                                  [](const std::pair<std::int64_t, std::uint32_t>& x,
+                                     std::int64_t v) { return x.first < v; });
+      if (--pos->second == 0) {
+        en.next.erase(pos);
+      }
+    }
+    if (en.visits == 0) {
+      table_.erase(it);
+    }
+  }
 
   [[nodiscard]] std::int64_t key(std::int64_t cell, Action a) const {
     return cell * num_actions_ + a;
@@ -303,7 +389,10 @@ class TabularModel {
   double rmax_ = 0.0;
   double qmax_ = 0.0;
   std::unordered_map<std::int64_t, Entry> table_;
-  std::size_t experiences_ = 0;
+  std::size_t experiences_ = 0;        // experiences counted now
+  std::uint64_t forgotten_ = 0;        // experiences taken out of the counts under the cap
+  std::uint64_t clamped_rewards_ = 0;  // experiences counted with the reward clamped
+  std::deque<Counted> history_;        // the counted experiences, oldest first, under a cap
   std::uint64_t version_ = 0;
   ChangeSet last_changes_;
 };

@@ -24,17 +24,16 @@ inline void RandomForest::validate_arguments() const {
                                 "/" + std::to_string(bounds_.max.size()) + " features, expected " +
                                 std::to_string(num_features_));
   }
+  constexpr double kMag = detail::kMaxDeclaredMagnitude;
   for (int i = 0; i < num_features_; ++i) {
-    detail::check_finite(bounds_.min[i], "bounds.min", "RandomForest");
-    detail::check_finite(bounds_.max[i], "bounds.max", "RandomForest");
+    detail::check_range(bounds_.min[i], -kMag, kMag, "bounds.min", "RandomForest");
+    detail::check_range(bounds_.max[i], -kMag, kMag, "bounds.max", "RandomForest");
     if (!(bounds_.max[i] > bounds_.min[i])) {
       throw std::invalid_argument("RandomForest: feature " + std::to_string(i) + " has max <= min");
     }
   }
-  detail::check_finite(rewards_.min, "rewards.min", "RandomForest");
-  detail::check_finite(rewards_.max, "rewards.max", "RandomForest");
-  detail::check_range(rewards_.max, rewards_.min, std::numeric_limits<double>::max(), "rewards.max",
-                      "RandomForest");
+  detail::check_range(rewards_.min, -kMag, kMag, "rewards.min", "RandomForest");
+  detail::check_range(rewards_.max, rewards_.min, kMag, "rewards.max", "RandomForest");
   if (cfg_.num_trees < 1) {
     throw std::invalid_argument("RandomForest: num_trees is " + std::to_string(cfg_.num_trees) +
                                 ", expected at least 1");
@@ -62,21 +61,33 @@ inline void RandomForest::validate_arguments() const {
 }
 
 inline bool RandomForest::learn(std::span<const Experience> batch) {
-  const std::uint32_t base = store_.size();
+  const std::uint32_t base = store_.end_id();
   const int nf = num_features_;
   std::vector<double> rows;
   rows.reserve(batch.size() * store_.stride());
+  State state(nf);
   for (const Experience& e : batch) {
+    // Learn within the declared bounds (docs/models.md#bounded-models): states and next states
+    // clamped to bounds_, rewards to rewards_, each widened by its width, so every target and
+    // sum stays finite.
+    bool clamped_state = false;
     for (int f = 0; f < nf; ++f) {
-      rows.push_back(e.state[f]);
+      state[f] = detail::clamp_into(e.state[f], bounds_.min[f], bounds_.max[f], clamped_state);
+      rows.push_back(state[f]);
     }
     rows.push_back(static_cast<double>(e.action));
     for (int f = 0; f < nf; ++f) {
       // Terminal experiences never reach the feature forests; their target is a placeholder.
-      rows.push_back(e.terminal ? 0.0 : (cfg_.relative ? e.next[f] - e.state[f] : e.next[f]));
+      const double next =
+          e.terminal ? 0.0
+                     : detail::clamp_into(e.next[f], bounds_.min[f], bounds_.max[f], clamped_state);
+      rows.push_back(e.terminal ? 0.0 : (cfg_.relative ? next - state[f] : next));
     }
-    rows.push_back(e.reward);
+    bool clamped_reward = false;
+    rows.push_back(detail::clamp_into(e.reward, rewards_.min, rewards_.max, clamped_reward));
     rows.push_back(e.terminal ? 1.0 : 0.0);
+    clamped_states_ += clamped_state ? 1U : 0U;
+    clamped_rewards_ += clamped_reward ? 1U : 0U;
   }
   store_.append(rows);
 
@@ -86,6 +97,17 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
   bool was_empty = true;
   const auto num_trees = static_cast<std::size_t>(cfg_.num_trees);
   std::vector<std::vector<std::uint32_t>> assigned(num_trees);
+  auto context = [&](int l) {
+    RegressionTree::Context ctx;
+    ctx.store = &store_;
+    ctx.target = l;
+    ctx.num_features = nf;
+    ctx.num_actions = num_actions_;
+    ctx.config = &tree_cfg_[static_cast<std::size_t>(l)];
+    ctx.bounds = full;
+    ctx.changes = &regions;
+    return ctx;
+  };
   for (int l = 0; l < nf + 2; ++l) {
     Learner& learner = learners_[static_cast<std::size_t>(l)];
     for (auto& v : assigned) {
@@ -107,19 +129,25 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
         assigned[uniform_index(learner.rng, num_trees)].push_back(id);
       }
     }
-    RegressionTree::Context ctx;
-    ctx.store = &store_;
-    ctx.target = l;
-    ctx.num_features = nf;
-    ctx.num_actions = num_actions_;
-    ctx.config = &tree_cfg_[static_cast<std::size_t>(l)];
-    ctx.bounds = full;
-    ctx.changes = &regions;
+    const RegressionTree::Context ctx = context(l);
     for (std::size_t t = 0; t < num_trees; ++t) {
       RegressionTree& tree = learner.trees[t];
       was_empty = was_empty && tree.empty();
       changed = tree.update(ctx, assigned[t]) || changed;
     }
+  }
+  const std::size_t keep = detail::experiences_to_keep(store_.size(), cfg_.max_experiences);
+  if (keep < store_.size()) {
+    // Forget the oldest: out of every tree first (the leaves they leave are recounted from the
+    // rows kept), then out of the store.
+    const auto first = static_cast<std::uint32_t>(store_.end_id() - keep);
+    for (int l = 0; l < nf + 2; ++l) {
+      const RegressionTree::Context ctx = context(l);
+      for (RegressionTree& tree : learners_[static_cast<std::size_t>(l)].trees) {
+        changed = tree.forget(ctx, first) || changed;
+      }
+    }
+    store_.forget_before(first);
   }
   if (changed) {
     ++version_;

@@ -25,6 +25,69 @@ inline bool RegressionTree::update(const Context& ctx, std::span<const std::uint
   return changed;
 }
 
+inline bool RegressionTree::forget(const Context& ctx, std::uint32_t first_id) {
+  if (!root_) {
+    return false;
+  }
+  bool changed = false;
+  root_ = forget_node(root_, first_id, ctx.bounds, ctx, changed);
+  return changed;
+}
+
+inline RegressionTree::NodePtr RegressionTree::forget_node(const NodePtr& node,
+                                                           std::uint32_t first_id,
+                                                           const Region& box,
+                                                           const Context& ctx,
+                                                           bool& changed) {
+  if (node->is_leaf()) {
+    std::vector<std::uint32_t> ids;
+    ids.reserve(node->count);
+    node->collect_ids(ids);
+    const auto kept = std::remove_if(ids.begin(), ids.end(),
+                                     [first_id](std::uint32_t id) { return id < first_id; });
+    if (kept == ids.end()) {
+      return node;
+    }
+    ids.erase(kept, ids.end());
+    changed = true;
+    ctx.changes->push_back(box);
+    --num_nodes_;
+    --num_leaves_;
+    hist_entries_ -= node->hist.size();
+    if (ids.empty()) {
+      return nullptr;
+    }
+    return make_leaf(std::move(ids), ctx);
+  }
+  const bool action_split = node->feature >= ctx.num_features;
+  Region left_box = box;
+  Region right_box = box;
+  if (!action_split) {
+    const double t = std::clamp(node->threshold, box.lo[node->feature], box.hi[node->feature]);
+    left_box.hi[node->feature] = t;
+    right_box.lo[node->feature] = t;
+  }
+  NodePtr left = forget_node(node->left, first_id, left_box, ctx, changed);
+  NodePtr right = forget_node(node->right, first_id, right_box, ctx, changed);
+  if (left == node->left && right == node->right) {
+    return node;
+  }
+  if (!left || !right) {
+    // The split lost a side: the survivor (or nothing) takes the node's place and box.
+    --num_nodes_;
+    if (left || right) {
+      ctx.changes->push_back(box);
+    }
+    return left ? left : right;
+  }
+  auto copy = std::make_shared<Node>(*node);
+  copy->left = std::move(left);
+  copy->right = std::move(right);
+  copy->count = copy->left->count + copy->right->count;
+  copy->built_count = std::min(copy->built_count, copy->count);
+  return copy;
+}
+
 inline void RegressionTree::forget_subtree(const Node& n, std::vector<std::uint32_t>& ids) {
   // Iterative, so a deep subtree cannot overflow the stack.
   std::vector<const Node*> stack{&n};
