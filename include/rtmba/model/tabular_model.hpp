@@ -41,7 +41,7 @@ struct TabularModelConfig {
   double gamma = kDefaultTabularGamma;
   /// @brief The most experiences the counts are made of; 0: no limit (R-Max counts every
   /// visit). With a limit the model remembers each counted experience (its pair, next cell and
-  /// reward, 32 bytes) and an update that leaves more than max_experiences takes the oldest
+  /// reward, 24 bytes) and an update that leaves more than max_experiences takes the oldest
   /// out of the counts, down to max_experiences - max_experiences / 16
   /// (docs/models.md#bounded-memory).
   std::size_t max_experiences = 0;
