@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <future>
 #include <memory>
 #include <string>
@@ -123,16 +124,46 @@ TEST_CASE("ThreadedRTMBA: experiences appended while stopped are learned after s
   std::uint64_t reward = 0;
   rtmba::test::drive(agent, 30, 10, &reward);
   REQUIRE(agent.wait_learned(kWait));
+  agent.first_action(st(100.0));
   agent.stop();
   CHECK_FALSE(agent.running());
-  rtmba::test::drive(agent, 30, 10, &reward);  // acts while stopped: no automatic restart
+  // An episode continued after stop(): next_action and last_action queue, never restart.
+  for (int i = 0; i < 5; ++i) {
+    agent.next_action(static_cast<double>(reward++), st(101.0 + i));
+  }
+  agent.last_action(static_cast<double>(reward++));
   CHECK_FALSE(agent.running());
   CHECK(agent.model()->count == 30);
-  CHECK_FALSE(agent.wait_learned(std::chrono::milliseconds(20)));
+  CHECK_FALSE(agent.wait_learned(std::chrono::milliseconds(20)));  // nothing can learn them
   agent.start();
   REQUIRE(agent.wait_learned(kWait));
-  CHECK(agent.model()->count == 60);
+  CHECK(agent.model()->count == 36);
   CHECK(agent.model()->order_errors == 0);
+}
+
+TEST_CASE("ThreadedRTMBA: first_action after stop() restarts the threads, which learn the queue",
+          "[threaded][agent]") {
+  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, SerialPlanner{}, config());
+  std::uint64_t reward = 0;
+  rtmba::test::drive(agent, 30, 10, &reward);
+  REQUIRE(agent.wait_learned(kWait));
+  for (int cycle = 0; cycle < 3; ++cycle) {
+    agent.first_action(st(200.0 + cycle));
+    agent.next_action(static_cast<double>(reward++), st(300.0 + cycle));
+    agent.stop();
+    CHECK_FALSE(agent.running());
+    agent.last_action(static_cast<double>(reward++));  // queued while stopped
+    // A refused first_action starts nothing.
+    CHECK_THROWS_AS(agent.first_action(State()), std::invalid_argument);
+    CHECK_FALSE(agent.running());
+    agent.first_action(st(400.0 + cycle));  // restarts
+    CHECK(agent.running());
+    agent.last_action(static_cast<double>(reward++));
+    REQUIRE(agent.wait_learned(kWait));
+    CHECK(agent.model()->count == static_cast<std::uint64_t>(30 + 3 * (cycle + 1)));
+  }
+  CHECK(agent.model()->order_errors == 0);
+  CHECK(agent.stats().at("background_errors") == 0.0);
 }
 
 TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then plan",

@@ -64,8 +64,12 @@ namespace rtmba {
 /// may wait for the running plan_step). plan_step runs beside other plan steps when the planner
 /// declares kParallelPlanSteps; set_model and observe always run alone.
 ///
-/// Lifecycle: seed() before the threads run learns synchronously. The threads start on the first
-/// first_action() or on start(); stop() and the destructor request a stop and join the threads
+/// Lifecycle: seed() before the threads run learns synchronously. The threads start on
+/// first_action() whenever they are not running - the first one, and the first one after a
+/// stop(), which therefore restarts them (learning resumes with every experience queued while
+/// stopped) - or on start(); next_action() and last_action() never start them, so experiences of
+/// an episode continued after stop() wait for the next first_action() or start(). stop() and the
+/// destructor request a stop and join the threads
 /// if they all finish within kStopWait (they finish within one plan_step once scheduled). A
 /// thread that does not - the model thread inside an update(), which cannot be interrupted, or a
 /// low-priority thread the OS has not yet run - is detached and finishes alone: at most one more
@@ -122,7 +126,6 @@ class ThreadedRTMBA {
       rng_ = std::move(other.rng_);
       prev_state_ = std::move(other.prev_state_);
       prev_action_ = other.prev_action_;
-      started_ = other.started_;
       workers_ = std::move(other.workers_);
     }
     return *this;
@@ -153,12 +156,13 @@ class ThreadedRTMBA {
     core_->input.commit(out);
   }
 
-  /// @brief Starts an episode in state `s` (and the threads, the first time) and returns an
-  /// action. Action thread. @throws std::invalid_argument on a bad state.
+  /// @brief Starts an episode in state `s` (and the threads, when they are not running: the
+  /// first time and after stop()) and returns an action. Action thread.
+  /// @throws std::invalid_argument on a bad state (then the threads are not started).
   Action first_action(const State& s) {
     detail::Outside out;
     core_->input.state(s, "ThreadedRTMBA::first_action", out);
-    if (!started_) {
+    if (!workers_.running()) {
       start();
     }
     const Action a = act(s);
@@ -193,7 +197,6 @@ class ThreadedRTMBA {
 
   /// @brief Starts the model thread and the planning threads (no-op if running). Action thread.
   void start() {
-    started_ = true;
     workers_.start(1 + core_->config.planner_threads,
                    [core = core_](const std::stop_token& st, int i) {
                      if (i == 0) {
@@ -404,7 +407,6 @@ class ThreadedRTMBA {
   Rng rng_;                             // action thread only
   std::optional<State> prev_state_;     // action thread only; empty outside an episode
   Action prev_action_ = 0;              // action thread only
-  bool started_ = false;                // action thread only
   detail::Workers workers_{kStopWait};  // its own guards (see Workers)
 };
 
