@@ -37,6 +37,7 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   o.seconds_per_step = 1.0 / cfg.real("--actrate");
   o.planner_threads = cfg.int32("--planner-threads");
   o.forest.num_trees = cfg.int32("--nmodels");
+  o.forest.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
   o.seed = seed;
   return o;
 }
@@ -46,15 +47,19 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
 struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
-  static constexpr std::array<std::string_view, 1> kOptions{"--nmodels"};
+  static constexpr std::array<std::string_view, 2> kOptions{"--nmodels", "--max-experiences"};
 
-  static void fields(const RunConfig& cfg, Json& j) { j["nmodels"] = cfg.int32("--nmodels"); }
+  static void fields(const RunConfig& cfg, Json& j) {
+    j["nmodels"] = cfg.int32("--nmodels");
+    j["max_experiences"] = cfg.integer("--max-experiences");
+  }
 
   static RandomForest make(const RunConfig& cfg,
                            const TaskDescription& task,
                            std::uint64_t seed,
                            Json& agent) {
     agent["nmodels"] = cfg.int32("--nmodels");
+    agent["max_experiences"] = cfg.integer("--max-experiences");
     return make_texplore_model(task, texplore_options(cfg, seed));
   }
 };
@@ -62,9 +67,12 @@ struct ForestChoice {
 struct TabularChoice {
   static constexpr std::array<std::string_view, 1> kNames{"tabular"};
   static constexpr std::string_view kType = "TabularModel";
-  static constexpr std::array<std::string_view, 1> kOptions{"--m"};
+  static constexpr std::array<std::string_view, 2> kOptions{"--m", "--max-experiences"};
 
-  static void fields(const RunConfig& cfg, Json& j) { j["m"] = cfg.int32("--m"); }
+  static void fields(const RunConfig& cfg, Json& j) {
+    j["m"] = cfg.int32("--m");
+    j["max_experiences"] = cfg.integer("--max-experiences");
+  }
 
   static TabularModel make(const RunConfig& cfg,
                            const TaskDescription& task,
@@ -73,7 +81,9 @@ struct TabularChoice {
     TabularModelConfig tc;
     tc.known_threshold = cfg.int32("--m");
     tc.gamma = cfg.real("--gamma");
+    tc.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
     agent["m"] = cfg.int32("--m");
+    agent["max_experiences"] = cfg.integer("--max-experiences");
     return {task.grid, task.num_actions, task.rewards, tc};
   }
 };
@@ -281,7 +291,7 @@ struct ModelBased {
                          },
                          "the sequential UCT planner (--planner uct; a threaded agent plans for "
                          "1/actrate s)"});
-    for (const char* o : {"--nmodels", "--m"}) {
+    for (const char* o : {"--nmodels", "--m", "--max-experiences"}) {
       f.options.push_back({o, [self, o](const RunConfig& cfg) { return self.model_takes(cfg, o); },
                            "--model " + join_or(choices_taking<ModelChoices>(o))});
     }
@@ -342,7 +352,12 @@ std::vector<OptionSpec> model_based_specs() {
       spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known, >= 1");
   m.default_integer = kDefaultKnownThreshold;
   m.range = {OptionRange::Kind::kAtLeast, 1, 0};
-  return {model, planner, rollouts, lambda, nmodels, m};
+  OptionSpec max_experiences =
+      spec("--max-experiences", OptionKind::kInt64,
+           "the most experiences the model keeps, >= 0 (0: all, as in the paper); beyond, the "
+           "oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)");
+  max_experiences.range = {OptionRange::Kind::kAtLeast, 0, 0};
+  return {model, planner, rollouts, lambda, nmodels, m, max_experiences};
 }
 
 }  // namespace

@@ -94,6 +94,9 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run --agent texplore --env mcar --m 3", "--m applies only to --model tabular"},
       {"run --agent rmax --env mcar --m 0", "--m is 0, expected at least 1"},
       {"run --agent rmax --env mcar --nmodels 3", "--nmodels applies only to --model forest"},
+      {"run --agent texplore --env mcar --max-experiences -1",
+       "--max-experiences is -1, expected at least 0"},
+      {"run --agent dyna --env mcar --max-experiences 10", "--max-experiences"},
       {"run --agent rmax --env mcar --lambda 0.5", "--lambda applies only to the UCT planners"},
       {"run --agent modelbased --env mcar --actrate 25", "--actrate applies only to"},
       {"run --agent texplore --env mcar --actrate 0", "--actrate is 0, expected a value in (0"},
@@ -192,6 +195,29 @@ TEST_CASE("cli: writes a config line, one line per episode and a per-step trace"
   CHECK(first.at("step") == 0);
   for (const char* key : {"trial", "episode", "action", "reward", "next_state", "terminal"}) {
     CHECK(first.contains(key));
+  }
+}
+
+TEST_CASE("cli: --max-experiences caps the model, on the config line and in the episode stats",
+          "[cli]") {
+  ScratchDir dir("cap");
+  for (const char* model : {"forest", "tabular"}) {
+    CAPTURE(model);
+    const CliResult r = dir.run(std::string("run --agent modelbased --env mcar --deterministic "
+                                            "--nstates 10 --episodes 1 --max-experiences 40 "
+                                            "--model ") +
+                                model + " --out cap.jsonl");
+    REQUIRE(r.exit_code == 0);
+    const auto lines = read_lines(dir.path() / "cap.jsonl");
+    REQUIRE(lines.size() == 2);
+    const auto config = nlohmann::json::parse(lines[0]);
+    CHECK(config.at("max_experiences") == 40);
+    CHECK(config.at("settings").at("agent").at("max_experiences") == 40);
+    const auto last = nlohmann::json::parse(lines[1]);
+    const auto& stats = last.at("stats");
+    CHECK(stats.at("model.model_experiences").get<double>() <= 40.0);
+    CHECK(stats.at("model.model_forgotten").get<double>() > 0.0);
+    CHECK(stats.at("model.model_bytes").get<double>() > 0.0);
   }
 }
 
