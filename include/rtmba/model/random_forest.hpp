@@ -175,6 +175,10 @@ class RandomForest {
   /// @brief Learns a batch of experiences: one rebuild pass per tree.
   ///
   /// Every experience is checked first; on bad input nothing is learned (strong guarantee).
+  /// Features and rewards are learned clamped to the bounds and the reward range widened by
+  /// their width (counted in model_clamped_states / model_clamped_rewards), so any finite input
+  /// keeps every prediction finite; under max_experiences the oldest are then forgotten
+  /// (docs/models.md).
   /// @return true iff predictions may have changed (then version() grew by one and
   /// last_changes() says where).
   /// @throws std::invalid_argument on a non-finite value or wrong state size,
