@@ -4,9 +4,12 @@
 // environments and their options come from the registry.
 #include "cli/app.hpp"
 
+#include <csignal>
+#include <cstdint>
 #include <exception>
-#include <fstream>
 #include <iostream>
+#include <optional>
+#include <stop_token>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +19,8 @@
 #include <rtmba/version.hpp>
 
 #include "cli/output.hpp"
+#include "cli/output_file.hpp"
+#include "cli/stop_signals.hpp"
 #include "cli/text.hpp"
 #include "cli/trial.hpp"
 
@@ -135,11 +140,40 @@ std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App&
   return opts;
 }
 
+// What a run has written, for the message of a stopped run.
+struct RunReport {
+  int signal = 0;                     ///< the signal that stopped it
+  std::int64_t episodes = 0;          ///< episode lines written
+  std::optional<EpisodeRecord> last;  ///< the last episode written (its agent stats dropped)
+  std::string out;                    ///< --out as given
+};
+
+// The end of a run a signal stopped: called once, after the last record (the partial episode,
+// if one was in progress) is written and before the trial in progress is destroyed (its agent's
+// threads joined) and the outputs are committed. Returns the one-line message for stderr.
+std::string stopped_run(const RunReport& r) {
+  std::string msg =
+      std::string("rtmba run: stopped by ") + (r.signal == SIGINT ? "SIGINT" : "SIGTERM") + ": ";
+  if (!r.last) {
+    msg += "before the first episode ended";
+  } else if (r.last->stopped) {
+    msg += "trial " + std::to_string(r.last->trial) + ", episode " +
+           std::to_string(r.last->episode) + " ended after " + std::to_string(r.last->steps) +
+           " steps and is written as a partial episode (\"stopped\": true)";
+  } else {
+    msg += "after trial " + std::to_string(r.last->trial) + ", episode " +
+           std::to_string(r.last->episode);
+  }
+  msg += "; " + std::to_string(r.episodes) + " episode line" + (r.episodes == 1 ? "" : "s") +
+         " in --out " + r.out;
+  return msg;
+}
+
 int run_command(const Registry& registry, const RunConfig& cfg) {
   // Validate and build trial 0 before anything is opened, so a refused run writes nothing.
-  Trial first;
+  Trial current;
   try {
-    first = make_trial(registry, cfg, 0);
+    current = make_trial(registry, cfg, 0);
   } catch (const std::invalid_argument& e) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
@@ -147,47 +181,75 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
   }
-  std::ofstream out_file;
-  std::ostream* out = &std::cout;
-  if (cfg.out != "-") {
-    out_file.open(cfg.out);
-    if (!out_file) {
-      std::cerr << "rtmba run: cannot open --out " << cfg.out << " for writing\n";
-      return kExitUsage;
-    }
-    out = &out_file;
-  }
-  std::ofstream trace;
-  if (!cfg.trace.empty()) {
-    trace.open(cfg.trace);
-    if (!trace) {
-      std::cerr << "rtmba run: cannot open --trace " << cfg.trace << " for writing\n";
-      return kExitUsage;
-    }
-  }
+  // Every output is resolved, told apart from the others and opened (a temporary file beside
+  // each target) before any is written: a failure here leaves every existing file as it was.
+  std::vector<OutputTarget> targets;
   try {
-    write_line(*out, config_json(registry, cfg, first.settings));
-    out->flush();
+    targets.push_back(resolve_output("--out", cfg.out));
+    if (!cfg.trace.empty()) {
+      targets.push_back(resolve_output("--trace", cfg.trace));
+    }
+    check_distinct(targets);
+  } catch (const OutputError& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitUsage;
+  }
+  // Declared before the outputs, so it outlives them: a second signal while they are committed
+  // still removes their temporaries.
+  std::stop_source stop;
+  StopSignals signals(stop);
+  std::optional<OutputFile> out;
+  std::optional<OutputFile> trace;
+  try {
+    out.emplace(targets[0]);
+    if (targets.size() > 1) {
+      trace.emplace(targets[1]);
+    }
+  } catch (const OutputError& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitUsage;
+  }
+  signals.discard_on_exit(trace ? std::vector<std::string>{out->temp_path(), trace->temp_path()}
+                                : std::vector<std::string>{out->temp_path()});
+  RunReport report;
+  report.out = cfg.out;
+  try {
+    out->write_line(json_line(config_json(registry, cfg, current.settings)));
     Progress progress(cfg.trials, cfg.episodes);
     TrialHooks hooks;
+    hooks.stop = stop.get_token();
     hooks.on_episode_end = [&](const EpisodeRecord& r) {
-      write_line(*out, episode_json(r));
-      out->flush();
+      out->write_line(json_line(episode_json(r)));
+      ++report.episodes;
+      report.last = r;
+      report.last->agent_stats.clear();
       progress.episode_done(r);
     };
-    if (trace.is_open()) {
-      hooks.on_step = [&](const StepRecord& r) { write_line(trace, step_json(r)); };
+    if (trace) {
+      hooks.on_step = [&](const StepRecord& r) { trace->write_line(json_line(step_json(r))); };
     }
-    first.run(hooks);  // trial 0, built before any output was opened
-    progress.trial_done();
-    for (int t = 1; t < cfg.trials; ++t) {
-      make_trial(registry, cfg, t).run(hooks);
+    for (int t = 0;;) {
+      current.run(hooks);  // trial 0 was built before any output was opened
       progress.trial_done();
+      if (++t == cfg.trials || stop.stop_requested()) {
+        break;
+      }
+      current = Trial{};  // the finished trial's agent goes (its threads joined) first
+      current = make_trial(registry, cfg, t);
     }
-    if (!*out || (trace.is_open() && !trace)) {
-      std::cerr << "rtmba run: writing " << (!*out ? "--out " + cfg.out : "--trace " + cfg.trace)
-                << " failed\n";
-      return kExitFailure;
+    std::string stop_message;
+    report.signal = StopSignals::signal();
+    if (report.signal != 0) {
+      stop_message = stopped_run(report);
+    }
+    current = Trial{};
+    if (trace) {
+      trace->commit();
+    }
+    out->commit();
+    if (report.signal != 0) {
+      std::cerr << stop_message << '\n';
+      return StopSignals::exit_code(report.signal);
     }
   } catch (const std::exception& e) {
     std::cerr << "rtmba run: " << e.what() << '\n';

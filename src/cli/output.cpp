@@ -1,8 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "cli/output.hpp"
 
-#include <ostream>
-
 #include <rtmba/version.hpp>
 
 #include <rtmba_build_info.hpp>
@@ -71,6 +69,7 @@ nlohmann::ordered_json episode_json(const EpisodeRecord& r) {
           {"return", r.episode_return},
           {"steps", r.steps},
           {"terminal", r.terminal},
+          {"stopped", r.stopped},
           {"wall_seconds", r.wall_seconds},
           {"act_latency",
            {{"p50", r.act_latency.p50}, {"p99", r.act_latency.p99}, {"max", r.act_latency.max}}},
@@ -94,8 +93,8 @@ nlohmann::ordered_json step_json(const StepRecord& r) {
           {"held", r.held}};
 }
 
-void write_line(std::ostream& os, const nlohmann::ordered_json& j) {
-  os << j.dump() << '\n';
+std::string json_line(const nlohmann::ordered_json& j) {
+  return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 Progress::Progress(int trials, int episodes)

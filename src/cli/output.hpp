@@ -4,7 +4,6 @@
 // and the progress bar.
 
 #include <cstdio>
-#include <iosfwd>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -23,14 +22,16 @@ nlohmann::ordered_json config_json(const Registry& registry,
                                    const RunConfig& cfg,
                                    const nlohmann::ordered_json& settings);
 
-/// One episode: trial, episode, return, steps, terminal, wall_seconds, stats (the agent's).
+/// One episode: trial, episode, return, steps, terminal, stopped (true for the partial episode a
+/// stop ended early), wall_seconds, the deadline counters and stats (the agent's).
 nlohmann::ordered_json episode_json(const EpisodeRecord& r);
 
 /// One step of the trace: trial, episode, step, state, action, reward, next_state, terminal.
 nlohmann::ordered_json step_json(const StepRecord& r);
 
-/// Writes `j` as one line.
-void write_line(std::ostream& os, const nlohmann::ordered_json& j);
+/// `j` as one line of text, without the newline. A string that is not valid UTF-8 (a file name
+/// in the config line) has its invalid bytes replaced by U+FFFD rather than failing.
+std::string json_line(const nlohmann::ordered_json& j);
 
 /// A one-line progress bar on stderr, drawn only when stderr is a terminal.
 class Progress {

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stop_token>
 #include <utility>
 #include <vector>
 
@@ -24,10 +25,13 @@ namespace rtmba::cli {
 
 struct Registry;
 
-/// What the command wants to hear about while a trial runs; either may be empty.
+/// What the command wants to hear about while a trial runs (either hook may be empty), and the
+/// token that stops it (RunnerConfig::stop: the episode in progress ends after its current step,
+/// recorded with `stopped`, and no other starts).
 struct TrialHooks {
   std::function<void(const StepRecord&)> on_step;
   std::function<void(const EpisodeRecord&)> on_episode_end;
+  std::stop_token stop;
 };
 
 /// One trial, ready to run: environment and agent are built (so construction errors surface
@@ -61,7 +65,8 @@ Trial bind_trial(AnyEnvironment env,
   Trial t;
   t.settings = std::move(settings);
   t.run = [pair, trial, episodes, clock](const TrialHooks& hooks) {
-    const RunnerConfig rc{episodes, trial, std::nullopt, true};
+    RunnerConfig rc{episodes, trial, std::nullopt, true};
+    rc.stop = hooks.stop;
     struct EndObserver {
       const TrialHooks* hooks;
       void on_episode_end(const EpisodeRecord& r) const {

@@ -229,7 +229,7 @@ TEST_CASE("RealTime: a stop request ends the episode after its step and starts n
   CHECK(records[0].steps == 7);
   CHECK(records[0].stopped);
   CHECK_FALSE(records[0].terminal);
-  CHECK(agent.calls.size() == 8);  // 7 decisions and the final discarded next_action
+  CHECK(agent.calls.size() == 7);  // 7 decisions: a stop makes no final next_action
 }
 
 TEST_CASE("RealTime: refuses a rate or speedup out of range", "[threaded][realtime]") {

@@ -89,7 +89,10 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 /// (CountsOverruns) has each episode's share recorded in EpisodeRecord::clock_overruns.
 ///
 /// `cfg.stop` ends the run early: the episode in progress ends after its current step (recorded
-/// with `stopped`, as at a step cap) and no further episode starts. A continuing task (one that
+/// with `stopped`) and no further episode starts. Unlike a step cap, a stop makes no final
+/// next_action call (a sequential agent would plan once more before the run could end), so the
+/// agent does not learn the stopped episode's last transition; a terminal one still gets its
+/// last_action. A continuing task (one that
 /// never terminates) runs until stopped with `cfg.max_steps = kNoStepCap`; each episode's
 /// latencies are kept in bounded memory (LatencyLog).
 ///
@@ -232,7 +235,7 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         rec.terminal = env.terminal();
         if (rec.terminal) {
           agent.last_action(r);
-        } else {
+        } else if (!cfg.stop.stop_requested()) {
           static_cast<void>(agent.next_action(r, env.sensation()));
         }
       });

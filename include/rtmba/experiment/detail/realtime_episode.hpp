@@ -62,8 +62,9 @@ class InlineCaller {
 /// asked again with the state of that tick and the sum of the rewards of every tick since the
 /// state it last decided in, held ones included. When the episode ends on a tick (terminal, the
 /// step cap, or `stop`), a call still in progress is waited for at tick boundaries and its answer
-/// discarded; then the agent gets last_action(that sum) if terminal, else a discarded
-/// next_action(that sum, state), also through `caller` and waited for at tick boundaries.
+/// discarded; then the agent gets last_action(that sum) if terminal, else (unless stopped: a stop
+/// makes no final call) a discarded next_action(that sum, state), also through `caller` and
+/// waited for at tick boundaries.
 template <Environment E, class Caller, class Time, class Apply>
 void realtime_episode(E& env,
                       Caller& caller,
@@ -143,6 +144,8 @@ void realtime_episode(E& env,
   // ticking meanwhile, with nothing left to apply).
   if (rec.terminal) {
     caller.request({Kind::kLast, reward_since_asked, State{}});
+  } else if (stop.stop_requested()) {
+    return;  // a stop makes no final call: the run ends as soon as the call in progress has
   } else {
     caller.request({Kind::kNext, reward_since_asked, env.sensation()});
   }
