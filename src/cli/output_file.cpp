@@ -208,8 +208,8 @@ void OutputFile::write_line(std::string line) {
       continue;
     }
     if (n <= 0) {
-      throw OutputError("writing " + describe() + " failed: " +
-                        (n < 0 ? os_reason(errno) : std::string("the write wrote nothing")));
+      throw OutputError("writing " + describe() + " failed at line " + std::to_string(lines_ + 1) +
+                        ": " + (n < 0 ? os_reason(errno) : std::string("the write wrote nothing")));
     }
     done += static_cast<std::size_t>(n);
   }

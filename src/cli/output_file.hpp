@@ -63,7 +63,7 @@ class OutputFile {
 
   /// Writes `line` and a newline in one write(2) call (retried after a partial write), so a
   /// killed process never leaves a torn line behind a whole one. Throws OutputError naming the
-  /// file and the OS reason at the first write that fails.
+  /// file, the line and the OS reason at the first write that fails.
   void write_line(std::string line);
 
   /// Makes the output final: flushes the temporary to disk, closes it and renames it onto the

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include <chrono>
 #include <cstdint>
+#include <stop_token>
 #include <string>
 #include <thread>
 #include <vector>
@@ -193,6 +194,45 @@ TEST_CASE("run_episodes: an episode at the step cap ends with a discarded next_a
   ScriptedAgent again{0, {}, 0};
   const auto capped = run_episodes(env, again, RunnerConfig{1, 0, 2, false});
   CHECK(capped[0].steps == 2);
+}
+
+TEST_CASE("run_episodes: a stop ends the episode after its current step, with no final call",
+          "[experiment][runner]") {
+  // A stop requested during step 2 of episode 0 (of 3): the episode ends after that step,
+  // recorded as stopped, with no discarded next_action (a sequential agent would plan once more),
+  // and no other episode starts.
+  ChainEnv env(4, 50);
+  ScriptedAgent agent{0, {}, 0};  // always left: never terminal
+  std::stop_source stop;
+
+  struct StopAtStep {
+    std::stop_source* stop;
+    std::vector<EpisodeRecord>* ends;
+
+    void on_step(const StepRecord& r) const {
+      if (r.step == 1) {
+        stop->request_stop();
+      }
+    }
+
+    void on_episode_end(const EpisodeRecord& r) const { ends->push_back(r); }
+  };
+
+  std::vector<EpisodeRecord> ends;
+  RunnerConfig cfg{3, 0, std::nullopt, false};
+  cfg.stop = stop.get_token();
+  const auto records = run_episodes(env, agent, cfg, StopAtStep{&stop, &ends});
+  CHECK(agent.calls == std::vector<std::string>{"first 0", "next -1 0"});
+  REQUIRE(records.size() == 1);
+  CHECK(records[0].steps == 2);
+  CHECK(records[0].stopped);
+  CHECK_FALSE(records[0].terminal);
+  REQUIRE(ends.size() == 1);  // the partial episode still reaches the observer
+  CHECK(ends[0].stopped);
+  // A stop requested before the run starts runs no episode.
+  ScriptedAgent idle{0, {}, 0};
+  CHECK(run_episodes(env, idle, cfg).empty());
+  CHECK(idle.calls.empty());
 }
 
 TEST_CASE("run_episodes: refuses a negative episode count or a step cap below 1",
