@@ -68,7 +68,8 @@ void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& 
       ->capture_default_str()
       ->group("Experiment");
   run.add_option("--out", cfg.out,
-                 "JSON-lines output: a config line, then one line per episode; - = stdout")
+                 "JSON-lines output: a config line, then one line per episode; - = stdout. "
+                 "Replaced only when the run ends (or is stopped by a signal)")
       ->capture_default_str()
       ->group("Experiment");
   run.add_option("--clock", cfg.clock,
@@ -150,7 +151,9 @@ struct RunReport {
 
 // The end of a run a signal stopped: called once, after the last record (the partial episode,
 // if one was in progress) is written and before the trial in progress is destroyed (its agent's
-// threads joined) and the outputs are committed. Returns the one-line message for stderr.
+// threads joined) and the outputs are committed: whatever else a stopped run must still do
+// with that trial (a checkpoint of its agent) belongs at its call. Returns the one-line message
+// for stderr.
 std::string stopped_run(const RunReport& r) {
   std::string msg =
       std::string("rtmba run: stopped by ") + (r.signal == SIGINT ? "SIGINT" : "SIGTERM") + ": ";
@@ -261,9 +264,11 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
 }  // namespace
 
 int run_main(const Registry& registry, int argc, const char* const* argv) {
-  CLI::App app{"rtmba " + std::string(kVersion) +
-               ": real-time model-based reinforcement learning (Hester, Quinlan & Stone, "
-               "ICRA 2012). Exit codes: 0 ok, 2 bad input (nothing written), 1 run failed."};
+  CLI::App app{
+      "rtmba " + std::string(kVersion) +
+      ": real-time model-based reinforcement learning (Hester, Quinlan & Stone, "
+      "ICRA 2012). Exit codes: 0 ok, 2 bad input (nothing written), 1 run failed (existing "
+      "output files unchanged), 130 / 143 stopped by SIGINT / SIGTERM."};
   app.name("rtmba");
   app.set_version_flag("--version", std::string(kVersion));
   app.require_subcommand(1);
@@ -281,10 +286,17 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
       "episodes. Each option names, in brackets, the agents or environments it applies to; "
       "others are refused. Output: the first JSON line is the configuration (type \"config\", "
       "with version, the clock and the settings actually built), then one line per episode "
-      "(type \"episode\": trial, episode, return, steps, terminal, wall_seconds, act_latency, "
+      "(type \"episode\": trial, episode, return, steps, terminal, stopped, wall_seconds, "
+      "act_latency, "
       "deadline_misses, held_steps, late_answers, max_lateness, clock_overruns, and stats, the "
-      "agent's cumulative counters). Trials and episodes count from 0. A progress bar is drawn "
-      "on stderr when it is a terminal. Seeds: docs/seeds.md.\n\nExample:\n  rtmba run --agent "
+      "agent's cumulative counters). Trials and episodes count from 0. --out and --trace are "
+      "written to a temporary file beside each and renamed into place when the run ends, so a "
+      "refused or failed run leaves existing files as they were (stdout, devices and FIFOs are "
+      "written as they come); each line is written whole. SIGINT or SIGTERM ends the run after "
+      "its current step: the episode in progress is written with \"stopped\": true, the files "
+      "are put in place, and the exit code is 130 / 143; a second signal exits at once, "
+      "discarding the outputs. A progress bar is drawn on stderr when it is a terminal. Seeds: "
+      "docs/seeds.md.\n\nExample:\n  rtmba run --agent "
       "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
   try {
     app.parse(argc, argv);

@@ -56,7 +56,9 @@ extern "C" void on_stop_signal(int sig) {
   }
   write_stderr("rtmba run: ");
   write_stderr(signal_name(sig));
-  write_stderr(" again: exiting at once; the outputs are discarded, existing files unchanged\n");
+  write_stderr(
+      " again: exiting at once; outputs not yet in place are discarded, existing files "
+      "unchanged\n");
   ::_exit(StopSignals::exit_code(first));
 }
 
