@@ -200,9 +200,15 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
   // Declared before the outputs, so it outlives them: a second signal while they are committed
   // still removes their temporaries.
   std::stop_source stop;
-  StopSignals signals(stop);
+  std::optional<StopSignals> signals;
   std::optional<OutputFile> out;
   std::optional<OutputFile> trace;
+  try {
+    signals.emplace(stop);
+  } catch (const std::exception& e) {
+    std::cerr << "rtmba run: cannot install the SIGINT/SIGTERM handlers: " << e.what() << '\n';
+    return kExitFailure;
+  }
   try {
     out.emplace(targets[0]);
     if (targets.size() > 1) {
@@ -212,8 +218,8 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
   }
-  signals.discard_on_exit(trace ? std::vector<std::string>{out->temp_path(), trace->temp_path()}
-                                : std::vector<std::string>{out->temp_path()});
+  signals->discard_on_exit(trace ? std::vector<std::string>{out->temp_path(), trace->temp_path()}
+                                 : std::vector<std::string>{out->temp_path()});
   RunReport report;
   report.out = cfg.out;
   try {
