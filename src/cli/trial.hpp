@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <stop_token>
 #include <utility>
 #include <vector>
 
@@ -26,10 +27,13 @@ namespace rtmba::cli {
 
 struct Registry;
 
-/// What the command wants to hear about while a trial runs; either may be empty.
+/// What the command wants to hear about while a trial runs (either hook may be empty), and the
+/// token that stops it (RunnerConfig::stop: the episode in progress ends after its current step,
+/// recorded with `stopped`, and no other starts).
 struct TrialHooks {
   std::function<void(const StepRecord&)> on_step;
   std::function<void(const EpisodeRecord&)> on_episode_end;
+  std::stop_token stop;
 };
 
 /// One trial, ready to run: environment and agent are built (so construction errors surface
@@ -163,7 +167,8 @@ Trial bind_trial(AnyEnvironment env,
   t.clock = clock;
   t.settings = std::move(settings);
   t.run = [env_ptr = t.env, agent = t.agent, trial, episodes, clock](const TrialHooks& hooks) {
-    const RunnerConfig rc{episodes, trial, std::nullopt, true};
+    RunnerConfig rc{episodes, trial, std::nullopt, true};
+    rc.stop = hooks.stop;
     return agent->run(*env_ptr, rc, hooks, clock);
   };
   return t;
