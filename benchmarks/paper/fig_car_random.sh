@@ -4,54 +4,99 @@
 # the simulated car's velocity control between random start and target velocities in 0..11 m/s
 # (20 Hz, 10 s episodes), RTMBA learning vs the hand-tuned PID controller. Both see the same
 # sequence of start/target velocities (trial k of both uses seed S + k).
-# The simulation runs faster than real time by default: the real-time world at --speedup 5 ticks
-# every 0.01 s of wall time per simulated 0.05 s step (RTMBA's threads get 1/5 of the real-time
-# budget). --speedup 1 (and --full) runs in real time, as in the paper. The PID answers at once,
-# so it runs in lockstep (the same returns).
+# The optimum (tools/car_optimum.cpp, rtmba-car-optimum beside RTMBA_BIN: dynamic programming over
+# the task's own dynamics, docs/car_study.md) is solved for the same episodes, and every series is
+# reported as a multiple of it.
+# Default: real time (the real-time world at 20 Hz, --speedup 1), 5 trials of 200 episodes, with
+# and without the brake's lag (--lag-modes nolag,lag), 50-episode window (2 x 5 x 200 x 10 s =
+# 5.6 hours of driving for RTMBA; write the job list with --jobs-file and run it as a sweep).
+# --speedup K runs the world K times faster than real time (RTMBA's threads get 1/K of the real-time budget). The PID
+# answers at once, so it runs in lockstep (the same returns).
 #
 # Usage: fig_car_random.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--speedup K]
-#          [--window W] [--jobs N] [--seed S] [--full]
-# Small defaults: 1 trial of 100 episodes at speedup 5 (~4 min here), 10-episode window. The
-# paper (--full): 1000+ episodes in real time at 20 Hz (its figure shows about 1500; 10 s each,
-# > 4 hours per trial), 50-episode window; it does not state its trials: --full runs 5.
-# The summary tests RTMBA against the PID per window of W episodes (Welch's t-test over the
-# trials' mean return of episodes 1..W, W+1..2W, ...; the paper: significantly better after
-# episode 750); a test needs at least 2 trials per series.
+#          [--window W] [--lag-modes nolag,lag] [--rtmba-args "ARGS"] [--optimum-bin PATH]
+#          [--jobs N] [--seed S] [--full]
+# --rtmba-args adds options to RTMBA's runs (e.g. "--known-reward"); --full: the paper's length,
+# 1500 episodes (its figure shows about 1500; it does not state its trials: 5).
+# The summary per window of W episodes (episodes 1..W, W+1..2W, ...): each series' mean return,
+# RTMBA and the PID as a multiple of the optimum (trial k against trial k: the same episodes), and
+# Welch's t-test of RTMBA against the PID over the trials' window means (the paper: significantly
+# better after episode 750); a test needs at least 2 trials per series.
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
 # (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
-# Writes OUT_DIR/car_random/<series>.t<k>.jsonl and OUT_DIR/car_random.png (+ .summary.md,
-# + .episodes.csv).
-DEF_TRIALS=1
-DEF_EPISODES=100
+# Writes OUT_DIR/car_random/<series>.t<k>.jsonl (series pid, optimum, rtmba; with lag pid_lag,
+# optimum_lag, rtmba_lag) and OUT_DIR/car_random.png (+ .summary.md, + .episodes.csv); with lag
+# also OUT_DIR/car_random_lag.png (+ summary).
+DEF_TRIALS=5
+DEF_EPISODES=200
 FULL_TRIALS=5
 FULL_EPISODES=1500
-VALUE_OPTS=(--speedup --window)
+VALUE_OPTS=(--speedup --window --lag-modes --rtmba-args --optimum-bin)
 source "$(dirname "$0")/lib.sh"
 parse_common "$@"
-SPEEDUP=""
-WINDOW=""
+SPEEDUP=1
+WINDOW=50
+LAG_MODES="nolag,lag"
+RTMBA_ARGS=""
+OPT_BIN=""
 set -- "${EXTRA_ARGS[@]+"${EXTRA_ARGS[@]}"}"
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --speedup) SPEEDUP="$2"; shift ;;
     --window) WINDOW="$2"; shift ;;
+    --lag-modes) LAG_MODES="$2"; shift ;;
+    --rtmba-args) RTMBA_ARGS="$2"; shift ;;
+    --optimum-bin) OPT_BIN="$2"; shift ;;
     *) echo "error: unknown option '$1'" >&2; usage >&2; exit 2 ;;
   esac
   shift
 done
-if [[ -z "${SPEEDUP}" ]]; then if [[ ${FULL} -eq 1 ]]; then SPEEDUP=1; else SPEEDUP=5; fi; fi
-if [[ -z "${WINDOW}" ]]; then if [[ ${FULL} -eq 1 ]]; then WINDOW=50; else WINDOW=10; fi; fi
+[[ -n "${OPT_BIN}" ]] || OPT_BIN="$(dirname "${RTMBA_BIN}")/rtmba-car-optimum"
+if [[ ${PLOT_ONLY} -eq 0 && ! -x "${OPT_BIN}" ]]; then
+  echo "error: '${OPT_BIN}' not found (build it: cmake --build build/paper-rel --target" \
+    "rtmba-car-optimum)" >&2
+  exit 2
+fi
+read -r -a EXTRA_RTMBA <<<"${RTMBA_ARGS}"
+IFS=, read -r -a MODES <<<"${LAG_MODES}"
+for m in "${MODES[@]}"; do
+  [[ "${m}" == nolag || "${m}" == lag ]] || {
+    echo "error: --lag-modes takes nolag and/or lag, got '${m}'" >&2; exit 2; }
+done
 
+# Measured here (docs/car_study.md#the-optimum): the optimum takes ~1 s per episode without lag
+# at its default cells (halving them changes a return by < 0.01 %); with lag these cells and beam
+# take ~20 s per episode (halving them changes the mean return by ~0.1 %).
+LAG_CELLS=(--velocity-cell 0.005 --brake-cell 0.01 --brake-velocity-cell 0.02 --max-states 20000)
 begin_figure car_random
-run_series pid "${EPISODES}" -- --agent pid --clock lockstep --env carrandom
-run_series rtmba "${EPISODES}" -- --agent texplore --speedup "${SPEEDUP}" --env carrandom
+for m in "${MODES[@]}"; do
+  if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=25
+  else sfx=""; lag=(); cells=(); ep_s=1.5; fi
+  run_series "pid${sfx}" "${EPISODES}" -- --agent pid --clock lockstep --env carrandom \
+    "${lag[@]+"${lag[@]}"}"
+  run_series "optimum${sfx}" "${EPISODES}" --bin "${OPT_BIN}" --cores 1 --episode-seconds \
+    "${ep_s}" -- --env carrandom "${lag[@]+"${lag[@]}"}" "${cells[@]+"${cells[@]}"}"
+  run_series "rtmba${sfx}" "${EPISODES}" -- --agent texplore --speedup "${SPEEDUP}" \
+    --env carrandom "${lag[@]+"${lag[@]}"}" "${EXTRA_RTMBA[@]+"${EXTRA_RTMBA[@]}"}"
+done
 wait_all
 end_figure
 
 D="${FIG_DIR}"
-"$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/car_random.png" --window "${WINDOW}" \
-  --title "Simulated car, random velocities 0..11 m/s: RTMBA vs PID (paper Fig. car-rewards)" \
-  --note "RTMBA in the real-time world at 20 Hz, speedup ${SPEEDUP} (1 = real time)" \
-  --series "PID (hand-tuned baseline)=${D}/pid.t*.jsonl" \
-  --series "RTMBA, speedup ${SPEEDUP}=${D}/rtmba.t*.jsonl" \
-  --compare-windows "RTMBA, speedup ${SPEEDUP}|PID (hand-tuned baseline)|${WINDOW}"
+for m in "${MODES[@]}"; do
+  if [[ "${m}" == lag ]]; then sfx=_lag; what="with the brake's lag (--lag)"
+  else sfx=""; what="no lag"; fi
+  R="RTMBA, speedup ${SPEEDUP}"
+  P="PID (hand-tuned baseline)"
+  O="Optimum (dynamic programming)"
+  "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/car_random${sfx}.png" \
+    --window "${WINDOW}" \
+    --title "Simulated car, random velocities 0..11 m/s, ${what}: RTMBA vs PID and the optimum" \
+    --note "RTMBA in the real-time world at 20 Hz, speedup ${SPEEDUP} (1 = real time) ${RTMBA_ARGS}" \
+    --series "${O}=${D}/optimum${sfx}.t*.jsonl" \
+    --series "${P}=${D}/pid${sfx}.t*.jsonl" \
+    --series "${R}=${D}/rtmba${sfx}.t*.jsonl" \
+    --compare-windows "${R}|${P}|${WINDOW}" \
+    --ratio-windows "${R}|${O}|${WINDOW}" \
+    --ratio-windows "${P}|${O}|${WINDOW}"
+done

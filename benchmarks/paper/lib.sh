@@ -234,13 +234,17 @@ episode_seconds() {
 # EPISODES --trials 1 --seed SEED+k` writing FIG_DIR/NAME.t<k>.jsonl, needing C cores (default:
 # cores_of ARGS) and about EPISODES x S s of wall time (default S: episode_seconds ARGS). With
 # TRACE_STEPS=1 each run also writes its per-step trace to FIG_DIR/NAME.t<k>.trace.jsonl.
+# --bin PROGRAM runs PROGRAM ARGS... instead of `rtmba run ARGS...` (a program that takes the same
+# --episodes, --trials, --seed and --out and writes the same JSON lines: rtmba-car-optimum).
 TRACE_STEPS=0
 run_series() {
   local name="$1" episodes="$2"
   shift 2
   local cores="" ep_seconds=""
+  local bin=("${RTMBA_BIN}" run)
   while [[ $# -gt 0 && "$1" != -- ]]; do
     case "$1" in
+      --bin) bin=("$2"); shift 2 ;;
       --cores) cores="$2"; shift 2 ;;
       --episode-seconds) ep_seconds="$2"; shift 2 ;;
       *) echo "run_series: unknown option '$1'" >&2; exit 2 ;;
@@ -259,7 +263,7 @@ run_series() {
     if [[ ${TRACE_STEPS} -eq 1 ]]; then trace=(--trace "${FIG_DIR}/${name}.t${t}.trace.jsonl"); fi
     local line=("${PAPER_DIR}/sweep.py" trial --series "${name}" --trial "${t}" --cores "${cores}"
       --est-seconds "${est}" --episodes "${episodes}" --out "${out}" "${trace[@]+"${trace[@]}"}"
-      -- "${RTMBA_BIN}" run "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)))
+      -- "${bin[@]}" "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)))
     printf '%q ' "${line[@]}" | sed 's/ $//' >>"${FIG_JOBS}"
     echo >>"${FIG_JOBS}"
   done

@@ -12,6 +12,7 @@ numbers, and this module alone writes a figure's summary:
 
   paperstats.py --summary OUT.summary.md --title TITLE --series LABEL=GLOB ...
       [--compare "LABEL A|LABEL B|FIRST-LAST"] [--compare-windows "LABEL A|LABEL B|W"]
+      [--ratio-windows "LABEL A|LABEL B|W"]
       [--first-episode-bound PREFIX=SECONDS] [--csv OUT.episodes.csv] [--window W]
 
 Each --series LABEL=GLOB is one series (split at the last "="): every (file, trial) pair of the
@@ -19,7 +20,8 @@ Each --series LABEL=GLOB is one series (split at the last "="): every (file, tri
 gives per series the trials, episodes, return of episodes 1-5 and of the last 5 (mean over trials
 of the per-trial mean, with its 95 % CI), steps, wall time, act() latency and rollouts; then each
 comparison: the exact episodes compared, the trials of each side, the means, t, Welch's degrees
-of freedom and the two-sided p-value. The CSV has per series and episode the trials, the mean and
+of freedom and the two-sided p-value; each ratio: A's mean return per window as a multiple of
+B's (the car's RTMBA against the optimum). The CSV has per series and episode the trials, the mean and
 the 95 % CI of the return (after a trailing --window of episodes per trial, as plotted).
 """
 
@@ -314,6 +316,10 @@ def add_arguments(ap):
                          "(from 1; the per-trial mean return), e.g. \"RTMBA 10 Hz|Q-learning|1-5\"")
     ap.add_argument("--compare-windows", action="append", default=[], metavar="A|B|W",
                     help="the same test per window of W episodes: 1..W, W+1..2W, ...")
+    ap.add_argument("--ratio-windows", action="append", default=[], metavar="A|B|W",
+                    help="per window of W episodes, series A's return as a multiple of B's\n"
+                         "(the car: RTMBA's cost as a multiple of the optimum's), trial k of A\n"
+                         "against trial k of B (the same seed: the same episodes)")
     ap.add_argument("--first-episode-bound", action="append", default=[], metavar="PREFIX=SECONDS",
                     help="in the summary, compare the first-episode wall time of every series\n"
                          "whose label starts with PREFIX with SECONDS (e.g. RTMBA=20)")
@@ -322,7 +328,7 @@ def add_arguments(ap):
 
 
 def load(args):
-    """(series, rows, data_dirs, provenance, bounds, comparisons) from parsed arguments;
+    """(series, rows, data_dirs, provenance, bounds, comparisons, ratios) from parsed arguments;
     series is a list of (label, trials)."""
     bounds = []
     for spec in args.first_episode_bound:
@@ -372,16 +378,52 @@ def load(args):
         n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
         for first in range(1, n_ep - w + 2, w):
             comparisons.append(compare(parts[0], ta, parts[1], tb, first, first + w - 1))
-    return series, rows, data_dirs, provenance, bounds, comparisons
+    ratios = []
+    for spec in args.ratio_windows:
+        parts = spec.split("|")
+        if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
+            raise SystemExit(f"--ratio-windows wants A|B|W with W >= 1, got {spec!r}")
+        w = int(parts[2])
+        ta, tb = lookup(parts[0], spec), lookup(parts[1], spec)
+        n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
+        for first in range(1, n_ep - w + 2, w):
+            ratios.append(ratio(parts[0], ta, parts[1], tb, first, first + w - 1))
+    return series, rows, data_dirs, provenance, bounds, comparisons, ratios
+
+
+def ratio(label_a, trials_a, label_b, trials_b, first, last):
+    """Series A's mean return over episodes first..last (from 1) as a multiple of B's: of the
+    means over trials, and per trial (trial k of A against trial k of B)."""
+    a = episode_means(trials_a, first, last)
+    b = episode_means(trials_b, first, last)
+    per_trial = [x / y for x, y in zip(a, b) if y != 0]
+    return {"a": label_a, "b": label_b, "first": first, "last": last, "n": len(per_trial),
+            "mean_a": mean(a), "mean_b": mean(b),
+            "ratio": mean(a) / mean(b) if mean(b) != 0 else float("nan"),
+            "per_trial": per_trial}
+
+
+def write_ratios(f, ratios):
+    f.write("\nReturns as a multiple of another series' on the same episodes (trial k against "
+            "trial k; for the car's negative returns: the cost ratio, 1 = as good).\n\n")
+    f.write("| series A | series B | episodes | trials | mean return A | mean return B | "
+            "A / B (means) | A / B per trial |\n|---|---|---|---:|---:|---:|---:|---|\n")
+    for r in ratios:
+        per = ", ".join(f"{x:.3f}" for x in r["per_trial"])
+        f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['n']} | "
+                f"{r['mean_a']:.1f} | {r['mean_b']:.1f} | {r['ratio']:.3f} | {per} |\n")
 
 
 def write_outputs(args, summary_path, generator):
     """Loads the series, writes the summary and the per-episode CSV; returns load()'s tuple."""
     loaded = load(args)
-    series, rows, data_dirs, provenance, bounds, comparisons = loaded
+    series, rows, data_dirs, provenance, bounds, comparisons, ratios = loaded
     os.makedirs(os.path.dirname(os.path.abspath(summary_path)), exist_ok=True)
     write_summary(summary_path, args.title, rows, data_dirs, provenance, bounds, comparisons,
                   generator)
+    if ratios:
+        with open(summary_path, "a", encoding="utf-8") as f:
+            write_ratios(f, ratios)
     csv_path = args.csv or os.path.splitext(summary_path)[0].removesuffix(".summary") + \
         ".episodes.csv"
     write_csv(csv_path, series, args.window)

@@ -100,6 +100,17 @@ class WelchTest(unittest.TestCase):
         self.assertAlmostEqual(c["mean_b"], 1 / 3, places=12)
 
 
+class RatioTest(unittest.TestCase):
+    def test_ratio_pairs_trial_k_with_trial_k(self):
+        a = [episodes([-20, -40]), episodes([-30, -30])]
+        b = [episodes([-10, -10]), episodes([-20, -10])]
+        r = paperstats.ratio("A", a, "B", b, 1, 2)
+        # per trial: -30 / -10 = 3, -30 / -15 = 2; means -30 / -12.5
+        self.assertEqual(r["n"], 2)
+        self.assertEqual(r["per_trial"], [3.0, 2.0])
+        self.assertAlmostEqual(r["ratio"], 30 / 12.5, places=12)
+
+
 class SweepTrial(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.TemporaryDirectory()

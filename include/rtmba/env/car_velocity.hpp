@@ -302,6 +302,23 @@ class CarVelocity {
   /// @brief The brake position the last step drove with.
   [[nodiscard]] double true_brake() const { return true_brake_; }
 
+  /// @brief The brake actuator's velocity (position per second) of the lag model; always 0
+  /// without lag.
+  [[nodiscard]] double brake_velocity() const { return brake_velocity_; }
+
+  /// @brief Sets the hidden brake actuator: its true position and its velocity (lag model), so
+  /// that a state read with sensation(), true_brake() and brake_velocity() can be restored exactly
+  /// (set_state() first, which puts the brake at rest at its target, then this). Without lag the
+  /// next step puts the brake at its target whatever this sets.
+  /// @throws std::invalid_argument if position is outside [0, 1] or velocity is not finite.
+  void set_brake_actuator(double position, double velocity) {
+    detail::check_range(position, 0.0, kMaxBrake, "brake position",
+                        "CarVelocity::set_brake_actuator");
+    detail::check_finite(velocity, "brake velocity", "CarVelocity::set_brake_actuator");
+    true_brake_ = position;
+    brake_velocity_ = cfg_.brake_lag ? velocity : 0.0;
+  }
+
   /// @brief The planners' grid: bins centred on the target velocity every 0.5 m/s, the current
   /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values). A configured
   /// target that is not a multiple of 0.5 (5.3) shares the bin of the nearest one (5.5), whose
