@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief KnownReward: any model whose predicted rewards are replaced by the task's own reward
+/// function, for tasks whose reward the designer knows (the car's -10 |v - v*|;
+/// docs/car_study.md#the-known-reward).
+
+#include <functional>
+#include <span>
+#include <stdexcept>
+#include <utility>
+
+#include <rtmba/concepts.hpp>
+#include <rtmba/types.hpp>
+#include <rtmba/util/random.hpp>
+
+namespace rtmba {
+
+/// @brief The reward of action `a` in state `s`, as the task defines it.
+using RewardFunction = std::function<double(const State& s, Action a)>;
+
+/// @brief A model `M` that learns everything but the reward: predict() and sample() return the
+/// inner model's outcomes with the reward `reward(s, a)` of the task instead of the learned one.
+/// The inner model still learns the reward from its experiences (so its stats and its confidence
+/// are the same); only what planners see changes. An empty function passes the learned reward
+/// through unchanged.
+///
+/// @par Thread safety
+/// As M's; the reward function is called from const methods and must be safe to call
+/// concurrently (a pure function of its arguments is).
+template <Model M>
+class KnownReward {
+ public:
+  /// @brief Wraps `inner`; `reward` empty = the learned reward.
+  explicit KnownReward(M inner, RewardFunction reward = {})
+      : inner_(std::move(inner)), reward_(std::move(reward)) {}
+
+  /// @brief The inner model's update.
+  bool update(std::span<const Experience> batch) { return inner_.update(batch); }
+
+  /// @brief The inner model's prediction with the task's reward.
+  [[nodiscard]] Prediction predict(const State& s, Action a) const {
+    Prediction p = inner_.predict(s, a);
+    if (reward_) {
+      p.reward = reward_(s, a);
+    }
+    return p;
+  }
+
+  /// @brief The inner model's sample with the task's reward.
+  [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
+    Outcome o = inner_.sample(s, a, rng);
+    if (reward_) {
+      o.reward = reward_(s, a);
+    }
+    return o;
+  }
+
+  /// @brief The inner model's stats.
+  [[nodiscard]] Stats stats() const { return inner_.stats(); }
+
+  /// @brief The inner model's update count (when it reports changes).
+  [[nodiscard]] auto version() const requires ReportsChanges<M> { return inner_.version(); }
+
+  /// @brief Where the inner model's last update changed predictions (when it reports changes).
+  [[nodiscard]] decltype(auto) last_changes() const requires ReportsChanges<M> {
+    return inner_.last_changes();
+  }
+
+  /// @brief Whether the task's reward replaces the learned one.
+  [[nodiscard]] bool knows_reward() const { return static_cast<bool>(reward_); }
+
+  /// @brief The wrapped model.
+  [[nodiscard]] const M& inner() const { return inner_; }
+
+ private:
+  M inner_;
+  RewardFunction reward_;
+};
+
+}  // namespace rtmba
