@@ -130,7 +130,9 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         {"episode_seconds", cc.episode_seconds},
         {"brake_lag", cc.brake_lag},
         {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(env), std::move(settings), cc.control_hz};
+    BuiltEnv built{AnyEnvironment(env), std::move(settings), cc.control_hz};
+    built.known_reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
+    return built;
   };
   std::vector<OptionSpec> specs;
   if (r.option("--hz") == nullptr) {  // the three car tasks share their options

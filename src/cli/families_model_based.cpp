@@ -16,6 +16,7 @@
 
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/model/known_reward.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/model/tabular_model.hpp>
 #include <rtmba/planner/uct.hpp>
@@ -233,7 +234,15 @@ struct ModelBased {
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
-      auto model = MC::make(cfg, task, seed, settings["agent"]);
+      // --known-reward: the planners see the task's reward function instead of the learned one.
+      const bool known = cfg.flag("--known-reward");
+      if (known && !env.known_reward) {
+        throw UsageError("--known-reward: --env " + cfg.env +
+                         " gives no reward function (the car tasks do)");
+      }
+      settings["agent"]["known_reward"] = known;
+      KnownReward model(MC::make(cfg, task, seed, settings["agent"]),
+                        known ? env.known_reward : RewardFunction{});
       using M = decltype(model);
       with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
         using PC = decltype(pc);
@@ -265,6 +274,7 @@ struct ModelBased {
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
     f.options = learning_options(threaded_fn);
     f.options.push_back({"--model", {}, {}});
+    f.options.push_back({"--known-reward", {}, {}});
     f.options.push_back({"--planner", {}, {}});
     f.options.push_back({"--actrate",
                          [self](const RunConfig& cfg) {
@@ -292,6 +302,7 @@ struct ModelBased {
       j["gamma"] = cfg.real("--gamma");
       const auto n = cfg.maybe_integer("--nstates");
       j["nstates"] = n ? Json(*n) : Json(nullptr);
+      j["known_reward"] = cfg.flag("--known-reward");
       with_choice<PlannerChoices>(self.effective_planner(cfg),
                                   [&](auto c) { decltype(c)::fields(cfg, j); });
       with_choice<ModelChoices>(self.effective_model(cfg),
@@ -342,7 +353,10 @@ std::vector<OptionSpec> model_based_specs() {
       spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known, >= 1");
   m.default_integer = kDefaultKnownThreshold;
   m.range = {OptionRange::Kind::kAtLeast, 1, 0};
-  return {model, planner, rollouts, lambda, nmodels, m};
+  OptionSpec known = spec("--known-reward", OptionKind::kFlag,
+                          "plan with the task's own reward function (the car's -10 |v - v*|) "
+                          "instead of the learned reward (default: learned, as in the paper)");
+  return {model, planner, rollouts, lambda, nmodels, m, known};
 }
 
 }  // namespace

@@ -18,6 +18,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <rtmba/model/known_reward.hpp>
+
 #include "cli/any_environment.hpp"
 #include "cli/clock_choice.hpp"
 #include "cli/run_config.hpp"
@@ -40,6 +42,9 @@ struct BuiltEnv {
   nlohmann::ordered_json settings;   ///< its effective parameters (the "env" of "settings")
   std::optional<double> control_hz;  ///< its control rate, for controllers that need it
   ClockChoice clock{};               ///< the clock the run uses (choose_clock)
+  /// The task's own reward function, where the task knows it (the car); empty otherwise.
+  /// --known-reward makes the model-based agents plan with it instead of the learned reward.
+  RewardFunction known_reward{};
 };
 
 /// One environment of `--env`.

@@ -194,6 +194,13 @@ class CarVelocity {
     return r;
   }
 
+  /// @brief The reward apply() returns in observed state `s` (whatever the action):
+  /// -10 |v - v*| = kRewardScale * |s[1] - s[0]|. The task's reward is known to whoever sets the
+  /// target, so planners may use it instead of a learned one (KnownReward).
+  [[nodiscard]] static double reward_of(const State& s) {
+    return kRewardScale * std::abs(s[1] - s[0]);
+  }
+
   /// @brief Always false: episodes end at max_steps().
   [[nodiscard]] bool terminal() const { return false; }
 
@@ -394,7 +401,7 @@ class CarVelocity {
   // Steps 1-4 of docs/reference.md#car-velocity-control: reward, actuators, dynamics. Returns the
   // reward.
   double simulate() {
-    const double r = kRewardScale * std::abs(vel_ - target_);
+    const double r = kRewardScale * std::abs(vel_ - target_);  // reward_of() of the state
     const double hz = cfg_.control_hz;
     if (cfg_.brake_lag) {
       const double step = brake_velocity_ / hz;

@@ -68,6 +68,16 @@ class KnownReward {
     return inner_.last_changes();
   }
 
+  /// @brief The inner model's state size (when it declares one).
+  [[nodiscard]] int num_features() const requires requires(const M& m) { m.num_features(); }
+
+  { return static_cast<int>(inner_.num_features()); }
+
+  /// @brief The inner model's action count (when it declares one).
+  [[nodiscard]] int num_actions() const requires requires(const M& m) { m.num_actions(); }
+
+  { return static_cast<int>(inner_.num_actions()); }
+
   /// @brief Whether the task's reward replaces the learned one.
   [[nodiscard]] bool knows_reward() const { return static_cast<bool>(reward_); }
 
