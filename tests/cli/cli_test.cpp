@@ -304,3 +304,25 @@ TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
   CHECK(nlohmann::json::parse(lines[1]).at("steps") == 100);
   CHECK(nlohmann::json::parse(lines[0]).at("hz") == 10.0);
 }
+
+TEST_CASE("cli: --known-reward plans with the car's reward function; tasks without one refuse it",
+          "[cli]") {
+  ScratchDir dir("known_reward");
+  const std::string run =
+      "run --agent texplore --planner uct --rollouts 5 --env carrandom --hz 2 --episodes 1 "
+      "--seed 3 --out ";
+  for (const bool known : {false, true}) {
+    CAPTURE(known);
+    const std::string out = known ? "k.jsonl" : "l.jsonl";
+    const CliResult r = dir.run(run + out + (known ? " --known-reward" : ""));
+    REQUIRE(r.exit_code == 0);
+    const auto lines = read_json_lines(dir.path() / out);
+    REQUIRE(lines.size() == 2);
+    CHECK(lines[0].at("known_reward") == known);
+    CHECK(lines[0].at("settings").at("agent").at("known_reward") == known);
+  }
+  const CliResult bad = dir.run("run --agent texplore --env mcar --known-reward --episodes 1");
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Matchers::Contains("--known-reward: --env mcar gives no reward "
+                                                "function"));
+}
