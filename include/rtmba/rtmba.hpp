@@ -4,6 +4,7 @@
 /// @file
 /// @brief Umbrella header: includes every public header of rtmba.
 
+#include <rtmba/agent/checkpoint.hpp>
 #include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/agent/texplore.hpp>
@@ -26,6 +27,7 @@
 #include <rtmba/planner/value_iteration.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>

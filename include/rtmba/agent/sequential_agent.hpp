@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -21,6 +22,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
 
@@ -197,6 +199,99 @@ class SequentialAgent {
 
   /// @brief true between first_action() and last_action().
   [[nodiscard]] bool in_episode() const { return in_episode_; }
+
+  /// @brief The agent kind written in checkpoint headers (docs/checkpoints.md).
+  static constexpr std::string_view kCheckpointKind = "SequentialAgent";
+
+  /// @brief The model type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_model() { return M::kCheckpointType; }
+
+  /// @brief The planner type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_planner() { return P::kCheckpointType; }
+
+  /// @brief Writes the checkpoint payload: the settings (checked on load), the model, the
+  /// planner, the generator, the episode state and every counter (docs/checkpoints.md). Use
+  /// save_checkpoint() (agent/checkpoint.hpp) for a file with a header and a checksum.
+  void save_state(BinaryWriter& w) const {
+    w.i64(cfg_.num_features);
+    w.i64(cfg_.num_actions);
+    w.u64(cfg_.seed);
+    w.i64(cfg_.budget.iterations.value_or(-1));
+    w.i64(cfg_.budget.time ? cfg_.budget.time->count() : -1);
+    model_->save(w);
+    planner_.save(w);
+    write_rng(w, rng_);
+    w.boolean(prev_state_.size() != 0);
+    if (prev_state_.size() != 0) {
+      write_state(w, prev_state_);
+    }
+    w.i32(prev_action_);
+    w.boolean(in_episode_);
+    w.boolean(updated_once_);
+    w.i64(steps_);
+    w.i64(experiences_);
+    w.i64(model_updates_);
+    w.i64(plan_iterations_);
+    w.f64(step_seconds_total_);
+    w.f64(step_seconds_max_);
+    const auto [states_out, rewards_out] = input_.counts();
+    w.u64(states_out);
+    w.u64(rewards_out);
+  }
+
+  /// @brief Replaces the learned state with a payload written by save_state() of an agent
+  /// built with the same configuration. All or nothing: the payload is parsed into fresh
+  /// objects first, so a refused payload leaves this agent as it was.
+  /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
+  /// corruption.
+  void load_state(BinaryReader& r) {
+    r.same_i64("agent num_features", cfg_.num_features);
+    r.same_i64("agent num_actions", cfg_.num_actions);
+    r.same_u64("agent seed", cfg_.seed);
+    r.same_i64("agent budget iterations", cfg_.budget.iterations.value_or(-1));
+    r.same_i64("agent budget time (ns)", cfg_.budget.time ? cfg_.budget.time->count() : -1);
+    auto model = std::make_shared<M>(*model_);
+    model->load(r);
+    P planner = planner_;
+    planner.load(r);
+    Rng rng = read_rng(r, "agent generator");
+    State prev;
+    if (r.boolean("agent has a previous state")) {
+      prev = read_state(r, cfg_.num_features, "agent previous state");
+    }
+    const Action prev_action = r.i32_in("agent previous action", 0, cfg_.num_actions - 1);
+    const bool in_episode = r.boolean("agent in episode");
+    if (in_episode && prev.size() == 0) {
+      r.fail("agent is in an episode but has no previous state");
+    }
+    const bool updated_once = r.boolean("agent updated once");
+    constexpr std::int64_t kBig = std::numeric_limits<std::int64_t>::max();
+    const std::int64_t steps = r.i64_in("agent act calls", 0, kBig);
+    const std::int64_t experiences = r.i64_in("agent experiences", 0, kBig);
+    const std::int64_t model_updates = r.i64_in("agent model versions", 0, kBig);
+    const std::int64_t plan_iterations = r.i64_in("agent plan steps", 0, kBig);
+    const double step_total = r.finite("agent step seconds total");
+    const double step_max = r.finite("agent step seconds max");
+    const std::uint64_t states_out = r.u64("agent states out of bounds");
+    const std::uint64_t rewards_out = r.u64("agent rewards out of range");
+    r.expect_end("agent payload");
+    // Commit: nothing below throws.
+    model_ = std::move(model);
+    planner_ = std::move(planner);
+    planner_.adopt_model(std::shared_ptr<const M>(model_));
+    rng_ = rng;
+    prev_state_ = std::move(prev);
+    prev_action_ = prev_action;
+    in_episode_ = in_episode;
+    updated_once_ = updated_once;
+    steps_ = steps;
+    experiences_ = experiences;
+    model_updates_ = model_updates;
+    plan_iterations_ = plan_iterations;
+    step_seconds_total_ = step_total;
+    step_seconds_max_ = step_max;
+    input_.restore_counts(states_out, rewards_out);
+  }
 
  private:
   using Clock = std::chrono::steady_clock;

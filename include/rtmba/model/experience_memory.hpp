@@ -10,10 +10,12 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
 
@@ -170,6 +172,58 @@ class ExperienceMemory {
 
   /// @brief {"experiences": size()}.
   [[nodiscard]] Stats stats() const { return Stats{{"experiences", static_cast<double>(size())}}; }
+
+  /// @brief The name of this model type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "ExperienceMemory";
+
+  /// @brief The largest number of experiences a checkpoint may hold.
+  static constexpr std::uint64_t kMaxCheckpointExperiences = std::uint64_t{1} << 32U;
+
+  /// @brief Writes the sizes and every experience (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    w.i64(num_features_);
+    w.i64(num_actions_);
+    w.size(size());
+    for (std::size_t i = 0; i < size(); ++i) {
+      const Experience& e = (*this)[i];
+      write_state(w, e.state);
+      w.i32(e.action);
+      w.f64(e.reward);
+      w.boolean(e.terminal);
+      w.boolean(e.next.size() != 0);
+      if (e.next.size() != 0) {
+        write_state(w, e.next);
+      }
+    }
+  }
+
+  /// @brief Replaces the content with what save() wrote; the sizes must be this memory's.
+  /// @throws CheckpointError (or std::invalid_argument for an invalid experience) on any
+  /// mismatch or corruption; then this memory is unchanged.
+  void load(BinaryReader& r) {
+    r.same_i64("ExperienceMemory num_features", num_features_);
+    r.same_i64("ExperienceMemory num_actions", num_actions_);
+    const auto nf = static_cast<std::size_t>(num_features_);
+    const std::size_t n = r.count("ExperienceMemory experiences", kMaxCheckpointExperiences,
+                                  nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
+    ExperienceMemory fresh(num_features_, num_actions_);
+    for (std::size_t i = 0; i < n; ++i) {
+      Experience e;
+      e.state = read_state(r, num_features_, "experience state");
+      e.action = r.i32_in("experience action", 0, num_actions_ - 1);
+      e.reward = r.finite("experience reward");
+      e.terminal = r.boolean("experience terminal");
+      const bool has_next = r.boolean("experience has next");
+      if (!has_next && !e.terminal) {
+        r.fail("experience " + std::to_string(i) + " is not terminal but has no next state");
+      }
+      if (has_next) {
+        e.next = read_state(r, num_features_, "experience next state");
+      }
+      fresh.append(e);
+    }
+    *this = std::move(fresh);
+  }
 
   /// @brief The number of state features.
   [[nodiscard]] int num_features() const { return num_features_; }

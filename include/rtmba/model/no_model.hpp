@@ -5,9 +5,11 @@
 /// @brief NoModel: the model of the model-free learners, which learns nothing.
 
 #include <span>
+#include <string_view>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 
 namespace rtmba {
@@ -48,6 +50,15 @@ class NoModel {
 
   /// @brief No counters.
   [[nodiscard]] Stats stats() const { return {}; }
+
+  /// @brief The name of this model type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "NoModel";
+
+  /// @brief Writes nothing: NoModel has no state.
+  void save(BinaryWriter& /*w*/) const {}
+
+  /// @brief Reads nothing.
+  void load(BinaryReader& /*r*/) {}
 };
 
 static_assert(Model<NoModel>, "NoModel must satisfy the Model concept");

@@ -13,6 +13,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -294,6 +295,19 @@ class RandomForest {
 
   /// @brief The number of experiences learned.
   [[nodiscard]] std::size_t size() const { return store_.size(); }
+
+  /// @brief The name of this model type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "RandomForest";
+
+  /// @brief Writes the settings (checked on load), the experience table, every forest's
+  /// generator and trees, the version and the last change set (docs/checkpoints.md).
+  void save(BinaryWriter& w) const;
+
+  /// @brief Replaces the learned state with what save() wrote. The file's sizes, bounds and
+  /// settings must equal this model's (a model built with the same configuration).
+  /// @throws CheckpointError naming both values on a mismatch, or naming the value and the
+  /// limit on corruption; then this model is unchanged.
+  void load(BinaryReader& r);
 
   /// @brief The number of state features.
   [[nodiscard]] int num_features() const { return num_features_; }

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 
 namespace rtmba {
@@ -126,6 +127,33 @@ class SampleStore {
       pos += n;
     }
     size_ += static_cast<std::uint32_t>(rows.size() / stride_);
+  }
+
+  /// @brief Writes the row count, the stride and every row (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    w.size(size_);
+    w.size(stride_);
+    for (const auto& c : chunks_) {
+      w.f64s(c->data);
+    }
+  }
+
+  /// @brief Reads what save() wrote into a fresh store of this store's shape, at most `limit`
+  /// rows (values are not checked here: the owner checks them).
+  /// @throws CheckpointError on another stride, too many rows or truncation.
+  [[nodiscard]] SampleStore loaded(BinaryReader& r, std::uint64_t limit) const {
+    const std::size_t n = r.count("sample rows", limit, stride_ * sizeof(double));
+    r.expect_count("sample row stride", stride_);
+    SampleStore out(num_features_, static_cast<int>(stride_) - num_features_ - 1);
+    std::vector<double> rows;
+    std::size_t done = 0;
+    while (done < n) {
+      const std::size_t k = std::min<std::size_t>(kChunkRows, n - done);
+      r.f64s("sample rows", k * stride_, rows);
+      out.append(rows);
+      done += k;
+    }
+    return out;
   }
 
   /// @brief Bytes held by the chunks (capacity, shared or not).
@@ -266,6 +294,24 @@ class RegressionTree {
     }
     return n;
   }
+
+  /// @brief The deepest tree a checkpoint may hold (whatever the config's max_depth).
+  static constexpr int kMaxCheckpointDepth = 512;
+
+  /// @brief The most id chunks one leaf of a checkpoint may hold (a leaf of n ids has fewer
+  /// than sqrt(2 n) + 1).
+  static constexpr std::size_t kMaxCheckpointIdChunks = 4096;
+
+  /// @brief Writes the generator, the rebuild counter and every node in pre-order
+  /// (docs/checkpoints.md).
+  void save(BinaryWriter& w) const;
+
+  /// @brief Replaces this tree with what save() wrote. Checks every node: features and actions
+  /// in range, finite thresholds and values, counts that add up, instance ids below
+  /// `store_rows`, depth at most `max_depth` (and kMaxCheckpointDepth).
+  /// @throws CheckpointError on any inconsistency; then this tree is unchanged.
+  void load(
+      BinaryReader& r, int num_features, int num_actions, std::uint32_t store_rows, int max_depth);
 
   /// @brief Learns the instances `new_ids` (rows of ctx.store) in one batch.
   /// @return true iff the tree's predictions may have changed; the boxes where they may have are

@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -18,6 +20,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -267,7 +270,117 @@ class TabularModel {
   /// @brief The cells (boxes, any action) of the latest update's experiences.
   [[nodiscard]] const ChangeSet& last_changes() const { return last_changes_; }
 
+  /// @brief The name of this model type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "TabularModel";
+
+  /// @brief Writes the settings (checked on load), every (cell, action) entry in key order,
+  /// the experience count, the version and the last change set (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    settings(&w, nullptr);
+    std::vector<std::int64_t> keys;
+    keys.reserve(table_.size());
+    for (const auto& [k, en] : table_) {
+      keys.push_back(k);
+    }
+    std::sort(keys.begin(), keys.end());
+    w.size(keys.size());
+    for (const std::int64_t k : keys) {
+      const Entry& en = table_.at(k);
+      w.i64(k);
+      w.u32(en.visits);
+      w.u32(en.terminals);
+      w.f64(en.reward_sum);
+      w.size(en.next.size());
+      for (const auto& [cell, count] : en.next) {
+        w.i64(cell);
+        w.u32(count);
+      }
+    }
+    w.size(experiences_);
+    w.u64(version_);
+    write_changes(w, last_changes_);
+  }
+
+  /// @brief Replaces the counts with what save() wrote; the settings must equal this model's.
+  /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
+  /// corruption (keys out of range or unordered, counts that do not add up); then this model
+  /// is unchanged.
+  void load(BinaryReader& r) {
+    settings(nullptr, &r);
+    const std::int64_t cells = space_.size();
+    const std::int64_t max_key = cells * num_actions_ - 1;
+    const std::size_t n =
+        r.count("TabularModel entries", static_cast<std::uint64_t>(max_key + 1), 8 + 4 + 4 + 8 + 8);
+    std::unordered_map<std::int64_t, Entry> table;
+    table.reserve(n);
+    std::int64_t last = -1;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int64_t k = r.i64_in("TabularModel entry key", last + 1, max_key);
+      last = k;
+      Entry en;
+      en.visits = r.u32("TabularModel visits");
+      en.terminals = r.u32("TabularModel terminals");
+      en.reward_sum = r.finite("TabularModel reward sum");
+      const std::size_t m = r.count("TabularModel successors", en.visits, 12);
+      std::uint64_t total = en.terminals;
+      std::int64_t prev = -1;
+      en.next.reserve(m);
+      for (std::size_t j = 0; j < m; ++j) {
+        const std::int64_t cell = r.i64_in("TabularModel successor cell", prev + 1, cells - 1);
+        prev = cell;
+        const std::uint32_t count = r.u32("TabularModel successor count");
+        if (count == 0) {
+          r.fail("TabularModel successor count is 0, expected at least 1");
+        }
+        total += count;
+        en.next.emplace_back(cell, count);
+      }
+      if (en.visits == 0 || total != en.visits) {
+        r.fail("TabularModel entry " + std::to_string(k) + " has " + std::to_string(en.visits) +
+               " visits but " + std::to_string(total) +
+               " terminals and successors, expected equal and at least 1");
+      }
+      table.emplace(k, std::move(en));
+    }
+    const std::size_t experiences =
+        r.count("TabularModel experiences", std::numeric_limits<std::uint64_t>::max(), 0);
+    const std::uint64_t version = r.u64("TabularModel version");
+    ChangeSet changes =
+        read_changes(r, space_.num_features(), static_cast<std::size_t>(max_key + 1));
+    table_ = std::move(table);
+    experiences_ = experiences;
+    version_ = version;
+    last_changes_ = std::move(changes);
+  }
+
  private:
+  void settings(BinaryWriter* w, BinaryReader* r) const {
+    auto f64 = [&](const char* what, double v) {
+      if (w != nullptr) {
+        w->f64(v);
+      } else {
+        r->same_f64(std::string("TabularModel ") + what, v);
+      }
+    };
+    auto i64 = [&](const char* what, std::int64_t v) {
+      if (w != nullptr) {
+        w->i64(v);
+      } else {
+        r->same_i64(std::string("TabularModel ") + what, v);
+      }
+    };
+    i64("num_features", space_.num_features());
+    i64("num_actions", num_actions_);
+    for (int i = 0; i < space_.num_features(); ++i) {
+      f64("grid lo", space_.axis(i).lo);
+      f64("grid hi", space_.axis(i).hi);
+      i64("grid bins", space_.axis(i).bins);
+    }
+    i64("known_threshold", cfg_.known_threshold);
+    f64("rmax", rmax_);
+    f64("gamma", cfg_.gamma);
+  }
+
   struct Entry {
     std::uint32_t visits = 0;
     std::uint32_t terminals = 0;

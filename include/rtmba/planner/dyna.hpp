@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include <rtmba/concepts.hpp>
@@ -17,6 +19,7 @@
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/planner/q_learning.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -129,6 +132,35 @@ class Dyna {
   }
 
   /// @brief The Q-learning part (its table and parameters).
+  /// @brief The name of this planner type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "Dyna";
+
+  /// @brief Writes the settings (checked on load), the Q-learner and the replay count
+  /// (docs/checkpoints.md); the memory is the agent's model and saved with it.
+  void save(BinaryWriter& w) const {
+    w.i64(cfg_.backups);
+    w.i64(cfg_.batch);
+    q_.save(w);
+    w.i64(replayed_);
+  }
+
+  /// @brief Replaces the Q-values and counters with what save() wrote; the memory snapshot is
+  /// kept (set it with adopt_model()).
+  /// @throws CheckpointError naming both values on a mismatch; then this planner is unchanged.
+  void load(BinaryReader& r) {
+    r.same_i64("Dyna backups", cfg_.backups);
+    r.same_i64("Dyna batch", cfg_.batch);
+    QLearning q = q_;
+    q.load(r);
+    const std::int64_t replayed =
+        r.i64_in("Dyna replayed", 0, std::numeric_limits<std::int64_t>::max());
+    q_ = std::move(q);
+    replayed_ = replayed;
+  }
+
+  /// @brief Sets the memory snapshot without counting a change (after loading a checkpoint).
+  void adopt_model(std::shared_ptr<const ExperienceMemory> memory) { set_model(std::move(memory)); }
+
   [[nodiscard]] const QLearning& q_learning() const { return q_; }
 
   /// @brief The parameters.

@@ -5,18 +5,22 @@
 /// @brief QLearning: tabular Q-learning over a discretized state space (the paper's model-free
 /// baseline).
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -175,6 +179,41 @@ class QLearning {
   }
 
   /// @brief The discretization of the table.
+  /// @brief The name of this planner type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "QLearning";
+
+  /// @brief Writes the settings (checked on load), every Q-value and the backup count
+  /// (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    settings(&w, nullptr);
+    w.size(q_.size());
+    w.f64s(q_);
+    w.i64(backups_);
+  }
+
+  /// @brief Replaces the Q-values and the backup count with what save() wrote; the settings
+  /// must equal this learner's.
+  /// @throws CheckpointError naming both values on a mismatch; then this learner is unchanged.
+  void load(BinaryReader& r) {
+    settings(nullptr, &r);
+    r.expect_count("QLearning values", q_.size());
+    std::vector<double> q;
+    r.f64s("QLearning values", q_.size(), q);
+    for (const double v : q) {
+      if (!std::isfinite(v)) {
+        r.fail("QLearning value is not finite");
+      }
+    }
+    const std::int64_t backups =
+        r.i64_in("QLearning backups", 0, std::numeric_limits<std::int64_t>::max());
+    q_ = std::move(q);
+    backups_ = backups;
+  }
+
+  /// @brief Sets the model snapshot after loading a checkpoint (Q-learning has none).
+  template <Model M>
+  void adopt_model(std::shared_ptr<const M> /*snapshot*/) {}
+
   [[nodiscard]] const StateSpace& space() const { return space_; }
 
   /// @brief The number of state features (the grid's axes).
@@ -187,6 +226,35 @@ class QLearning {
   [[nodiscard]] const QLearningConfig& config() const { return cfg_; }
 
  private:
+  void settings(BinaryWriter* w, BinaryReader* r) const {
+    auto f64 = [&](const char* what, double v) {
+      if (w != nullptr) {
+        w->f64(v);
+      } else {
+        r->same_f64(std::string("QLearning ") + what, v);
+      }
+    };
+    auto i64 = [&](const char* what, std::int64_t v) {
+      if (w != nullptr) {
+        w->i64(v);
+      } else {
+        r->same_i64(std::string("QLearning ") + what, v);
+      }
+    };
+    const StateSpace& sp = space_;
+    i64("num_features", sp.num_features());
+    i64("num_actions", num_actions_);
+    for (int i = 0; i < sp.num_features(); ++i) {
+      f64("grid lo", sp.axis(i).lo);
+      f64("grid hi", sp.axis(i).hi);
+      i64("grid bins", sp.axis(i).bins);
+    }
+    f64("alpha", cfg_.alpha);
+    f64("epsilon", cfg_.epsilon);
+    f64("gamma", cfg_.gamma);
+    f64("initial_value", cfg_.initial_value);
+  }
+
   [[nodiscard]] std::size_t row_of(std::int64_t cell) const {
     return static_cast<std::size_t>(cell) * static_cast<std::size_t>(num_actions_);
   }

@@ -20,6 +20,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -255,6 +256,35 @@ class UCT : public detail::GridPlanner<M> {
   }
 
   /// @brief The UCB1 constant in use.
+  /// @brief The name of this planner type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "UCT";
+
+  /// @brief Writes the settings (checked on load), every value and visit count, the visit cap
+  /// epoch and the statistics (docs/checkpoints.md). Concurrent plan steps leave every cell
+  /// whole but not the table consistent as a whole: pause them for a consistent cut.
+  void save(BinaryWriter& w) const {
+    settings(&w, nullptr);
+    this->save_grid(w);
+    w.i64(rollouts_.load());
+    w.i64(steps_.load());
+  }
+
+  /// @brief Replaces the values, visit counts and statistics with what save() wrote; the model
+  /// snapshot is kept (set it with adopt_model()). The settings must equal this planner's.
+  /// Needs exclusive access.
+  /// @throws CheckpointError naming both values on a mismatch; then this planner is unchanged.
+  void load(BinaryReader& r) {
+    settings(nullptr, &r);
+    auto grid = this->load_grid(r);
+    const std::int64_t rollouts =
+        r.i64_in("UCT rollouts", 0, std::numeric_limits<std::int64_t>::max());
+    const std::int64_t steps =
+        r.i64_in("UCT rollout steps", 0, std::numeric_limits<std::int64_t>::max());
+    this->commit_grid(std::move(grid));
+    rollouts_.store(rollouts);
+    steps_.store(steps);
+  }
+
   [[nodiscard]] double ucb_constant() const { return ucb_; }
 
   /// @brief The parameters.
@@ -272,6 +302,43 @@ class UCT : public detail::GridPlanner<M> {
   using Base::in_bounds;
   using Base::model_slot;
   using Base::table;
+
+  void settings(BinaryWriter* w, BinaryReader* r) const {
+    auto f64 = [&](const char* what, double v) {
+      if (w != nullptr) {
+        w->f64(v);
+      } else {
+        r->same_f64(std::string("UCT ") + what, v);
+      }
+    };
+    auto i64 = [&](const char* what, std::int64_t v) {
+      if (w != nullptr) {
+        w->i64(v);
+      } else {
+        r->same_i64(std::string("UCT ") + what, v);
+      }
+    };
+    const StateSpace& sp = this->space();
+    i64("num_features", sp.num_features());
+    i64("num_actions", this->num_actions());
+    for (int i = 0; i < sp.num_features(); ++i) {
+      f64("grid lo", sp.axis(i).lo);
+      f64("grid hi", sp.axis(i).hi);
+      i64("grid bins", sp.axis(i).bins);
+    }
+    f64("gamma", cfg_.gamma);
+    f64("lambda", cfg_.lambda);
+    i64("max_depth", cfg_.max_depth);
+    f64("ucb_constant", ucb_);
+    f64("step_size_offset", cfg_.step_size_offset);
+    i64("visit_cap_per_action", cfg_.visit_cap_per_action);
+    i64("action_visit_cap", cfg_.action_visit_cap);
+    f64("q_init_lo", cfg_.q_init_lo);
+    f64("q_init_hi", cfg_.q_init_hi);
+    i64("rollout", static_cast<std::int64_t>(cfg_.rollout));
+    i64("query", static_cast<std::int64_t>(cfg_.query));
+    i64("seed", static_cast<std::int64_t>(cfg_.seed));
+  }
 
   [[nodiscard]] std::int32_t visit_cap() const {
     return cfg_.visit_cap_per_action * this->num_actions();

@@ -20,6 +20,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -29,6 +30,7 @@
 #include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -189,6 +191,156 @@ class ValueIteration : public detail::GridPlanner<M> {
   }
 
   /// @brief The parameters.
+  /// @brief The name of this planner type in checkpoints.
+  static constexpr std::string_view kCheckpointType = "ValueIteration";
+
+  /// @brief Writes the settings (checked on load), the table, the planned set with its cached
+  /// predictions, the pending and stale cells and the statistics (docs/checkpoints.md), so a
+  /// loaded planner continues exactly. Needs the plan steps paused.
+  void save(BinaryWriter& w) const {
+    settings(&w, nullptr);
+    this->save_grid(w);
+    const std::vector<std::int64_t> pending = pending_.snapshot();
+    w.size(pending.size());
+    for (const std::int64_t id : pending) {
+      w.i64(id);
+    }
+    w.boolean(planned_model_ != nullptr && planned_model_ == model_slot().load());
+    w.u64(planned_version_);
+    w.size(nodes_.size());
+    for (const Node& n : nodes_) {
+      w.i64(n.id);
+      w.i32(n.depth);
+      w.boolean(n.stale);
+      w.boolean(n.published);
+      w.boolean(!n.actions.empty());
+      for (const ActionModel& am : n.actions) {
+        w.f64(am.reward);
+        w.f64(am.continue_probability);
+        w.size(am.successors.size());
+        for (const Successor& su : am.successors) {
+          w.i32(su.node);
+          w.f64(su.probability);
+        }
+      }
+    }
+    w.f64s(q_);
+    w.f64s(v_);
+    w.size(stale_.size());
+    for (const std::int32_t node : stale_) {
+      w.i32(node);
+    }
+    w.i64(sweeps_.load());
+    w.i64(queries_.load());
+    w.f64(last_change_.load());
+  }
+
+  /// @brief Replaces the planner's state with what save() wrote; the model snapshot is kept
+  /// (set it with adopt_model(), which also restores the cache's link to it). Needs exclusive
+  /// access.
+  /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
+  /// corruption; then this planner is unchanged.
+  void load(BinaryReader& r) {
+    settings(nullptr, &r);
+    auto grid = this->load_grid(r);
+    const std::int64_t cells = this->space().size();
+    const auto na = static_cast<std::size_t>(this->num_actions());
+    const std::size_t np =
+        r.count("ValueIteration pending cells", static_cast<std::uint64_t>(-1), 8);
+    std::vector<std::int64_t> pending(np);
+    for (std::int64_t& id : pending) {
+      id = r.i64_in("ValueIteration pending cell", 0, cells - 1);
+    }
+    const bool planned_current = r.boolean("ValueIteration planned model is current");
+    const std::uint64_t planned_version = r.u64("ValueIteration planned version");
+    const std::size_t nn = r.count(
+        "ValueIteration nodes",
+        static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max()), 8 + 4 + 3 + 16 * na);
+    std::vector<Node> nodes(nn);
+    std::unordered_map<std::int64_t, std::int32_t> node_of;
+    node_of.reserve(nn);
+    for (std::size_t i = 0; i < nn; ++i) {
+      Node& n = nodes[i];
+      n.id = r.i64_in("ValueIteration node cell", 0, cells - 1);
+      n.depth = r.i32_in("ValueIteration node depth", 0, cfg_.max_steps_away);
+      n.stale = r.boolean("ValueIteration node stale");
+      n.published = r.boolean("ValueIteration node published");
+      if (!node_of.emplace(n.id, static_cast<std::int32_t>(i)).second) {
+        r.fail("ValueIteration node cell " + std::to_string(n.id) + " appears twice");
+      }
+      if (r.boolean("ValueIteration node has predictions")) {
+        n.actions.resize(na);
+        for (ActionModel& am : n.actions) {
+          am.reward = r.finite("ValueIteration predicted reward");
+          am.continue_probability = r.finite("ValueIteration continue probability");
+          if (am.continue_probability < 0.0 || am.continue_probability > 1.0) {
+            r.fail("ValueIteration continue probability is " +
+                   std::to_string(am.continue_probability) + ", expected [0, 1]");
+          }
+          const std::size_t ns = r.count("ValueIteration successors", nn, 12);
+          am.successors.resize(ns);
+          for (Successor& su : am.successors) {
+            su.node = r.i32_in("ValueIteration successor", 0, static_cast<std::int32_t>(nn) - 1);
+            su.probability = r.finite("ValueIteration successor probability");
+          }
+        }
+      } else if (!n.stale) {
+        r.fail("ValueIteration node " + std::to_string(i) + " has no predictions but is not stale");
+      }
+    }
+    std::vector<double> q;
+    std::vector<double> v;
+    r.f64s("ValueIteration values", nn * na, q);
+    r.f64s("ValueIteration node values", nn, v);
+    const std::size_t ns = r.count("ValueIteration stale nodes", nn, 4);
+    std::deque<std::int32_t> stale;
+    std::vector<bool> queued(nn, false);
+    for (std::size_t i = 0; i < ns; ++i) {
+      const std::int32_t node =
+          r.i32_in("ValueIteration stale node", 0, static_cast<std::int32_t>(nn) - 1);
+      if (queued[static_cast<std::size_t>(node)] || !nodes[static_cast<std::size_t>(node)].stale) {
+        r.fail("ValueIteration stale node " + std::to_string(node) +
+               " is queued twice or not marked stale");
+      }
+      queued[static_cast<std::size_t>(node)] = true;
+      stale.push_back(node);
+    }
+    for (std::size_t i = 0; i < nn; ++i) {
+      if (nodes[i].stale && !queued[i]) {
+        r.fail("ValueIteration node " + std::to_string(i) + " is stale but not queued");
+      }
+    }
+    const std::int64_t sweeps =
+        r.i64_in("ValueIteration sweeps", 0, std::numeric_limits<std::int64_t>::max());
+    const std::int64_t queries =
+        r.i64_in("ValueIteration queries", 0, std::numeric_limits<std::int64_t>::max());
+    const double last_change = r.f64("ValueIteration last change");
+    this->commit_grid(std::move(grid));
+    pending_.replace(std::move(pending));
+    planned_current_on_adopt_ = planned_current;
+    planned_model_ = nullptr;
+    planned_version_ = planned_version;
+    nodes_ = std::move(nodes);
+    node_of_ = std::move(node_of);
+    q_ = std::move(q);
+    v_ = std::move(v);
+    stale_ = std::move(stale);
+    sweeps_.store(sweeps);
+    queries_.store(queries);
+    states_.store(static_cast<std::int64_t>(nodes_.size()));
+    last_change_.store(last_change);
+  }
+
+  /// @brief Sets the model snapshot without counting a model change (after loading a
+  /// checkpoint); the cached predictions stay linked to it if they were at the save.
+  void adopt_model(std::shared_ptr<const M> model) {
+    if (planned_current_on_adopt_) {
+      planned_model_ = model;
+      planned_current_on_adopt_ = false;
+    }
+    Base::adopt_model(std::move(model));
+  }
+
   [[nodiscard]] const ValueIterationConfig& config() const { return cfg_; }
 
  private:
@@ -241,6 +393,13 @@ class ValueIteration : public detail::GridPlanner<M> {
       cells_.push_back(id);
     }
 
+    [[nodiscard]] std::vector<std::int64_t> snapshot() const { return copy(); }
+
+    void replace(std::vector<std::int64_t> cells) {
+      std::lock_guard lk(mu_);
+      cells_.swap(cells);
+    }
+
     [[nodiscard]] std::vector<std::int64_t> take() {
       std::vector<std::int64_t> out;
       std::lock_guard lk(mu_);
@@ -279,6 +438,38 @@ class ValueIteration : public detail::GridPlanner<M> {
       mark_stale(it->second);
     }
     return it->second;
+  }
+
+  void settings(BinaryWriter* w, BinaryReader* r) const {
+    auto f64 = [&](const char* what, double x) {
+      if (w != nullptr) {
+        w->f64(x);
+      } else {
+        r->same_f64(std::string("ValueIteration ") + what, x);
+      }
+    };
+    auto i64 = [&](const char* what, std::int64_t x) {
+      if (w != nullptr) {
+        w->i64(x);
+      } else {
+        r->same_i64(std::string("ValueIteration ") + what, x);
+      }
+    };
+    const StateSpace& sp = this->space();
+    i64("num_features", sp.num_features());
+    i64("num_actions", this->num_actions());
+    for (int i = 0; i < sp.num_features(); ++i) {
+      f64("grid lo", sp.axis(i).lo);
+      f64("grid hi", sp.axis(i).hi);
+      i64("grid bins", sp.axis(i).bins);
+    }
+    f64("gamma", cfg_.gamma);
+    f64("tolerance", cfg_.tolerance);
+    i64("max_sweeps", cfg_.max_sweeps);
+    i64("max_steps_away", cfg_.max_steps_away);
+    f64("q_init_lo", cfg_.q_init_lo);
+    f64("q_init_hi", cfg_.q_init_hi);
+    i64("seed", static_cast<std::int64_t>(cfg_.seed));
   }
 
   void mark_stale(std::int32_t node) {
@@ -441,6 +632,7 @@ class ValueIteration : public detail::GridPlanner<M> {
   // Owned by the plan_step() caller (plan_step calls never overlap); no other member reads them.
   std::shared_ptr<const M> planned_model_;  // the snapshot the cache was built from
   std::uint64_t planned_version_ = 0;
+  bool planned_current_on_adopt_ = false;  // a loaded cache belongs to the next adopted model
   std::unordered_map<std::int64_t, std::int32_t> node_of_;  // cell id -> node
   std::vector<Node> nodes_;
   std::vector<double> q_;           // node * num_actions + a

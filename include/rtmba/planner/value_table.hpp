@@ -27,6 +27,7 @@
 #include <utility>
 
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/striped_locks.hpp>
@@ -415,6 +416,71 @@ class ValueTable {
       }
     }
     return static_cast<Action>(std::countr_zero(mask));
+  }
+
+  /// @brief Writes every allocated page: its index, then each cell's values, visit counts and
+  /// epoch (docs/checkpoints.md). Each cell is read under its stripe, so concurrent updates
+  /// leave every cell whole; a consistent cut of the whole table needs the writers paused.
+  void save(BinaryWriter& w) const {
+    const auto na = static_cast<std::size_t>(num_actions_);
+    std::int64_t pages = 0;
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      pages += pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire) != nullptr;
+    }
+    w.size(static_cast<std::size_t>(pages));
+    for (std::int64_t p = 0; p < num_pages_; ++p) {
+      const Page* page = pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire);
+      if (page == nullptr) {
+        continue;
+      }
+      w.i64(p);
+      for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
+        const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
+        std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+        w.f64s(std::span<const double>(&page->q[c * na], na));
+        for (std::size_t a = 0; a < na; ++a) {
+          w.i32(page->action_visits[c * na + a]);
+        }
+        w.i32(page->visits[c]);
+        w.u32(page->epoch[c]);
+      }
+    }
+  }
+
+  /// @brief A table of this grid, action count and config holding what save() wrote.
+  /// @throws CheckpointError on a page index out of range or repeated, a non-finite value, a
+  /// visit count below 1, or truncation.
+  [[nodiscard]] ValueTable loaded(BinaryReader& r) const {
+    const auto na = static_cast<std::size_t>(num_actions_);
+    const std::size_t cell_bytes = na * (sizeof(double) + 4) + 8;
+    const std::size_t pages = r.count("value table pages", static_cast<std::uint64_t>(num_pages_),
+                                      8 + static_cast<std::size_t>(kPageCells) * cell_bytes);
+    ValueTable fresh(space_, num_actions_, cfg_);
+    std::int64_t last = -1;
+    for (std::size_t i = 0; i < pages; ++i) {
+      const std::int64_t p = r.i64_in("value table page", last + 1, num_pages_ - 1);
+      last = p;
+      std::unique_ptr<Page> page = allocate_page();
+      for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
+        for (std::size_t a = 0; a < na; ++a) {
+          page->q[c * na + a] = r.finite("value");
+        }
+        for (std::size_t a = 0; a < na; ++a) {
+          page->action_visits[c * na + a] =
+              r.i32_in("action visits", 1, std::numeric_limits<std::int32_t>::max());
+        }
+        page->visits[c] = r.i32_in("visits", 1, std::numeric_limits<std::int32_t>::max());
+        page->epoch[c] = r.u32("epoch");
+        const std::span<const double> q(&page->q[c * na], na);
+        page->greedy[c].store(max_mask(q, kTieTolerance), std::memory_order_relaxed);
+        page->first_max[c].store(
+            static_cast<std::uint8_t>(std::max_element(q.begin(), q.end()) - q.begin()),
+            std::memory_order_relaxed);
+      }
+      fresh.pages_[static_cast<std::size_t>(p)].store(page.release(), std::memory_order_relaxed);
+      fresh.allocated_pages_.fetch_add(1, std::memory_order_relaxed);
+    }
+    return fresh;
   }
 
  private:

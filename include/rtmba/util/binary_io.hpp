@@ -23,6 +23,7 @@
 #include <type_traits>
 #include <vector>
 
+#include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 
 #include <fcntl.h>
@@ -281,6 +282,53 @@ class BinaryReader {
     }
   }
 
+  /// @brief Reads a setting saved as a signed integer; refuses it unless it equals `own`.
+  void same_i64(std::string_view what, std::int64_t own) {
+    const std::int64_t v = i64(what);
+    if (v != own) {
+      mismatch(what, std::to_string(v), std::to_string(own));
+    }
+  }
+
+  /// @brief Reads a setting saved as an unsigned integer; refuses it unless it equals `own`.
+  void same_u64(std::string_view what, std::uint64_t own) {
+    const std::uint64_t v = u64(what);
+    if (v != own) {
+      mismatch(what, std::to_string(v), std::to_string(own));
+    }
+  }
+
+  /// @brief Reads a setting saved as a double; refuses it unless it has the bits of `own`.
+  void same_f64(std::string_view what, double own) {
+    const double v = f64(what);
+    if (std::bit_cast<std::uint64_t>(v) != std::bit_cast<std::uint64_t>(own)) {
+      std::ostringstream a;
+      std::ostringstream b;
+      a.precision(17);
+      b.precision(17);
+      a << v;
+      b << own;
+      mismatch(what, a.str(), b.str());
+    }
+  }
+
+  /// @brief Reads a string setting of at most `limit` bytes; refuses it unless it equals `own`.
+  void same_string(std::string_view what, std::string_view own, std::size_t limit) {
+    const std::string v = string(what, limit);
+    if (v != own) {
+      mismatch(what, "'" + v + "'", "'" + std::string(own) + "'");
+    }
+  }
+
+  /// @brief Throws CheckpointError: `what` is `in_file` in the checkpoint, `own` in the object
+  /// it is loaded into.
+  [[noreturn]] void mismatch(std::string_view what,
+                             const std::string& in_file,
+                             const std::string& own) const {
+    fail(std::string(what) + " is " + in_file + " in the checkpoint but " + own +
+         " in the agent it is loaded into");
+  }
+
   /// @brief Bytes not read yet.
   [[nodiscard]] std::size_t remaining() const { return data_.size() - pos_; }
 
@@ -339,6 +387,46 @@ inline Rng read_rng(BinaryReader& r, std::string_view what) {
     r.fail(std::string(what) + " has trailing bytes after the generator state");
   }
   return rng;
+}
+
+/// @brief Writes the features of `s` (no size: the reader knows it).
+inline void write_state(BinaryWriter& w, const State& s) {
+  w.f64s(std::span<const double>(s.data(), static_cast<std::size_t>(s.size())));
+}
+
+/// @brief Reads a state of `features` finite features.
+inline State read_state(BinaryReader& r, int features, std::string_view what) {
+  State s(features);
+  for (int i = 0; i < features; ++i) {
+    s[i] = r.finite(what);
+  }
+  return s;
+}
+
+/// @brief Writes a ChangeSet of states of `features` features.
+inline void write_changes(BinaryWriter& w, const ChangeSet& c) {
+  w.boolean(c.all);
+  w.size(c.regions.size());
+  for (const Region& reg : c.regions) {
+    write_state(w, reg.lo);
+    write_state(w, reg.hi);
+  }
+}
+
+/// @brief Reads a ChangeSet written by write_changes() of at most `limit` regions.
+inline ChangeSet read_changes(BinaryReader& r, int features, std::size_t limit) {
+  ChangeSet c;
+  c.all = r.boolean("change set 'all'");
+  const std::size_t n =
+      r.count("change regions", limit, 2 * static_cast<std::size_t>(features) * sizeof(double));
+  c.regions.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Region reg;
+    reg.lo = read_state(r, features, "change region");
+    reg.hi = read_state(r, features, "change region");
+    c.regions.push_back(std::move(reg));
+  }
+  return c;
 }
 
 /// @brief The whole content of file `path`, refused (CheckpointError naming the file and its

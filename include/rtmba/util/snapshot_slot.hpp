@@ -118,6 +118,17 @@ class SnapshotSlot {
     return changed;
   }
 
+  /// @brief Sets the value and the change count together, without counting a change: what a
+  /// loaded checkpoint does to resume a planner exactly (docs/checkpoints.md).
+  void restore(std::shared_ptr<const T> value, std::uint64_t changes) {
+    std::shared_ptr<const T> old;
+    {
+      std::lock_guard lk(mu_);
+      old = std::exchange(value_, std::move(value));
+      changes_ = changes;
+    }
+  }
+
   /// @brief How many store() calls changed the snapshot. Thread-safe.
   [[nodiscard]] std::uint64_t changes() const {
     std::lock_guard lk(mu_);

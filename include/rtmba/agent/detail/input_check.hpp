@@ -171,6 +171,16 @@ class InputCheck {
   /// @brief Accepted rewards outside the reward range.
   [[nodiscard]] std::uint64_t rewards_out_of_range() const { return rewards_out_.load(); }
 
+  // Checkpoints: the two counters (the bounds are configuration).
+  [[nodiscard]] std::pair<std::uint64_t, std::uint64_t> counts() const {
+    return {states_out_.load(), rewards_out_.load()};
+  }
+
+  void restore_counts(std::uint64_t states, std::uint64_t rewards) {
+    states_out_.store(states);
+    rewards_out_.store(rewards);
+  }
+
   /// @brief Adds states_out_of_bounds and rewards_out_of_range to `stats`.
   void add_stats(Stats& stats) const {
     stats["states_out_of_bounds"] = static_cast<double>(states_out_of_bounds());

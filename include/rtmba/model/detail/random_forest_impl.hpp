@@ -307,4 +307,104 @@ inline void RandomForest::joint(const std::vector<std::vector<Weighted>>& featur
   }
 }
 
+namespace detail {
+
+// The settings of a forest, written to a checkpoint and compared on load.
+inline void forest_settings(const RandomForestConfig& c,
+                            const FeatureBounds& b,
+                            const RewardRange& rw,
+                            int nf,
+                            int na,
+                            BinaryWriter* w,
+                            BinaryReader* r) {
+  auto i64 = [&](const char* what, std::int64_t v) {
+    if (w != nullptr) {
+      w->i64(v);
+    } else {
+      r->same_i64(std::string("RandomForest ") + what, v);
+    }
+  };
+  auto f64 = [&](const char* what, double v) {
+    if (w != nullptr) {
+      w->f64(v);
+    } else {
+      r->same_f64(std::string("RandomForest ") + what, v);
+    }
+  };
+  i64("num_features", nf);
+  i64("num_actions", na);
+  i64("num_trees", c.num_trees);
+  f64("instance_probability", c.instance_probability);
+  f64("split_drop_fraction", c.split_drop_fraction);
+  i64("relative", c.relative ? 1 : 0);
+  f64("merge_tolerance", c.merge_tolerance);
+  i64("max_outcomes", c.max_outcomes);
+  f64("min_relative_gain", c.min_relative_gain);
+  f64("contradiction_threshold", c.contradiction_threshold);
+  f64("rebuild_growth_factor", c.rebuild_growth_factor);
+  i64("max_depth", c.max_depth);
+  i64("max_change_regions", c.max_change_regions);
+  i64("seed", static_cast<std::int64_t>(c.seed));
+  for (int i = 0; i < nf; ++i) {
+    f64("bounds.min", b.min[i]);
+    f64("bounds.max", b.max[i]);
+  }
+  f64("rewards.min", rw.min);
+  f64("rewards.max", rw.max);
+}
+
+}  // namespace detail
+
+inline void RandomForest::save(BinaryWriter& w) const {
+  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, &w, nullptr);
+  store_.save(w);
+  for (const Learner& l : learners_) {
+    write_rng(w, l.rng);
+    for (const RegressionTree& t : l.trees) {
+      t.save(w);
+    }
+  }
+  w.u64(version_);
+  write_changes(w, last_changes_);
+}
+
+inline void RandomForest::load(BinaryReader& r) {
+  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, nullptr, &r);
+  RandomForest fresh(*this);
+  fresh.store_ = store_.loaded(r, kMaxExperiences);
+  const SampleStore& st = fresh.store_;
+  const int nf = num_features_;
+  for (std::uint32_t id = 0; id < st.size(); ++id) {
+    for (int f = 0; f < nf; ++f) {
+      if (!std::isfinite(st.feature(id, f))) {
+        r.fail("sample row " + std::to_string(id) + " has a non-finite feature");
+      }
+    }
+    const double a = st.feature(id, nf);  // the action column
+    if (!(a >= 0.0 && a < num_actions_ && a == std::floor(a))) {
+      r.fail("sample row " + std::to_string(id) + " has action " + std::to_string(a) +
+             ", expected an integer in [0, " + std::to_string(num_actions_) + ")");
+    }
+    for (int k = 0; k < nf + 2; ++k) {
+      if (!std::isfinite(st.target(id, k))) {
+        r.fail("sample row " + std::to_string(id) + " has a non-finite target");
+      }
+    }
+    const double term = st.target(id, nf + 1);
+    if (term != 0.0 && term != 1.0) {
+      r.fail("sample row " + std::to_string(id) + " has termination target " +
+             std::to_string(term) + ", expected 0 or 1");
+    }
+  }
+  for (Learner& l : fresh.learners_) {
+    l.rng = read_rng(r, "forest generator");
+    for (RegressionTree& t : l.trees) {
+      t.load(r, nf, num_actions_, st.size(), cfg_.max_depth);
+    }
+  }
+  fresh.version_ = r.u64("RandomForest version");
+  fresh.last_changes_ = read_changes(r, nf, static_cast<std::size_t>(cfg_.max_change_regions));
+  *this = std::move(fresh);
+}
+
 }  // namespace rtmba

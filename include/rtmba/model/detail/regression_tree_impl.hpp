@@ -338,4 +338,174 @@ inline RegressionTree::NodePtr RegressionTree::build(std::vector<std::uint32_t> 
   return node;
 }
 
+inline void RegressionTree::save(BinaryWriter& w) const {
+  write_rng(w, rng_);
+  w.u64(rebuilt_nodes_);
+  w.boolean(root_ != nullptr);
+  if (!root_) {
+    return;
+  }
+  // Pre-order, iterative (no recursion on the depth).
+  std::vector<const Node*> stack{root_.get()};
+  while (!stack.empty()) {
+    const Node* n = stack.back();
+    stack.pop_back();
+    w.i32(n->feature);
+    w.u32(n->count);
+    w.u32(n->built_count);
+    if (n->is_leaf()) {
+      w.size(n->hist.size());
+      for (const ValueCount& vc : n->hist) {
+        w.f64(vc.value);
+        w.u32(vc.count);
+      }
+      std::size_t chunks = 0;
+      for (const IdChunk* c = n->ids.get(); c != nullptr; c = c->older.get()) {
+        ++chunks;
+      }
+      w.size(chunks);
+      for (const IdChunk* c = n->ids.get(); c != nullptr; c = c->older.get()) {
+        w.size(c->ids.size());
+        for (const std::uint32_t id : c->ids) {
+          w.u32(id);
+        }
+      }
+    } else {
+      w.f64(n->threshold);
+      stack.push_back(n->right.get());
+      stack.push_back(n->left.get());
+    }
+  }
+}
+
+inline void RegressionTree::load(
+    BinaryReader& r, int num_features, int num_actions, std::uint32_t store_rows, int max_depth) {
+  RegressionTree fresh;
+  fresh.rng_ = read_rng(r, "tree generator");
+  fresh.rebuilt_nodes_ = r.u64("tree rebuilt nodes");
+  if (r.boolean("tree has a root")) {
+    const int depth_limit = std::min(max_depth, kMaxCheckpointDepth);
+
+    struct Frame {
+      std::shared_ptr<Node> node;
+      int depth;
+      int children;  // how many of left, right are attached
+    };
+
+    std::vector<Frame> stack;
+    std::shared_ptr<Node> root;
+    // At most one node per 12 bytes of input (feature, count, built count).
+    const std::size_t node_limit = r.remaining() / 12 + 1;
+    for (std::size_t made = 0;; ++made) {
+      if (made >= node_limit) {
+        r.fail("tree has more nodes than its bytes can hold");
+      }
+      const int depth = stack.empty() ? 0 : stack.back().depth + 1;
+      if (depth > depth_limit) {
+        r.fail("tree depth " + std::to_string(depth) + " exceeds the limit of " +
+               std::to_string(depth_limit));
+      }
+      auto n = std::make_shared<Node>();
+      n->feature = r.i32_in("node feature", -1, num_features);
+      n->count = r.u32("node count");
+      n->built_count = r.u32("node built count");
+      if (n->count == 0 || n->built_count > n->count) {
+        r.fail("node count " + std::to_string(n->count) + " and built count " +
+               std::to_string(n->built_count) + ", expected 1 <= built count <= count");
+      }
+      if (n->is_leaf()) {
+        const std::size_t hn = r.count("leaf values", n->count, sizeof(double) + 4);
+        if (hn == 0) {
+          r.fail("leaf has no values");
+        }
+        std::uint64_t total = 0;
+        n->hist.reserve(hn);
+        for (std::size_t i = 0; i < hn; ++i) {
+          const double v = r.finite("leaf value");
+          const std::uint32_t c = r.u32("leaf value count");
+          if (c == 0 || (!n->hist.empty() && !(v > n->hist.back().value))) {
+            r.fail("leaf values must be increasing with counts of at least 1");
+          }
+          total += c;
+          n->hist.push_back(ValueCount{v, c});
+        }
+        if (total != n->count) {
+          r.fail("leaf value counts add up to " + std::to_string(total) + ", expected " +
+                 std::to_string(n->count));
+        }
+        const std::size_t chunks = r.count("leaf id chunks", kMaxCheckpointIdChunks, 8);
+        std::vector<std::vector<std::uint32_t>> lists(chunks);
+        std::uint64_t ids = 0;
+        for (auto& list : lists) {
+          const std::size_t k = r.count("leaf ids", n->count, 4);
+          // Chunk sizes decrease strictly towards the head (saved first): see IdChunk.
+          if (k == 0 || (&list != lists.data() && k <= (&list - 1)->size())) {
+            r.fail("leaf id chunk of " + std::to_string(k) +
+                   " ids, expected chunks of increasing sizes from the newest");
+          }
+          ids += k;
+          if (ids > n->count) {
+            r.fail("leaf holds more ids than its count " + std::to_string(n->count));
+          }
+          list.reserve(k);
+          for (std::size_t i = 0; i < k; ++i) {
+            const std::uint32_t id = r.u32("leaf id");
+            if (id >= store_rows) {
+              r.fail("leaf id " + std::to_string(id) + " is outside the " +
+                     std::to_string(store_rows) + " stored rows");
+            }
+            list.push_back(id);
+          }
+        }
+        if (ids != n->count) {
+          r.fail("leaf holds " + std::to_string(ids) + " ids, expected its count " +
+                 std::to_string(n->count));
+        }
+        std::shared_ptr<const IdChunk> head;
+        for (std::size_t i = lists.size(); i-- > 0;) {  // saved newest first: link oldest first
+          auto c = std::make_shared<IdChunk>();
+          c->older = std::move(head);
+          c->ids = std::move(lists[i]);
+          head = std::move(c);
+        }
+        n->ids = std::move(head);
+        ++fresh.num_leaves_;
+        fresh.hist_entries_ += n->hist.size();
+      } else {
+        n->threshold = r.finite("node threshold");
+        if (n->feature == num_features && (n->threshold < 0 || n->threshold >= num_actions ||
+                                           n->threshold != std::floor(n->threshold))) {
+          r.fail("action split on " + std::to_string(n->threshold) +
+                 ", expected an action in [0, " + std::to_string(num_actions) + ")");
+        }
+      }
+      ++fresh.num_nodes_;
+      // Attach to the parent, then descend into an internal node.
+      if (stack.empty()) {
+        root = n;
+      } else {
+        Frame& parent = stack.back();
+        (parent.children == 0 ? parent.node->left : parent.node->right) = n;
+        ++parent.children;
+      }
+      while (!stack.empty() && stack.back().children == 2) {
+        const Node& p = *stack.back().node;
+        if (static_cast<std::uint64_t>(p.left->count) + p.right->count != p.count) {
+          r.fail("node count " + std::to_string(p.count) + " is not the sum of its children's " +
+                 std::to_string(p.left->count) + " + " + std::to_string(p.right->count));
+        }
+        stack.pop_back();
+      }
+      if (!n->is_leaf()) {
+        stack.push_back(Frame{n, depth, 0});
+      }
+      if (stack.empty()) {
+        break;
+      }
+    }
+    fresh.root_ = std::move(root);
+  }
+  *this = std::move(fresh);
+}
+
 }  // namespace rtmba

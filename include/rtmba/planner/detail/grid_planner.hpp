@@ -124,6 +124,38 @@ class GridPlanner {
   }
 
   /// @brief The values (thread-safe: striped locks, wait-free policy reads).
+  // Checkpoints (docs/checkpoints.md): the values and the snapshot's change count (UCT's visit
+  // cap epoch). The model itself is saved by the agent and handed back with adopt_model().
+  void save_grid(BinaryWriter& w) const {
+    table_.save(w);
+    w.u64(snapshot_.changes());
+  }
+
+  // Parses what save_grid() wrote; commit_grid() installs it (cannot throw).
+  struct LoadedGrid {
+    ValueTable table;
+    std::uint64_t changes = 0;
+  };
+
+  [[nodiscard]] LoadedGrid load_grid(BinaryReader& r) const {
+    ValueTable t = table_.loaded(r);
+    const std::uint64_t changes = r.u64("planner model changes");
+    return LoadedGrid{std::move(t), changes};
+  }
+
+  void commit_grid(LoadedGrid&& g) noexcept {
+    table_ = std::move(g.table);
+    snapshot_.restore(snapshot_.load(), g.changes);
+  }
+
+ public:
+  /// @brief Sets the model snapshot without counting a model change (after loading a
+  /// checkpoint, so that the resumed planner continues exactly; docs/checkpoints.md).
+  void adopt_model(std::shared_ptr<const M> model) {
+    snapshot_.restore(std::move(model), snapshot_.changes());
+  }
+
+ protected:
   [[nodiscard]] ValueTable& table() { return table_; }
 
   /// @brief See table().

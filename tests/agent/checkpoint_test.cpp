@@ -1,0 +1,175 @@
+// SPDX-License-Identifier: MIT
+// Checkpoints of sequential agents: a resumed agent continues exactly where the saved one was
+// (same episode lines as an uninterrupted run), mismatches are refused naming both values, and a
+// refused file leaves the agent as it was.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <rtmba/agent/checkpoint.hpp>
+#include <rtmba/agent/sequential_agent.hpp>
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/env/mountain_car.hpp>
+#include <rtmba/experiment/runner.hpp>
+#include <rtmba/model/experience_memory.hpp>
+#include <rtmba/model/no_model.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/model/tabular_model.hpp>
+#include <rtmba/planner/dyna.hpp>
+#include <rtmba/planner/q_learning.hpp>
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/planner/value_iteration.hpp>
+
+#include "agent/checkpoint_agents.hpp"
+#include <unistd.h>
+
+using namespace rtmba;
+using namespace rtmba::test;
+using Catch::Matchers::Contains;
+
+namespace {
+
+// An episode line without wall times: what an exact resume must reproduce.
+struct Line {
+  int episode;
+  double ret;
+  int steps;
+  bool terminal;
+  Stats stats;
+
+  bool operator==(const Line&) const = default;
+};
+
+std::vector<Line> lines(const std::vector<EpisodeRecord>& records, int first_episode) {
+  std::vector<Line> out;
+  for (const EpisodeRecord& r : records) {
+    Stats s;
+    for (const auto& [k, v] : r.agent_stats) {
+      if (k.find("seconds") == std::string::npos) {
+        s.emplace(k, v);
+      }
+    }
+    out.push_back(Line{first_episode + r.episode, r.episode_return, r.steps, r.terminal, s});
+  }
+  return out;
+}
+
+template <class Make>
+void check_exact_resume(Make make) {
+  constexpr int kSteps = 25;
+  // Uninterrupted: 20 episodes.
+  MountainCar env_a(MountainCarConfig{.stochastic = true, .seed = 11});
+  auto a = make(env_a);
+  const auto all =
+      lines(run_episodes(env_a, a, RunnerConfig{.episodes = 20, .max_steps = kSteps}), 0);
+  // Interrupted: 10 episodes, save, a new agent loads, 10 more.
+  MountainCar env_b(MountainCarConfig{.stochastic = true, .seed = 11});
+  auto b = make(env_b);
+  auto first = lines(run_episodes(env_b, b, RunnerConfig{.episodes = 10, .max_steps = kSteps}), 0);
+  const std::vector<std::uint8_t> bytes = checkpoint_bytes(b);
+  auto c = make(env_b);
+  load_checkpoint_bytes(c, bytes);
+  REQUIRE(checkpoint_bytes(c) == bytes);  // the loaded agent is the saved one
+  const auto second =
+      lines(run_episodes(env_b, c,
+                         RunnerConfig{.episodes = 10, .max_steps = kSteps, .seed_agent = false}),
+            10);
+  first.insert(first.end(), second.begin(), second.end());
+  REQUIRE(first.size() == all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    INFO("episode " << i);
+    CHECK(first[i].ret == all[i].ret);
+    CHECK(first[i].steps == all[i].steps);
+    CHECK(first[i].stats == all[i].stats);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("checkpoint: forest + UCT resumes exactly", "[agent][checkpoint]") {
+  check_exact_resume([](const MountainCar& env) { return forest_uct(env); });
+}
+
+TEST_CASE("checkpoint: forest + value iteration resumes exactly", "[agent][checkpoint]") {
+  check_exact_resume([](const MountainCar& env) { return forest_vi(env); });
+}
+
+TEST_CASE("checkpoint: R-Max (tabular + value iteration) resumes exactly", "[agent][checkpoint]") {
+  check_exact_resume([](const MountainCar& env) { return rmax(env); });
+}
+
+TEST_CASE("checkpoint: Q-learning resumes exactly", "[agent][checkpoint]") {
+  check_exact_resume([](const MountainCar& env) { return qlearner(env); });
+}
+
+TEST_CASE("checkpoint: Dyna resumes exactly", "[agent][checkpoint]") {
+  check_exact_resume([](const MountainCar& env) { return dyna(env); });
+}
+
+TEST_CASE("checkpoint: mismatches are refused naming both values, the agent unchanged",
+          "[agent][checkpoint]") {
+  MountainCar env(MountainCarConfig{.seed = 2});
+  auto trained = forest_uct(env);
+  (void)run_episodes(env, trained, RunnerConfig{.episodes = 1, .max_steps = 15});
+  const std::vector<std::uint8_t> bytes = checkpoint_bytes(trained);
+
+  SECTION("another planner type") {
+    auto other = forest_vi(env);
+    const auto before = checkpoint_bytes(other);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bytes),
+                        Contains("planner type is 'UCT' in the checkpoint but 'ValueIteration'"));
+    REQUIRE(checkpoint_bytes(other) == before);
+  }
+  SECTION("another model type") {
+    auto other = qlearner(env);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bytes),
+                        Contains("model type is 'RandomForest' in the checkpoint but 'NoModel'"));
+  }
+  SECTION("another setting") {
+    auto other = forest_uct(env, /*seed=*/99);
+    const auto before = checkpoint_bytes(other);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bytes), Contains("seed is"));
+    REQUIRE(checkpoint_bytes(other) == before);
+  }
+  SECTION("a newer format version") {
+    std::vector<std::uint8_t> newer = bytes;
+    newer[8] = static_cast<std::uint8_t>(kCheckpointFormatVersion + 1);
+    auto other = forest_uct(env);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, newer),
+                        Contains("format version is 2") && Contains("newer"));
+  }
+  SECTION("a flipped payload bit") {
+    std::vector<std::uint8_t> bad = bytes;
+    bad[bad.size() / 2] ^= 0x10U;
+    auto other = forest_uct(env);
+    const auto before = checkpoint_bytes(other);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bad), Contains("checksum"));
+    REQUIRE(checkpoint_bytes(other) == before);
+  }
+}
+
+TEST_CASE("checkpoint: save_checkpoint writes a file load_checkpoint reads",
+          "[agent][checkpoint]") {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("rtmba_checkpoint_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  MountainCar env(MountainCarConfig{.seed = 5});
+  auto a = dyna(env);
+  (void)run_episodes(env, a, RunnerConfig{.episodes = 2, .max_steps = 50});
+  save_checkpoint(a, dir / "dyna.ckpt");
+  const CheckpointInfo info = read_checkpoint_info(dir / "dyna.ckpt");
+  CHECK(info.agent == "SequentialAgent");
+  CHECK(info.model == "ExperienceMemory");
+  CHECK(info.planner == "Dyna");
+  CHECK(info.num_features == 2);
+  CHECK(info.num_actions == 3);
+  auto b = dyna(env);
+  load_checkpoint(b, dir / "dyna.ckpt");
+  CHECK(checkpoint_bytes(b) == checkpoint_bytes(a));
+  CHECK(b.model().size() == a.model().size());
+  REQUIRE_THROWS_WITH(load_checkpoint(b, dir / "missing.ckpt"), Contains("missing.ckpt"));
+  std::filesystem::remove_all(dir);
+}
