@@ -128,10 +128,17 @@ TEST_CASE("binary_io: a generator state round-trips and garbage is refused", "[u
   for (int i = 0; i < 1000; ++i) {
     REQUIRE(a() == b());
   }
+  REQUIRE(w.position() == kRngStateWords * 8);
+  // A position past the 312 words is not a state; a truncated state is refused too.
   BinaryWriter bad;
-  bad.string("12 34 not a generator");
+  for (std::size_t i = 0; i + 1 < kRngStateWords; ++i) {
+    bad.u64(i);
+  }
+  bad.u64(5000);
   BinaryReader rb(bad.data());
   REQUIRE_THROWS_AS(read_rng(rb, "rng"), CheckpointError);
+  BinaryReader rt(std::span<const std::uint8_t>(w.data()).first(100));
+  REQUIRE_THROWS_AS(read_rng(rt, "rng"), CheckpointError);
 }
 
 TEST_CASE("binary_io: atomic_write_file replaces the file whole and leaves no temporary",

@@ -418,9 +418,10 @@ class ValueTable {
     return static_cast<Action>(std::countr_zero(mask));
   }
 
-  /// @brief Writes every allocated page: its index, then each cell's values, visit counts and
-  /// epoch (docs/checkpoints.md). Each cell is read under its stripe, so concurrent updates
-  /// leave every cell whole; a consistent cut of the whole table needs the writers paused.
+  /// @brief Writes every allocated page: its index, then the cells that differ from their
+  /// initial state (offset, values, visit counts, epoch; docs/checkpoints.md). Each cell is read
+  /// under its stripe, so concurrent updates leave every cell whole; a consistent cut of the
+  /// whole table needs the writers paused.
   void save(BinaryWriter& w) const {
     const auto na = static_cast<std::size_t>(num_actions_);
     std::int64_t pages = 0;
@@ -428,40 +429,66 @@ class ValueTable {
       pages += pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire) != nullptr;
     }
     w.size(static_cast<std::size_t>(pages));
+    BinaryWriter cells;
     for (std::int64_t p = 0; p < num_pages_; ++p) {
       const Page* page = pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire);
       if (page == nullptr) {
         continue;
       }
       w.i64(p);
+      cells = BinaryWriter();
+      std::size_t changed = 0;
       for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
         const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
-        std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
-        w.f64s(std::span<const double>(&page->q[c * na], na));
-        for (std::size_t a = 0; a < na; ++a) {
-          w.i32(page->action_visits[c * na + a]);
+        if (id >= size()) {
+          break;
         }
-        w.i32(page->visits[c]);
-        w.u32(page->epoch[c]);
+        std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+        bool initial = page->visits[c] == cfg_.initial_visits && page->epoch[c] == 0U;
+        for (std::size_t a = 0; initial && a < na; ++a) {
+          initial = std::bit_cast<std::uint64_t>(page->q[c * na + a]) ==
+                        std::bit_cast<std::uint64_t>(initial_value(id, static_cast<Action>(a))) &&
+                    page->action_visits[c * na + a] == cfg_.initial_visits;
+        }
+        if (initial) {
+          continue;
+        }
+        ++changed;
+        cells.u32(static_cast<std::uint32_t>(c));
+        cells.f64s(std::span<const double>(&page->q[c * na], na));
+        for (std::size_t a = 0; a < na; ++a) {
+          cells.i32(page->action_visits[c * na + a]);
+        }
+        cells.i32(page->visits[c]);
+        cells.u32(page->epoch[c]);
       }
+      w.size(changed);
+      w.bytes(cells.data());
     }
   }
 
   /// @brief A table of this grid, action count and config holding what save() wrote.
-  /// @throws CheckpointError on a page index out of range or repeated, a non-finite value, a
-  /// visit count below 1, or truncation.
+  /// @throws CheckpointError on a page index or cell offset out of range or not increasing, a
+  /// non-finite value, a visit count below 1, or truncation.
   [[nodiscard]] ValueTable loaded(BinaryReader& r) const {
     const auto na = static_cast<std::size_t>(num_actions_);
-    const std::size_t cell_bytes = na * (sizeof(double) + 4) + 8;
-    const std::size_t pages = r.count("value table pages", static_cast<std::uint64_t>(num_pages_),
-                                      8 + static_cast<std::size_t>(kPageCells) * cell_bytes);
+    const std::size_t cell_bytes = 4 + na * (sizeof(double) + 4) + 8;
+    const std::size_t pages =
+        r.count("value table pages", static_cast<std::uint64_t>(num_pages_), 16);
     ValueTable fresh(space_, num_actions_, cfg_);
     std::int64_t last = -1;
     for (std::size_t i = 0; i < pages; ++i) {
       const std::int64_t p = r.i64_in("value table page", last + 1, num_pages_ - 1);
       last = p;
-      std::unique_ptr<Page> page = allocate_page();
-      for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
+      Page* page = fresh.ensure_page(p);  // the initial values of every cell
+      const std::int64_t cells_here = std::min(kPageCells, size() - p * kPageCells);
+      const std::size_t n =
+          r.count("value table cells", static_cast<std::uint64_t>(cells_here), cell_bytes);
+      std::int64_t prev = -1;
+      for (std::size_t k = 0; k < n; ++k) {
+        const auto c = static_cast<std::size_t>(
+            r.i64_in_u32("value table cell offset", prev + 1, cells_here - 1));
+        prev = static_cast<std::int64_t>(c);
         for (std::size_t a = 0; a < na; ++a) {
           page->q[c * na + a] = r.finite("value");
         }
@@ -477,8 +504,6 @@ class ValueTable {
             static_cast<std::uint8_t>(std::max_element(q.begin(), q.end()) - q.begin()),
             std::memory_order_relaxed);
       }
-      fresh.pages_[static_cast<std::size_t>(p)].store(page.release(), std::memory_order_relaxed);
-      fresh.allocated_pages_.fetch_add(1, std::memory_order_relaxed);
     }
     return fresh;
   }

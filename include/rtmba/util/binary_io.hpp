@@ -9,6 +9,7 @@
 #include <array>
 #include <bit>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -31,6 +32,10 @@
 
 namespace rtmba {
 
+/// @brief The words of a generator state in a checkpoint: std::mt19937_64's 312 state words and
+/// its position.
+inline constexpr std::size_t kRngStateWords = 313;
+
 static_assert(std::endian::native == std::endian::little,
               "checkpoints are written little-endian; a big-endian port needs byte swaps here");
 
@@ -46,20 +51,26 @@ class CheckpointError : public std::runtime_error {
 /// (0 for a fresh checksum).
 [[nodiscard]] inline std::uint32_t crc32(std::span<const std::uint8_t> data,
                                          std::uint32_t crc = 0) noexcept {
-  static constexpr auto kTable = [] {
-    std::array<std::uint32_t, 256> t{};
+  struct Table {
+    std::uint32_t t[256];
+  };
+
+  static constexpr Table kTable = [] {
+    Table tab{};
     for (std::uint32_t i = 0; i < 256; ++i) {
       std::uint32_t c = i;
       for (int k = 0; k < 8; ++k) {
         c = (c & 1U) != 0 ? 0xEDB88320U ^ (c >> 1U) : c >> 1U;
       }
-      t[i] = c;
+      tab.t[i] = c;
     }
-    return t;
+    return tab;
   }();
   crc = ~crc;
-  for (const std::uint8_t b : data) {
-    crc = kTable[(crc ^ b) & 0xFFU] ^ (crc >> 8U);
+  const std::uint8_t* p = data.data();
+  const std::uint8_t* const end = p + data.size();
+  for (; p != end; ++p) {
+    crc = kTable.t[(crc ^ *p) & 0xFFU] ^ (crc >> 8U);
   }
   return ~crc;
 }
@@ -204,6 +215,16 @@ class BinaryReader {
   /// @brief A 64-bit signed integer in [lo, hi].
   std::int64_t i64_in(std::string_view what, std::int64_t lo, std::int64_t hi) {
     const std::int64_t v = i64(what);
+    if (v < lo || v > hi) {
+      fail(std::string(what) + " is " + std::to_string(v) + ", expected " + std::to_string(lo) +
+           " to " + std::to_string(hi));
+    }
+    return v;
+  }
+
+  /// @brief A 32-bit unsigned integer in [lo, hi] (bounds given as 64-bit signed).
+  std::int64_t i64_in_u32(std::string_view what, std::int64_t lo, std::int64_t hi) {
+    const auto v = static_cast<std::int64_t>(u32(what));
     if (v < lo || v > hi) {
       fail(std::string(what) + " is " + std::to_string(v) + ", expected " + std::to_string(lo) +
            " to " + std::to_string(hi));
@@ -363,28 +384,39 @@ class BinaryReader {
   std::string context_;
 };
 
-/// @brief The text form of a generator's state (std::mt19937_64's stream format: 312 words).
+/// @brief Writes a generator's state: the 312 state words and the position of
+/// std::mt19937_64 (taken from its standard stream form), 313 x 8 bytes.
 inline void write_rng(BinaryWriter& w, const Rng& rng) {
   std::ostringstream os;
   os << rng;
-  w.string(os.str());
+  std::istringstream is(os.str());
+  for (std::size_t i = 0; i < kRngStateWords; ++i) {
+    std::uint64_t x = 0;
+    is >> x;
+    w.u64(x);
+  }
 }
 
-/// @brief Reads a generator state written by write_rng(); refuses anything that is not one.
+/// @brief Reads a generator state written by write_rng(); refuses a position past the state.
 inline Rng read_rng(BinaryReader& r, std::string_view what) {
-  // 312 words of at most 20 digits plus a separator, and an index.
-  constexpr std::size_t kMaxText = 313 * 21;
-  const std::string text = r.string(what, kMaxText);
+  const auto words = r.bytes(what, kRngStateWords * 8);
+  std::string text(kRngStateWords * 21, ' ');
+  char* out = text.data();
+  std::uint64_t x = 0;
+  for (std::size_t i = 0; i < kRngStateWords; ++i) {
+    std::memcpy(&x, words.data() + i * 8, 8);
+    out = std::to_chars(out, text.data() + text.size(), x).ptr + 1;  // then a space
+  }
+  if (x > kRngStateWords - 1) {
+    r.fail(std::string(what) + " has position " + std::to_string(x) + ", expected 0 to " +
+           std::to_string(kRngStateWords - 1));
+  }
+  text.resize(static_cast<std::size_t>(out - text.data()));
   std::istringstream is(text);
   Rng rng;
   is >> rng;
   if (is.fail()) {
-    r.fail(std::string(what) + " is not a generator state (" + std::to_string(text.size()) +
-           " bytes that do not parse as std::mt19937_64)");
-  }
-  is >> std::ws;
-  if (!is.eof()) {
-    r.fail(std::string(what) + " has trailing bytes after the generator state");
+    r.fail(std::string(what) + " is not a std::mt19937_64 state");
   }
   return rng;
 }
