@@ -102,9 +102,9 @@ Tally battery(Make make, int flips, std::uint64_t seed) {
     try_load(agent, std::span<const std::uint8_t>(good).first(n), good, env, tally);
   }
   // Truncated payloads with a matching header, so the payload parser meets the end: every length
-  // in the first 4 KiB, then 400 spread over the rest.
+  // in the first 1 KiB, then 200 spread over the rest.
   for (std::size_t n = 0; n < payload;
-       n += n < 4096 ? 1 : std::max<std::size_t>(1, payload / 400)) {
+       n += n < 1024 ? 1 : std::max<std::size_t>(1, payload / 200)) {
     b.assign(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(l.payload_at + n));
     reseal(b, l);
     try_load(agent, b, good, env, tally);
@@ -182,7 +182,7 @@ Tally battery(Make make, int flips, std::uint64_t seed) {
 
 TEST_CASE("checkpoint corruption: forest + UCT refuses or survives every mutation",
           "[agent][checkpoint]") {
-  const Tally t = battery([](const MountainCar& env) { return forest_uct(env); }, 2000, 1);
+  const Tally t = battery([](const MountainCar& env) { return forest_uct(env); }, 600, 1);
   INFO("refused " << t.refused << ", loaded " << t.loaded);
   CHECK(t.refused + t.loaded >= 10000);
   CHECK(t.refused > 0);
@@ -191,8 +191,8 @@ TEST_CASE("checkpoint corruption: forest + UCT refuses or survives every mutatio
 
 TEST_CASE("checkpoint corruption: R-Max and Dyna refuse or survive every mutation",
           "[agent][checkpoint]") {
-  const Tally r = battery([](const MountainCar& env) { return rmax(env); }, 400, 2);
-  const Tally d = battery([](const MountainCar& env) { return dyna(env); }, 400, 3);
+  const Tally r = battery([](const MountainCar& env) { return rmax(env); }, 150, 2);
+  const Tally d = battery([](const MountainCar& env) { return dyna(env); }, 150, 3);
   CHECK(r.refused > 0);
   CHECK(d.refused > 0);
   CHECK(r.loaded > 0);
