@@ -38,6 +38,8 @@ foreach(_area IN LISTS _rtmba_test_areas)
     target_include_directories(${_exe} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
     if(_area STREQUAL "cli" AND TARGET rtmba_cli)
       target_compile_definitions(${_exe} PRIVATE "RTMBA_CLI_PATH=\"$<TARGET_FILE:rtmba_cli>\"")
+      # The limits test reads docs/limits.md.
+      target_compile_definitions(${_exe} PRIVATE "RTMBA_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
       add_dependencies(${_exe} rtmba_cli)
       # The registry tests run the command's code in-process over an extended registry.
       target_link_libraries(${_exe} PRIVATE rtmba_cli_lib)

@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <ostream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -417,8 +418,18 @@ struct Budget {
   /// @brief A budget of `n` iterations and no time limit.
   static Budget iterations_only(std::int64_t n) { return Budget{std::nullopt, n}; }
 
+  /// @brief The longest time budget Budget::seconds() accepts: about 31 years, so that it fits
+  /// the nanoseconds of `time`.
+  static constexpr double kMaxSeconds = 1e9;
+
   /// @brief A budget of `seconds` of wall time and no iteration limit.
+  /// @throws std::invalid_argument unless 0 <= s <= kMaxSeconds.
   static Budget seconds(double s) {
+    if (!(s >= 0.0 && s <= kMaxSeconds)) {
+      std::ostringstream os;
+      os << "Budget::seconds: seconds is " << s << ", expected a value in [0, 1000000000]";
+      throw std::invalid_argument(os.str());
+    }
     return Budget{
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(s)),
         std::nullopt};

@@ -7,12 +7,14 @@
 #include <exception>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include <rtmba/util/limits.hpp>
 #include <rtmba/version.hpp>
 
 #include "cli/output.hpp"
@@ -33,7 +35,14 @@ std::string entry_list(const std::vector<std::pair<std::string, std::string>>& e
   return out;
 }
 
-void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& cfg) {
+// The text of each numeric option as given (or its default), parsed strictly after CLI11 has
+// read the command line (CLI11's own conversion accepts hex, octal and leading spaces).
+using RawNumbers = std::map<std::string, std::string>;
+
+void add_experiment_options(CLI::App& run,
+                            const Registry& registry,
+                            RunConfig& cfg,
+                            RawNumbers& raw) {
   std::vector<std::pair<std::string, std::string>> families;
   for (const FamilyEntry& f : registry.families) {
     families.emplace_back(f.name, f.help);
@@ -50,16 +59,25 @@ void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& 
                  "Environment: " + join(registry.env_names(), "|") + " (" + entry_list(envs) + ")")
       ->required()
       ->group("Experiment");
-  run.add_option("--episodes,--nepisodes", cfg.episodes, "Episodes per trial, at least 1")
+  raw["--episodes"] = format_number(cfg.episodes);
+  run.add_option("--episodes,--nepisodes", raw["--episodes"],
+                 "Episodes per trial, in " + describe(limits::kRunEpisodes))
+      ->type_name("INT")
       ->capture_default_str()
       ->group("Experiment");
-  run.add_option("--trials", cfg.trials,
-                 "Independent trials (fresh environment and agent each), at least 1")
+  raw["--trials"] = format_number(cfg.trials);
+  run.add_option(
+         "--trials", raw["--trials"],
+         "Independent trials (fresh environment and agent each), in " + describe(limits::kTrials))
+      ->type_name("INT")
       ->capture_default_str()
       ->group("Experiment");
-  run.add_option("--seed", cfg.seed,
-                 "Experiment seed; trial t uses derive_seed(seed, 2t) for the environment and "
-                 "derive_seed(seed, 2t+1) for the agent (docs/seeds.md)")
+  raw["--seed"] = format_number(cfg.seed);
+  run.add_option("--seed", raw["--seed"],
+                 "Experiment seed, any 64-bit value in " + describe(limits::kSeed) +
+                     "; trial t uses derive_seed(seed, 2t) for the environment and "
+                     "derive_seed(seed, 2t+1) for the agent (docs/seeds.md)")
+      ->type_name("UINT")
       ->capture_default_str()
       ->group("Experiment");
   run.add_option("--out", cfg.out,
@@ -74,10 +92,13 @@ void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& 
                      "Rate: the car's --hz, else --actrate. Default: realtime on the car; on mcar "
                      "fixed for threaded agents, lockstep for sequential ones")
       ->group("Experiment");
-  run.add_option("--speedup", cfg.speedup,
-                 "Run a paced world this many times faster than wall time, in [0.01, 1000] "
-                 "(a 20 Hz car at --speedup 5 ticks every 10 ms); the agent's computation is not "
-                 "scaled")
+  raw["--speedup"] = format_number(cfg.speedup);
+  run.add_option("--speedup", raw["--speedup"],
+                 "Run a paced world this many times faster than wall time, in " +
+                     describe(limits::kSpeedup) +
+                     " (a 20 Hz car at --speedup 5 ticks every 10 ms); the agent's computation is "
+                     "not scaled")
+      ->type_name("FLOAT")
       ->capture_default_str()
       ->group("Experiment");
   run.add_option("--trace", cfg.trace,
@@ -90,12 +111,20 @@ void add_experiment_options(CLI::App& run, const Registry& registry, RunConfig& 
 // so that the given ones can be recorded after parsing.
 std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App& run,
                                                                        const Registry& registry,
-                                                                       RunConfig& cfg) {
+                                                                       RunConfig& cfg,
+                                                                       RawNumbers& raw) {
   std::vector<std::pair<std::string, CLI::Option*>> opts;
   for (const OptionSpec& spec : registry.options) {
     OptionValue& v = cfg.values.at(spec.name);
     const std::string names = spec.name + spec.aliases;
-    const std::string help = spec.help + " [" + registry.accepted_by(spec.name) + "]";
+    std::string help = spec.help;
+    if (const std::string interval = describe_limit(spec.limit); !interval.empty()) {
+      help += ", in " + interval;
+      if (const std::string narrower = registry.narrower_limits(spec.name); !narrower.empty()) {
+        help += " (" + narrower + ")";
+      }
+    }
+    help += " [" + registry.accepted_by(spec.name) + "]";
     CLI::Option* o = nullptr;
     switch (spec.kind) {
       case OptionKind::kFlag:
@@ -103,10 +132,12 @@ std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App&
         break;
       case OptionKind::kInt:
       case OptionKind::kInt64:
-        o = run.add_option(names, v.integer, help);
+        raw[spec.name] = spec.optional ? "" : format_number(v.integer);
+        o = run.add_option(names, raw[spec.name], help)->type_name("INT");
         break;
       case OptionKind::kReal:
-        o = run.add_option(names, v.real, help);
+        raw[spec.name] = spec.optional ? "" : format_number(v.real);
+        o = run.add_option(names, raw[spec.name], help)->type_name("FLOAT");
         break;
       case OptionKind::kText:
         o = run.add_option(names, v.text, help);
@@ -133,6 +164,26 @@ std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App&
     }
   }
   return opts;
+}
+
+// Converts the given numeric options strictly (parse_integer); the experiment's own are also
+// checked against their limits here, as their fields may not hold every value given.
+void parse_numbers(const Registry& registry, const RawNumbers& raw, RunConfig& cfg) {
+  const auto int_field = [&](const std::string& option, const Limit<std::int64_t>& limit) {
+    const std::int64_t x = parse_integer(option, raw.at(option), limit);
+    check_limit(option, x, limit);
+    return static_cast<int>(x);
+  };
+  cfg.episodes = int_field("--episodes", limits::kRunEpisodes);
+  cfg.trials = int_field("--trials", limits::kTrials);
+  cfg.seed = parse_unsigned("--seed", raw.at("--seed"), limits::kSeed);
+  cfg.speedup = parse_real("--speedup", raw.at("--speedup"), limits::kSpeedup);
+  for (const OptionSpec& spec : registry.options) {
+    if (cfg.has(spec.name) && (spec.kind == OptionKind::kInt || spec.kind == OptionKind::kInt64 ||
+                               spec.kind == OptionKind::kReal)) {
+      parse_option(spec, raw.at(spec.name), cfg.values.at(spec.name));
+    }
+  }
 }
 
 int run_command(const Registry& registry, const RunConfig& cfg) {
@@ -206,12 +257,13 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
   app.set_version_flag("--version", std::string(kVersion));
   app.require_subcommand(1);
   RunConfig cfg = default_config(registry.options);
+  RawNumbers raw;
   CLI::App* run = app.add_subcommand(
       "run",
       "Run an agent in an environment for N episodes and write JSON lines, under the clock of "
       "--clock (the car runs real time at its control rate)");
-  add_experiment_options(*run, registry, cfg);
-  const auto opts = add_registry_options(*run, registry, cfg);
+  add_experiment_options(*run, registry, cfg, raw);
+  const auto opts = add_registry_options(*run, registry, cfg, raw);
   run->footer(
       "Defaults follow the authors' reference runner for the paper (Hester, Quinlan & Stone, "
       "ICRA 2012): --env mcar is the stochastic task unless --deterministic is given (the "
@@ -246,6 +298,12 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
     }
   }
   cfg.speedup_given = run->count("--speedup") > 0;
+  try {
+    parse_numbers(registry, raw, cfg);
+  } catch (const UsageError& e) {
+    std::cerr << "rtmba run: " << e.what() << '\n';
+    return kExitUsage;
+  }
   return run_command(registry, cfg);
 }
 

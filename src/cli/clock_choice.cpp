@@ -2,6 +2,7 @@
 #include "cli/clock_choice.hpp"
 
 #include <rtmba/experiment/clock.hpp>
+#include <rtmba/util/limits.hpp>
 
 #include "cli/registry.hpp"
 #include "cli/text.hpp"
@@ -60,14 +61,11 @@ ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
   } else {
     c.hz = cfg.real("--actrate");
   }
-  if (!(c.speedup >= RealTime::kMinSpeedup && c.speedup <= RealTime::kMaxSpeedup)) {
-    throw UsageError("--speedup is " + str(c.speedup) + ", expected a factor in [" +
-                     str(RealTime::kMinSpeedup) + ", " + str(RealTime::kMaxSpeedup) + "]");
-  }
-  if (!(c.hz * c.speedup <= kMaxClockHz)) {
-    throw UsageError("--speedup " + str(c.speedup) + " at " + str(c.hz) + " Hz ticks " +
-                     str(c.hz * c.speedup) + " times per second, expected at most " +
-                     str(kMaxClockHz));
+  check_limit("--speedup", c.speedup, limits::kSpeedup);
+  if (!limits::kClockHz.contains(c.hz * c.speedup)) {
+    throw UsageError("--speedup " + format_number(c.speedup) + " at " + format_number(c.hz) +
+                     " Hz ticks " + format_number(c.hz * c.speedup) +
+                     " times per second, expected a value in " + describe(limits::kClockHz));
   }
   return c;
 }

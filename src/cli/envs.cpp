@@ -32,8 +32,8 @@ void add_mountain_car(Registry& r) {
   delay.name = "--delay";
   delay.kind = OptionKind::kInt;
   delay.group = "Environment";
-  delay.range = {OptionRange::Kind::kAtLeast, 0, 0};
-  delay.help = "observation delay in steps, >= 0";
+  delay.limit = limits::kObservationDelay;
+  delay.help = "observation delay in steps";
   EnvEntry e;
   e.name = "mcar";
   e.help = "Mountain Car";
@@ -69,10 +69,10 @@ OptionSpec velocity(std::string name, const std::string& what) {
   s.kind = OptionKind::kReal;
   s.group = "Environment";
   s.optional = true;
-  s.range = {OptionRange::Kind::kClosed, 0, CarVelocity::kMaxTaskVelocity};
+  s.limit = limits::kCarVelocity;
   s.help = what +
-           " of every episode in m/s, in [0, 11] (default: the task's; on carrandom the "
-           "other velocity stays random)";
+           " of every episode in m/s (default: the task's; on carrandom the other velocity "
+           "stays random)";
   return s;
 }
 
@@ -139,7 +139,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     rate.kind = OptionKind::kReal;
     rate.group = "Environment";
     rate.default_real = kDefaultCarHz;
-    rate.range = {OptionRange::Kind::kPositiveFinite, 0, 0};
+    rate.limit = limits::kCarControlHz;
     rate.help =
         "control rate in Hz; an episode is 10 s (default 20 Hz = 200 steps, as in the paper)";
     rate.excludes = "--reference-timing";

@@ -28,14 +28,14 @@ nlohmann::ordered_json describe(const StateSpace& space) {
 namespace {
 
 OptionSpec agent_option(
-    std::string name, OptionKind kind, double def, OptionRange range, std::string help) {
+    std::string name, OptionKind kind, double def, OptionLimit limit, std::string help) {
   OptionSpec s;
   s.name = std::move(name);
   s.kind = kind;
   s.group = "Agent";
   s.default_real = def;
   s.default_integer = static_cast<std::int64_t>(def);
-  s.range = range;
+  s.limit = limit;
   s.help = std::move(help);
   return s;
 }
@@ -92,13 +92,13 @@ void add_qlearner(Registry& r) {
                       std::move(env), task, NoModel{}, std::move(planner), std::move(settings),
                       "NoModel, QLearning");
   };
-  r.add_family(std::move(f),
-               {agent_option("--alpha", OptionKind::kReal, kDefaultQAlpha,
-                             {OptionRange::Kind::kOpenLow, 0, 1}, "step size, in (0, 1]"),
-                agent_option("--epsilon", OptionKind::kReal, kDefaultQEpsilon,
-                             {OptionRange::Kind::kClosed, 0, 1}, "exploration rate, in [0, 1]"),
-                agent_option("--initialvalue", OptionKind::kReal, kDefaultQInitialValue,
-                             {OptionRange::Kind::kFinite, 0, 0}, "initial Q value")});
+  r.add_family(
+      std::move(f),
+      {agent_option("--alpha", OptionKind::kReal, kDefaultQAlpha, limits::kStepSize, "step size"),
+       agent_option("--epsilon", OptionKind::kReal, kDefaultQEpsilon, limits::kProbability,
+                    "exploration rate"),
+       agent_option("--initialvalue", OptionKind::kReal, kDefaultQInitialValue,
+                    limits::kInitialValue, "initial Q value")});
 }
 
 void add_dyna(Registry& r) {
@@ -123,8 +123,8 @@ void add_dyna(Registry& r) {
                       std::move(env), task, ExperienceMemory(task.num_features(), task.num_actions),
                       std::move(planner), std::move(settings), "ExperienceMemory, Dyna");
   };
-  OptionSpec k = agent_option("--k", OptionKind::kInt64, 0, {OptionRange::Kind::kAtLeast, 0, 0},
-                              "replayed backups per step, >= 0");
+  OptionSpec k =
+      agent_option("--k", OptionKind::kInt64, 0, limits::kDynaBackups, "replayed backups per step");
   k.default_integer = kDefaultDynaBackups;
   r.add_family(std::move(f), {k});
 }

@@ -264,6 +264,13 @@ struct ModelBased {
     f.help = std::move(help);
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
     f.options = learning_options(threaded_fn);
+    // Value iteration, UCT (with its derived exploration constant) and R-Max's tabular model
+    // all need a discount below 1.
+    for (EntryOption& o : f.options) {
+      if (o.name == "--gamma") {
+        o.limit = limits::kDiscountBelowOne;
+      }
+    }
     f.options.push_back({"--model", {}, {}});
     f.options.push_back({"--planner", {}, {}});
     f.options.push_back({"--actrate",
@@ -328,20 +335,19 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec rollouts = spec("--rollouts", OptionKind::kInt64,
                              "sequential UCT: this many rollouts per step instead of 1/actrate s "
                              "(an iteration budget: the run is reproducible bit for bit from "
-                             "--seed), >= 1");
+                             "--seed)");
   rollouts.optional = true;
-  rollouts.range = {OptionRange::Kind::kAtLeast, 1, 0};
-  OptionSpec lambda =
-      spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda, in [0, 1]");
+  rollouts.limit = limits::kRolloutsPerStep;
+  OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
   lambda.default_real = kDefaultUctLambda;
-  lambda.range = {OptionRange::Kind::kClosed, 0, 1};
-  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest, in [1, 100]");
+  lambda.limit = limits::kProbability;
+  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
   nmodels.default_integer = kDefaultNumTrees;
-  nmodels.range = {OptionRange::Kind::kClosed, 1, 100};
+  nmodels.limit = limits::kForestTrees;
   OptionSpec m =
-      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known, >= 1");
+      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
   m.default_integer = kDefaultKnownThreshold;
-  m.range = {OptionRange::Kind::kAtLeast, 1, 0};
+  m.limit = limits::kKnownThreshold;
   return {model, planner, rollouts, lambda, nmodels, m};
 }
 

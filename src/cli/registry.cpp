@@ -2,8 +2,11 @@
 #include "cli/registry.hpp"
 
 #include <algorithm>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <utility>
+#include <variant>
 
 #include "cli/text.hpp"
 
@@ -42,9 +45,9 @@ std::vector<OptionSpec> shared_learning_specs() {
   specs[0].kind = OptionKind::kInt;
   specs[0].group = "Agent";
   specs[0].optional = true;
-  specs[0].range = {OptionRange::Kind::kAtLeast, 1, 0};
+  specs[0].limit = limits::kGridBins;
   specs[0].help =
-      "bins per state feature of the tabular/planning grid, >= 1 (default: the environment's "
+      "bins per state feature of the tabular/planning grid (default: the environment's "
       "own grid: 100 per feature on mcar as in the paper; the car's grid of 0.5 m/s, 0.1 m/s and "
       "pedal levels)";
   specs[1].name = "--gamma";
@@ -52,13 +55,13 @@ std::vector<OptionSpec> shared_learning_specs() {
   specs[1].kind = OptionKind::kReal;
   specs[1].group = "Agent";
   specs[1].default_real = kDefaultGamma;
-  specs[1].range = {OptionRange::Kind::kClosed, 0, 1};
-  specs[1].help = "discount factor, in [0, 1]";
+  specs[1].limit = limits::kDiscount;
+  specs[1].help = "discount factor";
   specs[2].name = "--actrate";
   specs[2].kind = OptionKind::kReal;
   specs[2].group = "Model-based";
   specs[2].default_real = kDefaultActRate;
-  specs[2].range = {OptionRange::Kind::kOpenLow, 0, kMaxClockHz};
+  specs[2].limit = limits::kActRate;
   specs[2].help =
       "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock (--clock fixed or "
       "realtime; a threaded agent's default: fixed) ticks at this rate on an environment "
@@ -73,8 +76,8 @@ std::vector<OptionSpec> shared_learning_specs() {
   specs[4].kind = OptionKind::kInt;
   specs[4].group = "Model-based";
   specs[4].default_integer = kDefaultPlannerThreads;
-  specs[4].range = {OptionRange::Kind::kClosed, 1, kMaxPlannerThreads};
-  specs[4].help = "threaded agents: planning threads, in [1, " + str(kMaxPlannerThreads) + "]";
+  specs[4].limit = limits::kPlannerThreads;
+  specs[4].help = "threaded agents: planning threads";
   return specs;
 }
 
@@ -87,11 +90,53 @@ std::vector<EntryOption> learning_options(const std::function<bool(const RunConf
           {"--planner-threads", threaded, "threaded agents (--threaded or parallel-uct)"}};
 }
 
+namespace {
+
+// Every numeric option has a limit of its kind that holds its default (a kInt one fits an int).
+void check_limit_declared(const OptionSpec& s) {
+  const auto fail = [&](const std::string& what) {
+    throw std::logic_error("rtmba registry: option " + s.name + " " + what);
+  };
+  switch (s.kind) {
+    case OptionKind::kInt:
+    case OptionKind::kInt64: {
+      const auto* l = std::get_if<Limit<std::int64_t>>(&s.limit);
+      if (l == nullptr) {
+        fail("is an integer without an integer limit");
+      } else if (s.kind == OptionKind::kInt && (l->lo < std::numeric_limits<int>::min() ||
+                                                l->hi > std::numeric_limits<int>::max())) {
+        fail("is an int with a limit of " + describe(*l) + " beyond an int");
+      } else if (!s.optional && !l->contains(s.default_integer)) {
+        fail("has its default outside its limit " + describe(*l));
+      }
+      return;
+    }
+    case OptionKind::kReal: {
+      const auto* l = std::get_if<Limit<double>>(&s.limit);
+      if (l == nullptr) {
+        fail("is a real without a real limit");
+      } else if (!s.optional && !l->contains(s.default_real)) {
+        fail("has its default outside its limit " + describe(*l));
+      }
+      return;
+    }
+    case OptionKind::kFlag:
+    case OptionKind::kText:
+      if (!std::holds_alternative<std::monostate>(s.limit)) {
+        fail("is not a number but has a limit");
+      }
+      return;
+  }
+}
+
+}  // namespace
+
 void Registry::add_options(std::vector<OptionSpec> new_options) {
   for (OptionSpec& s : new_options) {
     if (option(s.name) != nullptr) {
       throw std::logic_error("rtmba registry: option " + s.name + " is declared twice");
     }
+    check_limit_declared(s);
     options.push_back(std::move(s));
   }
 }
@@ -104,6 +149,41 @@ void Registry::check_declared(const std::vector<EntryOption>& accepted,
                              ", which no entry declares");
     }
   }
+}
+
+std::string Registry::narrower_limits(const std::string& option) const {
+  // Entries with the same tighter limit are listed together: (prefix, interval) -> names.
+  struct Group {
+    std::string prefix;
+    std::string interval;
+    std::vector<std::string> names;
+  };
+
+  std::vector<Group> groups;
+  const auto collect = [&](const std::string& prefix, const auto& entries) {
+    for (const auto& e : entries) {
+      const EntryOption* o = find_option(e, option);
+      if (o == nullptr || std::holds_alternative<std::monostate>(o->limit)) {
+        continue;
+      }
+      const std::string interval = describe_limit(o->limit);
+      auto it = std::find_if(groups.begin(), groups.end(), [&](const Group& g) {
+        return g.prefix == prefix && g.interval == interval;
+      });
+      if (it == groups.end()) {
+        groups.push_back({prefix, interval, {}});
+        it = groups.end() - 1;
+      }
+      it->names.push_back(e.name);
+    }
+  };
+  collect("--agent", families);
+  collect("--env", envs);
+  std::vector<std::string> parts;
+  for (const Group& g : groups) {
+    parts.push_back(g.prefix + " " + join_or(g.names) + ": " + g.interval);
+  }
+  return join(parts, "; ");
 }
 
 void Registry::add_env(EnvEntry entry, std::vector<OptionSpec> new_options) {
@@ -204,6 +284,15 @@ void validate(const Registry& registry, const RunConfig& cfg) {
       check_value(cfg, spec);
     }
   }
+  // Every value within its limit (the entry's tighter one where it sets one) before the checks
+  // that combine them: the clock's tick rate is the product of two.
+  for (const OptionSpec& spec : registry.options) {
+    const EntryOption* o = find_option(*family, spec.name);
+    if (o == nullptr) {
+      o = find_option(*env, spec.name);
+    }
+    check_value(cfg, spec, o != nullptr ? o->limit : OptionLimit{});
+  }
   const ClockChoice clock = choose_clock(registry, cfg);
   // A paced clock on an environment without a control rate of its own ticks at --actrate, for
   // every agent.
@@ -224,9 +313,6 @@ void validate(const Registry& registry, const RunConfig& cfg) {
       throw UsageError(spec.name + " applies only to " + o->where + " (got --agent " + cfg.agent +
                        " --env " + cfg.env + ")");
     }
-  }
-  for (const OptionSpec& spec : registry.options) {
-    check_value(cfg, spec);
   }
   check_experiment(cfg);
 }

@@ -27,11 +27,13 @@ namespace rtmba::cli {
 
 /// An option an entry accepts. `applies` (empty: always) says whether it applies to the whole
 /// configuration (e.g. --lambda only with a UCT planner); if not, the option is refused with
-/// "<option> applies only to <where>".
+/// "<option> applies only to <where>". `limit`, if set, is a tighter limit than the option's own
+/// for this entry (--gamma below 1 for the model-based families).
 struct EntryOption {
   std::string name;
   std::function<bool(const RunConfig&)> applies;
   std::string where;
+  OptionLimit limit{};
 };
 
 /// An environment, built.
@@ -97,9 +99,13 @@ struct Registry {
   [[nodiscard]] std::vector<std::string> env_names() const;
   /// The families and environments that accept `option` ("--agent qlearner or dyna").
   [[nodiscard]] std::string accepted_by(const std::string& option) const;
+  /// The tighter limits entries set on `option`, for the help: "--agent texplore, rmax or
+  /// modelbased: [0, 1)"; empty if none.
+  [[nodiscard]] std::string narrower_limits(const std::string& option) const;
 
   /// Declares options that several entries share (before the entries that accept them).
-  /// @throws std::logic_error if one is declared already.
+  /// @throws std::logic_error if one is declared already, or a numeric option has no limit of
+  /// its kind (a kInt one: within int), or its default is outside it.
   void add_options(std::vector<OptionSpec> new_options);
 
  private:

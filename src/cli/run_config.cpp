@@ -2,47 +2,92 @@
 #include "cli/run_config.hpp"
 
 #include <algorithm>
-#include <cmath>
+#include <charconv>
+#include <cstddef>
+#include <system_error>
+#include <type_traits>
+#include <variant>
 
 #include "cli/text.hpp"
 
 namespace rtmba::cli {
 namespace {
 
+// Whether `text` is a decimal integer: an optional minus and digits only.
+bool decimal_integer(const std::string& text) {
+  const std::size_t digits = (!text.empty() && text[0] == '-') ? 1 : 0;
+  return text.size() > digits &&
+         std::all_of(text.begin() + static_cast<std::ptrdiff_t>(digits), text.end(),
+                     [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// Parses all of `text` as a T with std::from_chars (decimal, no prefix, no spaces).
 template <class T>
-void check_range(T x, const OptionRange& r, const std::string& option) {
-  const auto d = static_cast<double>(x);
-  switch (r.kind) {
-    case OptionRange::Kind::kAny:
-      return;
-    case OptionRange::Kind::kAtLeast:
-      if (!(d >= r.lo)) {
-        throw UsageError(option + " is " + str(x) + ", expected at least " + str(r.lo));
-      }
-      return;
-    case OptionRange::Kind::kClosed:
-    case OptionRange::Kind::kOpenLow: {
-      const bool open = r.kind == OptionRange::Kind::kOpenLow;
-      if (!(open ? d > r.lo : d >= r.lo) || !(d <= r.hi)) {
-        throw UsageError(option + " is " + str(x) + ", expected a value in " + (open ? "(" : "[") +
-                         str(r.lo) + ", " + str(r.hi) + "]");
-      }
-      return;
-    }
-    case OptionRange::Kind::kFinite:
-      if (!std::isfinite(d)) {
-        throw UsageError(option + " is " + str(x) + ", expected a finite number");
-      }
-      return;
-    case OptionRange::Kind::kPositiveFinite:
-      if (!(std::isfinite(d) && d > 0.0)) {
-        throw UsageError(option + " is " + str(x) + ", expected a positive finite number");
-      }
-      return;
+T parse_strict(const std::string& option,
+               const std::string& text,
+               const Limit<T>& limit,
+               const char* kind) {
+  T x{};
+  const char* first = text.data();
+  const char* last = first + text.size();
+  const auto [ptr, ec] = std::from_chars(first, last, x);
+  if (ec == std::errc{} && ptr == last) {
+    return x;
   }
+  const bool out_of_range = std::is_integral_v<T>
+                                ? decimal_integer(text)
+                                : (ec == std::errc::result_out_of_range && ptr == last);
+  if (out_of_range) {
+    throw UsageError(option + " is " + text + ", expected a value in " + describe(limit));
+  }
+  throw UsageError(option + " is '" + text + "', expected " + kind + " in " + describe(limit));
 }
 
 }  // namespace
+
+std::string describe_limit(const OptionLimit& limit) {
+  return std::visit(
+      [](const auto& l) -> std::string {
+        if constexpr (std::is_same_v<std::decay_t<decltype(l)>, std::monostate>) {
+          return "";
+        } else {
+          return describe(l);
+        }
+      },
+      limit);
+}
+
+std::int64_t parse_integer(const std::string& option,
+                           const std::string& text,
+                           const Limit<std::int64_t>& limit) {
+  return parse_strict(option, text, limit, "a decimal integer");
+}
+
+std::uint64_t parse_unsigned(const std::string& option,
+                             const std::string& text,
+                             const Limit<std::uint64_t>& limit) {
+  return parse_strict(option, text, limit, "a decimal integer");
+}
+
+double parse_real(const std::string& option, const std::string& text, const Limit<double>& limit) {
+  return parse_strict(option, text, limit, "a decimal number");
+}
+
+void parse_option(const OptionSpec& spec, const std::string& text, OptionValue& value) {
+  switch (spec.kind) {
+    case OptionKind::kInt:
+    case OptionKind::kInt64:
+      value.integer = parse_integer(spec.name, text, std::get<Limit<std::int64_t>>(spec.limit));
+      return;
+    case OptionKind::kReal:
+      value.real = parse_real(spec.name, text, std::get<Limit<double>>(spec.limit));
+      return;
+    case OptionKind::kFlag:
+    case OptionKind::kText:
+      break;
+  }
+  throw std::logic_error("rtmba run: " + spec.name + " is not a number");
+}
 
 const OptionValue& RunConfig::value(const std::string& option) const {
   const auto it = values.find(option);
@@ -64,27 +109,22 @@ RunConfig default_config(const std::vector<OptionSpec>& specs) {
   return cfg;
 }
 
-void check_value(const RunConfig& cfg, const OptionSpec& spec) {
+void check_value(const RunConfig& cfg, const OptionSpec& spec, const OptionLimit& narrower) {
   if (!cfg.has(spec.name)) {
-    return;  // defaults are in range
+    return;  // defaults are in range (Registry::add_options checks)
   }
   const OptionValue& v = cfg.value(spec.name);
+  const OptionLimit& limit =
+      std::holds_alternative<std::monostate>(narrower) ? spec.limit : narrower;
   switch (spec.kind) {
     case OptionKind::kFlag:
       return;
     case OptionKind::kInt:
-      check_range(v.integer, spec.range, spec.name);
-      if (v.integer > std::numeric_limits<int>::max() ||
-          v.integer < std::numeric_limits<int>::min()) {
-        throw UsageError(spec.name + " is " + str(v.integer) + ", expected at most " +
-                         str(std::numeric_limits<int>::max()));
-      }
-      return;
     case OptionKind::kInt64:
-      check_range(v.integer, spec.range, spec.name);
+      check_limit(spec.name, v.integer, std::get<Limit<std::int64_t>>(limit));
       return;
     case OptionKind::kReal:
-      check_range(v.real, spec.range, spec.name);
+      check_limit(spec.name, v.real, std::get<Limit<double>>(limit));
       return;
     case OptionKind::kText:
       if (!spec.choices.empty() &&
@@ -96,9 +136,8 @@ void check_value(const RunConfig& cfg, const OptionSpec& spec) {
 }
 
 void check_experiment(const RunConfig& cfg) {
-  check_range(cfg.episodes, {OptionRange::Kind::kAtLeast, 1, 0}, "--episodes");
-  check_range(cfg.trials, {OptionRange::Kind::kAtLeast, 1, 0}, "--trials");
-  check_range(cfg.seed, {OptionRange::Kind::kAtLeast, 0, 0}, "--seed");
+  check_limit<std::int64_t>("--episodes", cfg.episodes, limits::kRunEpisodes);
+  check_limit<std::int64_t>("--trials", cfg.trials, limits::kTrials);
   if (cfg.out.empty()) {
     throw UsageError("--out is empty, expected a file name or - for stdout");
   }

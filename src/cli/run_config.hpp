@@ -11,9 +11,11 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <rtmba/defaults.hpp>
+#include <rtmba/util/limits.hpp>
 
 namespace rtmba::cli {
 
@@ -38,20 +40,13 @@ enum class OptionKind {
   kText,   ///< a string
 };
 
-/// The accepted values of a numeric option.
-struct OptionRange {
-  enum class Kind {
-    kAny,             ///< no check
-    kAtLeast,         ///< lo <= x
-    kClosed,          ///< lo <= x <= hi
-    kOpenLow,         ///< lo < x <= hi
-    kFinite,          ///< a finite number
-    kPositiveFinite,  ///< 0 < x < inf
-  };
-  Kind kind = Kind::kAny;
-  double lo = 0.0;
-  double hi = 0.0;
-};
+/// The accepted values of a numeric option, from the table of rtmba/util/limits.hpp: a
+/// Limit<std::int64_t> for kInt and kInt64, a Limit<double> for kReal, none (monostate) for flags
+/// and text. Registry::add_options refuses a numeric option without one.
+using OptionLimit = std::variant<std::monostate, Limit<std::int64_t>, Limit<double>>;
+
+/// "[0, 1)": the interval of a limit; empty for none.
+std::string describe_limit(const OptionLimit& limit);
 
 /// One option an entry of the registry declares: its names, kind, default, range and help.
 struct OptionSpec {
@@ -64,7 +59,7 @@ struct OptionSpec {
   std::int64_t default_integer = 0;
   double default_real = 0.0;
   std::string default_text;
-  OptionRange range;
+  OptionLimit limit;                 ///< the accepted values (every numeric option has one)
   std::vector<std::string> choices;  ///< kText: the accepted values (empty: any)
   std::string excludes;              ///< an option that may not be given with this one
 };
@@ -84,9 +79,9 @@ struct RunConfig {
   std::string env;    ///< an environment of the registry
   int episodes = kDefaultEpisodes;
   int trials = kDefaultTrials;
-  std::int64_t seed = static_cast<std::int64_t>(kDefaultExperimentSeed);  ///< at least 0
-  std::string out = "-";                                                  ///< "-" = stdout
-  std::string trace;                                                      ///< empty = no trace
+  std::uint64_t seed = kDefaultExperimentSeed;  ///< any 64-bit value (limits::kSeed)
+  std::string out = "-";                        ///< "-" = stdout
+  std::string trace;                            ///< empty = no trace
   std::string clock;           ///< --clock lockstep|fixed|realtime; empty = the default
   double speedup = 1.0;        ///< --speedup: the world runs this many times faster than wall time
   bool speedup_given = false;  ///< whether --speedup was given
@@ -125,9 +120,38 @@ struct RunConfig {
 /// A configuration holding the default of every option in `specs`.
 RunConfig default_config(const std::vector<OptionSpec>& specs);
 
-/// Throws UsageError naming the value and the limit if a given value of `spec` is out of its
-/// range or not one of its choices.
-void check_value(const RunConfig& cfg, const OptionSpec& spec);
+/// Throws UsageError naming the value and the limit if a given value of `spec` is outside its
+/// limit (or `narrower`, a tighter limit an entry sets, if not monostate) or not one of its
+/// choices.
+void check_value(const RunConfig& cfg, const OptionSpec& spec, const OptionLimit& narrower = {});
+
+/// The number `text` of `option`, parsed strictly: decimal only (no hex, octal or binary
+/// prefix), no sign on unsigned values, no leading or trailing space or other characters.
+/// Checks nothing else: the range check is check_value's (or the caller's).
+/// @throws UsageError naming the option, the text and `limit` if `text` is not such a number or
+/// does not fit the type.
+std::int64_t parse_integer(const std::string& option,
+                           const std::string& text,
+                           const Limit<std::int64_t>& limit);
+/// As parse_integer, for an unsigned 64-bit value (--seed).
+std::uint64_t parse_unsigned(const std::string& option,
+                             const std::string& text,
+                             const Limit<std::uint64_t>& limit);
+/// As parse_integer, for a double: decimal or decimal exponent notation, or inf/nan (which every
+/// limit refuses).
+double parse_real(const std::string& option, const std::string& text, const Limit<double>& limit);
+
+/// Parses `text` as the value of `spec` into `value` (kInt, kInt64, kReal; strict as
+/// parse_integer).
+void parse_option(const OptionSpec& spec, const std::string& text, OptionValue& value);
+
+/// Throws UsageError naming the value and the limit unless `limit` contains `x`.
+template <class T>
+void check_limit(const std::string& option, T x, const Limit<T>& limit) {
+  if (!limit.contains(x)) {
+    throw UsageError(limit_message(option, x, limit));
+  }
+}
 
 /// Throws UsageError on a bad experiment option (episodes, trials, seed, out, trace).
 void check_experiment(const RunConfig& cfg);

@@ -67,7 +67,7 @@ rtmba::cli::Registry with_walk() {
   length.kind = OptionKind::kInt;
   length.group = "Environment";
   length.default_integer = 4;
-  length.range = {OptionRange::Kind::kClosed, 1, 20};
+  length.limit = rtmba::Limit<std::int64_t>{1, 20};
   length.help = "walk: cells to the goal";
   EnvEntry walk;
   walk.name = "walk";

@@ -85,6 +85,26 @@ TEST_CASE("FixedRate: refuses a rate that is not positive", "[experiment][clock]
   REQUIRE_THROWS_AS(FixedRate(1e9), std::invalid_argument);
 }
 
+TEST_CASE("clocks: a rate whose period overflows the clock or never ends is refused",
+          "[experiment][clock]") {
+  // 1e-12 Hz is a period of 1e21 ns, beyond the clock's int64 nanoseconds (a float-to-integer
+  // overflow); 1e-9 Hz is 31 years per tick. The limit is limits::kClockHz, [0.01, 100000].
+  CHECK_THROWS_WITH(FixedRate(1e-12), "FixedRate: hz is 1e-12, expected a value in [0.01, 100000]");
+  CHECK_THROWS_WITH(FixedRate(0.0099),
+                    "FixedRate: hz is 0.0099, expected a value in [0.01, 100000]");
+  CHECK_THROWS_WITH(FixedRate(100000.5),
+                    "FixedRate: hz is 100000.5, expected a value in [0.01, 100000]");
+  CHECK(FixedRate(0.01).hz() == 0.01);
+  CHECK(FixedRate(100000.0).hz() == 100000.0);
+  CHECK_THROWS_WITH(RealTime(0.02, 0.25),
+                    "RealTime: hz is 0.02 at speedup 0.25: hz * speedup is 0.005, expected a value "
+                    "in [0.01, 100000]");
+  CHECK_THROWS_WITH(RealTime(1e-300), Catch::Contains("hz * speedup is 1e-300"));
+  CHECK_THROWS_WITH(RealTime(20.0, 1000.5),
+                    "RealTime: speedup is 1000.5, expected a value in [0.01, 1000]");
+  CHECK(RealTime(0.01).period() == std::chrono::seconds(100));
+}
+
 TEST_CASE("FixedRate: on a controlled time source, sleeps to each deadline and counts late ticks",
           "[experiment][clock]") {
   std::chrono::steady_clock::duration now{};

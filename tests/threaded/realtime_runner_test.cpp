@@ -238,7 +238,7 @@ TEST_CASE("RealTime: refuses a rate or speedup out of range", "[threaded][realti
   CHECK_THROWS_TYPE_WITH(RealTime(20.0, 0.0), std::invalid_argument,
                          Catch::Matchers::Contains("speedup is 0"));
   CHECK_THROWS_TYPE_WITH(RealTime(20.0, 5000.0), std::invalid_argument,
-                         Catch::Matchers::Contains("expected a factor in [0.01"));
+                         Catch::Matchers::Contains("expected a value in [0.01, 1000]"));
   CHECK_THROWS_TYPE_WITH(RealTime(1000.0, 1000.0), std::invalid_argument,
                          Catch::Matchers::Contains("at speedup"));
   const RealTime car(20.0, 5.0);

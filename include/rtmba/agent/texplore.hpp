@@ -31,6 +31,7 @@
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 
@@ -125,6 +126,8 @@ template <Model M>
   uc.gamma = options.gamma;
   uc.lambda = options.lambda;
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
+  detail::check_limit(options.seconds_per_step, limits::kSecondsPerStep, "seconds_per_step",
+                      "make_texplore_planner");
   uc.default_plan_time = std::chrono::duration_cast<std::chrono::nanoseconds>(
       std::chrono::duration<double>(options.seconds_per_step));
   return UCT<M>(task.grid, task.num_actions, task.rewards, uc);

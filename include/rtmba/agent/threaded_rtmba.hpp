@@ -44,6 +44,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/thread_priority.hpp>
@@ -366,7 +367,7 @@ class ThreadedRTMBA {
         detail::derive_sizes(c.num_features, c.num_actions, model, planner, kWhere);
     c.num_features = sizes.num_features;
     c.num_actions = sizes.num_actions;
-    detail::check_range(c.planner_threads, 1, kMaxPlannerThreads, "planner_threads", kWhere);
+    detail::check_limit(c.planner_threads, limits::kPlannerThreads, "planner_threads", kWhere);
     detail::check_range(c.background_nice, 0, kMaxNice, "background_nice", kWhere);
     detail::check_range(c.max_update_attempts, 1, std::numeric_limits<int>::max(),
                         "max_update_attempts", kWhere);

@@ -17,6 +17,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -94,8 +95,9 @@ class CarVelocity {
   static constexpr double kBrakeVelocityGain = 3.0;
   /// @brief ... and its velocity tracks that target at kBrakeVelocityRate per second.
   static constexpr double kBrakeVelocityRate = 3.0;
-  static constexpr int kMaxStartVelocity = 11;      ///< carrandom draws integers 0..11 m/s
-  static constexpr double kMaxTaskVelocity = 11.0;  ///< configured start/target in [0, 11] m/s
+  static constexpr int kMaxStartVelocity = 11;  ///< carrandom draws integers 0..11 m/s
+  /// @brief Configured start/target velocities are in [0, 11] m/s (limits::kCarVelocity).
+  static constexpr double kMaxTaskVelocity = limits::kCarVelocity.hi;
   static constexpr int kNumSeeds = 25;              ///< seed_experiences() size
   static constexpr double kMaxSeedVelocity = 11.0;  ///< seeds' velocity U(0, 11)
   static constexpr int kMaxSeedBrakeSteps = 9;      ///< seeds' brake 0..0.9
@@ -108,11 +110,11 @@ class CarVelocity {
   /// [0, 11] or not finite.
   explicit CarVelocity(CarVelocityConfig cfg = {}) : cfg_(cfg), rng_(make_rng(cfg.seed)) {
     if (cfg_.start_velocity) {
-      detail::check_range(*cfg_.start_velocity, 0.0, kMaxTaskVelocity, "start_velocity",
+      detail::check_limit(*cfg_.start_velocity, limits::kCarVelocity, "start_velocity",
                           "CarVelocity");
     }
     if (cfg_.target_velocity) {
-      detail::check_range(*cfg_.target_velocity, 0.0, kMaxTaskVelocity, "target_velocity",
+      detail::check_limit(*cfg_.target_velocity, limits::kCarVelocity, "target_velocity",
                           "CarVelocity");
     }
     if (!(std::isfinite(cfg_.control_hz) && cfg_.control_hz > 0.0)) {
@@ -125,10 +127,9 @@ class CarVelocity {
                                   ", expected a positive finite number");
     }
     const double steps = std::round(cfg_.episode_seconds * cfg_.control_hz);
-    if (!(steps >= 1.0 && steps <= 1e9)) {
-      throw std::invalid_argument("CarVelocity: episode_seconds * control_hz is " +
-                                  std::to_string(steps) + ", expected 1 to 1e9 steps");
-    }
+    const Limit<double> steps_limit{static_cast<double>(limits::kEpisodeSteps.lo),
+                                    static_cast<double>(limits::kEpisodeSteps.hi)};
+    detail::check_limit(steps, steps_limit, "episode_seconds * control_hz (steps)", "CarVelocity");
     max_steps_ = static_cast<int>(steps);
     reset();
   }

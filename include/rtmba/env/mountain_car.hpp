@@ -15,6 +15,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -81,16 +82,11 @@ class MountainCar {
 
   /// @brief Builds the task and starts the first episode (a stochastic start draws from the
   /// generator).
-  /// @throws std::invalid_argument if delay < 0 or max_steps < 1.
+  /// @throws std::invalid_argument if delay or max_steps is outside limits::kObservationDelay
+  /// ([0, 10000]) or limits::kEpisodeSteps.
   explicit MountainCar(MountainCarConfig cfg = {}) : cfg_(cfg), rng_(make_rng(cfg.seed)) {
-    if (cfg_.delay < 0) {
-      throw std::invalid_argument("MountainCar: delay is " + std::to_string(cfg_.delay) +
-                                  ", expected at least 0");
-    }
-    if (cfg_.max_steps < 1) {
-      throw std::invalid_argument("MountainCar: max_steps is " + std::to_string(cfg_.max_steps) +
-                                  ", expected at least 1");
-    }
+    detail::check_limit(cfg_.delay, limits::kObservationDelay, "delay", "MountainCar");
+    detail::check_limit(cfg_.max_steps, limits::kEpisodeSteps, "max_steps", "MountainCar");
     reset();
   }
 

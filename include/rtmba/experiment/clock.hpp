@@ -17,6 +17,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 
 namespace rtmba {
 
@@ -114,12 +115,10 @@ class BasicFixedRate {
   using Clock = typename Time::Clock;
 
   /// @brief A clock ticking at `hz` steps per second, reading and sleeping through `time`.
-  /// @throws std::invalid_argument unless 0 < hz <= 100000.
+  /// @throws std::invalid_argument unless hz is within limits::kClockHz ([0.01, 100000]: a tick
+  /// at most 100 s apart).
   explicit BasicFixedRate(double hz, Time time = Time{}) : hz_(hz), time_(std::move(time)) {
-    if (!(hz > 0.0 && hz <= kMaxHz)) {
-      throw std::invalid_argument("FixedRate: hz is " + std::to_string(hz) +
-                                  ", expected a rate in (0, " + std::to_string(kMaxHz) + "]");
-    }
+    detail::check_limit(hz, limits::kClockHz, "hz", "FixedRate");
     period_ = std::chrono::duration_cast<typename Clock::duration>(
         std::chrono::duration<double>(1.0 / hz));
   }
@@ -157,8 +156,6 @@ class BasicFixedRate {
   }
 
  private:
-  static constexpr double kMaxHz = kMaxClockHz;
-
   double hz_;
   Time time_;
   typename Clock::duration period_{};
@@ -208,19 +205,15 @@ class BasicRealTime {
 
   /// @brief A world ticking `hz` times per simulated second, `speedup` times faster than wall
   /// time.
-  /// @throws std::invalid_argument unless 0 < hz, 0.01 <= speedup <= 1000 and
-  /// hz * speedup <= 100000.
+  /// @throws std::invalid_argument unless speedup is within limits::kSpeedup ([0.01, 1000]) and
+  /// hz * speedup within limits::kClockHz ([0.01, 100000]).
   explicit BasicRealTime(double hz, double speedup = 1.0, Time time = Time{})
       : hz_(hz), speedup_(speedup), time_(std::move(time)) {
-    if (!(speedup >= kMinSpeedup && speedup <= kMaxSpeedup)) {
-      throw std::invalid_argument("RealTime: speedup is " + std::to_string(speedup) +
-                                  ", expected a factor in [" + std::to_string(kMinSpeedup) + ", " +
-                                  std::to_string(kMaxSpeedup) + "]");
-    }
-    if (!(hz > 0.0 && hz * speedup <= kMaxClockHz)) {
-      throw std::invalid_argument("RealTime: hz is " + std::to_string(hz) + " at speedup " +
-                                  std::to_string(speedup) + ", expected hz in (0, " +
-                                  std::to_string(kMaxClockHz / speedup) + "]");
+    detail::check_limit(speedup, limits::kSpeedup, "speedup", "RealTime");
+    if (!limits::kClockHz.contains(hz * speedup)) {
+      throw std::invalid_argument("RealTime: hz is " + format_number(hz) + " at speedup " +
+                                  format_number(speedup) + ": " +
+                                  limit_message("hz * speedup", hz * speedup, limits::kClockHz));
     }
     period_ = std::chrono::duration_cast<typename Clock::duration>(
         std::chrono::duration<double>(1.0 / (hz * speedup)));
@@ -244,8 +237,10 @@ class BasicRealTime {
   /// @brief The time source (shared by the world's thread and the agent's).
   [[nodiscard]] Time& time() { return time_; }
 
-  static constexpr double kMinSpeedup = 0.01;  ///< slowest world: 100 times slower than wall time
-  static constexpr double kMaxSpeedup = 1000;  ///< fastest world
+  /// @brief Slowest world: 100 times slower than wall time.
+  static constexpr double kMinSpeedup = limits::kSpeedup.lo;
+  /// @brief Fastest world.
+  static constexpr double kMaxSpeedup = limits::kSpeedup.hi;
 
  private:
   double hz_;

@@ -22,6 +22,7 @@
 #include <rtmba/experiment/detail/realtime_episode.hpp>
 #include <rtmba/experiment/results.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/stats.hpp>
 
 namespace rtmba {
@@ -113,14 +114,8 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
     using O = std::remove_reference_t<Observer>;
     using Clock = std::remove_reference_t<C>;
     const int max_steps = cfg.max_steps.value_or(env.max_steps());
-    if (cfg.episodes < 0) {
-      throw std::invalid_argument("run_episodes: episodes is " + std::to_string(cfg.episodes) +
-                                  ", expected at least 0");
-    }
-    if (max_steps < 1) {
-      throw std::invalid_argument("run_episodes: max_steps is " + std::to_string(max_steps) +
-                                  ", expected at least 1");
-    }
+    detail::check_limit(cfg.episodes, limits::kEpisodes, "episodes", "run_episodes");
+    detail::check_limit(max_steps, limits::kEpisodeSteps, "max_steps", "run_episodes");
     using WallClock = std::chrono::steady_clock;
     std::vector<EpisodeRecord> records;
     records.reserve(static_cast<std::size_t>(cfg.episodes));

@@ -20,6 +20,7 @@
 #include <rtmba/defaults.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
 

@@ -18,6 +18,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -76,14 +77,9 @@ class TabularModel {
       throw std::invalid_argument("TabularModel: num_actions is " + std::to_string(num_actions_) +
                                   ", expected at least 1");
     }
-    if (cfg_.known_threshold < 1) {
-      throw std::invalid_argument("TabularModel: known_threshold is " +
-                                  std::to_string(cfg_.known_threshold) + ", expected at least 1");
-    }
-    if (!(cfg_.gamma >= 0.0 && cfg_.gamma < 1.0)) {
-      throw std::invalid_argument("TabularModel: gamma is " + std::to_string(cfg_.gamma) +
-                                  ", expected a value in [0, 1)");
-    }
+    detail::check_limit(cfg_.known_threshold, limits::kKnownThreshold, "known_threshold",
+                        "TabularModel");
+    detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "TabularModel");
     rmax_ = cfg_.rmax.value_or(rewards_.max);
     detail::check_finite(rmax_, "rmax", "TabularModel");
     qmax_ = rmax_ / (1.0 - cfg_.gamma);

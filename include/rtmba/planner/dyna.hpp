@@ -17,6 +17,7 @@
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/planner/q_learning.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -59,14 +60,8 @@ class Dyna {
   /// @throws std::invalid_argument on a bad parameter (as QLearning), backups < 0 or batch < 1.
   Dyna(StateSpace space, int num_actions, DynaConfig cfg = {})
       : q_(std::move(space), num_actions, cfg.q), cfg_(cfg) {
-    if (cfg.backups < 0) {
-      throw std::invalid_argument("Dyna: backups (k) is " + std::to_string(cfg.backups) +
-                                  ", expected at least 0");
-    }
-    if (cfg.batch < 1) {
-      throw std::invalid_argument("Dyna: batch is " + std::to_string(cfg.batch) +
-                                  ", expected at least 1");
-    }
+    detail::check_limit(cfg.backups, limits::kDynaBackups, "backups (k)", "Dyna");
+    detail::check_limit(cfg.batch, limits::kDynaBatch, "batch", "Dyna");
   }
 
   /// @brief Replaces the memory transitions are replayed from.

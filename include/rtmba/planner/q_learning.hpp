@@ -17,6 +17,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -72,13 +73,10 @@ class QLearning {
       throw std::invalid_argument("QLearning: num_actions is " + std::to_string(num_actions) +
                                   ", expected at least 1");
     }
-    detail::check_range(cfg.alpha, 0.0, 1.0, "alpha", "QLearning");
-    if (!(cfg.alpha > 0.0)) {
-      throw std::invalid_argument("QLearning: alpha is 0, expected a value in (0, 1]");
-    }
-    detail::check_range(cfg.epsilon, 0.0, 1.0, "epsilon", "QLearning");
-    detail::check_range(cfg.gamma, 0.0, 1.0, "gamma", "QLearning");
-    detail::check_finite(cfg.initial_value, "initial_value", "QLearning");
+    detail::check_limit(cfg.alpha, limits::kStepSize, "alpha", "QLearning");
+    detail::check_limit(cfg.epsilon, limits::kProbability, "epsilon", "QLearning");
+    detail::check_limit(cfg.gamma, limits::kDiscount, "gamma", "QLearning");
+    detail::check_limit(cfg.initial_value, limits::kInitialValue, "initial_value", "QLearning");
     if (space_.size() > kMaxTableEntries / num_actions) {
       throw std::invalid_argument("QLearning: " + std::to_string(space_.size()) + " cells x " +
                                   std::to_string(num_actions) + " actions exceed the table limit " +

@@ -28,6 +28,7 @@
 #include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -152,17 +153,19 @@ class UCT : public detail::GridPlanner<M> {
         cfg_(cfg) {
     constexpr const char* kWhere = "UCT";
     constexpr double kBig = std::numeric_limits<double>::max();
-    detail::check_range(cfg_.gamma, 0.0, cfg_.ucb_constant ? 1.0 : std::nextafter(1.0, 0.0),
-                        "gamma", kWhere);
+    // The derived exploration constant 2 * span / (1 - gamma) needs gamma < 1.
+    detail::check_limit(cfg_.gamma,
+                        cfg_.ucb_constant ? limits::kDiscount : limits::kDiscountBelowOne, "gamma",
+                        kWhere);
     detail::check_range(cfg_.lambda, 0.0, 1.0, "lambda", kWhere);
-    detail::check_range(cfg_.max_depth, 0.0, std::numeric_limits<int>::max(), "max_depth", kWhere);
+    detail::check_limit(cfg_.max_depth, limits::kRolloutDepth, "max_depth", kWhere);
     detail::check_range(cfg_.step_size_offset, std::numeric_limits<double>::min(), kBig,
                         "step_size_offset", kWhere);
     detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
     detail::check_range(cfg_.action_visit_cap, 1.0, 1e6, "action_visit_cap", kWhere);
-    detail::check_range(static_cast<double>(cfg_.default_plan_time.count()), 0.0, kBig,
-                        "default_plan_time (ns)", kWhere);
-    detail::check_range(static_cast<double>(cfg_.max_rollouts_per_plan), 1.0, kBig,
+    detail::check_limit(std::chrono::duration<double>(cfg_.default_plan_time).count(),
+                        limits::kPlanSeconds, "default_plan_time (s)", kWhere);
+    detail::check_limit(cfg_.max_rollouts_per_plan, limits::kRolloutsPerStep,
                         "max_rollouts_per_plan", kWhere);
     detail::check_finite(rewards.min, "reward_range.min", kWhere);
     detail::check_finite(rewards.max, "reward_range.max", kWhere);

@@ -29,6 +29,7 @@
 #include <rtmba/planner/detail/grid_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/validate.hpp>
@@ -102,7 +103,8 @@ class ValueIteration : public detail::GridPlanner<M> {
   static constexpr bool kConcurrentQueries = true;
 
   /// @brief A planner for `num_actions` actions over the cells of `space`.
-  /// @throws std::invalid_argument on gamma outside [0, 1], a negative or non-finite tolerance,
+  /// @throws std::invalid_argument on gamma outside [0, 1) (value iteration with gamma 1 need
+  /// not converge), a negative or non-finite tolerance,
   /// max_sweeps < 1, max_steps_away < 0, a negative margin, or a bad table setting.
   ValueIteration(StateSpace space, int num_actions, ValueIterationConfig cfg = {})
       : Base("ValueIteration",
@@ -111,11 +113,10 @@ class ValueIteration : public detail::GridPlanner<M> {
              cfg.bounds_margin_bins,
              ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
         cfg_(cfg) {
-    detail::check_range(cfg_.gamma, 0.0, 1.0, "gamma", "ValueIteration");
+    detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "ValueIteration");
     detail::check_range(cfg_.tolerance, 0.0, std::numeric_limits<double>::max(), "tolerance",
                         "ValueIteration");
-    detail::check_range(static_cast<double>(cfg_.max_sweeps), 1.0,
-                        std::numeric_limits<double>::max(), "max_sweeps", "ValueIteration");
+    detail::check_limit(cfg_.max_sweeps, limits::kSweeps, "max_sweeps", "ValueIteration");
     detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
                         "ValueIteration");
   }

@@ -27,6 +27,7 @@
 #include <utility>
 
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
 #include <rtmba/util/striped_locks.hpp>
@@ -164,8 +165,8 @@ class ValueTable {
       throw std::invalid_argument("ValueTable: num_actions is " + std::to_string(num_actions_) +
                                   ", expected 1 to " + std::to_string(kMaxActions));
     }
-    detail::check_finite(cfg_.q_init_lo, "q_init_lo", "ValueTable");
-    detail::check_finite(cfg_.q_init_hi, "q_init_hi", "ValueTable");
+    detail::check_limit(cfg_.q_init_lo, limits::kInitialValue, "q_init_lo", "ValueTable");
+    detail::check_limit(cfg_.q_init_hi, limits::kInitialValue, "q_init_hi", "ValueTable");
     if (cfg_.q_init_hi < cfg_.q_init_lo) {
       throw std::invalid_argument("ValueTable: q_init_hi " + std::to_string(cfg_.q_init_hi) +
                                   " is below q_init_lo " + std::to_string(cfg_.q_init_lo));

@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include <rtmba/types.hpp>
+#include <rtmba/util/limits.hpp>
 
 namespace rtmba::detail {
 
@@ -48,15 +49,12 @@ inline void check_finite(double x, std::string_view what, std::string_view where
   }
 }
 
-/// @brief Throws std::invalid_argument unless lo <= x <= hi.
+/// @brief Throws std::invalid_argument unless lo <= x <= hi, with the message of
+/// detail::check_limit ("<where>: <what> is <x>, expected a value in [lo, hi]"). Named limits
+/// live in rtmba/util/limits.hpp; this is for limits that depend on other settings.
 inline void check_range(
     double x, double lo, double hi, std::string_view what, std::string_view where) {
-  if (!(x >= lo && x <= hi)) {
-    std::ostringstream os;
-    os << where << ": " << what << " is " << x << ", expected a value in [" << lo << ", " << hi
-       << "]";
-    throw std::invalid_argument(os.str());
-  }
+  check_limit<double>(x, Limit<double>{lo, hi}, what, where);
 }
 
 /// @brief Checks every field of an experience (both states, the action and the reward).

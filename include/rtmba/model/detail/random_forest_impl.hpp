@@ -35,10 +35,7 @@ inline void RandomForest::validate_arguments() const {
   detail::check_finite(rewards_.max, "rewards.max", "RandomForest");
   detail::check_range(rewards_.max, rewards_.min, std::numeric_limits<double>::max(), "rewards.max",
                       "RandomForest");
-  if (cfg_.num_trees < 1) {
-    throw std::invalid_argument("RandomForest: num_trees is " + std::to_string(cfg_.num_trees) +
-                                ", expected at least 1");
-  }
+  detail::check_limit(cfg_.num_trees, limits::kForestTrees, "num_trees", "RandomForest");
   detail::check_range(cfg_.instance_probability, 0.0, 1.0, "instance_probability", "RandomForest");
   detail::check_range(cfg_.split_drop_fraction, 0.0, 0.99, "split_drop_fraction", "RandomForest");
   detail::check_range(cfg_.merge_tolerance, 0.0, 1.0, "merge_tolerance", "RandomForest");

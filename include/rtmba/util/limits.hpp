@@ -1,0 +1,194 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+/// @file
+/// @brief The limits of rtmba's numeric settings, in one table: each is a Limit (lowest and
+/// highest value, each end inclusive or exclusive) in namespace rtmba::limits, checked by the
+/// components' config checks (detail::check_limit) and by the `rtmba` command's options alike, so
+/// that both refuse the same values with the same message, "gamma is 1, expected a value in
+/// [0, 1)". Every limit also excludes the values that cannot finish: a discount of 1 where a
+/// planner needs less, a per-step budget that does not fit the clock, counts that overflow or
+/// exhaust memory. docs/limits.md lists the table.
+
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+
+#include <rtmba/defaults.hpp>
+#include <rtmba/types.hpp>
+
+namespace rtmba {
+
+/// @brief The accepted values of one numeric setting: from `lo` to `hi`, each end included
+/// unless marked open.
+template <class T>
+struct Limit {
+  static_assert(std::is_arithmetic_v<T>, "a Limit bounds a number");
+  T lo{};                ///< the lowest accepted value (excluded if lo_open)
+  T hi{};                ///< the highest accepted value (excluded if hi_open)
+  bool lo_open = false;  ///< lo itself is refused
+  bool hi_open = false;  ///< hi itself is refused
+
+  /// @brief Whether `x` is inside (NaN never is).
+  [[nodiscard]] constexpr bool contains(T x) const {
+    return (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
+  }
+};
+
+/// @brief `x` as rtmba's messages print it: integers in full ("18446744073709551615",
+/// "100000"), other numbers in their shortest form that reads back exactly ("0.99", "1e-12").
+template <class T>
+[[nodiscard]] std::string format_number(T x) {
+  if constexpr (std::is_integral_v<T>) {
+    return std::to_string(x);
+  } else {
+    if (std::isfinite(x) && x == std::trunc(x) && std::fabs(x) < 1e15) {
+      return std::to_string(static_cast<std::int64_t>(x));
+    }
+    if (std::isnan(x)) {
+      return "nan";
+    }
+    if (std::isinf(x)) {
+      return x > 0 ? "inf" : "-inf";
+    }
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, x);
+    return std::string(buf, r.ptr);
+  }
+}
+
+/// @brief The interval of `limit` in mathematical notation: "[0, 1)", "(0, 100000]".
+template <class T>
+[[nodiscard]] std::string describe(const Limit<T>& limit) {
+  return (limit.lo_open ? "(" : "[") + format_number(limit.lo) + ", " + format_number(limit.hi) +
+         (limit.hi_open ? ")" : "]");
+}
+
+/// @brief The message for a value outside its limit: "<what> is <x>, expected a value in
+/// <interval>", e.g. "gamma is 1, expected a value in [0, 1)".
+template <class T>
+[[nodiscard]] std::string limit_message(std::string_view what, T x, const Limit<T>& limit) {
+  return std::string(what) + " is " + format_number(x) + ", expected a value in " + describe(limit);
+}
+
+namespace detail {
+
+/// @brief Throws std::invalid_argument "<where>: <limit_message>" unless `limit` contains `x`.
+/// `x` converts to the limit's type without narrowing (an int to an int64 limit).
+template <class T>
+void check_limit(std::type_identity_t<T> x,
+                 const Limit<T>& limit,
+                 std::string_view what,
+                 std::string_view where) {
+  if (!limit.contains(x)) {
+    throw std::invalid_argument(std::string(where) + ": " + limit_message(what, x, limit));
+  }
+}
+
+}  // namespace detail
+
+/// @brief The table of limits. Each names the settings it bounds; the `rtmba` option of the same
+/// setting uses the same limit (docs/limits.md).
+namespace limits {
+
+// ---- discounts, rates and probabilities --------------------------------------------------------
+
+/// @brief A discount factor where a planner stops without one below 1 (Q-learning, Dyna, UCT
+/// with an explicit exploration constant): QLearningConfig::gamma, UCTConfig::gamma.
+inline constexpr Limit<double> kDiscount{0.0, 1.0};
+/// @brief A discount factor where the planner needs one below 1 to converge or to bound its
+/// values: ValueIterationConfig::gamma, TabularModelConfig::gamma, UCTConfig::gamma with the
+/// derived exploration constant (2 * span / (1 - gamma)); `rtmba run --gamma` of the model-based
+/// families.
+inline constexpr Limit<double> kDiscountBelowOne{0.0, 1.0, false, true};
+/// @brief Q-learning's step size alpha (0 would learn nothing): QLearningConfig::alpha, --alpha.
+inline constexpr Limit<double> kStepSize{0.0, 1.0, true, false};
+/// @brief A probability or a fraction: epsilon (--epsilon), UCT's lambda (--lambda), the forest's
+/// instance probability and tolerances.
+inline constexpr Limit<double> kProbability{0.0, 1.0};
+
+/// @brief The largest magnitude of an initial value (QLearningConfig::initial_value,
+/// --initialvalue; ValueTable's q_init_lo and q_init_hi): any larger and one backup with a large
+/// reward could overflow.
+inline constexpr double kMaxInitialMagnitude = 1e12;
+/// @brief An initial value.
+inline constexpr Limit<double> kInitialValue{-kMaxInitialMagnitude, kMaxInitialMagnitude};
+
+// ---- work per step -----------------------------------------------------------------------------
+
+/// @brief Dyna's replayed backups per step (DynaConfig::backups, --k): ten million take about a
+/// second.
+inline constexpr Limit<std::int64_t> kDynaBackups{0, 10'000'000};
+/// @brief Dyna's backups per plan_step() (DynaConfig::batch).
+inline constexpr Limit<std::int64_t> kDynaBatch{1, 10'000'000};
+/// @brief UCT's rollouts per plan() (UCTConfig::max_rollouts_per_plan) and per step
+/// (--rollouts).
+inline constexpr Limit<std::int64_t> kRolloutsPerStep{1, 10'000'000};
+/// @brief UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples.
+inline constexpr Limit<std::int64_t> kRolloutDepth{0, 100'000};
+/// @brief Value iteration's sweeps per plan() (ValueIterationConfig::max_sweeps).
+inline constexpr Limit<std::int64_t> kSweeps{1, 1'000'000'000};
+
+/// @brief The longest planning time of one step, in seconds (Budget::kMaxSeconds): 1/kActRate.lo.
+inline constexpr double kMaxSecondsPerStep = 100.0;
+/// @brief The planning time of one step, in seconds (TexploreOptions::seconds_per_step,
+/// UCTConfig::default_plan_time): from one tick of the fastest clock to 100 s.
+inline constexpr Limit<double> kSecondsPerStep{1.0 / kMaxClockHz, kMaxSecondsPerStep};
+/// @brief A planner's default planning time per plan() in seconds (UCTConfig::default_plan_time).
+inline constexpr Limit<double> kPlanSeconds{0.0, kMaxSecondsPerStep};
+/// @brief A clock's rate in ticks per (wall) second: FixedRate's hz, RealTime's hz * speedup.
+/// Its period must fit the clock's nanoseconds, and a step must finish.
+inline constexpr Limit<double> kClockHz{1.0 / kMaxSecondsPerStep, kMaxClockHz};
+/// @brief Actions per second of a real-time agent (--actrate): a sequential UCT agent plans
+/// 1/actrate s per step, a paced clock ticks at this rate.
+inline constexpr Limit<double> kActRate = kClockHz;
+/// @brief How many times faster than wall time a paced world runs (RealTime's speedup,
+/// --speedup).
+inline constexpr Limit<double> kSpeedup{0.01, 1000.0};
+
+// ---- sizes -------------------------------------------------------------------------------------
+
+/// @brief Bins per feature of a uniform grid (--nstates); the grid as a whole is bounded by
+/// StateSpace (2^40 cells) and by its users' tables.
+inline constexpr Limit<std::int64_t> kGridBins{1, 1'000'000};
+/// @brief Trees per random forest (RandomForestConfig::num_trees, --nmodels).
+inline constexpr Limit<std::int64_t> kForestTrees{1, 100};
+/// @brief Visits before a (cell, action) of R-Max's tabular model is known
+/// (TabularModelConfig::known_threshold, --m).
+inline constexpr Limit<std::int64_t> kKnownThreshold{1, 1'000'000'000};
+/// @brief Planning threads of a ThreadedRTMBA (ThreadedConfig::planner_threads,
+/// --planner-threads).
+inline constexpr Limit<std::int64_t> kPlannerThreads{1, kMaxPlannerThreads};
+
+// ---- experiments -------------------------------------------------------------------------------
+
+/// @brief Steps of one episode (MountainCarConfig::max_steps, the car's episode_seconds *
+/// control_hz, RunnerConfig::max_steps): a step count that fits an int.
+inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::max()};
+/// @brief Mountain Car's observation delay in steps (MountainCarConfig::delay, --delay): at most
+/// ten default episodes (it keeps that many states).
+inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
+/// @brief Episodes of one run_episodes() call (RunnerConfig::episodes), which keeps one record
+/// per episode in memory (with the agent's stats, about a kilobyte): at most about a gigabyte.
+inline constexpr Limit<std::int64_t> kEpisodes{0, 1'000'000};
+/// @brief Episodes per trial of `rtmba run` (--episodes).
+inline constexpr Limit<std::int64_t> kRunEpisodes{1, kEpisodes.hi};
+/// @brief Trials of `rtmba run` (--trials).
+inline constexpr Limit<std::int64_t> kTrials{1, 1'000'000};
+/// @brief An experiment seed (--seed): every 64-bit value.
+inline constexpr Limit<std::uint64_t> kSeed{0, std::numeric_limits<std::uint64_t>::max()};
+/// @brief A fixed start or target velocity of the car's tasks in m/s
+/// (CarVelocityConfig::start_velocity and target_velocity, --start-velocity, --target-velocity).
+inline constexpr Limit<double> kCarVelocity{0.0, 11.0};
+/// @brief The car's control rate in Hz (--hz): a 10-s episode has at least one step, and the
+/// clock accepts the rate.
+inline constexpr Limit<double> kCarControlHz{0.1, kMaxClockHz};
+
+}  // namespace limits
+}  // namespace rtmba
