@@ -28,6 +28,7 @@
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/state_space.hpp>

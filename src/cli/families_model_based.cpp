@@ -283,6 +283,13 @@ struct ModelBased {
     f.help = std::move(help);
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
     f.options = learning_options(threaded_fn);
+    // Value iteration, UCT (with its derived exploration constant) and R-Max's tabular model
+    // all need a discount below 1.
+    for (EntryOption& o : f.options) {
+      if (o.name == "--gamma") {
+        o.limit = limits::kDiscountBelowOne;
+      }
+    }
     f.options.push_back({"--model", {}, {}});
     f.options.push_back({"--known-reward", {}, {}});
     f.options.push_back({"--planner", {}, {}});
@@ -349,25 +356,24 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec rollouts = spec("--rollouts", OptionKind::kInt64,
                              "sequential UCT: this many rollouts per step instead of 1/actrate s "
                              "(an iteration budget: the run is reproducible bit for bit from "
-                             "--seed), >= 1");
+                             "--seed)");
   rollouts.optional = true;
-  rollouts.range = {OptionRange::Kind::kAtLeast, 1, 0};
-  OptionSpec lambda =
-      spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda, in [0, 1]");
+  rollouts.limit = limits::kRolloutsPerStep;
+  OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
   lambda.default_real = kDefaultUctLambda;
-  lambda.range = {OptionRange::Kind::kClosed, 0, 1};
-  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest, in [1, 100]");
+  lambda.limit = limits::kProbability;
+  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
   nmodels.default_integer = kDefaultNumTrees;
-  nmodels.range = {OptionRange::Kind::kClosed, 1, 100};
+  nmodels.limit = limits::kForestTrees;
   OptionSpec m =
-      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known, >= 1");
+      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
   m.default_integer = kDefaultKnownThreshold;
-  m.range = {OptionRange::Kind::kAtLeast, 1, 0};
+  m.limit = limits::kKnownThreshold;
   OptionSpec max_experiences =
       spec("--max-experiences", OptionKind::kInt64,
            "the most experiences the model keeps, >= 0 (0: all, as in the paper); beyond, the "
            "oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)");
-  max_experiences.range = {OptionRange::Kind::kAtLeast, 0, 0};
+  max_experiences.limit = limits::kMaxExperiences;
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
