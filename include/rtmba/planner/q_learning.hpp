@@ -5,6 +5,7 @@
 /// @brief QLearning: tabular Q-learning over a discretized state space (the paper's model-free
 /// baseline).
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -101,11 +102,17 @@ class QLearning {
     backup_unchecked(e);
   }
 
+  /// @brief The largest reward magnitude a backup uses: a reward beyond it (any finite value is
+  /// accepted) is clamped to it, so that no value can overflow to infinity
+  /// (docs/models.md#bounded-models).
+  static constexpr double kMaxBackupReward = 1e100;
+
   /// @brief One backup Q(s,a) += alpha (target - Q(s,a)), target = r (terminal) or
-  /// r + gamma max Q(s'). No input checks: for replaying experiences already checked (Dyna).
+  /// r + gamma max Q(s'), r clamped to [-kMaxBackupReward, kMaxBackupReward]. No input checks:
+  /// for replaying experiences already checked (Dyna).
   void backup_unchecked(const Experience& e) {
     const std::size_t row = row_of(space_.index_unchecked(e.state));
-    double target = e.reward;
+    double target = std::clamp(e.reward, -kMaxBackupReward, kMaxBackupReward);
     if (!e.terminal) {
       target += cfg_.gamma * max_value(row_of(space_.index_unchecked(e.next)));
     }
