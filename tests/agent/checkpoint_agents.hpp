@@ -4,6 +4,7 @@
 // Small sequential agents of every family for the checkpoint tests: iteration budgets, so that
 // every run is reproducible bit for bit.
 
+#include <cstddef>
 #include <cstdint>
 
 #include <rtmba/agent/sequential_agent.hpp>
@@ -25,12 +26,13 @@ inline TaskDescription small_task(const MountainCar& env) {
   return describe_task(env, StateSpace::uniform(env.bounds(), 20));
 }
 
-inline SequentialAgent<RandomForest, UCT<RandomForest>> forest_uct(const MountainCar& env,
-                                                                   std::uint64_t seed = 7) {
+inline SequentialAgent<RandomForest, UCT<RandomForest>> forest_uct(
+    const MountainCar& env, std::uint64_t seed = 7, std::size_t max_experiences = 0) {
   const TaskDescription task = small_task(env);
   TexploreOptions o;
   o.seed = seed;
   o.forest.num_trees = 2;
+  o.forest.max_experiences = max_experiences;
   UCTConfig uc;
   uc.max_depth = 15;
   uc.seed = derive_seed(seed, kPlannerSeedStream);
@@ -53,11 +55,14 @@ inline SequentialAgent<RandomForest, ValueIteration<RandomForest>> forest_vi(
                              Budget::iterations_only(2));
 }
 
-inline SequentialAgent<TabularModel, ValueIteration<TabularModel>> rmax(const MountainCar& env) {
+inline SequentialAgent<TabularModel, ValueIteration<TabularModel>> rmax(
+    const MountainCar& env, std::size_t max_experiences = 0) {
   const TaskDescription task = small_task(env);
   ValueIterationConfig vc;
   vc.seed = 5;
-  return assemble_sequential(TabularModel(task.grid, task.num_actions, task.rewards),
+  TabularModelConfig tc;
+  tc.max_experiences = max_experiences;
+  return assemble_sequential(TabularModel(task.grid, task.num_actions, task.rewards, tc),
                              ValueIteration<TabularModel>(task.grid, task.num_actions, vc), task, 7,
                              Budget::iterations_only(5));
 }
@@ -68,11 +73,12 @@ inline SequentialAgent<NoModel, QLearning> qlearner(const MountainCar& env) {
                              Budget::iterations_only(1));
 }
 
-inline SequentialAgent<ExperienceMemory, Dyna> dyna(const MountainCar& env) {
+inline SequentialAgent<ExperienceMemory, Dyna> dyna(const MountainCar& env,
+                                                    std::size_t max_experiences = 0) {
   const TaskDescription task = small_task(env);
-  return assemble_sequential(ExperienceMemory(task.num_features(), task.num_actions),
-                             Dyna(task.grid, task.num_actions), task, 7,
-                             Budget::iterations_only(20));
+  return assemble_sequential(
+      ExperienceMemory(task.num_features(), task.num_actions, max_experiences),
+      Dyna(task.grid, task.num_actions), task, 7, Budget::iterations_only(20));
 }
 
 }  // namespace rtmba::test

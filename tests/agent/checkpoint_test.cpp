@@ -93,6 +93,31 @@ TEST_CASE("checkpoint: forest + UCT resumes exactly", "[agent][checkpoint]") {
   check_exact_resume([](const MountainCar& env) { return forest_uct(env); });
 }
 
+// Capped models: 500 experiences in all under a cap of 100 (forest, tabular) or 200 (memory),
+// so the models forget before the save (at 250) and after it.
+template <class Make>
+void check_capped_resume(Make make, const char* forgotten_key) {
+  MountainCar env(MountainCarConfig{.stochastic = true, .seed = 11});
+  auto a = make(env);
+  const auto records = run_episodes(env, a, RunnerConfig{.episodes = 10, .max_steps = 25});
+  REQUIRE(records.back().agent_stats.at(forgotten_key) > 0.0);  // forgot before the save
+  check_exact_resume(make);
+}
+
+TEST_CASE("checkpoint: capped forest + UCT resumes exactly", "[agent][checkpoint]") {
+  check_capped_resume([](const MountainCar& env) { return forest_uct(env, 7, 100); },
+                      "model.model_forgotten");
+}
+
+TEST_CASE("checkpoint: capped R-Max resumes exactly", "[agent][checkpoint]") {
+  check_capped_resume([](const MountainCar& env) { return rmax(env, 100); },
+                      "model.model_forgotten");
+}
+
+TEST_CASE("checkpoint: capped Dyna resumes exactly", "[agent][checkpoint]") {
+  check_capped_resume([](const MountainCar& env) { return dyna(env, 200); }, "model.forgotten");
+}
+
 TEST_CASE("checkpoint: forest + value iteration resumes exactly", "[agent][checkpoint]") {
   check_exact_resume([](const MountainCar& env) { return forest_vi(env); });
 }
@@ -132,6 +157,13 @@ TEST_CASE("checkpoint: mismatches are refused naming both values, the agent unch
     auto other = forest_uct(env, /*seed=*/99);
     const auto before = checkpoint_bytes(other);
     REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bytes), Contains("seed is"));
+    REQUIRE(checkpoint_bytes(other) == before);
+  }
+  SECTION("another max_experiences") {
+    auto other = forest_uct(env, 7, 100);
+    const auto before = checkpoint_bytes(other);
+    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, bytes),
+                        Contains("RandomForest max_experiences is 0 in the checkpoint but 100"));
     REQUIRE(checkpoint_bytes(other) == before);
   }
   SECTION("a newer format version") {

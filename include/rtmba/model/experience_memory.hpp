@@ -211,10 +211,14 @@ class ExperienceMemory {
   /// @brief The largest number of experiences a checkpoint may hold.
   static constexpr std::uint64_t kMaxCheckpointExperiences = std::uint64_t{1} << 32U;
 
-  /// @brief Writes the sizes and every experience (docs/checkpoints.md).
+  /// @brief Writes the sizes, the cap, the forgotten count, the chunk layout and every
+  /// experience (docs/checkpoints.md).
   void save(BinaryWriter& w) const {
     w.i64(num_features_);
     w.i64(num_actions_);
+    w.size(max_experiences_);
+    w.u64(forgotten_);
+    w.size(front_);
     w.size(size());
     for (std::size_t i = 0; i < size(); ++i) {
       const Experience& e = (*this)[i];
@@ -229,16 +233,35 @@ class ExperienceMemory {
     }
   }
 
-  /// @brief Replaces the content with what save() wrote; the sizes must be this memory's.
+  /// @brief Replaces the content with what save() wrote; the sizes and the cap must be this
+  /// memory's.
   /// @throws CheckpointError (or std::invalid_argument for an invalid experience) on any
   /// mismatch or corruption; then this memory is unchanged.
   void load(BinaryReader& r) {
     r.same_i64("ExperienceMemory num_features", num_features_);
     r.same_i64("ExperienceMemory num_actions", num_actions_);
+    r.same_u64("ExperienceMemory max_experiences", max_experiences_);
+    const std::uint64_t forgotten = r.u64("ExperienceMemory forgotten");
+    const std::uint64_t front = r.u64("ExperienceMemory front");
+    if (front >= kChunkSize) {
+      r.fail("ExperienceMemory front is " + std::to_string(front) + ", expected below " +
+             std::to_string(kChunkSize));
+    }
     const auto nf = static_cast<std::size_t>(num_features_);
     const std::size_t n = r.count("ExperienceMemory experiences", kMaxCheckpointExperiences,
                                   nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
-    ExperienceMemory fresh(num_features_, num_actions_);
+    // A partly forgotten first chunk is a full one: front + n must reach past it.
+    if (front > 0 && front + n < kChunkSize) {
+      r.fail("ExperienceMemory front is " + std::to_string(front) + " with " + std::to_string(n) +
+             " experiences, expected front + experiences of at least " +
+             std::to_string(kChunkSize));
+    }
+    if (max_experiences_ > 0 && n > max_experiences_) {
+      r.fail("ExperienceMemory experiences is " + std::to_string(n) + ", expected at most " +
+             "max_experiences " + std::to_string(max_experiences_));
+    }
+    ExperienceMemory fresh(num_features_, num_actions_, max_experiences_);
+    fresh.forgotten_ = forgotten;
     for (std::size_t i = 0; i < n; ++i) {
       Experience e;
       e.state = read_state(r, num_features_, "experience state");
@@ -252,8 +275,16 @@ class ExperienceMemory {
       if (has_next) {
         e.next = read_state(r, num_features_, "experience next state");
       }
+      if (i == 0) {
+        // The forgotten slots of the first chunk, rebuilt so that the chunks are laid out (and
+        // later forgotten, and counted in model_bytes) as in the memory that was saved.
+        for (std::uint64_t j = 0; j < front; ++j) {
+          fresh.append(e);
+        }
+      }
       fresh.append(e);
     }
+    fresh.front_ = static_cast<std::size_t>(front);
     *this = std::move(fresh);
   }
 

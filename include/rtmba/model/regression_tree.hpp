@@ -150,30 +150,54 @@ class SampleStore {
     chunks_.erase(chunks_.begin(), chunks_.begin() + static_cast<std::ptrdiff_t>(drop));
   }
 
-  /// @brief Writes the row count, the stride and every row (docs/checkpoints.md).
+  /// @brief Writes the first and end ids, the stride and every row of the chunks held, from the
+  /// first row of the oldest chunk (docs/checkpoints.md).
   void save(BinaryWriter& w) const {
-    w.size(size_);
+    w.u64(first_);
+    w.u64(end_);
     w.size(stride_);
     for (const auto& c : chunks_) {
       w.f64s(c->data);
     }
   }
 
-  /// @brief Reads what save() wrote into a fresh store of this store's shape, at most `limit`
-  /// rows (values are not checked here: the owner checks them).
-  /// @throws CheckpointError on another stride, too many rows or truncation.
-  [[nodiscard]] SampleStore loaded(BinaryReader& r, std::uint64_t limit) const {
-    const std::size_t n = r.count("sample rows", limit, stride_ * sizeof(double));
+  /// @brief Reads what save() wrote into a fresh store of this store's shape, with an end id of
+  /// at most `limit` (values are not checked here: the owner checks them).
+  /// @throws CheckpointError on another stride, ids out of order or above the limit, or
+  /// truncation.
+  [[nodiscard]] SampleStore loaded(BinaryReader& r, std::uint32_t limit) const {
+    const std::uint64_t first = r.u64("sample first id");
+    const std::uint64_t end = r.u64("sample end id");
+    if (end > limit) {
+      r.fail("sample end id is " + std::to_string(end) + ", more than the limit of " +
+             std::to_string(limit));
+    }
+    if (first > end) {
+      r.fail("sample first id is " + std::to_string(first) + ", expected at most the end id " +
+             std::to_string(end));
+    }
     r.expect_count("sample row stride", stride_);
+    // The chunks held start at the chunk boundary at or below the first id.
+    const std::uint64_t base = first - first % kChunkRows;
+    const std::uint64_t n = end - base;
+    if (n > r.remaining() / (stride_ * sizeof(double))) {
+      r.fail("sample rows are " + std::to_string(n) + " rows of " +
+             std::to_string(stride_ * sizeof(double)) + " bytes, but only " +
+             std::to_string(r.remaining()) + " bytes remain");
+    }
     SampleStore out(num_features_, static_cast<int>(stride_) - num_features_ - 1);
+    out.base_ = static_cast<std::uint32_t>(base);
+    out.first_ = out.base_;
+    out.end_ = out.base_;
     std::vector<double> rows;
-    std::size_t done = 0;
+    std::uint64_t done = 0;
     while (done < n) {
-      const std::size_t k = std::min<std::size_t>(kChunkRows, n - done);
-      r.f64s("sample rows", k * stride_, rows);
+      const std::uint64_t k = std::min<std::uint64_t>(kChunkRows, n - done);
+      r.f64s("sample rows", static_cast<std::size_t>(k) * stride_, rows);
       out.append(rows);
       done += k;
     }
+    out.first_ = static_cast<std::uint32_t>(first);
     return out;
   }
 
@@ -331,11 +355,15 @@ class RegressionTree {
   void save(BinaryWriter& w) const;
 
   /// @brief Replaces this tree with what save() wrote. Checks every node: features and actions
-  /// in range, finite thresholds and values, counts that add up, instance ids below
-  /// `store_rows`, depth at most `max_depth` (and kMaxCheckpointDepth).
+  /// in range, finite thresholds and values, counts that add up, instance ids within the rows
+  /// held, [first_id, end_id), depth at most `max_depth` (and kMaxCheckpointDepth).
   /// @throws CheckpointError on any inconsistency; then this tree is unchanged.
-  void load(
-      BinaryReader& r, int num_features, int num_actions, std::uint32_t store_rows, int max_depth);
+  void load(BinaryReader& r,
+            int num_features,
+            int num_actions,
+            std::uint32_t first_id,
+            std::uint32_t end_id,
+            int max_depth);
 
   /// @brief Learns the instances `new_ids` (rows of ctx.store) in one batch.
   /// @return true iff the tree's predictions may have changed; the boxes where they may have are

@@ -354,6 +354,14 @@ class TabularModel {
       }
     }
     w.size(experiences_);
+    w.u64(forgotten_);
+    w.u64(clamped_rewards_);
+    w.size(history_.size());
+    for (const Counted& c : history_) {
+      w.i64(c.key);
+      w.i64(c.next);
+      w.f64(c.reward);
+    }
     w.u64(version_);
     write_changes(w, last_changes_);
   }
@@ -401,11 +409,30 @@ class TabularModel {
     }
     const std::size_t experiences =
         r.count("TabularModel experiences", std::numeric_limits<std::uint64_t>::max(), 0);
+    std::uint64_t visits = 0;
+    for (const auto& [k, en] : table) {
+      visits += en.visits;
+    }
+    if (visits != experiences) {
+      r.fail("TabularModel experiences is " + std::to_string(experiences) +
+             ", expected the entries' visits " + std::to_string(visits));
+    }
+    const std::uint64_t forgotten = r.u64("TabularModel forgotten");
+    const std::uint64_t clamped_rewards = r.u64("TabularModel clamped rewards");
+    if (clamped_rewards > forgotten && clamped_rewards - forgotten > experiences) {
+      r.fail("TabularModel clamped rewards is " + std::to_string(clamped_rewards) +
+             ", expected at most the " + std::to_string(experiences) + " + " +
+             std::to_string(forgotten) + " experiences counted");
+    }
+    std::deque<Counted> history = read_history(r, table, experiences, cells, max_key);
     const std::uint64_t version = r.u64("TabularModel version");
     ChangeSet changes =
         read_changes(r, space_.num_features(), static_cast<std::size_t>(max_key + 1));
     table_ = std::move(table);
     experiences_ = experiences;
+    forgotten_ = forgotten;
+    clamped_rewards_ = clamped_rewards;
+    history_ = std::move(history);
     version_ = version;
     last_changes_ = std::move(changes);
   }
@@ -436,6 +463,13 @@ class TabularModel {
     i64("known_threshold", cfg_.known_threshold);
     f64("rmax", rmax_);
     f64("gamma", cfg_.gamma);
+    f64("rewards.min", rewards_.min);
+    f64("rewards.max", rewards_.max);
+    if (w != nullptr) {
+      w->size(cfg_.max_experiences);
+    } else {
+      r->same_u64("TabularModel max_experiences", cfg_.max_experiences);
+    }
   }
 
   struct Entry {
@@ -451,6 +485,68 @@ class TabularModel {
     std::int64_t next = -1;  // the next cell, -1 for a terminal experience
     double reward = 0.0;     // as counted (clamped)
   };
+
+  // Reads the counted experiences of a capped model (none without a cap): every one within the
+  // grid and its counts together exactly those of `table` (so that forgetting each takes it out
+  // of an entry that holds it).
+  [[nodiscard]] std::deque<Counted> read_history(
+      BinaryReader& r,
+      const std::unordered_map<std::int64_t, Entry>& table,
+      std::size_t experiences,
+      std::int64_t cells,
+      std::int64_t max_key) const {
+    const std::size_t n = r.count("TabularModel history", cfg_.max_experiences, 8 + 8 + 8);
+    if (cfg_.max_experiences > 0 && n != experiences) {
+      r.fail("TabularModel history holds " + std::to_string(n) +
+             " experiences, expected the experiences counted, " + std::to_string(experiences));
+    }
+    std::deque<Counted> history;
+    // What the history has not yet matched of each entry's counts.
+    std::unordered_map<std::int64_t, Entry> left;
+    for (std::size_t i = 0; i < n; ++i) {
+      Counted c;
+      c.key = r.i64_in("TabularModel history key", 0, max_key);
+      c.next = r.i64_in("TabularModel history next cell", -1, cells - 1);
+      c.reward = r.finite("TabularModel history reward");
+      bool outside = false;
+      (void)detail::clamp_into(c.reward, rewards_.min, rewards_.max, outside);
+      if (outside) {
+        r.fail("TabularModel history reward is " + std::to_string(c.reward) +
+               ", outside the reward range widened by its width");
+      }
+      const auto it = table.find(c.key);
+      if (it == table.end()) {
+        r.fail("TabularModel history key " + std::to_string(c.key) + " has no entry");
+      }
+      const auto lit = left.try_emplace(c.key, it->second).first;
+      Entry& en = lit->second;
+      if (en.visits == 0) {
+        r.fail("TabularModel history has more experiences of key " + std::to_string(c.key) +
+               " than its " + std::to_string(it->second.visits) + " visits");
+      }
+      --en.visits;
+      if (c.next < 0) {
+        if (en.terminals == 0) {
+          r.fail("TabularModel history has more terminal experiences of key " +
+                 std::to_string(c.key) + " than its " + std::to_string(it->second.terminals));
+        }
+        --en.terminals;
+      } else {
+        auto pos = std::lower_bound(en.next.begin(), en.next.end(), c.next,
+                                    [](const std::pair<std::int64_t, std::uint32_t>& x,
+                                       std::int64_t v) { return x.first < v; });
+        if (pos == en.next.end() || pos->first != c.next || pos->second == 0) {
+          r.fail("TabularModel history has more experiences of key " + std::to_string(c.key) +
+                 " to cell " + std::to_string(c.next) + " than its successor counts");
+        }
+        --pos->second;
+      }
+      history.push_back(c);
+    }
+    // n == experiences == the sum of the visits, and no count went below zero: every count of
+    // the table is matched exactly.
+    return history;
+  }
 
   // Takes a counted experience out of its entry's counts (erasing an entry left with no visit).
   // Allocates nothing.

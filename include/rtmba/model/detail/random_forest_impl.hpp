@@ -379,6 +379,11 @@ inline void forest_settings(const RandomForestConfig& c,
   }
   f64("rewards.min", rw.min);
   f64("rewards.max", rw.max);
+  if (w != nullptr) {
+    w->size(c.max_experiences);
+  } else {
+    r->same_u64("RandomForest max_experiences", c.max_experiences);
+  }
 }
 
 }  // namespace detail
@@ -393,6 +398,8 @@ inline void RandomForest::save(BinaryWriter& w) const {
     }
   }
   w.u64(version_);
+  w.u64(clamped_states_);
+  w.u64(clamped_rewards_);
   write_changes(w, last_changes_);
 }
 
@@ -402,7 +409,12 @@ inline void RandomForest::load(BinaryReader& r) {
   fresh.store_ = store_.loaded(r, kMaxExperiences);
   const SampleStore& st = fresh.store_;
   const int nf = num_features_;
-  for (std::uint32_t id = 0; id < st.size(); ++id) {
+  if (cfg_.max_experiences > 0 && st.size() > cfg_.max_experiences) {
+    r.fail("RandomForest holds " + std::to_string(st.size()) +
+           " experiences, expected at most max_experiences " +
+           std::to_string(cfg_.max_experiences));
+  }
+  for (std::uint32_t id = st.first_id(); id < st.end_id(); ++id) {
     for (int f = 0; f < nf; ++f) {
       if (!std::isfinite(st.feature(id, f))) {
         r.fail("sample row " + std::to_string(id) + " has a non-finite feature");
@@ -427,10 +439,17 @@ inline void RandomForest::load(BinaryReader& r) {
   for (Learner& l : fresh.learners_) {
     l.rng = read_rng(r, "forest generator");
     for (RegressionTree& t : l.trees) {
-      t.load(r, nf, num_actions_, st.size(), cfg_.max_depth);
+      t.load(r, nf, num_actions_, st.first_id(), st.end_id(), cfg_.max_depth);
     }
   }
   fresh.version_ = r.u64("RandomForest version");
+  fresh.clamped_states_ = r.u64("RandomForest clamped states");
+  fresh.clamped_rewards_ = r.u64("RandomForest clamped rewards");
+  if (fresh.clamped_states_ > st.end_id() || fresh.clamped_rewards_ > st.end_id()) {
+    r.fail("RandomForest clamped counts are " + std::to_string(fresh.clamped_states_) + " and " +
+           std::to_string(fresh.clamped_rewards_) + ", expected at most the " +
+           std::to_string(st.end_id()) + " experiences learned");
+  }
   fresh.last_changes_ = read_changes(r, nf, static_cast<std::size_t>(cfg_.max_change_regions));
   *this = std::move(fresh);
 }

@@ -441,8 +441,12 @@ inline void RegressionTree::save(BinaryWriter& w) const {
   }
 }
 
-inline void RegressionTree::load(
-    BinaryReader& r, int num_features, int num_actions, std::uint32_t store_rows, int max_depth) {
+inline void RegressionTree::load(BinaryReader& r,
+                                 int num_features,
+                                 int num_actions,
+                                 std::uint32_t first_id,
+                                 std::uint32_t end_id,
+                                 int max_depth) {
   RegressionTree fresh;
   fresh.rng_ = read_rng(r, "tree generator");
   fresh.rebuilt_nodes_ = r.u64("tree rebuilt nodes");
@@ -513,9 +517,9 @@ inline void RegressionTree::load(
           list.reserve(k);
           for (std::size_t i = 0; i < k; ++i) {
             const std::uint32_t id = r.u32("leaf id");
-            if (id >= store_rows) {
-              r.fail("leaf id " + std::to_string(id) + " is outside the " +
-                     std::to_string(store_rows) + " stored rows");
+            if (id < first_id || id >= end_id) {
+              r.fail("leaf id " + std::to_string(id) + " is outside the rows held, [" +
+                     std::to_string(first_id) + ", " + std::to_string(end_id) + ")");
             }
             list.push_back(id);
           }
