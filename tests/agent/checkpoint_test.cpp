@@ -58,25 +58,23 @@ std::vector<Line> lines(const std::vector<EpisodeRecord>& records, int first_epi
 }
 
 template <class Make>
-void check_exact_resume(Make make) {
-  constexpr int kSteps = 25;
+void check_exact_resume(Make make, int steps = 25) {
   // Uninterrupted: 20 episodes.
   MountainCar env_a(MountainCarConfig{.stochastic = true, .seed = 11});
   auto a = make(env_a);
   const auto all =
-      lines(run_episodes(env_a, a, RunnerConfig{.episodes = 20, .max_steps = kSteps}), 0);
+      lines(run_episodes(env_a, a, RunnerConfig{.episodes = 20, .max_steps = steps}), 0);
   // Interrupted: 10 episodes, save, a new agent loads, 10 more.
   MountainCar env_b(MountainCarConfig{.stochastic = true, .seed = 11});
   auto b = make(env_b);
-  auto first = lines(run_episodes(env_b, b, RunnerConfig{.episodes = 10, .max_steps = kSteps}), 0);
+  auto first = lines(run_episodes(env_b, b, RunnerConfig{.episodes = 10, .max_steps = steps}), 0);
   const std::vector<std::uint8_t> bytes = checkpoint_bytes(b);
   auto c = make(env_b);
   load_checkpoint_bytes(c, bytes);
   REQUIRE(checkpoint_bytes(c) == bytes);  // the loaded agent is the saved one
-  const auto second =
-      lines(run_episodes(env_b, c,
-                         RunnerConfig{.episodes = 10, .max_steps = kSteps, .seed_agent = false}),
-            10);
+  const auto second = lines(
+      run_episodes(env_b, c, RunnerConfig{.episodes = 10, .max_steps = steps, .seed_agent = false}),
+      10);
   first.insert(first.end(), second.begin(), second.end());
   REQUIRE(first.size() == all.size());
   for (std::size_t i = 0; i < all.size(); ++i) {
@@ -93,15 +91,15 @@ TEST_CASE("checkpoint: forest + UCT resumes exactly", "[agent][checkpoint]") {
   check_exact_resume([](const MountainCar& env) { return forest_uct(env); });
 }
 
-// Capped models: 500 experiences in all under a cap of 100 (forest, tabular) or 200 (memory),
-// so the models forget before the save (at 250) and after it.
+// Capped models: 20 episodes of up to `steps` steps under a cap small enough that the models
+// forget before the save (after 10 episodes) and after it.
 template <class Make>
-void check_capped_resume(Make make, const char* forgotten_key) {
+void check_capped_resume(Make make, const char* forgotten_key, int steps = 25) {
   MountainCar env(MountainCarConfig{.stochastic = true, .seed = 11});
   auto a = make(env);
-  const auto records = run_episodes(env, a, RunnerConfig{.episodes = 10, .max_steps = 25});
+  const auto records = run_episodes(env, a, RunnerConfig{.episodes = 10, .max_steps = steps});
   REQUIRE(records.back().agent_stats.at(forgotten_key) > 0.0);  // forgot before the save
-  check_exact_resume(make);
+  check_exact_resume(make, steps);
 }
 
 TEST_CASE("checkpoint: capped forest + UCT resumes exactly", "[agent][checkpoint]") {
@@ -115,7 +113,8 @@ TEST_CASE("checkpoint: capped R-Max resumes exactly", "[agent][checkpoint]") {
 }
 
 TEST_CASE("checkpoint: capped Dyna resumes exactly", "[agent][checkpoint]") {
-  check_capped_resume([](const MountainCar& env) { return dyna(env, 200); }, "model.forgotten");
+  // A cap above one chunk of 256 experiences: the memory saves a partly forgotten first chunk.
+  check_capped_resume([](const MountainCar& env) { return dyna(env, 272); }, "model.forgotten", 40);
 }
 
 TEST_CASE("checkpoint: forest + value iteration resumes exactly", "[agent][checkpoint]") {
