@@ -283,6 +283,9 @@ class BinaryReader {
   void f64s(std::string_view what, std::size_t n, std::vector<double>& out) {
     need(what, n, sizeof(double));
     out.resize(n);
+    if (n == 0) {
+      return;  // an empty vector's data() may be null, which memcpy must not get
+    }
     std::memcpy(out.data(), data_.data() + pos_, n * sizeof(double));
     pos_ += n * sizeof(double);
   }
