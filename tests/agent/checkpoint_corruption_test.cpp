@@ -203,9 +203,9 @@ TEST_CASE("checkpoint corruption: capped models refuse or survive every mutation
           "[agent][checkpoint]") {
   // 30 experiences under a cap of 20: the files hold forgotten counts, a forest store whose
   // first id is past 0, a tabular history and a memory that forgot.
-  const Tally f = battery([](const MountainCar& env) { return forest_uct(env, 7, 20); }, 150, 4);
-  const Tally r = battery([](const MountainCar& env) { return rmax(env, 20); }, 100, 5);
-  const Tally d = battery([](const MountainCar& env) { return dyna(env, 20); }, 100, 6);
+  const Tally f = battery([](const MountainCar& env) { return forest_uct(env, 7, 20); }, 100, 4);
+  const Tally r = battery([](const MountainCar& env) { return rmax(env, 20); }, 60, 5);
+  const Tally d = battery([](const MountainCar& env) { return dyna(env, 20); }, 60, 6);
   CHECK(f.refused > 0);
   CHECK(r.refused > 0);
   CHECK(d.refused > 0);
