@@ -76,7 +76,7 @@ struct RandomForestConfig {
   /// @brief The most experiences the model holds; 0: no limit (the paper's model keeps every
   /// experience). An update that leaves more forgets the oldest, down to max_experiences -
   /// max_experiences / 16: they leave every tree (RegressionTree::forget) and the sample store
-  /// (docs/memory.md).
+  /// (docs/models.md#bounded-memory).
   std::size_t max_experiences = 0;
 };
 
