@@ -539,6 +539,7 @@ py::list run(const py::object& env,
     rc.max_steps = max_steps;
     rc.seed_agent = seed_agent && i == 0;
     rc.stop = control.next_episode();
+    rc.final_call_on_stop = true;  // `truncated` ends the episode as a step cap does
     std::vector<EpisodeRecord> recs;
     {
       // Held for the episode, not across on_episode (which may call agent.stats()).

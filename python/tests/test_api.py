@@ -7,7 +7,8 @@ import pytest
 import rtmba
 from envs import Cart, OneState
 
-CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "wall_seconds",
+CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "stopped",
+                    "wall_seconds",
                     "act_latency", "deadline_misses", "held_steps", "late_answers",
                     "max_lateness", "clock_overruns", "stats"]
 

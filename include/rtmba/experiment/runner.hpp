@@ -35,6 +35,10 @@ struct RunnerConfig {
   bool seed_agent = true;          ///< give the agent env.seed_experiences() before episode 0
   /// Requesting a stop ends the episode in progress after its current step and starts no other.
   std::stop_token stop{};
+  /// A stop ends the episode as a step cap does, with the final discarded next_action (so the
+  /// agent learns the last transition, not terminal): for a caller that ends episodes by
+  /// truncation through `stop`, as the Python module does for Gymnasium's `truncated`.
+  bool final_call_on_stop = false;
 };
 
 /// @brief A step cap for a task that runs until stopped (RunnerConfig::max_steps): 2^31 - 1
@@ -194,7 +198,7 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
       const auto play_with = [&](auto& caller) {
         run_all([&](EpisodeRecord& rec, const auto& apply) {
           detail::realtime_episode(env, caller, clock.time(), clock.period(), max_steps, cfg.stop,
-                                   latencies, rec, apply);
+                                   cfg.final_call_on_stop, latencies, rec, apply);
         });
       };
       if constexpr (answers_at_once_v<A>) {
@@ -230,7 +234,7 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         rec.terminal = env.terminal();
         if (rec.terminal) {
           agent.last_action(r);
-        } else if (!cfg.stop.stop_requested()) {
+        } else if (cfg.final_call_on_stop || !cfg.stop.stop_requested()) {
           static_cast<void>(agent.next_action(r, env.sensation()));
         }
       });

@@ -63,7 +63,8 @@ class InlineCaller {
 /// state it last decided in, held ones included. When the episode ends on a tick (terminal, the
 /// step cap, or `stop`), a call still in progress is waited for at tick boundaries and its answer
 /// discarded; then the agent gets last_action(that sum) if terminal, else (unless stopped: a stop
-/// makes no final call) a discarded next_action(that sum, state), also through `caller` and
+/// makes no final call unless `final_call_on_stop`) a discarded next_action(that sum, state),
+/// also through `caller` and
 /// waited for at tick boundaries.
 template <Environment E, class Caller, class Time, class Apply>
 void realtime_episode(E& env,
@@ -72,6 +73,7 @@ void realtime_episode(E& env,
                       typename Time::Clock::duration period,
                       int max_steps,
                       const std::stop_token& stop,
+                      bool final_call_on_stop,
                       LatencyLog& latencies,
                       EpisodeRecord& rec,
                       Apply&& apply) {
@@ -144,7 +146,7 @@ void realtime_episode(E& env,
   // ticking meanwhile, with nothing left to apply).
   if (rec.terminal) {
     caller.request({Kind::kLast, reward_since_asked, State{}});
-  } else if (stop.stop_requested()) {
+  } else if (stop.stop_requested() && !final_call_on_stop) {
     return;  // a stop makes no final call: the run ends as soon as the call in progress has
   } else {
     caller.request({Kind::kNext, reward_since_asked, env.sensation()});
