@@ -180,6 +180,7 @@ std::string Registry::narrower_limits(const std::string& option) const {
   collect("--agent", families);
   collect("--env", envs);
   std::vector<std::string> parts;
+  parts.reserve(groups.size());
   for (const Group& g : groups) {
     parts.push_back(g.prefix + " " + join_or(g.names) + ": " + g.interval);
   }

@@ -119,8 +119,8 @@ inline void check_header_fields(const BinaryReader& r,
 /// @throws CheckpointError if the bytes are not a whole checkpoint of a readable version (bad
 /// magic, newer format, payload size or checksum wrong).
 [[nodiscard]] inline CheckpointInfo checkpoint_info(std::span<const std::uint8_t> data,
-                                                    std::string context = "checkpoint") {
-  BinaryReader r(data, std::move(context));
+                                                    const std::string& context = "checkpoint") {
+  BinaryReader r(data, context);
   CheckpointInfo info = detail::read_checkpoint_header(r);
   const std::uint32_t crc = crc32(r.bytes("payload", r.remaining()));
   if (crc != info.payload_crc) {
@@ -172,7 +172,7 @@ template <Checkpointable A>
 template <Checkpointable A>
 void load_checkpoint_bytes(A& agent,
                            std::span<const std::uint8_t> data,
-                           std::string context = "checkpoint") {
+                           const std::string& context = "checkpoint") {
   BinaryReader header(data, context);
   const CheckpointInfo info = detail::read_checkpoint_header(header);
   detail::check_header_fields(header, info, A::kCheckpointKind, A::checkpoint_model(),

@@ -21,6 +21,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <type_traits>
 #include <vector>
 
@@ -31,6 +32,13 @@
 #include <unistd.h>
 
 namespace rtmba {
+
+namespace detail {
+/// @brief The OS's text for the error number `err` (thread-safe, unlike std::strerror).
+[[nodiscard]] inline std::string os_reason(int err) {
+  return std::generic_category().message(err);
+}
+}  // namespace detail
 
 /// @brief The words of a generator state in a checkpoint: std::mt19937_64's 312 state words and
 /// its position.
@@ -471,7 +479,7 @@ inline ChangeSet read_changes(BinaryReader& r, int features, std::size_t limit) 
                                                          std::uint64_t max_bytes) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);  // NOLINT: POSIX vararg
   if (fd < 0) {
-    throw std::runtime_error("cannot open '" + path.string() + "': " + std::strerror(errno));
+    throw std::runtime_error("cannot open '" + path.string() + "': " + detail::os_reason(errno));
   }
   std::vector<std::uint8_t> out;
   std::uint8_t buf[1 << 16];
@@ -483,7 +491,7 @@ inline ChangeSet read_changes(BinaryReader& r, int features, std::size_t limit) 
       }
       const int err = errno;
       ::close(fd);
-      throw std::runtime_error("cannot read '" + path.string() + "': " + std::strerror(err));
+      throw std::runtime_error("cannot read '" + path.string() + "': " + detail::os_reason(err));
     }
     if (n == 0) {
       break;
@@ -513,12 +521,13 @@ inline void atomic_write_file(const std::filesystem::path& path,
       dir / (path.filename().string() + ".tmp." + std::to_string(static_cast<long>(::getpid())));
   auto fail = [&](const std::string& what, const fs::path& file, int err) {
     ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot " + what + " '" + file.string() + "': " + std::strerror(err));
+    throw std::runtime_error("cannot " + what + " '" + file.string() +
+                             "': " + detail::os_reason(err));
   };
   const int fd =
       ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);  // NOLINT: vararg
   if (fd < 0) {
-    throw std::runtime_error("cannot create '" + tmp.string() + "': " + std::strerror(errno));
+    throw std::runtime_error("cannot create '" + tmp.string() + "': " + detail::os_reason(errno));
   }
   std::size_t done = 0;
   while (done < data.size()) {
@@ -547,14 +556,14 @@ inline void atomic_write_file(const std::filesystem::path& path,
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);  // NOLINT: vararg
   if (dfd < 0) {
     throw std::runtime_error("cannot open directory '" + dir.string() +
-                             "': " + std::strerror(errno));
+                             "': " + detail::os_reason(errno));
   }
   const int rc = ::fsync(dfd);
   const int err = errno;
   ::close(dfd);
   if (rc != 0) {
     throw std::runtime_error("cannot fsync directory '" + dir.string() +
-                             "': " + std::strerror(err));
+                             "': " + detail::os_reason(err));
   }
 }
 
