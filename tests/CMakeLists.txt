@@ -48,6 +48,7 @@ foreach(_area IN LISTS _rtmba_test_areas)
     if(_kind STREQUAL "fast")
       add_dependencies(rtmba_fast_checks ${_exe})
     endif()
+    list(APPEND _rtmba_test_programs "$<TARGET_FILE:${_exe}>")
     target_link_libraries(${_exe} PRIVATE rtmba::rtmba rtmba_warnings Catch2::Catch2)
     target_include_directories(${_exe} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
     if(_area STREQUAL "cli" AND TARGET rtmba_cli)
@@ -68,6 +69,10 @@ foreach(_area IN LISTS _rtmba_test_areas)
   endforeach()
 endforeach()
 
+# Test names ctest's discovery cannot hold (check_test_names.sh says why).
+add_test(NAME meta:test_names
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.sh" ${_rtmba_test_programs})
+set_tests_properties(meta:test_names PROPERTIES LABELS meta)
 
 # The install test: install rtmba into the build tree, then build and run a consumer project
 # that finds it with find_package (fmt's find-package-test).

@@ -107,20 +107,25 @@ void add_dyna(Registry& r) {
   f.help = "Dyna-Q: Q-learning plus --k replayed backups per step";
   f.options = tabular_options();
   f.options.push_back({"--k", {}, {}});
+  f.options.push_back({"--max-experiences", {}, {}});
   f.threaded = tabular_threaded;
   f.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
     tabular_fields(cfg, j);
     j["k"] = cfg.integer("--k");
+    j["max_experiences"] = cfg.integer("--max-experiences");
   };
   f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
                nlohmann::ordered_json settings) {
     const TaskDescription task = planning_task(cfg, env.env);
     settings["agent"] = q_settings(cfg, task.grid);
     settings["agent"]["k"] = cfg.integer("--k");
+    const auto cap = static_cast<std::size_t>(cfg.integer("--max-experiences"));
+    settings["agent"]["max_experiences"] = cap;
     Dyna planner(task.grid, task.num_actions,
                  DynaConfig{q_config(cfg), cfg.integer("--k"), kDefaultDynaBatch});
     return bind_agent(cfg, AgentRun{tabular_threaded(cfg), Budget{}, nullptr, seed, trial},
-                      std::move(env), task, ExperienceMemory(task.num_features(), task.num_actions),
+                      std::move(env), task,
+                      ExperienceMemory(task.num_features(), task.num_actions, cap),
                       std::move(planner), std::move(settings), "ExperienceMemory, Dyna");
   };
   OptionSpec k =

@@ -369,15 +369,10 @@ std::vector<OptionSpec> model_based_specs() {
       spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
   m.default_integer = kDefaultKnownThreshold;
   m.limit = limits::kKnownThreshold;
-  OptionSpec max_experiences =
-      spec("--max-experiences", OptionKind::kInt64,
-           "the most experiences the model keeps, >= 0 (0: all, as in the paper); beyond, the "
-           "oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)");
-  max_experiences.limit = limits::kMaxExperiences;
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
-  return {model, planner, rollouts, lambda, nmodels, m, max_experiences, known};
+  return {model, planner, rollouts, lambda, nmodels, m, known};
 }
 
 }  // namespace

@@ -40,7 +40,7 @@ std::vector<std::string> accepting(const std::vector<Entry>& entries, const std:
 
 // The options every run of a learning family shares, declared once here.
 std::vector<OptionSpec> shared_learning_specs() {
-  std::vector<OptionSpec> specs(5);
+  std::vector<OptionSpec> specs(6);
   specs[0].name = "--nstates";
   specs[0].kind = OptionKind::kInt;
   specs[0].group = "Agent";
@@ -78,6 +78,14 @@ std::vector<OptionSpec> shared_learning_specs() {
   specs[4].default_integer = kDefaultPlannerThreads;
   specs[4].limit = limits::kPlannerThreads;
   specs[4].help = "threaded agents: planning threads";
+  specs[5].name = "--max-experiences";
+  specs[5].kind = OptionKind::kInt64;
+  specs[5].group = "Agent";
+  specs[5].default_integer = 0;
+  specs[5].limit = limits::kMaxExperiences;
+  specs[5].help =
+      "the most experiences the model (forest, tabular; Dyna's memory) keeps, 0: all, as in the "
+      "paper; beyond, the oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)";
   return specs;
 }
 

@@ -230,7 +230,7 @@ TEST_CASE("cli limits: counts and rates are bounded so that a step finishes", "[
   }
 }
 
-TEST_CASE("cli limits: a discount of 1 is refused where the planner needs less, with [0, 1)",
+TEST_CASE("cli limits: a discount of 1 is refused where the planner needs less (one below 1)",
           "[cli]") {
   ScratchDir dir("limits_gamma");
   const std::string message = "--gamma is 1, expected a value in [0, 1)";

@@ -16,7 +16,7 @@
 #include "cli/cli_child.hpp"
 
 TEST_CASE(
-    "cli signals: ten threaded runs interrupted mid-episode by SIGINT; the median stop latency "
+    "cli signals: ten threaded runs interrupted mid-episode by SIGINT, and the median stop latency "
     "is printed against the 100 ms target",
     "[cli]") {
   std::vector<double> latencies;

@@ -97,8 +97,7 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run --agent rmax --env mcar --m 0", "--m is 0, expected a value in [1, 1000000000]"},
       {"run --agent rmax --env mcar --nmodels 3", "--nmodels applies only to --model forest"},
       {"run --agent texplore --env mcar --max-experiences -1",
-       "--max-experiences is -1, expected at least 0"},
-      {"run --agent dyna --env mcar --max-experiences 10", "--max-experiences"},
+       "--max-experiences is -1, expected a value in [0, 2147483647]"},
       {"run --agent rmax --env mcar --lambda 0.5", "--lambda applies only to the UCT planners"},
       {"run --agent modelbased --env mcar --actrate 25", "--actrate applies only to"},
       {"run --agent texplore --env mcar --actrate 0",
@@ -203,15 +202,16 @@ TEST_CASE("cli: writes a config line, one line per episode and a per-step trace"
   }
 }
 
-TEST_CASE("cli: --max-experiences caps the model, on the config line and in the episode stats",
-          "[cli]") {
+TEST_CASE(
+    "cli: --max-experiences caps the model (forest, tabular, Dyna's memory), on the config "
+    "line and in the episode stats",
+    "[cli]") {
   ScratchDir dir("cap");
-  for (const char* model : {"forest", "tabular"}) {
-    CAPTURE(model);
-    const CliResult r = dir.run(std::string("run --agent modelbased --env mcar --deterministic "
-                                            "--nstates 10 --episodes 1 --max-experiences 40 "
-                                            "--model ") +
-                                model + " --out cap.jsonl");
+  for (const char* agent : {"modelbased --model forest", "modelbased --model tabular", "dyna"}) {
+    CAPTURE(agent);
+    const CliResult r = dir.run(std::string("run --env mcar --deterministic --nstates 10 "
+                                            "--episodes 1 --max-experiences 40 --agent ") +
+                                agent + " --out cap.jsonl");
     REQUIRE(r.exit_code == 0);
     const auto lines = read_lines(dir.path() / "cap.jsonl");
     REQUIRE(lines.size() == 2);
@@ -220,8 +220,11 @@ TEST_CASE("cli: --max-experiences caps the model, on the config line and in the 
     CHECK(config.at("settings").at("agent").at("max_experiences") == 40);
     const auto last = nlohmann::json::parse(lines[1]);
     const auto& stats = last.at("stats");
-    CHECK(stats.at("model.model_experiences").get<double>() <= 40.0);
-    CHECK(stats.at("model.model_forgotten").get<double>() > 0.0);
+    // The models name their counts model_experiences / model_forgotten; Dyna's memory, which
+    // had "experiences" before the cap, experiences / forgotten.
+    const bool memory = stats.contains("model.experiences");
+    CHECK(stats.at(memory ? "model.experiences" : "model.model_experiences").get<double>() <= 40.0);
+    CHECK(stats.at(memory ? "model.forgotten" : "model.model_forgotten").get<double>() > 0.0);
     CHECK(stats.at("model.model_bytes").get<double>() > 0.0);
   }
 }
@@ -254,7 +257,7 @@ TEST_CASE("cli: no --out (or --out -) writes to stdout and the same seed gives t
   }
 }
 
-TEST_CASE("cli: --clock chooses when the world advances; the config line says which", "[cli]") {
+TEST_CASE("cli: --clock chooses when the world advances, and the config line says which", "[cli]") {
   ScratchDir dir("clock");
   const auto config_of = [&](const std::string& args) {
     const CliResult r = dir.run("run " + args + " --episodes 1 --out c.jsonl");
@@ -336,8 +339,9 @@ TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
   CHECK(nlohmann::json::parse(lines[0]).at("hz") == 10.0);
 }
 
-TEST_CASE("cli: --known-reward plans with the car's reward function; tasks without one refuse it",
-          "[cli]") {
+TEST_CASE(
+    "cli: --known-reward plans with the car's reward function, and tasks without one refuse it",
+    "[cli]") {
   ScratchDir dir("known_reward");
   const std::string run =
       "run --agent texplore --planner uct --rollouts 5 --env carrandom --hz 2 --episodes 1 "

@@ -235,7 +235,8 @@ TEST_CASE("State: arithmetic is feature-wise and refuses mismatched sizes", "[co
   CHECK(e == a);
 }
 
-TEST_CASE("State: equality compares size and features; printing", "[concepts][state]") {
+TEST_CASE("State: equality compares size and features, and printing shows them",
+          "[concepts][state]") {
   CHECK(st(1, 2) == st(1, 2));
   CHECK(st(1, 2) != st(1, 3));
   CHECK(st(1, 2) != st(1, 2, 0));

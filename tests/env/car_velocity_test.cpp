@@ -456,7 +456,7 @@ TEST_CASE("CarVelocity: carrandom with one velocity fixed keeps the other random
   CHECK(targets == all);
 }
 
-TEST_CASE("CarVelocity: start and target velocities outside [0, 11] are refused", "[env][car]") {
+TEST_CASE("CarVelocity: start and target velocities outside 0-11 m/s are refused", "[env][car]") {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   for (const double v : {-0.1, 11.5, 12.0, nan, inf, -inf}) {

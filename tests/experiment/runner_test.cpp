@@ -276,7 +276,7 @@ TEST_CASE("run_episodes: takes a temporary observer and calls its hooks", "[expe
   CHECK(quiet[0].clock_overruns == 0);
 }
 
-TEST_CASE("run_episodes: records each episode's clock overruns; the clock is readable after",
+TEST_CASE("run_episodes: records each episode's clock overruns, and the clock is readable after",
           "[experiment][runner]") {
   using namespace std::chrono_literals;
   std::chrono::steady_clock::duration now{};

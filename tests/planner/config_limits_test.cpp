@@ -38,7 +38,7 @@ std::string error_of(F&& make) {
 
 }  // namespace
 
-TEST_CASE("config limits: value iteration and UCT refuse a discount of 1 as [0, 1)",
+TEST_CASE("config limits: value iteration and UCT refuse a discount of 1 (they need one below 1)",
           "[planner][limits]") {
   ValueIterationConfig vc;
   vc.gamma = 1.0;
