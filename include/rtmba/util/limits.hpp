@@ -66,8 +66,13 @@ template <class T>
 /// @brief The interval of `limit` in mathematical notation: "[0, 1)", "(0, 100000]".
 template <class T>
 [[nodiscard]] std::string describe(const Limit<T>& limit) {
-  return (limit.lo_open ? "(" : "[") + format_number(limit.lo) + ", " + format_number(limit.hi) +
-         (limit.hi_open ? ")" : "]");
+  // Appended piece by piece: g++ 12 at -O3 reports a false -Wrestrict for `"(" + std::string&&`.
+  std::string s(limit.lo_open ? "(" : "[");
+  s += format_number(limit.lo);
+  s += ", ";
+  s += format_number(limit.hi);
+  s += limit.hi_open ? ")" : "]";
+  return s;
 }
 
 /// @brief The message for a value outside its limit: "<what> is <x>, expected a value in
