@@ -3,16 +3,21 @@
 // One trial of any (environment, agent) pair of the registry behind a std::function, so the
 // command never names an agent or environment type.
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
 #include <span>
+#include <stdexcept>
 #include <stop_token>
+#include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include <rtmba/agent/checkpoint.hpp>
 #include <rtmba/agent/threaded_config.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/experiment/clock.hpp>
@@ -74,6 +79,15 @@ class AnyAgent {
   [[nodiscard]] virtual Stats stats() const = 0;
   /// What went wrong in its background threads; empty for an agent without any.
   [[nodiscard]] virtual std::optional<ThreadedHealth> health() const = 0;
+  /// Whether checkpoint() and restore() work for this agent (rtmba::Checkpointable).
+  [[nodiscard]] virtual bool checkpointable() const = 0;
+  /// The agent's checkpoint as bytes (rtmba::checkpoint_bytes(): header, payload, checksum).
+  /// @throws std::logic_error if the agent cannot be checkpointed.
+  [[nodiscard]] virtual std::vector<std::uint8_t> checkpoint() const = 0;
+  /// Loads checkpoint bytes (rtmba::load_checkpoint_bytes(): all or nothing); `context` starts
+  /// every error message. @throws CheckpointError on a mismatch or a corrupt checkpoint,
+  /// std::logic_error if the agent cannot be checkpointed.
+  virtual void restore(std::span<const std::uint8_t> data, const std::string& context) = 0;
   /// run_episodes(env, agent, rc, ...) under `clock`, reporting through `hooks`.
   virtual std::vector<EpisodeRecord> run(AnyEnvironment& env,
                                          const RunnerConfig& rc,
@@ -105,6 +119,24 @@ class AgentBox final : public AnyAgent {
       return agent_.health();
     } else {
       return std::nullopt;
+    }
+  }
+
+  [[nodiscard]] bool checkpointable() const override { return Checkpointable<A>; }
+
+  [[nodiscard]] std::vector<std::uint8_t> checkpoint() const override {
+    if constexpr (Checkpointable<A>) {
+      return checkpoint_bytes(agent_);
+    } else {
+      throw std::logic_error(not_checkpointable());
+    }
+  }
+
+  void restore(std::span<const std::uint8_t> data, const std::string& context) override {
+    if constexpr (Checkpointable<A>) {
+      load_checkpoint_bytes(agent_, data, context);
+    } else {
+      throw std::logic_error(context + ": " + not_checkpointable());
     }
   }
 
@@ -147,6 +179,10 @@ class AgentBox final : public AnyAgent {
   }
 
  private:
+  static std::string not_checkpointable() {
+    return "this agent cannot be checkpointed (see docs/checkpoints.md for the agents that can)";
+  }
+
   A agent_;
 };
 

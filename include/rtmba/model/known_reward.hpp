@@ -9,10 +9,12 @@
 #include <functional>
 #include <span>
 #include <stdexcept>
+#include <string_view>
 #include <utility>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 
 namespace rtmba {
@@ -77,6 +79,16 @@ class KnownReward {
   [[nodiscard]] int num_actions() const requires requires(const M& m) { m.num_actions(); }
 
   { return static_cast<int>(inner_.num_actions()); }
+
+  /// @brief The inner model's checkpoint type: the reward function is the task's, not learned
+  /// state, so a checkpoint of the inner model loads with or without it (docs/checkpoints.md).
+  static constexpr std::string_view kCheckpointType = M::kCheckpointType;
+
+  /// @brief Writes the inner model (its save()).
+  void save(BinaryWriter& w) const { inner_.save(w); }
+
+  /// @brief Replaces the inner model's learned state (its load(): all or nothing).
+  void load(BinaryReader& r) { inner_.load(r); }
 
   /// @brief Whether the task's reward replaces the learned one.
   [[nodiscard]] bool knows_reward() const { return static_cast<bool>(reward_); }
