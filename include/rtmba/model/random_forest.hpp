@@ -272,8 +272,10 @@ class RandomForest {
   }
 
   /// @brief Size and work counters: model_experiences (held), model_forgotten (forgotten under
-  /// max_experiences), model_trees, model_nodes, model_leaves, model_bytes (estimated, this copy
-  /// alone), model_rebuilt_nodes (nodes built by all updates so far), model_version.
+  /// max_experiences), model_trees (all forests' trees: one forest of num_trees per predicted
+  /// output, num_features + 2 of them, e.g. 4 x 2 = 8 for Mountain Car with `--nmodels 2`),
+  /// model_nodes, model_leaves, model_bytes (estimated, this copy alone), model_rebuilt_nodes
+  /// (nodes built by all updates so far), model_version.
   [[nodiscard]] Stats stats() const {
     double nodes = 0.0;
     double leaves = 0.0;
