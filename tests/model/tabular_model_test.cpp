@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include <algorithm>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -195,6 +196,24 @@ TEST_CASE("TabularModel: a batch with one bad experience is refused and changes 
                   std::invalid_argument);
   CHECK_THROWS_AS(line_model(rtmba::TabularModelConfig{5, std::nullopt, 1.0}),
                   std::invalid_argument);
+}
+
+TEST_CASE("TabularModel: a table whose entry keys would overflow 64 bits is refused",
+          "[model][tabular]") {
+  // 2^40 cells (the StateSpace maximum) x 2^23 actions = 2^63 keys: one too many.
+  const rtmba::StateSpace big({{0.0, 1.0, 1 << 20}, {0.0, 1.0, 1 << 20}});
+  REQUIRE(big.size() == std::int64_t{1} << 40);
+  const auto make = [&](int actions) {
+    return TabularModel(big, actions, rtmba::RewardRange{-1.0, 0.0});
+  };
+  try {
+    (void)make(1 << 23);
+    FAIL("expected std::invalid_argument");
+  } catch (const std::invalid_argument& e) {
+    CHECK_THAT(e.what(), Catch::Contains("1099511627776 cells x 8388608 actions") &&
+                             Catch::Contains("at most 1099511627775 cells"));
+  }
+  CHECK(make((1 << 23) - 1).stats().at("model_experiences") == 0.0);
 }
 
 TEST_CASE("TabularModel: copies are independent", "[model][tabular]") {

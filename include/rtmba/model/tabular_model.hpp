@@ -92,6 +92,14 @@ class TabularModel {
       throw std::invalid_argument("TabularModel: num_actions is " + std::to_string(num_actions_) +
                                   ", expected at least 1");
     }
+    // Entries are keyed cell * num_actions + action in 64 bits.
+    if (space_.size() > std::numeric_limits<std::int64_t>::max() / num_actions_) {
+      throw std::invalid_argument(
+          "TabularModel: " + std::to_string(space_.size()) + " cells x " +
+          std::to_string(num_actions_) + " actions do not fit the 64-bit entry key (at most " +
+          std::to_string(std::numeric_limits<std::int64_t>::max() / num_actions_) +
+          " cells with this many actions)");
+    }
     detail::check_limit(cfg_.known_threshold, limits::kKnownThreshold, "known_threshold",
                         "TabularModel");
     detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "TabularModel");
