@@ -1,0 +1,593 @@
+// SPDX-License-Identifier: MIT
+//
+// rtmba-car-study: what limits learning on the random-velocities car task
+// (docs/car_study.md#what-limits-learning). Three measurements, each printing a markdown table:
+//
+//   model     the TEXPLORE random forest (the CLI's texplore settings) trained on the first N of a
+//             fixed set of car transitions, scored on held-out transitions: the fraction of next
+//             velocities within 0.1 m/s and of rewards within 1, and the mean absolute errors;
+//   planning  UCT (the agent's settings) with rollouts per step and depth varied, planning with a
+//             fixed model (the true dynamics, or the forest trained on N transitions): the return
+//             on the episodes rtmba run plays as a multiple of the optimum's cost, and the value
+//             error at the visited states against the optimum's value-to-go;
+//   grid      the same with the planning grid varied (velocity bin width, or N bins per feature).
+//
+// Everything is sequential with iteration budgets and fixed seeds: the same command prints the
+// same table.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include <rtmba/agent/pid_controller.hpp>
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/env/car_optimum.hpp>
+#include <rtmba/env/car_velocity.hpp>
+#include <rtmba/model/known_reward.hpp>
+#include <rtmba/model/random_forest.hpp>
+#include <rtmba/planner/uct.hpp>
+#include <rtmba/util/random.hpp>
+#include <rtmba/util/state_space.hpp>
+
+namespace {
+
+using rtmba::Action;
+using rtmba::CarVelocity;
+using rtmba::CarVelocityConfig;
+using rtmba::Experience;
+using rtmba::State;
+
+// ---- the true dynamics as a model ---------------------------------------------------------------
+
+// The lag-free car's own dynamics as a Model: sample() is CarVelocity::apply() from the queried
+// state (set_state(): the true pedals at their targets, which is the whole state without lag), so
+// a planner using it has no model error. Learns nothing.
+class TrueCarModel {
+ public:
+  explicit TrueCarModel(const CarVelocityConfig& cfg) : proto_(cfg) {}
+
+  bool update(std::span<const Experience> /*batch*/) { return false; }
+
+  [[nodiscard]] rtmba::Outcome sample(const State& s, Action a, rtmba::Rng& /*rng*/) const {
+    CarVelocity sim = proto_;
+    sim.set_state(clamped(s));
+    rtmba::Outcome o;
+    o.reward = sim.apply(a);
+    o.next = sim.sensation();
+    return o;
+  }
+
+  [[nodiscard]] rtmba::Prediction predict(const State& s, Action a) const {
+    rtmba::Rng unused = rtmba::make_rng(0);
+    const rtmba::Outcome o = sample(s, a, unused);
+    rtmba::Prediction p;
+    p.outcomes.push_back(rtmba::Transition{o.next, 1.0});
+    p.reward = o.reward;
+    p.confidence = 1.0;
+    p.known = true;
+    return p;
+  }
+
+  [[nodiscard]] rtmba::Stats stats() const { return {}; }
+
+ private:
+  // A query may lie a little outside the bounds (a cell centre of a grid wider than them).
+  [[nodiscard]] State clamped(const State& s) const {
+    const rtmba::FeatureBounds b = proto_.bounds();
+    State c = s;
+    for (int i = 0; i < 4; ++i) {
+      c[i] = std::clamp(c[i], b.min[i], b.max[i]);
+    }
+    return c;
+  }
+
+  CarVelocity proto_;
+};
+
+static_assert(rtmba::Model<TrueCarModel>);
+
+// ---- data ---------------------------------------------------------------------------------------
+
+CarVelocityConfig car_config(bool lag, std::uint64_t env_seed) {
+  CarVelocityConfig c;
+  c.task = rtmba::CarTask::kRandom;
+  c.brake_lag = lag;
+  c.seed = env_seed;
+  return c;
+}
+
+// `count` transitions of carrandom episodes driven by the PID with, at each step, probability
+// `explore` of a uniformly random action instead (so the data covers the pedal levels the PID
+// never holds).
+std::vector<Experience> collect(bool lag, std::uint64_t seed, std::size_t count, double explore) {
+  CarVelocity env(car_config(lag, seed));
+  rtmba::PidController pid({}, env.config().control_hz);
+  rtmba::Rng rng = rtmba::make_rng(seed, 7);
+  std::vector<Experience> out;
+  out.reserve(count);
+  while (out.size() < count) {
+    env.reset();
+    State s = env.sensation();
+    Action a = pid.first_action(s);
+    for (int t = 0; t < env.max_steps() && out.size() < count; ++t) {
+      if (rtmba::bernoulli(rng, explore)) {
+        a = static_cast<Action>(rtmba::uniform_index(rng, CarVelocity::kNumActions));
+      }
+      Experience e;
+      e.state = s;
+      e.action = a;
+      e.reward = env.apply(a);
+      e.next = env.sensation();
+      e.terminal = false;
+      s = e.next;
+      out.push_back(e);
+      a = pid.next_action(e.reward, s);
+    }
+  }
+  return out;
+}
+
+std::vector<std::size_t> parse_sizes(const std::string& list) {
+  std::vector<std::size_t> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    out.push_back(static_cast<std::size_t>(std::stoull(item)));
+  }
+  return out;
+}
+
+std::string fixed(double x, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << x;
+  return os.str();
+}
+
+rtmba::TexploreOptions texplore_defaults(std::uint64_t seed) {
+  rtmba::TexploreOptions o;  // the CLI's texplore defaults (--nmodels 5, --lambda 0.1, ...)
+  o.seed = rtmba::trial_seeds(seed, 0).agent;
+  return o;
+}
+
+// ---- (a) model accuracy -------------------------------------------------------------------------
+
+struct Accuracy {
+  double v_within = 0.0;  // fraction of |predicted - true next velocity| <= 0.1 m/s
+  double r_within = 0.0;  // fraction of |predicted - true reward| <= 1
+  double v_mae = 0.0;
+  double r_mae = 0.0;
+  double v_sample_within = 0.0;  // the same for one sample (what a rollout draws)
+  double v_centre_within = 0.0;  // queried at the planning cell's centre, change added (UCT)
+  double r_centre_within = 0.0;
+};
+
+template <class M>
+Accuracy score(const M& model,
+               const std::vector<Experience>& test,
+               const rtmba::StateSpace& grid,
+               std::uint64_t seed) {
+  Accuracy acc;
+  rtmba::Rng rng = rtmba::make_rng(seed, 11);
+  for (const Experience& e : test) {
+    const rtmba::Prediction p = model.predict(e.state, e.action);
+    double v = 0.0;
+    for (const rtmba::Transition& t : p.outcomes) {
+      v += t.probability * t.next[1];
+    }
+    const double dv = std::abs(v - e.next[1]);
+    const double dr = std::abs(p.reward - e.reward);
+    acc.v_within += dv <= 0.1 ? 1.0 : 0.0;
+    acc.r_within += dr <= 1.0 ? 1.0 : 0.0;
+    acc.v_mae += dv;
+    acc.r_mae += dr;
+    const rtmba::Outcome o = model.sample(e.state, e.action, rng);
+    acc.v_sample_within += std::abs(o.next[1] - e.next[1]) <= 0.1 ? 1.0 : 0.0;
+    const State c = grid.center(grid.index(e.state));
+    const rtmba::Prediction pc = model.predict(c, e.action);
+    double vc = 0.0;
+    for (const rtmba::Transition& t : pc.outcomes) {
+      vc += t.probability * t.next[1];
+    }
+    acc.v_centre_within += std::abs(e.state[1] + (vc - c[1]) - e.next[1]) <= 0.1 ? 1.0 : 0.0;
+    acc.r_centre_within += std::abs(pc.reward - e.reward) <= 1.0 ? 1.0 : 0.0;
+  }
+  const auto n = static_cast<double>(test.size());
+  acc.v_within /= n;
+  acc.r_within /= n;
+  acc.v_mae /= n;
+  acc.r_mae /= n;
+  acc.v_sample_within /= n;
+  acc.v_centre_within /= n;
+  acc.r_centre_within /= n;
+  return acc;
+}
+
+int run_model(std::uint64_t seed,
+              const std::string& sizes_list,
+              std::size_t test_size,
+              double explore) {
+  const std::vector<std::size_t> sizes = parse_sizes(sizes_list);
+  const std::size_t most = *std::max_element(sizes.begin(), sizes.end());
+  std::cout << "| lag | experiences | next v within 0.1 m/s | reward within 1 | mean abs error v "
+               "(m/s) | mean abs error reward | one sample's v within 0.1 | at the cell centre: v "
+               "within 0.1 | at the cell centre: reward within 1 | update s |\n"
+               "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const bool lag : {false, true}) {
+    const std::vector<Experience> train = collect(lag, rtmba::derive_seed(seed, 1), most, explore);
+    const std::vector<Experience> test =
+        collect(lag, rtmba::derive_seed(seed, 2), test_size, explore);
+    const CarVelocity env(car_config(lag, seed));
+    const rtmba::TaskDescription task = rtmba::describe_task(env);
+    rtmba::RandomForest model = rtmba::make_texplore_model(task, texplore_defaults(seed));
+    std::size_t learned = 0;
+    for (const std::size_t n : sizes) {
+      const auto t0 = std::chrono::steady_clock::now();
+      // The agent learns one batch per step; the study grows the model in the batches between
+      // the sizes (its trees are rebuilt where contradicted, as the agent's are).
+      if (n > learned) {
+        model.update(std::span<const Experience>(train.data() + learned, n - learned));
+        learned = n;
+      }
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const Accuracy a = score(model, test, task.grid, seed);
+      std::cout << "| " << (lag ? "lag" : "no lag") << " | " << n << " | "
+                << fixed(100 * a.v_within, 1) << " % | " << fixed(100 * a.r_within, 1) << " % | "
+                << fixed(a.v_mae, 4) << " | " << fixed(a.r_mae, 3) << " | "
+                << fixed(100 * a.v_sample_within, 1) << " % | " << fixed(100 * a.v_centre_within, 1)
+                << " % | " << fixed(100 * a.r_centre_within, 1) << " % | " << fixed(secs, 2)
+                << " |\n";
+    }
+  }
+  return 0;
+}
+
+// ---- (b), (c) planning with a fixed model -------------------------------------------------------
+
+struct EpisodeResult {
+  double ret = 0.0;
+  double optimum = 0.0;
+  double value_error = 0.0;      // sum of V_UCT - V* over the probed states
+  double value_abs_error = 0.0;  // sum of |V_UCT - V*|
+  double value_scale = 0.0;      // sum of |V*|
+  int probes = 0;
+};
+
+// The discounted return of the optimum's actions from `env`'s state over `steps` steps.
+double optimum_value(const CarVelocity& env, int steps, double gamma, double cell) {
+  rtmba::CarOptimumConfig oc;
+  oc.velocity_cell = cell;
+  const rtmba::CarOptimum best = rtmba::solve_car_optimum(env, steps, oc);
+  CarVelocity sim = env;
+  double v = 0.0;
+  double g = 1.0;
+  for (const Action a : best.actions) {
+    v += g * sim.apply(a);
+    g *= gamma;
+  }
+  return v;
+}
+
+// The episodes from `starts`, one after another, with one UCT (the agent's settings, `depth`)
+// planning `rollouts` per step on `model`: its values carry over from step to step and from
+// episode to episode, as the agent's do. Every `probe_every` steps (0: never) the planner's value
+// max_a Q(s, .) after planning is compared with the optimum's discounted value from s.
+template <class M>
+std::vector<EpisodeResult> play(const std::vector<CarVelocity>& starts,
+                                std::shared_ptr<const M> model,
+                                const rtmba::StateSpace& grid,
+                                int rollouts,
+                                int depth,
+                                std::uint64_t seed,
+                                int probe_every,
+                                double value_cell) {
+  const rtmba::TexploreOptions opts = texplore_defaults(seed);
+  const rtmba::TaskDescription task = rtmba::describe_task(starts.front(), grid);
+  rtmba::UCTConfig uc;
+  uc.gamma = opts.gamma;
+  uc.lambda = opts.lambda;
+  uc.max_depth = depth;
+  uc.seed = rtmba::derive_seed(opts.seed, rtmba::kPlannerSeedStream);
+  rtmba::UCT<M> uct(task.grid, task.num_actions, task.rewards, uc);
+  uct.set_model(std::move(model));
+  rtmba::Rng rng = rtmba::make_rng(rtmba::derive_seed(opts.seed, rtmba::kAgentSeedStream));
+  std::vector<EpisodeResult> results;
+  for (const CarVelocity& start : starts) {
+    CarVelocity env = start;
+    EpisodeResult out;
+    const int steps = env.max_steps();
+    for (int t = 0; t < steps; ++t) {
+      const State s = env.sensation();
+      uct.plan(s, rtmba::Budget::iterations_only(rollouts), rng);
+      if (probe_every > 0 && t % probe_every == 0) {
+        const std::vector<double> q = uct.values(s);
+        const double v = *std::max_element(q.begin(), q.end());
+        const double star = optimum_value(env, steps, uc.gamma, value_cell);
+        out.value_error += v - star;
+        out.value_abs_error += std::abs(v - star);
+        out.value_scale += std::abs(star);
+        ++out.probes;
+      }
+      out.ret += env.apply(uct.select_action(s, rng));
+    }
+    out.optimum = rtmba::solve_car_optimum(start, steps).episode_return;
+    results.push_back(out);
+  }
+  return results;
+}
+
+struct PlanOptions {
+  std::uint64_t seed = 1;
+  int episodes = 4;
+  std::string model = "true";
+  std::size_t experiences = 10000;
+  double explore = 0.3;
+  int probe_every = 20;
+  double value_cell = 0.01;
+};
+
+// play() with the model opt.model names (the forest trained on opt.experiences transitions of
+// the PID with random actions, without lag).
+std::vector<EpisodeResult> play_model(const PlanOptions& opt,
+                                      const std::vector<CarVelocity>& starts,
+                                      const rtmba::StateSpace& grid,
+                                      int rollouts,
+                                      int depth) {
+  if (opt.model == "true") {
+    const auto model = std::make_shared<const TrueCarModel>(starts.front().config());
+    return play<TrueCarModel>(starts, model, grid, rollouts, depth, opt.seed, opt.probe_every,
+                              opt.value_cell);
+  }
+  const std::vector<Experience> train =
+      collect(false, rtmba::derive_seed(opt.seed, 1), opt.experiences, opt.explore);
+  rtmba::RandomForest forest =
+      rtmba::make_texplore_model(rtmba::describe_task(starts.front()), texplore_defaults(opt.seed));
+  forest.update(train);
+  using Known = rtmba::KnownReward<rtmba::RandomForest>;
+  rtmba::RewardFunction reward;
+  if (opt.model == "forest-known") {
+    reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
+  }
+  const auto model = std::make_shared<const Known>(std::move(forest), reward);
+  return play<Known>(starts, model, grid, rollouts, depth, opt.seed, opt.probe_every,
+                     opt.value_cell);
+}
+
+std::string model_label(const PlanOptions& opt) {
+  return opt.model == "true" ? "true dynamics"
+                             : opt.model + " (" + std::to_string(opt.experiences) + " experiences)";
+}
+
+// Runs `play` on the first `episodes` episodes of rtmba run --env carrandom --seed S, for the
+// model named by opt.model, and prints one table row.
+void plan_row(const PlanOptions& opt,
+              const std::string& label,
+              const rtmba::StateSpace& grid,
+              int rollouts,
+              int depth) {
+  const CarVelocityConfig cc = car_config(false, rtmba::trial_seeds(opt.seed, 0).env);
+  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<EpisodeResult> results = play_model(opt, starts, grid, rollouts, depth);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // All episodes, and the second half (the planner's values warmed up by the first).
+  const auto sum = [&](std::size_t from) {
+    EpisodeResult total;
+    for (std::size_t i = from; i < results.size(); ++i) {
+      const EpisodeResult& r = results[i];
+      total.ret += r.ret;
+      total.optimum += r.optimum;
+      total.value_error += r.value_error;
+      total.value_abs_error += r.value_abs_error;
+      total.value_scale += r.value_scale;
+      total.probes += r.probes;
+    }
+    return total;
+  };
+  const EpisodeResult total = sum(0);
+  const EpisodeResult late = sum(results.size() / 2);
+  const double n = opt.episodes;
+  std::cout << "| " << label << " | " << rollouts << " | " << depth << " | "
+            << fixed(total.ret / n, 1) << " | " << fixed(total.optimum / n, 1) << " | "
+            << fixed(total.ret / total.optimum, 2) << " | " << fixed(late.ret / late.optimum, 2)
+            << " | ";
+  if (total.probes > 0) {
+    std::cout << fixed(total.value_error / total.probes, 1) << " | "
+              << fixed(total.value_abs_error / total.probes, 1) << " | "
+              << fixed(100.0 * total.value_abs_error / std::max(total.value_scale, 1e-9), 0)
+              << " % | " << fixed(late.value_abs_error / std::max(late.probes, 1), 1) << " | ";
+  } else {
+    std::cout << "- | - | - | - | ";
+  }
+  std::cout << fixed(secs, 1) << " |\n";
+  std::cout.flush();
+}
+
+void plan_header(const std::string& first) {
+  std::cout << "| " << first
+            << " | rollouts per step | depth | mean return | optimum | cost / optimum's | "
+               "second half: cost / optimum's | mean value error V - V* | mean abs value error | "
+               "abs error / abs V* | second half: mean abs value error | s |\n"
+               "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+}
+
+std::vector<int> parse_ints(const std::string& list) {
+  std::vector<int> out;
+  for (const std::size_t v : parse_sizes(list)) {
+    out.push_back(static_cast<int>(v));
+  }
+  return out;
+}
+
+int run_planning(const PlanOptions& opt, const std::string& rollouts, const std::string& depths) {
+  const CarVelocity env(car_config(false, 1));
+  plan_header("model");
+  const std::string label = model_label(opt);
+  for (const int d : parse_ints(depths)) {
+    for (const int r : parse_ints(rollouts)) {
+      plan_row(opt, label, env.state_space(), r, d);
+    }
+  }
+  return 0;
+}
+
+// The car's grid with the current velocity's bin `width` (the default 0.1 m/s); the target's
+// 0.5 m/s and the pedal levels unchanged.
+rtmba::StateSpace car_grid(double width) {
+  const CarVelocity env(car_config(false, 1));
+  std::vector<rtmba::Axis> axes;
+  const rtmba::StateSpace base = env.state_space();
+  for (int i = 0; i < 4; ++i) {
+    axes.push_back(base.axis(i));
+  }
+  const int bins = static_cast<int>(std::lround(CarVelocity::kMaxVelocity / width)) + 1;
+  axes[1] = rtmba::Axis{-width / 2.0, CarVelocity::kMaxVelocity + width / 2.0, bins};
+  return rtmba::StateSpace(axes);
+}
+
+int run_grid(const PlanOptions& opt,
+             const std::string& widths,
+             const std::string& nstates,
+             int rollouts,
+             int depth) {
+  plan_header("grid");
+  std::stringstream ws(widths);
+  std::string item;
+  while (std::getline(ws, item, ',')) {
+    if (!item.empty()) {
+      plan_row(opt, "car grid, velocity bin " + item + " m/s", car_grid(std::stod(item)), rollouts,
+               depth);
+    }
+  }
+  const CarVelocity env(car_config(false, 1));
+  for (const int n : parse_ints(nstates)) {
+    plan_row(opt, "--nstates " + std::to_string(n), rtmba::StateSpace::uniform(env.bounds(), n),
+             rollouts, depth);
+  }
+  return 0;
+}
+
+// The learning curve of planning alone: per window of `window` episodes, the cost as a multiple
+// of the optimum's, the planner's values carrying over (the model is fixed).
+int run_curve(const PlanOptions& opt, int rollouts, int depth, int window) {
+  const CarVelocityConfig cc = car_config(false, rtmba::trial_seeds(opt.seed, 0).env);
+  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  const CarVelocity env(cc);
+  const std::vector<EpisodeResult> results =
+      play_model(opt, starts, env.state_space(), rollouts, depth);
+  std::cout << "| " << model_label(opt) << ", " << rollouts << " rollouts, depth " << depth;
+  for (std::size_t w = 0; w < results.size(); w += static_cast<std::size_t>(window)) {
+    double ret = 0.0;
+    double best = 0.0;
+    for (std::size_t i = w; i < std::min(results.size(), w + static_cast<std::size_t>(window));
+         ++i) {
+      ret += results[i].ret;
+      best += results[i].optimum;
+    }
+    std::cout << " | " << fixed(ret / best, 2);
+  }
+  std::cout << " |\n";
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{
+      "What limits learning on carrandom: model accuracy, planning budget and depth, grid "
+      "resolution (docs/car_study.md#what-limits-learning); prints markdown tables"};
+  app.require_subcommand(1);
+  std::uint64_t seed = 1;
+  app.add_option("--seed", seed, "experiment seed (episodes: those of rtmba run --seed S)");
+
+  CLI::App* model = app.add_subcommand("model", "forest accuracy on held-out transitions");
+  std::string sizes = "100,300,1000,3000,10000";
+  std::size_t test_size = 2000;
+  double explore = 0.3;
+  model->add_option("--sizes", sizes, "training sizes, comma-separated");
+  model->add_option("--test", test_size, "held-out transitions")->check(CLI::Range(1, 1000000));
+  model->add_option("--explore", explore, "probability of a random action instead of the PID's")
+      ->check(CLI::Range(0.0, 1.0));
+
+  PlanOptions popt;
+  const auto plan_options = [&](CLI::App* sub) {
+    sub->add_option("--episodes", popt.episodes, "episodes (start states)")
+        ->check(CLI::Range(1, 1000));
+    sub->add_option("--model", popt.model,
+                    "true: the car's own dynamics; forest: the random forest trained on "
+                    "--experiences transitions; forest-known: the same with the task's reward")
+        ->check(CLI::IsMember({"true", "forest", "forest-known"}));
+    sub->add_option("--experiences", popt.experiences, "training transitions of the forest")
+        ->check(CLI::Range(1, 10000000));
+    sub->add_option("--probe-every", popt.probe_every,
+                    "compare the value with the optimum's every this many steps (0: never)")
+        ->check(CLI::Range(0, 1000));
+    sub->add_option("--value-cell", popt.value_cell, "velocity cell of the optimum's value")
+        ->check(CLI::Range(1e-5, 1.0));
+  };
+  CLI::App* planning = app.add_subcommand("planning", "rollouts per step and depth");
+  plan_options(planning);
+  std::string rollouts = "10,50,200,1000";
+  std::string depths = "20,50,200";
+  planning->add_option("--rollouts", rollouts, "rollouts per step, comma-separated");
+  planning->add_option("--depths", depths, "UCT depths, comma-separated");
+
+  CLI::App* grid = app.add_subcommand("grid", "the planning grid's resolution");
+  plan_options(grid);
+  std::string widths = "0.025,0.05,0.1,0.2,0.5";
+  std::string nstates = "10,25,50,100";
+  int grid_rollouts = 200;
+  int grid_depth = 50;
+  grid->add_option("--widths", widths, "velocity bin widths (m/s) of the car grid");
+  grid->add_option("--nstates", nstates, "uniform grids: bins per feature");
+  grid->add_option("--rollouts", grid_rollouts, "rollouts per step")->check(CLI::Range(1, 1000000));
+  grid->add_option("--depth", grid_depth, "UCT depth")->check(CLI::Range(0, 100000));
+  CLI::App* curve = app.add_subcommand(
+      "curve", "cost / optimum's per window of episodes, planning on a fixed model (one row)");
+  plan_options(curve);
+  int curve_rollouts = 200;
+  int curve_depth = 200;
+  int window = 5;
+  curve->add_option("--rollouts", curve_rollouts, "rollouts per step")
+      ->check(CLI::Range(1, 1000000));
+  curve->add_option("--depth", curve_depth, "UCT depth")->check(CLI::Range(0, 100000));
+  curve->add_option("--window", window, "episodes per window")->check(CLI::Range(1, 1000));
+  CLI11_PARSE(app, argc, argv);
+
+  popt.seed = seed;
+  popt.explore = explore;
+  if (*model) {
+    return run_model(seed, sizes, test_size, explore);
+  }
+  if (*planning) {
+    return run_planning(popt, rollouts, depths);
+  }
+  if (*curve) {
+    popt.probe_every = 0;
+    return run_curve(popt, curve_rollouts, curve_depth, window);
+  }
+  return run_grid(popt, widths, nstates, grid_rollouts, grid_depth);
+}
+
+}  // namespace
+
+// Everything, the command line's set-up included, may throw; main() reports it and exits with 2.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "rtmba-car-study: " << e.what() << '\n';
+  } catch (...) {
+    std::cerr << "rtmba-car-study: unknown error\n";
+  }
+  return 2;
+}
