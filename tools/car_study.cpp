@@ -291,13 +291,18 @@ std::vector<EpisodeResult> play(const std::vector<CarVelocity>& starts,
                                 int depth,
                                 std::uint64_t seed,
                                 int probe_every,
-                                double value_cell) {
+                                double value_cell,
+                                std::optional<double> ucb_constant,
+                                double q_init) {
   const rtmba::TexploreOptions opts = texplore_defaults(seed);
   const rtmba::TaskDescription task = rtmba::describe_task(starts.front(), grid);
   rtmba::UCTConfig uc;
   uc.gamma = opts.gamma;
   uc.lambda = opts.lambda;
   uc.max_depth = depth;
+  uc.ucb_constant = ucb_constant;
+  uc.q_init_lo = q_init;
+  uc.q_init_hi = q_init + 0.01;
   uc.seed = rtmba::derive_seed(opts.seed, rtmba::kPlannerSeedStream);
   rtmba::UCT<M> uct(task.grid, task.num_actions, task.rewards, uc);
   uct.set_model(std::move(model));
@@ -335,6 +340,8 @@ struct PlanOptions {
   double explore = 0.3;
   int probe_every = 20;
   double value_cell = 0.01;
+  std::optional<double> ucb_constant;  // unset: UCT's derived 2 * span / (1 - gamma)
+  double q_init = 0.0;                 // Q starts in [q_init, q_init + 0.01)
 };
 
 // play() with the model opt.model names (the forest trained on opt.experiences transitions of
@@ -347,7 +354,7 @@ std::vector<EpisodeResult> play_model(const PlanOptions& opt,
   if (opt.model == "true") {
     const auto model = std::make_shared<const TrueCarModel>(starts.front().config());
     return play<TrueCarModel>(starts, model, grid, rollouts, depth, opt.seed, opt.probe_every,
-                              opt.value_cell);
+                              opt.value_cell, opt.ucb_constant, opt.q_init);
   }
   const std::vector<Experience> train =
       collect(false, rtmba::derive_seed(opt.seed, 1), opt.experiences, opt.explore);
@@ -361,12 +368,20 @@ std::vector<EpisodeResult> play_model(const PlanOptions& opt,
   }
   const auto model = std::make_shared<const Known>(std::move(forest), reward);
   return play<Known>(starts, model, grid, rollouts, depth, opt.seed, opt.probe_every,
-                     opt.value_cell);
+                     opt.value_cell, opt.ucb_constant, opt.q_init);
 }
 
 std::string model_label(const PlanOptions& opt) {
-  return opt.model == "true" ? "true dynamics"
-                             : opt.model + " (" + std::to_string(opt.experiences) + " experiences)";
+  std::string label = opt.model == "true"
+                          ? "true dynamics"
+                          : opt.model + " (" + std::to_string(opt.experiences) + " experiences)";
+  if (opt.ucb_constant) {
+    label += ", UCB constant " + fixed(*opt.ucb_constant, 0);
+  }
+  if (opt.q_init != 0.0) {
+    label += ", initial Q " + fixed(opt.q_init, 0);
+  }
+  return label;
 }
 
 // Runs `play` on the first `episodes` episodes of rtmba run --env carrandom --seed S, for the
@@ -533,6 +548,12 @@ int run(int argc, char** argv) {
         ->check(CLI::Range(0, 1000));
     sub->add_option("--value-cell", popt.value_cell, "velocity cell of the optimum's value")
         ->check(CLI::Range(1e-5, 1.0));
+    sub->add_option("--ucb-constant", popt.ucb_constant,
+                    "UCT's exploration constant (default: 2 * reward span / (1 - gamma))")
+        ->check(CLI::Range(0.0, 1e9));
+    sub->add_option("--q-init", popt.q_init,
+                    "UCT's initial values: uniform in [Q, Q + 0.01) (default 0, as the agent's)")
+        ->check(CLI::Range(-1e6, 1e6));
   };
   CLI::App* planning = app.add_subcommand("planning", "rollouts per step and depth");
   plan_options(planning);
