@@ -371,10 +371,9 @@ std::vector<EpisodeResult> play_model(const PlanOptions& opt,
                      opt.value_cell, opt.ucb_constant, opt.q_init);
 }
 
-std::string model_label(const PlanOptions& opt) {
-  std::string label = opt.model == "true"
-                          ? "true dynamics"
-                          : opt.model + " (" + std::to_string(opt.experiences) + " experiences)";
+// ", UCB constant C" and ", initial Q V" when they differ from the agent's.
+std::string planner_label(const PlanOptions& opt) {
+  std::string label;
   if (opt.ucb_constant) {
     label += ", UCB constant " + fixed(*opt.ucb_constant, 0);
   }
@@ -382,6 +381,13 @@ std::string model_label(const PlanOptions& opt) {
     label += ", initial Q " + fixed(opt.q_init, 0);
   }
   return label;
+}
+
+std::string model_label(const PlanOptions& opt) {
+  return (opt.model == "true"
+              ? std::string("true dynamics")
+              : opt.model + " (" + std::to_string(opt.experiences) + " experiences)") +
+         planner_label(opt);
 }
 
 // Runs `play` on the first `episodes` episodes of rtmba run --env carrandom --seed S, for the
@@ -516,6 +522,69 @@ int run_curve(const PlanOptions& opt, int rollouts, int depth, int window) {
   return 0;
 }
 
+// The learning agent itself: the sequential TEXPLORE agent (the forest learning from every step,
+// UCT planning `rollouts` per step at `depth`, the exploration constant and initial values of
+// `opt`) on the episodes rtmba run --env carrandom --seed S plays, seed experiences first; per
+// window of `window` episodes the cost as a multiple of the optimum's.
+int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool known) {
+  const CarVelocityConfig cc = car_config(false, rtmba::trial_seeds(opt.seed, 0).env);
+  CarVelocity env(cc);
+  const rtmba::TaskDescription task = rtmba::describe_task(env);
+  const rtmba::TexploreOptions opts = texplore_defaults(opt.seed);
+  using Known = rtmba::KnownReward<rtmba::RandomForest>;
+  rtmba::RewardFunction reward;
+  if (known) {
+    reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
+  }
+  rtmba::UCTConfig uc;
+  uc.gamma = opts.gamma;
+  uc.lambda = opts.lambda;
+  uc.max_depth = depth;
+  uc.ucb_constant = opt.ucb_constant;
+  uc.q_init_lo = opt.q_init;
+  uc.q_init_hi = opt.q_init + 0.01;
+  uc.seed = rtmba::derive_seed(opts.seed, rtmba::kPlannerSeedStream);
+  auto agent =
+      rtmba::assemble_sequential(Known(rtmba::make_texplore_model(task, opts), reward),
+                                 rtmba::UCT<Known>(task.grid, task.num_actions, task.rewards, uc),
+                                 task, opts.seed, rtmba::Budget::iterations_only(rollouts));
+  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  agent.seed(env.seed_experiences());
+  std::vector<double> returns;
+  std::vector<double> optima;
+  for (int e = 0; e < opt.episodes; ++e) {
+    double ret = 0.0;
+    Action a = agent.first_action(env.sensation());
+    for (int t = 0; t < env.max_steps(); ++t) {
+      const double r = env.apply(a);
+      ret += r;
+      if (t + 1 < env.max_steps()) {
+        a = agent.next_action(r, env.sensation());
+      } else {
+        agent.last_action(r);
+      }
+    }
+    returns.push_back(ret);
+    const CarVelocity& start = starts[static_cast<std::size_t>(e)];
+    optima.push_back(rtmba::solve_car_optimum(start, start.max_steps()).episode_return);
+    env.reset();
+  }
+  std::cout << "| learning agent, " << (known ? "known" : "learned") << " reward"
+            << planner_label(opt) << ", " << rollouts << " rollouts, depth " << depth;
+  for (std::size_t w = 0; w < returns.size(); w += static_cast<std::size_t>(window)) {
+    double ret = 0.0;
+    double best = 0.0;
+    for (std::size_t i = w; i < std::min(returns.size(), w + static_cast<std::size_t>(window));
+         ++i) {
+      ret += returns[i];
+      best += optima[i];
+    }
+    std::cout << " | " << fixed(ret / best, 2);
+  }
+  std::cout << " |\n";
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{
       "What limits learning on carrandom: model accuracy, planning budget and depth, grid "
@@ -582,6 +651,15 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(1, 1000000));
   curve->add_option("--depth", curve_depth, "UCT depth")->check(CLI::Range(0, 100000));
   curve->add_option("--window", window, "episodes per window")->check(CLI::Range(1, 1000));
+  CLI::App* learn = app.add_subcommand(
+      "learn", "the learning agent: cost / optimum's per window of episodes (one row)");
+  plan_options(learn);
+  bool known = false;
+  learn->add_option("--rollouts", curve_rollouts, "rollouts per step")
+      ->check(CLI::Range(1, 1000000));
+  learn->add_option("--depth", curve_depth, "UCT depth")->check(CLI::Range(0, 100000));
+  learn->add_option("--window", window, "episodes per window")->check(CLI::Range(1, 1000));
+  learn->add_flag("--known-reward", known, "plan with the task's reward (KnownReward)");
   CLI11_PARSE(app, argc, argv);
 
   popt.seed = seed;
@@ -591,6 +669,11 @@ int run(int argc, char** argv) {
   }
   if (*planning) {
     return run_planning(popt, rollouts, depths);
+  }
+  if (*learn) {
+    popt.model = "forest";
+    popt.experiences = 0;
+    return run_learn(popt, curve_rollouts, curve_depth, window, known);
   }
   if (*curve) {
     popt.probe_every = 0;
