@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
 // rtmba-car-study: what limits learning on the random-velocities car task
-// (docs/car_study.md#what-limits-learning). Three measurements, each printing a markdown table:
+// (docs/car_study.md#what-limits-learning). Five measurements, each printing a markdown table (or
+// one row of it):
 //
 //   model     the TEXPLORE random forest (the CLI's texplore settings) trained on the first N of a
 //             fixed set of car transitions, scored on held-out transitions: the fraction of next
@@ -10,7 +11,11 @@
 //             fixed model (the true dynamics, or the forest trained on N transitions): the return
 //             on the episodes rtmba run plays as a multiple of the optimum's cost, and the value
 //             error at the visited states against the optimum's value-to-go;
-//   grid      the same with the planning grid varied (velocity bin width, or N bins per feature).
+//   grid      the same with the planning grid varied (velocity bin width, or N bins per feature);
+//   curve     planning's own learning curve: cost / optimum's per window of episodes, the fixed
+//             model's planner carrying its values over (--ucb-constant, --q-init: UCT's settings);
+//   learn     the same for the learning agent (the sequential TEXPLORE agent, learned or known
+//             reward).
 //
 // Everything is sequential with iteration budgets and fixed seeds: the same command prints the
 // same table.
@@ -24,6 +29,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
