@@ -475,6 +475,7 @@ rtmba::StateSpace car_grid(double width) {
   const CarVelocity env(car_config(false, 1));
   std::vector<rtmba::Axis> axes;
   const rtmba::StateSpace base = env.state_space();
+  axes.reserve(4);
   for (int i = 0; i < 4; ++i) {
     axes.push_back(base.axis(i));
   }
