@@ -144,20 +144,43 @@ std::vector<Experience> collect(bool lag, std::uint64_t seed, std::size_t count,
   return out;
 }
 
-std::vector<std::size_t> parse_sizes(const std::string& list) {
-  std::vector<std::size_t> out;
-  std::stringstream ss(list);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    out.push_back(static_cast<std::size_t>(std::stoull(item)));
-  }
-  return out;
-}
-
 std::string fixed(double x, int digits) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(digits) << x;
   return os.str();
+}
+
+// A comma-separated list of numbers, each in [lo, hi].
+std::vector<double> parse_list(const std::string& list, double lo, double hi, const char* what) {
+  std::vector<double> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size() || !(v >= lo && v <= hi)) {
+      throw std::invalid_argument(std::string(what) + ": '" + item + "' is not a number in [" +
+                                  fixed(lo, 3) + ", " + fixed(hi, 0) + "]");
+    }
+    out.push_back(v);
+  }
+  if (out.empty()) {
+    throw std::invalid_argument(std::string(what) + ": empty list, expected at least one number");
+  }
+  return out;
+}
+
+std::vector<std::size_t> parse_sizes(const std::string& list, const char* what) {
+  std::vector<std::size_t> out;
+  for (const double v : parse_list(list, 1.0, 1e7, what)) {
+    out.push_back(static_cast<std::size_t>(v));
+  }
+  return out;
 }
 
 rtmba::TexploreOptions texplore_defaults(std::uint64_t seed) {
@@ -223,7 +246,7 @@ int run_model(std::uint64_t seed,
               const std::string& sizes_list,
               std::size_t test_size,
               double explore) {
-  const std::vector<std::size_t> sizes = parse_sizes(sizes_list);
+  const std::vector<std::size_t> sizes = parse_sizes(sizes_list, "--sizes");
   const std::size_t most = *std::max_element(sizes.begin(), sizes.end());
   std::cout << "| lag | experiences | next v within 0.1 m/s | reward within 1 | mean abs error v "
                "(m/s) | mean abs error reward | one sample's v within 0.1 | at the cell centre: v "
@@ -449,9 +472,9 @@ void plan_header(const std::string& first) {
                "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 }
 
-std::vector<int> parse_ints(const std::string& list) {
+std::vector<int> parse_ints(const std::string& list, const char* what) {
   std::vector<int> out;
-  for (const std::size_t v : parse_sizes(list)) {
+  for (const std::size_t v : parse_sizes(list, what)) {
     out.push_back(static_cast<int>(v));
   }
   return out;
@@ -461,8 +484,8 @@ int run_planning(const PlanOptions& opt, const std::string& rollouts, const std:
   const CarVelocity env(car_config(false, 1));
   plan_header("model");
   const std::string label = model_label(opt);
-  for (const int d : parse_ints(depths)) {
-    for (const int r : parse_ints(rollouts)) {
+  for (const int d : parse_ints(depths, "--depths")) {
+    for (const int r : parse_ints(rollouts, "--rollouts")) {
       plan_row(opt, label, env.state_space(), r, d);
     }
   }
@@ -490,16 +513,13 @@ int run_grid(const PlanOptions& opt,
              int rollouts,
              int depth) {
   plan_header("grid");
-  std::stringstream ws(widths);
-  std::string item;
-  while (std::getline(ws, item, ',')) {
-    if (!item.empty()) {
-      plan_row(opt, "car grid, velocity bin " + item + " m/s", car_grid(std::stod(item)), rollouts,
-               depth);
-    }
+  for (const double w : parse_list(widths, 1e-3, CarVelocity::kMaxVelocity, "--widths")) {
+    std::ostringstream label;
+    label << "car grid, velocity bin " << w << " m/s";
+    plan_row(opt, label.str(), car_grid(w), rollouts, depth);
   }
   const CarVelocity env(car_config(false, 1));
-  for (const int n : parse_ints(nstates)) {
+  for (const int n : parse_ints(nstates, "--nstates")) {
     plan_row(opt, "--nstates " + std::to_string(n), rtmba::StateSpace::uniform(env.bounds(), n),
              rollouts, depth);
   }
