@@ -37,6 +37,9 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   o.lambda = cfg.real("--lambda");
   o.seconds_per_step = 1.0 / cfg.real("--actrate");
   o.planner_threads = cfg.int32("--planner-threads");
+  if (cfg.has("--ucb-constant")) {
+    o.ucb_constant = cfg.real("--ucb-constant");
+  }
   o.forest.num_trees = cfg.int32("--nmodels");
   o.forest.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
   o.seed = seed;
@@ -120,13 +123,16 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 3> kOptions{"--actrate", "--lambda", "--rollouts"};
+  static constexpr std::array<std::string_view, 4> kOptions{"--actrate", "--lambda", "--rollouts",
+                                                            "--ucb-constant"};
 
   static void fields(const RunConfig& cfg, Json& j) {
     const auto rollouts = cfg.maybe_integer("--rollouts");
     j["actrate"] = cfg.real("--actrate");
     j["lambda"] = cfg.real("--lambda");
     j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
+    j["ucb_constant"] =
+        cfg.has("--ucb-constant") ? Json(cfg.real("--ucb-constant")) : Json(nullptr);
   }
 
   template <Model M>
@@ -302,6 +308,11 @@ struct ModelBased {
         {"--lambda", [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--lambda"); },
          "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--lambda")) +
              ")"});
+    f.options.push_back(
+        {"--ucb-constant",
+         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--ucb-constant"); },
+         "the UCT planners (--planner " +
+             join_or(choices_taking<PlannerChoices>("--ucb-constant")) + ")"});
     f.options.push_back({"--rollouts",
                          [self](const RunConfig& cfg) {
                            return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
@@ -369,10 +380,15 @@ std::vector<OptionSpec> model_based_specs() {
       spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
   m.default_integer = kDefaultKnownThreshold;
   m.limit = limits::kKnownThreshold;
+  OptionSpec ucb = spec("--ucb-constant", OptionKind::kReal,
+                        "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
+                        "reference's 2 max(reward span, 1) / (1 - gamma); docs/car_study.md)");
+  ucb.optional = true;
+  ucb.limit = limits::kUcbConstant;
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
-  return {model, planner, rollouts, lambda, nmodels, m, known};
+  return {model, planner, rollouts, lambda, nmodels, m, known, ucb};
 }
 
 }  // namespace

@@ -339,6 +339,38 @@ TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
   CHECK(nlohmann::json::parse(lines[0]).at("hz") == 10.0);
 }
 
+TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded", "[cli]") {
+  ScratchDir dir("ucb_constant");
+  const std::string run =
+      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --episodes 2 "
+      "--seed 3 --out ";
+  std::vector<double> returns;
+  for (const char* c : {"", " --ucb-constant 0", " --ucb-constant 10"}) {
+    CAPTURE(c);
+    const std::string out = "u" + std::to_string(returns.size()) + ".jsonl";
+    const CliResult r = dir.run(run + out + c);
+    REQUIRE(r.exit_code == 0);
+    const auto lines = read_json_lines(dir.path() / out);
+    REQUIRE(lines.size() == 3);
+    if (std::string(c).empty()) {
+      CHECK(lines[0].at("ucb_constant").is_null());  // the derived 2 max(span, 1) / (1 - gamma)
+    } else {
+      CHECK(lines[0].at("ucb_constant") == std::stod(std::string(c).substr(16)));
+    }
+    returns.push_back(lines[1].at("return").get<double>() + lines[2].at("return").get<double>());
+  }
+  // The same seed and budget: only the constant differs, and greedy (0), 10 and the derived
+  // 24,000 pick different actions on the car.
+  CHECK(returns[0] != returns[1]);
+  CHECK(returns[1] != returns[2]);
+  const CliResult vi = dir.run("run --agent modelbased --env mcar --episodes 1 --ucb-constant 1");
+  CHECK(vi.exit_code == 2);
+  CHECK_THAT(vi.err, Catch::Matchers::Contains("--ucb-constant applies only to the UCT planners"));
+  const CliResult neg = dir.run("run --agent texplore --env mcar --episodes 1 --ucb-constant -1");
+  CHECK(neg.exit_code == 2);
+  CHECK_THAT(neg.err, Catch::Matchers::Contains("--ucb-constant is -1, expected a value in [0, "));
+}
+
 TEST_CASE(
     "cli: --known-reward plans with the car's reward function, and tasks without one refuse it",
     "[cli]") {

@@ -20,6 +20,7 @@
 #include <chrono>
 #include <concepts>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -105,6 +106,9 @@ struct TexploreOptions {
   /// Budget{}): 1/kDefaultActRate s.
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
+  /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
+  /// (docs/car_study.md#what-limits-learning measures smaller ones on the car).
+  std::optional<double> ucb_constant;
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
@@ -125,6 +129,7 @@ template <Model M>
   UCTConfig uc;
   uc.gamma = options.gamma;
   uc.lambda = options.lambda;
+  uc.ucb_constant = options.ucb_constant;
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
   detail::check_limit(options.seconds_per_step, limits::kSecondsPerStep, "seconds_per_step",
                       "make_texplore_planner");

@@ -159,6 +159,9 @@ class UCT : public detail::GridPlanner<M> {
                         cfg_.ucb_constant ? limits::kDiscount : limits::kDiscountBelowOne, "gamma",
                         kWhere);
     detail::check_range(cfg_.lambda, 0.0, 1.0, "lambda", kWhere);
+    if (cfg_.ucb_constant) {
+      detail::check_limit(*cfg_.ucb_constant, limits::kUcbConstant, "ucb_constant", kWhere);
+    }
     detail::check_limit(cfg_.max_depth, limits::kRolloutDepth, "max_depth", kWhere);
     detail::check_range(cfg_.step_size_offset, std::numeric_limits<double>::min(), kBig,
                         "step_size_offset", kWhere);

@@ -124,6 +124,9 @@ inline constexpr Limit<double> kProbability{0.0, 1.0};
 inline constexpr double kMaxInitialMagnitude = 1e12;
 /// @brief An initial value.
 inline constexpr Limit<double> kInitialValue{-kMaxInitialMagnitude, kMaxInitialMagnitude};
+/// @brief UCT's exploration constant when given (UCTConfig::ucb_constant, --ucb-constant): as
+/// large as an initial value, so that Q + c sqrt(ln N / n) stays finite.
+inline constexpr Limit<double> kUcbConstant{0.0, kMaxInitialMagnitude};
 
 // ---- work per step -----------------------------------------------------------------------------
 
