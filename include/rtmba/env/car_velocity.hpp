@@ -6,17 +6,20 @@
 /// ICRA 2012, section IV-B; docs/reference.md#car-velocity-control).
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -342,6 +345,91 @@ class CarVelocity {
 
   /// @brief The configuration.
   [[nodiscard]] const CarVelocityConfig& config() const { return cfg_; }
+
+  /// @brief The name of save()'s section in a checkpoint.
+  static constexpr std::string_view kCheckpointName = "CarVelocity";
+
+  /// @brief Writes the configuration (compared by load()), the generator and the whole state
+  /// (observed and hidden: true pedals, brake actuator velocity), so that a loaded copy goes on
+  /// exactly as this one would (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    w.i64(static_cast<std::int64_t>(cfg_.task));
+    w.boolean(cfg_.start_velocity.has_value());
+    w.f64(cfg_.start_velocity.value_or(0.0));
+    w.boolean(cfg_.target_velocity.has_value());
+    w.f64(cfg_.target_velocity.value_or(0.0));
+    w.f64(cfg_.control_hz);
+    w.f64(cfg_.episode_seconds);
+    w.boolean(cfg_.brake_lag);
+    w.u64(cfg_.seed);
+    write_rng(w, rng_);
+    for (const double x : {target_, vel_, throttle_target_, brake_target_, true_throttle_,
+                           true_brake_, brake_velocity_}) {
+      w.f64(x);
+    }
+  }
+
+  /// @brief Reads what save() wrote; all or nothing (a throwing load leaves the task as it was).
+  /// @throws CheckpointError if a setting differs from this task's (naming both values) or a
+  /// value is out of range (a velocity or pedal outside bounds(), a brake outside [0, 1]).
+  void load(BinaryReader& r) {
+    const auto differs = [&](const char* what, const std::string& in_file, const std::string& own) {
+      r.fail(std::string("CarVelocity ") + what + " is " + in_file + " in the checkpoint but " +
+             own + " in the environment it is loaded into");
+    };
+    const auto same_int = [&](const char* what, std::int64_t in_file, std::int64_t own) {
+      if (in_file != own) {
+        differs(what, std::to_string(in_file), std::to_string(own));
+      }
+    };
+    const auto same_real = [&](const char* what, double in_file, double own) {
+      if (std::bit_cast<std::uint64_t>(in_file) != std::bit_cast<std::uint64_t>(own)) {
+        differs(what, std::to_string(in_file), std::to_string(own));
+      }
+    };
+    const auto same_optional = [&](const char* what, std::optional<double> own) {
+      const bool has = r.boolean(what);
+      const double v = r.f64(what);
+      same_int(what, has ? 1 : 0, own ? 1 : 0);
+      if (has) {
+        same_real(what, v, *own);
+      }
+    };
+    same_int("task", r.i64("CarVelocity task"), static_cast<std::int64_t>(cfg_.task));
+    same_optional("start_velocity", cfg_.start_velocity);
+    same_optional("target_velocity", cfg_.target_velocity);
+    same_real("control_hz", r.f64("CarVelocity control_hz"), cfg_.control_hz);
+    same_real("episode_seconds", r.f64("CarVelocity episode_seconds"), cfg_.episode_seconds);
+    same_int("brake_lag", r.boolean("CarVelocity brake_lag") ? 1 : 0, cfg_.brake_lag ? 1 : 0);
+    const std::uint64_t seed = r.u64("CarVelocity seed");
+    if (seed != cfg_.seed) {
+      differs("seed", std::to_string(seed), std::to_string(cfg_.seed));
+    }
+    Rng rng = read_rng(r, "CarVelocity generator");
+    const auto in = [&](const char* what, double lo, double hi) {
+      const double x = r.finite(what);
+      if (x < lo || x > hi) {
+        r.fail(std::string(what) + " is " + std::to_string(x) + ", expected " + std::to_string(lo) +
+               " to " + std::to_string(hi));
+      }
+      return x;
+    };
+    const double target = in("CarVelocity target velocity", 0.0, kMaxVelocity);
+    const double vel = in("CarVelocity velocity", 0.0, kMaxVelocity);
+    const double throttle_target = in("CarVelocity throttle target", 0.0, kMaxThrottle);
+    const double brake_target = in("CarVelocity brake target", 0.0, kMaxBrake);
+    const double true_throttle = in("CarVelocity true throttle", 0.0, kMaxThrottle);
+    const double true_brake = in("CarVelocity true brake", 0.0, kMaxBrake);
+    const double brake_velocity = r.finite("CarVelocity brake velocity");
+    rng_ = rng;
+    target_ = target;
+    vel_ = vel;
+    throttle_target_ = throttle_target;
+    brake_target_ = brake_target;
+    true_throttle_ = true_throttle;
+    true_brake_ = true_brake;
+    brake_velocity_ = brake_velocity;
+  }
 
   /// @brief The velocity every episode of `cfg` starts at: cfg.start_velocity if set, else the
   /// task's (2 m/s for car2to7, 7 for car7to2); nothing if it is drawn (carrandom).

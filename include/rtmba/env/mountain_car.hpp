@@ -10,11 +10,14 @@
 #include <deque>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -202,6 +205,83 @@ class MountainCar {
 
   /// @brief The configuration.
   [[nodiscard]] const MountainCarConfig& config() const { return cfg_; }
+
+  /// @brief The name of save()'s section in a checkpoint.
+  static constexpr std::string_view kCheckpointName = "MountainCar";
+
+  /// @brief Writes the configuration (compared by load()), the generator and the episode state
+  /// (position, velocity, the delay in force and its history), so that a loaded copy goes on
+  /// exactly as this one would (docs/checkpoints.md).
+  void save(BinaryWriter& w) const {
+    w.boolean(cfg_.stochastic);
+    w.i64(cfg_.delay);
+    w.i64(cfg_.max_steps);
+    w.u64(cfg_.seed);
+    write_rng(w, rng_);
+    w.f64(pos_);
+    w.f64(vel_);
+    w.i64(delay_);
+    w.size(pos_history_.size());
+    for (std::size_t i = 0; i < pos_history_.size(); ++i) {
+      w.f64(pos_history_[i]);
+      w.f64(vel_history_[i]);
+    }
+  }
+
+  /// @brief Reads what save() wrote; all or nothing (a throwing load leaves the task as it was).
+  /// @throws CheckpointError if a setting differs from this task's (naming both values) or a
+  /// value is out of range (a position or velocity outside bounds(), a history of another
+  /// length than the delay in force).
+  void load(BinaryReader& r) {
+    const auto same = [&](const char* what, auto in_file, auto own) {
+      if (in_file != own) {
+        r.fail(std::string("MountainCar ") + what + " is " + std::to_string(in_file) +
+               " in the checkpoint but " + std::to_string(own) +
+               " in the environment it is loaded into");
+      }
+    };
+    same("stochastic", static_cast<int>(r.boolean("MountainCar stochastic")),
+         static_cast<int>(cfg_.stochastic));
+    same("delay", r.i64("MountainCar delay"), static_cast<std::int64_t>(cfg_.delay));
+    same("max_steps", r.i64("MountainCar max_steps"), static_cast<std::int64_t>(cfg_.max_steps));
+    same("seed", r.u64("MountainCar seed"), cfg_.seed);
+    Rng rng = read_rng(r, "MountainCar generator");
+    const auto position = [&] {
+      const double x = r.finite("MountainCar position");
+      if (x < kMinPosition || x > kMaxPosition) {
+        r.fail("MountainCar position is " + std::to_string(x) + ", expected -1.2 to 0.6");
+      }
+      return x;
+    };
+    const auto velocity = [&] {
+      const double v = r.finite("MountainCar velocity");
+      if (v < -kMaxSpeed || v > kMaxSpeed) {
+        r.fail("MountainCar velocity is " + std::to_string(v) + ", expected -0.07 to 0.07");
+      }
+      return v;
+    };
+    const double pos = position();
+    const double vel = velocity();
+    const auto delay = static_cast<int>(r.i64_in("MountainCar delay in force", 0, cfg_.delay));
+    const std::size_t n =
+        r.count("MountainCar history", static_cast<std::uint64_t>(delay), 2 * sizeof(double));
+    if (n != static_cast<std::size_t>(delay)) {
+      r.fail("MountainCar history holds " + std::to_string(n) + " states, expected the delay " +
+             std::to_string(delay));
+    }
+    std::deque<double> pos_history;
+    std::deque<double> vel_history;
+    for (std::size_t i = 0; i < n; ++i) {
+      pos_history.push_back(position());
+      vel_history.push_back(velocity());
+    }
+    rng_ = rng;
+    pos_ = pos;
+    vel_ = vel;
+    delay_ = delay;
+    pos_history_ = std::move(pos_history);
+    vel_history_ = std::move(vel_history);
+  }
 
   /// @brief The paper's discretization: 100 bins per feature.
   static constexpr int kDefaultBins = kDefaultGridBins;
