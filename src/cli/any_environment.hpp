@@ -6,15 +6,28 @@
 #include <concepts>
 #include <memory>
 #include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/state_space.hpp>
 
 namespace rtmba::cli {
+
+/// An environment whose generator and episode state can be saved and loaded, so that a resumed
+/// run goes on exactly (MountainCar, CarVelocity).
+template <class E>
+concept CheckpointableEnvironment = requires(const E& ce, E& e, BinaryWriter& w, BinaryReader& r) {
+  { E::kCheckpointName } -> std::convertible_to<std::string_view>;
+  ce.save(w);
+  e.load(r);
+};
 
 /// An Environment holding any Environment `E` (moved in). own_grid() is the planning grid of `E`
 /// if it has one (a state_space() member), for describe_task().
@@ -60,6 +73,16 @@ class AnyEnvironment {
   /// The planning grid of the environment inside, if it has its own.
   [[nodiscard]] const std::optional<StateSpace>& own_grid() const { return grid_; }
 
+  /// The name of the environment's checkpoint section ("MountainCar"); empty if it has none
+  /// (not a CheckpointableEnvironment): save() and load() then throw std::logic_error.
+  [[nodiscard]] std::string checkpoint_name() const { return impl_->checkpoint_name(); }
+
+  /// Writes the environment's generator and episode state (E::save).
+  void save(BinaryWriter& w) const { impl_->save(w); }
+
+  /// Reads what save() wrote (E::load: all or nothing). @throws CheckpointError.
+  void load(BinaryReader& r) { impl_->load(r); }
+
  private:
   struct Base {
     Base() = default;
@@ -79,6 +102,9 @@ class AnyEnvironment {
     virtual std::vector<Experience> seed_experiences() = 0;
     [[nodiscard]] virtual Action held_action(Action last) const = 0;
     [[nodiscard]] virtual Action idle_action() const = 0;
+    [[nodiscard]] virtual std::string checkpoint_name() const = 0;
+    virtual void save(BinaryWriter& w) const = 0;
+    virtual void load(BinaryReader& r) = 0;
   };
 
   template <Environment E>
@@ -108,6 +134,32 @@ class AnyEnvironment {
     }
 
     [[nodiscard]] Action idle_action() const override { return rtmba::idle_action(env); }
+
+    [[nodiscard]] std::string checkpoint_name() const override {
+      if constexpr (CheckpointableEnvironment<E>) {
+        return std::string(E::kCheckpointName);
+      } else {
+        return {};
+      }
+    }
+
+    void save(BinaryWriter& w) const override {
+      if constexpr (CheckpointableEnvironment<E>) {
+        env.save(w);
+      } else {
+        static_cast<void>(w);
+        throw std::logic_error("AnyEnvironment::save: this environment cannot be checkpointed");
+      }
+    }
+
+    void load(BinaryReader& r) override {
+      if constexpr (CheckpointableEnvironment<E>) {
+        env.load(r);
+      } else {
+        static_cast<void>(r);
+        throw std::logic_error("AnyEnvironment::load: this environment cannot be checkpointed");
+      }
+    }
 
     E env;
   };

@@ -5,9 +5,11 @@
 #include "cli/app.hpp"
 
 #include <csignal>
+#include <cstddef>
 #include <cstdint>
 #include <exception>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <stop_token>
@@ -17,14 +19,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/version.hpp>
 
 #include "cli/output.hpp"
 #include "cli/output_file.hpp"
+#include "cli/run_checkpoint.hpp"
 #include "cli/stop_signals.hpp"
 #include "cli/text.hpp"
 #include "cli/trial.hpp"
+#include <unistd.h>
 
 namespace rtmba::cli {
 namespace {
@@ -107,6 +112,25 @@ void add_experiment_options(CLI::App& run,
       ->type_name("FLOAT")
       ->capture_default_str()
       ->group("Experiment");
+  run.add_option("--save", cfg.save,
+                 "Write a checkpoint of the run (agent, environment, episodes done) to this file "
+                 "when the run ends, also when a signal stops it; atomically replaced "
+                 "(docs/checkpoints.md#rtmba-run)")
+      ->type_name("FILE")
+      ->group("Checkpoints");
+  raw["--checkpoint-every"] = "";
+  run.add_option("--checkpoint-every", raw["--checkpoint-every"],
+                 "Also write the --save checkpoint after every N-th episode (counted from the "
+                 "run's first, loaded ones included), in " +
+                     describe(limits::kCheckpointEvery))
+      ->type_name("N")
+      ->group("Checkpoints");
+  run.add_option("--load", cfg.load,
+                 "Resume the run checkpointed in this file: give the same options (a checkpoint "
+                 "of another agent, environment, seed or setting is refused); episodes go on "
+                 "from the checkpoint's, --episodes more")
+      ->type_name("FILE")
+      ->group("Checkpoints");
   run.add_option("--trace", cfg.trace,
                  "Also write one JSON line per step (trial, episode, step, state, action, reward, "
                  "next_state, terminal, held) to this file")
@@ -178,13 +202,14 @@ struct RunReport {
   std::int64_t episodes = 0;          ///< episode lines written
   std::optional<EpisodeRecord> last;  ///< the last episode written (its agent stats dropped)
   std::string out;                    ///< --out as given
+  std::string save;                   ///< --save as given; empty = none
+  std::int64_t saved_episodes = 0;    ///< the episodes done in the checkpoint written last
 };
 
 // The end of a run a signal stopped: called once, after the last record (the partial episode,
-// if one was in progress) is written and before the trial in progress is destroyed (its agent's
-// threads joined) and the outputs are committed: whatever else a stopped run must still do
-// with that trial (a checkpoint of its agent) belongs at its call. Returns the one-line message
-// for stderr.
+// if one was in progress) is written and the checkpoint of --save taken, before the trial in
+// progress is destroyed (its agent's threads joined) and the outputs are committed. Returns the
+// one-line message for stderr.
 std::string stopped_run(const RunReport& r) {
   std::string msg =
       std::string("rtmba run: stopped by ") + (r.signal == SIGINT ? "SIGINT" : "SIGTERM") + ": ";
@@ -200,7 +225,32 @@ std::string stopped_run(const RunReport& r) {
   }
   msg += "; " + std::to_string(r.episodes) + " episode line" + (r.episodes == 1 ? "" : "s") +
          " in --out " + r.out;
+  if (!r.save.empty()) {
+    msg += "; checkpoint of " + std::to_string(r.saved_episodes) + " episodes in --save " + r.save;
+  }
   return msg;
+}
+
+// The temporary file rtmba::atomic_write_file writes beside `path` (removed by a second signal).
+std::string checkpoint_temp(const std::string& path) {
+  return path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
+}
+
+// Why `trial` cannot be checkpointed, or empty if it can.
+std::string not_checkpointable(const RunConfig& cfg, const Trial& trial) {
+  if (!trial.agent->checkpointable()) {
+    std::string type;
+    if (const auto agent = trial.settings.find("agent");
+        agent != trial.settings.end() && agent->contains("type") && agent->at("type").is_string()) {
+      type = " (" + agent->at("type").get<std::string>() + ")";
+    }
+    return "--agent " + cfg.agent + type +
+           " cannot be checkpointed (docs/checkpoints.md lists the agents that can)";
+  }
+  if (trial.env->checkpoint_name().empty()) {
+    return "--env " + cfg.env + " cannot be checkpointed (its state cannot be saved)";
+  }
+  return {};
 }
 
 // Converts the given numeric options strictly (parse_integer); the experiment's own are also
@@ -215,6 +265,9 @@ void parse_numbers(const Registry& registry, const RawNumbers& raw, RunConfig& c
   cfg.trials = int_field("--trials", limits::kTrials);
   cfg.seed = parse_unsigned("--seed", raw.at("--seed"), limits::kSeed);
   cfg.speedup = parse_real("--speedup", raw.at("--speedup"), limits::kSpeedup);
+  if (const std::string& every = raw.at("--checkpoint-every"); !every.empty()) {
+    cfg.checkpoint_every = int_field("--checkpoint-every", limits::kCheckpointEvery);
+  }
   for (const OptionSpec& spec : registry.options) {
     if (cfg.has(spec.name) && (spec.kind == OptionKind::kInt || spec.kind == OptionKind::kInt64 ||
                                spec.kind == OptionKind::kReal)) {
@@ -235,15 +288,68 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
   }
+  const bool checkpoints = !cfg.save.empty() || !cfg.load.empty();
+  if (checkpoints) {
+    if (const std::string why = not_checkpointable(cfg, current); !why.empty()) {
+      std::cerr << "rtmba run: " << (cfg.save.empty() ? "--load" : "--save") << ": " << why << '\n';
+      return kExitUsage;
+    }
+  }
+  nlohmann::ordered_json config = config_json(registry, cfg, current.settings);
+  const nlohmann::ordered_json identity = run_identity(config);
+  // --load: the checkpoint is read, checked against this run and loaded into trial 0 before any
+  // output is opened, so a refused one writes nothing.
+  std::int64_t first_episode = 0;
+  if (!cfg.load.empty()) {
+    const std::string context = "--load " + cfg.load;
+    try {
+      const std::vector<std::uint8_t> bytes = read_file(cfg.load, kMaxCheckpointBytes);
+      const RunCheckpoint loaded = decode(bytes, context);
+      restore(current, loaded, identity, context);
+      first_episode = loaded.episodes;
+      config["loaded_from"] = {
+          {"path", cfg.load}, {"episodes", loaded.episodes}, {"crc32", loaded.payload_crc}};
+    } catch (const std::exception& e) {  // CheckpointError, or the file cannot be read
+      const std::string what = e.what();
+      std::cerr << "rtmba run: " << (what.rfind(context, 0) == 0 ? "" : context + ": ") << what
+                << '\n';
+      return kExitUsage;
+    }
+    if (first_episode + cfg.episodes > std::numeric_limits<int>::max()) {
+      std::cerr << "rtmba run: --load " << cfg.load << " holds " << first_episode << " episodes; "
+                << cfg.episodes << " more would number beyond " << std::numeric_limits<int>::max()
+                << '\n';
+      return kExitUsage;
+    }
+  }
+  config["save"] =
+      cfg.save.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.save);
+  config["checkpoint_every"] = cfg.checkpoint_every == 0
+                                   ? nlohmann::ordered_json(nullptr)
+                                   : nlohmann::ordered_json(cfg.checkpoint_every);
+  if (!config.contains("loaded_from")) {
+    config["loaded_from"] = nullptr;
+  }
   // Every output is resolved, told apart from the others and opened (a temporary file beside
   // each target) before any is written: a failure here leaves every existing file as it was.
   std::vector<OutputTarget> targets;
+  std::optional<OutputTarget> save_target;
   try {
     targets.push_back(resolve_output("--out", cfg.out));
     if (!cfg.trace.empty()) {
       targets.push_back(resolve_output("--trace", cfg.trace));
     }
-    check_distinct(targets);
+    std::vector<OutputTarget> all = targets;
+    if (!cfg.save.empty()) {
+      save_target = resolve_output("--save", cfg.save);
+      if (save_target->stream) {
+        throw OutputError("cannot write --save " + cfg.save +
+                          ": a checkpoint must be a regular file (it is replaced by a rename), "
+                          "not stdout, a device or a FIFO");
+      }
+      all.push_back(*save_target);
+    }
+    check_distinct(all);
   } catch (const OutputError& e) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
@@ -269,28 +375,69 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
   }
-  signals->discard_on_exit(trace ? std::vector<std::string>{out->temp_path(), trace->temp_path()}
-                                 : std::vector<std::string>{out->temp_path()});
+  std::vector<std::string> discard{out->temp_path()};
+  if (trace) {
+    discard.push_back(trace->temp_path());
+  }
+  if (save_target) {
+    discard.push_back(checkpoint_temp(save_target->path));
+  }
+  signals->discard_on_exit(std::move(discard));
   RunReport report;
   report.out = cfg.out;
+  report.save = cfg.save;
+  // Writes the checkpoint of the trial in progress after `done` episodes (between episodes:
+  // the runner has reset the environment and made the agent's last call of the episode).
+  std::int64_t saved = -1;
+  const auto save = [&](std::int64_t done) {
+    if (!save_target || done == saved) {
+      return;
+    }
+    RunCheckpoint c = capture(current, identity, done, 0);
+    atomic_write_file(save_target->path, encode(c));
+    saved = done;
+    report.saved_episodes = done;
+  };
   try {
-    out->write_line(json_line(config_json(registry, cfg, current.settings)));
+    out->write_line(json_line(config));
     Progress progress(cfg.trials, cfg.episodes);
     TrialHooks hooks;
     hooks.stop = stop.get_token();
+    const auto offset = static_cast<int>(first_episode);
     hooks.on_episode_end = [&](const EpisodeRecord& r) {
-      out->write_line(json_line(episode_json(r)));
+      EpisodeRecord numbered = r;
+      numbered.episode += offset;
+      out->write_line(json_line(episode_json(numbered)));
       ++report.episodes;
-      report.last = r;
+      report.last = numbered;
       report.last->agent_stats.clear();
-      progress.episode_done(r);
+      progress.episode_done(numbered);
+      const std::int64_t done = first_episode + report.episodes;
+      if (cfg.checkpoint_every > 0 && done % cfg.checkpoint_every == 0) {
+        save(done);
+      }
     };
     if (trace) {
-      hooks.on_step = [&](const StepRecord& r) { trace->write_line(json_line(step_json(r))); };
+      hooks.on_step = [&](const StepRecord& r) {
+        if (offset == 0) {
+          trace->write_line(json_line(step_json(r)));
+        } else {
+          StepRecord numbered = r;
+          numbered.episode += offset;
+          trace->write_line(json_line(step_json(numbered)));
+        }
+      };
     }
     for (int t = 0;;) {
-      current.run(hooks);  // trial 0 was built before any output was opened
+      // Trial 0 was built (and loaded) before any output was opened; a loaded agent has learned
+      // the environment's seed experiences already.
+      RunnerConfig rc{cfg.episodes, t, std::nullopt, cfg.load.empty()};
+      rc.stop = hooks.stop;
+      current.agent->run(*current.env, rc, hooks, current.clock);
       progress.trial_done();
+      if (save_target) {
+        save(first_episode + report.episodes);  // one trial (check_experiment)
+      }
       if (++t == cfg.trials || stop.stop_requested()) {
         break;
       }
@@ -318,6 +465,23 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
   return 0;
 }
 
+// `rtmba checkpoint-info FILE`: the header of a run checkpoint as one JSON line, after checking
+// it whole (both checksums).
+int checkpoint_info_command(const std::string& path) {
+  try {
+    const std::vector<std::uint8_t> bytes = read_file(path, kMaxCheckpointBytes);
+    const RunCheckpoint c = decode(bytes, "checkpoint " + path);
+    nlohmann::ordered_json j = checkpoint_json(c);
+    j["path"] = path;
+    j["bytes"] = bytes.size();
+    std::cout << json_line(j) << '\n';
+  } catch (const std::exception& e) {
+    std::cerr << "rtmba checkpoint-info: " << e.what() << '\n';
+    return kExitUsage;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run_main(const Registry& registry, int argc, const char* const* argv) {
@@ -337,6 +501,13 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
       "--clock (the car runs real time at its control rate)");
   add_experiment_options(*run, registry, cfg, raw);
   const auto opts = add_registry_options(*run, registry, cfg, raw);
+  CLI::App* info = app.add_subcommand(
+      "checkpoint-info",
+      "Check a checkpoint of `rtmba run --save` whole (both checksums) and print its header as "
+      "one JSON line: format, library version, episodes done, environment, the agent's kind, "
+      "model, planner and sizes, and the run it continues; exit 2 if it is refused");
+  std::string info_path;
+  info->add_option("FILE", info_path, "The checkpoint file")->required();
   run->footer(
       "Defaults follow the authors' reference runner for the paper (Hester, Quinlan & Stone, "
       "ICRA 2012): --env mcar is the stochastic task unless --deterministic is given (the "
@@ -353,7 +524,11 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
       "written as they come); each line is written whole. SIGINT or SIGTERM ends the run after "
       "its current step: the episode in progress is written with \"stopped\": true, the files "
       "are put in place, and the exit code is 130 / 143; a second signal exits at once, "
-      "discarding the outputs. A progress bar is drawn on stderr when it is a terminal. Seeds: "
+      "discarding the outputs. --save F writes a checkpoint when the run ends (also when a "
+      "signal stops it, after the stopped episode) and with --checkpoint-every N after every "
+      "N-th episode, each time replacing F atomically; --load F resumes: the same options, "
+      "episodes numbered on from the checkpoint's, the config line's \"loaded_from\" naming "
+      "it (docs/checkpoints.md). A progress bar is drawn on stderr when it is a terminal. Seeds: "
       "docs/seeds.md.\n\nExample:\n  rtmba run --agent "
       "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
   try {
@@ -371,6 +546,9 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
   } catch (const CLI::ParseError& e) {
     std::cerr << "rtmba: " << e.what() << "\nRun 'rtmba --help' for the options.\n";
     return kExitUsage;
+  }
+  if (info->parsed()) {
+    return checkpoint_info_command(info_path);
   }
   for (const auto& [name, opt] : opts) {
     if (opt->count() > 0) {

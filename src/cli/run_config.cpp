@@ -145,6 +145,21 @@ void check_experiment(const RunConfig& cfg) {
     throw UsageError("--trace is '" + cfg.trace + "', expected a file other than --out (" +
                      cfg.out + ") and other than stdout");
   }
+  if (cfg.checkpoint_every != 0 && cfg.save.empty()) {
+    throw UsageError("--checkpoint-every " + std::to_string(cfg.checkpoint_every) +
+                     " needs --save FILE, the checkpoint it overwrites");
+  }
+  if (cfg.checkpoint_every != 0) {
+    check_limit<std::int64_t>("--checkpoint-every", cfg.checkpoint_every, limits::kCheckpointEvery);
+  }
+  if ((!cfg.save.empty() || !cfg.load.empty()) && cfg.trials != 1) {
+    throw UsageError(std::string(cfg.save.empty() ? "--load" : "--save") +
+                     " checkpoints a run of one trial, got --trials " + std::to_string(cfg.trials) +
+                     ", expected --trials 1");
+  }
+  if (cfg.save == "-") {
+    throw UsageError("--save is '-', expected a file name (a checkpoint is not written to stdout)");
+  }
 }
 
 }  // namespace rtmba::cli

@@ -85,6 +85,9 @@ struct RunConfig {
   std::string clock;           ///< --clock lockstep|fixed|realtime; empty = the default
   double speedup = 1.0;        ///< --speedup: the world runs this many times faster than wall time
   bool speedup_given = false;  ///< whether --speedup was given
+  std::string save;            ///< --save: the checkpoint file written at the end; empty = none
+  int checkpoint_every = 0;    ///< --checkpoint-every: also every N episodes; 0 = only at the end
+  std::string load;            ///< --load: the checkpoint the run resumes from; empty = none
 
   std::map<std::string, OptionValue> values;
   std::set<std::string> given;
@@ -153,7 +156,8 @@ void check_limit(const std::string& option, T x, const Limit<T>& limit) {
   }
 }
 
-/// Throws UsageError on a bad experiment option (episodes, trials, seed, out, trace).
+/// Throws UsageError on a bad experiment option (episodes, trials, seed, out, trace, save,
+/// checkpoint-every, load).
 void check_experiment(const RunConfig& cfg);
 
 }  // namespace rtmba::cli

@@ -313,6 +313,7 @@ TEST_CASE("cli limits: every numeric option has a limit, and docs/limits.md list
   std::vector<std::pair<std::string, std::string>> rows{
       {"--episodes", rtmba::describe(rtmba::limits::kRunEpisodes)},
       {"--trials", rtmba::describe(rtmba::limits::kTrials)},
+      {"--checkpoint-every", rtmba::describe(rtmba::limits::kCheckpointEvery)},
       {"--seed", rtmba::describe(rtmba::limits::kSeed)},
       {"--speedup", rtmba::describe(rtmba::limits::kSpeedup)},
   };

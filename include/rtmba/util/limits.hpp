@@ -190,6 +190,8 @@ inline constexpr Limit<std::int64_t> kEpisodes{0, 1'000'000};
 inline constexpr Limit<std::int64_t> kRunEpisodes{1, kEpisodes.hi};
 /// @brief Trials of `rtmba run` (--trials).
 inline constexpr Limit<std::int64_t> kTrials{1, 1'000'000};
+/// @brief Episodes between two checkpoints of `rtmba run` (--checkpoint-every).
+inline constexpr Limit<std::int64_t> kCheckpointEvery{1, kEpisodes.hi};
 /// @brief An experiment seed (--seed): every 64-bit value.
 inline constexpr Limit<std::uint64_t> kSeed{0, std::numeric_limits<std::uint64_t>::max()};
 /// @brief A fixed start or target velocity of the car's tasks in m/s
