@@ -27,12 +27,21 @@ struct Difference {
   std::string own;
 };
 
+std::string field_path(const std::string& path, const std::string& key) {
+  std::string out = path;
+  if (!out.empty()) {
+    out += '.';
+  }
+  out += key;
+  return out;
+}
+
 std::optional<Difference> first_difference(const nlohmann::ordered_json& a,
                                            const nlohmann::ordered_json& b,
                                            const std::string& path) {
   if (a.is_object() && b.is_object()) {
     for (const auto& [key, value] : a.items()) {
-      const std::string sub = path.empty() ? key : path + "." + key;
+      const std::string sub = field_path(path, key);
       if (!b.contains(key)) {
         return Difference{sub, value.dump(), "absent"};
       }
@@ -42,7 +51,7 @@ std::optional<Difference> first_difference(const nlohmann::ordered_json& a,
     }
     for (const auto& [key, value] : b.items()) {
       if (!a.contains(key)) {
-        return Difference{path.empty() ? key : path + "." + key, "absent", value.dump()};
+        return Difference{field_path(path, key), "absent", value.dump()};
       }
     }
     return std::nullopt;

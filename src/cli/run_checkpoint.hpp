@@ -27,7 +27,9 @@ inline constexpr std::string_view kRunCheckpointMagic{"RTMBARUN", 8};
 inline constexpr std::uint32_t kRunCheckpointFormatVersion = 1;
 
 /// What a run checkpoint holds.
-struct RunCheckpoint {
+// bugprone-exception-escape flags the implicit moves of the JSON value, which it cannot see to be
+// non-throwing; nothing here declares them noexcept.
+struct RunCheckpoint {  // NOLINT(bugprone-exception-escape)
   std::uint32_t format_version = kRunCheckpointFormatVersion;
   std::string library_version;    ///< rtmba::kVersion of the writer
   std::uint32_t payload_crc = 0;  ///< CRC-32 of the payload (set by encode and decode)

@@ -126,7 +126,7 @@ TEST_CASE("cli checkpoint: Q-learning resumes exactly (stochastic Mountain Car w
 }
 
 TEST_CASE("cli checkpoint: Dyna resumes exactly", "[cli]") {
-  check_exact_resume("dyna", "run --agent dyna --k 5 --seed 7" + kCar);
+  check_exact_resume("dyna", "run --agent dyna --k 5 --nstates 4 --seed 7" + kCar);
 }
 
 TEST_CASE("cli checkpoint: a mismatched or corrupt --load exits 2 and writes nothing", "[cli]") {
