@@ -8,6 +8,7 @@
 // it; the agents' background threads never see a Python object; a Python environment is called
 // on the thread that called rtmba.run(), which takes the GIL for each call (py_env.hpp).
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -19,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <rtmba/agent/checkpoint.hpp>
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/experiment/runner.hpp>
@@ -32,6 +34,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 namespace rtmba::python {
 namespace {
@@ -412,6 +415,65 @@ std::vector<Experience> experiences(const PyAgent& a, const py::iterable& items)
   return out;
 }
 
+// ---- checkpoints --------------------------------------------------------------------------------
+
+/// A file that cannot be read or written (rtmba::read_file, rtmba::atomic_write_file): OSError.
+class FileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Runs the file operation `f`; its std::runtime_error (not a CheckpointError) becomes FileError.
+template <class F>
+auto file_op(F&& f) {
+  try {
+    return std::forward<F>(f)();
+  } catch (const CheckpointError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw FileError(e.what());
+  }
+}
+
+/// Throws TypeError (as pickle does for an object it cannot pickle) unless `a` can be
+/// checkpointed.
+void require_checkpointable(const PyAgent& a, const char* what) {
+  if (!a.agent->checkpointable()) {
+    throw py::type_error(std::string("rtmba.Agent.") + what + ": a " +
+                         (a.threaded ? "threaded " : "") + a.family + " agent (" +
+                         a.settings.value("type", std::string("?")) +
+                         ") cannot be checkpointed (see docs/checkpoints.md for the agents that "
+                         "can)");
+  }
+}
+
+/// The bytes of a bytes-like object (bytes, bytearray, a contiguous memoryview), copied so that
+/// the GIL can be released while they are read.
+std::vector<std::uint8_t> buffer_bytes(const py::buffer& b, const char* what) {
+  const py::buffer_info info = b.request();
+  if (info.itemsize != 1 || info.ndim != 1 || (info.size > 1 && info.strides[0] != 1)) {
+    throw std::invalid_argument(std::string(what) + ": the checkpoint is a buffer of " +
+                                std::to_string(info.ndim) + " dimensions and " +
+                                std::to_string(info.itemsize) +
+                                "-byte items, expected bytes (a contiguous buffer of bytes)");
+  }
+  const auto* p = static_cast<const std::uint8_t*>(info.ptr);
+  return {p, p + info.size};
+}
+
+py::dict info_dict(const CheckpointInfo& i) {
+  py::dict d;
+  d["format_version"] = i.format_version;
+  d["library_version"] = i.library_version;
+  d["agent"] = i.agent;
+  d["model"] = i.model;
+  d["planner"] = i.planner;
+  d["num_features"] = i.num_features;
+  d["num_actions"] = i.num_actions;
+  d["payload_bytes"] = i.payload_bytes;
+  return d;
+}
+
 // ---- rtmba.run ----------------------------------------------------------------------------------
 
 // The clock of a run: the CLI's choice (choose_clock) for the agent's options in this
@@ -583,8 +645,13 @@ PYBIND11_MODULE(rtmba, m) {
       }
     } catch (const std::out_of_range& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const FileError& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
     }
   });
+  // A checkpoint that does not fit the agent or is corrupt (registered after the translator
+  // above, so it is tried first).
+  py::register_exception<rtmba::CheckpointError>(m, "CheckpointError", PyExc_ValueError);
 
   py::class_<BuiltinEnv>(m, "Env",
                          "A built-in environment (make_env). It has the Gymnasium API "
@@ -726,7 +793,65 @@ PYBIND11_MODULE(rtmba, m) {
       .def(
           "health", [](PyAgent& a) { return health_dict(a); },
           "What went wrong in its background threads (ok, running, background_errors, ...).")
-      // Checkpoints (save/load) are bound here once the agents can write them.
+      .def_property_readonly(
+          "checkpointable", [](const PyAgent& a) { return a.agent->checkpointable(); },
+          "True if save/load and checkpoint/restore work for it (docs/checkpoints.md)")
+      .def(
+          "checkpoint",
+          [](PyAgent& a) {
+            require_checkpointable(a, "checkpoint");
+            std::vector<std::uint8_t> b;
+            {
+              const auto l = a.lock("checkpoint");
+              const py::gil_scoped_release nogil;
+              b = a.agent->checkpoint();
+            }
+            return py::bytes(reinterpret_cast<const char*>(b.data()),  // NOLINT: byte view
+                             b.size());
+          },
+          "Its checkpoint as bytes (what save() writes): everything it learned and needs to "
+          "continue exactly where it is.")
+      .def(
+          "restore",
+          [](PyAgent& a, const py::buffer& data) {
+            require_checkpointable(a, "restore");
+            const std::vector<std::uint8_t> b = buffer_bytes(data, "rtmba.Agent.restore");
+            const auto l = a.lock("restore");
+            const py::gil_scoped_release nogil;
+            a.agent->restore(b, "checkpoint");
+          },
+          py::arg("data"),
+          "Loads checkpoint bytes (checkpoint()) into this agent, which must have been made with "
+          "the same family, task and options; all or nothing. Raises rtmba.CheckpointError (a "
+          "ValueError) naming both values on a mismatch, or the value and the limit on a "
+          "corrupt checkpoint; the agent is then unchanged.")
+      .def(
+          "save",
+          [](PyAgent& a, const std::filesystem::path& path) {
+            require_checkpointable(a, "save");
+            const auto l = a.lock("save");
+            const py::gil_scoped_release nogil;
+            const std::vector<std::uint8_t> b = a.agent->checkpoint();
+            file_op([&] { rtmba::atomic_write_file(path, b); });
+          },
+          py::arg("path"),
+          "Saves its checkpoint to `path` crash-safely (a temporary file in the same directory, "
+          "flushed to disk, renamed over `path`: a kill at any moment leaves the old file or the "
+          "new one, whole). Raises OSError if the file cannot be written.")
+      .def(
+          "load",
+          [](PyAgent& a, const std::filesystem::path& path) {
+            require_checkpointable(a, "load");
+            const auto l = a.lock("load");
+            const py::gil_scoped_release nogil;
+            const std::vector<std::uint8_t> b =
+                file_op([&] { return rtmba::read_file(path, rtmba::kMaxCheckpointBytes); });
+            a.agent->restore(b, "checkpoint '" + path.string() + "'");
+          },
+          py::arg("path"),
+          "Loads checkpoint file `path` (save()) into this agent, as restore() does. Raises "
+          "OSError if the file cannot be read, rtmba.CheckpointError (a ValueError) if it does "
+          "not fit this agent or is corrupt; the agent is then unchanged.")
       .def("__repr__", [](const PyAgent& a) {
         return "rtmba.Agent('" + a.family + "'" + (a.threaded ? ", threaded" : "") + ")";
       });
@@ -779,6 +904,34 @@ PYBIND11_MODULE(rtmba, m) {
       },
       py::arg("seed"), py::arg("trial") = 0,
       "(env seed, agent seed) of trial `trial` of the experiment seed `seed`, as the CLI's.");
+  m.def(
+      "checkpoint_info",
+      [](const py::object& source) {
+        rtmba::CheckpointInfo info;
+        if (py::isinstance<py::buffer>(source)) {
+          const std::vector<std::uint8_t> b =
+              buffer_bytes(source.cast<py::buffer>(), "rtmba.checkpoint_info");
+          const py::gil_scoped_release nogil;
+          info = rtmba::checkpoint_info(b);
+        } else {
+          std::filesystem::path path;
+          try {
+            path = source.cast<std::filesystem::path>();
+          } catch (const py::cast_error&) {
+            throw py::type_error("rtmba.checkpoint_info: source is " +
+                                 std::string(py::repr(source)) +
+                                 ", expected a path (str or os.PathLike) or bytes");
+          }
+          const py::gil_scoped_release nogil;
+          info = file_op([&] { return rtmba::read_checkpoint_info(path); });
+        }
+        return info_dict(info);
+      },
+      py::arg("source"),
+      "The header of a checkpoint (a file path, or bytes from Agent.checkpoint()), its checksum "
+      "checked: format_version, library_version, agent, model, planner, num_features, "
+      "num_actions, payload_bytes. Raises rtmba.CheckpointError if it is not a whole "
+      "checkpoint of a format this library reads, OSError if the file cannot be read.");
   m.def(
       "families", [] { return registry().family_names(); }, "The agent families.");
   m.def(
