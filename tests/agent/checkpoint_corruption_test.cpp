@@ -1,10 +1,23 @@
 // SPDX-License-Identifier: MIT
 // The corruption battery: tens of thousands of mutated checkpoints (every truncation, bit flips,
 // spliced sections, huge counts, zero length), each refused with a CheckpointError or loaded
-// into an agent that then runs; a refused file leaves the agent as it was.
+// into an agent that then runs; a refused file leaves the agent as it was; and no load
+// allocates more than a small multiple of the file's size (the agent's own state, which a load
+// copies, included).
+//
+// The allocation bound is measured by replacing the global operator new/delete of the
+// agent_tests program with versions that count the bytes live (malloc_usable_size, so frees
+// count without a header) and their peak, in atomics, only while a load is measured. They
+// allocate with malloc/aligned_alloc, which AddressSanitizer intercepts: its overflow,
+// use-after-free and leak checks still apply; only its new/delete family-mismatch check is lost.
+#include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <new>
 #include <span>
 #include <vector>
 
@@ -16,11 +29,77 @@
 #include <rtmba/util/random.hpp>
 
 #include "agent/checkpoint_agents.hpp"
+#include <malloc.h>
 
 using namespace rtmba;
 using namespace rtmba::test;
 
 namespace {
+
+// Counting is on only while one thread measures a load (measured_peak()); the counters are
+// atomics because the replaced operator new serves every thread of the program.
+std::atomic<bool> g_counting{false};  // allocations are being counted
+std::atomic<std::int64_t> g_live{0};  // bytes allocated minus bytes freed while counting
+std::atomic<std::int64_t> g_peak{0};  // the largest g_live seen while counting
+
+void count_alloc(void* p) {
+  if (p == nullptr || !g_counting.load(std::memory_order_relaxed)) {
+    return;
+  }
+  const auto n = static_cast<std::int64_t>(malloc_usable_size(p));
+  const std::int64_t live = g_live.fetch_add(n, std::memory_order_relaxed) + n;
+  std::int64_t peak = g_peak.load(std::memory_order_relaxed);
+  while (live > peak && !g_peak.compare_exchange_weak(peak, live, std::memory_order_relaxed)) {
+  }
+}
+
+void count_free(void* p) {
+  if (p != nullptr && g_counting.load(std::memory_order_relaxed)) {
+    g_live.fetch_sub(static_cast<std::int64_t>(malloc_usable_size(p)), std::memory_order_relaxed);
+  }
+}
+
+void* counted_alloc(std::size_t n) {
+  void* p = std::malloc(n == 0 ? 1 : n);
+  if (p == nullptr) {
+    throw std::bad_alloc();
+  }
+  count_alloc(p);
+  return p;
+}
+
+void* counted_aligned_alloc(std::size_t n, std::align_val_t al) {
+  const auto a = std::max(static_cast<std::size_t>(al), sizeof(void*));
+  void* p = std::aligned_alloc(a, (std::max<std::size_t>(n, 1) + a - 1) / a * a);
+  if (p == nullptr) {
+    throw std::bad_alloc();
+  }
+  count_alloc(p);
+  return p;
+}
+
+void counted_free(void* p) {
+  count_free(p);
+  std::free(p);
+}
+
+// Measures the peak bytes allocated at once between its construction and peak() beyond what was
+// live at its construction (frees of older memory lower the live count; the peak is >= 0).
+class PeakMeter {
+ public:
+  PeakMeter() {
+    g_live.store(0);
+    g_peak.store(0);
+    g_counting.store(true);
+  }
+
+  PeakMeter(const PeakMeter&) = delete;
+  PeakMeter& operator=(const PeakMeter&) = delete;
+
+  ~PeakMeter() { g_counting.store(false); }
+
+  [[nodiscard]] static std::size_t peak() { return static_cast<std::size_t>(g_peak.load()); }
+};
 
 // Offsets of the header fields that follow the variable-length strings.
 struct Layout {
@@ -50,7 +129,20 @@ void reseal(std::vector<std::uint8_t>& b, const Layout& l) {
 struct Tally {
   int refused = 0;
   int loaded = 0;
+  std::size_t max_peak = 0;        // the largest peak allocation of a load
+  double max_ratio = 0.0;          // the largest peak / file size of a non-empty file
+  std::size_t max_ratio_size = 0;  // the size of that file
 };
+
+// The allocation bound of a load: at most kPeakPerByte x the file's size + kPeakFixed bytes at
+// once. A whole file's load peaks at 4.2 (forest + UCT), 7.2 (Dyna) and 15.7 (R-Max) times its
+// size; the fixed part covers what a load allocates whatever the file's size (an error message,
+// the copy of the agent's planner a payload is parsed into, value iteration's and Q-learning's
+// tables for the whole grid: up to 106 KiB beyond 8 x the size for a resealed R-Max payload of a
+// few hundred bytes). A count the loader trusted would allocate for it (2^20 to 2^64 items) and
+// break the bound by far.
+constexpr std::size_t kPeakPerByte = 16;
+constexpr std::size_t kPeakFixed = std::size_t{128} << 10U;
 
 // Loads `bytes` into `agent`: either a CheckpointError and the agent unchanged (checked on every
 // `check_every`-th refusal), or a load after which the agent runs a few steps.
@@ -61,10 +153,31 @@ void try_load(A& agent,
               MountainCar& env,
               Tally& tally) {
   bool loaded = false;
-  try {
-    load_checkpoint_bytes(agent, bytes);
-    loaded = true;
-  } catch (const CheckpointError&) {
+  std::size_t peak = 0;
+  {
+    const PeakMeter meter;
+    try {
+      load_checkpoint_bytes(agent, bytes);
+      loaded = true;
+    } catch (const CheckpointError&) {
+      loaded = false;
+    }
+    peak = PeakMeter::peak();
+  }
+  if (peak > kPeakPerByte * bytes.size() + kPeakFixed) {
+    FAIL_CHECK("loading " << bytes.size() << " bytes allocated " << peak
+                          << " at once, beyond the bound " << kPeakPerByte << " x size + "
+                          << kPeakFixed);
+  }
+  tally.max_peak = std::max(tally.max_peak, peak);
+  if (!bytes.empty()) {
+    const double ratio = static_cast<double>(peak) / static_cast<double>(bytes.size());
+    if (ratio > tally.max_ratio) {
+      tally.max_ratio = ratio;
+      tally.max_ratio_size = bytes.size();
+    }
+  }
+  if (!loaded) {
     ++tally.refused;
     if (tally.refused % 997 == 0) {
       REQUIRE(checkpoint_bytes(agent) == before);
@@ -175,10 +288,112 @@ Tally battery(Make make, int flips, std::uint64_t seed) {
   }
   // The agent still holds the reference state.
   REQUIRE(checkpoint_bytes(agent) == good);
+  // A whole file's load is within the bound too (the measured expansion above).
+  {
+    const PeakMeter meter;
+    load_checkpoint_bytes(agent, good);
+    const std::size_t peak = PeakMeter::peak();
+    INFO("loading the whole file of "
+         << good.size() << " bytes allocated " << peak << " at once; the worst mutated file "
+         << tally.max_peak << ", the worst peak per byte " << tally.max_ratio << " (a file of "
+         << tally.max_ratio_size << " bytes)");
+    CHECK(peak <= kPeakPerByte * good.size() + kPeakFixed);
+    CHECK(peak > good.size());  // the meter sees the load's allocations
+  }
   return tally;
 }
 
 }  // namespace
+
+// Every form of the global operator new/delete is replaced, so that no allocation of one form is
+// freed by another.
+void* operator new(std::size_t n) {
+  return counted_alloc(n);
+}
+
+void* operator new[](std::size_t n) {
+  return counted_alloc(n);
+}
+
+void* operator new(std::size_t n, const std::nothrow_t& /*tag*/) noexcept {
+  try {
+    return counted_alloc(n);
+  } catch (const std::bad_alloc&) {
+    return nullptr;
+  }
+}
+
+void* operator new[](std::size_t n, const std::nothrow_t& tag) noexcept {
+  return operator new(n, tag);
+}
+
+void* operator new(std::size_t n, std::align_val_t al) {
+  return counted_aligned_alloc(n, al);
+}
+
+void* operator new[](std::size_t n, std::align_val_t al) {
+  return counted_aligned_alloc(n, al);
+}
+
+void* operator new(std::size_t n, std::align_val_t al, const std::nothrow_t& /*tag*/) noexcept {
+  try {
+    return counted_aligned_alloc(n, al);
+  } catch (const std::bad_alloc&) {
+    return nullptr;
+  }
+}
+
+void* operator new[](std::size_t n, std::align_val_t al, const std::nothrow_t& tag) noexcept {
+  return operator new(n, al, tag);
+}
+
+void operator delete(void* p) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p) noexcept {
+  counted_free(p);
+}
+
+void operator delete(void* p, std::size_t /*n*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p, std::size_t /*n*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete(void* p, const std::nothrow_t& /*tag*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p, const std::nothrow_t& /*tag*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete(void* p, std::align_val_t /*al*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p, std::align_val_t /*al*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete(void* p, std::size_t /*n*/, std::align_val_t /*al*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p, std::size_t /*n*/, std::align_val_t /*al*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete(void* p, std::align_val_t /*al*/, const std::nothrow_t& /*tag*/) noexcept {
+  counted_free(p);
+}
+
+void operator delete[](void* p, std::align_val_t /*al*/, const std::nothrow_t& /*tag*/) noexcept {
+  counted_free(p);
+}
 
 TEST_CASE("checkpoint corruption: forest + UCT refuses or survives every mutation",
           "[agent][checkpoint]") {
