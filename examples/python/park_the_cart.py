@@ -8,7 +8,8 @@ left, coasts or pushes right (velocity change 0.005 per step, at most 0.05 eithe
 little friction), and the episode ends when it stands still (|v| < 0.01) within 0.05 of x = 0.5.
 Reward -1 per step; an episode is truncated after 300 steps. The environment has the Gymnasium
 API (duck-typed: Gymnasium itself is not needed), so rtmba.run() drives it at a fixed control
-rate while the agent learns and plans in background threads.
+rate while the agent learns and plans in background threads. The tests in python/tests/ import
+ParkTheCart and random_policy_steps from here: one definition of the cart for both.
 
     PYTHONPATH=build/release/python/package python3 examples/python/park_the_cart.py \\
         --episodes 40 --out park_the_cart.png
@@ -22,14 +23,17 @@ import rtmba
 
 
 class ParkTheCart:
-    """The cart to park at x = 0.5 (see the module's docstring)."""
+    """The cart to park at x = 0.5 (see the module's docstring): parked within 0.05 of it at a
+    speed below `park_speed` (0.01; a larger one makes the task easier: above 0.05, reaching the
+    spot is enough)."""
 
-    def __init__(self, max_steps=300):
+    def __init__(self, max_steps=300, park_speed=0.01):
         self.action_space = SimpleNamespace(n=3)
         self.observation_space = SimpleNamespace(low=np.array([-1.0, -0.05]),
                                                  high=np.array([1.0, 0.05]))
         self.reward_range = (-1.0, -1.0)
         self.max_steps = max_steps
+        self.park_speed = park_speed
         self.rng = np.random.default_rng()
         self.x = self.v = 0.0
         self.t = 0
@@ -41,7 +45,7 @@ class ParkTheCart:
         return np.array([self.x, self.v]), {}
 
     def parked(self):
-        return abs(self.x - 0.5) < 0.05 and abs(self.v) < 0.01
+        return abs(self.x - 0.5) < 0.05 and abs(self.v) < self.park_speed
 
     def step(self, action):
         self.v = float(np.clip(0.98 * self.v + 0.005 * (int(action) - 1), -0.05, 0.05))
@@ -59,8 +63,8 @@ class ParkTheCart:
         return [(np.array([0.5, 0.004]), 1, -1.0, np.array([0.504, 0.0039]), True)]
 
 
-def random_policy_steps(episodes, seed):
-    env, rng, steps = ParkTheCart(), np.random.default_rng(seed), []
+def random_policy_steps(episodes, seed, **env_options):
+    env, rng, steps = ParkTheCart(**env_options), np.random.default_rng(seed), []
     for e in range(episodes):
         env.reset(seed=seed + e)
         for t in range(1, env.max_steps + 1):

@@ -6,15 +6,15 @@ import sys
 import time
 
 import rtmba
-from envs import Cart
+from envs import ParkTheCart
 
 case = sys.argv[1]
 if case == "python-fixed":
-    env = Cart(max_steps=20)
+    env = ParkTheCart(max_steps=20)
     agent = rtmba.make_agent("texplore", env, seed=1, nstates=10)
     kwargs = dict(clock="fixed", hz=200.0)
 elif case == "python-realtime":
-    env = Cart(max_steps=20)
+    env = ParkTheCart(max_steps=20)
     agent = rtmba.make_agent("texplore", env, seed=1, nstates=10, planner="uct", rollouts=10)
     kwargs = dict(clock="realtime", hz=200.0)
 else:  # a built-in environment run in C++, a sequential agent; paced, as the Python ones are,

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import rtmba
-from envs import Cart, OneState
+from envs import OneState, ParkTheCart
 
 CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "stopped",
                     "wall_seconds",
@@ -101,7 +101,7 @@ def test_bad_input_raises_value_error_with_the_cpp_message():
         rtmba.run(env, a, 1, clock="lockstep", speedup=2.0)
     with pytest.raises(ValueError, match="no action_space.n"):
         rtmba.make_agent("texplore", object())
-    no_rewards = Cart()
+    no_rewards = ParkTheCart()
     del no_rewards.reward_range
     with pytest.raises(ValueError, match="no reward_range"):
         rtmba.make_agent("texplore", no_rewards)
@@ -132,7 +132,7 @@ def test_run_returns_the_cli_episode_records():
 
 @pytest.mark.parametrize("clock", ["lockstep", "fixed", "realtime"])
 def test_a_python_environment_runs_under_every_clock(clock):
-    env = Cart(max_steps=30)
+    env = ParkTheCart(max_steps=30)
     agent = rtmba.make_agent("qlearner", env, seed=1, nstates=10)
     recs = rtmba.run(env, agent, 2, clock=clock, hz=500.0 if clock != "lockstep" else None,
                      seed=3)
@@ -184,7 +184,7 @@ def test_truncation_teaches_no_terminal_transition():
 
 
 def test_the_episode_callback_may_use_the_agent():
-    env = Cart(max_steps=5)
+    env = ParkTheCart(max_steps=5)
     agent = rtmba.make_agent("qlearner", env)
     stats = []
     rtmba.run(env, agent, 2, on_episode=lambda r: stats.append(agent.stats()))
