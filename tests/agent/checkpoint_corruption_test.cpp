@@ -138,7 +138,7 @@ struct Tally {
 // once. A whole file's load peaks at 4.2 (forest + UCT), 7.2 (Dyna) and 15.7 (R-Max) times its
 // size; the fixed part covers what a load allocates whatever the file's size (an error message,
 // the copy of the agent's planner a payload is parsed into, value iteration's and Q-learning's
-// tables for the whole grid: up to 106 KiB beyond 8 x the size for a resealed R-Max payload of a
+// tables for the whole grid: up to 104 KiB beyond 8 x the size for a resealed R-Max payload of a
 // few hundred bytes). A count the loader trusted would allocate for it (2^20 to 2^64 items) and
 // break the bound by far.
 constexpr std::size_t kPeakPerByte = 16;
