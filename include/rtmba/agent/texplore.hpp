@@ -108,7 +108,7 @@ struct TexploreOptions {
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
   /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
   /// (docs/car_study.md#what-limits-learning measures smaller ones on the car).
-  std::optional<double> ucb_constant;
+  std::optional<double> ucb_constant{};
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
