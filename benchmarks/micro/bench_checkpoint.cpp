@@ -2,12 +2,16 @@
 // Checkpoints of the forest + UCT sequential agent at 1k, 10k and 100k stored experiences: the
 // time to save (checkpoint_bytes) and load (load_checkpoint_bytes into a fresh agent), the file
 // size and the model's estimated in-memory bytes (issue 10: targets at 100k are save < 0.5 s,
-// load < 1 s, file < 2x the model's bytes).
+// load < 1 s, file < 2x the model's bytes). And the threaded agent while it runs: act() latency
+// (p50/p99/max) with a checkpoint taken on the action thread after every act, against none, and
+// the checkpoint time itself, at 1k and 10k experiences, the world paced at 100 Hz.
 #include <algorithm>
+#include <chrono>
 #include <cstddef>
 #include <map>
 #include <memory>
 #include <span>
+#include <thread>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -16,6 +20,7 @@
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/util/random.hpp>
+#include <rtmba/util/stats.hpp>
 
 namespace {
 
@@ -32,29 +37,35 @@ Agent fresh_agent() {
 
 // An agent that has learned n random Mountain Car transitions and planned from a few states,
 // built once per process.
+// Seeds `agent` with n random Mountain Car transitions, in batches of kBatch.
+template <class A>
+void seed_random(A& agent, std::size_t n) {
+  rtmba::MountainCar env;
+  rtmba::Rng rng = rtmba::make_rng(1);
+  const rtmba::FeatureBounds b = env.bounds();
+  std::vector<Experience> batch;
+  for (std::size_t i = 0; i < n; ++i) {
+    rtmba::State s(2);
+    s[0] = rtmba::uniform(rng, b.min[0], b.max[0]);
+    s[1] = rtmba::uniform(rng, b.min[1], b.max[1]);
+    const auto a = static_cast<rtmba::Action>(rtmba::uniform_index(rng, 3));
+    env.set_state(s);
+    const double r = env.apply(a);
+    batch.push_back(Experience{s, a, r, env.sensation(), env.terminal()});
+    if (batch.size() == kBatch || i + 1 == n) {
+      agent.seed(batch);
+      batch.clear();
+    }
+  }
+}
+
 const Agent& trained(std::size_t n) {
   static std::map<std::size_t, std::unique_ptr<Agent>> cache;
   auto& slot = cache[n];
   if (!slot) {
     slot = std::make_unique<Agent>(fresh_agent());
+    seed_random(*slot, n);
     rtmba::MountainCar env;
-    rtmba::Rng rng = rtmba::make_rng(1);
-    const rtmba::FeatureBounds b = env.bounds();
-    std::vector<Experience> batch;
-    for (std::size_t i = 0; i < n; ++i) {
-      rtmba::State s(2);
-      s[0] = rtmba::uniform(rng, b.min[0], b.max[0]);
-      s[1] = rtmba::uniform(rng, b.min[1], b.max[1]);
-      const auto a = static_cast<rtmba::Action>(rtmba::uniform_index(rng, 3));
-      env.set_state(s);
-      const double r = env.apply(a);
-      batch.push_back(Experience{s, a, r, env.sensation(), env.terminal()});
-      if (batch.size() == kBatch || i + 1 == n) {
-        slot->seed(batch);
-        batch.clear();
-      }
-    }
-    env.reset();
     rtmba::Action act = slot->first_action(env.sensation());
     for (int i = 0; i < 200; ++i) {
       act = slot->next_action(env.apply(act), env.sensation());
@@ -93,7 +104,69 @@ void BM_Load(benchmark::State& state) {
   counters(state, agent, b.size());
 }
 
+// The threaded agent at 100 Hz for kPacedActs acts: range(0) experiences seeded before the
+// threads start, range(1) = 1 takes a checkpoint (checkpoint_bytes) on the action thread after
+// every act, 0 none. Reports act() latency and checkpoint time quantiles in microseconds.
+constexpr int kPacedActs = 300;
+constexpr std::chrono::milliseconds kPacedPeriod{10};
+
+void BM_ThreadedActDuringCheckpoints(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const bool checkpoints = state.range(1) != 0;
+  using Clock = std::chrono::steady_clock;
+  std::vector<double> act_us;
+  std::vector<double> ckpt_us;
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    rtmba::MountainCar env;
+    auto agent = rtmba::make_texplore_threaded(rtmba::describe_task(env), rtmba::TexploreOptions{});
+    seed_random(agent, n);  // learned synchronously: the threads start on first_action
+    env.reset();
+    auto next_tick = Clock::now();
+    rtmba::Action a = agent.first_action(env.sensation());
+    for (int i = 0; i < kPacedActs; ++i) {
+      next_tick += kPacedPeriod;
+      if (checkpoints) {
+        const auto c0 = Clock::now();
+        const std::vector<std::uint8_t> b = rtmba::checkpoint_bytes(agent);
+        ckpt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
+        bytes = b.size();
+        benchmark::DoNotOptimize(b.data());
+      }
+      std::this_thread::sleep_until(next_tick);
+      const double r = env.apply(a);
+      if (env.terminal()) {
+        agent.last_action(r);
+        env.reset();
+        const auto t0 = Clock::now();
+        a = agent.first_action(env.sensation());
+        act_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        continue;
+      }
+      const auto t0 = Clock::now();
+      a = agent.next_action(r, env.sensation());
+      act_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    }
+    agent.stop();
+  }
+  state.counters["experiences"] = static_cast<double>(n);
+  state.counters["act_p50_us"] = rtmba::quantile_in_place(act_us, 0.5);
+  state.counters["act_p99_us"] = rtmba::quantile_in_place(act_us, 0.99);
+  state.counters["act_max_us"] = *std::max_element(act_us.begin(), act_us.end());
+  if (checkpoints) {
+    state.counters["ckpt_p50_us"] = rtmba::quantile_in_place(ckpt_us, 0.5);
+    state.counters["ckpt_p99_us"] = rtmba::quantile_in_place(ckpt_us, 0.99);
+    state.counters["ckpt_max_us"] = *std::max_element(ckpt_us.begin(), ckpt_us.end());
+    state.counters["file_bytes"] = static_cast<double>(bytes);
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_ThreadedActDuringCheckpoints)
+    ->ArgsProduct({{1000, 10000}, {0, 1}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Save)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Load)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);

@@ -9,6 +9,7 @@
 
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/agent/texplore.hpp>
+#include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/model/experience_memory.hpp>
 #include <rtmba/model/no_model.hpp>
@@ -79,6 +80,24 @@ inline SequentialAgent<ExperienceMemory, Dyna> dyna(const MountainCar& env,
   return assemble_sequential(
       ExperienceMemory(task.num_features(), task.num_actions, max_experiences),
       Dyna(task.grid, task.num_actions), task, 7, Budget::iterations_only(20));
+}
+
+// The threaded forest + UCT agent (real time: not reproducible; for cut and load tests).
+inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> threaded_forest_uct(
+    const MountainCar& env, std::uint64_t seed = 7, int planner_threads = 1) {
+  const TaskDescription task = small_task(env);
+  TexploreOptions o;
+  o.seed = seed;
+  o.forest.num_trees = 2;
+  UCTConfig uc;
+  uc.max_depth = 15;
+  uc.seed = derive_seed(seed, kPlannerSeedStream);
+  ThreadedConfig c;
+  c.planner_threads = planner_threads;
+  c.lower_priority = false;
+  return assemble_threaded(make_texplore_model(task, o),
+                           UCT<RandomForest>(task.grid, task.num_actions, task.rewards, uc), task,
+                           seed, c);
 }
 
 }  // namespace rtmba::test

@@ -11,10 +11,12 @@
 /// mutex around a `shared_ptr<const M>`), the policy (PolicyGate: a shared mutex with a writer
 /// gate), plus the error sink and the worker threads.
 ///
-/// Lock order: there is none, because no thread ever holds two of these locks at once: every
-/// part's lock is private to it and no part calls another while holding its own. The one
-/// nesting is PolicyGate running a planner call under its lock, and that call takes no agent
-/// lock. Copying the model and calling update() happen outside every lock.
+/// Lock order: policy, then update list, taken together only by a checkpoint (save_state()),
+/// which holds the policy exclusively while it reads the update list; no other thread ever
+/// holds two of these locks at once: every part's lock is private to it and no part calls
+/// another while holding its own. The other nesting is PolicyGate running a planner call under
+/// its lock, and that call takes no agent lock. Copying the model and calling update() happen
+/// outside every lock.
 ///
 /// The action thread takes no lock that a background thread can hold for more than a swap (the
 /// update list's), no condition variable and no system call (see agent/detail/update_list.hpp).
@@ -32,6 +34,7 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 #include <rtmba/agent/detail/current_state.hpp>
 #include <rtmba/agent/detail/error_sink.hpp>
@@ -44,6 +47,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/snapshot_slot.hpp>
@@ -85,10 +89,17 @@ namespace rtmba {
 /// Sizes derived from the parts, refused input, bounds, moves and the stats are as for every
 /// agent: see docs/agents.md.
 ///
+/// Checkpoints (agent/checkpoint.hpp, docs/checkpoints.md): save_state() takes a consistent cut
+/// while the threads run - the model snapshot the planner was given, the planner's values copied
+/// between plan steps, and every experience not yet in that snapshot (the batch the model thread
+/// is learning included) - without stopping them; load_state() stops the threads, swaps the
+/// loaded state in and restarts them if they were running.
+///
 /// @par Thread safety
 /// Thread-safe for stats(), health(), running(), model(), inspect_planner() and
-/// wait_learned(). seed(), first_action(), next_action(), last_action(), start(), stop(), moving
-/// and the destructor belong to one caller thread at a time (the action thread).
+/// wait_learned(). seed(), first_action(), next_action(), last_action(), start(), stop(),
+/// save_state(), load_state(), moving and the destructor belong to one caller thread at a time
+/// (the action thread).
 ///
 /// @code
 /// ThreadedRTMBA<RandomForest, UCT<RandomForest>> agent(std::move(forest), std::move(uct), {});
@@ -261,6 +272,121 @@ class ThreadedRTMBA {
     return core_->updates.wait_learned(timeout);
   }
 
+  /// @brief The parameters (num_features and num_actions as derived). Thread-safe.
+  [[nodiscard]] const ThreadedConfig& config() const { return core_->config; }
+
+  /// @brief The agent kind written in checkpoint headers (docs/checkpoints.md).
+  static constexpr std::string_view kCheckpointKind = "ThreadedRTMBA";
+
+  /// @brief The model type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_model() { return M::kCheckpointType; }
+
+  /// @brief The planner type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_planner() { return P::kCheckpointType; }
+
+  /// @brief Writes the checkpoint payload: a consistent cut of the running agent (see
+  /// docs/checkpoints.md). Action thread, between act() calls; the background threads keep
+  /// running.
+  ///
+  /// The cut is taken with the policy held exclusively (plan steps and the model thread's
+  /// set_model/observe wait at the gate; act() runs on this same thread, so it never waits): the
+  /// snapshot the planner was last given, a copy of the planner, and - under the update list's
+  /// mutex - every experience that snapshot has not learned, in learning order: the batch the
+  /// model thread is learning (unless its update is already published), a failed batch carried
+  /// over, then the list. Serializing happens after the locks are released. So each experience
+  /// is in the cut exactly once, in the model or queued.
+  void save_state(BinaryWriter& w) const {
+    const typename Core::Cut cut = core_->cut();
+    const ThreadedConfig& cfg = core_->config;
+    w.i64(cfg.num_features);
+    w.i64(cfg.num_actions);
+    w.u64(cfg.seed);
+    w.i64(cfg.planner_threads);
+    cut.model->save(w);
+    cut.planner.save(w);
+    w.u64(cut.versions);
+    w.u64(cut.learned);
+    w.u64(cut.dropped);
+    w.size(cut.queued.size());
+    for (const Experience& e : cut.queued) {
+      write_experience(w, e);
+    }
+    w.u64(cut.plan_steps);
+    write_rng(w, rng_);
+    w.boolean(prev_state_.has_value());
+    if (prev_state_) {
+      write_state(w, *prev_state_);
+    }
+    w.i32(prev_action_);
+    w.u64(core_->acts.load(std::memory_order_acquire));
+    const auto [states_out, rewards_out] = core_->input.counts();
+    w.u64(states_out);
+    w.u64(rewards_out);
+  }
+
+  /// @brief Replaces the learned state with a payload written by save_state() of an agent
+  /// built with the same configuration (sizes and seed; the planner thread count may differ).
+  /// Action thread; the threads may run or not.
+  ///
+  /// All or nothing: the payload is parsed into fresh objects (the planner copied between plan
+  /// steps and loaded) while the threads keep running, so a refused payload leaves the agent as
+  /// it was. Then the threads are stopped (as stop()), the loaded state is swapped in as a new
+  /// shared block (a straggler thread finishes alone on the old one), and the threads are
+  /// restarted if they were running; they plan from the loaded model and values, from the saved
+  /// previous state if an episode was in progress, and learn the queued experiences first. The
+  /// background error count and health start afresh.
+  /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
+  /// corruption; std::system_error if the threads cannot be restarted (the state is loaded,
+  /// the threads stopped: first_action() or start() retries).
+  void load_state(BinaryReader& r) {
+    const ThreadedConfig& cfg = core_->config;
+    r.same_i64("agent num_features", cfg.num_features);
+    r.same_i64("agent num_actions", cfg.num_actions);
+    r.same_u64("agent seed", cfg.seed);
+    // The planner thread count is a resource, not learned state: any count may load.
+    static_cast<void>(r.i64_in("agent planner threads", 1, kMaxPlannerThreads));
+    auto loaded_model = std::make_shared<M>(*core_->model.load());
+    loaded_model->load(r);
+    typename Core::Cut cut{
+        std::move(loaded_model), core_->policy.exclusive([](P& p) { return p; }), 0, 0, 0, {}, 0};
+    cut.planner.load(r);
+    cut.versions = r.u64("agent model versions");
+    cut.learned = r.u64("agent experiences learned");
+    cut.dropped = r.u64("agent experiences dropped");
+    const std::size_t nf = static_cast<std::size_t>(cfg.num_features);
+    const std::size_t n = r.count("agent queued experiences", kMaxQueuedCheckpoint,
+                                  nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
+    cut.queued.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      cut.queued.push_back(read_experience(r, cfg.num_features, cfg.num_actions, i));
+    }
+    cut.plan_steps = r.u64("agent plan steps");
+    Rng rng = read_rng(r, "agent generator");
+    std::optional<State> prev;
+    if (r.boolean("agent has a previous state")) {
+      prev = read_state(r, cfg.num_features, "agent previous state");
+    }
+    const Action prev_action = r.i32_in("agent previous action", 0, cfg.num_actions - 1);
+    const std::uint64_t acts = r.u64("agent act calls");
+    const std::uint64_t states_out = r.u64("agent states out of bounds");
+    const std::uint64_t rewards_out = r.u64("agent rewards out of range");
+    r.expect_end("agent payload");
+    auto fresh = std::make_shared<Core>(std::move(cut), acts, states_out, rewards_out, cfg);
+    if (prev) {
+      fresh->state.publish(*prev);  // the planning threads plan from where the episode was
+    }
+    // Commit: nothing below throws but restarting the threads.
+    const bool was_running = workers_.running();
+    shutdown();
+    core_ = std::move(fresh);
+    rng_ = rng;
+    prev_state_ = std::move(prev);
+    prev_action_ = prev_action;
+    if (was_running) {
+      start();
+    }
+  }
+
  private:
   // Everything the background threads touch, one part per shared variable; they co-own it.
   struct Core {
@@ -276,7 +402,66 @@ class ThreadedRTMBA {
           model(std::make_shared<const M>(std::move(m))),
           policy(std::move(planner)),
           errors(config.on_error) {
-      policy.exclusive([&](P& p) { p.set_model(model.load()); });
+      policy.exclusive([&](P& p) {
+        planned = model.load();
+        p.set_model(planned);
+      });
+    }
+
+    // A checkpoint's cut (save_state()), or what load_state() read.
+    struct Cut {
+      std::shared_ptr<const M> model;  // the snapshot the planner was given
+      P planner;                       // a copy of the planner
+      std::uint64_t versions = 0;      // the model versions that snapshot counts
+      std::uint64_t learned = 0;       // experiences in that snapshot
+      std::uint64_t dropped = 0;
+      std::vector<Experience> queued;  // experiences not in it, in learning order
+      std::uint64_t plan_steps = 0;
+    };
+
+    // A loaded checkpoint's state; no thread runs on it yet.
+    Core(Cut&& cut,
+         std::uint64_t act_calls,
+         std::uint64_t states_out,
+         std::uint64_t rewards_out,
+         ThreadedConfig c)
+        : config(std::move(c)),
+          input(config.num_features,
+                config.bounds,
+                config.reward_range,
+                config.strict_bounds,
+                "ThreadedRTMBA"),
+          updates(config.max_update_attempts),
+          state(config.num_features),
+          model(cut.model),
+          policy(std::move(cut.planner)),
+          errors(config.on_error),
+          plan_steps(cut.plan_steps),
+          acts(act_calls) {
+      model.restore(cut.model, cut.versions);
+      policy.exclusive([&](P& p) {
+        planned = cut.model;
+        planned_versions = cut.versions;
+        given = cut.learned;
+        p.adopt_model(cut.model);
+      });
+      updates.restore(std::move(cut.queued), cut.learned, cut.dropped);
+      input.restore_counts(states_out, rewards_out);
+    }
+
+    // The consistent cut of save_state(): policy held exclusively, update list read under its
+    // mutex inside (the lock order of the file comment).
+    Cut cut() {
+      return policy.exclusive([&](P& p) {
+        detail::UpdateList::Unlearned u = updates.unlearned(given);
+        return Cut{planned,
+                   p,
+                   planned_versions,
+                   given,
+                   u.dropped,
+                   std::move(u.items),
+                   plan_steps.load(std::memory_order_acquire)};
+      });
     }
 
     // Learns `batch` into a copy of the snapshot and publishes it; throws, publishing nothing,
@@ -286,8 +471,12 @@ class ThreadedRTMBA {
       next.update(batch);
       const std::shared_ptr<const M> fresh = std::make_shared<const M>(std::move(next));
       model.store(fresh);
+      const std::uint64_t versions = model.changes();  // only this thread stores
       try {
         policy.exclusive([&](P& p) {
+          planned = fresh;
+          planned_versions = versions;
+          given += batch.size();
           p.set_model(fresh);
           for (const Experience& e : batch) {
             p.observe(e);
@@ -362,7 +551,41 @@ class ThreadedRTMBA {
     detail::ErrorSink errors;                  // its own mutex and atomics
     std::atomic<std::uint64_t> plan_steps{0};  // atomic
     std::atomic<std::uint64_t> acts{0};        // atomic
+    // What the planner was given, for checkpoints: set together with set_model().
+    std::shared_ptr<const M> planned;        // guarded by policy's mutex (inside exclusive())
+    std::uint64_t planned_versions = 0;      // guarded by policy's mutex (inside exclusive())
+    std::uint64_t given = 0;                 // guarded by policy's mutex: experiences in planned
   };
+
+  // The most experiences a checkpoint's update list may hold (as ExperienceMemory's limit).
+  static constexpr std::uint64_t kMaxQueuedCheckpoint = std::uint64_t{1} << 32U;
+
+  static void write_experience(BinaryWriter& w, const Experience& e) {
+    write_state(w, e.state);
+    w.i32(e.action);
+    w.f64(e.reward);
+    w.boolean(e.terminal);
+    w.boolean(e.next.size() != 0);
+    if (e.next.size() != 0) {
+      write_state(w, e.next);
+    }
+  }
+
+  static Experience read_experience(BinaryReader& r, int features, int actions, std::size_t i) {
+    Experience e;
+    e.state = read_state(r, features, "queued experience state");
+    e.action = r.i32_in("queued experience action", 0, actions - 1);
+    e.reward = r.finite("queued experience reward");
+    e.terminal = r.boolean("queued experience terminal");
+    const bool has_next = r.boolean("queued experience has next");
+    if (!has_next && !e.terminal) {
+      r.fail("queued experience " + std::to_string(i) + " is not terminal but has no next state");
+    }
+    if (has_next) {
+      e.next = read_state(r, features, "queued experience next state");
+    }
+    return e;
+  }
 
   static ThreadedConfig check(ThreadedConfig c, const M& model, const P& planner) {
     constexpr std::string_view kWhere = "ThreadedRTMBA";

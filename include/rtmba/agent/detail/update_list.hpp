@@ -22,6 +22,8 @@
 #include <cstdint>
 #include <mutex>
 #include <span>
+#include <stdexcept>
+#include <string>
 #include <stop_token>
 #include <utility>
 #include <vector>
@@ -124,14 +126,18 @@ class UpdateList {
         }
         if (!updating_ && !pending_.empty()) {
           b.chunks.swap(pending_);
-          b.items.swap(carry_);
+          out_carry_.swap(carry_);
+          out_ = &b;
           updating_ = true;
           break;
         }
       }
       signal_.wait(seen, std::memory_order_acquire);
     }
-    for (const auto& c : b.chunks) {  // flatten outside the lock
+    // Flatten outside the lock. out_carry_ and b.chunks are only read until finish(), so a
+    // checkpoint may read them too (unlearned()); b.items is this thread's alone.
+    b.items.assign(out_carry_.begin(), out_carry_.end());
+    for (const auto& c : b.chunks) {
       b.items.insert(b.items.end(), c.begin(), c.end());
     }
     return true;
@@ -145,6 +151,8 @@ class UpdateList {
     {
       std::lock_guard lk(mu_);
       updating_ = false;
+      out_ = nullptr;
+      out_carry_.clear();
       for (auto& c : b.chunks) {  // recycle: the action thread reuses their memory
         if (spare_.size() < kSpareChunks) {
           c.clear();
@@ -167,6 +175,69 @@ class UpdateList {
     wake();  // a successor model thread may wait for this batch
     cv_.notify_all();
     return dropped;
+  }
+
+  /// @brief What a checkpoint records of the list (see unlearned()).
+  struct Unlearned {
+    std::vector<Experience> items;  ///< in learning order
+    std::uint64_t dropped = 0;      ///< experiences dropped so far
+  };
+
+  /// @brief Copies, in the order they will be learned, the experiences not yet in a model
+  /// that has learned `given` experiences (the planner's: the caller reads `given` where the
+  /// planner gets its models, and holds that guard across this call): the batch out, unless
+  /// `given` already counts it (its update was published but finish() has not run yet), then
+  /// the failed batch carried over, then the list. Holds mu_ for the copy.
+  /// @throws std::logic_error if `given` is neither the learned count nor that plus the batch
+  /// out (a caller that does not hold the planner's guard).
+  Unlearned unlearned(std::uint64_t given) const {
+    Unlearned u;
+    std::lock_guard lk(mu_);
+    const std::uint64_t learned = learned_.load(std::memory_order_acquire);
+    std::size_t out_size = 0;
+    if (out_ != nullptr) {
+      out_size = out_carry_.size();
+      for (const auto& c : out_->chunks) {
+        out_size += c.size();
+      }
+    }
+    if (given != learned && given != learned + out_size) {
+      throw std::logic_error("UpdateList::unlearned: the model has learned " +
+                             std::to_string(given) + " experiences, expected " +
+                             std::to_string(learned) + " or " +
+                             std::to_string(learned + out_size));
+    }
+    std::size_t total = carry_.size() + (given == learned ? out_size : 0);
+    for (const auto& c : pending_) {
+      total += c.size();
+    }
+    u.items.reserve(total);
+    if (out_ != nullptr && given == learned) {
+      u.items.insert(u.items.end(), out_carry_.begin(), out_carry_.end());
+      for (const auto& c : out_->chunks) {
+        u.items.insert(u.items.end(), c.begin(), c.end());
+      }
+    }
+    u.items.insert(u.items.end(), carry_.begin(), carry_.end());
+    for (const auto& c : pending_) {
+      u.items.insert(u.items.end(), c.begin(), c.end());
+    }
+    u.dropped = dropped_.load(std::memory_order_acquire);
+    return u;
+  }
+
+  /// @brief Sets a fresh list (no batch out, nothing appended since construction) to what a
+  /// checkpoint recorded: `learned` experiences learned, `dropped` dropped and `queued` waiting,
+  /// learned first by the next take() (or direct updates once they are taken).
+  void restore(std::vector<Experience> queued, std::uint64_t learned, std::uint64_t dropped) {
+    std::lock_guard lk(mu_);
+    appended_ = learned + dropped + queued.size();
+    learned_.store(learned, std::memory_order_release);
+    dropped_.store(dropped, std::memory_order_release);
+    pending_.clear();
+    if (!queued.empty()) {
+      pending_.push_back(std::move(queued));
+    }
   }
 
   /// @brief Bumps the signal without a system call; a relay() or the next wake() passes it on.
@@ -223,6 +294,10 @@ class UpdateList {
   std::vector<Chunk> pending_;     // guarded by mu_; no empty chunk
   std::vector<Chunk> spare_;       // guarded by mu_; empty, reserved
   std::vector<Experience> carry_;  // guarded by mu_: a failed batch, retried first
+  // The batch out (take() to finish()): written under mu_ by those two only; between them the
+  // model thread reads them without the lock, and unlearned() under it (reads only).
+  const Batch* out_ = nullptr;         // guarded by mu_; the chunks of the batch out
+  std::vector<Experience> out_carry_;  // guarded by mu_ (see above): its carried-over part
   bool updating_ = false;          // guarded by mu_: a batch is out (take() or begin_direct())
   int failures_ = 0;               // guarded by mu_: consecutive failures of carry_
   std::uint64_t appended_ = 0;     // guarded by mu_
