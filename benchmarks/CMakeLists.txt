@@ -31,6 +31,9 @@ foreach(_src IN LISTS _rtmba_micro)
     elseif(_stem STREQUAL "bench_agent_latency")
       # Likewise: its paced runs sleep through ~50 s; the smoke run takes the unpaced ones.
       list(APPEND _smoke_args "--benchmark_filter=/hz:0/|BM_SequentialStep")
+    elseif(_stem STREQUAL "bench_checkpoint")
+      # Its threaded case paces 4 x 300 acts at 100 Hz (~15 s): the smoke run saves and loads.
+      list(APPEND _smoke_args "--benchmark_filter=BM_Save|BM_Load")
     endif()
     add_test(NAME bench:${_stem} COMMAND ${_stem} ${_smoke_args})
     set_tests_properties(bench:${_stem} PROPERTIES LABELS bench TIMEOUT 300)

@@ -3,11 +3,13 @@
 // time to save (checkpoint_bytes) and load (load_checkpoint_bytes into a fresh agent), the file
 // size and the model's estimated in-memory bytes (issue 10: targets at 100k are save < 0.5 s,
 // load < 1 s, file < 2x the model's bytes). And the threaded agent while it runs: act() latency
-// (p50/p99/max) with a checkpoint taken on the action thread after every act, against none, and
-// the checkpoint time itself, at 1k and 10k experiences, the world paced at 100 Hz.
+// (p50/p99/max) with checkpoints taken after every act - whole on the action thread, or captured
+// there and serialized on a saver thread - against none, and the action thread's checkpoint time,
+// at 1k and 10k experiences, the world paced at 100 Hz.
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
+#include <future>
 #include <map>
 #include <memory>
 #include <span>
@@ -37,9 +39,9 @@ Agent fresh_agent() {
 
 // An agent that has learned n random Mountain Car transitions and planned from a few states,
 // built once per process.
-// Seeds `agent` with n random Mountain Car transitions, in batches of kBatch.
+// Seeds `agent` with n random Mountain Car transitions, in batches of `batch_size`.
 template <class A>
-void seed_random(A& agent, std::size_t n) {
+void seed_random(A& agent, std::size_t n, std::size_t batch_size = kBatch) {
   rtmba::MountainCar env;
   rtmba::Rng rng = rtmba::make_rng(1);
   const rtmba::FeatureBounds b = env.bounds();
@@ -52,7 +54,7 @@ void seed_random(A& agent, std::size_t n) {
     env.set_state(s);
     const double r = env.apply(a);
     batch.push_back(Experience{s, a, r, env.sensation(), env.terminal()});
-    if (batch.size() == kBatch || i + 1 == n) {
+    if (batch.size() == batch_size || i + 1 == n) {
       agent.seed(batch);
       batch.clear();
     }
@@ -105,14 +107,16 @@ void BM_Load(benchmark::State& state) {
 }
 
 // The threaded agent at 100 Hz for kPacedActs acts: range(0) experiences seeded before the
-// threads start, range(1) = 1 takes a checkpoint (checkpoint_bytes) on the action thread after
-// every act, 0 none. Reports act() latency and checkpoint time quantiles in microseconds.
+// threads start; range(1) 0: no checkpoint, 1: checkpoint_bytes(agent) on the action thread after
+// every act, 2: capture_checkpoint() on the action thread after every act whenever the previous
+// cut has been serialized, checkpoint_bytes(cut) on a saver thread. Reports act() latency and
+// the action thread's checkpoint time (the whole checkpoint, or the capture) in microseconds.
 constexpr int kPacedActs = 300;
 constexpr std::chrono::milliseconds kPacedPeriod{10};
 
 void BM_ThreadedActDuringCheckpoints(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
-  const bool checkpoints = state.range(1) != 0;
+  const auto mode = state.range(1);
   using Clock = std::chrono::steady_clock;
   std::vector<double> act_us;
   std::vector<double> ckpt_us;
@@ -120,18 +124,29 @@ void BM_ThreadedActDuringCheckpoints(benchmark::State& state) {
   for (auto _ : state) {
     rtmba::MountainCar env;
     auto agent = rtmba::make_texplore_threaded(rtmba::describe_task(env), rtmba::TexploreOptions{});
-    seed_random(agent, n);  // learned synchronously: the threads start on first_action
+    seed_random(agent, n, n);  // one batch, learned at once: the threads start on first_action
     env.reset();
+    std::future<std::size_t> saving;
     auto next_tick = Clock::now();
     rtmba::Action a = agent.first_action(env.sensation());
     for (int i = 0; i < kPacedActs; ++i) {
       next_tick += kPacedPeriod;
-      if (checkpoints) {
-        const auto c0 = Clock::now();
+      const auto c0 = Clock::now();
+      if (mode == 1) {
         const std::vector<std::uint8_t> b = rtmba::checkpoint_bytes(agent);
-        ckpt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
         bytes = b.size();
-        benchmark::DoNotOptimize(b.data());
+        ckpt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
+      } else if (mode == 2 && (!saving.valid() || saving.wait_for(std::chrono::seconds(0)) ==
+                                                      std::future_status::ready)) {
+        if (saving.valid()) {
+          bytes = saving.get();
+        }
+        auto cut = std::make_shared<
+            const rtmba::ThreadedCheckpoint<rtmba::RandomForest, rtmba::UCT<rtmba::RandomForest>>>(
+            agent.capture_checkpoint());
+        ckpt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
+        saving =
+            std::async(std::launch::async, [cut] { return rtmba::checkpoint_bytes(*cut).size(); });
       }
       std::this_thread::sleep_until(next_tick);
       const double r = env.apply(a);
@@ -147,13 +162,17 @@ void BM_ThreadedActDuringCheckpoints(benchmark::State& state) {
       a = agent.next_action(r, env.sensation());
       act_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
     }
+    if (saving.valid()) {
+      bytes = saving.get();
+    }
     agent.stop();
   }
   state.counters["experiences"] = static_cast<double>(n);
   state.counters["act_p50_us"] = rtmba::quantile_in_place(act_us, 0.5);
   state.counters["act_p99_us"] = rtmba::quantile_in_place(act_us, 0.99);
   state.counters["act_max_us"] = *std::max_element(act_us.begin(), act_us.end());
-  if (checkpoints) {
+  if (mode != 0) {
+    state.counters["checkpoints"] = static_cast<double>(ckpt_us.size());
     state.counters["ckpt_p50_us"] = rtmba::quantile_in_place(ckpt_us, 0.5);
     state.counters["ckpt_p99_us"] = rtmba::quantile_in_place(ckpt_us, 0.99);
     state.counters["ckpt_max_us"] = *std::max_element(ckpt_us.begin(), ckpt_us.end());
@@ -164,7 +183,7 @@ void BM_ThreadedActDuringCheckpoints(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_ThreadedActDuringCheckpoints)
-    ->ArgsProduct({{1000, 10000}, {0, 1}})
+    ->ArgsProduct({{1000, 10000}, {0, 1, 2}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -83,8 +83,9 @@ inline SequentialAgent<ExperienceMemory, Dyna> dyna(const MountainCar& env,
 }
 
 // The threaded forest + UCT agent (real time: not reproducible; for cut and load tests).
-inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> threaded_forest_uct(
-    const MountainCar& env, std::uint64_t seed = 7, int planner_threads = 1) {
+inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> threaded_forest_uct(const MountainCar& env,
+                                                                          std::uint64_t seed = 7,
+                                                                          int planner_threads = 1) {
   const TaskDescription task = small_task(env);
   TexploreOptions o;
   o.seed = seed;

@@ -3,9 +3,10 @@
 // deterministic Mountain Car for 10 episodes under a real-time clock, is saved, and then (a) the
 // same agent runs 5 more episodes while (b) a new process (fork) loads the file into a freshly
 // built agent and runs 5 episodes on a copy of the same environment. Real-time runs are not
-// reproducible, so the test compares what real time cannot blur: both far below a fresh agent's
-// 150-250 steps, and (b)'s mean within 10 % of (a)'s or within the spread of two uninterrupted
-// runs of the same agent (see kMargin).
+// reproducible, so the test compares what real time cannot blur: for each seed both far below a
+// fresh agent's 150-250 steps, and over the 3 seeds (15 episodes each) (b)'s mean within 10 % of
+// (a)'s. (Per seed, five episodes of one uninterrupted agent already differ by up to 20 steps
+// from its previous five: 108 then 88 for seed 3 in one run.)
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -35,9 +36,6 @@ namespace {
 // threads get that much less wall time per step than at 25 Hz.
 constexpr double kHz = 25.0;
 constexpr double kSpeedup = 4.0;
-// Five near-optimal episodes of the same agent differ by a few steps each (greedy ties, the
-// timing of plan steps): a margin of 10 steps on a mean of ~80, besides the 10 %.
-constexpr double kMargin = 10.0;
 constexpr double kFreshAgentSteps = 150.0;  // a fresh agent's first episodes take 150-250+
 
 double mean_steps(const std::vector<EpisodeRecord>& records) {
@@ -68,8 +66,8 @@ Resume resume(std::uint64_t seed, const std::filesystem::path& file) {
   const TaskDescription task = describe_task(env);
   auto agent = make_texplore_threaded(task, TexploreOptions{.seed = seeds.agent});
   NoObserver none;
-  const auto first = run_episodes(env, agent, RunnerConfig{.episodes = 10}, none,
-                                  RealTime(kHz, kSpeedup));
+  const auto first =
+      run_episodes(env, agent, RunnerConfig{.episodes = 10}, none, RealTime(kHz, kSpeedup));
   REQUIRE(first.size() == 10);
   save_checkpoint(agent, file);  // while the planning threads run
   agent.stop();                  // fork with no thread of the agent planning
@@ -111,22 +109,29 @@ Resume resume(std::uint64_t seed, const std::filesystem::path& file) {
 
 TEST_CASE("RTMBA checkpoint: a resumed agent carries its skill into a new process",
           "[realtime][slow][threaded][checkpoint]") {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("rtmba-resume-" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("rtmba-resume-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
+  double sum_a = 0.0;
+  double sum_b = 0.0;
   for (const std::uint64_t seed : {1, 2, 3}) {
     CAPTURE(seed);
     const Resume r = resume(seed, dir / ("seed" + std::to_string(seed) + ".ckpt"));
-    UNSCOPED_INFO("seed " << seed << ": episodes 6-10 " << r.before << " steps, then the same agent "
-                          << r.a << ", loaded in a new process " << r.b);
-    REQUIRE(r.b > 0.0);                   // the child loaded and ran
-    CHECK(r.a < kFreshAgentSteps);        // the agent had learned
-    CHECK(r.b < kFreshAgentSteps);        // and the loaded one has its skill
-    CHECK(std::abs(r.b - r.a) <= std::max(0.10 * r.a, kMargin));
+    std::printf(
+        "seed %d: episodes 6-10 %.1f steps, then the same agent %.1f, loaded in a new "
+        "process %.1f\n",
+        static_cast<int>(seed), r.before, r.a, r.b);
+    REQUIRE(r.b > 0.0);             // the child loaded and ran
+    CHECK(r.a < kFreshAgentSteps);  // the agent had learned
+    CHECK(r.b < kFreshAgentSteps);  // and the loaded one has its skill
+    sum_a += r.a;
+    sum_b += r.b;
   }
+  // Over the 3 seeds (15 episodes each): within 10 %.
+  CHECK(std::abs(sum_b - sum_a) <= 0.10 * sum_a);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("threaded resume: 3 seeds in %.1f s\n", seconds);
+  std::printf("threaded resume: 3 seeds in %.1f s (speedup %.0f)\n", seconds, kSpeedup);
   std::filesystem::remove_all(dir);
 }

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <span>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -79,14 +80,21 @@ struct GatedMemory {
     gate->pass();
     return memory.update(batch);
   }
+
   [[nodiscard]] Prediction predict(const State& s, Action a) const { return memory.predict(s, a); }
+
   [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
     return memory.sample(s, a, rng);
   }
+
   [[nodiscard]] Stats stats() const { return memory.stats(); }
+
   [[nodiscard]] int num_features() const { return 2; }
+
   [[nodiscard]] int num_actions() const { return 3; }
+
   void save(BinaryWriter& w) const { memory.save(w); }
+
   void load(BinaryReader& r) { memory.load(r); }
 };
 
@@ -249,6 +257,28 @@ TEST_CASE("threaded checkpoint: forest + UCT saved while planning loads as the s
   REQUIRE(b.wait_learned(kWait));
   b.stop();
   CHECK(b.stats().at("experiences_learned") > s.at("experiences_learned"));
+}
+
+TEST_CASE("threaded checkpoint: a captured cut is serialized on another thread as the agent acts",
+          "[threaded][checkpoint]") {
+  Recorder a = recorder();
+  a.first_action(at(0));
+  for (int i = 0; i < 5; ++i) {
+    a.next_action(static_cast<double>(i), at(i + 1));
+  }
+  const ThreadedCheckpoint<GatedMemory, QLearning> cut = a.capture_checkpoint();
+  std::vector<std::uint8_t> bytes;
+  std::thread saver([&] { bytes = checkpoint_bytes(cut); });
+  for (int i = 5; i < 50; ++i) {  // the action thread goes on meanwhile
+    a.next_action(static_cast<double>(i), at(i + 1));
+  }
+  saver.join();
+  Recorder b = recorder();
+  load_checkpoint_bytes(b, bytes);
+  CHECK(b.stats().at("act_calls") == 6.0);
+  b.start();
+  REQUIRE(b.wait_learned(kWait));
+  CHECK(learned_rewards(b) == iota(5));
 }
 
 TEST_CASE("threaded checkpoint: a load while running restarts the threads on the loaded state",

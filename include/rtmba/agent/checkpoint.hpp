@@ -30,16 +30,22 @@ inline constexpr std::uint32_t kCheckpointFormatVersion = 1;
 /// @brief The largest checkpoint file load_checkpoint() reads (4 GiB).
 inline constexpr std::uint64_t kMaxCheckpointBytes = std::uint64_t{1} << 32U;
 
-/// @brief An agent that can be checkpointed: SequentialAgent and ThreadedRTMBA over models and
-/// planners that have save/load members (every model and planner of the library).
+/// @brief Something a checkpoint can be written from: a Checkpointable agent, or a cut of one
+/// taken earlier (ThreadedRTMBA::capture_checkpoint()).
 template <class A>
-concept Checkpointable = requires(const A& ca, A& a, BinaryWriter& w, BinaryReader& r) {
+concept CheckpointSource = requires(const A& ca, BinaryWriter& w) {
   { A::kCheckpointKind } -> std::convertible_to<std::string_view>;
   { A::checkpoint_model() } -> std::convertible_to<std::string_view>;
   { A::checkpoint_planner() } -> std::convertible_to<std::string_view>;
   { ca.config().num_features } -> std::convertible_to<int>;
   { ca.config().num_actions } -> std::convertible_to<int>;
   ca.save_state(w);
+};
+
+/// @brief An agent that can be checkpointed: SequentialAgent and ThreadedRTMBA over models and
+/// planners that have save/load members (every model and planner of the library).
+template <class A>
+concept Checkpointable = CheckpointSource<A> && requires(A& a, BinaryReader& r) {
   a.load_state(r);
 };
 
@@ -139,8 +145,9 @@ inline void check_header_fields(const BinaryReader& r,
 }
 
 /// @brief A checkpoint of `agent` as bytes (header + payload). With ThreadedRTMBA this is a
-/// consistent cut taken while the agent runs (see ThreadedRTMBA::save_state).
-template <Checkpointable A>
+/// consistent cut taken while the agent runs (see ThreadedRTMBA::capture_checkpoint(), whose
+/// result may be passed here on another thread).
+template <CheckpointSource A>
 [[nodiscard]] std::vector<std::uint8_t> checkpoint_bytes(const A& agent) {
   BinaryWriter payload;
   agent.save_state(payload);
@@ -201,7 +208,7 @@ void load_checkpoint_bytes(A& agent,
 /// @brief Saves a checkpoint of `agent` to `path` crash-safely (atomic_write_file(): a kill at
 /// any moment leaves the old file or the new one, whole).
 /// @throws std::runtime_error naming the file and strerror if it cannot be written.
-template <Checkpointable A>
+template <CheckpointSource A>
 void save_checkpoint(const A& agent, const std::filesystem::path& path) {
   const std::vector<std::uint8_t> bytes = checkpoint_bytes(agent);
   atomic_write_file(path, bytes);

@@ -56,6 +56,115 @@
 
 namespace rtmba {
 
+namespace detail {
+
+// The shared part of a ThreadedRTMBA checkpoint: what save_state() cuts under the locks, or what
+// load_state() read.
+template <class M, class P>
+struct ThreadedCut {
+  std::shared_ptr<const M> model;  // the snapshot the planner was given
+  P planner;                       // a copy of the planner
+  std::uint64_t versions = 0;      // the model versions that snapshot counts
+  std::uint64_t learned = 0;       // experiences in that snapshot
+  std::uint64_t dropped = 0;
+  std::vector<Experience> queued;  // experiences not in it, in learning order
+  std::uint64_t plan_steps = 0;
+};
+
+}  // namespace detail
+
+template <Model M, PlannerFor<M> P>
+class ThreadedRTMBA;
+
+/// @brief A consistent cut of a running ThreadedRTMBA, taken by its capture_checkpoint() on the
+/// action thread; immutable, so it may be serialized on any thread (checkpoint_bytes(),
+/// save_checkpoint() of agent/checkpoint.hpp) while the agent goes on acting. The file is the
+/// agent's checkpoint: load it into a ThreadedRTMBA with load_checkpoint().
+///
+/// @par Thread safety
+/// Immutable after capture: any thread may serialize it, several at once.
+template <Model M, PlannerFor<M> P>
+class ThreadedCheckpoint {
+ public:
+  /// @brief The agent kind written in checkpoint headers.
+  static constexpr std::string_view kCheckpointKind = "ThreadedRTMBA";
+
+  /// @brief The model type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_model() { return M::kCheckpointType; }
+
+  /// @brief The planner type written in checkpoint headers.
+  static constexpr std::string_view checkpoint_planner() { return P::kCheckpointType; }
+
+  /// @brief The agent's parameters.
+  [[nodiscard]] const ThreadedConfig& config() const { return config_; }
+
+  /// @brief Experiences in the cut that the model has not learned yet (queued in the file).
+  [[nodiscard]] std::size_t queued() const { return cut_.queued.size(); }
+
+  /// @brief Writes the checkpoint payload (docs/checkpoints.md).
+  void save_state(BinaryWriter& w) const {
+    w.i64(config_.num_features);
+    w.i64(config_.num_actions);
+    w.u64(config_.seed);
+    w.i64(config_.planner_threads);
+    cut_.model->save(w);
+    cut_.planner.save(w);
+    w.u64(cut_.versions);
+    w.u64(cut_.learned);
+    w.u64(cut_.dropped);
+    w.size(cut_.queued.size());
+    for (const Experience& e : cut_.queued) {
+      write_state(w, e.state);
+      w.i32(e.action);
+      w.f64(e.reward);
+      w.boolean(e.terminal);
+      w.boolean(e.next.size() != 0);
+      if (e.next.size() != 0) {
+        write_state(w, e.next);
+      }
+    }
+    w.u64(cut_.plan_steps);
+    write_rng(w, rng_);
+    w.boolean(prev_state_.has_value());
+    if (prev_state_) {
+      write_state(w, *prev_state_);
+    }
+    w.i32(prev_action_);
+    w.u64(acts_);
+    w.u64(states_out_);
+    w.u64(rewards_out_);
+  }
+
+ private:
+  friend class ThreadedRTMBA<M, P>;
+
+  ThreadedCheckpoint(ThreadedConfig config,
+                     detail::ThreadedCut<M, P> cut,
+                     Rng rng,
+                     std::optional<State> prev_state,
+                     Action prev_action,
+                     std::uint64_t acts,
+                     std::uint64_t states_out,
+                     std::uint64_t rewards_out)
+      : config_(std::move(config)),
+        cut_(std::move(cut)),
+        rng_(std::move(rng)),
+        prev_state_(std::move(prev_state)),
+        prev_action_(prev_action),
+        acts_(acts),
+        states_out_(states_out),
+        rewards_out_(rewards_out) {}
+
+  ThreadedConfig config_;
+  detail::ThreadedCut<M, P> cut_;
+  Rng rng_;
+  std::optional<State> prev_state_;
+  Action prev_action_;
+  std::uint64_t acts_;
+  std::uint64_t states_out_;
+  std::uint64_t rewards_out_;
+};
+
 /// @brief The real-time model-based architecture (RTMBA) of Hester, Quinlan & Stone (ICRA 2012,
 /// section III): the caller's thread is the action thread; it appends the experience to the
 /// update list, sets the current state and reads the policy, and never waits for learning or
@@ -284,45 +393,28 @@ class ThreadedRTMBA {
   /// @brief The planner type written in checkpoint headers.
   static constexpr std::string_view checkpoint_planner() { return P::kCheckpointType; }
 
-  /// @brief Writes the checkpoint payload: a consistent cut of the running agent (see
-  /// docs/checkpoints.md). Action thread, between act() calls; the background threads keep
-  /// running.
+  /// @brief Takes a consistent cut of the running agent (docs/checkpoints.md) for
+  /// checkpoint_bytes() or save_checkpoint(), which may then run on any thread while this agent
+  /// acts. Action thread, between act() calls; the background threads keep running.
   ///
   /// The cut is taken with the policy held exclusively (plan steps and the model thread's
   /// set_model/observe wait at the gate; act() runs on this same thread, so it never waits): the
-  /// snapshot the planner was last given, a copy of the planner, and - under the update list's
-  /// mutex - every experience that snapshot has not learned, in learning order: the batch the
-  /// model thread is learning (unless its update is already published), a failed batch carried
-  /// over, then the list. Serializing happens after the locks are released. So each experience
-  /// is in the cut exactly once, in the model or queued.
-  void save_state(BinaryWriter& w) const {
-    const typename Core::Cut cut = core_->cut();
-    const ThreadedConfig& cfg = core_->config;
-    w.i64(cfg.num_features);
-    w.i64(cfg.num_actions);
-    w.u64(cfg.seed);
-    w.i64(cfg.planner_threads);
-    cut.model->save(w);
-    cut.planner.save(w);
-    w.u64(cut.versions);
-    w.u64(cut.learned);
-    w.u64(cut.dropped);
-    w.size(cut.queued.size());
-    for (const Experience& e : cut.queued) {
-      write_experience(w, e);
-    }
-    w.u64(cut.plan_steps);
-    write_rng(w, rng_);
-    w.boolean(prev_state_.has_value());
-    if (prev_state_) {
-      write_state(w, *prev_state_);
-    }
-    w.i32(prev_action_);
-    w.u64(core_->acts.load(std::memory_order_acquire));
+  /// snapshot the planner was last given (a shared pointer, not copied), a copy of the planner,
+  /// and - under the update list's mutex - every experience that snapshot has not learned, in
+  /// learning order: the batch the model thread is learning (unless its update is already
+  /// published), a failed batch carried over, then the list. So each experience is in the cut
+  /// exactly once, in the model or queued. The cost on this thread is the planner's copy and the
+  /// queue's; serializing is left to the caller.
+  [[nodiscard]] ThreadedCheckpoint<M, P> capture_checkpoint() const {
     const auto [states_out, rewards_out] = core_->input.counts();
-    w.u64(states_out);
-    w.u64(rewards_out);
+    return ThreadedCheckpoint<M, P>(core_->config, core_->cut(), rng_, prev_state_, prev_action_,
+                                    core_->acts.load(std::memory_order_acquire), states_out,
+                                    rewards_out);
   }
+
+  /// @brief Writes the checkpoint payload of capture_checkpoint() (capture and serialization on
+  /// this thread: use capture_checkpoint() to serialize elsewhere). Action thread.
+  void save_state(BinaryWriter& w) const { capture_checkpoint().save_state(w); }
 
   /// @brief Replaces the learned state with a payload written by save_state() of an agent
   /// built with the same configuration (sizes and seed; the planner thread count may differ).
@@ -347,7 +439,7 @@ class ThreadedRTMBA {
     static_cast<void>(r.i64_in("agent planner threads", 1, kMaxPlannerThreads));
     auto loaded_model = std::make_shared<M>(*core_->model.load());
     loaded_model->load(r);
-    typename Core::Cut cut{
+    Cut cut{
         std::move(loaded_model), core_->policy.exclusive([](P& p) { return p; }), 0, 0, 0, {}, 0};
     cut.planner.load(r);
     cut.versions = r.u64("agent model versions");
@@ -388,6 +480,8 @@ class ThreadedRTMBA {
   }
 
  private:
+  using Cut = detail::ThreadedCut<M, P>;
+
   // Everything the background threads touch, one part per shared variable; they co-own it.
   struct Core {
     Core(M m, P planner, ThreadedConfig c)
@@ -407,17 +501,6 @@ class ThreadedRTMBA {
         p.set_model(planned);
       });
     }
-
-    // A checkpoint's cut (save_state()), or what load_state() read.
-    struct Cut {
-      std::shared_ptr<const M> model;  // the snapshot the planner was given
-      P planner;                       // a copy of the planner
-      std::uint64_t versions = 0;      // the model versions that snapshot counts
-      std::uint64_t learned = 0;       // experiences in that snapshot
-      std::uint64_t dropped = 0;
-      std::vector<Experience> queued;  // experiences not in it, in learning order
-      std::uint64_t plan_steps = 0;
-    };
 
     // A loaded checkpoint's state; no thread runs on it yet.
     Core(Cut&& cut,
@@ -552,24 +635,13 @@ class ThreadedRTMBA {
     std::atomic<std::uint64_t> plan_steps{0};  // atomic
     std::atomic<std::uint64_t> acts{0};        // atomic
     // What the planner was given, for checkpoints: set together with set_model().
-    std::shared_ptr<const M> planned;        // guarded by policy's mutex (inside exclusive())
-    std::uint64_t planned_versions = 0;      // guarded by policy's mutex (inside exclusive())
-    std::uint64_t given = 0;                 // guarded by policy's mutex: experiences in planned
+    std::shared_ptr<const M> planned;    // guarded by policy's mutex (inside exclusive())
+    std::uint64_t planned_versions = 0;  // guarded by policy's mutex (inside exclusive())
+    std::uint64_t given = 0;             // guarded by policy's mutex: experiences in planned
   };
 
   // The most experiences a checkpoint's update list may hold (as ExperienceMemory's limit).
   static constexpr std::uint64_t kMaxQueuedCheckpoint = std::uint64_t{1} << 32U;
-
-  static void write_experience(BinaryWriter& w, const Experience& e) {
-    write_state(w, e.state);
-    w.i32(e.action);
-    w.f64(e.reward);
-    w.boolean(e.terminal);
-    w.boolean(e.next.size() != 0);
-    if (e.next.size() != 0) {
-      write_state(w, e.next);
-    }
-  }
 
   static Experience read_experience(BinaryReader& r, int features, int actions, std::size_t i) {
     Experience e;

@@ -23,8 +23,8 @@
 #include <mutex>
 #include <span>
 #include <stdexcept>
-#include <string>
 #include <stop_token>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -204,8 +204,7 @@ class UpdateList {
     if (given != learned && given != learned + out_size) {
       throw std::logic_error("UpdateList::unlearned: the model has learned " +
                              std::to_string(given) + " experiences, expected " +
-                             std::to_string(learned) + " or " +
-                             std::to_string(learned + out_size));
+                             std::to_string(learned) + " or " + std::to_string(learned + out_size));
     }
     std::size_t total = carry_.size() + (given == learned ? out_size : 0);
     for (const auto& c : pending_) {
@@ -298,9 +297,9 @@ class UpdateList {
   // model thread reads them without the lock, and unlearned() under it (reads only).
   const Batch* out_ = nullptr;         // guarded by mu_; the chunks of the batch out
   std::vector<Experience> out_carry_;  // guarded by mu_ (see above): its carried-over part
-  bool updating_ = false;          // guarded by mu_: a batch is out (take() or begin_direct())
-  int failures_ = 0;               // guarded by mu_: consecutive failures of carry_
-  std::uint64_t appended_ = 0;     // guarded by mu_
+  bool updating_ = false;              // guarded by mu_: a batch is out (take() or begin_direct())
+  int failures_ = 0;                   // guarded by mu_: consecutive failures of carry_
+  std::uint64_t appended_ = 0;         // guarded by mu_
   std::atomic<std::uint64_t> learned_{0};  // atomic; written under mu_ (wait_learned's predicate)
   std::atomic<std::uint64_t> dropped_{0};  // atomic; written under mu_ (wait_learned's predicate)
   std::atomic<std::uint32_t> signal_{0};   // atomic: bumped to wake the model thread
