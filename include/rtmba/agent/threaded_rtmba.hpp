@@ -403,7 +403,8 @@ class ThreadedRTMBA {
   /// and - under the update list's mutex - every experience that snapshot has not learned, in
   /// learning order: the batch the model thread is learning (unless its update is already
   /// published), a failed batch carried over, then the list. So each experience is in the cut
-  /// exactly once, in the model or queued. The cost on this thread is the planner's copy and the
+  /// exactly once, in the model or queued. The cost on this thread is the wait for the plan
+  /// steps already running (as for any exclusive use of the planner), the planner's copy and the
   /// queue's; serializing is left to the caller.
   [[nodiscard]] ThreadedCheckpoint<M, P> capture_checkpoint() const {
     const auto [states_out, rewards_out] = core_->input.counts();
