@@ -35,6 +35,7 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
   o.gamma = cfg.real("--gamma");
   o.lambda = cfg.real("--lambda");
+  o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
   o.seconds_per_step = 1.0 / cfg.real("--actrate");
   o.planner_threads = cfg.int32("--planner-threads");
   o.forest.num_trees = cfg.int32("--nmodels");
@@ -120,12 +121,14 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 3> kOptions{"--actrate", "--lambda", "--rollouts"};
+  static constexpr std::array<std::string_view, 4> kOptions{"--actrate", "--lambda", "--rollouts",
+                                                            "--uct-query"};
 
   static void fields(const RunConfig& cfg, Json& j) {
     const auto rollouts = cfg.maybe_integer("--rollouts");
     j["actrate"] = cfg.real("--actrate");
     j["lambda"] = cfg.real("--lambda");
+    j["uct_query"] = cfg.text("--uct-query");
     j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
   }
 
@@ -135,6 +138,7 @@ struct UctChoice {
                      std::uint64_t seed,
                      Json& agent) {
     agent["lambda"] = cfg.real("--lambda");
+    agent["uct_query"] = cfg.text("--uct-query");
     agent["actrate"] = cfg.real("--actrate");
     return make_texplore_planner<M>(task, texplore_options(cfg, seed));
   }
@@ -302,6 +306,11 @@ struct ModelBased {
         {"--lambda", [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--lambda"); },
          "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--lambda")) +
              ")"});
+    f.options.push_back(
+        {"--uct-query",
+         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--uct-query"); },
+         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--uct-query")) +
+             ")"});
     f.options.push_back({"--rollouts",
                          [self](const RunConfig& cfg) {
                            return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
@@ -362,6 +371,15 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
   lambda.default_real = kDefaultUctLambda;
   lambda.limit = limits::kProbability;
+  OptionSpec query =
+      spec("--uct-query", OptionKind::kText,
+           "where UCT's rollouts query the model: actual (at the real-valued rollout state; the "
+           "default) or "
+           "center (at the centre of its grid cell, the change added to the real-valued state, as "
+           "the reference; wrong by up to half a cell, which on a coarse --nstates grid stops "
+           "learning: docs/car_study.md#coarse-grids)");
+  query.default_text = "actual";
+  query.choices = {"actual", "center"};
   OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
   nmodels.default_integer = kDefaultNumTrees;
   nmodels.limit = limits::kForestTrees;
@@ -372,7 +390,7 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
-  return {model, planner, rollouts, lambda, nmodels, m, known};
+  return {model, planner, rollouts, lambda, query, nmodels, m, known};
 }
 
 }  // namespace

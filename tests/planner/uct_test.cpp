@@ -92,6 +92,39 @@ struct WalkModel {
 
 static_assert(Model<WalkModel>);
 
+// Two actions over [0, 1] in one cell (centre 0.5), both ending the episode: action 0 with
+// reward 0, action 1 with reward 1 at or beyond 0.5 and -1 below it. At 0.2 action 0 is the
+// better one; the cell centre says action 1 is.
+struct CentreAliasModel {
+  static constexpr int kActions = 2;
+
+  static StateSpace space() { return StateSpace({Axis{0.0, 1.0, 1}}); }
+
+  static RewardRange rewards() { return {-1.0, 1.0}; }
+
+  bool update(std::span<const Experience>) { return false; }
+
+  static double reward(const State& s, Action a) {
+    if (a == 0) {
+      return 0.0;
+    }
+    return s[0] >= 0.5 ? 1.0 : -1.0;
+  }
+
+  Prediction predict(const State& s, Action a) const {
+    Prediction p;
+    p.termination = 1.0;
+    p.reward = reward(s, a);
+    return p;
+  }
+
+  Outcome sample(const State& s, Action a, Rng&) const { return {s, reward(s, a), true}; }
+
+  Stats stats() const { return {}; }
+};
+
+static_assert(Model<CentreAliasModel>);
+
 // A model whose samples are NaN, to check that a bad sample is refused.
 struct NaNModel : HalfStepModel {
   Outcome sample(const State&, Action, Rng&) const {
@@ -118,10 +151,13 @@ TEST_CASE("UCT: the UCB constant is 2 max(reward span 1) over 1 - gamma", "[plan
   CHECK(c.ucb_constant() == 3.0);
 }
 
-TEST_CASE("UCT: one real-valued rollout backs up the hand-computed lambda-returns",
-          "[planner][uct]") {
+TEST_CASE(
+    "UCT: one real-valued rollout queried at cell centres backs up the hand-computed "
+    "lambda-returns",
+    "[planner][uct]") {
   UCTConfig cfg = config();
   cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.query = QueryPoint::kCellCenter;
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
   uct.plan_step(st(0.25), rng);
@@ -146,6 +182,25 @@ TEST_CASE("UCT: one real-valued rollout backs up the hand-computed lambda-return
   CHECK(uct.action_visits(st(1.5), 0) == 2);
   CHECK(uct.stats().at("rollout_steps") == 5.0);
   CHECK(uct.stats().at("rollouts") == 1.0);
+}
+
+TEST_CASE("UCT: by default a rollout queries the model at its own state, not at the cell centre",
+          "[planner][uct]") {
+  // On a coarse grid the centre can be far from the state (docs/car_study.md#coarse-grids).
+  CHECK(UCTConfig{}.query == QueryPoint::kActual);
+  auto actual = planner_for(CentreAliasModel{});
+  UCTConfig centre_cfg = config();
+  centre_cfg.query = QueryPoint::kCellCenter;
+  auto centre = planner_for(CentreAliasModel{}, centre_cfg);
+  Rng rng = make_rng(3);
+  actual.plan(st(0.2), Budget::iterations_only(200), rng);
+  centre.plan(st(0.2), Budget::iterations_only(200), rng);
+  CHECK(actual.best_action(st(0.2)) == 0);
+  CHECK(actual.value(st(0.2), 0) == Approx(0.0).margin(0.01));
+  CHECK(actual.value(st(0.2), 1) == Approx(-1.0).margin(0.05));
+  // The reference's centre query plans with the rewards of 0.5 for every state of the cell.
+  CHECK(centre.best_action(st(0.2)) == 1);
+  CHECK(centre.value(st(0.2), 1) == Approx(1.0).margin(0.05));
 }
 
 TEST_CASE("UCT: one discrete rollout backs up the hand-computed lambda-returns", "[planner][uct]") {

@@ -101,6 +101,8 @@ template <Environment E>
 struct TexploreOptions {
   double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
   double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
+  /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
+  QueryPoint uct_query = UCTConfig{}.query;
   /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
   /// Budget{}): 1/kDefaultActRate s.
   double seconds_per_step = 1.0 / kDefaultActRate;
@@ -125,6 +127,7 @@ template <Model M>
   UCTConfig uc;
   uc.gamma = options.gamma;
   uc.lambda = options.lambda;
+  uc.query = options.uct_query;
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
   detail::check_limit(options.seconds_per_step, limits::kSecondsPerStep, "seconds_per_step",
                       "make_texplore_planner");

@@ -46,11 +46,18 @@ enum class RolloutState {
 };
 
 /// @brief Where the model is queried during a rollout.
+///
+/// kActual is the default: at the cell centre the rollout's dynamics, its terminations and its
+/// rewards are those of a state up to half a cell away, a bias that grows with the cell. On
+/// stochastic Mountain Car with 10 bins per feature the centre's predicted change is off by 62 %
+/// of the engine's force per step on average, the last column of cells (x from 0.42) counts as
+/// the goal (its centre, 0.51, is past 0.5), and the agent stops reaching the goal; queried at
+/// the rollout's own state it learns (docs/car_study.md#coarse-grids).
 enum class QueryPoint {
   /// @brief At the centre of the current cell, as the reference does; with RolloutState::kActual
   /// the predicted change `sample - centre` is added to the real-valued state.
   kCellCenter,
-  /// @brief At the real-valued rollout state itself; the sample is the next state.
+  /// @brief At the real-valued rollout state itself; the sample is the next state (the default).
   kActual,
 };
 
@@ -79,8 +86,9 @@ struct UCTConfig {
   std::int32_t action_visit_cap = 10;
   /// @brief What a rollout carries (default: the real-valued state).
   RolloutState rollout = RolloutState::kActual;
-  /// @brief Where the model is queried (default: the cell centre, as the reference).
-  QueryPoint query = QueryPoint::kCellCenter;
+  /// @brief Where the model is queried (default: at the real-valued rollout state; the
+  /// reference's cell centre is QueryPoint::kCellCenter).
+  QueryPoint query = QueryPoint::kActual;
   /// @brief A simulated state outside the bounds by more than this many bin widths on any
   /// feature is replaced by the current state (a self-loop; reference ParallelETUCT: one width).
   double bounds_margin_bins = 1.0;
