@@ -54,6 +54,8 @@ TEST_CASE("cli: sequential texplore with --rollouts is reproducible bit for bit"
   const auto config = nlohmann::json::parse(read_lines(dir.path() / "a.jsonl").front());
   CHECK(config["planner"] == "uct");
   CHECK(config["model"] == "forest");
+  CHECK(config["uct_query"] == "actual");  // the default (docs/car_study.md#coarse-grids)
+  CHECK(config["settings"]["agent"]["uct_query"] == "actual");
   CHECK(config["threaded"] == false);
   CHECK(config["settings"]["agent"]["type"] == "SequentialAgent<RandomForest, UCT>");
 }
