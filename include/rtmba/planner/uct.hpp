@@ -50,9 +50,9 @@ enum class RolloutState {
 /// kActual is the default: at the cell centre the rollout's dynamics, its terminations and its
 /// rewards are those of a state up to half a cell away, a bias that grows with the cell. On
 /// stochastic Mountain Car with 10 bins per feature the centre's predicted change is off by 62 %
-/// of the engine's force per step on average, the last column of cells (x from 0.42) counts as
-/// the goal (its centre, 0.51, is past 0.5), and the agent stops reaching the goal; queried at
-/// the rollout's own state it learns (docs/car_study.md#coarse-grids).
+/// of the engine's force per step on average, the rollouts stop reaching the goal (they run to
+/// the depth limit) and so does the agent; queried at the rollout's own state it learns
+/// (docs/car_study.md#coarse-grids).
 enum class QueryPoint {
   /// @brief At the centre of the current cell, as the reference does; with RolloutState::kActual
   /// the predicted change `sample - centre` is added to the real-valued state.
