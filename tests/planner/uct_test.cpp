@@ -184,7 +184,7 @@ TEST_CASE(
   CHECK(uct.stats().at("rollouts") == 1.0);
 }
 
-TEST_CASE("UCT: by default a rollout queries the model at its own state, not at the cell centre",
+TEST_CASE("UCT: by default a rollout queries the model at its own state and not at the cell centre",
           "[planner][uct]") {
   // On a coarse grid the centre can be far from the state (docs/car_study.md#coarse-grids).
   CHECK(UCTConfig{}.query == QueryPoint::kActual);
