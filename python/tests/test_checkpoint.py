@@ -160,17 +160,13 @@ def test_an_agent_that_cannot_be_checkpointed_raises_type_error(tmp_path):
     assert all(make(f, o).checkpointable for f, o in FAMILIES)
 
 
-def test_a_threaded_agent_checkpoints_or_says_it_cannot():
-    # ThreadedRTMBA checkpoints through the same calls once it can write a consistent cut;
-    # until then it refuses with the same TypeError.
+def test_a_threaded_agent_checkpoints_through_the_same_calls():
+    # ThreadedRTMBA's checkpoint is a consistent cut taken while its threads run.
     a = rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
-    if a.checkpointable:
-        b = rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
-        b.restore(a.checkpoint())
-        assert rtmba.checkpoint_info(b.checkpoint())["agent"] == "ThreadedRTMBA"
-    else:
-        with pytest.raises(TypeError, match="a threaded texplore agent .* cannot be checkpointed"):
-            a.checkpoint()
+    assert a.checkpointable
+    b = rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
+    b.restore(a.checkpoint())
+    assert rtmba.checkpoint_info(b.checkpoint())["agent"] == "ThreadedRTMBA"
     assert a.health()["ok"]
 
 
