@@ -351,7 +351,10 @@ TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded",
   std::vector<double> returns;
   for (const char* c : {"", " --ucb-constant 0", " --ucb-constant 10"}) {
     CAPTURE(c);
-    const std::string out = "u" + std::to_string(returns.size()) + ".jsonl";
+    // Appended piece by piece: g++ 12 -O3 reports a false -Wrestrict for "u" + std::string&&.
+    std::string out = "u";
+    out += std::to_string(returns.size());
+    out += ".jsonl";
     const CliResult r = dir.run(run + out + c);
     REQUIRE(r.exit_code == 0);
     const auto lines = read_json_lines(dir.path() / out);

@@ -116,6 +116,34 @@ TEST_CASE("car optimum: its actions achieve its return, which beats the PID and 
   }
 }
 
+TEST_CASE("car optimum: lossy cells never end below the first pass nor lose every state",
+          "[env][car][optimum]") {
+  // Cells of 1 m/s merge states whose futures differ widely: the state a cell keeps (the best
+  // return so far) can have a worse future than one it displaced, so the full pass alone may
+  // end below the beam-256 first pass or prune away every state (a 200-episode lag run crashed
+  // on such an episode). The first pass's trajectory is then the answer.
+  const CarOptimumConfig lossy{.velocity_cell = 1.0, .brake_cell = 1.0, .brake_velocity_cell = 1.0};
+  CarOptimumConfig first = lossy;
+  first.max_states = kCarOptimumFirstPass;
+  int solved = 0;
+  for (const bool lag : {false, true}) {
+    CAPTURE(lag);
+    const auto starts = car_episode_starts(
+        {.task = CarTask::kRandom, .episode_seconds = kShortEpisode, .brake_lag = lag, .seed = 3},
+        6);
+    for (const CarVelocity& env : starts) {
+      CAPTURE(env.sensation());
+      const int steps = env.max_steps();
+      const CarOptimum best = solve_car_optimum(env, steps, lossy);
+      REQUIRE(best.actions.size() == static_cast<std::size_t>(steps));
+      CHECK(replay(env, best.actions) == best.episode_return);
+      CHECK(best.episode_return >= solve_car_optimum(env, steps, first).episode_return);
+      ++solved;
+    }
+  }
+  CHECK(solved == 12);
+}
+
 TEST_CASE("car optimum: the episode starts are those run_episodes plays", "[env][car][optimum]") {
   for (const bool lag : {false, true}) {
     CAPTURE(lag);

@@ -147,18 +147,19 @@ inline std::uint64_t car_optimum_key(const CarOptimumNode& n, const CarOptimumCo
   // The return of a cheap first pass (a narrow beam) is achievable: states that cannot beat it
   // are dropped (exact pruning: the bound above never underestimates).
   double achieved = -std::numeric_limits<double>::infinity();
-  std::size_t first_pass_expansions = 0;
+  CarOptimum first_pass;  // its result, if it ran
+  bool have_first_pass = false;
   if (cfg.max_states == 0 || cfg.max_states > kCarOptimumFirstPass) {
     CarOptimumConfig first = cfg;
     first.max_states = kCarOptimumFirstPass;
-    const CarOptimum pass = solve_car_optimum(start, steps, first);
-    achieved = pass.episode_return;
-    first_pass_expansions = pass.expansions;
+    first_pass = solve_car_optimum(start, steps, first);
+    have_first_pass = true;
+    achieved = first_pass.episode_return;
   }
   constexpr double kSlack = 1e-6;  // rounding of the sums: the achieving path itself survives
 
   CarOptimum out;
-  out.expansions = first_pass_expansions;
+  out.expansions = have_first_pass ? first_pass.expansions : 0;
   std::vector<detail::CarOptimumNode> frontier{root};
   std::vector<std::vector<detail::CarOptimumLink>> links;  // per step, per kept state
   links.reserve(static_cast<std::size_t>(steps));
@@ -228,6 +229,27 @@ inline std::uint64_t car_optimum_key(const CarOptimumNode& n, const CarOptimumCo
     out.max_states = std::max(out.max_states, next.size());
     frontier.swap(next);
     links.push_back(next_links);
+    if (frontier.empty()) {
+      break;
+    }
+  }
+  // A cell keeps the state with the best return so far, but the states it merges are not
+  // identical (their velocities differ within the cell, and with lag the brake's hidden state
+  // is binned too), so the one kept can have a worse future than one it displaced: the full pass
+  // can end below the first pass's achieved return, or lose (by the pruning above) every state
+  // that could reach it. Either way the first pass's trajectory, real and achieved, is the
+  // answer then.
+  const auto better_kept = [&]() {
+    double ret = -std::numeric_limits<double>::infinity();
+    for (const detail::CarOptimumNode& n : frontier) {
+      ret = std::max(ret, n.ret);
+    }
+    return ret;
+  };
+  if (have_first_pass && (frontier.empty() || better_kept() < first_pass.episode_return)) {
+    first_pass.expansions = out.expansions;
+    first_pass.max_states = std::max(first_pass.max_states, out.max_states);
+    return first_pass;
   }
   std::size_t best = 0;
   for (std::size_t i = 1; i < frontier.size(); ++i) {
