@@ -148,7 +148,7 @@ class ThreadedCheckpoint {
                      std::uint64_t rewards_out)
       : config_(std::move(config)),
         cut_(std::move(cut)),
-        rng_(std::move(rng)),
+        rng_(rng),
         prev_state_(std::move(prev_state)),
         prev_action_(prev_action),
         acts_(acts),
@@ -446,7 +446,7 @@ class ThreadedRTMBA {
     cut.versions = r.u64("agent model versions");
     cut.learned = r.u64("agent experiences learned");
     cut.dropped = r.u64("agent experiences dropped");
-    const std::size_t nf = static_cast<std::size_t>(cfg.num_features);
+    const auto nf = static_cast<std::size_t>(cfg.num_features);
     const std::size_t n = r.count("agent queued experiences", kMaxQueuedCheckpoint,
                                   nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
     cut.queued.reserve(n);
