@@ -23,8 +23,9 @@ step "${PAPER_DIR}/fig_mcar_time.sh" "${BIN}" "${OUT}"
 step "${PAPER_DIR}/fig_multicore.sh" "${BIN}" "${OUT}"
 step "${PAPER_DIR}/fig_car_2to7.sh" "${BIN}" "${OUT}"
 # The deciding car benchmark's defaults take hours (real time, 5 trials x 200 episodes, lag and
-# no lag); here its former quick run: 1 trial of 100 episodes at speedup 5, no lag.
-step "${PAPER_DIR}/fig_car_random.sh" "${BIN}" "${OUT}" --trials 1 --episodes 100 --speedup 5 \
-  --window 10 --lag-modes nolag
+# no lag); here 1 trial of 100 episodes at real time, no lag, with the task's reward
+# (--known-reward, docs/car_study.md#the-real-time-agent): about 17 minutes.
+step "${PAPER_DIR}/fig_car_random.sh" "${BIN}" "${OUT}" --trials 1 --episodes 100 --window 10 \
+  --lag-modes nolag --rtmba-args --known-reward
 step "${PAPER_DIR}/fig_car_2to5_lag.sh" "${BIN}" "${OUT}"
 echo "## run_all: $(($(date +%s) - T0)) s in all"
