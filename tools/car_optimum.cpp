@@ -23,6 +23,9 @@
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/env/car_optimum.hpp>
 #include <rtmba/env/car_velocity.hpp>
+#include <rtmba/version.hpp>
+
+#include <rtmba_build_info.hpp>
 
 namespace {
 
@@ -99,6 +102,9 @@ int run(int argc, char** argv) {
   std::ostream& out = opt.out.empty() ? std::cout : file;
   const nlohmann::ordered_json config = {
       {"type", "config"},
+      {"version", rtmba::kVersion},
+      {"commit", rtmba::build_info::kCommit},  // provenance, as rtmba run's config line
+      {"dirty", rtmba::build_info::kDirty},
       {"command", "car-optimum"},
       {"agent", "optimum"},
       {"env", opt.env},
