@@ -66,11 +66,11 @@ done
 
 # Measured here (docs/car_study.md#the-optimum): the optimum takes ~1 s per episode without lag
 # at its default cells (halving them changes a return by < 0.01 %); with lag these cells and beam
-# take ~20 s per episode (halving them changes the mean return by ~0.1 %).
+# take ~3 s per episode on an idle core (halving them changes the mean return by ~0.1 %).
 LAG_CELLS=(--velocity-cell 0.005 --brake-cell 0.01 --brake-velocity-cell 0.02 --max-states 20000)
 begin_figure car_random
 for m in "${MODES[@]}"; do
-  if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=25
+  if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=3
   else sfx=""; lag=(); cells=(); ep_s=1.5; fi
   run_series "pid${sfx}" "${EPISODES}" -- --agent pid --clock lockstep --env carrandom \
     "${lag[@]+"${lag[@]}"}"
