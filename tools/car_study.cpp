@@ -105,10 +105,12 @@ static_assert(rtmba::Model<TrueCarModel>);
 
 // ---- data ---------------------------------------------------------------------------------------
 
-CarVelocityConfig car_config(bool lag, std::uint64_t env_seed) {
+// carrandom; `position`: the brake's position observed as a fifth feature.
+CarVelocityConfig car_config(bool lag, std::uint64_t env_seed, bool position = false) {
   CarVelocityConfig c;
   c.task = rtmba::CarTask::kRandom;
   c.brake_lag = lag;
+  c.observe_brake_position = position;
   c.seed = env_seed;
   return c;
 }
@@ -116,8 +118,9 @@ CarVelocityConfig car_config(bool lag, std::uint64_t env_seed) {
 // `count` transitions of carrandom episodes driven by the PID with, at each step, probability
 // `explore` of a uniformly random action instead (so the data covers the pedal levels the PID
 // never holds).
-std::vector<Experience> collect(bool lag, std::uint64_t seed, std::size_t count, double explore) {
-  CarVelocity env(car_config(lag, seed));
+std::vector<Experience> collect(
+    bool lag, std::uint64_t seed, std::size_t count, double explore, bool position = false) {
+  CarVelocity env(car_config(lag, seed, position));
   rtmba::PidController pid({}, env.config().control_hz);
   rtmba::Rng rng = rtmba::make_rng(seed, 7);
   std::vector<Experience> out;
@@ -252,11 +255,19 @@ int run_model(std::uint64_t seed,
                "(m/s) | mean abs error reward | one sample's v within 0.1 | at the cell centre: v "
                "within 0.1 | at the cell centre: reward within 1 | update s |\n"
                "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
-  for (const bool lag : {false, true}) {
-    const std::vector<Experience> train = collect(lag, rtmba::derive_seed(seed, 1), most, explore);
+  struct Variant {
+    bool lag;
+    bool position;  // --brake-position
+    const char* name;
+  };
+  for (const Variant& var : {Variant{false, false, "no lag"}, Variant{true, false, "lag"},
+                             Variant{true, true, "lag, brake position observed"}}) {
+    const bool lag = var.lag;
+    const std::vector<Experience> train =
+        collect(lag, rtmba::derive_seed(seed, 1), most, explore, var.position);
     const std::vector<Experience> test =
-        collect(lag, rtmba::derive_seed(seed, 2), test_size, explore);
-    const CarVelocity env(car_config(lag, seed));
+        collect(lag, rtmba::derive_seed(seed, 2), test_size, explore, var.position);
+    const CarVelocity env(car_config(lag, seed, var.position));
     const rtmba::TaskDescription task = rtmba::describe_task(env);
     rtmba::RandomForest model = rtmba::make_texplore_model(task, texplore_defaults(seed));
     std::size_t learned = 0;
@@ -271,7 +282,7 @@ int run_model(std::uint64_t seed,
       const double secs =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const Accuracy a = score(model, test, task.grid, seed);
-      std::cout << "| " << (lag ? "lag" : "no lag") << " | " << n << " | "
+      std::cout << "| " << var.name << " | " << n << " | "
                 << fixed(100 * a.v_within, 1) << " % | " << fixed(100 * a.r_within, 1) << " % | "
                 << fixed(a.v_mae, 4) << " | " << fixed(a.r_mae, 3) << " | "
                 << fixed(100 * a.v_sample_within, 1) << " % | " << fixed(100 * a.v_centre_within, 1)

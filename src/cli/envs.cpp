@@ -93,6 +93,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
   e.traits = {"car-velocity"};
   e.options = {{"--lag", {}, {}},
                {"--nolag", {}, {}},
+               {"--brake-position", {}, {}},
                {"--hz", {}, {}},
                {"--reference-timing", {}, {}},
                {"--start-velocity", {}, {}},
@@ -107,12 +108,14 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     cc.target_velocity = maybe_real(cfg, "--target-velocity");
     cc.control_hz = hz(cfg);
     cc.brake_lag = cfg.flag("--lag");
+    cc.observe_brake_position = cfg.flag("--brake-position");
     return cc;
   };
   e.control_hz = [hz](const RunConfig& cfg) { return std::optional<double>(hz(cfg)); };
   e.config_fields = [car_config](const RunConfig& cfg, nlohmann::ordered_json& j) {
     const CarVelocityConfig cc = car_config(cfg);
     j["lag"] = cc.brake_lag;
+    j["brake_position"] = cc.observe_brake_position;
     j["hz"] = cc.control_hz;
     j["start_velocity"] = velocity_json(CarVelocity::fixed_start_velocity(cc));
     j["target_velocity"] = velocity_json(CarVelocity::fixed_target_velocity(cc));
@@ -129,6 +132,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         {"control_hz", cc.control_hz},
         {"episode_seconds", cc.episode_seconds},
         {"brake_lag", cc.brake_lag},
+        {"observe_brake_position", cc.observe_brake_position},
         {"max_steps", env.max_steps()}};
     BuiltEnv built{AnyEnvironment(env), std::move(settings), cc.control_hz};
     built.known_reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
@@ -147,6 +151,9 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     rate.excludes = "--reference-timing";
     specs = {flag("--lag", "model the brake actuator's lag", "--nolag"),
              flag("--nolag", "instant brake (default)"),
+             flag("--brake-position",
+                  "observe the brake's position as a fifth state feature (the paper's car senses "
+                  "its pedals; with --lag it trails the brake target; docs/car_study.md)"),
              rate,
              flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)"),
              velocity("--start-velocity", "the start velocity"),

@@ -115,6 +115,39 @@ TEST_CASE("cli: --lag changes the PID's episodes on the car (the brake lags)", "
   }
 }
 
+TEST_CASE("cli: --brake-position adds the brake's position to the car's state", "[cli]") {
+  // The same episodes as without it (the PID ignores the fifth feature), and a learning agent
+  // runs on the five-feature state.
+  ScratchDir dir("brake_position");
+  const std::string pid = "run --agent pid --env carrandom --clock lockstep --lag --episodes 2";
+  const CliResult with = dir.run(pid + " --brake-position --out with.jsonl");
+  const CliResult without = dir.run(pid + " --out without.jsonl");
+  const CliResult learner = dir.run(
+      "run --agent texplore --planner uct --rollouts 5 --env carrandom --hz 2 --lag "
+      "--brake-position --episodes 1 --seed 3 --out texplore.jsonl");
+  REQUIRE(with.exit_code == 0);
+  REQUIRE(without.exit_code == 0);
+  REQUIRE(learner.exit_code == 0);
+  const auto a = read_json_lines(dir.path() / "with.jsonl");
+  const auto b = read_json_lines(dir.path() / "without.jsonl");
+  const auto c = read_json_lines(dir.path() / "texplore.jsonl");
+  REQUIRE(a.size() == 3);
+  REQUIRE(b.size() == 3);
+  REQUIRE(c.size() == 2);
+  CHECK(a[0].at("brake_position") == true);
+  CHECK(b[0].at("brake_position") == false);
+  CHECK(a[0].at("settings").at("env").at("observe_brake_position") == true);
+  CHECK(c[0].at("settings").at("env").at("observe_brake_position") == true);
+  for (std::size_t i = 1; i < 3; ++i) {
+    CAPTURE(i);
+    CHECK(a[i].at("return") == b[i].at("return"));
+  }
+  CHECK(c[1].at("steps") == 20);
+  const CliResult bad = dir.run("run --agent qlearner --env mcar --brake-position --episodes 1");
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Matchers::Contains("--brake-position"));
+}
+
 TEST_CASE("cli: --delay N observes the state N steps late", "[cli]") {
   // Deterministic Mountain Car starts at (0, 0). Without a delay the first step moves the car
   // (v' = 0.001 (a - 1) - 0.0025 cos(0) is nonzero for every action a), so the first observed

@@ -219,6 +219,65 @@ TEST_CASE("CarVelocity: brake lag changes the trajectory as the second-order mod
   }
 }
 
+TEST_CASE("CarVelocity: the brake's position as a fifth feature trails the target with lag",
+          "[env][car]") {
+  const std::vector<Action> actions{3, 3, 3, 3, 0, 0, 0, 0, 4, 4};
+  CarVelocity lag({.brake_lag = true});
+  CarVelocity sensed({.brake_lag = true, .observe_brake_position = true});
+  REQUIRE(lag.num_features() == 4);
+  REQUIRE(sensed.num_features() == 5);
+  REQUIRE(sensed.sensation().size() == 5);
+  const FeatureBounds b = sensed.bounds();
+  REQUIRE(b.min.size() == 5);
+  REQUIRE(b.min[4] == 0.0);
+  REQUIRE(b.max[4] == 1.0);
+  // A four-feature state puts the brake at its target, as without the sensor.
+  lag.set_state(car_state(2.0, 7.0, 0.0, 0.0));
+  sensed.set_state(car_state(2.0, 7.0, 0.0, 0.0));
+  bool trails = false;
+  for (std::size_t i = 0; i < actions.size(); ++i) {
+    CAPTURE(i);
+    const double r_lag = lag.apply(actions[i]);
+    REQUIRE(sensed.apply(actions[i]) == r_lag);  // the same dynamics and reward
+    const State s = sensed.sensation();
+    for (int f = 0; f < 4; ++f) {
+      REQUIRE(s[f] == lag.sensation()[f]);
+    }
+    REQUIRE(s[4] == sensed.true_brake());
+    REQUIRE(s[4] == lag.true_brake());
+    trails = trails || s[4] < s[3] - 0.05;
+  }
+  REQUIRE(trails);  // the target is well ahead of the lagging position while braking
+  // Without lag the position the last step drove with is the target before the action.
+  CarVelocity instant({.observe_brake_position = true});
+  instant.set_state(car_state(2.0, 7.0, 0.0, 0.5));
+  instant.apply(CarVelocity::kBrakeUp);
+  REQUIRE(instant.sensation()[3] == Approx(0.6).margin(1e-12));
+  REQUIRE(instant.sensation()[4] == Approx(0.5).margin(1e-12));
+  // A five-feature state sets the position (the actuator at rest there).
+  State five(5);
+  five << 2.0, 7.0, 0.0, 0.5, 0.2;
+  sensed.set_state(five);
+  REQUIRE(sensed.true_brake() == 0.2);
+  REQUIRE(sensed.brake_velocity() == 0.0);
+  REQUIRE(sensed.sensation() == five);
+  five[4] = 1.5;
+  REQUIRE_THROWS_WITH(sensed.set_state(five), Contains("brake position"));
+  REQUIRE_THROWS_WITH(lag.set_state(five), Contains("expected 4"));
+  // Its seeds and grid have the fifth feature; the seeds start with the brake at its target.
+  for (const Experience& e : sensed.seed_experiences()) {
+    REQUIRE(e.state.size() == 5);
+    REQUIRE(e.next.size() == 5);
+    REQUIRE(e.state[4] == e.state[3]);
+  }
+  const StateSpace space = sensed.state_space();
+  REQUIRE(space.size() == 25 * 121 * 5 * 11 * 11);
+  five[4] = 0.3;
+  State other = five;
+  other[4] = 0.4;
+  REQUIRE(space.index(five) != space.index(other));
+}
+
 TEST_CASE("CarVelocity: episode length is 200 steps at 20 Hz and 100 at 10 Hz", "[env][car]") {
   REQUIRE(CarVelocity().max_steps() == 200);
   REQUIRE(CarVelocity({.control_hz = 10.0}).max_steps() == 100);

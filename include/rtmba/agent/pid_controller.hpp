@@ -97,17 +97,19 @@ class PidController {
   void seed(std::span<const Experience> /*experiences*/) {}
 
   /// @brief Starts an episode (clears the memory) and returns the first pedal action.
-  /// @throws std::invalid_argument unless s is a finite car state (4 features).
+  /// @throws std::invalid_argument unless s is a finite car state (4 features, or 5 with
+  /// the brake's position).
   Action first_action(const State& s) {
-    detail::check_state(s, kFeatures, "PidController::first_action");
+    check_car_state(s, "PidController::first_action");
     reset();
     return action_toward(s, tick(s));
   }
 
   /// @brief The pedal action for state `s` (the reward is ignored).
-  /// @throws std::invalid_argument unless s is a finite car state (4 features).
+  /// @throws std::invalid_argument unless s is a finite car state (4 features, or 5 with
+  /// the brake's position).
   Action next_action(double /*reward*/, const State& s) {
-    detail::check_state(s, kFeatures, "PidController::next_action");
+    check_car_state(s, "PidController::next_action");
     return action_toward(s, tick(s));
   }
 
@@ -116,9 +118,10 @@ class PidController {
 
   /// @brief One PID tick: the desired (throttle, brake) position for state `s`. The direct
   /// variant sends this to CarVelocity::apply_pedals; call reset() at each episode start.
-  /// @throws std::invalid_argument unless s is a finite car state (4 features).
+  /// @throws std::invalid_argument unless s is a finite car state (4 features, or 5 with
+  /// the brake's position).
   std::pair<double, double> pedals(const State& s) {
-    detail::check_state(s, kFeatures, "PidController::pedals");
+    check_car_state(s, "PidController::pedals");
     return tick(s);
   }
 
@@ -180,7 +183,14 @@ class PidController {
   }
 
  private:
-  static constexpr int kFeatures = 4;
+  // The car's observation: its four base features, and optionally the brake position
+  // (CarVelocityConfig::observe_brake_position), which the control law does not use.
+  static void check_car_state(const State& s, const char* where) {
+    detail::check_state(
+        s, s.size() > CarVelocity::kBaseFeatures ? CarVelocity::kBaseFeatures + 1
+                                                 : CarVelocity::kBaseFeatures,
+        where);
+  }
   // Distances closer than this count as equal (rounding noise of the 0.1 pedal levels).
   static constexpr double kTieMargin = 1e-9;
 

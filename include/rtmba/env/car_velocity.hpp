@@ -55,6 +55,12 @@ struct CarVelocityConfig {
   double episode_seconds = 10.0;
   /// @brief Model the brake actuator's lag (second-order response) instead of an instant brake.
   bool brake_lag = false;
+  /// @brief Observe the brake actuator's position as a fifth state feature, after the brake
+  /// target. The paper's car senses "the current position of the brake and accelerator pedals"
+  /// (Hester, Quinlan & Stone, ICRA 2012, section V-B); the reference simulation reports the
+  /// targets, which with brake_lag hide where the brake is (docs/car_study.md#the-brakes-position).
+  /// The dynamics, the episodes and the reward are the same either way.
+  bool observe_brake_position = false;
   /// @brief Seed of the environment's own generator (start states, seeds).
   std::uint64_t seed = 1;
 };
@@ -64,8 +70,9 @@ struct CarVelocityConfig {
 /// (docs/reference.md#car-velocity-control), with the two changes described there: pedal targets
 /// are quantized by rounding (so the brake can hold 0.7) and the control period is a parameter.
 ///
-/// Observed state [target velocity, current velocity, throttle target, brake target]; hidden the
-/// true pedal positions (and the brake actuator's velocity when lagging). Actions 0 NOTHING,
+/// Observed state [target velocity, current velocity, throttle target, brake target] (and, with
+/// CarVelocityConfig::observe_brake_position, the brake's position); hidden the true pedal
+/// positions (and the brake actuator's velocity when lagging). Actions 0 NOTHING,
 /// 1 THROTTLE_UP, 2 THROTTLE_DOWN, 3 BRAKE_UP, 4 BRAKE_DOWN. One apply(), in this order:
 /// the reward -10 |v - v*| is taken from the state before the step; the true pedals move to
 /// their targets (the brake with lag if configured); the velocity integrates
@@ -79,6 +86,9 @@ struct CarVelocityConfig {
 class CarVelocity {
  public:
   static constexpr int kNumActions = 5;       ///< the five pedal actions
+  /// @brief The features every observation starts with: [target, velocity, throttle target,
+  /// brake target] (CarVelocityConfig::observe_brake_position adds a fifth).
+  static constexpr int kBaseFeatures = 4;
   static constexpr Action kNothing = 0;       ///< leave both targets
   static constexpr Action kThrottleUp = 1;    ///< release the brake, throttle +0.1
   static constexpr Action kThrottleDown = 2;  ///< release the brake, throttle -0.1
@@ -137,11 +147,15 @@ class CarVelocity {
     reset();
   }
 
-  /// @brief [target velocity, current velocity, throttle target, brake target].
+  /// @brief [target velocity, current velocity, throttle target, brake target], and with
+  /// observe_brake_position the brake position the last step drove with (true_brake()).
   [[nodiscard]] State sensation() const {
-    State s(4);
-    s << target_, vel_, throttle_target_, brake_target_;
-    return s;
+    return observation(target_, vel_, throttle_target_, brake_target_, true_brake_);
+  }
+
+  /// @brief The size of sensation(): 4, or 5 with observe_brake_position.
+  [[nodiscard]] int num_features() const {
+    return cfg_.observe_brake_position ? kBaseFeatures + 1 : kBaseFeatures;
   }
 
   /// @brief One control period with pedal action `a`; returns -10 |v - v*| of the pre-step
@@ -239,12 +253,11 @@ class CarVelocity {
   /// were).
   [[nodiscard]] static Action held_action(Action /*last*/) { return kNothing; }
 
-  /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1].
+  /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1] (with observe_brake_position a fifth, 0 .. 1).
   [[nodiscard]] FeatureBounds bounds() const {
-    FeatureBounds b{State(4), State(4)};
-    b.min << 0.0, 0.0, 0.0, 0.0;
-    b.max << kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake;
-    return b;
+    return FeatureBounds{observation(0.0, 0.0, 0.0, 0.0, 0.0),
+                         observation(kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake,
+                                     kMaxBrake)};
   }
 
   /// @brief [-120, 0].
@@ -270,8 +283,7 @@ class CarVelocity {
       } else {
         brk = pedal_level(uniform_int(rng_, 0, kMaxSeedBrakeSteps));
       }
-      State s(4);
-      s << target_, v, thr, brk;
+      const State s = observation(target_, v, thr, brk, brk);
       set_state(s);
       Experience e;
       e.state = s;
@@ -287,15 +299,20 @@ class CarVelocity {
   }
 
   /// @brief Sets the observed state and puts the true pedals at the targets with the brake at
-  /// rest (as the reference's getExp does).
-  /// @throws std::invalid_argument if s is not 4 finite features inside bounds().
+  /// rest (as the reference's getExp does). `s` is the four base features, or, with
+  /// observe_brake_position, also the brake's position (which then replaces the target's).
+  /// @throws std::invalid_argument if s is not 4 (or num_features()) finite features inside
+  /// bounds().
   void set_state(const State& s) {
-    detail::check_state(s, 4, "CarVelocity::set_state");
+    const bool with_position = s.size() == num_features() && cfg_.observe_brake_position;
+    detail::check_state(s, with_position ? kBaseFeatures + 1 : kBaseFeatures,
+                        "CarVelocity::set_state");
     const FeatureBounds b = bounds();
-    static constexpr std::array<const char*, 4> kNames{"target velocity", "current velocity",
-                                                       "throttle target", "brake target"};
-    for (int i = 0; i < 4; ++i) {
-      detail::check_range(s[i], b.min[i], b.max[i], kNames[static_cast<std::size_t>(i)],
+    static constexpr std::array<const char*, kBaseFeatures + 1> kNames{
+        "target velocity", "current velocity", "throttle target", "brake target",
+        "brake position"};
+    for (int i = 0; i < s.size(); ++i) {
+      detail::check_range(s[i], b.min[i], b.max[i], kNames.at(static_cast<std::size_t>(i)),
                           "CarVelocity::set_state");
     }
     target_ = s[0];
@@ -303,7 +320,7 @@ class CarVelocity {
     throttle_target_ = s[2];
     brake_target_ = s[3];
     true_throttle_ = throttle_target_;
-    true_brake_ = brake_target_;
+    true_brake_ = with_position ? s[kBaseFeatures] : brake_target_;
     brake_velocity_ = 0.0;
   }
 
@@ -338,9 +355,13 @@ class CarVelocity {
   [[nodiscard]] StateSpace state_space() const {
     constexpr double kTargetBin = 0.5;
     constexpr double kVelocityBin = 0.1;
-    return StateSpace(std::vector<Axis>{
+    std::vector<Axis> axes{
         centred_axis(kMaxVelocity, kTargetBin), centred_axis(kMaxVelocity, kVelocityBin),
-        centred_axis(kMaxThrottle, kPedalStep), centred_axis(kMaxBrake, kPedalStep)});
+        centred_axis(kMaxThrottle, kPedalStep), centred_axis(kMaxBrake, kPedalStep)};
+    if (cfg_.observe_brake_position) {
+      axes.push_back(centred_axis(kMaxBrake, kPedalStep));  // the position, as the target
+    }
+    return StateSpace(std::move(axes));
   }
 
   /// @brief The configuration.
@@ -476,6 +497,21 @@ class CarVelocity {
   // docs/reference.md#car-velocity-control, change 1: round to the nearest level (the reference
   // truncates).
   static double quantize(double x) { return std::round(x * kLevelsPerUnit) / kLevelsPerUnit; }
+
+  // A state of the observation's layout: the four base features, and the brake position if it is
+  // observed.
+  [[nodiscard]] State observation(double target, double vel, double throttle_target,
+                                  double brake_target, double brake_position) const {
+    State s(num_features());
+    s[0] = target;
+    s[1] = vel;
+    s[2] = throttle_target;
+    s[3] = brake_target;
+    if (cfg_.observe_brake_position) {
+      s[kBaseFeatures] = brake_position;
+    }
+    return s;
+  }
 
   static Axis centred_axis(double max, double width) {
     const int bins = static_cast<int>(std::lround(max / width)) + 1;
