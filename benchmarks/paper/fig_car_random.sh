@@ -19,9 +19,10 @@
 # --rtmba-args adds options to RTMBA's runs (e.g. "--known-reward"); --full: the paper's length,
 # 1500 episodes (its figure shows about 1500; it does not state its trials: 5).
 # The summary per window of W episodes (episodes 1..W, W+1..2W, ...): each series' mean return,
-# RTMBA and the PID as a multiple of the optimum (trial k against trial k: the same episodes), and
-# Welch's t-test of RTMBA against the PID over the trials' window means (the paper: significantly
-# better after episode 750); a test needs at least 2 trials per series.
+# RTMBA and the PID as a multiple of the optimum and RTMBA as a multiple of the PID (trial k
+# against trial k: the same episodes; below 1 RTMBA is ahead), and Welch's t-test of RTMBA against
+# the PID over the trials' window means with the episode from which RTMBA is ahead with p < 0.05
+# (the paper: significantly better after episode 750); a test needs at least 2 trials per series.
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
 # (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/car_random/<series>.t<k>.jsonl (series pid, optimum, rtmba; with lag pid_lag,
@@ -64,14 +65,15 @@ for m in "${MODES[@]}"; do
     echo "error: --lag-modes takes nolag and/or lag, got '${m}'" >&2; exit 2; }
 done
 
-# Measured here (docs/car_study.md#the-optimum): the optimum takes ~1 s per episode without lag
-# at its default cells (halving them changes a return by < 0.01 %); with lag these cells and beam
-# take ~3 s per episode on an idle core (halving them changes the mean return by ~0.1 %).
-LAG_CELLS=(--velocity-cell 0.005 --brake-cell 0.01 --brake-velocity-cell 0.02 --max-states 20000)
+# Measured here (docs/car_study.md#the-optimum): the optimum takes ~0.13 s per episode without
+# lag at its default cells (halving them changes a return by < 0.01 %); with lag these cells and
+# a beam of 5,000 states ~0.6-0.8 s on an idle core (halving the cells changes the mean return by
+# ~0.1 %, a beam of 20,000 by 0.004 % at four times the cost).
+LAG_CELLS=(--velocity-cell 0.005 --brake-cell 0.01 --brake-velocity-cell 0.02 --max-states 5000)
 begin_figure car_random
 for m in "${MODES[@]}"; do
-  if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=3
-  else sfx=""; lag=(); cells=(); ep_s=1.5; fi
+  if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=0.8
+  else sfx=""; lag=(); cells=(); ep_s=0.2; fi
   run_series "pid${sfx}" "${EPISODES}" -- --agent pid --clock lockstep --env carrandom \
     "${lag[@]+"${lag[@]}"}"
   run_series "optimum${sfx}" "${EPISODES}" --bin "${OPT_BIN}" --cores 1 --episode-seconds \
@@ -98,5 +100,6 @@ for m in "${MODES[@]}"; do
     --series "${R}=${D}/rtmba${sfx}.t*.jsonl" \
     --compare-windows "${R}|${P}|${WINDOW}" \
     --ratio-windows "${R}|${O}|${WINDOW}" \
-    --ratio-windows "${P}|${O}|${WINDOW}"
+    --ratio-windows "${P}|${O}|${WINDOW}" \
+    --ratio-windows "${R}|${P}|${WINDOW}"
 done

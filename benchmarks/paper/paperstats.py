@@ -183,6 +183,20 @@ def compare(label_a, trials_a, label_b, trials_b, first, last):
             "n_b": len(b), "mean_a": mean(a), "mean_b": mean(b), "t": t, "df": df, "p": p}
 
 
+def significant_from(windows):
+    """The first episode from which series A is ahead of B (a higher mean return) with p < 0.05
+    in that window and in every later one, given the comparisons of consecutive windows of one
+    A|B pair in episode order; None if the last window is not such a one."""
+    start = None
+    for c in windows:
+        ahead = not math.isnan(c["p"]) and c["p"] < 0.05 and c["mean_a"] > c["mean_b"]
+        if not ahead:
+            start = None
+        elif start is None:
+            start = c["first"]
+    return start
+
+
 def summarize(label, trials):
     """The summary row of one series (means over trials; CIs over the per-trial means)."""
     n_ep = min(len(t) for t in trials)
@@ -281,6 +295,15 @@ def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons,
                 f.write(f"| {c['a']} | {c['b']} | {c['first']}-{c['last']} | {c['n_a']} | "
                         f"{c['n_b']} | {c['mean_a']:.1f} | {c['mean_b']:.1f} | {t} | {df} | "
                         f"{fmt_p(p)} | {sig[0]} | {sig[1]} |\n")
+            pairs = {}
+            for c in comparisons:
+                if c.get("window"):
+                    pairs.setdefault((c["a"], c["b"], c["window"]), []).append(c)
+            for (a, b, w), windows in pairs.items():
+                start = significant_from(windows)
+                where = (f"from episode {start} on (every {w}-episode window from there)"
+                         if start is not None else "not from any window on to the last")
+                f.write(f"\n{a} ahead of {b} with p < 0.05: {where}.\n")
         for prefix, limit in bounds:
             f.write(f"\nFirst episode against the paper's {limit:g} s (series starting with "
                     f"\"{prefix}\"; mean and slowest trial):\n\n")
@@ -377,7 +400,9 @@ def load(args):
         ta, tb = lookup(parts[0], spec), lookup(parts[1], spec)
         n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
         for first in range(1, n_ep - w + 2, w):
-            comparisons.append(compare(parts[0], ta, parts[1], tb, first, first + w - 1))
+            c = compare(parts[0], ta, parts[1], tb, first, first + w - 1)
+            c["window"] = w
+            comparisons.append(c)
     ratios = []
     for spec in args.ratio_windows:
         parts = spec.split("|")

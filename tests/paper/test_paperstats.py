@@ -100,6 +100,27 @@ class WelchTest(unittest.TestCase):
         self.assertAlmostEqual(c["mean_b"], 1 / 3, places=12)
 
 
+class SignificantFromTest(unittest.TestCase):
+    @staticmethod
+    def window(first, p, a, b):
+        return {"first": first, "p": p, "mean_a": a, "mean_b": b}
+
+    def test_first_window_of_the_last_run_of_significant_leads(self):
+        w = self.window
+        # ahead but not significant, significant, behind (significant), then two significant
+        # leads: the run that lasts to the end starts at episode 151
+        ws = [w(1, 0.2, -5, -6), w(51, 0.01, -5, -6), w(101, 0.01, -7, -6),
+              w(151, 0.04, -5, -6), w(201, 0.001, -4, -6)]
+        self.assertEqual(paperstats.significant_from(ws), 151)
+
+    def test_none_unless_the_last_window_is_a_significant_lead(self):
+        w = self.window
+        self.assertIsNone(paperstats.significant_from([w(1, 0.01, -5, -6), w(51, 0.06, -5, -6)]))
+        self.assertIsNone(paperstats.significant_from([w(1, float("nan"), -5, -6)]))
+        self.assertIsNone(paperstats.significant_from([w(1, 0.01, -7, -6)]))
+        self.assertIsNone(paperstats.significant_from([]))
+
+
 class RatioTest(unittest.TestCase):
     def test_ratio_pairs_trial_k_with_trial_k(self):
         a = [episodes([-20, -40]), episodes([-30, -30])]
