@@ -255,11 +255,13 @@ int run_model(std::uint64_t seed,
                "(m/s) | mean abs error reward | one sample's v within 0.1 | at the cell centre: v "
                "within 0.1 | at the cell centre: reward within 1 | update s |\n"
                "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+
   struct Variant {
     bool lag;
     bool position;  // --brake-position
     const char* name;
   };
+
   for (const Variant& var : {Variant{false, false, "no lag"}, Variant{true, false, "lag"},
                              Variant{true, true, "lag, brake position observed"}}) {
     const bool lag = var.lag;
@@ -282,12 +284,11 @@ int run_model(std::uint64_t seed,
       const double secs =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const Accuracy a = score(model, test, task.grid, seed);
-      std::cout << "| " << var.name << " | " << n << " | "
-                << fixed(100 * a.v_within, 1) << " % | " << fixed(100 * a.r_within, 1) << " % | "
-                << fixed(a.v_mae, 4) << " | " << fixed(a.r_mae, 3) << " | "
-                << fixed(100 * a.v_sample_within, 1) << " % | " << fixed(100 * a.v_centre_within, 1)
-                << " % | " << fixed(100 * a.r_centre_within, 1) << " % | " << fixed(secs, 2)
-                << " |\n";
+      std::cout << "| " << var.name << " | " << n << " | " << fixed(100 * a.v_within, 1) << " % | "
+                << fixed(100 * a.r_within, 1) << " % | " << fixed(a.v_mae, 4) << " | "
+                << fixed(a.r_mae, 3) << " | " << fixed(100 * a.v_sample_within, 1) << " % | "
+                << fixed(100 * a.v_centre_within, 1) << " % | " << fixed(100 * a.r_centre_within, 1)
+                << " % | " << fixed(secs, 2) << " |\n";
     }
   }
   return 0;

@@ -186,11 +186,12 @@ class PidController {
   // The car's observation: its four base features, and optionally the brake position
   // (CarVelocityConfig::observe_brake_position), which the control law does not use.
   static void check_car_state(const State& s, const char* where) {
-    detail::check_state(
-        s, s.size() > CarVelocity::kBaseFeatures ? CarVelocity::kBaseFeatures + 1
-                                                 : CarVelocity::kBaseFeatures,
-        where);
+    detail::check_state(s,
+                        s.size() > CarVelocity::kBaseFeatures ? CarVelocity::kBaseFeatures + 1
+                                                              : CarVelocity::kBaseFeatures,
+                        where);
   }
+
   // Distances closer than this count as equal (rounding noise of the 0.1 pedal levels).
   static constexpr double kTieMargin = 1e-9;
 

@@ -85,7 +85,7 @@ struct CarVelocityConfig {
 /// Single-thread.
 class CarVelocity {
  public:
-  static constexpr int kNumActions = 5;       ///< the five pedal actions
+  static constexpr int kNumActions = 5;  ///< the five pedal actions
   /// @brief The features every observation starts with: [target, velocity, throttle target,
   /// brake target] (CarVelocityConfig::observe_brake_position adds a fifth).
   static constexpr int kBaseFeatures = 4;
@@ -255,9 +255,9 @@ class CarVelocity {
 
   /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1] (with observe_brake_position a fifth, 0 .. 1).
   [[nodiscard]] FeatureBounds bounds() const {
-    return FeatureBounds{observation(0.0, 0.0, 0.0, 0.0, 0.0),
-                         observation(kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake,
-                                     kMaxBrake)};
+    return FeatureBounds{
+        observation(0.0, 0.0, 0.0, 0.0, 0.0),
+        observation(kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake, kMaxBrake)};
   }
 
   /// @brief [-120, 0].
@@ -309,8 +309,7 @@ class CarVelocity {
                         "CarVelocity::set_state");
     const FeatureBounds b = bounds();
     static constexpr std::array<const char*, kBaseFeatures + 1> kNames{
-        "target velocity", "current velocity", "throttle target", "brake target",
-        "brake position"};
+        "target velocity", "current velocity", "throttle target", "brake target", "brake position"};
     for (int i = 0; i < s.size(); ++i) {
       detail::check_range(s[i], b.min[i], b.max[i], kNames.at(static_cast<std::size_t>(i)),
                           "CarVelocity::set_state");
@@ -500,8 +499,11 @@ class CarVelocity {
 
   // A state of the observation's layout: the four base features, and the brake position if it is
   // observed.
-  [[nodiscard]] State observation(double target, double vel, double throttle_target,
-                                  double brake_target, double brake_position) const {
+  [[nodiscard]] State observation(double target,
+                                  double vel,
+                                  double throttle_target,
+                                  double brake_target,
+                                  double brake_position) const {
     State s(num_features());
     s[0] = target;
     s[1] = vel;
