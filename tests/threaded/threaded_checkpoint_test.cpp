@@ -220,6 +220,14 @@ TEST_CASE("threaded checkpoint: forest + UCT saved while planning loads as the s
   std::int64_t acts = 0;
   for (int episode = 0; episode < 3; ++episode) {
     env.reset();
+    if (episode == 2) {
+      // The checkpoint's episode starts at rest in the valley: the goal is 1.1 away and the car
+      // gains at most 0.004 in speed per step, so step 20 comes before any goal whatever the
+      // threads' timing makes the agent do (a random start could end the episode before it).
+      State valley(2);
+      valley << -0.5, 0.0;
+      env.set_state(valley);
+    }
     Action act = a.first_action(env.sensation());
     ++acts;
     for (int step = 0; step < 40; ++step) {
