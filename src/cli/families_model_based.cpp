@@ -35,6 +35,7 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
   o.gamma = cfg.real("--gamma");
   o.lambda = cfg.real("--lambda");
+  o.max_depth = cfg.int32("--max-depth");
   o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
   o.seconds_per_step = 1.0 / cfg.real("--actrate");
   o.planner_threads = cfg.int32("--planner-threads");
@@ -124,13 +125,14 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 5> kOptions{"--actrate", "--lambda", "--rollouts",
-                                                            "--ucb-constant", "--uct-query"};
+  static constexpr std::array<std::string_view, 6> kOptions{
+      "--actrate", "--lambda", "--max-depth", "--rollouts", "--ucb-constant", "--uct-query"};
 
   static void fields(const RunConfig& cfg, Json& j) {
     const auto rollouts = cfg.maybe_integer("--rollouts");
     j["actrate"] = cfg.real("--actrate");
     j["lambda"] = cfg.real("--lambda");
+    j["max_depth"] = cfg.int32("--max-depth");
     j["uct_query"] = cfg.text("--uct-query");
     j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
     j["ucb_constant"] =
@@ -143,6 +145,7 @@ struct UctChoice {
                      std::uint64_t seed,
                      Json& agent) {
     agent["lambda"] = cfg.real("--lambda");
+    agent["max_depth"] = cfg.int32("--max-depth");
     agent["uct_query"] = cfg.text("--uct-query");
     agent["actrate"] = cfg.real("--actrate");
     return make_texplore_planner<M>(task, texplore_options(cfg, seed));
@@ -312,6 +315,11 @@ struct ModelBased {
          "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--lambda")) +
              ")"});
     f.options.push_back(
+        {"--max-depth",
+         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--max-depth"); },
+         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--max-depth")) +
+             ")"});
+    f.options.push_back(
         {"--ucb-constant",
          [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--ucb-constant"); },
          "the UCT planners (--planner " +
@@ -381,6 +389,12 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
   lambda.default_real = kDefaultUctLambda;
   lambda.limit = limits::kProbability;
+  OptionSpec depth = spec("--max-depth", OptionKind::kInt,
+                          "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
+                          "takes the best value of the cell it reached (200: the car's 10-s "
+                          "episode at 20 Hz; docs/car_study.md#the-rollout-depth)");
+  depth.default_integer = UCTConfig{}.max_depth;
+  depth.limit = limits::kRolloutDepth;
   OptionSpec query =
       spec("--uct-query", OptionKind::kText,
            "where UCT's rollouts query the model: actual (at the real-valued rollout state; the "
@@ -405,7 +419,7 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
-  return {model, planner, rollouts, lambda, query, nmodels, m, known, ucb};
+  return {model, planner, rollouts, lambda, depth, query, nmodels, m, known, ucb};
 }
 
 }  // namespace

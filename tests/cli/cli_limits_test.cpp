@@ -194,6 +194,7 @@ TEST_CASE("cli limits: counts and rates are bounded so that a step finishes", "[
       {"--agent rmax --env mcar --episodes 1 --m 1000000001",
        "--m is 1000000001, expected a value in [1, 1000000000]"},
       {t + " --lambda 1.0000001", "--lambda is 1.0000001, expected a value in [0, 1]"},
+      {t + " --max-depth 100001", "--max-depth is 100001, expected a value in [0, 100000]"},
       {q + " --alpha 1.0000000000000002",
        "--alpha is 1.0000000000000002, expected a value in (0, 1]"},
       {q + " --initialvalue 1000000000000.0001",

@@ -378,6 +378,41 @@ TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded",
   CHECK_THAT(neg.err, Catch::Matchers::Contains("--ucb-constant is -1, expected a value in [0, "));
 }
 
+TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "[cli]") {
+  ScratchDir dir("max_depth");
+  const std::string run =
+      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --episodes 1 "
+      "--seed 3 --out ";
+  // The car never terminates, so every rollout simulates max_depth + 1 steps.
+  for (const int depth : {200, 0, 5}) {
+    CAPTURE(depth);
+    // Appended piece by piece: g++ 12 -O3 reports a false -Wrestrict for "d" + std::string&&.
+    std::string out = "d";
+    out += std::to_string(depth);
+    out += ".jsonl";
+    std::string command = run + out;
+    if (depth != 200) {
+      command += " --max-depth ";
+      command += std::to_string(depth);
+    }
+    const CliResult r = dir.run(command);
+    REQUIRE(r.exit_code == 0);
+    const auto lines = read_json_lines(dir.path() / out);
+    REQUIRE(lines.size() == 2);
+    CHECK(lines[0].at("max_depth") == depth);
+    const auto& stats = lines[1].at("stats");
+    const double rollouts = stats.at("planner.rollouts").get<double>();
+    CHECK(rollouts == 20.0 * 21.0);  // 20 steps and the first action, 20 rollouts each
+    CHECK(stats.at("planner.rollout_steps").get<double>() == rollouts * (depth + 1));
+  }
+  const CliResult vi = dir.run("run --agent modelbased --env mcar --episodes 1 --max-depth 10");
+  CHECK(vi.exit_code == 2);
+  CHECK_THAT(vi.err, Catch::Matchers::Contains("--max-depth applies only to the UCT planners"));
+  const CliResult neg = dir.run("run --agent texplore --env mcar --episodes 1 --max-depth -1");
+  CHECK(neg.exit_code == 2);
+  CHECK_THAT(neg.err, Catch::Matchers::Contains("--max-depth is -1, expected a value in [0, "));
+}
+
 TEST_CASE(
     "cli: --known-reward plans with the car's reward function, and tasks without one refuse it",
     "[cli]") {

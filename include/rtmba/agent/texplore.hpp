@@ -102,6 +102,9 @@ template <Environment E>
 struct TexploreOptions {
   double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
   double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
+  /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
+  /// then bootstraps from the grid's values (docs/car_study.md#the-rollout-depth).
+  int max_depth = UCTConfig{}.max_depth;
   /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
   QueryPoint uct_query = UCTConfig{}.query;
   /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
@@ -131,6 +134,7 @@ template <Model M>
   UCTConfig uc;
   uc.gamma = options.gamma;
   uc.lambda = options.lambda;
+  uc.max_depth = options.max_depth;
   uc.ucb_constant = options.ucb_constant;
   uc.query = options.uct_query;
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
