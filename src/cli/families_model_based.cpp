@@ -310,25 +310,11 @@ struct ModelBased {
                            return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
                          },
                          "UCT planners and threaded agents"});
-    f.options.push_back(
-        {"--lambda", [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--lambda"); },
-         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--lambda")) +
-             ")"});
-    f.options.push_back(
-        {"--max-depth",
-         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--max-depth"); },
-         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--max-depth")) +
-             ")"});
-    f.options.push_back(
-        {"--ucb-constant",
-         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--ucb-constant"); },
-         "the UCT planners (--planner " +
-             join_or(choices_taking<PlannerChoices>("--ucb-constant")) + ")"});
-    f.options.push_back(
-        {"--uct-query",
-         [self](const RunConfig& cfg) { return self.planner_takes(cfg, "--uct-query"); },
-         "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>("--uct-query")) +
-             ")"});
+    for (const char* o : {"--lambda", "--max-depth", "--ucb-constant", "--uct-query"}) {
+      f.options.push_back(
+          {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
+           "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
+    }
     f.options.push_back({"--rollouts",
                          [self](const RunConfig& cfg) {
                            return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
 #include <sys/wait.h>
@@ -88,5 +89,18 @@ class ScratchDir {
  private:
   std::filesystem::path path_;
 };
+
+/// Runs `rtmba <args>` in `dir` and checks that it is refused as a usage error (exit code 2)
+/// with `message` in its stderr; returns the result for further checks.
+inline CliResult check_usage_error(const ScratchDir& dir,
+                                   const std::string& args,
+                                   const std::string& message) {
+  CAPTURE(args);
+  const CliResult r = dir.run(args);
+  CAPTURE(r.err);
+  CHECK(r.exit_code == 2);
+  CHECK(r.err.find(message) != std::string::npos);
+  return r;
+}
 
 }  // namespace rtmba::test

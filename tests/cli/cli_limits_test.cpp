@@ -25,6 +25,7 @@
 #error "RTMBA_SOURCE_DIR must name the source tree"
 #endif
 
+using rtmba::test::check_usage_error;
 using rtmba::test::CliResult;
 using rtmba::test::read_json_lines;
 using rtmba::test::read_lines;
@@ -34,11 +35,7 @@ namespace {
 
 // Expects `rtmba run <args>` to be refused (exit 2, nothing written) with `message`.
 void check_refused(const ScratchDir& dir, const std::string& args, const std::string& message) {
-  CAPTURE(args);
-  const CliResult r = dir.run("run " + args + " --out refused.jsonl");
-  CAPTURE(r.err);
-  CHECK(r.exit_code == 2);
-  CHECK(r.err.find(message) != std::string::npos);
+  const CliResult r = check_usage_error(dir, "run " + args + " --out refused.jsonl", message);
   CHECK(r.out.empty());
   CHECK_FALSE(std::filesystem::exists(dir.path() / "refused.jsonl"));
 }

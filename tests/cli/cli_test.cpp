@@ -9,6 +9,7 @@
 #include "cli/cli_helpers.hpp"
 #include <unistd.h>
 
+using rtmba::test::check_usage_error;
 using rtmba::test::CliResult;
 using rtmba::test::read_json_lines;
 using rtmba::test::read_lines;
@@ -370,12 +371,10 @@ TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded",
   // 24,000 pick different actions on the car.
   CHECK(returns[0] != returns[1]);
   CHECK(returns[1] != returns[2]);
-  const CliResult vi = dir.run("run --agent modelbased --env mcar --episodes 1 --ucb-constant 1");
-  CHECK(vi.exit_code == 2);
-  CHECK_THAT(vi.err, Catch::Matchers::Contains("--ucb-constant applies only to the UCT planners"));
-  const CliResult neg = dir.run("run --agent texplore --env mcar --episodes 1 --ucb-constant -1");
-  CHECK(neg.exit_code == 2);
-  CHECK_THAT(neg.err, Catch::Matchers::Contains("--ucb-constant is -1, expected a value in [0, "));
+  check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --ucb-constant 1",
+                    "--ucb-constant applies only to the UCT planners");
+  check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --ucb-constant -1",
+                    "--ucb-constant is -1, expected a value in [0, ");
 }
 
 TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "[cli]") {
@@ -405,12 +404,10 @@ TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "
     CHECK(rollouts == 20.0 * 21.0);  // 20 steps and the first action, 20 rollouts each
     CHECK(stats.at("planner.rollout_steps").get<double>() == rollouts * (depth + 1));
   }
-  const CliResult vi = dir.run("run --agent modelbased --env mcar --episodes 1 --max-depth 10");
-  CHECK(vi.exit_code == 2);
-  CHECK_THAT(vi.err, Catch::Matchers::Contains("--max-depth applies only to the UCT planners"));
-  const CliResult neg = dir.run("run --agent texplore --env mcar --episodes 1 --max-depth -1");
-  CHECK(neg.exit_code == 2);
-  CHECK_THAT(neg.err, Catch::Matchers::Contains("--max-depth is -1, expected a value in [0, "));
+  check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --max-depth 10",
+                    "--max-depth applies only to the UCT planners");
+  check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --max-depth -1",
+                    "--max-depth is -1, expected a value in [0, ");
 }
 
 TEST_CASE(
