@@ -12,7 +12,7 @@ numbers, and this module alone writes a figure's summary:
 
   paperstats.py --summary OUT.summary.md --title TITLE --series LABEL=GLOB ...
       [--compare "LABEL A|LABEL B|FIRST-LAST"] [--compare-windows "LABEL A|LABEL B|W"]
-      [--ratio-windows "LABEL A|LABEL B|W"]
+      [--ratio-windows "LABEL A|LABEL B|W"] [--ratio-by-direction "LABEL A|LABEL B|REF|FIRST-LAST"]
       [--first-episode-bound PREFIX=SECONDS] [--csv OUT.episodes.csv] [--window W]
 
 Each --series LABEL=GLOB is one series (split at the last "="): every (file, trial) pair of the
@@ -21,7 +21,9 @@ gives per series the trials, episodes, return of episodes 1-5 and of the last 5 
 of the per-trial mean, with its 95 % CI), steps, wall time, act() latency and rollouts; then each
 comparison: the exact episodes compared, the trials of each side, the means, t, Welch's degrees
 of freedom and the two-sided p-value; each ratio: A's mean return per window as a multiple of
-B's (the car's RTMBA against the optimum). The CSV has per series and episode the trials, the mean and
+B's (the car's RTMBA against the optimum); each ratio by direction: the same over an exact range of
+episodes, per kind of car episode (speed up, slow down, hold: the target above, below or at the
+start velocity, read from series REF's records, the optimum's). The CSV has per series and episode the trials, the mean and
 the 95 % CI of the return (after a trailing --window of episodes per trial, as plotted).
 """
 
@@ -343,6 +345,11 @@ def add_arguments(ap):
                     help="per window of W episodes, series A's return as a multiple of B's\n"
                          "(the car: RTMBA's cost as a multiple of the optimum's), trial k of A\n"
                          "against trial k of B (the same seed: the same episodes)")
+    ap.add_argument("--ratio-by-direction", action="append", default=[],
+                    metavar="A|B|REF|FIRST-LAST",
+                    help="over episodes FIRST..LAST, A's return as a multiple of B's per kind of\n"
+                         "car episode: speed up, slow down, hold (series REF's records give each\n"
+                         "episode's start_velocity and target_velocity: the optimum's)")
     ap.add_argument("--first-episode-bound", action="append", default=[], metavar="PREFIX=SECONDS",
                     help="in the summary, compare the first-episode wall time of every series\n"
                          "whose label starts with PREFIX with SECONDS (e.g. RTMBA=20)")
@@ -413,6 +420,17 @@ def load(args):
         n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
         for first in range(1, n_ep - w + 2, w):
             ratios.append(ratio(parts[0], ta, parts[1], tb, first, first + w - 1))
+    for spec in args.ratio_by_direction:
+        parts = spec.split("|")
+        if len(parts) != 4 or "-" not in parts[3]:
+            raise SystemExit(f"--ratio-by-direction wants A|B|REF|FIRST-LAST, got {spec!r}")
+        first, last = (int(x) for x in parts[3].split("-", 1))
+        if not 1 <= first <= last:
+            raise SystemExit(f"--ratio-by-direction {spec!r}: episodes {first}-{last}, expected "
+                             "1 <= FIRST <= LAST")
+        ratios.extend(ratio_by_direction(parts[0], lookup(parts[0], spec), parts[1],
+                                         lookup(parts[1], spec), lookup(parts[2], spec), first,
+                                         last))
     return series, rows, data_dirs, provenance, bounds, comparisons, ratios
 
 
@@ -428,15 +446,72 @@ def ratio(label_a, trials_a, label_b, trials_b, first, last):
             "per_trial": per_trial}
 
 
+DIRECTIONS = ("speed up", "slow down", "hold")
+
+
+def direction(record):
+    """The kind of a car episode from its record's start and target velocities."""
+    try:
+        start, target = record["start_velocity"], record["target_velocity"]
+    except KeyError:
+        raise SystemExit(f"episode {record.get('episode')} of the reference series has no "
+                         "start_velocity and target_velocity (the optimum's records have them)")
+    return "speed up" if target > start else ("slow down" if target < start else "hold")
+
+
+def ratio_by_direction(label_a, trials_a, label_b, trials_b, trials_ref, first, last):
+    """Over episodes first..last (from 1), A's summed return as a multiple of B's, per kind of
+    episode (DIRECTIONS, from trials_ref's records): trial k of A, B and REF are the same
+    episodes. Returns ratio()-like rows, one per kind present (`n` counts episodes, over all
+    trials; `mean_a`, `mean_b` are per episode)."""
+    n_trials = min(len(trials_a), len(trials_b), len(trials_ref))
+    if n_trials == 0:
+        raise SystemExit(f"--ratio-by-direction {label_a}|{label_b}: no trials")
+    sums = {d: [0, 0.0, 0.0] for d in DIRECTIONS}
+    for k in range(n_trials):
+        a, b, ref = trials_a[k], trials_b[k], trials_ref[k]
+        if min(len(a), len(b), len(ref)) < last:
+            raise SystemExit(f"--ratio-by-direction {label_a}|{label_b}: trial {k} has fewer "
+                             f"than {last} episodes")
+        for e in range(first - 1, last):
+            if not a[e]["episode"] == b[e]["episode"] == ref[e]["episode"] == e:
+                raise SystemExit(f"--ratio-by-direction {label_a}|{label_b}: trial {k} does not "
+                                 f"have every episode up to {last}")
+            s = sums[direction(ref[e])]
+            s[0] += 1
+            s[1] += a[e]["return"]
+            s[2] += b[e]["return"]
+    rows = []
+    for d in DIRECTIONS:
+        n, sa, sb = sums[d]
+        if n:
+            rows.append({"a": label_a, "b": label_b, "first": first, "last": last,
+                         "direction": d, "n": n, "mean_a": sa / n, "mean_b": sb / n,
+                         "ratio": sa / sb if sb != 0 else float("nan"), "per_trial": []})
+    return rows
+
+
 def write_ratios(f, ratios):
-    f.write("\nReturns as a multiple of another series' on the same episodes (trial k against "
-            "trial k; for the car's negative returns: the cost ratio, 1 = as good).\n\n")
-    f.write("| series A | series B | episodes | trials | mean return A | mean return B | "
-            "A / B (means) | A / B per trial |\n|---|---|---|---:|---:|---:|---:|---|\n")
-    for r in ratios:
-        per = ", ".join(f"{x:.3f}" for x in r["per_trial"])
-        f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['n']} | "
-                f"{r['mean_a']:.1f} | {r['mean_b']:.1f} | {r['ratio']:.3f} | {per} |\n")
+    plain = [r for r in ratios if "direction" not in r]
+    by_direction = [r for r in ratios if "direction" in r]
+    if plain:
+        f.write("\nReturns as a multiple of another series' on the same episodes (trial k against "
+                "trial k; for the car's negative returns: the cost ratio, 1 = as good).\n\n")
+        f.write("| series A | series B | episodes | trials | mean return A | mean return B | "
+                "A / B (means) | A / B per trial |\n|---|---|---|---:|---:|---:|---:|---|\n")
+        for r in plain:
+            per = ", ".join(f"{x:.3f}" for x in r["per_trial"])
+            f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['n']} | "
+                    f"{r['mean_a']:.1f} | {r['mean_b']:.1f} | {r['ratio']:.3f} | {per} |\n")
+    if by_direction:
+        f.write("\nThe same per kind of car episode (speed up, slow down, hold: the target above, "
+                "below or at the start velocity), over every trial's episodes of the range: the "
+                "summed returns' ratio.\n\n")
+        f.write("| series A | series B | episodes | kind | episodes of the kind | "
+                "mean return A | mean return B | A / B |\n|---|---|---|---|---:|---:|---:|---:|\n")
+        for r in by_direction:
+            f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['direction']} | "
+                    f"{r['n']} | {r['mean_a']:.1f} | {r['mean_b']:.1f} | {r['ratio']:.3f} |\n")
 
 
 def write_outputs(args, summary_path, generator):

@@ -132,6 +132,43 @@ class RatioTest(unittest.TestCase):
         self.assertAlmostEqual(r["ratio"], 30 / 12.5, places=12)
 
 
+class RatioByDirectionTest(unittest.TestCase):
+    @staticmethod
+    def car(returns, starts_targets=None):
+        eps = episodes(returns)
+        for e, st in zip(eps, starts_targets or []):
+            e["start_velocity"], e["target_velocity"] = st
+        return eps
+
+    def test_episodes_grouped_by_the_reference_start_and_target(self):
+        kinds = [(2, 7), (7, 2), (5, 5), (0, 11)]  # up, down, hold, up
+        ref = [self.car([-1, -1, -1, -1], kinds), self.car([-1, -1], [(9, 1), (3, 4)])]
+        a = [self.car([-30, -20, -4, -90]), self.car([-50, -10])]
+        b = [self.car([-10, -20, -2, -30]), self.car([-25, -10])]
+        rows = paperstats.ratio_by_direction("A", a, "B", b, ref, 1, 2)
+        # episodes 1-2: trial 0 up (-30 / -10), down (-20 / -20); trial 1 down (-50 / -25),
+        # up (-10 / -10)
+        by = {r["direction"]: r for r in rows}
+        self.assertEqual(sorted(by), ["slow down", "speed up"])
+        self.assertEqual(by["speed up"]["n"], 2)
+        self.assertAlmostEqual(by["speed up"]["ratio"], 40 / 20, places=12)
+        self.assertAlmostEqual(by["slow down"]["ratio"], 70 / 45, places=12)
+        self.assertAlmostEqual(by["slow down"]["mean_a"], -35, places=12)
+        # Trial 0 alone, episodes 1-4 (trial 1 is too short: refused).
+        rows = paperstats.ratio_by_direction("A", a[:1], "B", b[:1], ref[:1], 1, 4)
+        by = {r["direction"]: r for r in rows}
+        self.assertAlmostEqual(by["speed up"]["ratio"], 120 / 40, places=12)
+        self.assertAlmostEqual(by["hold"]["ratio"], 2.0, places=12)
+        with self.assertRaises(SystemExit):
+            paperstats.ratio_by_direction("A", a, "B", b, ref, 1, 4)
+
+    def test_a_reference_without_velocities_is_refused(self):
+        a = [self.car([-1, -2])]
+        with self.assertRaises(SystemExit) as cm:
+            paperstats.ratio_by_direction("A", a, "B", a, a, 1, 2)
+        self.assertIn("start_velocity", str(cm.exception))
+
+
 class SweepTrial(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.TemporaryDirectory()
