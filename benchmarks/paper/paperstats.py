@@ -357,6 +357,23 @@ def add_arguments(ap):
                     "summary, <name>.episodes.csv)")
 
 
+def labels_and_range(option, spec, labels):
+    """Splits `spec` ("LABEL|...|FIRST-LAST", as many labels as `labels` names, e.g. "A|B") into
+    (labels, first, last), refusing a malformed one or a range not within 1 <= FIRST <= LAST."""
+    parts = spec.split("|")
+    n = labels.count("|") + 1
+    try:
+        if len(parts) != n + 1:
+            raise ValueError
+        first, last = (int(x) for x in parts[n].split("-", 1))
+    except ValueError:
+        raise SystemExit(f"{option} wants {labels}|FIRST-LAST, got {spec!r}") from None
+    if not 1 <= first <= last:
+        raise SystemExit(f"{option} {spec!r}: episodes {first}-{last}, expected "
+                         "1 <= FIRST <= LAST")
+    return parts[:n], first, last
+
+
 def load(args):
     """(series, rows, data_dirs, provenance, bounds, comparisons, ratios) from parsed arguments;
     series is a list of (label, trials)."""
@@ -390,15 +407,8 @@ def load(args):
 
     comparisons = []
     for spec in args.compare:
-        parts = spec.split("|")
-        if len(parts) != 3 or "-" not in parts[2]:
-            raise SystemExit(f"--compare wants A|B|FIRST-LAST, got {spec!r}")
-        first, last = (int(x) for x in parts[2].split("-", 1))
-        if not 1 <= first <= last:
-            raise SystemExit(f"--compare {spec!r}: episodes {first}-{last}, expected "
-                             "1 <= FIRST <= LAST")
-        comparisons.append(compare(parts[0], lookup(parts[0], spec), parts[1],
-                                   lookup(parts[1], spec), first, last))
+        (a, b), first, last = labels_and_range("--compare", spec, "A|B")
+        comparisons.append(compare(a, lookup(a, spec), b, lookup(b, spec), first, last))
     for spec in args.compare_windows:
         parts = spec.split("|")
         if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
@@ -421,16 +431,9 @@ def load(args):
         for first in range(1, n_ep - w + 2, w):
             ratios.append(ratio(parts[0], ta, parts[1], tb, first, first + w - 1))
     for spec in args.ratio_by_direction:
-        parts = spec.split("|")
-        if len(parts) != 4 or "-" not in parts[3]:
-            raise SystemExit(f"--ratio-by-direction wants A|B|REF|FIRST-LAST, got {spec!r}")
-        first, last = (int(x) for x in parts[3].split("-", 1))
-        if not 1 <= first <= last:
-            raise SystemExit(f"--ratio-by-direction {spec!r}: episodes {first}-{last}, expected "
-                             "1 <= FIRST <= LAST")
-        ratios.extend(ratio_by_direction(parts[0], lookup(parts[0], spec), parts[1],
-                                         lookup(parts[1], spec), lookup(parts[2], spec), first,
-                                         last))
+        (a, b, ref), first, last = labels_and_range("--ratio-by-direction", spec, "A|B|REF")
+        ratios.extend(ratio_by_direction(a, lookup(a, spec), b, lookup(b, spec),
+                                         lookup(ref, spec), first, last))
     return series, rows, data_dirs, provenance, bounds, comparisons, ratios
 
 

@@ -162,6 +162,13 @@ class RatioByDirectionTest(unittest.TestCase):
         with self.assertRaises(SystemExit):
             paperstats.ratio_by_direction("A", a, "B", b, ref, 1, 4)
 
+    def test_specs_are_split_and_malformed_ones_refused(self):
+        self.assertEqual(paperstats.labels_and_range("--x", "A|B|REF|51-100", "A|B|REF"),
+                         (["A", "B", "REF"], 51, 100))
+        for bad in ("A|B|51-100", "A|B|C|x", "A|B|C|100-51", "A|B|C|0-5", "A|B|C|D|1-2"):
+            with self.assertRaises(SystemExit):
+                paperstats.labels_and_range("--x", bad, "A|B|REF")
+
     def test_a_reference_without_velocities_is_refused(self):
         a = [self.car([-1, -2])]
         with self.assertRaises(SystemExit) as cm:
