@@ -2,6 +2,7 @@
 // The environments of `rtmba run`: Mountain Car and the car's three velocity-control tasks. To
 // add one: one registry.add_env() call below (or anywhere, e.g. in a test).
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -10,6 +11,7 @@
 #include <rtmba/env/mountain_car.hpp>
 
 #include "cli/registry.hpp"
+#include "cli/text.hpp"
 
 namespace rtmba::cli {
 namespace {
@@ -94,6 +96,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
   e.options = {{"--lag", {}, {}},
                {"--nolag", {}, {}},
                {"--brake-position", {}, {}},
+               {"--brake-velocity", {}, {}},
                {"--hz", {}, {}},
                {"--reference-timing", {}, {}},
                {"--start-velocity", {}, {}},
@@ -109,6 +112,17 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     cc.control_hz = hz(cfg);
     cc.brake_lag = cfg.flag("--lag");
     cc.observe_brake_position = cfg.flag("--brake-position");
+    cc.observe_brake_velocity = cfg.flag("--brake-velocity");
+    if (cc.observe_brake_velocity && !cc.observe_brake_position) {
+      throw std::invalid_argument(
+          "--brake-velocity needs --brake-position (the velocity is the sixth feature, after the "
+          "position)");
+    }
+    if (cc.observe_brake_velocity && cc.control_hz < CarVelocity::kMinBrakeVelocityHz) {
+      throw std::invalid_argument(
+          "--brake-velocity needs --hz >= " + str(CarVelocity::kMinBrakeVelocityHz) + ", got " +
+          str(cc.control_hz));
+    }
     return cc;
   };
   e.control_hz = [hz](const RunConfig& cfg) { return std::optional<double>(hz(cfg)); };
@@ -116,6 +130,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
     const CarVelocityConfig cc = car_config(cfg);
     j["lag"] = cc.brake_lag;
     j["brake_position"] = cc.observe_brake_position;
+    j["brake_velocity"] = cc.observe_brake_velocity;
     j["hz"] = cc.control_hz;
     j["start_velocity"] = velocity_json(CarVelocity::fixed_start_velocity(cc));
     j["target_velocity"] = velocity_json(CarVelocity::fixed_target_velocity(cc));
@@ -133,6 +148,7 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         {"episode_seconds", cc.episode_seconds},
         {"brake_lag", cc.brake_lag},
         {"observe_brake_position", cc.observe_brake_position},
+        {"observe_brake_velocity", cc.observe_brake_velocity},
         {"max_steps", env.max_steps()}};
     BuiltEnv built{AnyEnvironment(env), std::move(settings), cc.control_hz};
     built.known_reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
@@ -154,6 +170,9 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
              flag("--brake-position",
                   "observe the brake's position as a fifth state feature (the paper's car senses "
                   "its pedals; with --lag it trails the brake target; docs/car_study.md)"),
+             flag("--brake-velocity",
+                  "with --brake-position, also observe the brake actuator's velocity as a sixth "
+                  "feature (with --lag the actuator's whole state; docs/car_study.md)"),
              rate,
              flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)"),
              velocity("--start-velocity", "the start velocity"),

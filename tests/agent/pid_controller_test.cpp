@@ -200,13 +200,21 @@ TEST_CASE("PidController: first_action clears the memory of the last episode", "
   a.last_action(0.0);
 }
 
-TEST_CASE("PidController: ignores the brake position of a five-feature car state", "[env][pid]") {
+TEST_CASE(
+    "PidController: ignores the brake position and velocity of a five- or six-feature car "
+    "state",
+    "[env][pid]") {
+  const bool velocity = GENERATE(false, true);
+  CAPTURE(velocity);
   PidController four;
   PidController five;
-  CarVelocity car({.task = CarTask::kDown7to2, .brake_lag = true, .observe_brake_position = true});
+  CarVelocity car({.task = CarTask::kDown7to2,
+                   .brake_lag = true,
+                   .observe_brake_position = true,
+                   .observe_brake_velocity = velocity});
   const auto base = [](const State& s) { return car_state(s[0], s[1], s[2], s[3]); };
   State s = car.sensation();
-  REQUIRE(s.size() == 5);
+  REQUIRE(s.size() == (velocity ? 6 : 5));
   Action a = five.first_action(s);
   REQUIRE(a == four.first_action(base(s)));
   for (int t = 0; t < 40; ++t) {
@@ -225,7 +233,7 @@ TEST_CASE("PidController: bad states and configs are refused", "[env][pid]") {
   REQUIRE_THROWS_AS(
       pid.next_action(0.0, car_state(std::numeric_limits<double>::quiet_NaN(), 1.0, 0.0, 0.0)),
       std::invalid_argument);
-  REQUIRE_THROWS_AS(pid.pedals(wrong_size(6)), std::invalid_argument);
+  REQUIRE_THROWS_AS(pid.pedals(wrong_size(7)), std::invalid_argument);
   REQUIRE_THROWS_AS(pid.pedals(wrong_size(3)), std::invalid_argument);
   REQUIRE_THROWS_AS(PidController(PidConfig{}, 0.0), std::invalid_argument);
   PidConfig bad;

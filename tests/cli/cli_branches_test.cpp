@@ -55,10 +55,8 @@ TEST_CASE("cli: a run whose output cannot be written exits 1 naming the file", "
 
 TEST_CASE("cli: an empty --out is refused with exit 2 and writes nothing", "[cli]") {
   ScratchDir dir("emptyout");
-  const CliResult r = dir.run("run --agent qlearner --env mcar --episodes 1 --out ''");
-  CHECK(r.exit_code == 2);
-  CAPTURE(r.err);
-  CHECK(r.err.find("--out is empty") != std::string::npos);
+  const CliResult r = check_usage_error(
+      dir, "run --agent qlearner --env mcar --episodes 1 --out ''", "--out is empty");
   CHECK(r.out.empty());
   // Nothing but the helper's own capture files (already removed) was created.
   CHECK(std::filesystem::is_empty(dir.path()));
@@ -67,12 +65,10 @@ TEST_CASE("cli: an empty --out is refused with exit 2 and writes nothing", "[cli
 TEST_CASE("cli: a non-finite --initialvalue is refused with exit 2", "[cli]") {
   ScratchDir dir("initialvalue");
   for (const std::string v : {"nan", "inf", "-inf"}) {
-    CAPTURE(v);
-    const CliResult r = dir.run("run --agent qlearner --env mcar --episodes 1 --initialvalue " + v +
-                                " --out refused.jsonl");
-    CHECK(r.exit_code == 2);
-    CAPTURE(r.err);
-    CHECK(r.err.find("--initialvalue") != std::string::npos);
+    const CliResult r = check_usage_error(
+        dir,
+        "run --agent qlearner --env mcar --episodes 1 --initialvalue " + v + " --out refused.jsonl",
+        "--initialvalue");
     CHECK(r.out.empty());
     CHECK_FALSE(std::filesystem::exists(dir.path() / "refused.jsonl"));
   }
@@ -115,37 +111,56 @@ TEST_CASE("cli: --lag changes the PID's episodes on the car (the brake lags)", "
   }
 }
 
-TEST_CASE("cli: --brake-position adds the brake's position to the car's state", "[cli]") {
-  // The same episodes as without it (the PID ignores the fifth feature), and a learning agent
-  // runs on the five-feature state.
+TEST_CASE("cli: --brake-position and --brake-velocity add the brake actuator to the car's state",
+          "[cli]") {
+  // The same episodes as without them (the PID ignores the fifth and sixth features), and a
+  // learning agent runs on the longer state.
   ScratchDir dir("brake_position");
   const std::string pid = "run --agent pid --env carrandom --clock lockstep --lag --episodes 2";
   const CliResult with = dir.run(pid + " --brake-position --out with.jsonl");
   const CliResult without = dir.run(pid + " --out without.jsonl");
-  const CliResult learner = dir.run(
-      "run --agent texplore --planner uct --rollouts 5 --env carrandom --hz 2 --lag "
-      "--brake-position --episodes 1 --seed 3 --out texplore.jsonl");
+  const CliResult both = dir.run(pid + " --brake-position --brake-velocity --out both.jsonl");
+  const std::string learn =
+      "run --agent texplore --planner uct --rollouts 5 --env carrandom --lag --brake-position "
+      "--episodes 1 --seed 3";
+  const CliResult learner = dir.run(learn + " --hz 2 --out texplore.jsonl");
+  const CliResult learner6 = dir.run(learn + " --hz 3 --brake-velocity --out texplore6.jsonl");
   REQUIRE(with.exit_code == 0);
   REQUIRE(without.exit_code == 0);
+  REQUIRE(both.exit_code == 0);
   REQUIRE(learner.exit_code == 0);
+  REQUIRE(learner6.exit_code == 0);
   const auto a = read_json_lines(dir.path() / "with.jsonl");
   const auto b = read_json_lines(dir.path() / "without.jsonl");
+  const auto ab = read_json_lines(dir.path() / "both.jsonl");
   const auto c = read_json_lines(dir.path() / "texplore.jsonl");
+  const auto c6 = read_json_lines(dir.path() / "texplore6.jsonl");
   REQUIRE(a.size() == 3);
   REQUIRE(b.size() == 3);
+  REQUIRE(ab.size() == 3);
   REQUIRE(c.size() == 2);
+  REQUIRE(c6.size() == 2);
   CHECK(a[0].at("brake_position") == true);
+  CHECK(a[0].at("brake_velocity") == false);
   CHECK(b[0].at("brake_position") == false);
+  CHECK(ab[0].at("brake_velocity") == true);
   CHECK(a[0].at("settings").at("env").at("observe_brake_position") == true);
+  CHECK(ab[0].at("settings").at("env").at("observe_brake_velocity") == true);
   CHECK(c[0].at("settings").at("env").at("observe_brake_position") == true);
+  CHECK(c[0].at("settings").at("agent").at("state_space").size() == 5);
+  CHECK(c6[0].at("settings").at("agent").at("state_space").size() == 6);
   for (std::size_t i = 1; i < 3; ++i) {
     CAPTURE(i);
     CHECK(a[i].at("return") == b[i].at("return"));
+    CHECK(ab[i].at("return") == b[i].at("return"));
   }
   CHECK(c[1].at("steps") == 20);
-  const CliResult bad = dir.run("run --agent qlearner --env mcar --brake-position --episodes 1");
-  CHECK(bad.exit_code == 2);
-  CHECK_THAT(bad.err, Catch::Matchers::Contains("--brake-position"));
+  CHECK(c6[1].at("steps") == 30);
+  check_usage_error(dir, "run --agent qlearner --env mcar --brake-position --episodes 1",
+                    "--brake-position");
+  check_usage_error(dir, pid + " --brake-velocity", "--brake-velocity needs --brake-position");
+  check_usage_error(dir, pid + " --brake-position --brake-velocity --hz 2",
+                    "--brake-velocity needs --hz >= 3, got 2");
 }
 
 TEST_CASE("cli: --delay N observes the state N steps late", "[cli]") {

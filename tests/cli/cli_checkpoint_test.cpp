@@ -134,12 +134,8 @@ TEST_CASE("cli checkpoint: a mismatched or corrupt --load exits 2 and writes not
   const std::string run = "run --agent qlearner --env mcar --episodes 2";
   REQUIRE(dir.run(run + " --seed 1 --out first.jsonl --save q.ckpt").exit_code == 0);
   const auto refused = [&](const std::string& args, const std::string& message) {
-    CAPTURE(args);
     const std::set<std::string> before = entries(dir.path());
-    const auto r = dir.run(args + " --out o.jsonl");
-    CAPTURE(r.err);
-    CHECK(r.exit_code == 2);
-    CHECK(r.err.find(message) != std::string::npos);
+    const auto r = check_usage_error(dir, args + " --out o.jsonl", message);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK(entries(dir.path()) == before);  // no output file, no temporary
   };
@@ -175,11 +171,7 @@ TEST_CASE("cli checkpoint: agents that cannot be checkpointed and bad checkpoint
           "[cli]") {
   const ScratchDir dir("ckpt_usage");
   const auto refused = [&](const std::string& args, const std::string& message) {
-    CAPTURE(args);
-    const auto r = dir.run(args + " --out o.jsonl");
-    CAPTURE(r.err);
-    CHECK(r.exit_code == 2);
-    CHECK(r.err.find(message) != std::string::npos);
+    check_usage_error(dir, args + " --out o.jsonl", message);
     CHECK(entries(dir.path()).empty());
   };
   refused("run --agent pid --env car2to7 --episodes 1 --save p.ckpt",

@@ -132,17 +132,11 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run --agent pid --env car2to7 --actrate 20", "--actrate applies only to"},
   };
   for (const auto& [args, message] : cases) {
-    CAPTURE(args);
-    const CliResult r = dir.run(args + " --out refused.jsonl");
-    CHECK(r.exit_code == 2);
-    CHECK(r.err.find(message) != std::string::npos);
-    CAPTURE(r.err);
+    const CliResult r = check_usage_error(dir, args + " --out refused.jsonl", message);
     CHECK(r.out.empty());
     CHECK_FALSE(std::filesystem::exists(dir.path() / "refused.jsonl"));
   }
-  const CliResult none = dir.run("");
-  CHECK(none.exit_code == 2);
-  CHECK(none.err.find("subcommand") != std::string::npos);
+  check_usage_error(dir, "", "subcommand");
 }
 
 TEST_CASE("cli: writes a config line, one line per episode and a per-step trace", "[cli]") {
@@ -427,8 +421,6 @@ TEST_CASE(
     CHECK(lines[0].at("known_reward") == known);
     CHECK(lines[0].at("settings").at("agent").at("known_reward") == known);
   }
-  const CliResult bad = dir.run("run --agent texplore --env mcar --known-reward --episodes 1");
-  CHECK(bad.exit_code == 2);
-  CHECK_THAT(bad.err, Catch::Matchers::Contains("--known-reward: --env mcar gives no reward "
-                                                "function"));
+  check_usage_error(dir, "run --agent texplore --env mcar --known-reward --episodes 1",
+                    "--known-reward: --env mcar gives no reward function");
 }

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -276,6 +277,89 @@ TEST_CASE("CarVelocity: the brake's position as a fifth feature trails the targe
   State other = five;
   other[4] = 0.4;
   REQUIRE(space.index(five) != space.index(other));
+}
+
+TEST_CASE("CarVelocity: the brake's velocity as a sixth feature makes the lagged brake Markov",
+          "[env][car]") {
+  const CarVelocityConfig cfg{
+      .brake_lag = true, .observe_brake_position = true, .observe_brake_velocity = true};
+  CarVelocity env(cfg);
+  REQUIRE(env.num_features() == 6);
+  const FeatureBounds b = env.bounds();
+  REQUIRE(b.min[5] == -3.0);
+  REQUIRE(b.max[5] == 3.0);
+  State s(6);
+  s << 2.0, 7.0, 0.0, 0.0, 0.0, 0.0;
+  env.set_state(s);
+  const double hz = cfg.control_hz;
+  // Brake hard, release, brake again: the next position and velocity follow from the observed
+  // target, position and velocity alone (the lag model: the velocity moves towards 3 x error at
+  // 3/s; the position moves by the velocity).
+  const std::vector<Action> actions{3, 3, 3, 3, 3, 0, 0, 4, 4, 4, 4, 0, 0, 3, 3, 0, 0, 0};
+  bool moving = false;
+  for (std::size_t i = 0; i < actions.size(); ++i) {
+    CAPTURE(i);
+    const State before = env.sensation();
+    const double pos = before[4];
+    const double vel = before[5];
+    const double want_pos = std::clamp(pos + vel / hz, 0.0, 1.0);
+    const double want_vel = vel + (3.0 * (before[3] - pos) - vel) * 3.0 / hz;
+    // A copy set from the six features goes on exactly as the original.
+    CarVelocity copy(cfg);
+    copy.set_state(before);
+    REQUIRE(copy.apply(actions[i]) == env.apply(actions[i]));
+    const State after = env.sensation();
+    REQUIRE(copy.sensation() == after);
+    REQUIRE(after[4] == Approx(want_pos).margin(1e-12));
+    REQUIRE(after[5] == Approx(want_vel).margin(1e-12));
+    REQUIRE(std::abs(after[5]) <= 3.0);
+    moving = moving || std::abs(after[5]) > 0.5;
+  }
+  REQUIRE(moving);
+  // The five-feature copy (the actuator at rest) does not go on as the original while it moves.
+  const auto first_five = [](const State& x) {
+    State y(5);
+    for (int i = 0; i < 5; ++i) {
+      y[i] = x[i];
+    }
+    return y;
+  };
+  CarVelocity five({.brake_lag = true, .observe_brake_position = true});
+  env.set_state(s);
+  five.set_state(first_five(s));
+  for (int i = 0; i < 3; ++i) {
+    env.apply(CarVelocity::kBrakeUp);
+    five.apply(CarVelocity::kBrakeUp);
+  }
+  const State from_six = env.sensation();
+  five.set_state(first_five(from_six));
+  env.apply(CarVelocity::kNothing);
+  five.apply(CarVelocity::kNothing);
+  REQUIRE(five.sensation()[4] != env.sensation()[4]);
+  // Grid: 13 bins of 0.5 /s on the velocity; seeds start with the brake at rest.
+  REQUIRE(env.state_space().size() == 25 * 121 * 5 * 11 * 11 * 13);
+  for (const Experience& e : env.seed_experiences()) {
+    REQUIRE(e.state.size() == 6);
+    REQUIRE(e.state[5] == 0.0);
+  }
+  // Without lag the feature is always 0.
+  CarVelocity instant({.observe_brake_position = true, .observe_brake_velocity = true});
+  instant.apply(CarVelocity::kBrakeUp);
+  instant.apply(CarVelocity::kBrakeUp);
+  REQUIRE(instant.sensation()[5] == 0.0);
+  // Refused: out of bounds, a sixth feature without the fifth, and below 3 Hz.
+  s[5] = 3.5;
+  REQUIRE_THROWS_WITH(env.set_state(s), Contains("brake velocity"));
+  REQUIRE_THROWS_WITH(CarVelocity({.observe_brake_velocity = true}),
+                      Contains("needs observe_brake_position"));
+  REQUIRE_THROWS_WITH(CarVelocity({.control_hz = 2.0,
+                                   .brake_lag = true,
+                                   .observe_brake_position = true,
+                                   .observe_brake_velocity = true}),
+                      Contains("control_hz >= 3"));
+  REQUIRE(CarVelocity(
+              {.control_hz = 3.0, .observe_brake_position = true, .observe_brake_velocity = true})
+              .num_features() == 6);
 }
 
 TEST_CASE("CarVelocity: episode length is 200 steps at 20 Hz and 100 at 10 Hz", "[env][car]") {

@@ -183,12 +183,13 @@ class PidController {
   }
 
  private:
-  // The car's observation: its four base features, and optionally the brake position
-  // (CarVelocityConfig::observe_brake_position), which the control law does not use.
+  // The car's observation: its four base features, and optionally the brake position and
+  // velocity (CarVelocityConfig::observe_brake_position, observe_brake_velocity), which the
+  // control law does not use. Any other size is refused as not the base features'.
   static void check_car_state(const State& s, const char* where) {
-    detail::check_state(s,
-                        s.size() > CarVelocity::kBaseFeatures ? CarVelocity::kBaseFeatures + 1
-                                                              : CarVelocity::kBaseFeatures,
+    const bool extended =
+        s.size() > CarVelocity::kBaseFeatures && s.size() <= CarVelocity::kFullFeatures;
+    detail::check_state(s, extended ? static_cast<int>(s.size()) : CarVelocity::kBaseFeatures,
                         where);
   }
 

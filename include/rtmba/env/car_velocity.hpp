@@ -61,6 +61,11 @@ struct CarVelocityConfig {
   /// targets, which with brake_lag hide where the brake is (docs/car_study.md#the-brakes-position).
   /// The dynamics, the episodes and the reward are the same either way.
   bool observe_brake_position = false;
+  /// @brief With observe_brake_position, also observe the brake actuator's velocity
+  /// (brake_velocity()) as a sixth feature: with both, the observation is the actuator's whole
+  /// state, so the lagged brake's next position is a function of what is observed
+  /// (docs/car_study.md#the-brakes-velocity). Needs observe_brake_position and control_hz >= 3.
+  bool observe_brake_velocity = false;
   /// @brief Seed of the environment's own generator (start states, seeds).
   std::uint64_t seed = 1;
 };
@@ -71,8 +76,9 @@ struct CarVelocityConfig {
 /// are quantized by rounding (so the brake can hold 0.7) and the control period is a parameter.
 ///
 /// Observed state [target velocity, current velocity, throttle target, brake target] (and, with
-/// CarVelocityConfig::observe_brake_position, the brake's position); hidden the true pedal
-/// positions (and the brake actuator's velocity when lagging). Actions 0 NOTHING,
+/// CarVelocityConfig::observe_brake_position, the brake's position, and with
+/// CarVelocityConfig::observe_brake_velocity also its actuator's velocity); hidden the true pedal
+/// positions (and the brake actuator's velocity when lagging, unless observed). Actions 0 NOTHING,
 /// 1 THROTTLE_UP, 2 THROTTLE_DOWN, 3 BRAKE_UP, 4 BRAKE_DOWN. One apply(), in this order:
 /// the reward -10 |v - v*| is taken from the state before the step; the true pedals move to
 /// their targets (the brake with lag if configured); the velocity integrates
@@ -87,8 +93,12 @@ class CarVelocity {
  public:
   static constexpr int kNumActions = 5;  ///< the five pedal actions
   /// @brief The features every observation starts with: [target, velocity, throttle target,
-  /// brake target] (CarVelocityConfig::observe_brake_position adds a fifth).
+  /// brake target] (CarVelocityConfig::observe_brake_position adds a fifth,
+  /// CarVelocityConfig::observe_brake_velocity a sixth).
   static constexpr int kBaseFeatures = 4;
+  /// @brief The most features an observation has: the base ones, the brake's position and its
+  /// velocity.
+  static constexpr int kFullFeatures = kBaseFeatures + 2;
   static constexpr Action kNothing = 0;       ///< leave both targets
   static constexpr Action kThrottleUp = 1;    ///< release the brake, throttle +0.1
   static constexpr Action kThrottleDown = 2;  ///< release the brake, throttle -0.1
@@ -108,6 +118,13 @@ class CarVelocity {
   static constexpr double kBrakeVelocityGain = 3.0;
   /// @brief ... and its velocity tracks that target at kBrakeVelocityRate per second.
   static constexpr double kBrakeVelocityRate = 3.0;
+  /// @brief The brake actuator's velocity stays within +-kMaxBrakeVelocity (1/s): its target is
+  /// within it (the error is at most 1) and, at kBrakeVelocityRate / control_hz <= 1, each step
+  /// moves it only part of the way there.
+  static constexpr double kMaxBrakeVelocity = kBrakeVelocityGain * kMaxBrake;
+  /// @brief observe_brake_velocity needs at least this control rate (Hz), where the bound above
+  /// holds (kBrakeVelocityRate / control_hz <= 1).
+  static constexpr double kMinBrakeVelocityHz = kBrakeVelocityRate;
   static constexpr int kMaxStartVelocity = 11;  ///< carrandom draws integers 0..11 m/s
   /// @brief Configured start/target velocities are in [0, 11] m/s (limits::kCarVelocity).
   static constexpr double kMaxTaskVelocity = limits::kCarVelocity.hi;
@@ -119,8 +136,9 @@ class CarVelocity {
 
   /// @brief Builds the task and starts the first episode.
   /// @throws std::invalid_argument if control_hz or episode_seconds is not positive and finite,
-  /// the episode is shorter than one step, or a configured start or target velocity is outside
-  /// [0, 11] or not finite.
+  /// the episode is shorter than one step, a configured start or target velocity is outside
+  /// [0, 11] or not finite, or observe_brake_velocity is set without observe_brake_position or
+  /// below kMinBrakeVelocityHz.
   explicit CarVelocity(CarVelocityConfig cfg = {}) : cfg_(cfg), rng_(make_rng(cfg.seed)) {
     if (cfg_.start_velocity) {
       detail::check_limit(*cfg_.start_velocity, limits::kCarVelocity, "start_velocity",
@@ -133,6 +151,21 @@ class CarVelocity {
     if (!(std::isfinite(cfg_.control_hz) && cfg_.control_hz > 0.0)) {
       throw std::invalid_argument("CarVelocity: control_hz is " + std::to_string(cfg_.control_hz) +
                                   ", expected a positive finite number");
+    }
+    if (cfg_.observe_brake_velocity && !cfg_.observe_brake_position) {
+      throw std::invalid_argument(
+          "CarVelocity: observe_brake_velocity needs observe_brake_position (the velocity is the "
+          "sixth feature, after the position)");
+    }
+    if (cfg_.observe_brake_velocity && cfg_.control_hz < kMinBrakeVelocityHz) {
+      // Appended piece by piece: g++ 12 at -O3 reports a false -Wrestrict for `"x" + string&&`.
+      std::string m("CarVelocity: observe_brake_velocity needs control_hz >= ");
+      m += format_number(kMinBrakeVelocityHz);
+      m += " (where the brake velocity stays within +-";
+      m += format_number(kMaxBrakeVelocity);
+      m += " /s), got ";
+      m += format_number(cfg_.control_hz);
+      throw std::invalid_argument(m);
     }
     if (!(std::isfinite(cfg_.episode_seconds) && cfg_.episode_seconds > 0.0)) {
       throw std::invalid_argument("CarVelocity: episode_seconds is " +
@@ -148,14 +181,20 @@ class CarVelocity {
   }
 
   /// @brief [target velocity, current velocity, throttle target, brake target], and with
-  /// observe_brake_position the brake position the last step drove with (true_brake()).
+  /// observe_brake_position the brake position the last step drove with (true_brake()), and with
+  /// observe_brake_velocity the actuator's velocity after it (brake_velocity()).
   [[nodiscard]] State sensation() const {
-    return observation(target_, vel_, throttle_target_, brake_target_, true_brake_);
+    // The clip only trims rounding: at control_hz >= kMinBrakeVelocityHz the velocity is within
+    // the bound.
+    return observation(target_, vel_, throttle_target_, brake_target_, true_brake_,
+                       clip(brake_velocity_, -kMaxBrakeVelocity, kMaxBrakeVelocity));
   }
 
-  /// @brief The size of sensation(): 4, or 5 with observe_brake_position.
+  /// @brief The size of sensation(): 4, 5 with observe_brake_position, 6 with
+  /// observe_brake_velocity too.
   [[nodiscard]] int num_features() const {
-    return cfg_.observe_brake_position ? kBaseFeatures + 1 : kBaseFeatures;
+    return kBaseFeatures + (cfg_.observe_brake_position ? 1 : 0) +
+           (cfg_.observe_brake_velocity ? 1 : 0);
   }
 
   /// @brief One control period with pedal action `a`; returns -10 |v - v*| of the pre-step
@@ -253,11 +292,12 @@ class CarVelocity {
   /// were).
   [[nodiscard]] static Action held_action(Action /*last*/) { return kNothing; }
 
-  /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1] (with observe_brake_position a fifth, 0 .. 1).
+  /// @brief [0, 0, 0, 0] .. [12, 12, 0.4, 1] (with observe_brake_position a fifth, 0 .. 1; with
+  /// observe_brake_velocity a sixth, -3 .. 3).
   [[nodiscard]] FeatureBounds bounds() const {
-    return FeatureBounds{
-        observation(0.0, 0.0, 0.0, 0.0, 0.0),
-        observation(kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake, kMaxBrake)};
+    return FeatureBounds{observation(0.0, 0.0, 0.0, 0.0, 0.0, -kMaxBrakeVelocity),
+                         observation(kMaxVelocity, kMaxVelocity, kMaxThrottle, kMaxBrake, kMaxBrake,
+                                     kMaxBrakeVelocity)};
   }
 
   /// @brief [-120, 0].
@@ -283,7 +323,7 @@ class CarVelocity {
       } else {
         brk = pedal_level(uniform_int(rng_, 0, kMaxSeedBrakeSteps));
       }
-      const State s = observation(target_, v, thr, brk, brk);
+      const State s = observation(target_, v, thr, brk, brk, 0.0);
       set_state(s);
       Experience e;
       e.state = s;
@@ -299,17 +339,21 @@ class CarVelocity {
   }
 
   /// @brief Sets the observed state and puts the true pedals at the targets with the brake at
-  /// rest (as the reference's getExp does). `s` is the four base features, or, with
-  /// observe_brake_position, also the brake's position (which then replaces the target's).
+  /// rest (as the reference's getExp does). `s` is the four base features, or num_features():
+  /// with observe_brake_position also the brake's position (which then replaces the target's),
+  /// with observe_brake_velocity also its velocity (which then replaces rest; without lag the
+  /// next step puts the brake at its target whatever it is).
   /// @throws std::invalid_argument if s is not 4 (or num_features()) finite features inside
   /// bounds().
   void set_state(const State& s) {
-    const bool with_position = s.size() == num_features() && cfg_.observe_brake_position;
-    detail::check_state(s, with_position ? kBaseFeatures + 1 : kBaseFeatures,
-                        "CarVelocity::set_state");
+    const bool full = s.size() == num_features();
+    const bool with_position = full && cfg_.observe_brake_position;
+    const bool with_velocity = full && cfg_.observe_brake_velocity;
+    detail::check_state(s, full ? num_features() : kBaseFeatures, "CarVelocity::set_state");
     const FeatureBounds b = bounds();
-    static constexpr std::array<const char*, kBaseFeatures + 1> kNames{
-        "target velocity", "current velocity", "throttle target", "brake target", "brake position"};
+    static constexpr std::array<const char*, kFullFeatures> kNames{
+        "target velocity", "current velocity", "throttle target",
+        "brake target",    "brake position",   "brake velocity"};
     for (int i = 0; i < s.size(); ++i) {
       detail::check_range(s[i], b.min[i], b.max[i], kNames.at(static_cast<std::size_t>(i)),
                           "CarVelocity::set_state");
@@ -320,7 +364,7 @@ class CarVelocity {
     brake_target_ = s[3];
     true_throttle_ = throttle_target_;
     true_brake_ = with_position ? s[kBaseFeatures] : brake_target_;
-    brake_velocity_ = 0.0;
+    brake_velocity_ = with_velocity && cfg_.brake_lag ? s[kBaseFeatures + 1] : 0.0;
   }
 
   /// @brief The throttle position the last step drove with.
@@ -347,7 +391,8 @@ class CarVelocity {
   }
 
   /// @brief The planners' grid: bins centred on the target velocity every 0.5 m/s, the current
-  /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values). A configured
+  /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values; an observed brake
+  /// position as the target), and an observed brake velocity every 0.5 /s. A configured
   /// target that is not a multiple of 0.5 (5.3) shares the bin of the nearest one (5.5), whose
   /// centre the planners may query the model at; every experience of such a run has the same
   /// target, so the model cannot tell the two apart and predicts for the true one.
@@ -359,6 +404,14 @@ class CarVelocity {
         centred_axis(kMaxThrottle, kPedalStep), centred_axis(kMaxBrake, kPedalStep)};
     if (cfg_.observe_brake_position) {
       axes.push_back(centred_axis(kMaxBrake, kPedalStep));  // the position, as the target
+    }
+    if (cfg_.observe_brake_velocity) {
+      // -3 .. 3 /s in bins of 0.5 /s centred on 0 (0.025 of brake per step at 20 Hz).
+      constexpr double kBrakeVelocityBin = 0.5;
+      const int bins =
+          static_cast<int>(std::lround(2.0 * kMaxBrakeVelocity / kBrakeVelocityBin)) + 1;
+      const double half = kMaxBrakeVelocity + kBrakeVelocityBin / 2.0;
+      axes.push_back(Axis{-half, half, bins});
     }
     return StateSpace(std::move(axes));
   }
@@ -497,13 +550,14 @@ class CarVelocity {
   // truncates).
   static double quantize(double x) { return std::round(x * kLevelsPerUnit) / kLevelsPerUnit; }
 
-  // A state of the observation's layout: the four base features, and the brake position if it is
-  // observed.
+  // A state of the observation's layout: the four base features, and the brake position and
+  // velocity if they are observed.
   [[nodiscard]] State observation(double target,
                                   double vel,
                                   double throttle_target,
                                   double brake_target,
-                                  double brake_position) const {
+                                  double brake_position,
+                                  double brake_velocity) const {
     State s(num_features());
     s[0] = target;
     s[1] = vel;
@@ -511,6 +565,9 @@ class CarVelocity {
     s[3] = brake_target;
     if (cfg_.observe_brake_position) {
       s[kBaseFeatures] = brake_position;
+    }
+    if (cfg_.observe_brake_velocity) {
+      s[kBaseFeatures + 1] = brake_velocity;
     }
     return s;
   }
