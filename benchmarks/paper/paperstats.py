@@ -439,9 +439,11 @@ def load(args):
 
 def ratio(label_a, trials_a, label_b, trials_b, first, last):
     """Series A's mean return over episodes first..last (from 1) as a multiple of B's: of the
-    means over trials, and per trial (trial k of A against trial k of B)."""
-    a = episode_means(trials_a, first, last)
-    b = episode_means(trials_b, first, last)
+    means over trials, and per trial (trial k of A against trial k of B). Only the trials both
+    have are compared (the first min(len(A), len(B))): the same episodes on both sides."""
+    n = min(len(trials_a), len(trials_b))
+    a = episode_means(trials_a[:n], first, last)
+    b = episode_means(trials_b[:n], first, last)
     per_trial = [x / y for x, y in zip(a, b) if y != 0]
     return {"a": label_a, "b": label_b, "first": first, "last": last, "n": len(per_trial),
             "mean_a": mean(a), "mean_b": mean(b),

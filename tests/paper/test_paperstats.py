@@ -131,6 +131,15 @@ class RatioTest(unittest.TestCase):
         self.assertEqual(r["per_trial"], [3.0, 2.0])
         self.assertAlmostEqual(r["ratio"], 30 / 12.5, places=12)
 
+    def test_ratio_compares_only_the_trials_both_have(self):
+        a = [episodes([-20, -40])]
+        b = [episodes([-10, -10]), episodes([-100, -100])]
+        r = paperstats.ratio("A", a, "B", b, 1, 2)
+        # trial 0 only: -30 / -10; B's second trial (other episodes) is not in B's mean
+        self.assertEqual(r["n"], 1)
+        self.assertEqual(r["mean_b"], -10)
+        self.assertAlmostEqual(r["ratio"], 3.0, places=12)
+
 
 class RatioByDirectionTest(unittest.TestCase):
     @staticmethod
