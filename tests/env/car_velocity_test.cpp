@@ -336,8 +336,15 @@ TEST_CASE("CarVelocity: the brake's velocity as a sixth feature makes the lagged
   env.apply(CarVelocity::kNothing);
   five.apply(CarVelocity::kNothing);
   REQUIRE(five.sensation()[4] != env.sensation()[4]);
-  // Grid: 13 bins of 0.5 /s on the velocity; seeds start with the brake at rest.
-  REQUIRE(env.state_space().size() == 25 * 121 * 5 * 11 * 11 * 13);
+  // Grid: one bin on the velocity (the value table does not split on it); seeds start with the
+  // brake at rest.
+  const StateSpace space = env.state_space();
+  REQUIRE(space.size() == 25 * 121 * 5 * 11 * 11);
+  State slow = from_six;
+  slow[5] = -2.5;
+  State fast = from_six;
+  fast[5] = 2.5;
+  REQUIRE(space.index(slow) == space.index(fast));
   for (const Experience& e : env.seed_experiences()) {
     REQUIRE(e.state.size() == 6);
     REQUIRE(e.state[5] == 0.0);

@@ -392,7 +392,7 @@ class CarVelocity {
 
   /// @brief The planners' grid: bins centred on the target velocity every 0.5 m/s, the current
   /// velocity every 0.1 m/s and each pedal level (5 throttle, 11 brake values; an observed brake
-  /// position as the target), and an observed brake velocity every 0.5 /s. A configured
+  /// position as the target), and one bin for an observed brake velocity. A configured
   /// target that is not a multiple of 0.5 (5.3) shares the bin of the nearest one (5.5), whose
   /// centre the planners may query the model at; every experience of such a run has the same
   /// target, so the model cannot tell the two apart and predicts for the true one.
@@ -406,12 +406,10 @@ class CarVelocity {
       axes.push_back(centred_axis(kMaxBrake, kPedalStep));  // the position, as the target
     }
     if (cfg_.observe_brake_velocity) {
-      // -3 .. 3 /s in bins of 0.5 /s centred on 0 (0.025 of brake per step at 20 Hz).
-      constexpr double kBrakeVelocityBin = 0.5;
-      const int bins =
-          static_cast<int>(std::lround(2.0 * kMaxBrakeVelocity / kBrakeVelocityBin)) + 1;
-      const double half = kMaxBrakeVelocity + kBrakeVelocityBin / 2.0;
-      axes.push_back(Axis{-half, half, bins});
+      // One bin: the model learns from the velocity and the rollouts carry it, but the value
+      // table does not split on it (13 bins of 0.5 /s made the real-time agent explore about
+      // twice as long: docs/car_study.md#the-brakes-velocity).
+      axes.push_back(Axis{-kMaxBrakeVelocity, kMaxBrakeVelocity, 1});
     }
     return StateSpace(std::move(axes));
   }
