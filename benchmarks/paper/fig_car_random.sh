@@ -23,6 +23,8 @@
 # against trial k: the same episodes; below 1 RTMBA is ahead), and Welch's t-test of RTMBA against
 # the PID over the trials' window means with the episode from which RTMBA is ahead with p < 0.05
 # (the paper: significantly better after episode 750); a test needs at least 2 trials per series.
+# For the last window also each series' cost per kind of episode (speed up, slow down, hold:
+# paperstats.py --ratio-by-direction, docs/car_study.md).
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
 # (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
 # Writes OUT_DIR/car_random/<series>.t<k>.jsonl (series pid, optimum, rtmba; with lag pid_lag,
@@ -91,6 +93,7 @@ for m in "${MODES[@]}"; do
   R="RTMBA, speedup ${SPEEDUP}"
   P="PID (hand-tuned baseline)"
   O="Optimum (dynamic programming)"
+  LAST="$(( EPISODES > WINDOW ? EPISODES - WINDOW + 1 : 1 ))-${EPISODES}"
   "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/car_random${sfx}.png" \
     --window "${WINDOW}" \
     --title "Simulated car, random velocities 0..11 m/s, ${what}: RTMBA vs PID and the optimum" \
@@ -101,5 +104,8 @@ for m in "${MODES[@]}"; do
     --compare-windows "${R}|${P}|${WINDOW}" \
     --ratio-windows "${R}|${O}|${WINDOW}" \
     --ratio-windows "${P}|${O}|${WINDOW}" \
-    --ratio-windows "${R}|${P}|${WINDOW}"
+    --ratio-windows "${R}|${P}|${WINDOW}" \
+    --ratio-by-direction "${R}|${O}|${O}|${LAST}" \
+    --ratio-by-direction "${P}|${O}|${O}|${LAST}" \
+    --ratio-by-direction "${R}|${P}|${O}|${LAST}"
 done
