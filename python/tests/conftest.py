@@ -9,4 +9,5 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 def pytest_configure(config):
     config.addinivalue_line(
-        "markers", "slow: learns against a wall clock (ctest python:slow, the Release run)")
+        "markers",
+        "slow: learns or times against a wall clock, alone (ctest python:slow, the Release run)")

@@ -12,8 +12,12 @@ import pytest
 HERE = os.path.dirname(__file__)
 
 
-@pytest.mark.parametrize("case", ["python-fixed", "python-realtime", "builtin-fixed"])
-def test_sigint_stops_a_run_within_100_ms(case):
+CASES = ["python-fixed", "python-realtime", "builtin-fixed"]
+
+
+def _stop_after_sigint(case):
+    """Runs sigint_child.py's `case`, interrupts it, checks that it raised KeyboardInterrupt and
+    left the agent usable, and returns the seconds from the signal to the exception."""
     child = subprocess.Popen([sys.executable, os.path.join(HERE, "sigint_child.py"), case],
                              stdout=subprocess.PIPE, text=True, env=os.environ.copy())
     try:
@@ -24,10 +28,24 @@ def test_sigint_stops_a_run_within_100_ms(case):
         assert caught and caught[0] == "CAUGHT", caught
         stopped_after = float(caught[1]) - sent
         print(f"{case}: KeyboardInterrupt {1e3 * stopped_after:.1f} ms after SIGINT")
-        assert stopped_after < 0.1
         assert child.stdout.readline().strip() == "USABLE"
         assert child.wait(timeout=30) == 0
+        return stopped_after
     finally:
         if child.poll() is None:
             child.kill()
             child.wait()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_sigint_stops_a_run_and_leaves_the_agent_usable(case):
+    # Beside other tests on a loaded machine: only that the run stops promptly, not a hang
+    # until the episode ends (the 100-ms target is checked alone, below).
+    assert _stop_after_sigint(case) < 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_sigint_stops_a_run_within_100_ms(case):
+    # ctest python:slow runs alone.
+    assert _stop_after_sigint(case) < 0.1

@@ -303,7 +303,10 @@ TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the 
   REQUIRE(s.size() == 2);
   CHECK(s[1].at("steps") == 100);
   CHECK(s[1].at("deadline_misses").get<int>() >= 60);
-  CHECK(s[1].at("late_answers").get<int>() >= 30);
+  // Every answer that took effect came after its deadline (a plan of 0.1 s, ticks of 50 ms);
+  // so may the ones the episode's end discards.
+  CHECK(s[1].at("late_answers").get<int>() >=
+        s[1].at("steps").get<int>() - s[1].at("held_steps").get<int>());
   CHECK(s[1].at("max_lateness").get<double>() > 0.05);
   const auto trace = read_json_lines(dir.path() / "s.trace");
   REQUIRE(trace.size() == 100);
@@ -341,8 +344,8 @@ TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
 TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded", "[cli]") {
   ScratchDir dir("ucb_constant");
   const std::string run =
-      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --episodes 2 "
-      "--seed 3 --out ";
+      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --clock lockstep "
+      "--episodes 2 --seed 3 --out ";
   std::vector<double> returns;
   for (const char* c : {"", " --ucb-constant 0", " --ucb-constant 10"}) {
     CAPTURE(c);
@@ -374,8 +377,8 @@ TEST_CASE("cli: --ucb-constant sets UCT's exploration constant and is recorded",
 TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "[cli]") {
   ScratchDir dir("max_depth");
   const std::string run =
-      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --episodes 1 "
-      "--seed 3 --out ";
+      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --clock lockstep "
+      "--episodes 1 --seed 3 --out ";
   // The car never terminates, so every rollout simulates max_depth + 1 steps.
   for (const int depth : {200, 0, 5}) {
     CAPTURE(depth);

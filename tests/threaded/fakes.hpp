@@ -16,6 +16,7 @@
 #include <mutex>
 #include <span>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -422,6 +423,22 @@ std::uint64_t drive(A& agent, int steps, int episode, std::uint64_t* next_reward
     ++appended;
   }
   return appended;
+}
+
+/// @brief Waits until the agent's statistic `key` reaches `at_least`, polling every millisecond
+/// for at most kWait; returns whether it did. For amounts that depend on scheduling: on a loaded
+/// machine a background thread may not have run at all by the time the action thread is done,
+/// so a test that checks that it worked waits for the work rather than assuming it happened.
+template <class A>
+bool wait_stat(const A& agent, const std::string& key, double at_least) {
+  const auto deadline = std::chrono::steady_clock::now() + kWait;
+  while (agent.stats().at(key) < at_least) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return true;
 }
 
 }  // namespace rtmba::test

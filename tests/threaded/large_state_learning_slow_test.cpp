@@ -12,6 +12,8 @@
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/runner.hpp>
 
+#include <threaded/fakes.hpp>
+
 using namespace rtmba;
 
 namespace {
@@ -82,6 +84,22 @@ double mean_steps(const std::vector<EpisodeRecord>& records, int last) {
   return sum / last;
 }
 
+// A runner observer that holds each step until the threaded agent has learned what it was given
+// and run `per_step` more plan steps (UCT: rollouts) than at the step before.
+template <class A>
+struct PlanningFloor {
+  A& agent;
+  double per_step;
+  double target = 0.0;
+  int waits_failed = 0;
+
+  void on_step(const StepRecord& /*step*/) {
+    target = std::max(target, agent.stats().at("plan_steps")) + per_step;
+    const bool learned = agent.wait_learned(rtmba::test::kWait);
+    waits_failed += learned && rtmba::test::wait_stat(agent, "plan_steps", target) ? 0 : 1;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("large states: forest + UCT learns a 20- and a 64-feature corridor in both agents",
@@ -100,9 +118,15 @@ TEST_CASE("large states: forest + UCT learns a 20- and a 64-feature corridor in 
     }
     {
       auto agent = make_texplore_threaded(task, options);
+      // At least the sequential agent's work per step, whatever the machine's load (under a
+      // sanitizer on a busy machine the background threads may otherwise get little of the
+      // 20-ms period): each step waits for the model to have learned every earlier experience
+      // and for 100 more rollouts.
+      PlanningFloor floor{agent, 100.0};
       const auto records =
-          run_episodes(env, agent, RunnerConfig{.episodes = 12}, NoObserver{}, FixedRate(50.0));
+          run_episodes(env, agent, RunnerConfig{.episodes = 12}, floor, FixedRate(50.0));
       agent.stop();
+      CHECK(floor.waits_failed == 0);
       CHECK(mean_steps(records, 4) <= 15.0);
     }
   }

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // The RealTime clock policy of run_episodes(): the world ticks whether or not the agent has
 // answered. Agents that "take" a known time do so on a virtual time source (virtual_time.hpp), so
-// which ticks they miss is exact; the real clock is used only where the claim is about it.
+// which ticks they miss is exact; the real clock is used only where the claim is about it (the
+// threaded agent on the real clock is in tests/realtime/, which runs alone).
 #include <chrono>
 #include <optional>
 #include <stdexcept>
@@ -11,7 +12,6 @@
 
 #include <catch2/catch.hpp>
 
-#include <rtmba/agent/texplore.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/runner.hpp>
@@ -253,29 +253,4 @@ TEST_CASE("RealTime: the car holds its pedals and Mountain Car its motor on an u
   const MountainCar mcar(MountainCarConfig{});
   CHECK(held_action(mcar, 2) == 2);
   CHECK(idle_action(mcar) == 1);
-}
-
-TEST_CASE("RealTime: a ThreadedRTMBA at 20 Hz misses no tick on the real clock",
-          "[threaded][realtime]") {
-  static_assert(answers_at_once_v<ThreadedRTMBA<RandomForest, UCT<RandomForest>>>);
-  MountainCarConfig mc;
-  mc.stochastic = false;
-  MountainCar env(mc);
-  TexploreOptions o;
-  o.seed = 7;
-  auto agent = make_texplore_threaded(describe_task(env), o);
-  // 2 episodes of 30 ticks (1.5 s each). Each call is answered on the world's thread in
-  // microseconds; a miss would take a call of more than 50 ms.
-  const auto records =
-      run_episodes(env, agent, RunnerConfig{2, 0, 30, true}, NoObserver{}, RealTime(20.0));
-  REQUIRE(records.size() == 2);
-  for (const EpisodeRecord& r : records) {
-    CHECK(r.steps == 30);
-    CHECK(r.deadline_misses == 0);
-    CHECK(r.held_steps == 0);
-    CHECK(r.act_latency.count == 30);
-    // 30 ticks of 50 ms on the real clock: never shorter; the upper bound only catches a hang.
-    CHECK(r.wall_seconds >= 1.5 - 1e-3);
-    CHECK(r.wall_seconds < 60.0);
-  }
 }

@@ -13,6 +13,8 @@
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/util/state_space.hpp>
 
+#include <threaded/fakes.hpp>
+
 TEST_CASE("ThreadedRTMBA stress: UCT on a random forest with 4 planning threads for 2000 steps",
           "[threaded][agent][slow]") {
   using Agent = rtmba::ThreadedRTMBA<rtmba::RandomForest, rtmba::UCT<rtmba::RandomForest>>;
@@ -49,11 +51,11 @@ TEST_CASE("ThreadedRTMBA stress: UCT on a random forest with 4 planning threads 
     }
   }
   REQUIRE(agent.wait_learned(std::chrono::seconds(60)));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));  // the planners ran
   agent.stop();
   const auto stats = agent.stats();
   CAPTURE(episodes);
   CHECK(stats.at("experiences_learned") == static_cast<double>(experiences));
   CHECK(stats.at("background_errors") == 0.0);
-  CHECK(stats.at("plan_steps") > 0.0);       // timing-dependent amounts: only that work happened
   CHECK(stats.at("model_versions") >= 2.0);  // the seeds' snapshot and at least one background one
 }

@@ -14,6 +14,8 @@
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/util/state_space.hpp>
 
+#include <threaded/fakes.hpp>
+
 namespace {
 
 using rtmba::MountainCar;
@@ -66,11 +68,11 @@ TEST_CASE("ThreadedRTMBA: Dyna on an experience memory runs 300 Mountain Car ste
       rtmba::Dyna(space, MountainCar::kNumActions), config(1));
   const std::uint64_t experiences = run(agent, env, 300);
   REQUIRE(agent.wait_learned(std::chrono::seconds(30)));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));  // the planners ran
   agent.stop();
   const auto stats = agent.stats();
   CHECK(stats.at("experiences_learned") == static_cast<double>(experiences));
   CHECK(stats.at("act_calls") >= 300.0);
-  CHECK(stats.at("plan_steps") > 0.0);
   CHECK(stats.at("background_errors") == 0.0);
 }
 
@@ -84,11 +86,11 @@ TEST_CASE("ThreadedRTMBA: UCT on a random forest runs 300 Mountain Car steps wit
       config(2));
   const std::uint64_t experiences = run(agent, env, 300);
   REQUIRE(agent.wait_learned(std::chrono::seconds(30)));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));  // the planners ran
   agent.stop();
   const auto stats = agent.stats();
   CHECK(stats.at("experiences_learned") == static_cast<double>(experiences));
   CHECK(stats.at("model_versions") >= 2.0);
-  CHECK(stats.at("plan_steps") > 0.0);
   CHECK(stats.at("background_errors") == 0.0);
   CHECK(agent.model()->stats().size() > 0);
 }

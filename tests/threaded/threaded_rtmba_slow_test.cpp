@@ -42,14 +42,19 @@ TEST_CASE("ThreadedRTMBA stress: 100000 act calls against busy background thread
   SerialPlanner planner;
   ThreadedRTMBA<FakeModel, SerialPlanner> agent(model, planner, config());
   std::uint64_t reward = 0;
-  const std::uint64_t appended = rtmba::test::drive(agent, 100000, 1000, &reward);
+  // Two halves, each learned before going on, so that at least two updates are published
+  // however the threads were scheduled (a model thread that first runs after all 100000 calls
+  // learns them in one batch).
+  std::uint64_t appended = rtmba::test::drive(agent, 50000, 1000, &reward);
   REQUIRE(agent.wait_learned(kWait));
+  appended += rtmba::test::drive(agent, 50000, 1000, &reward);
+  REQUIRE(agent.wait_learned(kWait));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));
   const auto stats = agent.stats();
   CHECK(stats.at("act_calls") == 100000.0);
   CHECK(stats.at("experiences_learned") == static_cast<double>(appended));
   CHECK(stats.at("background_errors") == 0.0);
-  CHECK(stats.at("model_versions") > 1.0);
-  CHECK(stats.at("plan_steps") > 0.0);
+  CHECK(stats.at("model_versions") >= 2.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
   agent.inspect_planner([&](const SerialPlanner& p) {
@@ -67,10 +72,10 @@ TEST_CASE("ThreadedRTMBA stress: 100000 act calls with a concurrent planner",
   std::uint64_t reward = 0;
   const std::uint64_t appended = rtmba::test::drive(agent, 100000, 1000, &reward);
   REQUIRE(agent.wait_learned(kWait));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));
   CHECK(agent.stats().at("act_calls") == 100000.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
-  CHECK(agent.stats().at("plan_steps") > 0.0);
 }
 
 TEST_CASE("ThreadedRTMBA stress: 200 start and stop cycles including stops during an update",
@@ -204,8 +209,8 @@ TEST_CASE("ThreadedRTMBA stress: 4 planning threads step a parallel planner at o
     appended += rtmba::test::drive(agent, 50, 25, &reward);
   }
   REQUIRE(agent.wait_learned(kWait));
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 11.0));
   agent.stop();
-  CHECK(agent.stats().at("plan_steps") > 10.0);
   CHECK(agent.model()->count == appended);
   CHECK(agent.model()->order_errors == 0);
   agent.inspect_planner([&](const ParallelPlanner& p) {

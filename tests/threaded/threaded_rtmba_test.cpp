@@ -175,8 +175,9 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
   CHECK(agent.stats().at("plan_steps") == 0.0);
   agent.first_action(st(1.0));
   REQUIRE(signal->wait_steps(100));
+  // The planner signals inside plan_step, the agent counts the step after it returns.
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 100.0));
   agent.stop();
-  CHECK(agent.stats().at("plan_steps") >= 100.0);
   agent.inspect_planner([](const SerialPlanner& p) {
     // A planning thread that ran before the first state would plan from an empty state.
     CHECK(p.steps_without_state == 0);
@@ -333,8 +334,19 @@ TEST_CASE("ThreadedRTMBA: a throwing plan_step is reported and retried once per 
   // Learning goes on although the planning threads, which relay wake-ups, keep failing.
   REQUIRE(agent.wait_learned(kWait));
   CHECK(agent.model()->count == reward);
+  CHECK(rtmba::test::wait_stat(agent, "background_errors", 1.0));  // the planners ran
   agent.stop();
-  const auto attempts = agent.inspect_planner([](const SerialPlanner& p) { return p.attempts; });
+  // A planning thread that stop() left behind may be between its attempt and its report: wait
+  // (at most kWait) until the attempts, the reports and the callbacks agree.
+  const auto planner_attempts = [&] {
+    return agent.inspect_planner([](const SerialPlanner& p) { return p.attempts; });
+  };
+  const auto deadline = Clock::now() + kWait;
+  while (Clock::now() < deadline && (agent.health().background_errors != planner_attempts() ||
+                                     callbacks.load() != static_cast<int>(planner_attempts()))) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  const auto attempts = planner_attempts();
   CHECK(attempts >= 1);
   CHECK(attempts <= 2 * 100);  // at most one attempt per thread per published state: no spin
   CHECK(agent.health().background_errors == attempts);
@@ -357,7 +369,7 @@ TEST_CASE("ThreadedRTMBA: with a serial planner act waits for at most about one 
     agent.next_action(static_cast<double>(i - 1), st(i));
     worst = std::max(worst, ms_since(t0));
   }
-  CHECK(worst < 100.0);  // the gate lets the action thread in after the running step
+  CHECK(worst < kPromptMs);  // the gate lets the action thread in after the running step
+  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));
   agent.stop();
-  CHECK(agent.stats().at("plan_steps") >= 1.0);
 }

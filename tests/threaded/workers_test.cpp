@@ -8,6 +8,7 @@
 #include <mutex>
 #include <set>
 #include <stop_token>
+#include <thread>
 #include <utility>
 
 #include <catch2/catch.hpp>
@@ -18,6 +19,7 @@
 
 using rtmba::detail::Workers;
 using rtmba::test::kPromptMs;
+using rtmba::test::kWait;
 using rtmba::test::ms_since;
 using namespace std::chrono_literals;
 
@@ -78,6 +80,12 @@ TEST_CASE("Workers: stop detaches a straggler within the wait", "[threaded][work
   release->set_value();
   finished.wait();  // the detached thread finishes alone, with what it co-owns
   w.start(1, [](const std::stop_token&, int) {});  // a new run counts its own threads
+  // stop() joins only threads that leave within its 20 ms: wait until the new one has finished
+  // (on a loaded machine it may not even have started yet).
+  const auto deadline = std::chrono::steady_clock::now() + kWait;
+  while (w.alive() != 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(1ms);
+  }
   CHECK(w.stop());
 }
 
