@@ -374,6 +374,14 @@ def labels_and_range(option, spec, labels):
     return parts[:n], first, last
 
 
+def labels_and_window(option, spec):
+    """Splits `spec` ("A|B|W") into ([A, B], W), refusing a malformed one or W < 1."""
+    parts = spec.split("|")
+    if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
+        raise SystemExit(f"{option} wants A|B|W with W >= 1, got {spec!r}")
+    return parts[:2], int(parts[2])
+
+
 def load(args):
     """(series, rows, data_dirs, provenance, bounds, comparisons, ratios) from parsed arguments;
     series is a list of (label, trials)."""
@@ -409,27 +417,23 @@ def load(args):
     for spec in args.compare:
         (a, b), first, last = labels_and_range("--compare", spec, "A|B")
         comparisons.append(compare(a, lookup(a, spec), b, lookup(b, spec), first, last))
-    for spec in args.compare_windows:
-        parts = spec.split("|")
-        if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
-            raise SystemExit(f"--compare-windows wants A|B|W with W >= 1, got {spec!r}")
-        w = int(parts[2])
-        ta, tb = lookup(parts[0], spec), lookup(parts[1], spec)
+    def windows(option, spec):
+        """The W-episode windows of an A|B|W spec, as (A, A's trials, B, B's trials, first,
+        last) over the episodes both series have, and W."""
+        (a, b), w = labels_and_window(option, spec)
+        ta, tb = lookup(a, spec), lookup(b, spec)
         n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
-        for first in range(1, n_ep - w + 2, w):
-            c = compare(parts[0], ta, parts[1], tb, first, first + w - 1)
+        return [(a, ta, b, tb, first, first + w - 1) for first in range(1, n_ep - w + 2, w)], w
+
+    for spec in args.compare_windows:
+        cuts, w = windows("--compare-windows", spec)
+        for cut in cuts:
+            c = compare(*cut)
             c["window"] = w
             comparisons.append(c)
     ratios = []
     for spec in args.ratio_windows:
-        parts = spec.split("|")
-        if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
-            raise SystemExit(f"--ratio-windows wants A|B|W with W >= 1, got {spec!r}")
-        w = int(parts[2])
-        ta, tb = lookup(parts[0], spec), lookup(parts[1], spec)
-        n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
-        for first in range(1, n_ep - w + 2, w):
-            ratios.append(ratio(parts[0], ta, parts[1], tb, first, first + w - 1))
+        ratios.extend(ratio(*cut) for cut in windows("--ratio-windows", spec)[0])
     for spec in args.ratio_by_direction:
         (a, b, ref), first, last = labels_and_range("--ratio-by-direction", spec, "A|B|REF")
         ratios.extend(ratio_by_direction(a, lookup(a, spec), b, lookup(b, spec),

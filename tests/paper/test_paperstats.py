@@ -5,6 +5,7 @@ trial runner (complete outputs, atomic writes), against values computed by hand.
 Run: python3 -m unittest discover -s tests/paper -p 'test_*.py' (ctest: paper:stats).
 """
 
+import argparse
 import json
 import math
 import os
@@ -183,6 +184,39 @@ class RatioByDirectionTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as cm:
             paperstats.ratio_by_direction("A", a, "B", a, a, 1, 2)
         self.assertIn("start_velocity", str(cm.exception))
+
+
+class WindowedSpecs(unittest.TestCase):
+    def load(self, *specs):
+        """load() of series A (5 episodes of -2) and B (4 of -1) with the given options."""
+        with tempfile.TemporaryDirectory() as d:
+            for name, returns in (("a", [-2.0] * 5), ("b", [-1.0] * 4)):
+                with open(os.path.join(d, name + ".jsonl"), "w", encoding="utf-8") as f:
+                    f.writelines(json.dumps(r) + "\n" for r in episodes(returns))
+            ap = argparse.ArgumentParser()
+            paperstats.add_arguments(ap)
+            args = ap.parse_args(["--series", f"A={d}/a.jsonl", "--series", f"B={d}/b.jsonl",
+                                  "--title", "t", *specs])
+            return paperstats.load(args)
+
+    def test_windows_cover_the_episodes_both_series_have(self):
+        *_, comparisons, ratios = self.load("--ratio-windows", "A|B|2",
+                                            "--compare-windows", "B|A|2")
+        self.assertEqual([(r["a"], r["first"], r["last"], r["ratio"]) for r in ratios],
+                         [("A", 1, 2, 2.0), ("A", 3, 4, 2.0)])
+        self.assertEqual([(c["a"], c["first"], c["last"], c["window"]) for c in comparisons],
+                         [("B", 1, 2, 2), ("B", 3, 4, 2)])
+
+    def test_malformed_specs_and_unknown_labels_are_refused(self):
+        self.assertEqual(paperstats.labels_and_window("--x", "A|B|50"), (["A", "B"], 50))
+        for option in ("--ratio-windows", "--compare-windows"):
+            for bad in ("A|B|0", "A|B", "A|B|x", "A|B|-1", "A|B|C|2"):
+                with self.assertRaises(SystemExit) as cm:
+                    self.load(option, bad)
+                self.assertIn(option + " wants A|B|W", str(cm.exception))
+            with self.assertRaises(SystemExit) as cm:
+                self.load(option, "A|C|2")
+            self.assertIn("no series labelled 'C'", str(cm.exception))
 
 
 class SweepTrial(unittest.TestCase):
