@@ -425,20 +425,26 @@ std::uint64_t drive(A& agent, int steps, int episode, std::uint64_t* next_reward
   return appended;
 }
 
-/// @brief Waits until the agent's statistic `key` reaches `at_least`, polling every millisecond
-/// for at most kWait; returns whether it did. For amounts that depend on scheduling: on a loaded
-/// machine a background thread may not have run at all by the time the action thread is done,
-/// so a test that checks that it worked waits for the work rather than assuming it happened.
-template <class A>
-bool wait_stat(const A& agent, const std::string& key, double at_least) {
+/// @brief Polls `holds()` every millisecond until it is true or kWait has passed; returns its
+/// last value. For outcomes that depend on scheduling: on a loaded machine a background thread
+/// may not have run at all by the time the action thread is done, so a test that checks that it
+/// worked waits for the work rather than assuming it happened.
+template <class Predicate>
+bool wait_until(Predicate holds) {
   const auto deadline = std::chrono::steady_clock::now() + kWait;
-  while (agent.stats().at(key) < at_least) {
+  while (!holds()) {
     if (std::chrono::steady_clock::now() > deadline) {
       return false;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return true;
+}
+
+/// @brief Waits (wait_until) until the agent's statistic `key` reaches `at_least`.
+template <class A>
+bool wait_stat(const A& agent, const std::string& key, double at_least) {
+  return wait_until([&] { return agent.stats().at(key) >= at_least; });
 }
 
 }  // namespace rtmba::test

@@ -341,11 +341,10 @@ TEST_CASE("ThreadedRTMBA: a throwing plan_step is reported and retried once per 
   const auto planner_attempts = [&] {
     return agent.inspect_planner([](const SerialPlanner& p) { return p.attempts; });
   };
-  const auto deadline = Clock::now() + kWait;
-  while (Clock::now() < deadline && (agent.health().background_errors != planner_attempts() ||
-                                     callbacks.load() != static_cast<int>(planner_attempts()))) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
+  rtmba::test::wait_until([&] {
+    const auto a = planner_attempts();
+    return agent.health().background_errors == a && callbacks.load() == static_cast<int>(a);
+  });
   const auto attempts = planner_attempts();
   CHECK(attempts >= 1);
   CHECK(attempts <= 2 * 100);  // at most one attempt per thread per published state: no spin

@@ -19,7 +19,6 @@
 
 using rtmba::detail::Workers;
 using rtmba::test::kPromptMs;
-using rtmba::test::kWait;
 using rtmba::test::ms_since;
 using namespace std::chrono_literals;
 
@@ -82,10 +81,7 @@ TEST_CASE("Workers: stop detaches a straggler within the wait", "[threaded][work
   w.start(1, [](const std::stop_token&, int) {});  // a new run counts its own threads
   // stop() joins only threads that leave within its 20 ms: wait until the new one has finished
   // (on a loaded machine it may not even have started yet).
-  const auto deadline = std::chrono::steady_clock::now() + kWait;
-  while (w.alive() != 0 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(1ms);
-  }
+  rtmba::test::wait_until([&] { return w.alive() == 0; });
   CHECK(w.stop());
 }
 
