@@ -13,6 +13,7 @@ numbers, and this module alone writes a figure's summary:
   paperstats.py --summary OUT.summary.md --title TITLE --series LABEL=GLOB ...
       [--compare "LABEL A|LABEL B|FIRST-LAST"] [--compare-windows "LABEL A|LABEL B|W"]
       [--ratio-windows "LABEL A|LABEL B|W"] [--ratio-by-direction "LABEL A|LABEL B|REF|FIRST-LAST"]
+      [--shortfalls "LABEL A|LABEL B|COST|W"]
       [--first-episode-bound PREFIX=SECONDS] [--csv OUT.episodes.csv] [--window W]
 
 Each --series LABEL=GLOB is one series (split at the last "="): every (file, trial) pair of the
@@ -23,7 +24,9 @@ comparison: the exact episodes compared, the trials of each side, the means, t, 
 of freedom and the two-sided p-value; each ratio: A's mean return per window as a multiple of
 B's (the car's RTMBA against the optimum); each ratio by direction: the same over an exact range of
 episodes, per kind of car episode (speed up, slow down, hold: the target above, below or at the
-start velocity, read from series REF's records, the optimum's). The CSV has per series and episode the trials, the mean and
+start velocity, read from series REF's records, the optimum's); each shortfall count: per window,
+the episodes in which A's return falls short of B's on the same episode by more than COST (the
+car's failed episodes), their share of the window's difference and A / B without them. The CSV has per series and episode the trials, the mean and
 the 95 % CI of the return (after a trailing --window of episodes per trial, as plotted).
 """
 
@@ -350,6 +353,10 @@ def add_arguments(ap):
                     help="over episodes FIRST..LAST, A's return as a multiple of B's per kind of\n"
                          "car episode: speed up, slow down, hold (series REF's records give each\n"
                          "episode's start_velocity and target_velocity: the optimum's)")
+    ap.add_argument("--shortfalls", action="append", default=[], metavar="A|B|COST|W",
+                    help="per window of W episodes, the episodes in which A's return is below B's\n"
+                         "on the same episode (trial k against trial k) by more than COST, their\n"
+                         "summed shortfall, and A's return as a multiple of B's without them")
     ap.add_argument("--first-episode-bound", action="append", default=[], metavar="PREFIX=SECONDS",
                     help="in the summary, compare the first-episode wall time of every series\n"
                          "whose label starts with PREFIX with SECONDS (e.g. RTMBA=20)")
@@ -380,6 +387,49 @@ def labels_and_window(option, spec):
     if len(parts) != 3 or not parts[2].isdigit() or int(parts[2]) < 1:
         raise SystemExit(f"{option} wants A|B|W with W >= 1, got {spec!r}")
     return parts[:2], int(parts[2])
+
+
+def shortfall_spec(spec):
+    """Splits `spec` ("A|B|COST|W") into ([A, B], COST, W), refusing a malformed one, a COST
+    that is negative or not finite, or W < 1."""
+    parts = spec.split("|")
+    try:
+        if len(parts) != 4:
+            raise ValueError
+        cost, w = float(parts[2]), int(parts[3])
+        if not math.isfinite(cost) or cost < 0 or w < 1:
+            raise ValueError
+    except ValueError:
+        raise SystemExit(f"--shortfalls wants A|B|COST|W with COST >= 0 and W >= 1, got "
+                         f"{spec!r}") from None
+    return parts[:2], cost, w
+
+
+def shortfalls(label_a, trials_a, label_b, trials_b, first, last, cost):
+    """Over episodes first..last (from 1), trial k of A against trial k of B (the same episodes):
+    the episodes where A's return is below B's by more than `cost`, per trial (`short`), their
+    summed shortfall B - A over all trials and the window's whole difference (`excess`,
+    `difference`), and per trial A's summed return as a multiple of B's with (`per_trial`) and
+    without those episodes (`per_trial_without`). Only the trials both have are compared."""
+    n = min(len(trials_a), len(trials_b))
+    short, per, per_without = [], [], []
+    excess = difference = 0.0
+    for a, b in zip(trials_a[:n], trials_b[:n]):
+        if min(len(a), len(b)) < last:
+            continue
+        ra = [r["return"] for r in a[first - 1:last]]
+        rb = [r["return"] for r in b[first - 1:last]]
+        bad = [i for i, (x, y) in enumerate(zip(ra, rb)) if y - x > cost]
+        short.append(len(bad))
+        excess += sum(rb[i] - ra[i] for i in bad)
+        difference += sum(rb) - sum(ra)
+        keep_a = sum(x for i, x in enumerate(ra) if i not in bad)
+        keep_b = sum(y for i, y in enumerate(rb) if i not in bad)
+        per.append(sum(ra) / sum(rb) if sum(rb) != 0 else float("nan"))
+        per_without.append(keep_a / keep_b if keep_b != 0 else float("nan"))
+    return {"a": label_a, "b": label_b, "first": first, "last": last, "cost": cost,
+            "n": len(short), "short": short, "excess": excess, "difference": difference,
+            "per_trial": per, "per_trial_without": per_without}
 
 
 def load(args):
@@ -434,6 +484,10 @@ def load(args):
     ratios = []
     for spec in args.ratio_windows:
         ratios.extend(ratio(*cut) for cut in windows("--ratio-windows", spec)[0])
+    for spec in args.shortfalls:
+        (a, b), cost, w = shortfall_spec(spec)
+        cuts, _ = windows("--shortfalls", f"{a}|{b}|{w}")
+        ratios.extend(shortfalls(*cut, cost) for cut in cuts)
     for spec in args.ratio_by_direction:
         (a, b, ref), first, last = labels_and_range("--ratio-by-direction", spec, "A|B|REF")
         ratios.extend(ratio_by_direction(a, lookup(a, spec), b, lookup(b, spec),
@@ -501,8 +555,9 @@ def ratio_by_direction(label_a, trials_a, label_b, trials_b, trials_ref, first, 
 
 
 def write_ratios(f, ratios):
-    plain = [r for r in ratios if "direction" not in r]
+    plain = [r for r in ratios if "direction" not in r and "cost" not in r]
     by_direction = [r for r in ratios if "direction" in r]
+    short = [r for r in ratios if "cost" in r]
     if plain:
         f.write("\nReturns as a multiple of another series' on the same episodes (trial k against "
                 "trial k; for the car's negative returns: the cost ratio, 1 = as good).\n\n")
@@ -521,6 +576,21 @@ def write_ratios(f, ratios):
         for r in by_direction:
             f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['direction']} | "
                     f"{r['n']} | {r['mean_a']:.1f} | {r['mean_b']:.1f} | {r['ratio']:.3f} |\n")
+    if short:
+        f.write("\nEpisodes in which A's return falls short of B's on the same episode by more "
+                "than the given cost (trial k against trial k), per trial; their summed shortfall "
+                "against the window's whole difference B - A (over the trials); A / B per trial "
+                "with and without them.\n\n")
+        f.write("| series A | series B | episodes | shortfall over | episodes short, per trial | "
+                "their shortfall | whole difference | A / B per trial | A / B without them |\n"
+                "|---|---|---|---:|---|---:|---:|---|---|\n")
+        for r in short:
+            counts = ", ".join(str(x) for x in r["short"])
+            per = ", ".join(f"{x:.3f}" for x in r["per_trial"])
+            without = ", ".join(f"{x:.3f}" for x in r["per_trial_without"])
+            f.write(f"| {r['a']} | {r['b']} | {r['first']}-{r['last']} | {r['cost']:g} | "
+                    f"{counts} | {r['excess']:.0f} | {r['difference']:.0f} | {per} | "
+                    f"{without} |\n")
 
 
 def write_outputs(args, summary_path, generator):

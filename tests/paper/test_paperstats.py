@@ -186,6 +186,29 @@ class RatioByDirectionTest(unittest.TestCase):
         self.assertIn("start_velocity", str(cm.exception))
 
 
+class ShortfallTest(unittest.TestCase):
+    def test_episodes_short_by_more_than_the_cost_are_counted_and_left_out(self):
+        a = [episodes([-10, -500, -20, -30]), episodes([-10, -10, -10, -10])]
+        b = [episodes([-12, -100, -20, -10]), episodes([-20, -20, -10, -10])]
+        r = paperstats.shortfalls("A", a, "B", b, 1, 4, 100.0)
+        # trial 0: episode 2 is 400 short (counted), episode 4 only 20; trial 1 none
+        self.assertEqual(r["short"], [1, 0])
+        self.assertEqual(r["excess"], 400.0)
+        self.assertEqual(r["difference"], (142 - 560) * -1 + (60 - 40) * -1)
+        self.assertAlmostEqual(r["per_trial"][0], 560 / 142, places=12)
+        self.assertAlmostEqual(r["per_trial_without"][0], 60 / 42, places=12)
+        self.assertAlmostEqual(r["per_trial_without"][1], 40 / 60, places=12)
+        # A shortfall of exactly the cost is not counted.
+        self.assertEqual(paperstats.shortfalls("A", a, "B", b, 1, 4, 400.0)["short"], [0, 0])
+
+    def test_specs_are_split_and_malformed_ones_refused(self):
+        self.assertEqual(paperstats.shortfall_spec("A|B|1000|50"), (["A", "B"], 1000.0, 50))
+        for bad in ("A|B|50", "A|B|-1|50", "A|B|nan|50", "A|B|10|0", "A|B|x|5", "A|B|C|1|2"):
+            with self.assertRaises(SystemExit) as cm:
+                paperstats.shortfall_spec(bad)
+            self.assertIn("--shortfalls wants A|B|COST|W", str(cm.exception))
+
+
 class WindowedSpecs(unittest.TestCase):
     def load(self, *specs):
         """load() of series A (5 episodes of -2) and B (4 of -1) with the given options."""
