@@ -417,16 +417,16 @@ def shortfalls(label_a, trials_a, label_b, trials_b, first, last, cost):
     for a, b in zip(trials_a[:n], trials_b[:n]):
         if min(len(a), len(b)) < last:
             continue
-        ra = [r["return"] for r in a[first - 1:last]]
-        rb = [r["return"] for r in b[first - 1:last]]
-        bad = [i for i, (x, y) in enumerate(zip(ra, rb)) if y - x > cost]
+        pairs = [(x["return"], y["return"]) for x, y in zip(a[first - 1:last], b[first - 1:last])]
+        bad = [(x, y) for x, y in pairs if y - x > cost]
+        sum_a, sum_b = sum(x for x, _ in pairs), sum(y for _, y in pairs)
+        bad_a, bad_b = sum(x for x, _ in bad), sum(y for _, y in bad)
         short.append(len(bad))
-        excess += sum(rb[i] - ra[i] for i in bad)
-        difference += sum(rb) - sum(ra)
-        keep_a = sum(x for i, x in enumerate(ra) if i not in bad)
-        keep_b = sum(y for i, y in enumerate(rb) if i not in bad)
-        per.append(sum(ra) / sum(rb) if sum(rb) != 0 else float("nan"))
-        per_without.append(keep_a / keep_b if keep_b != 0 else float("nan"))
+        excess += bad_b - bad_a
+        difference += sum_b - sum_a
+        per.append(sum_a / sum_b if sum_b != 0 else float("nan"))
+        keep_b = sum_b - bad_b
+        per_without.append((sum_a - bad_a) / keep_b if keep_b != 0 else float("nan"))
     return {"a": label_a, "b": label_b, "first": first, "last": last, "cost": cost,
             "n": len(short), "short": short, "excess": excess, "difference": difference,
             "per_trial": per, "per_trial_without": per_without}
@@ -467,13 +467,17 @@ def load(args):
     for spec in args.compare:
         (a, b), first, last = labels_and_range("--compare", spec, "A|B")
         comparisons.append(compare(a, lookup(a, spec), b, lookup(b, spec), first, last))
-    def windows(option, spec):
-        """The W-episode windows of an A|B|W spec, as (A, A's trials, B, B's trials, first,
-        last) over the episodes both series have, and W."""
-        (a, b), w = labels_and_window(option, spec)
+    def cut_windows(a, b, w, spec):
+        """The W-episode windows of series A against B, as (A, A's trials, B, B's trials,
+        first, last) over the episodes both series have."""
         ta, tb = lookup(a, spec), lookup(b, spec)
         n_ep = min(min(len(t) for t in ta), min(len(t) for t in tb))
-        return [(a, ta, b, tb, first, first + w - 1) for first in range(1, n_ep - w + 2, w)], w
+        return [(a, ta, b, tb, first, first + w - 1) for first in range(1, n_ep - w + 2, w)]
+
+    def windows(option, spec):
+        """cut_windows() of an A|B|W spec, and W."""
+        (a, b), w = labels_and_window(option, spec)
+        return cut_windows(a, b, w, spec), w
 
     for spec in args.compare_windows:
         cuts, w = windows("--compare-windows", spec)
@@ -486,8 +490,7 @@ def load(args):
         ratios.extend(ratio(*cut) for cut in windows("--ratio-windows", spec)[0])
     for spec in args.shortfalls:
         (a, b), cost, w = shortfall_spec(spec)
-        cuts, _ = windows("--shortfalls", f"{a}|{b}|{w}")
-        ratios.extend(shortfalls(*cut, cost) for cut in cuts)
+        ratios.extend(shortfalls(*cut, cost) for cut in cut_windows(a, b, w, spec))
     for spec in args.ratio_by_direction:
         (a, b, ref), first, last = labels_and_range("--ratio-by-direction", spec, "A|B|REF")
         ratios.extend(ratio_by_direction(a, lookup(a, spec), b, lookup(b, spec),
