@@ -152,6 +152,9 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
         {"max_steps", env.max_steps()}};
     BuiltEnv built{AnyEnvironment(env), std::move(settings), cc.control_hz};
     built.known_reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
+    built.return_bound = [cc](const State& s, double gamma) {
+      return CarVelocity::return_bound(cc, s, gamma);
+    };
     return built;
   };
   std::vector<OptionSpec> specs;

@@ -37,6 +37,8 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   o.lambda = cfg.real("--lambda");
   o.max_depth = cfg.int32("--max-depth");
   o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
+  o.initial_values = cfg.text("--initial-values") == "bound" ? InitialValues::kReturnBound
+                                                             : InitialValues::kOptimistic;
   o.seconds_per_step = 1.0 / cfg.real("--actrate");
   o.planner_threads = cfg.int32("--planner-threads");
   if (cfg.has("--ucb-constant")) {
@@ -125,8 +127,9 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 6> kOptions{
-      "--actrate", "--lambda", "--max-depth", "--rollouts", "--ucb-constant", "--uct-query"};
+  static constexpr std::array<std::string_view, 7> kOptions{
+      "--actrate",      "--lambda",    "--max-depth",     "--rollouts",
+      "--ucb-constant", "--uct-query", "--initial-values"};
 
   static void fields(const RunConfig& cfg, Json& j) {
     const auto rollouts = cfg.maybe_integer("--rollouts");
@@ -134,6 +137,7 @@ struct UctChoice {
     j["lambda"] = cfg.real("--lambda");
     j["max_depth"] = cfg.int32("--max-depth");
     j["uct_query"] = cfg.text("--uct-query");
+    j["initial_values"] = cfg.text("--initial-values");
     j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
     j["ucb_constant"] =
         cfg.has("--ucb-constant") ? Json(cfg.real("--ucb-constant")) : Json(nullptr);
@@ -147,6 +151,7 @@ struct UctChoice {
     agent["lambda"] = cfg.real("--lambda");
     agent["max_depth"] = cfg.int32("--max-depth");
     agent["uct_query"] = cfg.text("--uct-query");
+    agent["initial_values"] = cfg.text("--initial-values");
     agent["actrate"] = cfg.real("--actrate");
     return make_texplore_planner<M>(task, texplore_options(cfg, seed));
   }
@@ -251,17 +256,24 @@ struct ModelBased {
 
   [[nodiscard]] Trial build(
       const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial, Json settings) const {
-    const TaskDescription task = planning_task(cfg, env.env);
+    TaskDescription task = planning_task(cfg, env.env);
     settings["agent"] = {{"family", name}, {"model", effective_model(cfg)}};
+    // --known-reward: the planners see the task's reward function instead of the learned one.
+    const bool known = cfg.flag("--known-reward");
+    if (known && !env.known_reward) {
+      throw UsageError("--known-reward: --env " + cfg.env +
+                       " gives no reward function (the car tasks do)");
+    }
+    if (planner_takes(cfg, "--initial-values") && cfg.text("--initial-values") == "bound") {
+      if (!env.return_bound) {
+        throw UsageError("--initial-values bound: --env " + cfg.env +
+                         " gives no bound on its returns (the car tasks do)");
+      }
+      task.return_bound = env.return_bound;
+    }
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
-      // --known-reward: the planners see the task's reward function instead of the learned one.
-      const bool known = cfg.flag("--known-reward");
-      if (known && !env.known_reward) {
-        throw UsageError("--known-reward: --env " + cfg.env +
-                         " gives no reward function (the car tasks do)");
-      }
       settings["agent"]["known_reward"] = known;
       KnownReward model(MC::make(cfg, task, seed, settings["agent"]),
                         known ? env.known_reward : RewardFunction{});
@@ -310,7 +322,8 @@ struct ModelBased {
                            return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
                          },
                          "UCT planners and threaded agents"});
-    for (const char* o : {"--lambda", "--max-depth", "--ucb-constant", "--uct-query"}) {
+    for (const char* o :
+         {"--lambda", "--max-depth", "--ucb-constant", "--uct-query", "--initial-values"}) {
       f.options.push_back(
           {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
            "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
@@ -405,7 +418,17 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
                           "instead of the learned reward (default: learned, as in the paper)");
-  return {model, planner, rollouts, lambda, depth, query, nmodels, m, known, ucb};
+  OptionSpec initial =
+      spec("--initial-values", OptionKind::kText,
+           "where UCT's value table starts a cell not yet visited: optimistic (at 0 to 0.01, as "
+           "the reference: above every return when the rewards are negative, so every unvisited "
+           "cell looks as good as the goal) or bound (at the task's upper bound on the return "
+           "from the cell's centre, plus the same draw: the car's return if the velocity error "
+           "closed as fast as the pedals allow; still optimistic, but a cell far from the target "
+           "starts below one near it; docs/car_study.md#initial-values-from-a-return-bound)");
+  initial.default_text = "optimistic";
+  initial.choices = {"optimistic", "bound"};
+  return {model, planner, rollouts, lambda, depth, query, initial, nmodels, m, known, ucb};
 }
 
 }  // namespace

@@ -47,6 +47,9 @@ struct BuiltEnv {
   /// The task's own reward function, where the task knows it (the car); empty otherwise.
   /// --known-reward makes the model-based agents plan with it instead of the learned reward.
   RewardFunction known_reward{};
+  /// An upper bound on the return from a state (TaskDescription::return_bound), where the task
+  /// gives one (the car); empty otherwise. --initial-values bound starts UCT's cells at it.
+  ReturnBound return_bound{};
 };
 
 /// One environment of `--env`.

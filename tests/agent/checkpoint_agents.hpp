@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 
 #include <rtmba/agent/sequential_agent.hpp>
 #include <rtmba/agent/texplore.hpp>
@@ -28,7 +29,10 @@ inline TaskDescription small_task(const MountainCar& env) {
 }
 
 inline SequentialAgent<RandomForest, UCT<RandomForest>> forest_uct(
-    const MountainCar& env, std::uint64_t seed = 7, std::size_t max_experiences = 0) {
+    const MountainCar& env,
+    std::uint64_t seed = 7,
+    std::size_t max_experiences = 0,
+    std::function<double(const State&)> state_prior = {}) {
   const TaskDescription task = small_task(env);
   TexploreOptions o;
   o.seed = seed;
@@ -37,6 +41,7 @@ inline SequentialAgent<RandomForest, UCT<RandomForest>> forest_uct(
   UCTConfig uc;
   uc.max_depth = 15;
   uc.seed = derive_seed(seed, kPlannerSeedStream);
+  uc.state_prior = std::move(state_prior);
   return assemble_sequential(make_texplore_model(task, o),
                              UCT<RandomForest>(task.grid, task.num_actions, task.rewards, uc), task,
                              seed, Budget::iterations_only(4));

@@ -2,8 +2,11 @@
 // Checkpoints of sequential agents: a resumed agent continues exactly where the saved one was
 // (same episode lines as an uninterrupted run), mismatches are refused naming both values, and a
 // refused file leaves the agent as it was.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -169,8 +172,10 @@ TEST_CASE("checkpoint: mismatches are refused naming both values, the agent unch
     std::vector<std::uint8_t> newer = bytes;
     newer[8] = static_cast<std::uint8_t>(kCheckpointFormatVersion + 1);
     auto other = forest_uct(env);
-    REQUIRE_THROWS_WITH(load_checkpoint_bytes(other, newer),
-                        Contains("format version is 2") && Contains("newer"));
+    REQUIRE_THROWS_WITH(
+        load_checkpoint_bytes(other, newer),
+        Contains("format version is " + std::to_string(kCheckpointFormatVersion + 1)) &&
+            Contains("newer"));
   }
   SECTION("a flipped payload bit") {
     std::vector<std::uint8_t> bad = bytes;
@@ -203,4 +208,71 @@ TEST_CASE("checkpoint: save_checkpoint writes a file load_checkpoint reads",
   CHECK(b.model().size() == a.model().size());
   REQUIRE_THROWS_WITH(load_checkpoint(b, dir / "missing.ckpt"), Contains("missing.ckpt"));
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+// The version-1 file of version-2 checkpoint bytes of forest_uct(env) (seed 7): the same bytes
+// without UCT's state-prior field, which follows its q_init range, with the header's version,
+// payload size and checksum rewritten.
+std::vector<std::uint8_t> as_version_1(const std::vector<std::uint8_t>& v2) {
+  BinaryReader header(v2, "test");
+  const CheckpointInfo info = detail::read_checkpoint_header(header);
+  std::vector<std::uint8_t> payload(v2.begin() + static_cast<std::ptrdiff_t>(header.position()),
+                                    v2.end());
+  const UCTConfig uc;
+  BinaryWriter pattern;  // q_init range, no prior, rollout and query modes, seed
+  pattern.f64(uc.q_init_lo);
+  pattern.f64(uc.q_init_hi);
+  pattern.i64(0);
+  pattern.i64(static_cast<std::int64_t>(uc.rollout));
+  pattern.i64(static_cast<std::int64_t>(uc.query));
+  pattern.i64(static_cast<std::int64_t>(derive_seed(7, kPlannerSeedStream)));
+  const auto at =
+      std::search(payload.begin(), payload.end(), pattern.data().begin(), pattern.data().end());
+  REQUIRE(at != payload.end());
+  payload.erase(at + 16, at + 24);
+  BinaryWriter w;
+  w.bytes(std::span(reinterpret_cast<const std::uint8_t*>(kCheckpointMagic.data()),  // NOLINT
+                    kCheckpointMagic.size()));
+  w.u32(1);
+  w.string(info.library_version);
+  w.string(info.agent);
+  w.string(info.model);
+  w.string(info.planner);
+  w.i64(info.num_features);
+  w.i64(info.num_actions);
+  w.size(payload.size());
+  w.u32(crc32(payload));
+  w.bytes(payload);
+  return w.take();
+}
+
+}  // namespace
+
+TEST_CASE("checkpoint: a version-1 file loads as a UCT without a state prior; one with refuses it",
+          "[agent][checkpoint]") {
+  MountainCar env(MountainCarConfig{.stochastic = true, .seed = 3});
+  auto a = forest_uct(env);
+  (void)run_episodes(env, a, RunnerConfig{.episodes = 2, .max_steps = 30});
+  const std::vector<std::uint8_t> v2 = checkpoint_bytes(a);
+  const std::vector<std::uint8_t> v1 = as_version_1(v2);
+  REQUIRE(v1.size() == v2.size() - 8);
+  REQUIRE(checkpoint_info(v1).format_version == 1);
+  auto b = forest_uct(env);
+  load_checkpoint_bytes(b, v1);
+  CHECK(checkpoint_bytes(b) == v2);  // the same agent, now written as version 2
+  const auto prior = [](const State& s) { return -std::abs(s[0]); };
+  auto with = forest_uct(env, 7, 0, prior);
+  const auto before = checkpoint_bytes(with);
+  CHECK_THROWS_WITH(
+      load_checkpoint_bytes(with, v1),
+      Contains("UCT state_prior is absent (format version 1) in the checkpoint but 1"));
+  CHECK(checkpoint_bytes(with) == before);
+  // Version 2 compares the field both ways.
+  CHECK_THROWS_WITH(load_checkpoint_bytes(with, v2),
+                    Contains("UCT state_prior is 0 in the checkpoint but 1"));
+  auto without = forest_uct(env);
+  CHECK_THROWS_WITH(load_checkpoint_bytes(without, before),
+                    Contains("UCT state_prior is 1 in the checkpoint but 0"));
 }

@@ -115,3 +115,31 @@ TEST_CASE("texplore: the same seed gives the same sequential run bit for bit", "
   const Run c = sequential_run(12, 40);
   CHECK((c.actions != a.actions || c.stats != a.stats));
 }
+
+TEST_CASE("texplore: initial values kReturnBound start the car's cells at its return bound",
+          "[agent]") {
+  const CarVelocity car;
+  TaskDescription task = describe_task(car);
+  REQUIRE(task.return_bound);  // describe_task() takes the car's
+  const TexploreOptions options{
+      .gamma = 0.9, .initial_values = InitialValues::kReturnBound, .seed = 5};
+  const auto planner = make_texplore_planner<RandomForest>(task, options);
+  const auto optimistic =
+      make_texplore_planner<RandomForest>(task, TexploreOptions{.gamma = 0.9, .seed = 5});
+  // A cell starts at the bound of its centre (plus the optimistic draw): below zero off the
+  // target, at the draw alone on it.
+  const State off = st(7.0, 4.0, 0.0, 0.0);
+  const State on = st(7.0, 7.0, 0.0, 0.0);
+  const double off_bound = car.return_bound(task.grid.center(task.grid.index(off)), 0.9);
+  CHECK(off_bound < -50.0);
+  // (the centres are 7 up to rounding)
+  CHECK(car.return_bound(task.grid.center(task.grid.index(on)), 0.9) == Approx(0.0).margin(1e-9));
+  for (Action a = 0; a < CarVelocity::kNumActions; ++a) {
+    CHECK(planner.value(off, a) == Approx(off_bound + optimistic.value(off, a)).epsilon(1e-12));
+    CHECK(planner.value(on, a) == Approx(optimistic.value(on, a)).margin(1e-9));
+    CHECK(optimistic.value(off, a) >= 0.0);
+  }
+  task.return_bound = {};
+  CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options),
+                    Catch::Contains("need the task's return bound"));
+}

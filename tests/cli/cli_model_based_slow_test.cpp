@@ -56,6 +56,8 @@ TEST_CASE("cli: sequential texplore with --rollouts is reproducible bit for bit"
   CHECK(config["model"] == "forest");
   CHECK(config["uct_query"] == "actual");  // the default (docs/car_study.md#coarse-grids)
   CHECK(config["settings"]["agent"]["uct_query"] == "actual");
+  CHECK(config["initial_values"] == "optimistic");  // the default (docs/car_study.md)
+  CHECK(config["settings"]["agent"]["initial_values"] == "optimistic");
   CHECK(config["threaded"] == false);
   CHECK(config["settings"]["agent"]["type"] == "SequentialAgent<RandomForest, UCT>");
 }

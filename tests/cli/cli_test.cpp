@@ -104,6 +104,10 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
        "--uct-query applies only to the UCT planners"},
       {"run --agent texplore --env mcar --uct-query middle",
        "--uct-query is 'middle', expected one of actual"},
+      {"run --agent texplore --env carrandom --initial-values low",
+       "--initial-values is 'low', expected one of optimistic"},
+      {"run --agent rmax --env carrandom --initial-values bound",
+       "--initial-values applies only to the UCT planners"},
       {"run --agent modelbased --env mcar --actrate 25", "--actrate applies only to"},
       {"run --agent texplore --env mcar --actrate 0",
        "--actrate is 0, expected a value in [0.01, 100000]"},
@@ -426,4 +430,16 @@ TEST_CASE(
   }
   check_usage_error(dir, "run --agent texplore --env mcar --known-reward --episodes 1",
                     "--known-reward: --env mcar gives no reward function");
+  // --initial-values bound starts the cells at the car's bound on their return: the same seed and
+  // budget then give another run (the default starts them optimistic).
+  REQUIRE(dir.run(run + "b.jsonl --known-reward --initial-values bound").exit_code == 0);
+  const auto bound = read_json_lines(dir.path() / "b.jsonl");
+  const auto optimistic = read_json_lines(dir.path() / "k.jsonl");
+  REQUIRE(bound.size() == 2);
+  CHECK(bound[0].at("initial_values") == "bound");
+  CHECK(bound[0].at("settings").at("agent").at("initial_values") == "bound");
+  CHECK(optimistic[0].at("initial_values") == "optimistic");
+  CHECK(bound[1].at("return") != optimistic[1].at("return"));
+  check_usage_error(dir, "run --agent texplore --env mcar --initial-values bound --episodes 1",
+                    "--initial-values bound: --env mcar gives no bound on its returns");
 }

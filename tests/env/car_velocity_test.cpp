@@ -668,3 +668,89 @@ TEST_CASE("CarVelocity: a non-integer target gives consistent seeds, rewards and
   REQUIRE(space.index(car_state(5.5, 5.4, 0.0, 0.0)) != space.index(on_target));
   REQUIRE(space.index(car_state(5.5, 5.6, 0.0, 0.0)) != space.index(on_target));
 }
+
+namespace {
+
+// The discounted return of `steps` steps from the car's current state, each action from
+// `policy(sensation)`.
+template <class Policy>
+double discounted_return(CarVelocity& env, double gamma, int steps, Policy policy) {
+  double sum = 0.0;
+  double discount = 1.0;
+  for (int k = 0; k < steps; ++k) {
+    sum += discount * env.apply(policy(env.sensation()));
+    discount *= gamma;
+  }
+  return sum;
+}
+
+// Pedal to the target as hard as the actions allow: the fastest way to close the error.
+Action bang_bang(const State& s) {
+  if (std::abs(s[1] - s[0]) < 0.05) {
+    return CarVelocity::kNothing;
+  }
+  return s[1] < s[0] ? CarVelocity::kThrottleUp : CarVelocity::kBrakeUp;
+}
+
+}  // namespace
+
+TEST_CASE("CarVelocity: the return bound is above every policy's return and 0 at the target",
+          "[env][car]") {
+  const std::vector<CarVelocityConfig> configs{
+      {},
+      {.control_hz = 10.0},
+      {.brake_lag = true},
+      {.brake_lag = true, .observe_brake_position = true},
+      {.brake_lag = true, .observe_brake_position = true, .observe_brake_velocity = true}};
+  constexpr double kGamma = 0.95;
+  Rng rng = make_rng(11);
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    CarVelocityConfig cfg = configs[c];
+    cfg.task = CarTask::kRandom;
+    cfg.seed = 40 + c;
+    CarVelocity env(cfg);
+    for (int episode = 0; episode < 40; ++episode) {
+      CAPTURE(c, episode);
+      env.reset();
+      // Random pedals and brake actuator, then the state the policies start from.
+      const auto pushes = uniform_int(rng, 0, 30);
+      for (std::int64_t k = 0; k < pushes; ++k) {
+        env.apply(static_cast<Action>(uniform_int(rng, 0, CarVelocity::kNumActions - 1)));
+      }
+      const State start = env.sensation();
+      const double position = env.true_brake();
+      const double velocity = env.brake_velocity();
+      const double bound = env.return_bound(start, kGamma);
+      CHECK(bound == CarVelocity::return_bound(cfg, start, kGamma));
+      CHECK(bound <= 0.0);
+      const auto from_start = [&](auto policy) {
+        env.set_state(start);
+        env.set_brake_actuator(position, velocity);
+        return discounted_return(env, kGamma, 200, policy);
+      };
+      CHECK(from_start(bang_bang) <= bound + 1e-9);
+      CHECK(from_start([](const State&) { return CarVelocity::kNothing; }) <= bound + 1e-9);
+      Rng policy_rng = make_rng(static_cast<std::uint64_t>(episode));
+      CHECK(from_start([&](const State&) {
+              return static_cast<Action>(uniform_int(policy_rng, 0, CarVelocity::kNumActions - 1));
+            }) <= bound + 1e-9);
+    }
+  }
+  // 0 at the target, lower the further from it, and close to the fastest driving without lag:
+  // from rest to 7 m/s bang-bang closes the error as fast as the throttle's ramp allows.
+  const CarVelocity car;
+  CHECK(car.return_bound(car_state(7.0, 7.0, 0.0, 0.0), kGamma) == 0.0);
+  const double near = car.return_bound(car_state(7.0, 6.0, 0.0, 0.0), kGamma);
+  const double far = car.return_bound(car_state(7.0, 2.0, 0.0, 0.0), kGamma);
+  CHECK(near < 0.0);
+  CHECK(far < 2.0 * near);
+  CHECK(car.return_bound(car_state(7.0, 2.0, 0.4, 0.0), kGamma) > far);  // the throttle is down
+  CarVelocity driven;
+  driven.set_state(car_state(7.0, 2.0, 0.0, 0.0));
+  const double fastest = discounted_return(driven, kGamma, 200, bang_bang);
+  CHECK(fastest <= far);
+  CHECK(fastest >= 1.25 * far);
+  // Bad discounts and states are refused.
+  CHECK_THROWS_WITH(car.return_bound(car_state(7.0, 2.0, 0.0, 0.0), 1.0), Contains("gamma"));
+  CHECK_THROWS_WITH(car.return_bound(wrong_size(5), 0.9), Contains("expected 4"));
+}

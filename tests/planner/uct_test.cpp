@@ -11,6 +11,8 @@
 #include <catch2/catch.hpp>
 
 #include <rtmba/planner/uct.hpp>
+#include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/limits.hpp>
 
 #include "planner/test_models.hpp"
 #include "planner/uct_support.hpp"
@@ -253,6 +255,52 @@ TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps"
   CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
   CHECK(uct.value(st(0.5), 0) == Approx(alpha * (0.5 + 0.9 * ret1)).epsilon(1e-12));
   CHECK(uct.value(st(2.5), 0) == 0.0);
+}
+
+TEST_CASE("UCT: a state prior starts untouched cells at its value and the leaf bootstraps from it",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.max_depth = 1;
+  cfg.rollout = RolloutState::kDiscrete;
+  cfg.state_prior = [](const State& s) { return -s[0]; };  // -0.5, -1.5, -2.5 at the centres
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  CHECK(uct.value(st(2.5), 0) == -2.5);
+  CHECK(uct.value(st(0.1), 0) == -0.5);
+  Rng rng = make_rng(1);
+  uct.plan_step(st(0.25), rng);
+  // As "the depth limit bootstraps ..." above, with every cell starting at its prior: the leaf
+  // (cell 2, untouched) gives -2.5 instead of 0.
+  const double alpha = 10.0 / 11.0;
+  const double target1 = 0.5 + 0.9 * -2.5;
+  const double q1 = -1.5 + alpha * (target1 - -1.5);
+  const double ret1 = 0.1 * target1 + 0.9 * q1;
+  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(st(0.5), 0) == Approx(-0.5 + alpha * (0.5 + 0.9 * ret1 - -0.5)).epsilon(1e-12));
+  CHECK(uct.value(st(2.5), 0) == -2.5);
+  // A prior's values are clamped to the initial-value limit; NaN counts as 0.
+  cfg.state_prior = [](const State& s) {
+    return s[0] < 1.0 ? -1e300 : std::numeric_limits<double>::quiet_NaN();
+  };
+  auto clamped = planner_for(HalfStepModel{}, cfg);
+  CHECK(clamped.value(st(0.5), 0) == limits::kInitialValue.lo);
+  CHECK(clamped.value(st(1.5), 0) == 0.0);
+}
+
+TEST_CASE("UCT: a checkpoint with a state prior is refused by a planner without one",
+          "[planner][uct][checkpoint]") {
+  UCTConfig with = config();
+  with.state_prior = [](const State& s) { return -s[0]; };
+  auto a = planner_for(HalfStepModel{}, with);
+  BinaryWriter w;
+  a.save(w);
+  const std::vector<std::uint8_t> bytes = w.take();
+  auto same = planner_for(HalfStepModel{}, with);
+  BinaryReader ok(bytes, "test");
+  CHECK_NOTHROW(same.load(ok));
+  auto without = planner_for(HalfStepModel{}, config());
+  BinaryReader r(bytes, "test");
+  CHECK_THROWS_WITH(without.load(r), Catch::Contains("UCT state_prior"));
 }
 
 TEST_CASE("UCT: two-armed deterministic values approach the rewards after 2000 rollouts",

@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 
 #include <rtmba/planner/value_table.hpp>
+#include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/striped_locks.hpp>
 
@@ -57,6 +58,42 @@ TEST_CASE("ValueTable: untouched cells read their deterministic initial values w
   CHECK(a.best_action(7000) == 0);
   const ValueTableConfig other{0.0, 0.01, 43, 1};
   CHECK(ValueTable(grid(100), 3, other).value(9999, 2) != a.value(9999, 2));
+}
+
+TEST_CASE("ValueTable: a cell prior offsets every initial value by its value at the cell's centre",
+          "[planner][value_table]") {
+  ValueTableConfig cfg{0.0, 0.01, 42, 1};
+  const ValueTable plain(grid(10), 3, cfg);
+  cfg.cell_prior = [](const State& s) { return -100.0 * s[0] - s[1]; };
+  ValueTable table(grid(10), 3, cfg);
+  const State centre = table.space().center(23);
+  const double base = -100.0 * centre[0] - centre[1];
+  CHECK(base < -1.0);
+  for (Action a = 0; a < 3; ++a) {
+    CHECK(table.value(23, a) == Approx(base + plain.value(23, a)).epsilon(1e-15));
+    CHECK(table.initial_value(23, a) == table.value(23, a));
+  }
+  CHECK(table.best_action(23) == plain.best_action(23));
+  CHECK(table.max_value(23) == Approx(base + plain.max_value(23)).epsilon(1e-15));
+  CHECK(table.allocated_cells() == 0);
+  // A page allocated by an update holds the same initial values for the cells it did not touch,
+  // and a save writes only the touched cell (the others compare equal to their initial values).
+  const double before = table.value(24, 1);
+  table.update(23, [](CellView c) { c.q[0] = 5.0; });
+  CHECK(table.value(24, 1) == before);
+  CHECK(table.best_action(24) == plain.best_action(24));
+  BinaryWriter w;
+  table.save(w);
+  const std::vector<std::uint8_t> bytes = w.take();
+  BinaryReader r(bytes, "test");
+  const ValueTable back = table.loaded(r);
+  CHECK(back.value(23, 0) == 5.0);
+  CHECK(back.value(24, 1) == before);
+  BinaryWriter plain_w;
+  ValueTable touched(grid(10), 3, ValueTableConfig{0.0, 0.01, 42, 1});
+  touched.update(23, [](CellView c) { c.q[0] = 5.0; });
+  touched.save(plain_w);
+  CHECK(plain_w.take().size() == bytes.size());  // one changed cell in both
 }
 
 TEST_CASE("ValueTable: storage never exceeds the grid", "[planner][value_table]") {

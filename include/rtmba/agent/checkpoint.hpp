@@ -25,7 +25,10 @@ namespace rtmba {
 inline constexpr std::string_view kCheckpointMagic{"RTMBACK\0", 8};
 
 /// @brief The format version this library writes; it reads this and every older version.
-inline constexpr std::uint32_t kCheckpointFormatVersion = 1;
+/// Version 2 adds to UCT's settings whether its cells start at a state prior
+/// (UCTConfig::state_prior); a version-1 file is read as one without
+/// (docs/checkpoints.md#format-version-2).
+inline constexpr std::uint32_t kCheckpointFormatVersion = 2;
 
 /// @brief The largest checkpoint file load_checkpoint() reads (4 GiB).
 inline constexpr std::uint64_t kMaxCheckpointBytes = std::uint64_t{1} << 32U;
@@ -192,6 +195,7 @@ void load_checkpoint_bytes(A& agent,
                 std::to_string(info.payload_crc) + " (corrupt file)");
   }
   BinaryReader r(payload, context);
+  r.set_format_version(info.format_version);
   try {
     agent.load_state(r);
   } catch (const CheckpointError&) {

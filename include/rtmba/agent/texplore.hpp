@@ -29,6 +29,7 @@
 #include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/model/known_reward.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/types.hpp>
@@ -71,15 +72,26 @@ struct TaskDescription {
   RewardRange rewards;   ///< one-step reward range
   int num_actions = 0;   ///< actions are [0, num_actions)
   StateSpace grid;       ///< the planning grid
+  /// An upper bound on the discounted return from a state under any policy, given the state
+  /// and the discount (CarVelocity::return_bound), when the task knows one, else empty;
+  /// InitialValues::kReturnBound needs it. describe_task() takes the environment's.
+  ReturnBound return_bound{};
 
   /// @brief The state size.
   [[nodiscard]] int num_features() const { return bounds.num_features(); }
 };
 
-/// @brief The description of `env` with the planning grid `grid`.
+/// @brief The description of `env` with the planning grid `grid`; with the environment's
+/// return bound when it has one (`env.return_bound(state, gamma)`, e.g. CarVelocity's).
 template <Environment E>
 [[nodiscard]] TaskDescription describe_task(const E& env, StateSpace grid) {
-  return TaskDescription{env.bounds(), env.reward_range(), env.num_actions(), std::move(grid)};
+  TaskDescription task{env.bounds(), env.reward_range(), env.num_actions(), std::move(grid)};
+  if constexpr (requires(const State& s) {
+                  { env.return_bound(s, 0.5) } -> std::convertible_to<double>;
+                }) {
+    task.return_bound = [env](const State& s, double gamma) { return env.return_bound(s, gamma); };
+  }
+  return task;
 }
 
 /// @brief The description of `env` with its own planning grid: `env.state_space()` when the
@@ -96,6 +108,18 @@ template <Environment E>
   }
 }
 
+/// @brief Where UCT's value table starts an untouched cell (TexploreOptions::initial_values).
+enum class InitialValues {
+  /// U(0, 0.01), as the reference: above every return when the rewards are negative, so every
+  /// cell not yet visited looks best to the rollouts that reach it.
+  kOptimistic,
+  /// The task's upper bound on the return from the cell's centre (TaskDescription::return_bound,
+  /// plus the same draw): still optimistic, so unvisited cells are still explored, but a cell far
+  /// from the car's target no longer looks as good as one at it
+  /// (docs/car_study.md#initial-values-from-a-return-bound). Needs TaskDescription::return_bound.
+  kReturnBound,
+};
+
 /// @brief The settings of a TEXPLORE agent: the forest's, UCT's, the threaded agent's and the
 /// agent seed. The sizes (features, actions) come from the task, the component seeds from
 /// `seed` by the stream layout of this header.
@@ -107,6 +131,8 @@ struct TexploreOptions {
   int max_depth = UCTConfig{}.max_depth;
   /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
   QueryPoint uct_query = UCTConfig{}.query;
+  /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
+  InitialValues initial_values = InitialValues::kOptimistic;
   /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
   /// Budget{}): 1/kDefaultActRate s.
   double seconds_per_step = 1.0 / kDefaultActRate;
@@ -137,6 +163,17 @@ template <Model M>
   uc.max_depth = options.max_depth;
   uc.ucb_constant = options.ucb_constant;
   uc.query = options.uct_query;
+  if (options.initial_values == InitialValues::kReturnBound) {
+    if (!task.return_bound) {
+      throw std::invalid_argument(
+          "make_texplore_planner: initial values kReturnBound need the task's return bound "
+          "(TaskDescription::return_bound is empty)");
+    }
+    detail::check_limit(options.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
+    uc.state_prior = [bound = task.return_bound, gamma = options.gamma](const State& s) {
+      return bound(s, gamma);
+    };
+  }
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
   detail::check_limit(options.seconds_per_step, limits::kSecondsPerStep, "seconds_per_step",
                       "make_texplore_planner");

@@ -125,6 +125,9 @@ class CarVelocity {
   /// @brief observe_brake_velocity needs at least this control rate (Hz), where the bound above
   /// holds (kBrakeVelocityRate / control_hz <= 1).
   static constexpr double kMinBrakeVelocityHz = kBrakeVelocityRate;
+  /// @brief return_bound() sums at most this many steps (at 20 Hz the error closes in at most
+  /// about 60).
+  static constexpr int kReturnBoundSteps = 1000;
   static constexpr int kMaxStartVelocity = 11;  ///< carrandom draws integers 0..11 m/s
   /// @brief Configured start/target velocities are in [0, 11] m/s (limits::kCarVelocity).
   static constexpr double kMaxTaskVelocity = limits::kCarVelocity.hi;
@@ -256,6 +259,77 @@ class CarVelocity {
   /// target, so planners may use it instead of a learned one (KnownReward).
   [[nodiscard]] static double reward_of(const State& s) {
     return kRewardScale * std::abs(s[1] - s[0]);
+  }
+
+  /// @brief An upper bound on the discounted return from observed state `s` under any policy:
+  /// the return if |v - v*| closed as fast as the pedals could close it, so no policy does
+  /// better. Each step's closing rate is the acceleration (or deceleration) with the throttle
+  /// and brake as far as their rate limits let them be by that step: a target moves 0.1 per
+  /// action and acts from the next step; the lagged brake's position (observed with
+  /// observe_brake_position, else taken as anywhere in [0, 1]) moves at most kMaxBrakeVelocity
+  /// per second; drag is counted only where it helps (slowing down: at the bound's own velocity,
+  /// which is at most the car's). 0 at the target, more negative the further from it; the sum stops
+  /// after kReturnBoundSteps steps (the rest, all negative, left out keeps it a bound). UCT can
+  /// start the cells it has not visited at it (TexploreOptions::initial_values,
+  /// docs/car_study.md#initial-values-from-a-return-bound).
+  /// @throws std::invalid_argument if gamma is outside [0, 1) or `s` has not num_features()
+  /// features.
+  [[nodiscard]] double return_bound(const State& s, double gamma) const {
+    return return_bound(cfg_, s, gamma);
+  }
+
+  /// @brief return_bound() of a car configured by `cfg` (the same checks).
+  [[nodiscard]] static double return_bound(const CarVelocityConfig& cfg,
+                                           const State& s,
+                                           double gamma) {
+    constexpr const char* kWhere = "CarVelocity::return_bound";
+    detail::check_limit(gamma, limits::kDiscountBelowOne, "gamma", kWhere);
+    const int features =
+        kBaseFeatures + (cfg.observe_brake_position ? 1 : 0) + (cfg.observe_brake_velocity ? 1 : 0);
+    if (s.size() != features) {
+      throw std::invalid_argument(std::string(kWhere) + ": the state has " +
+                                  std::to_string(s.size()) + " features, expected " +
+                                  std::to_string(features));
+    }
+    const double hz = cfg.control_hz;
+    const double target = s[0];
+    const bool speed_up = s[1] < target;
+    const double throttle0 = s[2];
+    const double brake0 = s[3];
+    // The brake position step k (0: the next) drives with: at most `hi`, at least `lo`.
+    const bool rate_limited =
+        cfg.brake_lag && cfg.observe_brake_position && hz >= kMinBrakeVelocityHz;
+    const auto brake_reach = [&](int k, bool hi) {
+      if (!cfg.brake_lag) {
+        return hi ? std::min(kMaxBrake, brake0 + kPedalStep * k) : (k == 0 ? brake0 : 0.0);
+      }
+      if (!rate_limited) {
+        return hi ? kMaxBrake : 0.0;
+      }
+      const double moved = kMaxBrakeVelocity * (k + 1) / hz;
+      return hi ? std::min(kMaxBrake, s[4] + moved) : std::max(0.0, s[4] - moved);
+    };
+    double error = std::abs(s[1] - target);
+    double sum = 0.0;
+    double discount = 1.0;
+    for (int k = 0; k < kReturnBoundSteps && error > 0.0; ++k) {
+      sum += discount * kRewardScale * error;
+      discount *= gamma;
+      double rate = 0.0;  // the most |v - v*| can shrink by per second in step k
+      if (speed_up) {
+        const double throttle = std::min(kMaxThrottle, throttle0 + kPedalStep * k);
+        rate = kIdleAccel + kGravity * (throttle - brake_reach(k, false));
+      } else {
+        const double throttle = k == 0 ? throttle0 : 0.0;
+        // Drag at the bound's velocity keeps the bound below the car's error as long as a step's
+        // change of it is less than the error (the map e -> e - drag(e) / hz increases): above
+        // 2 kDragCoeff kMaxVelocity Hz; below, drag at the top velocity.
+        const double v = hz > 2.0 * kDragCoeff * kMaxVelocity ? target + error : kMaxVelocity;
+        rate = kGravity * (brake_reach(k, true) - throttle) + kDragCoeff * v * v - kIdleAccel;
+      }
+      error -= std::max(0.0, rate) / hz;
+    }
+    return sum;
   }
 
   /// @brief Always false: episodes end at max_steps().

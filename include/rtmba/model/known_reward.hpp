@@ -22,6 +22,11 @@ namespace rtmba {
 /// @brief The reward of action `a` in state `s`, as the task defines it.
 using RewardFunction = std::function<double(const State& s, Action a)>;
 
+/// @brief An upper bound on the discounted return (discount the second argument) from a state
+/// under any policy: a pure function, safe to call concurrently, that does not throw for states
+/// of the task's size and discounts in [0, 1).
+using ReturnBound = std::function<double(const State& s, double gamma)>;
+
 /// @brief A model `M` that learns everything but the reward: predict() and sample() return the
 /// inner model's outcomes with the reward `reward(s, a)` of the task instead of the learned one.
 /// The inner model still learns the reward from its experiences (so its stats and its confidence

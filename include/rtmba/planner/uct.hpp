@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -80,6 +81,13 @@ struct UCTConfig {
   double q_init_lo = 0.0;
   /// @brief See q_init_lo.
   double q_init_hi = 0.01;
+  /// @brief If set, an untouched cell's values start at this function of its centre plus the
+  /// U(q_init_lo, q_init_hi) draw, instead of at the draw alone (which on tasks whose rewards
+  /// are negative is above every return: every unvisited cell looks as good as the goal). A pure
+  /// function, safe to call concurrently, that does not throw; its values are clamped to
+  /// limits::kInitialValue (NaN counts as 0). make_texplore_planner() sets it to the task's
+  /// return bound for InitialValues::kReturnBound.
+  std::function<double(const State&)> state_prior{};
   /// @brief On a model change N(s) is capped at visit_cap_per_action * num_actions (reference: 10).
   std::int32_t visit_cap_per_action = 10;
   /// @brief On a model change each N(s, a) is capped at this (reference MIN_VISITS: 10).
@@ -158,7 +166,8 @@ class UCT : public detail::GridPlanner<M> {
              std::move(space),
              num_actions,
              cfg.bounds_margin_bins,
-             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
+             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1,
+                              clamped_prior(cfg.state_prior)}),
         cfg_(cfg) {
     constexpr const char* kWhere = "UCT";
     constexpr double kBig = std::numeric_limits<double>::max();
@@ -349,9 +358,30 @@ class UCT : public detail::GridPlanner<M> {
     i64("action_visit_cap", cfg_.action_visit_cap);
     f64("q_init_lo", cfg_.q_init_lo);
     f64("q_init_hi", cfg_.q_init_hi);
+    // Since checkpoint format version 2; a version-1 file has no prior.
+    const std::int64_t prior = cfg_.state_prior ? 1 : 0;
+    if (w != nullptr || r->format_version() == 0 || r->format_version() >= 2) {
+      i64("state_prior", prior);
+    } else if (prior != 0) {
+      r->mismatch("UCT state_prior",
+                  "absent (format version " + std::to_string(r->format_version()) + ")", "1");
+    }
     i64("rollout", static_cast<std::int64_t>(cfg_.rollout));
     i64("query", static_cast<std::int64_t>(cfg_.query));
     i64("seed", static_cast<std::int64_t>(cfg_.seed));
+  }
+
+  // UCTConfig::state_prior with its values clamped to limits::kInitialValue (empty stays empty).
+  [[nodiscard]] static std::function<double(const State&)> clamped_prior(
+      std::function<double(const State&)> prior) {
+    if (!prior) {
+      return {};
+    }
+    return [prior = std::move(prior)](const State& s) {
+      const double v = prior(s);
+      return std::isnan(v) ? 0.0
+                           : std::clamp(v, limits::kInitialValue.lo, limits::kInitialValue.hi);
+    };
   }
 
   [[nodiscard]] std::int32_t visit_cap() const {

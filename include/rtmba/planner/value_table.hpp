@@ -18,6 +18,7 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -82,6 +83,10 @@ struct ValueTableConfig {
   std::uint64_t seed = 0;
   /// @brief The initial visit count of a cell and of each of its actions (the reference: 1).
   std::int32_t initial_visits = 1;
+  /// @brief If set, every initial value of a cell is offset by this function of the cell's centre
+  /// (UCT's UCTConfig::state_prior). It must be a pure function, safe to call concurrently, that
+  /// does not throw and stays finite (the caller bounds it).
+  std::function<double(const State&)> cell_prior{};
 };
 
 /// @brief A locked view of one cell, handed to `ValueTable::update()` callbacks.
@@ -260,15 +265,10 @@ class ValueTable {
     return pages * page_bytes() + static_cast<std::size_t>(num_pages_) * sizeof(void*);
   }
 
-  /// @brief The value an untouched cell starts with: a pure function of (seed, id, action).
+  /// @brief The value an untouched cell starts with: a pure function of (seed, id, action), plus
+  /// ValueTableConfig::cell_prior of the cell's centre when one is set.
   [[nodiscard]] double initial_value(std::int64_t id, Action a) const {
-    if (cfg_.q_init_hi == cfg_.q_init_lo) {
-      return cfg_.q_init_lo;
-    }
-    const auto key = static_cast<std::uint64_t>(id) * static_cast<std::uint64_t>(num_actions_) +
-                     static_cast<std::uint64_t>(a);
-    const double u = static_cast<double>(derive_seed(cfg_.seed, key) >> 11U) * 0x1.0p-53;  // [0, 1)
-    return cfg_.q_init_lo + (cfg_.q_init_hi - cfg_.q_init_lo) * u;
+    return initial_base(id) + initial_noise(id, a);
   }
 
   /// @brief Runs `f(CellView)` on cell `id` under its stripe lock, allocating its page if needed,
@@ -311,10 +311,8 @@ class ValueTable {
     }
     std::array<double, kMaxActions> q{};
     std::array<std::int32_t, kMaxActions> nv{};
-    for (int a = 0; a < num_actions_; ++a) {
-      q[static_cast<std::size_t>(a)] = initial_value(id, a);
-      nv[static_cast<std::size_t>(a)] = cfg_.initial_visits;
-    }
+    initial_values(id, std::span<double>(q.data(), na));
+    nv.fill(cfg_.initial_visits);
     return std::forward<F>(f)(ConstCellView{std::span<const double>(q.data(), na),
                                             std::span<const std::int32_t>(nv.data(), na),
                                             cfg_.initial_visits, 0U});
@@ -569,13 +567,35 @@ class ValueTable {
     return pages_[static_cast<std::size_t>(id / kPageCells)].load(std::memory_order_acquire);
   }
 
+  // The part of cell `id`'s initial values all its actions share: the prior of its centre.
+  [[nodiscard]] double initial_base(std::int64_t id) const {
+    return cfg_.cell_prior ? cfg_.cell_prior(space_.center(id)) : 0.0;
+  }
+
+  // The per-action part: U(q_init_lo, q_init_hi), a pure function of (seed, id, action).
+  [[nodiscard]] double initial_noise(std::int64_t id, Action a) const {
+    if (cfg_.q_init_hi == cfg_.q_init_lo) {
+      return cfg_.q_init_lo;
+    }
+    const auto key = static_cast<std::uint64_t>(id) * static_cast<std::uint64_t>(num_actions_) +
+                     static_cast<std::uint64_t>(a);
+    const double u = static_cast<double>(derive_seed(cfg_.seed, key) >> 11U) * 0x1.0p-53;  // [0, 1)
+    return cfg_.q_init_lo + (cfg_.q_init_hi - cfg_.q_init_lo) * u;
+  }
+
+  // Q(id, .) of an untouched cell into q[0, num_actions).
+  void initial_values(std::int64_t id, std::span<double> q) const {
+    const double base = initial_base(id);
+    for (std::size_t a = 0; a < q.size(); ++a) {
+      q[a] = base + initial_noise(id, static_cast<Action>(a));
+    }
+  }
+
   // (first maximum, greedy mask) of an untouched cell's initial values: pure, no lock.
   [[nodiscard]] std::pair<Action, std::uint64_t> initial_summary(std::int64_t id) const {
     std::array<double, kMaxActions> q{};
     const auto na = static_cast<std::size_t>(num_actions_);
-    for (std::size_t a = 0; a < na; ++a) {
-      q[a] = initial_value(id, static_cast<Action>(a));
-    }
+    initial_values(id, std::span<double>(q.data(), na));
     const std::span<const double> v(q.data(), na);
     return {static_cast<Action>(std::max_element(v.begin(), v.end()) - v.begin()),
             max_mask(v, kTieTolerance)};
@@ -640,8 +660,10 @@ class ValueTable {
     const auto na = static_cast<std::size_t>(num_actions_);
     for (std::size_t c = 0; c < cells; ++c) {
       const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
+      if (id < size()) {
+        initial_values(id, std::span<double>(&fresh->q[c * na], na));
+      }
       for (std::size_t a = 0; a < na; ++a) {
-        fresh->q[c * na + a] = id < size() ? initial_value(id, static_cast<Action>(a)) : 0.0;
         fresh->action_visits[c * na + a] = cfg_.initial_visits;
       }
       fresh->visits[c] = cfg_.initial_visits;

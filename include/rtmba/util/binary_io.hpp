@@ -367,6 +367,14 @@ class BinaryReader {
   /// @brief Bytes read so far.
   [[nodiscard]] std::size_t position() const { return pos_; }
 
+  /// @brief The checkpoint format version the bytes were written in, as the checkpoint's header
+  /// says (load_checkpoint_bytes() sets it), so that a component can read the layout of an
+  /// older version; 0 when nothing set it: the newest layout.
+  [[nodiscard]] std::uint32_t format_version() const { return format_version_; }
+
+  /// @brief See format_version().
+  void set_format_version(std::uint32_t version) { format_version_ = version; }
+
   /// @brief Throws CheckpointError with the context and `message`.
   [[noreturn]] void fail(const std::string& message) const {
     throw CheckpointError(context_ + ": " + message);
@@ -393,6 +401,7 @@ class BinaryReader {
   std::span<const std::uint8_t> data_;
   std::size_t pos_ = 0;
   std::string context_;
+  std::uint32_t format_version_ = 0;
 };
 
 /// @brief Writes a generator's state: the 312 state words and the position of
