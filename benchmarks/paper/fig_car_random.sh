@@ -22,7 +22,8 @@
 # RTMBA and the PID as a multiple of the optimum and RTMBA as a multiple of the PID (trial k
 # against trial k: the same episodes; below 1 RTMBA is ahead), and Welch's t-test of RTMBA against
 # the PID over the trials' window means with the episode from which RTMBA is ahead with p < 0.05
-# (the paper: significantly better after episode 750); a test needs at least 2 trials per series.
+# (the paper: significantly better after episode 750), and the same by the paired t-test (trial k
+# against trial k: the same episodes); a test needs at least 2 trials per series.
 # For the last window also each series' cost per kind of episode (speed up, slow down, hold:
 # paperstats.py --ratio-by-direction, docs/car_study.md).
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
@@ -102,6 +103,7 @@ for m in "${MODES[@]}"; do
     --series "${P}=${D}/pid${sfx}.t*.jsonl" \
     --series "${R}=${D}/rtmba${sfx}.t*.jsonl" \
     --compare-windows "${R}|${P}|${WINDOW}" \
+    --paired-windows "${R}|${P}|${WINDOW}" \
     --ratio-windows "${R}|${O}|${WINDOW}" \
     --ratio-windows "${P}|${O}|${WINDOW}" \
     --ratio-windows "${R}|${P}|${WINDOW}" \

@@ -12,7 +12,7 @@ numbers, and this module alone writes a figure's summary:
 
   paperstats.py --summary OUT.summary.md --title TITLE --series LABEL=GLOB ...
       [--compare "LABEL A|LABEL B|FIRST-LAST"] [--compare-windows "LABEL A|LABEL B|W"]
-      [--ratio-windows "LABEL A|LABEL B|W"] [--ratio-by-direction "LABEL A|LABEL B|REF|FIRST-LAST"]
+      [--paired-windows "LABEL A|LABEL B|W"] [--ratio-windows "LABEL A|LABEL B|W"] [--ratio-by-direction "LABEL A|LABEL B|REF|FIRST-LAST"]
       [--shortfalls "LABEL A|LABEL B|COST|W"]
       [--first-episode-bound PREFIX=SECONDS] [--csv OUT.episodes.csv] [--window W]
 
@@ -26,7 +26,10 @@ B's (the car's RTMBA against the optimum); each ratio by direction: the same ove
 episodes, per kind of car episode (speed up, slow down, hold: the target above, below or at the
 start velocity, read from series REF's records, the optimum's); each shortfall count: per window,
 the episodes in which A's return falls short of B's on the same episode by more than COST (the
-car's failed episodes), their share of the window's difference and A / B without them. The CSV has per series and episode the trials, the mean and
+car's failed episodes), their share of the window's difference and A / B without them; each
+paired comparison: per window, the paired t-test of trial k of A against trial k of B (the same
+episodes, so the trials' different episodes cancel), with the episode from which A is ahead with
+p < 0.05. The CSV has per series and episode the trials, the mean and
 the 95 % CI of the return (after a trailing --window of episodes per trial, as plotted).
 """
 
@@ -188,6 +191,28 @@ def compare(label_a, trials_a, label_b, trials_b, first, last):
             "n_b": len(b), "mean_a": mean(a), "mean_b": mean(b), "t": t, "df": df, "p": p}
 
 
+def paired(label_a, trials_a, label_b, trials_b, first, last):
+    """The paired t-test (scipy.stats.ttest_rel) of the per-trial mean return of episodes
+    first..last (from 1), trial k of A against trial k of B: the same episodes when both used the
+    same seed, so the trials' different episodes cancel. Only the trials both have (the first
+    min(len(A), len(B))), as a dict like compare()'s with `test` "paired"; nan with fewer than 2
+    pairs or no variance in the differences."""
+    n = min(len(trials_a), len(trials_b))
+    last = min(last, min(len(t) for t in trials_a[:n]), min(len(t) for t in trials_b[:n]))
+    a = episode_means(trials_a[:n], first, last)
+    b = episode_means(trials_b[:n], first, last)
+    nan = float("nan")
+    diffs = [x - y for x, y in zip(a, b)]
+    if len(diffs) < 2 or _st.tvar(diffs) == 0:
+        t, p = nan, nan
+    else:
+        res = _st.ttest_rel(a, b)
+        t, p = float(res.statistic), float(res.pvalue)
+    return {"a": label_a, "b": label_b, "first": first, "last": last, "n_a": len(a),
+            "n_b": len(b), "mean_a": mean(a), "mean_b": mean(b), "t": t,
+            "df": len(diffs) - 1.0 if len(diffs) >= 2 else nan, "p": p, "test": "paired"}
+
+
 def significant_from(windows):
     """The first episode from which series A is ahead of B (a higher mean return) with p < 0.05
     in that window and in every later one, given the comparisons of consecutive windows of one
@@ -253,6 +278,32 @@ def fmt_p(p):
     return f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
 
 
+def write_comparisons(f, comparisons, df_name, tag):
+    """The table of `comparisons` and, per A|B|W pair of windowed ones, the episode from which A
+    is ahead with p < 0.05 (`tag` names the test in that line)."""
+    f.write("| series A | series B | episodes | trials A | trials B | mean return A | "
+            f"mean return B | t | {df_name} | p-value | p < 0.05 | p < 0.005 |\n")
+    f.write("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|\n")
+    for c in comparisons:
+        p = c["p"]
+        sig = ("-", "-") if math.isnan(p) else (
+            "yes" if p < 0.05 else "no", "yes" if p < 0.005 else "no")
+        t = "n/a" if math.isnan(c["t"]) else f"{c['t']:.2f}"
+        df = "n/a" if math.isnan(c["df"]) else f"{c['df']:.1f}"
+        f.write(f"| {c['a']} | {c['b']} | {c['first']}-{c['last']} | {c['n_a']} | "
+                f"{c['n_b']} | {c['mean_a']:.1f} | {c['mean_b']:.1f} | {t} | {df} | "
+                f"{fmt_p(p)} | {sig[0]} | {sig[1]} |\n")
+    pairs = {}
+    for c in comparisons:
+        if c.get("window"):
+            pairs.setdefault((c["a"], c["b"], c["window"]), []).append(c)
+    for (a, b, w), windows in pairs.items():
+        start = significant_from(windows)
+        where = (f"from episode {start} on (every {w}-episode window from there)"
+                 if start is not None else "not from any window on to the last")
+        f.write(f"\n{a} ahead of {b} with p < 0.05{tag}: {where}.\n")
+
+
 def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons, generator):
     commit, dirty = git_state()
     with open(path, "w", encoding="utf-8") as f:
@@ -284,31 +335,19 @@ def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons,
                 f"{r['wall_first']:.2f} | {r['wall_total']:.1f} | {r['p99_act']:.2g} | "
                 f"{rps} |\n"
             )
-        if comparisons:
+        welch_rows = [c for c in comparisons if c.get("test") != "paired"]
+        paired_rows = [c for c in comparisons if c.get("test") == "paired"]
+        if welch_rows:
             f.write("\nComparisons: Welch's t-test (scipy.stats.ttest_ind, equal_var=False) of "
                     "the per-trial mean return over the episodes given (counted from 1), two-"
                     "sided; n/a where a side has fewer than 2 trials or neither varies.\n\n")
-            f.write("| series A | series B | episodes | trials A | trials B | mean return A | "
-                    "mean return B | t | Welch df | p-value | p < 0.05 | p < 0.005 |\n")
-            f.write("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|\n")
-            for c in comparisons:
-                p = c["p"]
-                sig = ("-", "-") if math.isnan(p) else (
-                    "yes" if p < 0.05 else "no", "yes" if p < 0.005 else "no")
-                t = "n/a" if math.isnan(c["t"]) else f"{c['t']:.2f}"
-                df = "n/a" if math.isnan(c["df"]) else f"{c['df']:.1f}"
-                f.write(f"| {c['a']} | {c['b']} | {c['first']}-{c['last']} | {c['n_a']} | "
-                        f"{c['n_b']} | {c['mean_a']:.1f} | {c['mean_b']:.1f} | {t} | {df} | "
-                        f"{fmt_p(p)} | {sig[0]} | {sig[1]} |\n")
-            pairs = {}
-            for c in comparisons:
-                if c.get("window"):
-                    pairs.setdefault((c["a"], c["b"], c["window"]), []).append(c)
-            for (a, b, w), windows in pairs.items():
-                start = significant_from(windows)
-                where = (f"from episode {start} on (every {w}-episode window from there)"
-                         if start is not None else "not from any window on to the last")
-                f.write(f"\n{a} ahead of {b} with p < 0.05: {where}.\n")
+            write_comparisons(f, welch_rows, "Welch df", "")
+        if paired_rows:
+            f.write("\nPaired comparisons: the paired t-test (scipy.stats.ttest_rel) of the "
+                    "per-trial mean return over the episodes given, trial k of A against trial k "
+                    "of B (the same seed: the same episodes), two-sided, over the trials both "
+                    "have; n/a with fewer than 2 pairs or no variance in their differences.\n\n")
+            write_comparisons(f, paired_rows, "df", " (paired)")
         for prefix, limit in bounds:
             f.write(f"\nFirst episode against the paper's {limit:g} s (series starting with "
                     f"\"{prefix}\"; mean and slowest trial):\n\n")
@@ -344,6 +383,9 @@ def add_arguments(ap):
                          "(from 1; the per-trial mean return), e.g. \"RTMBA 10 Hz|Q-learning|1-5\"")
     ap.add_argument("--compare-windows", action="append", default=[], metavar="A|B|W",
                     help="the same test per window of W episodes: 1..W, W+1..2W, ...")
+    ap.add_argument("--paired-windows", action="append", default=[], metavar="A|B|W",
+                    help="per window of W episodes, the paired t-test of trial k of A against\n"
+                         "trial k of B (the same seed: the same episodes)")
     ap.add_argument("--ratio-windows", action="append", default=[], metavar="A|B|W",
                     help="per window of W episodes, series A's return as a multiple of B's\n"
                          "(the car: RTMBA's cost as a multiple of the optimum's), trial k of A\n"
@@ -479,12 +521,13 @@ def load(args):
         (a, b), w = labels_and_window(option, spec)
         return cut_windows(a, b, w, spec), w
 
-    for spec in args.compare_windows:
-        cuts, w = windows("--compare-windows", spec)
-        for cut in cuts:
-            c = compare(*cut)
-            c["window"] = w
-            comparisons.append(c)
+    for option, test in (("--compare-windows", compare), ("--paired-windows", paired)):
+        for spec in getattr(args, option[2:].replace("-", "_")):
+            cuts, w = windows(option, spec)
+            for cut in cuts:
+                c = test(*cut)
+                c["window"] = w
+                comparisons.append(c)
     ratios = []
     for spec in args.ratio_windows:
         ratios.extend(ratio(*cut) for cut in windows("--ratio-windows", spec)[0])

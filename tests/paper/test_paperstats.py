@@ -101,6 +101,28 @@ class WelchTest(unittest.TestCase):
         self.assertAlmostEqual(c["mean_b"], 1 / 3, places=12)
 
 
+class PairedTest(unittest.TestCase):
+    def test_pairs_trial_k_with_trial_k(self):
+        # Trials whose episodes differ a lot (-100 vs -10) but where A is 1 better in each:
+        # Welch's test over the trial means sees no difference, the paired test a sure one.
+        a = [episodes([-99.0, -99.0]), episodes([-9.0, -9.0]), episodes([-49.5, -49.5])]
+        b = [episodes([-100.0, -100.0]), episodes([-10.0, -10.0]), episodes([-50.0, -50.0])]
+        c = paperstats.paired("A", a, "B", b, 1, 2)
+        self.assertEqual((c["test"], c["n_a"], c["n_b"], c["df"]), ("paired", 3, 3, 2.0))
+        # differences 1, 1, 0.5: mean 5/6, sd sqrt(1/12), t = (5/6) / (sd / sqrt(3)) = 5
+        self.assertAlmostEqual(c["t"], 5.0, places=9)
+        self.assertAlmostEqual(c["p"], 0.0377489, places=5)
+        self.assertGreater(paperstats.compare("A", a, "B", b, 1, 2)["p"], 0.9)
+
+    def test_only_the_trials_both_have_and_nan_without_variance(self):
+        a = [episodes([-1.0]), episodes([-2.0]), episodes([-3.0])]
+        b = [episodes([-2.0]), episodes([-3.0])]
+        c = paperstats.paired("A", a, "B", b, 1, 1)
+        self.assertEqual((c["n_a"], c["n_b"]), (2, 2))
+        self.assertTrue(math.isnan(c["t"]) and math.isnan(c["p"]))  # both differences 1
+        self.assertTrue(math.isnan(paperstats.paired("A", a[:1], "B", b[:1], 1, 1)["p"]))
+
+
 class SignificantFromTest(unittest.TestCase):
     @staticmethod
     def window(first, p, a, b):
@@ -229,10 +251,13 @@ class WindowedSpecs(unittest.TestCase):
                          [("A", 1, 2, 2.0), ("A", 3, 4, 2.0)])
         self.assertEqual([(c["a"], c["first"], c["last"], c["window"]) for c in comparisons],
                          [("B", 1, 2, 2), ("B", 3, 4, 2)])
+        *_, comparisons, _ = self.load("--paired-windows", "A|B|2")
+        self.assertEqual([(c["test"], c["first"], c["last"]) for c in comparisons],
+                         [("paired", 1, 2), ("paired", 3, 4)])
 
     def test_malformed_specs_and_unknown_labels_are_refused(self):
         self.assertEqual(paperstats.labels_and_window("--x", "A|B|50"), (["A", "B"], 50))
-        for option in ("--ratio-windows", "--compare-windows"):
+        for option in ("--ratio-windows", "--compare-windows", "--paired-windows"):
             for bad in ("A|B|0", "A|B", "A|B|x", "A|B|-1", "A|B|C|2"):
                 with self.assertRaises(SystemExit) as cm:
                     self.load(option, bad)

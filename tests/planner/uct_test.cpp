@@ -238,13 +238,22 @@ TEST_CASE("UCT: lambda 1 backs up plain discounted returns", "[planner][uct]") {
   CHECK(uct.value(st(0.5), 0) == Approx(alpha * (0.5 + 0.9 * (0.5 + 0.9))).epsilon(1e-12));
 }
 
-TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps",
-          "[planner][uct]") {
+namespace {
+
+// Depth 1 over the grid's cells (discrete rollouts), every untouched value 0.
+UCTConfig depth_one_config() {
   UCTConfig cfg = config();
   cfg.q_init_lo = cfg.q_init_hi = 0.0;
   cfg.max_depth = 1;
   cfg.rollout = RolloutState::kDiscrete;
-  auto uct = planner_for(HalfStepModel{}, cfg);
+  return cfg;
+}
+
+}  // namespace
+
+TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps",
+          "[planner][uct]") {
+  auto uct = planner_for(HalfStepModel{}, depth_one_config());
   Rng rng = make_rng(1);
   uct.plan_step(st(0.25), rng);
   // Steps at depth 0 (cell 0) and 1 (cell 1), then the leaf at cell 2 returns max Q = 0.
@@ -259,10 +268,7 @@ TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps"
 
 TEST_CASE("UCT: a state prior starts untouched cells at its value and the leaf bootstraps from it",
           "[planner][uct]") {
-  UCTConfig cfg = config();
-  cfg.q_init_lo = cfg.q_init_hi = 0.0;
-  cfg.max_depth = 1;
-  cfg.rollout = RolloutState::kDiscrete;
+  UCTConfig cfg = depth_one_config();
   cfg.state_prior = [](const State& s) { return -s[0]; };  // -0.5, -1.5, -2.5 at the centres
   auto uct = planner_for(HalfStepModel{}, cfg);
   CHECK(uct.value(st(2.5), 0) == -2.5);
