@@ -166,7 +166,7 @@ class ValueTable {
   /// than kMaxPages pages, an init bound is not finite or q_init_hi < q_init_lo, or
   /// initial_visits < 1.
   ValueTable(StateSpace space, int num_actions, ValueTableConfig cfg = {})
-      : space_(std::move(space)), num_actions_(num_actions), cfg_(cfg) {
+      : space_(std::move(space)), num_actions_(num_actions), cfg_(std::move(cfg)) {
     if (num_actions_ < 1 || num_actions_ > kMaxActions) {
       throw std::invalid_argument("ValueTable: num_actions is " + std::to_string(num_actions_) +
                                   ", expected 1 to " + std::to_string(kMaxActions));
@@ -222,7 +222,7 @@ class ValueTable {
   ValueTable(ValueTable&& other) noexcept
       : space_(std::move(other.space_)),
         num_actions_(other.num_actions_),
-        cfg_(other.cfg_),
+        cfg_(std::move(other.cfg_)),
         num_pages_(std::exchange(other.num_pages_, 0)),
         pages_(std::move(other.pages_)),
         allocated_pages_(other.allocated_pages_.exchange(0, std::memory_order_relaxed)) {}
@@ -234,7 +234,7 @@ class ValueTable {
       free_pages();
       space_ = std::move(other.space_);
       num_actions_ = other.num_actions_;
-      cfg_ = other.cfg_;
+      cfg_ = std::move(other.cfg_);
       num_pages_ = std::exchange(other.num_pages_, 0);
       pages_ = std::move(other.pages_);
       allocated_pages_.store(other.allocated_pages_.exchange(0, std::memory_order_relaxed),

@@ -95,7 +95,7 @@ class GridPlanner {
               int num_actions,
               double margin_bins,
               ValueTableConfig table_cfg)
-      : name_(name), table_(std::move(space), num_actions, table_cfg) {
+      : name_(name), table_(std::move(space), num_actions, std::move(table_cfg)) {
     check_range(margin_bins, 0.0, std::numeric_limits<double>::max(), "bounds_margin_bins", name_);
     const StateSpace& sp = table_.space();
     margin_.reserve(static_cast<std::size_t>(sp.num_features()));
