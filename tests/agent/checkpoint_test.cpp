@@ -250,7 +250,7 @@ std::vector<std::uint8_t> as_version_1(const std::vector<std::uint8_t>& v2) {
 
 }  // namespace
 
-TEST_CASE("checkpoint: a version-1 file loads as a UCT without a state prior; one with refuses it",
+TEST_CASE("checkpoint: a version-1 file loads into a UCT without a state prior, not with one",
           "[agent][checkpoint]") {
   MountainCar env(MountainCarConfig{.stochastic = true, .seed = 3});
   auto a = forest_uct(env);
