@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <bit>
 #include <cstdint>
+#include <memory>
 #include <set>
 #include <stdexcept>
 #include <utility>
@@ -94,6 +95,23 @@ TEST_CASE("ValueTable: a cell prior offsets every initial value by its value at 
   touched.update(23, [](CellView c) { c.q[0] = 5.0; });
   touched.save(plain_w);
   CHECK(plain_w.take().size() == bytes.size());  // one changed cell in both
+}
+
+TEST_CASE("ValueTable: a save evaluates the cell prior once per cell of an allocated page",
+          "[planner][value_table]") {
+  ValueTableConfig cfg{0.0, 0.01, 42, 1};
+  auto calls = std::make_shared<std::int64_t>(0);
+  cfg.cell_prior = [calls](const State& s) {
+    ++*calls;
+    return -s[0];
+  };
+  ValueTable table(grid(10), 5, cfg);
+  table.update(3, [](CellView c) { c.q[1] = 1.0; });
+  const std::int64_t cells = std::min<std::int64_t>(ValueTable::kPageCells, table.size());
+  *calls = 0;
+  BinaryWriter w;
+  table.save(w);
+  CHECK(*calls == cells);  // not once per action
 }
 
 TEST_CASE("ValueTable: storage never exceeds the grid", "[planner][value_table]") {

@@ -429,6 +429,7 @@ class ValueTable {
     }
     w.size(static_cast<std::size_t>(pages));
     BinaryWriter cells;
+    std::array<double, kMaxActions> init{};
     for (std::int64_t p = 0; p < num_pages_; ++p) {
       const Page* page = pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire);
       if (page == nullptr) {
@@ -442,11 +443,14 @@ class ValueTable {
         if (id >= size()) {
           break;
         }
+        // The cell's initial values, computed once (the prior is a pure function of the cell)
+        // and before its stripe is taken.
+        initial_values(id, std::span<double>(init.data(), na));
         std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
         bool initial = page->visits[c] == cfg_.initial_visits && page->epoch[c] == 0U;
         for (std::size_t a = 0; initial && a < na; ++a) {
           initial = std::bit_cast<std::uint64_t>(page->q[c * na + a]) ==
-                        std::bit_cast<std::uint64_t>(initial_value(id, static_cast<Action>(a))) &&
+                        std::bit_cast<std::uint64_t>(init[a]) &&
                     page->action_visits[c * na + a] == cfg_.initial_visits;
         }
         if (initial) {
