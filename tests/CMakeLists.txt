@@ -116,4 +116,8 @@ if(TARGET rtmba_cli)
     COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/sweep_test.sh" "$<TARGET_FILE:rtmba_cli>"
       "${CMAKE_CURRENT_BINARY_DIR}/paper-sweep")
   set_tests_properties(paper:sweep PROPERTIES LABELS paper-slow TIMEOUT 300)
+  add_test(NAME paper:segments
+    COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/segments_test.sh" "$<TARGET_FILE:rtmba_cli>"
+      "${CMAKE_CURRENT_BINARY_DIR}/paper-segments")
+  set_tests_properties(paper:segments PROPERTIES LABELS paper-slow TIMEOUT 300)
 endif()

@@ -27,7 +27,9 @@
 # For the last window also each series' cost per kind of episode (speed up, slow down, hold:
 # paperstats.py --ratio-by-direction, docs/car_study.md).
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
-# (write the job list and Slurm batch scripts, run nothing); the cost estimate is printed first.
+# (write the job list and Slurm batch scripts, run nothing), --checkpoint-every N (RTMBA's trials
+# in checkpointed segments of N episodes: a killed trial resumes, --resume with more --episodes
+# extends); the cost estimate is printed first.
 # Writes OUT_DIR/car_random/<series>.t<k>.jsonl (series pid, optimum, rtmba; with lag pid_lag,
 # optimum_lag, rtmba_lag) and OUT_DIR/car_random.png (+ .summary.md, + .episodes.csv); with lag
 # also OUT_DIR/car_random_lag.png (+ summary).

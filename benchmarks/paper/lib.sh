@@ -3,7 +3,7 @@
 #
 # Every fig_*.sh script takes:
 #   fig_X.sh [RTMBA_BIN] [OUT_DIR] [--trials N] [--episodes N] [--jobs N] [--seed S] [--full]
-#            [--plot-only] [--resume] [--jobs-file FILE] ...
+#            [--plot-only] [--resume] [--jobs-file FILE] [--checkpoint-every N] ...
 # (--plot-only: no runs, only replot OUT_DIR/<figure>/; --full: the paper's trials and episodes)
 # RTMBA_BIN defaults to build/paper-rel/rtmba (relative to the repository root), OUT_DIR to
 # benchmarks/paper/results. Each (series, trial) pair is one line of the figure's job list
@@ -15,6 +15,10 @@
 # --jobs-file FILE: write the job list to FILE (and a Slurm batch script per core count beside
 # it, sweep.py slurm) and stop: run it with parallel or sbatch, then replot with --plot-only.
 # --resume: keep the figure's earlier runs (default: removed) and run only the missing trials.
+# --checkpoint-every N: run each trial of a learning agent (every `rtmba run` series but the PID)
+# in segments of N episodes, checkpointed after each (sweep.py trial --checkpoint-every): a trial
+# killed or stopped resumes from its last whole segment, and with --resume and a larger
+# --episodes a complete trial is extended from its kept checkpoint (NAME.t<k>.ckpt).
 
 set -euo pipefail
 
@@ -104,7 +108,7 @@ PY
 }
 
 # parse_common "$@": sets RTMBA_BIN, OUT_DIR, TRIALS, EPISODES, JOBS, SEED, FULL, PLOT_ONLY, RESUME,
-# JOBS_FILE and leaves the
+# JOBS_FILE, CHECKPOINT_EVERY (0: none) and leaves the
 # options it does not know in EXTRA_ARGS (for the script's own options; those named in the
 # caller's VALUE_OPTS array take a value, kept with them). The caller sets DEF_TRIALS,
 # DEF_EPISODES, FULL_TRIALS, FULL_EPISODES and VALUE_OPTS beforehand.
@@ -120,6 +124,7 @@ parse_common() {
   PLOT_ONLY=0
   RESUME=0
   JOBS_FILE=""
+  CHECKPOINT_EVERY=0
   EXTRA_ARGS=()
   local positional=0
   while [[ $# -gt 0 ]]; do
@@ -134,6 +139,11 @@ parse_common() {
       --jobs-file)
         [[ $# -ge 2 ]] || { echo "error: $1 needs a value" >&2; exit 2; }
         JOBS_FILE="$2"; shift 2 ;;
+      --checkpoint-every)
+        [[ $# -ge 2 && "$2" =~ ^[1-9][0-9]{0,6}$ && "$2" -le 1000000 ]] || {
+          echo "error: --checkpoint-every needs an episode count in [1, 1000000], got '${2-}'" >&2
+          exit 2; }
+        CHECKPOINT_EVERY="$2"; shift 2 ;;
       -h|--help) usage; exit 0 ;;
       --*)
         if [[ " ${VALUE_OPTS[*]-} " == *" $1 "* ]]; then
@@ -236,6 +246,8 @@ episode_seconds() {
 # TRACE_STEPS=1 each run also writes its per-step trace to FIG_DIR/NAME.t<k>.trace.jsonl.
 # --bin PROGRAM runs PROGRAM ARGS... instead of `rtmba run ARGS...` (a program that takes the same
 # --episodes, --trials, --seed and --out and writes the same JSON lines: rtmba-car-optimum).
+# With CHECKPOINT_EVERY > 0 the lines of an `rtmba run` series of any agent but the PID (which
+# has nothing to checkpoint) carry sweep.py's --checkpoint-every.
 TRACE_STEPS=0
 run_series() {
   local name="$1" episodes="$2"
@@ -256,6 +268,11 @@ run_series() {
   [[ -n "${ep_seconds}" ]] || ep_seconds="$(episode_seconds "$@")"
   local est
   est="$(awk -v e="${episodes}" -v s="${ep_seconds}" 'BEGIN { printf "%.4g", e * s }')"
+  local segments=()
+  if [[ ${CHECKPOINT_EVERY} -gt 0 && "${bin[*]}" == "${RTMBA_BIN} run" &&
+        " $* " != *" --agent pid "* ]]; then
+    segments=(--checkpoint-every "${CHECKPOINT_EVERY}")
+  fi
   local t
   for ((t = 0; t < TRIALS; t++)); do
     local out="${FIG_DIR}/${name}.t${t}.jsonl"
@@ -263,7 +280,7 @@ run_series() {
     if [[ ${TRACE_STEPS} -eq 1 ]]; then trace=(--trace "${FIG_DIR}/${name}.t${t}.trace.jsonl"); fi
     local line=("${PAPER_DIR}/sweep.py" trial --series "${name}" --trial "${t}" --cores "${cores}"
       --est-seconds "${est}" --episodes "${episodes}" --out "${out}" "${trace[@]+"${trace[@]}"}"
-      -- "${bin[@]}" "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)))
+      "${segments[@]+"${segments[@]}"}" -- "${bin[@]}" "$@" --episodes "${episodes}" --trials 1 --seed $((SEED + t)))
     printf '%q ' "${line[@]}" | sed 's/ $//' >>"${FIG_JOBS}"
     echo >>"${FIG_JOBS}"
   done

@@ -16,6 +16,10 @@ so the list runs as it is under GNU parallel (`parallel --jobs N --joblog LOG --
           pointed at temporary files beside the outputs and rename them into place only once the
           run has succeeded and its output is complete (the trace first, the output last), so a
           killed run never looks complete and a rerun of the list resumes the sweep.
+          With --checkpoint-every M the trial runs in segments of M episodes, each an `rtmba
+          run --save` (the later ones `--load` the one before's checkpoint), so a trial killed
+          (a Slurm time limit, a reboot) resumes from its last whole segment instead of from
+          episode 0, and a complete trial can be extended (rerun with a larger --episodes).
   status  count the complete and missing trials of a job list (exit 1 if any is missing).
   cost    the CPU-hours and wall time a job list needs, from each line's --est-seconds (the
           estimated wall time of the trial) and --cores (the cores it needs: 2 or more for the
@@ -106,6 +110,7 @@ def trial_parser():
     p.add_argument("--episodes", type=int, required=True)
     p.add_argument("--out", required=True)
     p.add_argument("--trace", default=None)
+    p.add_argument("--checkpoint-every", type=int, default=0)
     return p
 
 
@@ -122,6 +127,8 @@ def cmd_trial(argv):
         print(f"  {name:<32} complete, skipped ({ns.out})")
         return 0
     os.makedirs(os.path.dirname(os.path.abspath(ns.out)), exist_ok=True)
+    if ns.checkpoint_every:
+        return run_segments(ns, command, name)
     tag = f".part-{os.uname().nodename}-{os.getpid()}"
     tmp_out = ns.out + tag
     tmp_trace = ns.trace + tag if ns.trace else None
@@ -147,6 +154,203 @@ def cmd_trial(argv):
     return 0
 
 
+# Segmented trials (sweep.py trial --checkpoint-every M). Beside OUT (NAME.tK.jsonl) a trial keeps
+#   NAME.tK.ckpt            the run's checkpoint after its last whole segment (rtmba run --save;
+#                           kept when the trial is complete, so that it can be extended), and
+#   OUT.partial (+ TRACE.partial)  the output (and trace) lines of the episodes before it,
+# both replaced atomically after each segment, the lines first: the checkpoint's episode count
+# (rtmba checkpoint-info) is the truth, longer partial files are cut back to it on resume.
+# A segment's own checkpoint goes to NAME.tK.ckpt.next and replaces the kept one only once the
+# segment has ended well, so a segment stopped by a signal (whose checkpoint holds the stopped,
+# partial episode) or killed leaves the last whole segment to resume from.
+MANAGED_OPTIONS = ("--save", "--load", "--checkpoint-every", "--out", "--trace")
+
+
+def checkpoint_path(out):
+    return (out[:-len(".jsonl")] if out.endswith(".jsonl") else out) + ".ckpt"
+
+
+def checkpoint_episodes(binary, path):
+    """The episodes done that `rtmba checkpoint-info` reads from the checkpoint at `path`, or
+    None if there is none or rtmba refuses it (corrupt, another version)."""
+    if not os.path.exists(path):
+        return None
+    r = subprocess.run([binary, "checkpoint-info", path], capture_output=True, text=True,
+                       check=False)
+    if r.returncode != 0:
+        return None
+    try:
+        info = json.loads(r.stdout)
+    except json.JSONDecodeError:
+        return None
+    episodes = info.get("episodes")
+    return episodes if isinstance(episodes, int) and info.get("trial") == 0 else None
+
+
+def read_lines(path):
+    """The whole JSON lines at the start of `path` as (text, record) pairs (none if it is
+    missing; reading stops at the first torn or unparsable line)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            raw = f.read()
+    except OSError:
+        return []
+    out = []
+    for line in raw.split("\n")[:-1]:  # a last line without its newline is torn
+        try:
+            out.append((line, json.loads(line)))
+        except json.JSONDecodeError:
+            break
+    return out
+
+
+def episodes_prefix(lines, k):
+    """The config line and the lines of episodes 0..k-1 (trial 0, none stopped) at the start of
+    an output's `lines`, or None if they are not all there."""
+    if len(lines) < k + 1 or lines[0][1].get("type") != "config":
+        return None
+    for e, (_, r) in enumerate(lines[1:k + 1]):
+        if r.get("type") != "episode" or r.get("trial") != 0 or r.get("episode") != e or \
+                r.get("stopped"):
+            return None
+    return lines[:k + 1]
+
+
+def write_whole(path, lines):
+    """Writes the text lines to `path` through a temporary file renamed into place."""
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.writelines(line + "\n" for line in lines)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def with_episodes(command, n):
+    """`command` with the value of its --episodes replaced by n."""
+    out = list(command)
+    out[out.index("--episodes") + 1] = str(n)
+    return out
+
+
+def check_segment_command(ns, command):
+    if len(command) < 2 or command[1] != "run":
+        raise SystemExit("sweep.py trial: --checkpoint-every needs an `rtmba run` command, got "
+                         f"{shlex.join(command[:2])!r}")
+    if not 1 <= ns.checkpoint_every <= 1000000:
+        raise SystemExit(f"sweep.py trial: --checkpoint-every {ns.checkpoint_every} is outside "
+                         "[1, 1000000]")
+    given = [w for w in command if w in MANAGED_OPTIONS]
+    if given:
+        raise SystemExit(f"sweep.py trial: --checkpoint-every: the command must not give "
+                         f"{given[0]} (the sweep sets it for each segment)")
+    values = [command[i + 1] for i, w in enumerate(command[:-1]) if w == "--episodes"]
+    if values != [str(ns.episodes)]:
+        raise SystemExit(f"sweep.py trial: the command must give --episodes {ns.episodes} once "
+                         f"(as the job's --episodes), got {values}")
+
+
+def resume_point(ns, command):
+    """(episodes done, output lines so far, trace lines so far) of a segmented trial: from its
+    checkpoint and the partial output (or an earlier complete output for fewer episodes) that
+    holds at least those episodes; (0, [], []) when there is nothing to resume."""
+    ckpt = checkpoint_path(ns.out)
+    k = checkpoint_episodes(command[0], ckpt)
+    if not k:
+        return 0, [], []
+    for source, trace_source in ((ns.out + ".partial", (ns.trace or "") + ".partial"),
+                                 (ns.out, ns.trace or "")):
+        lines = episodes_prefix(read_lines(source), k)
+        if lines is None:
+            continue
+        config = lines[0][1]
+        if any(str(config.get(n)) != v for n, v in command_options(command).items()):
+            continue
+        trace = []
+        if ns.trace:
+            trace = [(t, r) for t, r in read_lines(trace_source) if r.get("episode", k) < k]
+            if not trace or trace[-1][1].get("episode") != k - 1:
+                continue
+        return k, [t for t, _ in lines], [t for t, _ in trace]
+    return 0, [], []
+
+
+def joined_config(first, segments, episodes):
+    """The config line of a segmented trial: the first segment's, for all its episodes, with the
+    segments listed (each resumed one's "loaded_from")."""
+    config = json.loads(first)
+    config["episodes"] = episodes
+    config["segments"] = segments
+    return json.dumps(config, separators=(",", ":"))
+
+
+def run_segments(ns, command, name):
+    check_segment_command(ns, command)
+    ckpt = checkpoint_path(ns.out)
+    done, lines, trace = resume_point(ns, command)
+    partials = [ns.out + ".partial"] + ([ns.trace + ".partial"] if ns.trace else [])
+    if done == 0:
+        for p in [ckpt] + partials:
+            if os.path.exists(p):
+                os.remove(p)
+    elif done > ns.episodes:
+        print(f"  {name:<32} FAILED (its checkpoint {ckpt} holds {done} episodes, more than "
+              f"--episodes {ns.episodes})", file=sys.stderr)
+        return 1
+    else:
+        print(f"  {name:<32} resumed after episode {done} ({ckpt})")
+    segments = [g for g in (json.loads(lines[0]).get("segments", []) if lines else [])
+                if g["first_episode"] + g["episodes"] <= done]
+    tag = f".part-{os.uname().nodename}-{os.getpid()}"
+    log = os.path.splitext(ns.out)[0] + ".log"
+    wall = 0.0
+    while done < ns.episodes:
+        n = min(ns.checkpoint_every, ns.episodes - done)
+        tmp_out, tmp_trace = ns.out + tag, (ns.trace + tag if ns.trace else None)
+        full = with_episodes(command, n) + ["--save", ckpt + ".next", "--out", tmp_out]
+        full += ["--load", ckpt] if done else []
+        full += ["--trace", tmp_trace] if tmp_trace else []
+        with open(log, "w", encoding="utf-8") as err:
+            rc = subprocess.run(full, stderr=err, check=False).returncode
+        seg = read_lines(tmp_out)
+        ok = rc == 0 and len(seg) == n + 1 and all(
+            r.get("type") == "episode" and r.get("episode") == done + i and not r.get("stopped")
+            for i, (_, r) in enumerate(seg[1:])) and os.path.exists(ckpt + ".next")
+        seg_trace = read_lines(tmp_trace) if tmp_trace else []
+        for p in (tmp_out, tmp_trace):
+            if p and os.path.exists(p):
+                os.remove(p)
+        if not ok:
+            if os.path.exists(ckpt + ".next"):
+                os.remove(ckpt + ".next")
+            why = f"exit status {rc}" if rc != 0 else f"output is not {n} episodes"
+            print(f"  {name:<32} FAILED in the segment after episode {done} ({why}; see {log}; "
+                  f"a rerun resumes after episode {done})", file=sys.stderr)
+            return 1
+        config = seg[0][1]
+        segments.append({"first_episode": done, "episodes": n,
+                         "loaded_from": config.get("loaded_from")})
+        first = lines[0] if lines else seg[0][0]
+        lines = [joined_config(first, segments, done + n)] + lines[1:] + [t for t, _ in seg[1:]]
+        trace += [t for t, _ in seg_trace]
+        wall += sum(r.get("wall_seconds", 0.0) for _, r in seg[1:])
+        if ns.trace:
+            write_whole(ns.trace + ".partial", trace)
+        write_whole(ns.out + ".partial", lines)
+        os.replace(ckpt + ".next", ckpt)
+        done += n
+    lines[0] = joined_config(lines[0], segments, ns.episodes)
+    if ns.trace:
+        write_whole(ns.trace, trace)  # the trace first, the output last (as an unsegmented trial)
+    write_whole(ns.out, lines)
+    for p in partials + [log]:
+        if os.path.exists(p):
+            os.remove(p)
+    print(f"  {name:<32} done: {ns.episodes} episodes in {len(segments)} segment(s), {wall:.1f} s "
+          f"of episodes this run; checkpoint kept: {ckpt}")
+    return 0
+
+
 def cmd_status(argv):
     ap = argparse.ArgumentParser(prog="sweep.py status")
     ap.add_argument("jobs")
@@ -155,8 +359,26 @@ def cmd_status(argv):
     missing = [j for _, j in jobs if not output_complete(j.out, j.episodes, j.command)]
     print(f"{len(jobs) - len(missing)} of {len(jobs)} trials complete")
     for j in missing:
-        print(f"  missing: {j.series} trial {j.trial} ({j.out})")
+        done = episodes_done(j)
+        resumes = f"; resumes after episode {done} of {j.episodes}" if done else ""
+        print(f"  missing: {j.series} trial {j.trial} ({j.out}{resumes})")
     return 1 if missing else 0
+
+
+def episodes_done(job):
+    """The episodes a missing segmented trial resumes after (0 for an unsegmented one)."""
+    if not job.checkpoint_every or len(job.command) < 2:
+        return 0
+    return min(resume_point(job, job.command)[0], job.episodes)
+
+
+def remaining(job):
+    """The job with its --est-seconds scaled to the episodes it has left to run."""
+    done = episodes_done(job)
+    if done:
+        job = argparse.Namespace(**vars(job))
+        job.est_seconds *= (job.episodes - done) / job.episodes
+    return job
 
 
 def hms(seconds):
@@ -181,7 +403,7 @@ def cmd_cost(argv):
                     help="cores of this machine (default: os.cpu_count())")
     a = ap.parse_args(argv)
     all_jobs = [j for _, j in read_jobs(a.jobs)]
-    todo = [j for j in all_jobs if not output_complete(j.out, j.episodes, j.command)]
+    todo = [remaining(j) for j in all_jobs if not output_complete(j.out, j.episodes, j.command)]
     cpu_hours, wall, longest = cost(todo, a.slots)
     series = {}
     for j in todo:
