@@ -35,6 +35,7 @@ import json
 import math
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 
@@ -51,6 +52,12 @@ def command_options(command):
         if word.startswith("--") and word[2:] in CHECKED_OPTIONS:
             out[word[2:]] = command[i + 1]
     return out
+
+
+def same_job(config, command):
+    """True iff an output's config record has the values `command` gives for the
+    CHECKED_OPTIONS (the same agent, env and seed)."""
+    return all(str(config.get(name)) == value for name, value in command_options(command).items())
 
 
 def output_complete(path, episodes, command=None):
@@ -73,9 +80,8 @@ def output_complete(path, episodes, command=None):
         return False
     if config.get("trials", 1) != 1:
         return False
-    for name, value in command_options(command or []).items():
-        if str(config.get(name)) != value:
-            return False
+    if not same_job(config, command or []):
+        return False
     return all(r.get("type") == "episode" and r.get("trial") == 0 and r.get("episode") == e
                for e, r in enumerate(rest))
 
@@ -158,8 +164,9 @@ def cmd_trial(argv):
 #   NAME.tK.ckpt            the run's checkpoint after its last whole segment (rtmba run --save;
 #                           kept when the trial is complete, so that it can be extended), and
 #   OUT.partial (+ TRACE.partial)  the output (and trace) lines of the episodes before it,
-# both replaced atomically after each segment, the lines first: the checkpoint's episode count
-# (rtmba checkpoint-info) is the truth, longer partial files are cut back to it on resume.
+# updated after each segment before the checkpoint is (OUT.partial replaced atomically, as its
+# config line changes; TRACE.partial appended to and synced): the checkpoint's episode count
+# (rtmba checkpoint-info) is the truth, longer or torn partial files are cut back to it on resume.
 # A segment's own checkpoint goes to NAME.tK.ckpt.next and replaces the kept one only once the
 # segment has ended well, so a segment stopped by a signal (whose checkpoint holds the stopped,
 # partial episode) or killed leaves the last whole segment to resume from.
@@ -204,12 +211,12 @@ def read_lines(path):
     return out
 
 
-def episodes_prefix(lines, k):
-    """The config line and the lines of episodes 0..k-1 (trial 0, none stopped) at the start of
-    an output's `lines`, or None if they are not all there."""
+def episodes_prefix(lines, k, first=0):
+    """The config line and the lines of k episodes first..first+k-1 (trial 0, none stopped) at
+    the start of an output's `lines`, or None if they are not all there."""
     if len(lines) < k + 1 or lines[0][1].get("type") != "config":
         return None
-    for e, (_, r) in enumerate(lines[1:k + 1]):
+    for e, (_, r) in enumerate(lines[1:k + 1], start=first):
         if r.get("type") != "episode" or r.get("trial") != 0 or r.get("episode") != e or \
                 r.get("stopped"):
             return None
@@ -224,6 +231,16 @@ def write_whole(path, lines):
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def append_whole(path, source):
+    """Appends the file `source` to `path` (created if missing) and syncs it: the trace partial
+    grows by each segment's lines instead of being rewritten whole (a torn tail is cut by
+    read_lines on resume)."""
+    with open(path, "ab") as out, open(source, "rb") as src:
+        shutil.copyfileobj(src, out)
+        out.flush()
+        os.fsync(out.fileno())
 
 
 def with_episodes(command, n):
@@ -263,8 +280,7 @@ def resume_point(ns, command):
         lines = episodes_prefix(read_lines(source), k)
         if lines is None:
             continue
-        config = lines[0][1]
-        if any(str(config.get(n)) != v for n, v in command_options(command).items()):
+        if not same_job(lines[0][1], command):
             continue
         trace = []
         if ns.trace:
@@ -299,6 +315,10 @@ def run_segments(ns, command, name):
         return 1
     else:
         print(f"  {name:<32} resumed after episode {done} ({ckpt})")
+        if ns.trace:
+            # Cut back once to the checkpoint's episodes; each segment appends its own.
+            write_whole(ns.trace + ".partial", trace)
+    del trace
     segments = [g for g in (json.loads(lines[0]).get("segments", []) if lines else [])
                 if g["first_episode"] + g["episodes"] <= done]
     tag = f".part-{os.uname().nodename}-{os.getpid()}"
@@ -313,10 +333,10 @@ def run_segments(ns, command, name):
         with open(log, "w", encoding="utf-8") as err:
             rc = subprocess.run(full, stderr=err, check=False).returncode
         seg = read_lines(tmp_out)
-        ok = rc == 0 and len(seg) == n + 1 and all(
-            r.get("type") == "episode" and r.get("episode") == done + i and not r.get("stopped")
-            for i, (_, r) in enumerate(seg[1:])) and os.path.exists(ckpt + ".next")
-        seg_trace = read_lines(tmp_trace) if tmp_trace else []
+        ok = rc == 0 and len(seg) == n + 1 and episodes_prefix(seg, n, first=done) is not None \
+            and os.path.exists(ckpt + ".next")
+        if ok and tmp_trace:
+            append_whole(ns.trace + ".partial", tmp_trace)  # before the checkpoint moves on
         for p in (tmp_out, tmp_trace):
             if p and os.path.exists(p):
                 os.remove(p)
@@ -332,16 +352,14 @@ def run_segments(ns, command, name):
                          "loaded_from": config.get("loaded_from")})
         first = lines[0] if lines else seg[0][0]
         lines = [joined_config(first, segments, done + n)] + lines[1:] + [t for t, _ in seg[1:]]
-        trace += [t for t, _ in seg_trace]
         wall += sum(r.get("wall_seconds", 0.0) for _, r in seg[1:])
-        if ns.trace:
-            write_whole(ns.trace + ".partial", trace)
         write_whole(ns.out + ".partial", lines)
         os.replace(ckpt + ".next", ckpt)
         done += n
     lines[0] = joined_config(lines[0], segments, ns.episodes)
+    # The trace first, the output last (as an unsegmented trial).
     if ns.trace:
-        write_whole(ns.trace, trace)  # the trace first, the output last (as an unsegmented trial)
+        os.replace(ns.trace + ".partial", ns.trace)
     write_whole(ns.out, lines)
     for p in partials + [log]:
         if os.path.exists(p):

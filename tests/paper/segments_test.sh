@@ -106,7 +106,10 @@ echo "== a crash after the partial output was written, before the checkpoint was
 car 4 "${BIN}" "${D}/crash" --checkpoint-every 2 >/dev/null
 { head -n 7 "${D}/whole10.jsonl"; head -n 8 "${D}/whole10.jsonl" | tail -n 1 | head -c 40; } \
   >"${D}/crash.jsonl.partial"
-head -n 1200 "${D}/whole10.trace.jsonl" >"${D}/crash.trace.jsonl.partial"
+# The partial trace holds more than 4 episodes too, and ends in a torn line (cut on resume, before
+# the segments append theirs).
+{ head -n 1200 "${D}/whole10.trace.jsonl"; sed -n 1201p "${D}/whole10.trace.jsonl" | head -c 30; } \
+  >"${D}/crash.trace.jsonl.partial"
 car 10 "${BIN}" "${D}/crash" --checkpoint-every 4 | tee "${WORK}/crash.log"
 grep -q 'resumed after episode 4' "${WORK}/crash.log" || fail "crash: did not resume after 4"
 [[ "$(returns "${D}/whole10.jsonl")" == "$(returns "${D}/crash.jsonl")" ]] ||
