@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // rtmba-car-study: what limits learning on the random-velocities car task
-// (docs/car_study.md#what-limits-learning). Five measurements, each printing a markdown table (or
+// (docs/car_study.md#what-limits-learning). Six measurements, each printing a markdown table (or
 // one row of it):
 //
 //   model     the TEXPLORE random forest (the CLI's texplore settings) trained on the first N of a
@@ -15,7 +15,10 @@
 //   curve     planning's own learning curve: cost / optimum's per window of episodes, the fixed
 //             model's planner carrying its values over (--ucb-constant, --q-init: UCT's settings);
 //   learn     the same for the learning agent (the sequential TEXPLORE agent, learned or known
-//             reward).
+//             reward);
+//   bound     the return bound UCT's --initial-values bound starts unvisited cells at, against
+//             the optimum's value-to-go along the optimum's own trajectory, by kind of episode
+//             (with lag, the brake's position observed: the benchmark's car).
 //
 // Everything is sequential with iteration budgets and fixed seeds: the same command prints the
 // same table.
@@ -624,6 +627,98 @@ int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool 
   return 0;
 }
 
+// ---- (d) the return bound against the optimum's values -----------------------------------------
+
+// The kinds of episode the bound is reported by: the target above the start, below it but above
+// 0, at 0 (below the start), and at the start.
+const char* episode_kind(double start, double target) {
+  if (target > start) {
+    return "speed up";
+  }
+  if (target < start) {
+    return target > 0.0 ? "slow down to v* > 0" : "slow down to 0";
+  }
+  return "hold";
+}
+
+// For the first `episodes` episodes of rtmba run --env carrandom --lag --brake-position --seed S:
+// the optimum's action sequence (solve_car_optimum), replayed; at each step of `steps` the
+// bound CarVelocity::return_bound(s, gamma) is compared with the discounted return of the
+// optimum's remaining actions from s (its value-to-go within the episode, a lower bound of V*).
+// One row per kind of episode and step: the states, the mean value-to-go, the mean bound, the
+// mean gap (bound - value) and the gap as a fraction of the mean |value|.
+int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
+  std::vector<int> steps;
+  for (const double k : parse_list(step_list, 0.0, 199.0, "--steps")) {
+    steps.push_back(static_cast<int>(k));
+  }
+  const double gamma = texplore_defaults(seed).gamma;
+  const CarVelocityConfig cc = car_config(true, rtmba::trial_seeds(seed, 0).env, true);
+  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, episodes);
+  // The lag benchmark's optimum cells and beam (benchmarks/paper/fig_car_random.sh): the default
+  // cells take minutes per episode with lag.
+  rtmba::CarOptimumConfig cells;
+  cells.velocity_cell = 0.005;
+  cells.brake_cell = 0.01;
+  cells.brake_velocity_cell = 0.02;
+  cells.max_states = 5000;
+  struct Sums {
+    int states = 0;
+    double value = 0.0;
+    double bound = 0.0;
+  };
+  const std::vector<std::string> kinds = {"speed up", "slow down to v* > 0", "slow down to 0",
+                                          "hold"};
+  std::vector<std::vector<Sums>> sums(kinds.size(), std::vector<Sums>(steps.size()));
+  for (const CarVelocity& start : starts) {
+    const int horizon = start.max_steps();
+    const rtmba::CarOptimum best = rtmba::solve_car_optimum(start, horizon, cells);
+    // The states along the optimum's trajectory and the rewards it collects.
+    std::vector<State> states;
+    std::vector<double> rewards;
+    CarVelocity sim = start;
+    for (const Action a : best.actions) {
+      states.push_back(sim.sensation());
+      rewards.push_back(sim.apply(a));
+    }
+    std::vector<double> to_go(rewards.size() + 1, 0.0);
+    for (std::size_t t = rewards.size(); t-- > 0;) {
+      to_go[t] = rewards[t] + gamma * to_go[t + 1];
+    }
+    const State& s0 = states.front();
+    const std::string kind = episode_kind(s0[1], s0[0]);
+    const auto ki = static_cast<std::size_t>(
+        std::find(kinds.begin(), kinds.end(), kind) - kinds.begin());
+    for (std::size_t j = 0; j < steps.size(); ++j) {
+      const auto t = static_cast<std::size_t>(steps[j]);
+      if (t >= states.size()) {
+        continue;
+      }
+      Sums& x = sums[ki][j];
+      ++x.states;
+      x.value += to_go[t];
+      x.bound += CarVelocity::return_bound(cc, states[t], gamma);
+    }
+  }
+  std::cout << "| kind of episode | step | states | optimum's value-to-go | bound | bound - value "
+               "| gap / abs value |\n|---|---:|---:|---:|---:|---:|---:|\n";
+  for (std::size_t i = 0; i < kinds.size(); ++i) {
+    for (std::size_t j = 0; j < steps.size(); ++j) {
+      const Sums& x = sums[i][j];
+      if (x.states == 0) {
+        continue;
+      }
+      const double v = x.value / x.states;
+      const double b = x.bound / x.states;
+      std::cout << "| " << kinds[i] << " | " << steps[j] << " | " << x.states << " | "
+                << fixed(v, 1) << " | " << fixed(b, 1) << " | " << fixed(b - v, 1) << " | "
+                << (v != 0.0 ? fixed(100.0 * (b - v) / std::abs(v), 0) + " %" : std::string("-"))
+                << " |\n";
+    }
+  }
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{
       "What limits learning on carrandom: model accuracy, planning budget and depth, grid "
@@ -699,12 +794,22 @@ int run(int argc, char** argv) {
   learn->add_option("--depth", curve_depth, "UCT depth")->check(CLI::Range(0, 100000));
   learn->add_option("--window", window, "episodes per window")->check(CLI::Range(1, 1000));
   learn->add_flag("--known-reward", known, "plan with the task's reward (KnownReward)");
+  CLI::App* bound = app.add_subcommand(
+      "bound", "the return bound (--initial-values bound) against the optimum's values, with lag");
+  int bound_episodes = 50;
+  std::string bound_steps = "0,10,20,40";
+  bound->add_option("--episodes", bound_episodes, "episodes (start states)")
+      ->check(CLI::Range(1, 1000));
+  bound->add_option("--steps", bound_steps, "steps of each episode compared, comma-separated");
   CLI11_PARSE(app, argc, argv);
 
   popt.seed = seed;
   popt.explore = explore;
   if (*model) {
     return run_model(seed, sizes, test_size, explore);
+  }
+  if (*bound) {
+    return run_bound(seed, bound_episodes, bound_steps);
   }
   if (*planning) {
     return run_planning(popt, rollouts, depths);
