@@ -694,52 +694,6 @@ Action bang_bang(const State& s) {
 
 }  // namespace
 
-TEST_CASE("CarVelocity: with lag the return bound lets a brake at rest speed up only as it can",
-          "[env][car]") {
-  // Slowing from 7 m/s to 0 with the brake at rest (as at every episode's start): pressing the
-  // brake at every step is the fastest stop. The bound stays above its return, and within 15 %
-  // of it (a brake taken to move at its top velocity from the first step put the bound 46 %
-  // above it: docs/car_study.md#initial-values-from-a-return-bound).
-  constexpr double kGamma = 0.99;
-  CarVelocityConfig cfg;
-  cfg.brake_lag = true;
-  cfg.observe_brake_position = true;
-  CarVelocity env(cfg);
-  State start = env.sensation();
-  start[0] = 0.0;
-  start[1] = 7.0;
-  start[2] = 0.0;
-  start[3] = 0.0;
-  start[4] = 0.0;
-  env.set_state(start);
-  const double bound = env.return_bound(start, kGamma);
-  const double pressed = discounted_return(
-      env, kGamma, 200, [](const State& /*s*/) { return CarVelocity::kBrakeUp; });
-  CAPTURE(bound, pressed);
-  CHECK(pressed <= bound);
-  CHECK(bound - pressed <= 0.15 * std::abs(pressed));
-  // Just after a release, the brake back at 0 and its actuator still moving down (the state the
-  // velocity bound of position 0 is argued for): pressed again at once, still below the bound.
-  env.set_state(start);
-  for (int k = 0; k < 15; ++k) {
-    env.apply(CarVelocity::kBrakeUp);
-  }
-  while (env.true_brake() > 0.0) {
-    env.apply(CarVelocity::kThrottleUp);
-  }
-  REQUIRE(env.brake_velocity() < 0.0);
-  State released = env.sensation();
-  released[0] = 0.0;
-  const double released_velocity = env.brake_velocity();
-  env.set_state(released);
-  env.set_brake_actuator(0.0, released_velocity);
-  const double released_bound = env.return_bound(released, kGamma);
-  const double pressed_again = discounted_return(
-      env, kGamma, 200, [](const State& /*s*/) { return CarVelocity::kBrakeUp; });
-  CAPTURE(released_bound, pressed_again);
-  CHECK(pressed_again <= released_bound);
-}
-
 TEST_CASE("CarVelocity: the return bound is above every policy's return and 0 at the target",
           "[env][car]") {
   const std::vector<CarVelocityConfig> configs{

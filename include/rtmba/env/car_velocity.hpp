@@ -267,13 +267,10 @@ class CarVelocity {
   /// and brake as far as their rate limits let them be by that step: a target moves 0.1 per
   /// action and acts from the next step; the lagged brake's position (observed with
   /// observe_brake_position, else taken as anywhere in [0, 1]) moves at most kMaxBrakeVelocity
-  /// per second, and when pressed, at most as fast as the actuator's velocity can grow from what
-  /// the observed position (or velocity) allows; drag is counted only where it helps (slowing
-  /// down: at the bound's own velocity, which is at most the car's). 0 at the target, more
-  /// negative the further from it; the sum stops after kReturnBoundSteps steps (the rest, all
-  /// negative, left out keeps it a bound). A bound for the states the car reaches from an
-  /// episode's start (set_brake_actuator() can set others). UCT can start the cells it has not
-  /// visited at it (TexploreOptions::initial_values,
+  /// per second; drag is counted only where it helps (slowing down: at the bound's own velocity,
+  /// which is at most the car's). 0 at the target, more negative the further from it; the sum stops
+  /// after kReturnBoundSteps steps (the rest, all negative, left out keeps it a bound). UCT can
+  /// start the cells it has not visited at it (TexploreOptions::initial_values,
   /// docs/car_study.md#initial-values-from-a-return-bound).
   /// @throws std::invalid_argument if gamma is outside [0, 1) or `s` has not num_features()
   /// features.
@@ -302,25 +299,6 @@ class CarVelocity {
     // The brake position step k (0: the next) drives with: at most `hi`, at least `lo`.
     const bool rate_limited =
         cfg.brake_lag && cfg.observe_brake_position && hz >= kMinBrakeVelocityHz;
-    // With the rate limit, the lag model's velocity is v' = v + (kBrakeVelocityGain (u - p) - v)
-    // a in each step (a = kBrakeVelocityRate / hz <= 1, u the brake target in effect, at most
-    // brake0 + 0.1 k in step k, and p >= 0), so the actuator's velocity in step k is at most
-    // pressing_velocity: from the observed velocity (observe_brake_velocity), else from
-    // (1 - a) hz p + a kBrakeVelocityGain (the step before moved the brake by its velocity / hz to
-    // p, or down to 0, so that velocity was at most hz p; the car starts at rest), at most
-    // kMaxBrakeVelocity; then v_{k+1} <= (1 - a) v_k + a kBrakeVelocityGain min(1, brake0 + 0.1 k).
-    // (docs/car_study.md#initial-values-from-a-return-bound measures how much this tightens the
-    // bound where the car must slow down.)
-    const double a = kBrakeVelocityRate / hz;
-    double pressing_velocity = 0.0;
-    double pressed = 0.0;  // the position step k drives with, at most (rate_limited)
-    if (rate_limited) {
-      pressed = s[4];
-      pressing_velocity =
-          cfg.observe_brake_velocity
-              ? std::clamp(s[5], -kMaxBrakeVelocity, kMaxBrakeVelocity)
-              : std::min(kMaxBrakeVelocity, (1.0 - a) * hz * s[4] + a * kBrakeVelocityGain);
-    }
     const auto brake_reach = [&](int k, bool hi) {
       if (!cfg.brake_lag) {
         return hi ? std::min(kMaxBrake, brake0 + kPedalStep * k) : (k == 0 ? brake0 : 0.0);
@@ -328,20 +306,13 @@ class CarVelocity {
       if (!rate_limited) {
         return hi ? kMaxBrake : 0.0;
       }
-      if (hi) {
-        return pressed;
-      }
-      return std::max(0.0, s[4] - kMaxBrakeVelocity * (k + 1) / hz);
+      const double moved = kMaxBrakeVelocity * (k + 1) / hz;
+      return hi ? std::min(kMaxBrake, s[4] + moved) : std::max(0.0, s[4] - moved);
     };
     double error = std::abs(s[1] - target);
     double sum = 0.0;
     double discount = 1.0;
     for (int k = 0; k < kReturnBoundSteps && error > 0.0; ++k) {
-      if (rate_limited) {
-        pressed = std::min(kMaxBrake, std::max(0.0, pressed + pressing_velocity / hz));
-        pressing_velocity = (1.0 - a) * pressing_velocity +
-                            a * kBrakeVelocityGain * std::min(kMaxBrake, brake0 + kPedalStep * k);
-      }
       sum += discount * kRewardScale * error;
       discount *= gamma;
       double rate = 0.0;  // the most |v - v*| can shrink by per second in step k
