@@ -662,11 +662,13 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   cells.brake_cell = 0.01;
   cells.brake_velocity_cell = 0.02;
   cells.max_states = 5000;
+
   struct Sums {
     int states = 0;
     double value = 0.0;
     double bound = 0.0;
   };
+
   const std::vector<std::string> kinds = {"speed up", "slow down to v* > 0", "slow down to 0",
                                           "hold"};
   std::vector<std::vector<Sums>> sums(kinds.size(), std::vector<Sums>(steps.size()));
@@ -687,8 +689,8 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
     }
     const State& s0 = states.front();
     const std::string kind = episode_kind(s0[1], s0[0]);
-    const auto ki = static_cast<std::size_t>(
-        std::find(kinds.begin(), kinds.end(), kind) - kinds.begin());
+    const auto ki =
+        static_cast<std::size_t>(std::find(kinds.begin(), kinds.end(), kind) - kinds.begin());
     for (std::size_t j = 0; j < steps.size(); ++j) {
       const auto t = static_cast<std::size_t>(steps[j]);
       if (t >= states.size()) {
