@@ -24,6 +24,7 @@
 // same table.
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -631,14 +632,18 @@ int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool 
 
 // The kinds of episode the bound is reported by: the target above the start, below it but above
 // 0, at 0 (below the start), and at the start.
-const char* episode_kind(double start, double target) {
+constexpr std::array<const char*, 4> kEpisodeKinds = {"speed up", "slow down to v* > 0",
+                                                      "slow down to 0", "hold"};
+
+// The index in kEpisodeKinds of an episode from `start` to `target`.
+std::size_t episode_kind(double start, double target) {
   if (target > start) {
-    return "speed up";
+    return 0;
   }
   if (target < start) {
-    return target > 0.0 ? "slow down to v* > 0" : "slow down to 0";
+    return target > 0.0 ? 1 : 2;
   }
-  return "hold";
+  return 3;
 }
 
 // For the first `episodes` episodes of rtmba run --env carrandom --lag --brake-position --seed S:
@@ -669,9 +674,7 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
     double bound = 0.0;
   };
 
-  const std::vector<std::string> kinds = {"speed up", "slow down to v* > 0", "slow down to 0",
-                                          "hold"};
-  std::vector<std::vector<Sums>> sums(kinds.size(), std::vector<Sums>(steps.size()));
+  std::vector<std::vector<Sums>> sums(kEpisodeKinds.size(), std::vector<Sums>(steps.size()));
   for (const CarVelocity& start : starts) {
     const int horizon = start.max_steps();
     const rtmba::CarOptimum best = rtmba::solve_car_optimum(start, horizon, cells);
@@ -688,9 +691,7 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
       to_go[t] = rewards[t] + gamma * to_go[t + 1];
     }
     const State& s0 = states.front();
-    const std::string kind = episode_kind(s0[1], s0[0]);
-    const auto ki =
-        static_cast<std::size_t>(std::find(kinds.begin(), kinds.end(), kind) - kinds.begin());
+    const std::size_t ki = episode_kind(s0[1], s0[0]);
     for (std::size_t j = 0; j < steps.size(); ++j) {
       const auto t = static_cast<std::size_t>(steps[j]);
       if (t >= states.size()) {
@@ -704,7 +705,7 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   }
   std::cout << "| kind of episode | step | states | optimum's value-to-go | bound | bound - value "
                "| gap / abs value |\n|---|---:|---:|---:|---:|---:|---:|\n";
-  for (std::size_t i = 0; i < kinds.size(); ++i) {
+  for (std::size_t i = 0; i < kEpisodeKinds.size(); ++i) {
     for (std::size_t j = 0; j < steps.size(); ++j) {
       const Sums& x = sums[i][j];
       if (x.states == 0) {
@@ -712,7 +713,7 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
       }
       const double v = x.value / x.states;
       const double b = x.bound / x.states;
-      std::cout << "| " << kinds[i] << " | " << steps[j] << " | " << x.states << " | "
+      std::cout << "| " << kEpisodeKinds[i] << " | " << steps[j] << " | " << x.states << " | "
                 << fixed(v, 1) << " | " << fixed(b, 1) << " | " << fixed(b - v, 1) << " | "
                 << (v != 0.0 ? fixed(100.0 * (b - v) / std::abs(v), 0) + " %" : std::string("-"))
                 << " |\n";
