@@ -36,6 +36,7 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   o.gamma = cfg.real("--gamma");
   o.lambda = cfg.real("--lambda");
   o.max_depth = cfg.int32("--max-depth");
+  o.root_tries = cfg.int32("--root-tries");
   o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
   o.initial_values = cfg.text("--initial-values") == "bound" ? InitialValues::kReturnBound
                                                              : InitialValues::kOptimistic;
@@ -127,15 +128,16 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 7> kOptions{
-      "--actrate",      "--lambda",    "--max-depth",     "--rollouts",
-      "--ucb-constant", "--uct-query", "--initial-values"};
+  static constexpr std::array<std::string_view, 8> kOptions{
+      "--actrate",      "--lambda",    "--max-depth",      "--rollouts",
+      "--ucb-constant", "--uct-query", "--initial-values", "--root-tries"};
 
   static void fields(const RunConfig& cfg, Json& j) {
     const auto rollouts = cfg.maybe_integer("--rollouts");
     j["actrate"] = cfg.real("--actrate");
     j["lambda"] = cfg.real("--lambda");
     j["max_depth"] = cfg.int32("--max-depth");
+    j["root_tries"] = cfg.int32("--root-tries");
     j["uct_query"] = cfg.text("--uct-query");
     j["initial_values"] = cfg.text("--initial-values");
     j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
@@ -150,6 +152,7 @@ struct UctChoice {
                      Json& agent) {
     agent["lambda"] = cfg.real("--lambda");
     agent["max_depth"] = cfg.int32("--max-depth");
+    agent["root_tries"] = cfg.int32("--root-tries");
     agent["uct_query"] = cfg.text("--uct-query");
     agent["initial_values"] = cfg.text("--initial-values");
     agent["actrate"] = cfg.real("--actrate");
@@ -322,8 +325,8 @@ struct ModelBased {
                            return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
                          },
                          "UCT planners and threaded agents"});
-    for (const char* o :
-         {"--lambda", "--max-depth", "--ucb-constant", "--uct-query", "--initial-values"}) {
+    for (const char* o : {"--lambda", "--max-depth", "--ucb-constant", "--uct-query",
+                          "--initial-values", "--root-tries"}) {
       f.options.push_back(
           {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
            "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
@@ -394,6 +397,15 @@ std::vector<OptionSpec> model_based_specs() {
                           "episode at 20 Hz; docs/car_study.md#the-rollout-depth)");
   depth.default_integer = UCTConfig{}.max_depth;
   depth.limit = limits::kRolloutDepth;
+  OptionSpec root = spec("--root-tries", OptionKind::kInt,
+                         "UCT: each plan from a new state starts with this many rollouts per "
+                         "action that take the actions in turn at the root (then UCB1), so every "
+                         "action's value at the current state is re-estimated at every step (a "
+                         "small --ucb-constant otherwise stops trying an action whose value fell "
+                         "behind, which then keeps an old model's value); 0: UCB1 from the first "
+                         "rollout, as the reference (docs/car_study.md#stale-values-at-the-root)");
+  root.default_integer = UCTConfig{}.root_tries;
+  root.limit = limits::kRootTries;
   OptionSpec query =
       spec("--uct-query", OptionKind::kText,
            "where UCT's rollouts query the model: actual (at the real-valued rollout state; the "
@@ -428,7 +440,7 @@ std::vector<OptionSpec> model_based_specs() {
            "starts below one near it; docs/car_study.md#initial-values-from-a-return-bound)");
   initial.default_text = "optimistic";
   initial.choices = {"optimistic", "bound"};
-  return {model, planner, rollouts, lambda, depth, query, initial, nmodels, m, known, ucb};
+  return {model, planner, rollouts, lambda, depth, root, query, initial, nmodels, m, known, ucb};
 }
 
 }  // namespace

@@ -411,6 +411,30 @@ TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "
                     "--max-depth is -1, expected a value in [0, ");
 }
 
+TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cli]") {
+  ScratchDir dir("root_tries");
+  const std::string run =
+      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --clock lockstep "
+      "--episodes 1 --seed 3 --ucb-constant 1 --out ";
+  REQUIRE(dir.run(run + "r0.jsonl").exit_code == 0);
+  REQUIRE(dir.run(run + "r4.jsonl --root-tries 4").exit_code == 0);
+  const auto r0 = read_json_lines(dir.path() / "r0.jsonl");
+  const auto r4 = read_json_lines(dir.path() / "r4.jsonl");
+  REQUIRE(r0.size() == 2);
+  REQUIRE(r4.size() == 2);
+  CHECK(r0[0].at("root_tries") == 0);
+  CHECK(r4[0].at("root_tries") == 4);
+  CHECK(r4[0].at("settings").at("agent").at("root_tries") == 4);
+  // 4 x 5 actions = 20: every rollout of every step takes its turn at the root, so the values,
+  // and with them the actions, differ from UCB1's; the work is the same.
+  CHECK(r4[1].at("stats").at("planner.rollouts") == r0[1].at("stats").at("planner.rollouts"));
+  CHECK(r4[1].at("return") != r0[1].at("return"));
+  check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --root-tries 2",
+                    "--root-tries applies only to the UCT planners");
+  check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --root-tries -1",
+                    "--root-tries is -1, expected a value in [0, 1000000]");
+}
+
 TEST_CASE(
     "cli: --known-reward plans with the car's reward function, and tasks without one refuse it",
     "[cli]") {

@@ -81,6 +81,15 @@ TEST_CASE("config limits: work per step is bounded so that a step finishes", "[p
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
         "UCT: max_depth is 100001, expected a value in [0, 100000]");
   uc = UCTConfig{};
+  uc.root_tries = 1'000'000;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }).empty());
+  uc.root_tries = 1'000'001;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
+        "UCT: root_tries is 1000001, expected a value in [0, 1000000]");
+  uc.root_tries = -1;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
+        "UCT: root_tries is -1, expected a value in [0, 1000000]");
+  uc = UCTConfig{};
   uc.max_rollouts_per_plan = 10'000'001;
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
         "UCT: max_rollouts_per_plan is 10000001, expected a value in [1, 10000000]");

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -372,6 +373,64 @@ TEST_CASE("UCT: a new snapshot caps the visit counts at 10 per action and 10 tim
   CHECK(uct.stats().at("model_changes") == 2.0);
   // The values survive the change.
   CHECK(uct.value(st(0.5), 0) == Approx(1.0).margin(1e-6));
+}
+
+TEST_CASE("UCT: root tries re-estimate an action UCB1 has stopped trying", "[planner][uct]") {
+  // Exploration constant 0 makes UCB1 greedy; both arms start at 2 (above both rewards), so each
+  // is tried once, and then arm 0 (reward 1) stays ahead of arm 1 (reward 0.5) and arm 1 is never
+  // tried again: when the model changes to pay 2 on arm 1, its value stays what the old model
+  // made it. root_tries 3 starts every plan with arms 0, 1, 0, 1, 0, 1 and so finds the change.
+  for (const int tries : {0, 3}) {
+    UCTConfig cfg = config();
+    cfg.ucb_constant = 0.0;
+    cfg.q_init_lo = 2.0;
+    cfg.q_init_hi = 2.0;
+    cfg.root_tries = tries;
+    auto uct = planner_for(TwoArmModel{1.0, 0.5}, cfg);
+    Rng rng = make_rng(5);
+    uct.plan(st(0.5), Budget::iterations_only(100), rng);
+    REQUIRE(uct.best_action(st(0.5)) == 0);
+    // N(s, a) starts at 1: arm 1 was tried once, or three times.
+    CHECK(uct.action_visits(st(0.5), 1) == 1 + (tries == 0 ? 1 : tries));
+    const double old_value = uct.value(st(0.5), 1);
+    CHECK(old_value < 1.0);
+    uct.set_model(std::make_shared<const TwoArmModel>(TwoArmModel{1.0, 2.0}));
+    uct.plan(st(0.5), Budget::iterations_only(100), rng);
+    CAPTURE(tries, old_value, uct.value(st(0.5), 1));
+    if (tries == 0) {
+      CHECK(uct.action_visits(st(0.5), 1) == 2);
+      CHECK(uct.value(st(0.5), 1) == old_value);
+      CHECK(uct.best_action(st(0.5)) == 0);
+    } else {
+      CHECK(uct.action_visits(st(0.5), 1) >= 4 + tries);
+      CHECK(uct.value(st(0.5), 1) > 1.0);
+      CHECK(uct.best_action(st(0.5)) == 1);
+    }
+  }
+}
+
+TEST_CASE("UCT: plan_step takes the root's turn it is told and none without a count",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.ucb_constant = 0.0;
+  cfg.q_init_lo = 2.0;
+  cfg.q_init_hi = 2.0;
+  cfg.root_tries = 2;
+  auto uct = planner_for(TwoArmModel{1.0, 0.5}, cfg);
+  Rng rng = make_rng(5);
+  uct.plan(st(0.5), Budget::iterations_only(50), rng);  // arms 0, 1, 0, 1, then greedy arm 0
+  REQUIRE(uct.action_visits(st(0.5), 1) == 3);          // N(s, a) starts at 1
+  // Turns are for the first root_tries x |A| = 4 plan steps from a state: nth 1 and 3 are arm
+  // 1's; nth 4 and beyond, and plan_step without a count, are UCB1's (greedy: arm 0).
+  uct.plan_step(st(0.5), rng, 3);
+  CHECK(uct.action_visits(st(0.5), 1) == 4);
+  uct.plan_step(st(0.5), rng, 1);
+  CHECK(uct.action_visits(st(0.5), 1) == 5);
+  uct.plan_step(st(0.5), rng, 4);
+  uct.plan_step(st(0.5), rng);
+  uct.plan_step(st(0.5), rng, std::numeric_limits<std::uint64_t>::max());
+  CHECK(uct.action_visits(st(0.5), 1) == 5);
+  CHECK(uct.stats().at("rollouts") == 55.0);
 }
 
 TEST_CASE("UCT: the same seeds and iteration budget give bit-identical values", "[planner][uct]") {

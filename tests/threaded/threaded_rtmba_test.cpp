@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -183,6 +184,57 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
     CHECK(p.steps_without_state == 0);
     CHECK(p.steps_without_model == 0);
     CHECK(*p.max_inside == 1);  // no kParallelPlanSteps: the two threads take turns
+  });
+}
+
+namespace {
+
+// A SerialPlanner that also takes the count of plan steps from the same state (as UCT does for
+// its root_tries) and records it with the state; the agent serializes its calls.
+struct CountingPlanner : SerialPlanner {
+  using SerialPlanner::plan_step;
+  std::vector<std::pair<double, std::uint64_t>> counted;
+
+  void plan_step(const State& from, rtmba::Rng& rng, std::uint64_t nth) {
+    counted.emplace_back(from[0], nth);
+    SerialPlanner::plan_step(from, rng);
+  }
+};
+
+static_assert(rtmba::PlannerFor<CountingPlanner, FakeModel>);
+
+}  // namespace
+
+TEST_CASE("ThreadedRTMBA: a planner that takes the count is told its plan steps from each state",
+          "[threaded][agent]") {
+  CountingPlanner planner;
+  auto signal = planner.signal;
+  ThreadedRTMBA<FakeModel, CountingPlanner> agent(FakeModel{}, planner, config());
+  agent.first_action(st(1.0));
+  REQUIRE(signal->wait_steps(20));
+  agent.next_action(0.0, st(2.0));
+  REQUIRE(signal->wait_steps(60));
+  agent.next_action(0.0, st(3.0));
+  REQUIRE(signal->wait_steps(100));
+  agent.stop();
+  agent.inspect_planner([](const CountingPlanner& p) {
+    REQUIRE(p.counted.size() >= 100);
+    CHECK(p.counted.size() == p.steps);  // every plan step was told its count
+    // One planning thread: from each state the counts run 0, 1, 2, ... and start again at 0
+    // when the state changes.
+    std::uint64_t expected = 0;
+    double state = p.counted.front().first;
+    for (const auto& [from, nth] : p.counted) {
+      if (from != state) {
+        state = from;
+        expected = 0;
+      }
+      CAPTURE(from, nth, expected);
+      REQUIRE(nth == expected);
+      ++expected;
+    }
+    CHECK(p.counted.front() == std::pair<double, std::uint64_t>{1.0, 0});
+    CHECK(p.counted.back().first == 3.0);
   });
 }
 

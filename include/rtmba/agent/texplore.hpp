@@ -129,6 +129,9 @@ struct TexploreOptions {
   /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
   /// then bootstraps from the grid's values (docs/car_study.md#the-rollout-depth).
   int max_depth = UCTConfig{}.max_depth;
+  /// UCT's rollouts per action that start each plan from a new state, the root's action taken in
+  /// turn (UCTConfig::root_tries; docs/car_study.md#stale-values-at-the-root); 0: the reference.
+  int root_tries = UCTConfig{}.root_tries;
   /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
   QueryPoint uct_query = UCTConfig{}.query;
   /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
@@ -161,6 +164,7 @@ template <Model M>
   uc.gamma = options.gamma;
   uc.lambda = options.lambda;
   uc.max_depth = options.max_depth;
+  uc.root_tries = options.root_tries;
   uc.ucb_constant = options.ucb_constant;
   uc.query = options.uct_query;
   if (options.initial_values == InitialValues::kReturnBound) {

@@ -71,6 +71,18 @@ struct UCTConfig {
   double lambda = kDefaultUctLambda;
   /// @brief A rollout ends after max_depth + 1 simulated steps by bootstrapping from max Q.
   int max_depth = 200;
+  /// @brief Each plan from a new state starts with this many rollouts per action whose first
+  /// action is not UCB1's but each action in turn (0, 1, ..., |A| - 1, 0, ...); UCB1 chooses
+  /// below the root, and at the root once they are done. With a small ucb_constant UCB1 stops
+  /// trying an action whose value fell behind, and that value then stays what an older model and
+  /// older values below it made it, above or below what the action is worth now; these rollouts
+  /// re-estimate every action at the current state at every step
+  /// (docs/car_study.md#stale-values-at-the-root). plan() counts its own rollouts;
+  /// plan_step(from, rng, nth) is told the count (ThreadedRTMBA counts per planning thread
+  /// from each new state); plan_step(from, rng) never takes a turn. 0: UCB1 from the first
+  /// rollout, as the reference. Not part of the checkpoint (a planner loads values whatever its
+  /// root_tries).
+  int root_tries = 0;
   /// @brief The UCB1 constant c in Q + c * sqrt(ln N(s) / N(s, a)); unset derives the reference's
   /// 2 * max(reward span, 1) / (1 - gamma).
   std::optional<double> ucb_constant;
@@ -117,7 +129,8 @@ struct UCTConfig {
 /// tree search with UCB1 action selection (Kocsis & Szepesvari 2006), eligibility traces and values
 /// generalised across depths. Each rollout starts from the given real-valued state and follows
 /// UCB1, `argmax_a Q(s, a) + c * sqrt(ln N(s) / N(s, a))` (exact ties broken at random), for up to
-/// max_depth + 1 model samples. Going back up, the first (outermost) occurrence of each cell on
+/// max_depth + 1 model samples (with UCTConfig::root_tries, a plan's first rollouts take each
+/// root action in turn instead). Going back up, the first (outermost) occurrence of each cell on
 /// the path updates `Q(s, a) += alpha * (ret - Q(s, a))` with alpha = 10 / (N(s, a) + 10) and
 /// passes up `lambda * ret + (1 - lambda) * max_a Q(s, a)`; a terminal step updates towards its
 /// reward. The values are never reset: on a model change (set_model() with a new snapshot) the
@@ -180,6 +193,7 @@ class UCT : public detail::GridPlanner<M> {
       detail::check_limit(*cfg_.ucb_constant, limits::kUcbConstant, "ucb_constant", kWhere);
     }
     detail::check_limit(cfg_.max_depth, limits::kRolloutDepth, "max_depth", kWhere);
+    detail::check_limit(cfg_.root_tries, limits::kRootTries, "root_tries", kWhere);
     detail::check_range(cfg_.step_size_offset, std::numeric_limits<double>::min(), kBig,
                         "step_size_offset", kWhere);
     detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
@@ -214,11 +228,20 @@ class UCT : public detail::GridPlanner<M> {
   /// Thread-safe (kParallelPlanSteps).
   /// @throws std::invalid_argument on a bad `from`, or if the model samples a next state of the
   /// wrong size or a non-finite value (nothing of that rollout is backed up).
-  void plan_step(const State& from, Rng& rng) {
+  void plan_step(const State& from, Rng& rng) { plan_step(from, rng, kNoTurn); }
+
+  /// @brief As plan_step(from, rng), for the `nth` rollout (from 0) of a plan from `from`: the
+  /// first root_tries x |A| of them start with action nth mod |A| (UCTConfig::root_tries).
+  /// Thread-safe (kParallelPlanSteps).
+  /// @throws std::invalid_argument as plan_step(from, rng).
+  void plan_step(const State& from, Rng& rng, std::uint64_t nth) {
     detail::check_state(from, this->num_features(), "UCT::plan_step");
     const auto [model, changes] = model_slot().load_with_changes();
     if (model) {
-      rollout(*model, static_cast<std::uint32_t>(changes), from, rng);
+      const auto na = static_cast<std::uint64_t>(this->num_actions());
+      const bool turn = nth < static_cast<std::uint64_t>(cfg_.root_tries) * na;
+      rollout(*model, static_cast<std::uint32_t>(changes), from, rng,
+              turn ? static_cast<Action>(nth % na) : kNoAction);
     }
   }
 
@@ -240,7 +263,7 @@ class UCT : public detail::GridPlanner<M> {
     const auto start = std::chrono::steady_clock::now();
     const std::int64_t limit = budget.iterations.value_or(cfg_.max_rollouts_per_plan);
     while (report.iterations < limit) {
-      plan_step(from, rng);
+      plan_step(from, rng, static_cast<std::uint64_t>(report.iterations));
       ++report.iterations;
       if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
         break;
@@ -314,6 +337,11 @@ class UCT : public detail::GridPlanner<M> {
   [[nodiscard]] const UCTConfig& config() const { return cfg_; }
 
  private:
+  // plan_step(from, rng): never a turn at the root.
+  static constexpr std::uint64_t kNoTurn = std::numeric_limits<std::uint64_t>::max();
+  // rollout(): no action given for the root.
+  static constexpr Action kNoAction = -1;
+
   struct Step {
     std::int64_t cell;
     Action action;
@@ -448,7 +476,8 @@ class UCT : public detail::GridPlanner<M> {
     }
   }
 
-  void rollout(const M& model, std::uint32_t epoch, const State& from, Rng& rng) {
+  // One rollout from `from`; its first action is `root` unless that is kNoAction (then UCB1's).
+  void rollout(const M& model, std::uint32_t epoch, const State& from, Rng& rng, Action root) {
     const StateSpace& sp = this->space();
     const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
     std::vector<Step> path;
@@ -463,7 +492,7 @@ class UCT : public detail::GridPlanner<M> {
         leaf = table().max_value(cell);
         break;
       }
-      const Action a = select_ucb(cell, epoch, rng);
+      const Action a = depth == 0 && root != kNoAction ? root : select_ucb(cell, epoch, rng);
       const bool first = insert_once(seen, cell);
       const State query = cfg_.query == QueryPoint::kCellCenter ? sp.center(cell) : x;
       const Outcome o = model.sample(query, a, rng);

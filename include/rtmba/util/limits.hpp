@@ -140,6 +140,10 @@ inline constexpr Limit<std::int64_t> kDynaBatch{1, 10'000'000};
 inline constexpr Limit<std::int64_t> kRolloutsPerStep{1, 10'000'000};
 /// @brief UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples.
 inline constexpr Limit<std::int64_t> kRolloutDepth{0, 100'000};
+/// @brief UCT's rollouts per action that start each plan from a new state with the root's
+/// action taken in turn (UCTConfig::root_tries, --root-tries): a million per action is more than
+/// the largest per-step budget, and each such rollout is an ordinary one.
+inline constexpr Limit<std::int64_t> kRootTries{0, 1'000'000};
 /// @brief Value iteration's sweeps per plan() (ValueIterationConfig::max_sweeps).
 inline constexpr Limit<std::int64_t> kSweeps{1, 1'000'000'000};
 
