@@ -12,3 +12,5 @@ foreach(_src IN LISTS _rtmba_tool_sources)
   # The commit and dirty flag their result files record (rtmba-car-optimum's config line).
   target_link_libraries(${_exe} PRIVATE rtmba_build_info)
 endforeach()
+# rtmba-car-study values reads run checkpoints (rtmba run --save) with the command's own reader.
+target_link_libraries(rtmba-car-study PRIVATE rtmba_cli_lib)

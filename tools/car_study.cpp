@@ -19,6 +19,11 @@
 //   bound     the return bound UCT's --initial-values bound starts unvisited cells at, against
 //             the optimum's value-to-go along the optimum's own trajectory, by kind of episode
 //             (with lag, the brake's position observed: the benchmark's car).
+//   values    a learned agent from a run checkpoint (rtmba run --save, or a sweep's trial
+//             checkpoint; a threaded texplore run of carrandom with --known-reward), its model
+//             and a copy of its values fixed and kept: UCT plans R rollouts per step from the
+//             car's state for each --root-tries given, on episodes beside the PID's, RTMBA / PID
+//             by kind of episode (docs/car_study.md#stale-values-at-the-root).
 //
 // Everything is sequential with iteration budgets and fixed seeds: the same command prints the
 // same table.
@@ -39,7 +44,9 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
+#include <rtmba/agent/checkpoint.hpp>
 #include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/env/car_optimum.hpp>
@@ -49,6 +56,8 @@
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
+
+#include "cli/run_checkpoint.hpp"
 
 namespace {
 
@@ -722,6 +731,199 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   return 0;
 }
 
+// ---- (e) a learned agent's values, re-planned with and without root tries ----------------------
+
+// CarVelocity's actions by number (its class comment).
+constexpr std::array<const char*, CarVelocity::kNumActions> kActionNames = {
+    "NOTHING", "THROTTLE_UP", "THROTTLE_DOWN", "BRAKE_UP", "BRAKE_DOWN"};
+
+// The lagged PID's return on each of the first `episodes` episodes of `cc` (rtmba run --agent
+// pid: PidConfig{}, the car's rate).
+std::vector<double> pid_returns(const CarVelocityConfig& cc, int episodes) {
+  CarVelocity env(cc);
+  std::vector<double> out;
+  for (int e = 0; e < episodes; ++e) {
+    env.reset();
+    rtmba::PidController pid(rtmba::PidConfig{}, cc.control_hz);
+    Action a = pid.first_action(env.sensation());
+    double ret = 0.0;
+    for (int t = 0; t < env.max_steps(); ++t) {
+      const double r = env.apply(a);
+      ret += r;
+      a = pid.next_action(r, env.sensation());
+    }
+    out.push_back(ret);
+  }
+  return out;
+}
+
+// A run checkpoint's learned agent: a threaded texplore run of carrandom with --known-reward (the
+// lag benchmark's), rebuilt from the run's configuration and loaded. Refuses any other run.
+struct LoadedAgent {
+  using KM = rtmba::KnownReward<rtmba::RandomForest>;
+  CarVelocityConfig car;
+  std::shared_ptr<const KM> model;
+  std::unique_ptr<rtmba::UCT<KM>> planner;
+  std::int64_t episodes = 0;
+};
+
+LoadedAgent load_agent(const std::string& path) {
+  const std::vector<std::uint8_t> bytes = rtmba::read_file(path, rtmba::kMaxCheckpointBytes);
+  const rtmba::cli::RunCheckpoint c = rtmba::cli::decode(bytes, path);
+  const nlohmann::ordered_json& id = c.identity;
+  const auto text = [&](const char* key) {
+    return id.contains(key) && id.at(key).is_string() ? id.at(key).get<std::string>() : "";
+  };
+  if (text("agent") != "texplore" || text("env") != "carrandom" ||
+      !id.value("known_reward", false) || !id.value("threaded", false)) {
+    throw std::invalid_argument(
+        path +
+        ": a run checkpoint of rtmba run --agent texplore --env "
+        "carrandom --known-reward (threaded) is needed; this one is --agent " +
+        text("agent") + " --env " + text("env"));
+  }
+  LoadedAgent out;
+  out.episodes = c.episodes;
+  out.car.task = rtmba::CarTask::kRandom;
+  out.car.brake_lag = id.at("lag").get<bool>();
+  out.car.observe_brake_position = id.at("brake_position").get<bool>();
+  out.car.observe_brake_velocity = id.at("brake_velocity").get<bool>();
+  out.car.control_hz = id.at("hz").get<double>();
+  const CarVelocity proto(out.car);
+  rtmba::TaskDescription task = rtmba::describe_task(proto);
+  rtmba::TexploreOptions o;
+  o.gamma = id.at("gamma").get<double>();
+  o.lambda = id.at("lambda").get<double>();
+  o.max_depth = id.at("max_depth").get<int>();
+  o.initial_values = text("initial_values") == "bound" ? rtmba::InitialValues::kReturnBound
+                                                       : rtmba::InitialValues::kOptimistic;
+  o.uct_query =
+      text("uct_query") == "center" ? rtmba::QueryPoint::kCellCenter : rtmba::QueryPoint::kActual;
+  if (!id.at("ucb_constant").is_null()) {
+    o.ucb_constant = id.at("ucb_constant").get<double>();
+  }
+  o.forest.num_trees = id.at("nmodels").get<int>();
+  o.forest.max_experiences = id.at("max_experiences").get<std::size_t>();
+  o.planner_threads = id.at("planner_threads").get<int>();
+  o.seed = id.at("settings").at("agent_seed").get<std::uint64_t>();
+  const rtmba::RewardFunction reward = [](const State& s, Action /*a*/) {
+    return CarVelocity::reward_of(s);
+  };
+  rtmba::ThreadedConfig tc;
+  tc.planner_threads = o.planner_threads;
+  auto agent = rtmba::assemble_threaded(
+      LoadedAgent::KM(rtmba::make_texplore_model(task, o), reward),
+      rtmba::make_texplore_planner<LoadedAgent::KM>(task, o), task, o.seed, tc);
+  rtmba::load_checkpoint_bytes(agent, c.agent, path);
+  out.model = agent.model();
+  out.planner = std::make_unique<rtmba::UCT<LoadedAgent::KM>>(
+      agent.inspect_planner([](const rtmba::UCT<LoadedAgent::KM>& p) { return p; }));
+  return out;
+}
+
+// The checkpoint's agent with its model fixed, re-planning `rollouts` per step (greedy actions)
+// on the first `episodes` episodes of carrandom with environment seed `env_seed`, for each root
+// tries value (each from the checkpoint's values, carried over the episodes), beside the PID.
+int run_values(const std::string& path,
+               const std::string& model_from,
+               std::uint64_t env_seed,
+               int episodes,
+               int rollouts,
+               const std::string& tries_list,
+               int show_episode,
+               int show_steps) {
+  const LoadedAgent agent = load_agent(path);
+  // --model-from: another checkpoint's model under these values (its car must be the same).
+  std::shared_ptr<const LoadedAgent::KM> model = agent.model;
+  if (!model_from.empty()) {
+    const LoadedAgent other = load_agent(model_from);
+    const CarVelocityConfig& a = agent.car;
+    const CarVelocityConfig& b = other.car;
+    if (a.brake_lag != b.brake_lag || a.observe_brake_position != b.observe_brake_position ||
+        a.observe_brake_velocity != b.observe_brake_velocity || a.control_hz != b.control_hz) {
+      throw std::invalid_argument("--model-from " + model_from + ": another car than " + path +
+                                  "'s (lag, observed brake, rate)");
+    }
+    model = other.model;
+  }
+  CarVelocityConfig cc = agent.car;
+  cc.seed = env_seed;
+  const std::vector<double> pid = pid_returns(cc, episodes);
+  std::cout
+      << "Checkpoint " << path << " (" << agent.episodes << " episodes"
+      << (model_from.empty() ? "" : "; the model of " + model_from) << ", " << model->inner().size()
+      << " experiences), environment seed " << env_seed << ", " << episodes << " episodes, "
+      << rollouts << " rollouts per step:\n\n"
+      << "| root tries | RTMBA / PID | speed up | slow down to v* > 0 | slow down to 0 | hold "
+         "| RTMBA mean | PID mean | s |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  std::ostringstream shown;  // --show-episode's steps, printed after the table
+  for (const double tries : parse_list(tries_list, 0.0, 1e6, "--root-tries")) {
+    rtmba::UCTConfig uc = agent.planner->config();
+    uc.root_tries = static_cast<int>(tries);
+    rtmba::UCT<LoadedAgent::KM> planner(agent.planner->space(), agent.planner->num_actions(),
+                                        CarVelocity(cc).reward_range(), uc);
+    rtmba::BinaryWriter w;
+    agent.planner->save(w);
+    rtmba::BinaryReader r(w.data(), path);
+    planner.load(r);
+    planner.set_model(model);
+    CarVelocity env(cc);
+    rtmba::Rng rng = rtmba::make_rng(env_seed, 1);
+    std::array<double, kEpisodeKinds.size()> rt{};
+    std::array<double, kEpisodeKinds.size()> base{};
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int e = 0; e < episodes; ++e) {
+      env.reset();
+      const State s0 = env.sensation();
+      double ret = 0.0;
+      const bool show = e + 1 == show_episode;
+      if (show) {
+        shown << "\nEpisode " << show_episode << " (" << fixed(s0[1], 0) << " -> "
+              << fixed(s0[0], 0) << " m/s), root tries " << uc.root_tries
+              << ": the values after planning and the greedy action\n\n| step | velocity | "
+                 "throttle target | brake target | brake position | action | Q(NOTHING) | "
+                 "Q(THROTTLE_UP) | Q(THROTTLE_DOWN) | Q(BRAKE_UP) | Q(BRAKE_DOWN) |\n"
+                 "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      }
+      for (int t = 0; t < env.max_steps(); ++t) {
+        const State s = env.sensation();
+        planner.plan(s, rtmba::Budget::iterations_only(rollouts), rng);
+        const Action a = planner.best_action(s);
+        if (show && t < show_steps) {
+          shown << "| " << t << " | " << fixed(s[1], 3) << " | " << fixed(s[2], 1) << " | "
+                << fixed(s[3], 1) << " | "
+                << (cc.observe_brake_position ? fixed(s[4], 3) : std::string("-")) << " | "
+                << kActionNames[static_cast<std::size_t>(a)] << " |";
+          for (const double q : planner.values(s)) {
+            shown << ' ' << fixed(q, 1) << " |";
+          }
+          shown << '\n';
+        }
+        ret += env.apply(a);
+      }
+      const std::size_t k = episode_kind(s0[1], s0[0]);
+      rt[k] += ret;
+      base[k] += pid[static_cast<std::size_t>(e)];
+    }
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    double rt_all = 0.0;
+    double pid_all = 0.0;
+    std::cout << "| " << uc.root_tries << " | ";
+    std::string kinds;
+    for (std::size_t k = 0; k < kEpisodeKinds.size(); ++k) {
+      rt_all += rt[k];
+      pid_all += base[k];
+      kinds += (base[k] != 0.0 ? fixed(rt[k] / base[k], 3) : std::string("-")) + " | ";
+    }
+    std::cout << fixed(rt_all / pid_all, 3) << " | " << kinds << fixed(rt_all / episodes, 1)
+              << " | " << fixed(pid_all / episodes, 1) << " | " << fixed(secs, 0) << " |\n"
+              << std::flush;
+  }
+  std::cout << shown.str();
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{
       "What limits learning on carrandom: model accuracy, planning budget and depth, grid "
@@ -804,6 +1006,32 @@ int run(int argc, char** argv) {
   bound->add_option("--episodes", bound_episodes, "episodes (start states)")
       ->check(CLI::Range(1, 1000));
   bound->add_option("--steps", bound_steps, "steps of each episode compared, comma-separated");
+  CLI::App* values = app.add_subcommand(
+      "values",
+      "a run checkpoint's agent re-planned with and without --root-tries, beside the PID");
+  std::string checkpoint;
+  std::uint64_t values_env_seed = 777;
+  int values_episodes = 40;
+  int values_rollouts = 1000;
+  std::string root_tries = "0,5";
+  values->add_option("--checkpoint", checkpoint, "a run checkpoint (rtmba run --save)")->required();
+  std::string model_from;
+  values->add_option(
+      "--model-from", model_from,
+      "plan with this run checkpoint's model instead (the values stay --checkpoint's)");
+  values->add_option("--env-seed", values_env_seed, "the environment's seed (its episodes)");
+  values->add_option("--episodes", values_episodes, "episodes")->check(CLI::Range(1, 100000));
+  values->add_option("--rollouts", values_rollouts, "rollouts per step")
+      ->check(CLI::Range(1, 10000000));
+  values->add_option("--root-tries", root_tries, "UCT's root_tries values, comma-separated");
+  int show_episode = 0;
+  int show_steps = 30;
+  values
+      ->add_option("--show-episode", show_episode,
+                   "print the values and actions of this episode's first steps (from 1; 0: none)")
+      ->check(CLI::Range(0, 100000));
+  values->add_option("--show-steps", show_steps, "steps --show-episode prints")
+      ->check(CLI::Range(1, 100000));
   CLI11_PARSE(app, argc, argv);
 
   popt.seed = seed;
@@ -813,6 +1041,10 @@ int run(int argc, char** argv) {
   }
   if (*bound) {
     return run_bound(seed, bound_episodes, bound_steps);
+  }
+  if (*values) {
+    return run_values(checkpoint, model_from, values_env_seed, values_episodes, values_rollouts,
+                      root_tries, show_episode, show_steps);
   }
   if (*planning) {
     return run_planning(popt, rollouts, depths);
