@@ -190,14 +190,17 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
 namespace {
 
 // A SerialPlanner that also takes the count of plan steps from the same state (as UCT does for
-// its root_tries) and records it with the state; the agent serializes its calls.
+// its root_tries) and records it with the state; the agent serializes its calls. `last` is the
+// state it last planned from, for the test thread to wait on.
 struct CountingPlanner : SerialPlanner {
   using SerialPlanner::plan_step;
   std::vector<std::pair<double, std::uint64_t>> counted;
+  std::shared_ptr<std::atomic<int>> last = std::make_shared<std::atomic<int>>(0);
 
   void plan_step(const State& from, rtmba::Rng& rng, std::uint64_t nth) {
     counted.emplace_back(from[0], nth);
     SerialPlanner::plan_step(from, rng);
+    last->store(static_cast<int>(from[0]));
   }
 };
 
@@ -209,30 +212,36 @@ TEST_CASE("ThreadedRTMBA: a planner that takes the count is told its plan steps 
           "[threaded][agent]") {
   CountingPlanner planner;
   auto signal = planner.signal;
+  auto last = planner.last;
   ThreadedRTMBA<FakeModel, CountingPlanner> agent(FakeModel{}, planner, config());
+  // Each state is published once the planner has planned from the one before it.
   agent.first_action(st(1.0));
+  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 1; }));
   REQUIRE(signal->wait_steps(20));
   agent.next_action(0.0, st(2.0));
-  REQUIRE(signal->wait_steps(60));
+  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 2; }));
   agent.next_action(0.0, st(3.0));
-  REQUIRE(signal->wait_steps(100));
+  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 3; }));
   agent.stop();
   agent.inspect_planner([](const CountingPlanner& p) {
-    REQUIRE(p.counted.size() >= 100);
+    REQUIRE(p.counted.size() >= 22);
     CHECK(p.counted.size() == p.steps);  // every plan step was told its count
     // One planning thread: from each state the counts run 0, 1, 2, ... and start again at 0
     // when the state changes.
     std::uint64_t expected = 0;
     double state = p.counted.front().first;
+    int states = 1;
     for (const auto& [from, nth] : p.counted) {
       if (from != state) {
         state = from;
         expected = 0;
+        ++states;
       }
       CAPTURE(from, nth, expected);
       REQUIRE(nth == expected);
       ++expected;
     }
+    CHECK(states == 3);
     CHECK(p.counted.front() == std::pair<double, std::uint64_t>{1.0, 0});
     CHECK(p.counted.back().first == 3.0);
   });
