@@ -83,6 +83,11 @@ if(RTMBA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# The car study beside the product (research/README.md): built and tested, never installed.
+if(PROJECT_IS_TOP_LEVEL AND (RTMBA_BUILD_TOOLS OR RTMBA_BUILD_TESTS))
+  add_subdirectory(research)
+endif()
+
 # ---- the Python module `rtmba` (pybind11), built on the command's registry ----------------------
 # Found only with Debian's python3-dev and pybind11-dev (python3-pybind11); off in the sanitizer
 # presets (a sanitized module cannot load into an unsanitized python3).

@@ -9,8 +9,6 @@ foreach(_src IN LISTS _rtmba_tool_sources)
   add_executable(${_exe} "${_src}")
   set_target_properties(${_exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
   target_link_libraries(${_exe} PRIVATE rtmba::rtmba rtmba_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
-  # The commit and dirty flag their result files record (rtmba-car-optimum's config line).
+  # The commit and dirty flag their result files record.
   target_link_libraries(${_exe} PRIVATE rtmba_build_info)
 endforeach()
-# rtmba-car-study values reads run checkpoints (rtmba run --save) with the command's own reader.
-target_link_libraries(rtmba-car-study PRIVATE rtmba_cli_lib)

@@ -4,7 +4,7 @@
 /// @file
 /// @brief The optimal-control reference of the car's velocity task: the best return an episode
 /// of CarVelocity can get from its start state, found by dynamic programming over the task's own
-/// deterministic dynamics (docs/car_study.md#the-optimum).
+/// deterministic dynamics (research/docs/car_study.md#the-optimum).
 
 #include <algorithm>
 #include <cmath>
@@ -20,7 +20,8 @@
 #include <rtmba/types.hpp>
 #include <rtmba/util/validate.hpp>
 
-namespace rtmba {
+/// The car study's code (research/): built and tested with the project, never installed.
+namespace rtmba::research {
 
 /// @brief Resolution of solve_car_optimum(): the cells of its state deduplication.
 ///
@@ -28,8 +29,8 @@ namespace rtmba {
 /// are in the same cell when their pedal targets are equal and their velocity (and, with the lag
 /// model, the true brake position and the brake actuator's velocity) fall in the same cell of
 /// these widths. Smaller cells give a return closer to the true optimum (the kept trajectories
-/// are real ones, so the result never exceeds it) at more cost: docs/car_study.md reports how the
-/// return converges.
+/// are real ones, so the result never exceeds it) at more cost: research/docs/car_study.md reports
+/// how the return converges.
 struct CarOptimumConfig {
   double velocity_cell = 0.002;        ///< m/s, in [1e-5, 1]
   double brake_cell = 0.002;           ///< lag only: true brake position, in [1e-5, 1]
@@ -67,7 +68,7 @@ struct CarOptimumLink {
 };
 
 inline void check_cell(double width, const char* what) {
-  detail::check_range(width, 1e-5, 1.0, what, "solve_car_optimum");
+  rtmba::detail::check_range(width, 1e-5, 1.0, what, "solve_car_optimum");
 }
 
 // The cell of `n` as one integer: pedal levels (5 x 11), velocity, true brake, brake velocity.
@@ -125,8 +126,8 @@ inline std::uint64_t car_optimum_key(const CarOptimumNode& n, const CarOptimumCo
   root.brake_target = s0[3];
   root.true_brake = start.true_brake();
   root.brake_velocity = start.brake_velocity();
-  detail::check_range(root.velocity, 0.0, CarVelocity::kMaxVelocity, "start velocity",
-                      "solve_car_optimum");
+  rtmba::detail::check_range(root.velocity, 0.0, CarVelocity::kMaxVelocity, "start velocity",
+                             "solve_car_optimum");
 
   const bool lag = start.config().brake_lag;
   // An upper bound of the rest of an episode: the velocity changes by at most max_dv per step
@@ -289,4 +290,4 @@ inline std::uint64_t car_optimum_key(const CarOptimumNode& n, const CarOptimumCo
   return starts;
 }
 
-}  // namespace rtmba
+}  // namespace rtmba::research

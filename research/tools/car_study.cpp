@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
 // rtmba-car-study: what limits learning on the random-velocities car task
-// (docs/car_study.md#what-limits-learning). Six measurements, each printing a markdown table (or
-// one row of it):
+// (research/docs/car_study.md#what-limits-learning). Six measurements, each printing a markdown
+// table (or one row of it):
 //
 //   model     the TEXPLORE random forest (the CLI's texplore settings) trained on the first N of a
 //             fixed set of car transitions, scored on held-out transitions: the fraction of next
@@ -23,7 +23,7 @@
 //             checkpoint; a threaded texplore run of carrandom with --known-reward), its model
 //             and a copy of its values fixed and kept: UCT plans R rollouts per step from the
 //             car's state for each --root-tries given, on episodes beside the PID's, RTMBA / PID
-//             by kind of episode (docs/car_study.md#stale-values-at-the-root).
+//             by kind of episode (research/docs/car_study.md#stale-values-at-the-root).
 //
 // Everything is sequential with iteration budgets and fixed seeds: the same command prints the
 // same table.
@@ -49,7 +49,6 @@
 #include <rtmba/agent/checkpoint.hpp>
 #include <rtmba/agent/pid_controller.hpp>
 #include <rtmba/agent/texplore.hpp>
-#include <rtmba/env/car_optimum.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/model/known_reward.hpp>
 #include <rtmba/model/random_forest.hpp>
@@ -58,6 +57,7 @@
 #include <rtmba/util/state_space.hpp>
 
 #include "cli/run_checkpoint.hpp"
+#include <rtmba_research/car_optimum.hpp>
 
 namespace {
 
@@ -320,9 +320,9 @@ struct EpisodeResult {
 
 // The discounted return of the optimum's actions from `env`'s state over `steps` steps.
 double optimum_value(const CarVelocity& env, int steps, double gamma, double cell) {
-  rtmba::CarOptimumConfig oc;
+  rtmba::research::CarOptimumConfig oc;
   oc.velocity_cell = cell;
-  const rtmba::CarOptimum best = rtmba::solve_car_optimum(env, steps, oc);
+  const rtmba::research::CarOptimum best = rtmba::research::solve_car_optimum(env, steps, oc);
   CarVelocity sim = env;
   double v = 0.0;
   double g = 1.0;
@@ -380,7 +380,7 @@ std::vector<EpisodeResult> play(const std::vector<CarVelocity>& starts,
       }
       out.ret += env.apply(uct.select_action(s, rng));
     }
-    out.optimum = rtmba::solve_car_optimum(start, steps).episode_return;
+    out.optimum = rtmba::research::solve_car_optimum(start, steps).episode_return;
     results.push_back(out);
   }
   return results;
@@ -452,7 +452,7 @@ void plan_row(const PlanOptions& opt,
               int rollouts,
               int depth) {
   const CarVelocityConfig cc = car_config(false, rtmba::trial_seeds(opt.seed, 0).env);
-  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  const std::vector<CarVelocity> starts = rtmba::research::car_episode_starts(cc, opt.episodes);
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<EpisodeResult> results = play_model(opt, starts, grid, rollouts, depth);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -555,7 +555,7 @@ int run_grid(const PlanOptions& opt,
 // of the optimum's, the planner's values carrying over (the model is fixed).
 int run_curve(const PlanOptions& opt, int rollouts, int depth, int window) {
   const CarVelocityConfig cc = car_config(false, rtmba::trial_seeds(opt.seed, 0).env);
-  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  const std::vector<CarVelocity> starts = rtmba::research::car_episode_starts(cc, opt.episodes);
   const CarVelocity env(cc);
   const std::vector<EpisodeResult> results =
       play_model(opt, starts, env.state_space(), rollouts, depth);
@@ -600,7 +600,7 @@ int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool 
       rtmba::assemble_sequential(Known(rtmba::make_texplore_model(task, opts), reward),
                                  rtmba::UCT<Known>(task.grid, task.num_actions, task.rewards, uc),
                                  task, opts.seed, rtmba::Budget::iterations_only(rollouts));
-  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, opt.episodes);
+  const std::vector<CarVelocity> starts = rtmba::research::car_episode_starts(cc, opt.episodes);
   agent.seed(env.seed_experiences());
   std::vector<double> returns;
   std::vector<double> optima;
@@ -618,7 +618,7 @@ int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool 
     }
     returns.push_back(ret);
     const CarVelocity& start = starts[static_cast<std::size_t>(e)];
-    optima.push_back(rtmba::solve_car_optimum(start, start.max_steps()).episode_return);
+    optima.push_back(rtmba::research::solve_car_optimum(start, start.max_steps()).episode_return);
     env.reset();
   }
   std::cout << "| learning agent, " << (known ? "known" : "learned") << " reward"
@@ -668,10 +668,10 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   }
   const double gamma = texplore_defaults(seed).gamma;
   const CarVelocityConfig cc = car_config(true, rtmba::trial_seeds(seed, 0).env, true);
-  const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, episodes);
+  const std::vector<CarVelocity> starts = rtmba::research::car_episode_starts(cc, episodes);
   // The lag benchmark's optimum cells and beam (benchmarks/paper/fig_car_random.sh): the default
   // cells take minutes per episode with lag.
-  rtmba::CarOptimumConfig cells;
+  rtmba::research::CarOptimumConfig cells;
   cells.velocity_cell = 0.005;
   cells.brake_cell = 0.01;
   cells.brake_velocity_cell = 0.02;
@@ -686,7 +686,8 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   std::vector<std::vector<Sums>> sums(kEpisodeKinds.size(), std::vector<Sums>(steps.size()));
   for (const CarVelocity& start : starts) {
     const int horizon = start.max_steps();
-    const rtmba::CarOptimum best = rtmba::solve_car_optimum(start, horizon, cells);
+    const rtmba::research::CarOptimum best =
+        rtmba::research::solve_car_optimum(start, horizon, cells);
     // The states along the optimum's trajectory and the rewards it collects.
     std::vector<State> states;
     std::vector<double> rewards;
@@ -927,7 +928,7 @@ int run_values(const std::string& path,
 int run(int argc, char** argv) {
   CLI::App app{
       "What limits learning on carrandom: model accuracy, planning budget and depth, grid "
-      "resolution (docs/car_study.md#what-limits-learning); prints markdown tables"};
+      "resolution (research/docs/car_study.md#what-limits-learning); prints markdown tables"};
   app.require_subcommand(1);
   std::uint64_t seed = 1;
   app.add_option("--seed", seed, "experiment seed (episodes: those of rtmba run --seed S)");

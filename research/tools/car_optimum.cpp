@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: MIT
 //
 // rtmba-car-optimum: the optimal-control reference of the car's velocity tasks
-// (docs/car_study.md#the-optimum). For the episodes `rtmba run --env ENV --seed S` plays (the same
-// environment seed, the same seed experiences drawn, so the same start and target velocities and
-// start throttle), the best return found by solve_car_optimum() over CarVelocity's own dynamics,
-// written as `rtmba run` JSON lines (a config line, then one episode line per episode, with
-// `agent` "optimum"), so benchmarks/paper/plot.py and paperstats.py read it as one more series.
+// (research/docs/car_study.md#the-optimum). For the episodes `rtmba run --env ENV --seed S` plays
+// (the same environment seed, the same seed experiences drawn, so the same start and target
+// velocities and start throttle), the best return found by solve_car_optimum() over CarVelocity's
+// own dynamics, written as `rtmba run` JSON lines (a config line, then one episode line per
+// episode, with `agent` "optimum"), so benchmarks/paper/plot.py and paperstats.py read it as one
+// more series.
 // --refine also solves every episode with all cells halved and records that return too (and the
 // largest relative change seen on stderr): the check that the cells are fine enough.
 
@@ -21,17 +22,17 @@
 #include <nlohmann/json.hpp>
 
 #include <rtmba/agent/texplore.hpp>
-#include <rtmba/env/car_optimum.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/version.hpp>
 
 #include <rtmba_build_info.hpp>
+#include <rtmba_research/car_optimum.hpp>
 
 namespace {
 
-using rtmba::CarOptimumConfig;
 using rtmba::CarTask;
 using rtmba::CarVelocityConfig;
+using rtmba::research::CarOptimumConfig;
 
 struct Options {
   std::string env = "carrandom";
@@ -127,11 +128,12 @@ int run(int argc, char** argv) {
     cc.control_hz = opt.hz;
     cc.brake_lag = opt.lag;
     cc.seed = rtmba::trial_seeds(opt.seed, trial).env;
-    const auto starts = rtmba::car_episode_starts(cc, opt.episodes);
+    const auto starts = rtmba::research::car_episode_starts(cc, opt.episodes);
     for (int e = 0; e < opt.episodes; ++e) {
       const rtmba::CarVelocity& env = starts[static_cast<std::size_t>(e)];
       const auto t0 = std::chrono::steady_clock::now();
-      const rtmba::CarOptimum best = rtmba::solve_car_optimum(env, env.max_steps(), opt.cells);
+      const rtmba::research::CarOptimum best =
+          rtmba::research::solve_car_optimum(env, env.max_steps(), opt.cells);
       const double secs =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const rtmba::State s = env.sensation();
@@ -148,8 +150,8 @@ int run(int argc, char** argv) {
                                     {"max_states", best.max_states},
                                     {"expansions", best.expansions}};
       if (opt.refine) {
-        const rtmba::CarOptimum fine =
-            rtmba::solve_car_optimum(env, env.max_steps(), halved(opt.cells));
+        const rtmba::research::CarOptimum fine =
+            rtmba::research::solve_car_optimum(env, env.max_steps(), halved(opt.cells));
         rec["refined_return"] = fine.episode_return;
         const double scale = std::max(1.0, std::abs(fine.episode_return));
         worst_change =

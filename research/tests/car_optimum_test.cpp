@@ -7,13 +7,14 @@
 #include <catch2/catch.hpp>
 
 #include <rtmba/agent/pid_controller.hpp>
-#include <rtmba/env/car_optimum.hpp>
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/experiment/runner.hpp>
 
 #include "support/support.hpp"
+#include <rtmba_research/car_optimum.hpp>
 
 using namespace rtmba;
+using namespace rtmba::research;
 using Catch::Matchers::Contains;
 using rtmba::test::car_state;
 
