@@ -54,9 +54,9 @@ TEST_CASE("cli: sequential texplore with --rollouts is reproducible bit for bit"
   const auto config = nlohmann::json::parse(read_lines(dir.path() / "a.jsonl").front());
   CHECK(config["planner"] == "uct");
   CHECK(config["model"] == "forest");
-  CHECK(config["uct_query"] == "actual");  // the default (docs/car_study.md#coarse-grids)
+  CHECK(config["uct_query"] == "actual");  // the default (docs/reference.md#uct-options-rtmba-adds)
   CHECK(config["settings"]["agent"]["uct_query"] == "actual");
-  CHECK(config["initial_values"] == "optimistic");  // the default (docs/car_study.md)
+  CHECK(config["initial_values"] == "optimistic");  // the reference's
   CHECK(config["settings"]["agent"]["initial_values"] == "optimistic");
   CHECK(config["threaded"] == false);
   CHECK(config["settings"]["agent"]["type"] == "SequentialAgent<RandomForest, UCT>");

@@ -189,7 +189,8 @@ TEST_CASE(
 
 TEST_CASE("UCT: by default a rollout queries the model at its own state and not at the cell centre",
           "[planner][uct]") {
-  // On a coarse grid the centre can be far from the state (docs/car_study.md#coarse-grids).
+  // On a coarse grid the centre can be far from the state
+  // (docs/reference.md#uct-options-rtmba-adds).
   CHECK(UCTConfig{}.query == QueryPoint::kActual);
   auto actual = planner_for(CentreAliasModel{});
   UCTConfig centre_cfg = config();

@@ -116,7 +116,7 @@ enum class InitialValues {
   /// The task's upper bound on the return from the cell's centre (TaskDescription::return_bound,
   /// plus the same draw): still optimistic, so unvisited cells are still explored, but a cell far
   /// from the car's target no longer looks as good as one at it
-  /// (docs/car_study.md#initial-values-from-a-return-bound). Needs TaskDescription::return_bound.
+  /// (docs/reference.md#uct-options-rtmba-adds). Needs TaskDescription::return_bound.
   kReturnBound,
 };
 
@@ -127,12 +127,13 @@ struct TexploreOptions {
   double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
   double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
   /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
-  /// then bootstraps from the grid's values (docs/car_study.md#the-rollout-depth).
+  /// then bootstraps from the grid's values (docs/reference.md#uct-options-rtmba-adds).
   int max_depth = UCTConfig{}.max_depth;
   /// UCT's rollouts per action that start each plan from a new state, the root's action taken in
-  /// turn (UCTConfig::root_tries; docs/car_study.md#stale-values-at-the-root); 0: the reference.
+  /// turn (UCTConfig::root_tries; docs/reference.md#uct-options-rtmba-adds); 0: the reference.
   int root_tries = UCTConfig{}.root_tries;
-  /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
+  /// Where UCT's rollouts query the model (UCTConfig::query;
+  /// docs/reference.md#uct-options-rtmba-adds).
   QueryPoint uct_query = UCTConfig{}.query;
   /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
   InitialValues initial_values = InitialValues::kOptimistic;
@@ -141,7 +142,7 @@ struct TexploreOptions {
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
   /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
-  /// (docs/car_study.md#what-limits-learning measures smaller ones on the car).
+  /// (docs/reference.md#uct-options-rtmba-adds: smaller ones on the car).
   std::optional<double> ucb_constant{};
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};

@@ -58,13 +58,14 @@ struct CarVelocityConfig {
   /// @brief Observe the brake actuator's position as a fifth state feature, after the brake
   /// target. The paper's car senses "the current position of the brake and accelerator pedals"
   /// (Hester, Quinlan & Stone, ICRA 2012, section V-B); the reference simulation reports the
-  /// targets, which with brake_lag hide where the brake is (docs/car_study.md#the-brakes-position).
-  /// The dynamics, the episodes and the reward are the same either way.
+  /// targets, which with brake_lag hide where the brake is
+  /// (docs/reference.md#car-velocity-control). The dynamics, the episodes and the reward are the
+  /// same either way.
   bool observe_brake_position = false;
   /// @brief With observe_brake_position, also observe the brake actuator's velocity
   /// (brake_velocity()) as a sixth feature: with both, the observation is the actuator's whole
   /// state, so the lagged brake's next position is a function of what is observed
-  /// (docs/car_study.md#the-brakes-velocity). Needs observe_brake_position and control_hz >= 3.
+  /// (docs/reference.md#car-velocity-control). Needs observe_brake_position and control_hz >= 3.
   bool observe_brake_velocity = false;
   /// @brief Seed of the environment's own generator (start states, seeds).
   std::uint64_t seed = 1;
@@ -271,7 +272,7 @@ class CarVelocity {
   /// which is at most the car's). 0 at the target, more negative the further from it; the sum stops
   /// after kReturnBoundSteps steps (the rest, all negative, left out keeps it a bound). UCT can
   /// start the cells it has not visited at it (TexploreOptions::initial_values,
-  /// docs/car_study.md#initial-values-from-a-return-bound).
+  /// docs/reference.md#uct-options-rtmba-adds).
   /// @throws std::invalid_argument if gamma is outside [0, 1) or `s` has not num_features()
   /// features.
   [[nodiscard]] double return_bound(const State& s, double gamma) const {
@@ -482,7 +483,7 @@ class CarVelocity {
     if (cfg_.observe_brake_velocity) {
       // One bin: the model learns from the velocity and the rollouts carry it, but the value
       // table does not split on it (13 bins of 0.5 /s made the real-time agent explore about
-      // twice as long: docs/car_study.md#the-brakes-velocity).
+      // twice as long: docs/reference.md#car-velocity-control).
       axes.push_back(Axis{-kMaxBrakeVelocity, kMaxBrakeVelocity, 1});
     }
     return StateSpace(std::move(axes));

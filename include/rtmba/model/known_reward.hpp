@@ -4,7 +4,7 @@
 /// @file
 /// @brief KnownReward: any model whose predicted rewards are replaced by the task's own reward
 /// function, for tasks whose reward the designer knows (the car's -10 |v - v*|;
-/// docs/car_study.md#the-known-reward).
+/// docs/models.md#known-reward).
 
 #include <functional>
 #include <span>

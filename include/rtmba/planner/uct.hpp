@@ -53,7 +53,7 @@ enum class RolloutState {
 /// stochastic Mountain Car with 10 bins per feature the centre's predicted change is off by 62 %
 /// of the engine's force per step on average, the rollouts stop reaching the goal (they run to
 /// the depth limit) and so does the agent; queried at the rollout's own state it learns
-/// (docs/car_study.md#coarse-grids).
+/// (docs/reference.md#uct-options-rtmba-adds).
 enum class QueryPoint {
   /// @brief At the centre of the current cell, as the reference does; with RolloutState::kActual
   /// the predicted change `sample - centre` is added to the real-valued state.
@@ -77,7 +77,7 @@ struct UCTConfig {
   /// trying an action whose value fell behind, and that value then stays what an older model and
   /// older values below it made it, above or below what the action is worth now; these rollouts
   /// re-estimate every action at the current state at every step
-  /// (docs/car_study.md#stale-values-at-the-root). plan() counts its own rollouts;
+  /// (docs/reference.md#uct-options-rtmba-adds). plan() counts its own rollouts;
   /// plan_step(from, rng, nth) is told the count (ThreadedRTMBA counts per planning thread
   /// from each new state); plan_step(from, rng) never takes a turn. 0: UCB1 from the first
   /// rollout, as the reference. Not part of the checkpoint (a planner loads values whatever its
