@@ -95,6 +95,11 @@ if(RTMBA_INSTALL)
       --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
                       "-DCMAKE_BUILD_TYPE=Release"
       --test-command robot_controller 1)
+  # The study (research/) is never installed, and no installed header or doc links into it.
+  add_test(NAME package:no_study
+    COMMAND "${CMAKE_COMMAND}" "-DPREFIX=${PROJECT_BINARY_DIR}/pkg"
+      -P "${CMAKE_CURRENT_SOURCE_DIR}/check_install_no_study.cmake")
+  set_tests_properties(package:no_study PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package)
   set_tests_properties(package:robot_controller PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
   set_tests_properties(package:install PROPERTIES FIXTURES_SETUP rtmba_pkg LABELS package)
   set_tests_properties(package:find_package PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
