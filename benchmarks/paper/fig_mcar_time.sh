@@ -27,13 +27,15 @@ for a in "${ARGS[@]+"${ARGS[@]}"}"; do
   if [[ "${a}" == --stochastic ]]; then TASK=stochastic; fi
 done
 D="${OUT_DIR}/mcar_episodes"
-if [[ ${RERUN} -eq 1 ]] || ! compgen -G "${D}/rtmba_25hz.t*.jsonl" >/dev/null; then
+# The runs may be gzipped (the committed results are: rtmba_25hz.t0.jsonl.gz).
+if [[ ${RERUN} -eq 1 ]] || ! compgen -G "${D}/rtmba_25hz.t*.jsonl*" >/dev/null; then
   "${PAPER_DIR}/fig_mcar_episodes.sh" "${PASS[@]+"${PASS[@]}"}" --no-plot
   # --jobs-file: the runs were written as a job list, not run; replot once they are done.
   [[ -z "${JOBS_FILE}" ]] || exit 0
 else
   echo "== mcar_time: reusing ${D}"
-  if grep -q '"stochastic":true' "${D}"/rtmba_25hz.t0.jsonl; then TASK=stochastic; else TASK=deterministic; fi
+  first=$(compgen -G "${D}/rtmba_25hz.t0.jsonl*" | head -1)
+  if zgrep -q '"stochastic":true' "${first}"; then TASK=stochastic; else TASK=deterministic; fi
 fi
 mcar_series "${D}"
 "$(pick_python)" "${PAPER_DIR}/plot.py" --out "${OUT_DIR}/mcar_time.png" --window 4 --x time \

@@ -36,6 +36,7 @@ the 95 % CI of the return (after a trailing --window of episodes per trial, as p
 import argparse
 import csv
 import glob
+import gzip
 import json
 import math
 import os
@@ -43,16 +44,51 @@ import subprocess
 
 from scipy import stats as _st
 
+def series_files(pattern):
+    """The files of GLOB `pattern`, each gzipped one (`pattern` + ".gz", as the committed results
+    keep their JSON lines) standing for its uncompressed name; where both exist, the uncompressed
+    one. Sorted by that name."""
+    files = {path: path for path in glob.glob(pattern + ".gz")
+             if not path.endswith(".gz.gz")}
+    files = {path.removesuffix(".gz"): path for path in files}
+    files.update({path: path for path in glob.glob(pattern)})
+    return [files[name] for name in sorted(files)]
+
+
+def open_text(path):
+    """`path` opened for reading text, decompressed if it ends in .gz."""
+    if path.endswith(".gz"):
+        return gzip.open(path, "rt", encoding="utf-8")
+    return open(path, encoding="utf-8")
+
+
+def read_configs(pattern):
+    """The config line of each file of `pattern` (series_files), as (path, config or None)."""
+    out = []
+    for path in series_files(pattern):
+        config = None
+        with open_text(path) as f:
+            for line in f:
+                line = line.strip()
+                if line:
+                    rec = json.loads(line)
+                    config = rec if rec.get("type") == "config" else None
+                    break
+        out.append((path, config))
+    return out
+
+
 def read_trials(pattern):
-    """Returns (config, trials): trials is a list of episode-record lists, sorted by episode."""
-    files = sorted(glob.glob(pattern))
+    """Returns (config, trials): trials is a list of episode-record lists, sorted by episode.
+    Reads the files series_files() finds, gzipped ones too."""
+    files = series_files(pattern)
     if not files:
-        raise SystemExit(f"no files match {pattern!r}")
+        raise SystemExit(f"no files match {pattern!r} (nor {pattern + '.gz'!r})")
     config = None
     trials = []
     for path in files:
         per_trial = {}
-        with open(path, encoding="utf-8") as f:
+        with open_text(path) as f:
             for line in f:
                 line = line.strip()
                 if not line:
@@ -92,7 +128,20 @@ def git_state():
 
 def data_provenance(pattern, config):
     """Where the runs matching `pattern` came from, as a phrase: the commit and dirty flag the
-    rtmba binary put in its config line, else those of the provenance.json beside the files."""
+    rtmba binary put in each file's config line (every distinct one, with the files' trials: a
+    series whose trials were built from different trees says so), else those of the
+    provenance.json beside the files."""
+    builds = {}
+    for path, cfg in read_configs(pattern):
+        if cfg and "commit" in cfg:
+            key = (cfg["commit"], bool(cfg.get("dirty", True)))
+            builds.setdefault(key, []).append(trial_name(path))
+    if len(builds) == 1:
+        (commit, dirty), = builds
+        return describe_commit(commit, dirty) + " (rtmba binary)"
+    if builds:
+        return "; ".join(f"{describe_commit(commit, dirty)} for {', '.join(names)}"
+                         for (commit, dirty), names in builds.items()) + " (rtmba binaries)"
     if config and "commit" in config:
         return describe_commit(config["commit"], config.get("dirty", True)) + " (rtmba binary)"
     path = os.path.join(os.path.dirname(os.path.abspath(pattern)), "provenance.json")
@@ -102,6 +151,13 @@ def data_provenance(pattern, config):
         return (describe_commit(prov.get("commit", "unknown"), prov.get("dirty", True)) +
                 f" (repository when {prov.get('script', 'the script')} ran, {prov.get('date', '?')})")
     return "not recorded (these runs predate provenance recording)"
+
+
+def trial_name(path):
+    """`.../rtmba_lag.t3.jsonl.gz` -> `t3`; another name -> its file name."""
+    base = os.path.basename(path).removesuffix(".gz").removesuffix(".jsonl")
+    stem, _, trial = base.rpartition(".")
+    return trial if stem and trial.startswith("t") and trial[1:].isdigit() else base
 
 
 def describe_commit(commit, dirty):
@@ -227,6 +283,17 @@ def significant_from(windows):
     return start
 
 
+def field_mean(trials, n_ep, field):
+    """The mean per episode of `field` over the first n_ep episodes of every trial; nan if no
+    record has it (records written before the field existed)."""
+    values = [r[field] for t in trials for r in t[:n_ep] if field in r]
+    return mean(values) if values else float("nan")
+
+
+def fmt_count(x):
+    return "-" if math.isnan(x) else f"{x:.1f}"
+
+
 def summarize(label, trials):
     """The summary row of one series (means over trials; CIs over the per-trial means)."""
     n_ep = min(len(t) for t in trials)
@@ -248,6 +315,10 @@ def summarize(label, trials):
         "ret_all": mean(per_trial),
         "ret_all_sd": spread,
         "misses_per_ep": mean([r.get("deadline_misses", 0) for t in trials for r in t[:n_ep]]),
+        # Ticks the world held its last action because its thread ran late (threaded runs), and
+        # the clock's overruns; nan where the records predate the field.
+        "held_per_ep": field_mean(trials, n_ep, "held_steps"),
+        "overruns_per_ep": field_mean(trials, n_ep, "clock_overruns"),
         "ret_first5": first[0],
         "ret_first5_ci": first[1:3],
         "ret_last5": last[0],
@@ -319,10 +390,12 @@ def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons,
         f.write(".\n\n")
         f.write("| series | trials | episodes | return ep 1-5 | 95 % CI ep 1-5 | return last 5 | "
                 "95 % CI last 5 | return, all episodes (mean, sd over trials) | deadline misses "
-                "per episode | steps ep 1-5 | "
+                "per episode | ticks held (world thread late) per episode | clock overruns per "
+                "episode | steps ep 1-5 | "
                 "steps last 5 | wall s, episode 1 | wall s, all episodes | mean per-episode "
                 "p99 act latency (s) | UCT rollouts per step (all episodes) |\n")
-        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+        f.write("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+                "---:|\n")
         for r in rows:
             rps = "-" if math.isnan(r["rollouts_per_step"]) else f"{r['rollouts_per_step']:.0f}"
             sd = "-" if math.isnan(r["ret_all_sd"]) else f"{r['ret_all_sd']:.1f}"
@@ -331,6 +404,7 @@ def write_summary(path, title, rows, data_dirs, provenance, bounds, comparisons,
                 f"{fmt_ci(r['ret_first5_ci'])} | "
                 f"{r['ret_last5']:.1f} | {fmt_ci(r['ret_last5_ci'])} | "
                 f"{r['ret_all']:.1f} ({sd}) | {r['misses_per_ep']:.1f} | "
+                f"{fmt_count(r['held_per_ep'])} | {fmt_count(r['overruns_per_ep'])} | "
                 f"{r['steps_first5']:.1f} | {r['steps_last5']:.1f} | "
                 f"{r['wall_first']:.2f} | {r['wall_total']:.1f} | {r['p99_act']:.2g} | "
                 f"{rps} |\n"
