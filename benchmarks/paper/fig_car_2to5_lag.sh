@@ -42,7 +42,14 @@ PY="$(pick_python)"
   --note "real time at 20 Hz; 10-s episodes" \
   --series "PID (hand-tuned baseline)=${D}/pid.t*.jsonl" \
   --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.jsonl"
-"${PY}" "${PAPER_DIR}/car_tracking.py" --out "${OUT_DIR}/car_2to5_lag.tracking.md" \
-  --tolerance 0.5 --last-seconds 5 \
-  --series "PID=${D}/pid.t*.trace.jsonl" \
-  --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.trace.jsonl"
+# The per-step traces are not committed (benchmarks/paper/README.md): with --plot-only on the
+# committed results the tracking table stays as it is.
+if compgen -G "${D}/pid.t*.trace.jsonl" >/dev/null; then
+  "${PY}" "${PAPER_DIR}/car_tracking.py" --out "${OUT_DIR}/car_2to5_lag.tracking.md" \
+    --tolerance 0.5 --last-seconds 5 \
+    --series "PID=${D}/pid.t*.trace.jsonl" \
+    --series "RTMBA 20 Hz=${D}/rtmba_20hz.t*.trace.jsonl"
+else
+  echo "== car_2to5_lag: no traces in ${D}; ${OUT_DIR}/car_2to5_lag.tracking.md not rewritten" \
+    "(rerun the figure to regenerate it)"
+fi
