@@ -9,7 +9,7 @@ the error* if it pushes the velocity further from the target: BRAKE_UP (action 3
 velocity is more than --margin m/s below the target, THROTTLE_UP (action 1) while it is more than
 --margin above (state [target, velocity, ...]; the state the action was chosen in). Per failed
 episode it prints the start and target velocities, the shortfall and both counts; then the
-totals over the failed and over the other episodes (docs/car_study.md#the-failed-episodes).
+totals over the failed and over the other episodes (research/docs/car_study.md#the-failed-episodes).
 
   car_failures.py --trace RUN.trace.jsonl --reference PID.jsonl [--cost 1000] [--margin 0.5]
 

@@ -4,8 +4,8 @@
 # the simulated car's velocity control between random start and target velocities in 0..11 m/s
 # (20 Hz, 10 s episodes), RTMBA learning vs the hand-tuned PID controller. Both see the same
 # sequence of start/target velocities (trial k of both uses seed S + k).
-# The optimum (tools/car_optimum.cpp, rtmba-car-optimum beside RTMBA_BIN: dynamic programming over
-# the task's own dynamics, docs/car_study.md) is solved for the same episodes, and every series is
+# The optimum (research/tools/car_optimum.cpp, rtmba-car-optimum beside RTMBA_BIN: dynamic programming over
+# the task's own dynamics, research/docs/car_study.md) is solved for the same episodes, and every series is
 # reported as a multiple of it.
 # Default: real time (the real-time world at 20 Hz, --speedup 1), 5 trials of 200 episodes, with
 # and without the brake's lag (--lag-modes nolag,lag), 50-episode window (2 x 5 x 200 x 10 s =
@@ -25,7 +25,7 @@
 # (the paper: significantly better after episode 750), and the same by the paired t-test (trial k
 # against trial k: the same episodes); a test needs at least 2 trials per series.
 # For the last window also each series' cost per kind of episode (speed up, slow down, hold:
-# paperstats.py --ratio-by-direction, docs/car_study.md).
+# paperstats.py --ratio-by-direction, research/docs/car_study.md).
 # Sweeps (lib.sh, README.md): --plot-only, --resume (run only the missing trials), --jobs-file FILE
 # (write the job list and Slurm batch scripts, run nothing), --checkpoint-every N (RTMBA's trials
 # in checkpointed segments of N episodes: a killed trial resumes, --resume with more --episodes
@@ -70,7 +70,7 @@ for m in "${MODES[@]}"; do
     echo "error: --lag-modes takes nolag and/or lag, got '${m}'" >&2; exit 2; }
 done
 
-# Measured here (docs/car_study.md#the-optimum): the optimum takes ~0.13 s per episode without
+# Measured here (research/docs/car_study.md#the-optimum): the optimum takes ~0.13 s per episode without
 # lag at its default cells (halving them changes a return by < 0.01 %); with lag these cells and
 # a beam of 5,000 states ~0.6-0.8 s on an idle core (halving the cells changes the mean return by
 # ~0.1 %, a beam of 20,000 by 0.004 % at four times the cost).

@@ -24,7 +24,7 @@ step "${PAPER_DIR}/fig_multicore.sh" "${BIN}" "${OUT}"
 step "${PAPER_DIR}/fig_car_2to7.sh" "${BIN}" "${OUT}"
 # The deciding car benchmark's defaults take hours (real time, 5 trials x 200 episodes, lag and
 # no lag); here 1 trial of 100 episodes at real time, no lag, with the task's reward
-# (--known-reward, docs/car_study.md#the-real-time-agent): about 17 minutes.
+# (--known-reward, research/docs/car_study.md#the-real-time-agent): about 17 minutes.
 step "${PAPER_DIR}/fig_car_random.sh" "${BIN}" "${OUT}" --trials 1 --episodes 100 --window 10 \
   --lag-modes nolag --rtmba-args --known-reward
 step "${PAPER_DIR}/fig_car_2to5_lag.sh" "${BIN}" "${OUT}"
