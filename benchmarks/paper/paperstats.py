@@ -48,9 +48,7 @@ def series_files(pattern):
     """The files of GLOB `pattern`, each gzipped one (`pattern` + ".gz", as the committed results
     keep their JSON lines) standing for its uncompressed name; where both exist, the uncompressed
     one. Sorted by that name."""
-    files = {path: path for path in glob.glob(pattern + ".gz")
-             if not path.endswith(".gz.gz")}
-    files = {path.removesuffix(".gz"): path for path in files}
+    files = {path.removesuffix(".gz"): path for path in glob.glob(pattern + ".gz")}
     files.update({path: path for path in glob.glob(pattern)})
     return [files[name] for name in sorted(files)]
 
@@ -62,31 +60,17 @@ def open_text(path):
     return open(path, encoding="utf-8")
 
 
-def read_configs(pattern):
-    """The config line of each file of `pattern` (series_files), as (path, config or None)."""
-    out = []
-    for path in series_files(pattern):
-        config = None
-        with open_text(path) as f:
-            for line in f:
-                line = line.strip()
-                if line:
-                    rec = json.loads(line)
-                    config = rec if rec.get("type") == "config" else None
-                    break
-        out.append((path, config))
-    return out
-
-
 def read_trials(pattern):
-    """Returns (config, trials): trials is a list of episode-record lists, sorted by episode.
-    Reads the files series_files() finds, gzipped ones too."""
+    """Returns (configs, trials): configs has per file of `pattern` (series_files(): gzipped
+    ones too) its path and its config line (None if it has none); trials is a list of
+    episode-record lists, sorted by episode."""
     files = series_files(pattern)
     if not files:
         raise SystemExit(f"no files match {pattern!r} (nor {pattern + '.gz'!r})")
-    config = None
+    configs = []
     trials = []
     for path in files:
+        config = None
         per_trial = {}
         with open_text(path) as f:
             for line in f:
@@ -98,9 +82,10 @@ def read_trials(pattern):
                     config = config or rec
                 elif rec.get("type") == "episode":
                     per_trial.setdefault(rec["trial"], []).append(rec)
+        configs.append((path, config))
         for key in sorted(per_trial):
             trials.append(sorted(per_trial[key], key=lambda r: r["episode"]))
-    return config, trials
+    return configs, trials
 
 
 REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
@@ -126,13 +111,13 @@ def git_state():
     return commit, status != ""
 
 
-def data_provenance(pattern, config):
+def data_provenance(pattern, configs):
     """Where the runs matching `pattern` came from, as a phrase: the commit and dirty flag the
-    rtmba binary put in each file's config line (every distinct one, with the files' trials: a
-    series whose trials were built from different trees says so), else those of the
-    provenance.json beside the files."""
+    rtmba binary put in each file's config line (`configs`, read_trials()'s; every distinct one,
+    with the files' trials: a series whose trials were built from different trees says so), else
+    those of the provenance.json beside the files."""
     builds = {}
-    for path, cfg in read_configs(pattern):
+    for path, cfg in configs:
         if cfg and "commit" in cfg:
             key = (cfg["commit"], bool(cfg.get("dirty", True)))
             builds.setdefault(key, []).append(trial_name(path))
@@ -142,8 +127,6 @@ def data_provenance(pattern, config):
     if builds:
         return "; ".join(f"{describe_commit(commit, dirty)} for {', '.join(names)}"
                          for (commit, dirty), names in builds.items()) + " (rtmba binaries)"
-    if config and "commit" in config:
-        return describe_commit(config["commit"], config.get("dirty", True)) + " (rtmba binary)"
     path = os.path.join(os.path.dirname(os.path.abspath(pattern)), "provenance.json")
     if os.path.exists(path):
         with open(path, encoding="utf-8") as f:
@@ -562,7 +545,7 @@ def load(args):
         if "=" not in spec:
             raise SystemExit(f"--series wants LABEL=GLOB, got {spec!r}")
         label, pattern = spec.rsplit("=", 1)
-        config, trials = read_trials(pattern)
+        configs, trials = read_trials(pattern)
         if not trials:
             raise SystemExit(f"no episode records in {pattern!r}")
         series.append((label, trials))
@@ -570,7 +553,7 @@ def load(args):
         data_dir = repo_relative(os.path.dirname(os.path.abspath(pattern))) + "/"
         if data_dir not in data_dirs:
             data_dirs.append(data_dir)
-        provenance.append((label, data_provenance(pattern, config)))
+        provenance.append((label, data_provenance(pattern, configs)))
     by_label = dict(series)
 
     def lookup(name, spec):

@@ -62,8 +62,9 @@ class GzippedOutputs(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             write(f"{d}/r.t0.jsonl", [config(), episode(0, 0, -1.0), episode(0, 1, -3.0)])
             write(f"{d}/r.t1.jsonl.gz", [config(), episode(1, 0, -5.0), episode(1, 1, -7.0)])
-            cfg, trials = paperstats.read_trials(f"{d}/r.t*.jsonl")
-            self.assertEqual(cfg["commit"], "c0ffee")
+            configs, trials = paperstats.read_trials(f"{d}/r.t*.jsonl")
+            self.assertEqual(configs, [(f"{d}/r.t0.jsonl", config()),
+                                       (f"{d}/r.t1.jsonl.gz", config())])
             self.assertEqual([[r["return"] for r in t] for t in trials], [[-1.0, -3.0],
                                                                           [-5.0, -7.0]])
 
@@ -103,7 +104,8 @@ class Provenance(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             for k, (commit, dirty) in enumerate([("aaa", False), ("bbb", True), ("aaa", False)]):
                 write(f"{d}/r.t{k}.jsonl.gz", [config(commit, dirty), episode(k, 0, -1.0)])
-            phrase = paperstats.data_provenance(f"{d}/r.t*.jsonl", config("aaa"))
+            configs, _ = paperstats.read_trials(f"{d}/r.t*.jsonl")
+            phrase = paperstats.data_provenance(f"{d}/r.t*.jsonl", configs)
             self.assertEqual(phrase, "commit aaa, clean tree for t0, t2; commit bbb, dirty tree "
                              "(uncommitted changes) for t1 (rtmba binaries)")
             self.assertIn("dirty tree (uncommitted changes) for t1",
@@ -113,7 +115,8 @@ class Provenance(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             for k in range(2):
                 write(f"{d}/r.t{k}.jsonl", [config("aaa", False), episode(k, 0, -1.0)])
-            self.assertEqual(paperstats.data_provenance(f"{d}/r.t*.jsonl", config("aaa")),
+            configs, _ = paperstats.read_trials(f"{d}/r.t*.jsonl")
+            self.assertEqual(paperstats.data_provenance(f"{d}/r.t*.jsonl", configs),
                              "commit aaa, clean tree (rtmba binary)")
 
 
