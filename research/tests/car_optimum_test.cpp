@@ -193,21 +193,3 @@ TEST_CASE("car optimum: bad arguments are refused with the value and the limit",
   CHECK(none.episode_return == 0.0);
   CHECK(none.actions.empty());
 }
-
-TEST_CASE("CarVelocity: set_brake_actuator restores the lag model's hidden state exactly",
-          "[env][car]") {
-  CarVelocity a({.brake_lag = true});
-  a.set_state(car_state(2.0, 8.0, 0.0, 0.0));
-  for (int i = 0; i < 5; ++i) {
-    a.apply(CarVelocity::kBrakeUp);
-  }
-  REQUIRE(a.brake_velocity() != 0.0);
-  CarVelocity b({.brake_lag = true});
-  b.set_state(a.sensation());
-  b.set_brake_actuator(a.true_brake(), a.brake_velocity());
-  for (int i = 0; i < 10; ++i) {
-    CHECK(a.apply(CarVelocity::kNothing) == b.apply(CarVelocity::kNothing));
-    CHECK(a.sensation() == b.sensation());
-    CHECK(a.true_brake() == b.true_brake());
-  }
-}

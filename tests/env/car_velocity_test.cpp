@@ -754,3 +754,21 @@ TEST_CASE("CarVelocity: the return bound is above every policy's return and 0 at
   CHECK_THROWS_WITH(car.return_bound(car_state(7.0, 2.0, 0.0, 0.0), 1.0), Contains("gamma"));
   CHECK_THROWS_WITH(car.return_bound(wrong_size(5), 0.9), Contains("expected 4"));
 }
+
+TEST_CASE("CarVelocity: set_brake_actuator restores the lag model's hidden state exactly",
+          "[env][car]") {
+  CarVelocity a({.brake_lag = true});
+  a.set_state(car_state(2.0, 8.0, 0.0, 0.0));
+  for (int i = 0; i < 5; ++i) {
+    a.apply(CarVelocity::kBrakeUp);
+  }
+  REQUIRE(a.brake_velocity() != 0.0);
+  CarVelocity b({.brake_lag = true});
+  b.set_state(a.sensation());
+  b.set_brake_actuator(a.true_brake(), a.brake_velocity());
+  for (int i = 0; i < 10; ++i) {
+    CHECK(a.apply(CarVelocity::kNothing) == b.apply(CarVelocity::kNothing));
+    CHECK(a.sensation() == b.sensation());
+    CHECK(a.true_brake() == b.true_brake());
+  }
+}
