@@ -24,8 +24,9 @@ if(RTMBA_BUILD_TOOLS)
 endif()
 
 # tests/*_test.cpp: one program, research_tests, test names "research:<case>", label research. In
-# the Release, Debug and ASan runs (part of rtmba_fast_checks): under a second, and the solver's
-# per-step parent indices are what ASan checks. It starts no threads, so not in the TSan run.
+# the Release, Debug and ASan runs (part of rtmba_fast_checks): 0.6 s in Release, 4 s under ASan,
+# and the solver's per-step parent indices are what ASan checks. It starts no threads, so not in
+# the TSan run.
 if(RTMBA_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
   include(Catch)
