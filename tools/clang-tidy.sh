@@ -3,7 +3,7 @@
 # Runs clang-tidy (the checks of .clang-tidy) over the library and the programs, and fails on any
 # finding. The headers of include/ are checked through a build's one-header translation units
 # (BUILD_DIR/headers_compile/*.cpp, one per public header, each including it alone), the
-# programs through their own sources (src/, tools/).
+# programs through their own sources (src/, tools/, research/tools/).
 #
 # Usage: tools/clang-tidy.sh [BUILD_DIR] [-j N] [PATH_REGEX...]
 #   BUILD_DIR   a configured build with compile_commands.json (default build/debug; make one with
@@ -56,7 +56,7 @@ for entry in entries:
     path = os.path.normpath(os.path.join(entry["directory"], entry["file"]))
     rel = os.path.relpath(path, root)
     mine = ("/headers_compile/" in path or rel.startswith("src/") or
-            (rel.startswith("tools/") and rel.endswith(".cpp")))
+            (rel.startswith(("tools/", "research/tools/")) and rel.endswith(".cpp")))
     if not mine or path in seen:
         continue
     if filters and not any(re.search(f, rel) for f in filters):
