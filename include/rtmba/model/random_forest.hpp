@@ -22,6 +22,7 @@
 #include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/checkpoint_settings.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>

@@ -23,6 +23,7 @@
 #include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/checkpoint_settings.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -337,7 +338,8 @@ class TabularModel {
   /// @brief Writes the settings (checked on load), every (cell, action) entry in key order,
   /// the experience count, the version and the last change set (docs/checkpoints.md).
   void save(BinaryWriter& w) const {
-    settings(&w, nullptr);
+    SettingsCoder settings_out("TabularModel", w);
+    settings(settings_out);
     std::vector<std::int64_t> keys;
     keys.reserve(table_.size());
     for (const auto& [k, en] : table_) {
@@ -375,7 +377,8 @@ class TabularModel {
   /// corruption (keys out of range or unordered, counts that do not add up); then this model
   /// is unchanged.
   void load(BinaryReader& r) {
-    settings(nullptr, &r);
+    SettingsCoder settings_in("TabularModel", r);
+    settings(settings_in);
     const std::int64_t cells = space_.size();
     const std::int64_t max_key = cells * num_actions_ - 1;
     const std::size_t n =
@@ -442,38 +445,14 @@ class TabularModel {
   }
 
  private:
-  void settings(BinaryWriter* w, BinaryReader* r) const {
-    auto f64 = [&](const char* what, double v) {
-      if (w != nullptr) {
-        w->f64(v);
-      } else {
-        r->same_f64(std::string("TabularModel ") + what, v);
-      }
-    };
-    auto i64 = [&](const char* what, std::int64_t v) {
-      if (w != nullptr) {
-        w->i64(v);
-      } else {
-        r->same_i64(std::string("TabularModel ") + what, v);
-      }
-    };
-    i64("num_features", space_.num_features());
-    i64("num_actions", num_actions_);
-    for (int i = 0; i < space_.num_features(); ++i) {
-      f64("grid lo", space_.axis(i).lo);
-      f64("grid hi", space_.axis(i).hi);
-      i64("grid bins", space_.axis(i).bins);
-    }
-    i64("known_threshold", cfg_.known_threshold);
-    f64("rmax", rmax_);
-    f64("gamma", cfg_.gamma);
-    f64("rewards.min", rewards_.min);
-    f64("rewards.max", rewards_.max);
-    if (w != nullptr) {
-      w->size(cfg_.max_experiences);
-    } else {
-      r->same_u64("TabularModel max_experiences", cfg_.max_experiences);
-    }
+  void settings(SettingsCoder& s) const {
+    s.grid(space_, num_actions_);
+    s.i64("known_threshold", cfg_.known_threshold);
+    s.f64("rmax", rmax_);
+    s.f64("gamma", cfg_.gamma);
+    s.f64("rewards.min", rewards_.min);
+    s.f64("rewards.max", rewards_.max);
+    s.u64("max_experiences", cfg_.max_experiences);
   }
 
   struct Entry {

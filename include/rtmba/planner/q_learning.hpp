@@ -22,6 +22,7 @@
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/checkpoint_settings.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -190,7 +191,8 @@ class QLearning {
   /// @brief Writes the settings (checked on load), every Q-value and the backup count
   /// (docs/checkpoints.md).
   void save(BinaryWriter& w) const {
-    settings(&w, nullptr);
+    SettingsCoder settings_out("QLearning", w);
+    settings(settings_out);
     w.size(q_.size());
     w.f64s(q_);
     w.i64(backups_);
@@ -200,7 +202,8 @@ class QLearning {
   /// must equal this learner's.
   /// @throws CheckpointError naming both values on a mismatch; then this learner is unchanged.
   void load(BinaryReader& r) {
-    settings(nullptr, &r);
+    SettingsCoder settings_in("QLearning", r);
+    settings(settings_in);
     r.expect_count("QLearning values", q_.size());
     std::vector<double> q;
     r.f64s("QLearning values", q_.size(), q);
@@ -231,33 +234,12 @@ class QLearning {
   [[nodiscard]] const QLearningConfig& config() const { return cfg_; }
 
  private:
-  void settings(BinaryWriter* w, BinaryReader* r) const {
-    auto f64 = [&](const char* what, double v) {
-      if (w != nullptr) {
-        w->f64(v);
-      } else {
-        r->same_f64(std::string("QLearning ") + what, v);
-      }
-    };
-    auto i64 = [&](const char* what, std::int64_t v) {
-      if (w != nullptr) {
-        w->i64(v);
-      } else {
-        r->same_i64(std::string("QLearning ") + what, v);
-      }
-    };
-    const StateSpace& sp = space_;
-    i64("num_features", sp.num_features());
-    i64("num_actions", num_actions_);
-    for (int i = 0; i < sp.num_features(); ++i) {
-      f64("grid lo", sp.axis(i).lo);
-      f64("grid hi", sp.axis(i).hi);
-      i64("grid bins", sp.axis(i).bins);
-    }
-    f64("alpha", cfg_.alpha);
-    f64("epsilon", cfg_.epsilon);
-    f64("gamma", cfg_.gamma);
-    f64("initial_value", cfg_.initial_value);
+  void settings(SettingsCoder& s) const {
+    s.grid(space_, num_actions_);
+    s.f64("alpha", cfg_.alpha);
+    s.f64("epsilon", cfg_.epsilon);
+    s.f64("gamma", cfg_.gamma);
+    s.f64("initial_value", cfg_.initial_value);
   }
 
   [[nodiscard]] std::size_t row_of(std::int64_t cell) const {

@@ -31,6 +31,7 @@
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/checkpoint_settings.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -199,7 +200,8 @@ class ValueIteration : public detail::GridPlanner<M> {
   /// predictions, the pending and stale cells and the statistics (docs/checkpoints.md), so a
   /// loaded planner continues exactly. Needs the plan steps paused.
   void save(BinaryWriter& w) const {
-    settings(&w, nullptr);
+    SettingsCoder settings_out("ValueIteration", w);
+    settings(settings_out);
     this->save_grid(w);
     const std::vector<std::int64_t> pending = pending_.snapshot();
     w.size(pending.size());
@@ -242,7 +244,8 @@ class ValueIteration : public detail::GridPlanner<M> {
   /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
   /// corruption; then this planner is unchanged.
   void load(BinaryReader& r) {
-    settings(nullptr, &r);
+    SettingsCoder settings_in("ValueIteration", r);
+    settings(settings_in);
     auto grid = this->load_grid(r);
     const std::int64_t cells = this->space().size();
     const auto na = static_cast<std::size_t>(this->num_actions());
@@ -441,36 +444,15 @@ class ValueIteration : public detail::GridPlanner<M> {
     return it->second;
   }
 
-  void settings(BinaryWriter* w, BinaryReader* r) const {
-    auto f64 = [&](const char* what, double x) {
-      if (w != nullptr) {
-        w->f64(x);
-      } else {
-        r->same_f64(std::string("ValueIteration ") + what, x);
-      }
-    };
-    auto i64 = [&](const char* what, std::int64_t x) {
-      if (w != nullptr) {
-        w->i64(x);
-      } else {
-        r->same_i64(std::string("ValueIteration ") + what, x);
-      }
-    };
-    const StateSpace& sp = this->space();
-    i64("num_features", sp.num_features());
-    i64("num_actions", this->num_actions());
-    for (int i = 0; i < sp.num_features(); ++i) {
-      f64("grid lo", sp.axis(i).lo);
-      f64("grid hi", sp.axis(i).hi);
-      i64("grid bins", sp.axis(i).bins);
-    }
-    f64("gamma", cfg_.gamma);
-    f64("tolerance", cfg_.tolerance);
-    i64("max_sweeps", cfg_.max_sweeps);
-    i64("max_steps_away", cfg_.max_steps_away);
-    f64("q_init_lo", cfg_.q_init_lo);
-    f64("q_init_hi", cfg_.q_init_hi);
-    i64("seed", static_cast<std::int64_t>(cfg_.seed));
+  void settings(SettingsCoder& s) const {
+    s.grid(this->space(), this->num_actions());
+    s.f64("gamma", cfg_.gamma);
+    s.f64("tolerance", cfg_.tolerance);
+    s.i64("max_sweeps", cfg_.max_sweeps);
+    s.i64("max_steps_away", cfg_.max_steps_away);
+    s.f64("q_init_lo", cfg_.q_init_lo);
+    s.f64("q_init_hi", cfg_.q_init_hi);
+    s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
   }
 
   void mark_stale(std::int32_t node) {

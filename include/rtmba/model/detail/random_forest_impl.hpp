@@ -340,53 +340,35 @@ inline void forest_settings(const RandomForestConfig& c,
                             const RewardRange& rw,
                             int nf,
                             int na,
-                            BinaryWriter* w,
-                            BinaryReader* r) {
-  auto i64 = [&](const char* what, std::int64_t v) {
-    if (w != nullptr) {
-      w->i64(v);
-    } else {
-      r->same_i64(std::string("RandomForest ") + what, v);
-    }
-  };
-  auto f64 = [&](const char* what, double v) {
-    if (w != nullptr) {
-      w->f64(v);
-    } else {
-      r->same_f64(std::string("RandomForest ") + what, v);
-    }
-  };
-  i64("num_features", nf);
-  i64("num_actions", na);
-  i64("num_trees", c.num_trees);
-  f64("instance_probability", c.instance_probability);
-  f64("split_drop_fraction", c.split_drop_fraction);
-  i64("relative", c.relative ? 1 : 0);
-  f64("merge_tolerance", c.merge_tolerance);
-  i64("max_outcomes", c.max_outcomes);
-  f64("min_relative_gain", c.min_relative_gain);
-  f64("contradiction_threshold", c.contradiction_threshold);
-  f64("rebuild_growth_factor", c.rebuild_growth_factor);
-  i64("max_depth", c.max_depth);
-  i64("max_change_regions", c.max_change_regions);
-  i64("seed", static_cast<std::int64_t>(c.seed));
+                            SettingsCoder& s) {
+  s.i64("num_features", nf);
+  s.i64("num_actions", na);
+  s.i64("num_trees", c.num_trees);
+  s.f64("instance_probability", c.instance_probability);
+  s.f64("split_drop_fraction", c.split_drop_fraction);
+  s.i64("relative", c.relative ? 1 : 0);
+  s.f64("merge_tolerance", c.merge_tolerance);
+  s.i64("max_outcomes", c.max_outcomes);
+  s.f64("min_relative_gain", c.min_relative_gain);
+  s.f64("contradiction_threshold", c.contradiction_threshold);
+  s.f64("rebuild_growth_factor", c.rebuild_growth_factor);
+  s.i64("max_depth", c.max_depth);
+  s.i64("max_change_regions", c.max_change_regions);
+  s.i64("seed", static_cast<std::int64_t>(c.seed));
   for (int i = 0; i < nf; ++i) {
-    f64("bounds.min", b.min[i]);
-    f64("bounds.max", b.max[i]);
+    s.f64("bounds.min", b.min[i]);
+    s.f64("bounds.max", b.max[i]);
   }
-  f64("rewards.min", rw.min);
-  f64("rewards.max", rw.max);
-  if (w != nullptr) {
-    w->size(c.max_experiences);
-  } else {
-    r->same_u64("RandomForest max_experiences", c.max_experiences);
-  }
+  s.f64("rewards.min", rw.min);
+  s.f64("rewards.max", rw.max);
+  s.u64("max_experiences", c.max_experiences);
 }
 
 }  // namespace detail
 
 inline void RandomForest::save(BinaryWriter& w) const {
-  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, &w, nullptr);
+  SettingsCoder settings_out("RandomForest", w);
+  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, settings_out);
   store_.save(w);
   for (const Learner& l : learners_) {
     write_rng(w, l.rng);
@@ -401,7 +383,8 @@ inline void RandomForest::save(BinaryWriter& w) const {
 }
 
 inline void RandomForest::load(BinaryReader& r) {
-  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, nullptr, &r);
+  SettingsCoder settings_in("RandomForest", r);
+  detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, settings_in);
   RandomForest fresh(*this);
   fresh.store_ = store_.loaded(r, kMaxExperiences);
   const SampleStore& st = fresh.store_;
