@@ -18,6 +18,7 @@
 #include <rtmba/model/detail/bounded.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
+#include <rtmba/util/experience_io.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/validate.hpp>
 
@@ -221,15 +222,7 @@ class ExperienceMemory {
     w.size(front_);
     w.size(size());
     for (std::size_t i = 0; i < size(); ++i) {
-      const Experience& e = (*this)[i];
-      write_state(w, e.state);
-      w.i32(e.action);
-      w.f64(e.reward);
-      w.boolean(e.terminal);
-      w.boolean(e.next.size() != 0);
-      if (e.next.size() != 0) {
-        write_state(w, e.next);
-      }
+      write_experience(w, (*this)[i]);
     }
   }
 
@@ -247,9 +240,8 @@ class ExperienceMemory {
       r.fail("ExperienceMemory front is " + std::to_string(front) + ", expected below " +
              std::to_string(kChunkSize));
     }
-    const auto nf = static_cast<std::size_t>(num_features_);
     const std::size_t n = r.count("ExperienceMemory experiences", kMaxCheckpointExperiences,
-                                  nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
+                                  experience_min_bytes(num_features_));
     // A partly forgotten first chunk is a full one: front + n must reach past it.
     if (front > 0 && front + n < kChunkSize) {
       r.fail("ExperienceMemory front is " + std::to_string(front) + " with " + std::to_string(n) +
@@ -263,18 +255,7 @@ class ExperienceMemory {
     ExperienceMemory fresh(num_features_, num_actions_, max_experiences_);
     fresh.forgotten_ = forgotten;
     for (std::size_t i = 0; i < n; ++i) {
-      Experience e;
-      e.state = read_state(r, num_features_, "experience state");
-      e.action = r.i32_in("experience action", 0, num_actions_ - 1);
-      e.reward = r.finite("experience reward");
-      e.terminal = r.boolean("experience terminal");
-      const bool has_next = r.boolean("experience has next");
-      if (!has_next && !e.terminal) {
-        r.fail("experience " + std::to_string(i) + " is not terminal but has no next state");
-      }
-      if (has_next) {
-        e.next = read_state(r, num_features_, "experience next state");
-      }
+      const Experience e = read_experience(r, num_features_, num_actions_, "experience", i);
       if (i == 0) {
         // The forgotten slots of the first chunk, rebuilt so that the chunks are laid out (and
         // later forgotten, and counted in model_bytes) as in the memory that was saved.
