@@ -78,6 +78,10 @@ concept ReportsChanges = requires(const M& cm) {
 /// random tie-break, or epsilon-greedy for the model-free planners). `observe(e)` shows the
 /// planner a real step (Q-learning learns from it; value iteration records visited states).
 /// Randomness comes in through the Rng argument, so each planning thread brings its own stream.
+/// No agent tells a planner that it plans from a new root: `plan()` is one plan from `from`, and
+/// a planner whose `plan_step` treats the first steps from a root differently notices a new root
+/// itself, as a `from` that differs from the previous plan step's (UCT's UCTConfig::root_tries;
+/// with kParallelPlanSteps, under its own lock, the count shared by the threads).
 ///
 /// Concurrency is opt-in. A planner that declares `static constexpr bool kConcurrentQueries =
 /// true` guards its values with per-state locks, so `best_action`, `select_action` and `stats`

@@ -409,7 +409,7 @@ TEST_CASE("UCT: root tries re-estimate an action UCB1 has stopped trying", "[pla
   }
 }
 
-TEST_CASE("UCT: plan_step takes the root's turn it is told and none without a count",
+TEST_CASE("UCT: plan_step takes the root's turns from each new state it is given",
           "[planner][uct]") {
   UCTConfig cfg = config();
   cfg.ucb_constant = 0.0;
@@ -418,19 +418,46 @@ TEST_CASE("UCT: plan_step takes the root's turn it is told and none without a co
   cfg.root_tries = 2;
   auto uct = planner_for(TwoArmModel{1.0, 0.5}, cfg);
   Rng rng = make_rng(5);
-  uct.plan(st(0.5), Budget::iterations_only(50), rng);  // arms 0, 1, 0, 1, then greedy arm 0
-  REQUIRE(uct.action_visits(st(0.5), 1) == 3);          // N(s, a) starts at 1
-  // Turns are for the first root_tries x |A| = 4 plan steps from a state: nth 1 and 3 are arm
-  // 1's; nth 4 and beyond, and plan_step without a count, are UCB1's (greedy: arm 0).
-  uct.plan_step(st(0.5), rng, 3);
-  CHECK(uct.action_visits(st(0.5), 1) == 4);
-  uct.plan_step(st(0.5), rng, 1);
+  const auto steps = [&](double from, int n) {
+    for (int i = 0; i < n; ++i) {
+      uct.plan_step(st(from), rng);
+    }
+  };
+  // The first root_tries x |A| = 4 plan steps from a state take arms 0, 1, 0, 1; then UCB1's
+  // (greedy: arm 0, whose value stays ahead).
+  steps(0.5, 50);
+  REQUIRE(uct.action_visits(st(0.5), 1) == 3);  // N(s, a) starts at 1
+  steps(0.5, 10);                               // the same root: no turn
+  CHECK(uct.action_visits(st(0.5), 1) == 3);
+  // Another state (in the same, only cell) is a new root: arm 1 twice more.
+  steps(0.25, 10);
   CHECK(uct.action_visits(st(0.5), 1) == 5);
-  uct.plan_step(st(0.5), rng, 4);
-  uct.plan_step(st(0.5), rng);
-  uct.plan_step(st(0.5), rng, std::numeric_limits<std::uint64_t>::max());
+  // And so is the first state again, after the other: arm 0, then arm 1.
+  steps(0.5, 1);
   CHECK(uct.action_visits(st(0.5), 1) == 5);
-  CHECK(uct.stats().at("rollouts") == 55.0);
+  steps(0.5, 1);
+  CHECK(uct.action_visits(st(0.5), 1) == 6);
+  // A copy goes on counting from the same root (third turn: arm 0, fourth: arm 1).
+  auto copy = uct;
+  Rng copy_rng = rng;
+  copy.plan_step(st(0.5), copy_rng);
+  copy.plan_step(st(0.5), copy_rng);
+  CHECK(copy.action_visits(st(0.5), 1) == 7);
+  // A loaded planner's next root is new, even the same state: four turns, arm 1 twice (its
+  // count would have gone on at the third turn, arm 1 once).
+  BinaryWriter w;
+  uct.save(w);
+  const std::vector<std::uint8_t> bytes = w.take();
+  BinaryReader r(bytes, "test");
+  uct.load(r);
+  steps(0.5, 4);
+  CHECK(uct.action_visits(st(0.5), 1) == 8);
+  CHECK(uct.stats().at("rollouts") == 76.0);
+  // plan() counts its own rollouts: every call takes the turns, the same root or not.
+  uct.plan(st(0.5), Budget::iterations_only(4), rng);
+  CHECK(uct.action_visits(st(0.5), 1) == 10);
+  uct.plan(st(0.5), Budget::iterations_only(4), rng);
+  CHECK(uct.action_visits(st(0.5), 1) == 12);
 }
 
 TEST_CASE("UCT: the same seeds and iteration budget give bit-identical values", "[planner][uct]") {

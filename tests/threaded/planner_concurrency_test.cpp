@@ -13,10 +13,42 @@
 #include <rtmba/planner/value_iteration.hpp>
 
 #include "planner/test_models.hpp"
+#include "planner/uct_support.hpp"
 
 using namespace rtmba;
 using rtmba::test::ChainModel;
 using rtmba::test::st;
+
+TEST_CASE("UCT: planning threads share the root tries of one state", "[threaded][planner][uct]") {
+  // root_tries 50 over 2 arms: the first 100 plan steps from a state, of all threads together,
+  // take arms 0, 1, 0, 1, ...: arm 1 exactly 50 times, whatever the interleaving (counted per
+  // thread, 4 threads of 25 would take it 4 x 12 times).
+  constexpr int kThreads = 4;
+  constexpr int kStepsEach = 25;
+  UCTConfig cfg = rtmba::test::uct_config();
+  cfg.root_tries = 50;
+  auto uct = rtmba::test::uct_for(rtmba::test::TwoArmModel{1.0, 0.5}, cfg);
+  const auto plan_from = [&](double from) {
+    std::vector<std::thread> threads;
+    for (int t = 0; t < kThreads; ++t) {
+      threads.emplace_back([&, t] {
+        Rng rng = make_rng(3, static_cast<std::uint64_t>(t));
+        for (int i = 0; i < kStepsEach; ++i) {
+          uct.plan_step(st(from), rng);
+        }
+      });
+    }
+    for (std::thread& t : threads) {
+      t.join();
+    }
+  };
+  plan_from(0.5);
+  CHECK(uct.action_visits(st(0.5), 0) == 51);  // N(s, a) starts at 1
+  CHECK(uct.action_visits(st(0.5), 1) == 51);
+  plan_from(0.25);  // a new root in the same cell: 50 more turns each
+  CHECK(uct.action_visits(st(0.5), 1) == 101);
+  CHECK(uct.stats().at("rollouts") == 2.0 * kThreads * kStepsEach);
+}
 
 TEST_CASE("UCT: two planning threads and a model swapper while the main thread queries",
           "[threaded][planner][uct]") {

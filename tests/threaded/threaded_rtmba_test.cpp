@@ -14,7 +14,10 @@
 #include <catch2/catch.hpp>
 
 #include <rtmba/agent/threaded_rtmba.hpp>
+#include <rtmba/planner/uct.hpp>
 
+#include <planner/test_models.hpp>
+#include <planner/uct_support.hpp>
 #include <threaded/fakes.hpp>
 
 namespace {
@@ -187,64 +190,39 @@ TEST_CASE("ThreadedRTMBA: planning threads wait for the first state and then pla
   });
 }
 
-namespace {
-
-// A SerialPlanner that also takes the count of plan steps from the same state (as UCT does for
-// its root_tries) and records it with the state; the agent serializes its calls. `last` is the
-// state it last planned from, for the test thread to wait on.
-struct CountingPlanner : SerialPlanner {
-  using SerialPlanner::plan_step;
-  std::vector<std::pair<double, std::uint64_t>> counted;
-  std::shared_ptr<std::atomic<int>> last = std::make_shared<std::atomic<int>>(0);
-
-  void plan_step(const State& from, rtmba::Rng& rng, std::uint64_t nth) {
-    counted.emplace_back(from[0], nth);
-    SerialPlanner::plan_step(from, rng);
-    last->store(static_cast<int>(from[0]));
-  }
-};
-
-static_assert(rtmba::PlannerFor<CountingPlanner, FakeModel>);
-
-}  // namespace
-
-TEST_CASE("ThreadedRTMBA: a planner that takes the count is told its plan steps from each state",
+TEST_CASE("ThreadedRTMBA: UCT takes its root tries from each new state the agent plans from",
           "[threaded][agent]") {
-  CountingPlanner planner;
-  auto signal = planner.signal;
-  auto last = planner.last;
-  ThreadedRTMBA<FakeModel, CountingPlanner> agent(FakeModel{}, planner, config());
-  // Each state is published once the planner has planned from the one before it.
-  agent.first_action(st(1.0));
-  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 1; }));
-  REQUIRE(signal->wait_steps(20));
-  agent.next_action(0.0, st(2.0));
-  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 2; }));
-  agent.next_action(0.0, st(3.0));
-  REQUIRE(rtmba::test::wait_until([&] { return last->load() == 3; }));
+  // As uct_test's two-armed case: greedy UCB1 (constant 0) from values of 2 above both rewards
+  // tries arm 1 (reward 0.5) once and then only arm 0 (reward 1), unless root_tries turns
+  // re-try it: 3 per new root, and none from the same root. The agent tells UCT nothing; UCT
+  // notices the new root from the states its plan steps are given.
+  rtmba::UCTConfig cfg = rtmba::test::uct_config();
+  cfg.ucb_constant = 0.0;
+  cfg.q_init_lo = 2.0;
+  cfg.q_init_hi = 2.0;
+  cfg.root_tries = 3;
+  using TwoArm = rtmba::test::TwoArmModel;
+  ThreadedConfig tc = config();
+  tc.num_actions = 2;
+  ThreadedRTMBA<TwoArm, rtmba::UCT<TwoArm>> agent(TwoArm{1.0, 0.5},
+                                                  rtmba::test::uct_for(TwoArm{1.0, 0.5}, cfg), tc);
+  const auto arm1 = [&] {
+    return agent.inspect_planner(
+        [](const rtmba::UCT<TwoArm>& p) { return p.action_visits(st(0.5), 1); });
+  };
+  // One planning thread, states of the only cell: N(s, 1) starts at 1 and gains 3 per root.
+  agent.first_action(st(0.5));
+  REQUIRE(rtmba::test::wait_stat(agent, "plan_steps", 20.0));
+  CHECK(arm1() == 4);
+  agent.next_action(0.0, st(0.25));
+  REQUIRE(rtmba::test::wait_until([&] { return arm1() == 7; }));
+  const double steps = agent.stats().at("plan_steps");
+  REQUIRE(rtmba::test::wait_stat(agent, "plan_steps", steps + 20.0));
+  CHECK(arm1() == 7);  // no turn from the same root
+  agent.next_action(0.0, st(0.5));
+  REQUIRE(rtmba::test::wait_until([&] { return arm1() == 10; }));
   agent.stop();
-  agent.inspect_planner([](const CountingPlanner& p) {
-    REQUIRE(p.counted.size() >= 22);
-    CHECK(p.counted.size() == p.steps);  // every plan step was told its count
-    // One planning thread: from each state the counts run 0, 1, 2, ... and start again at 0
-    // when the state changes.
-    std::uint64_t expected = 0;
-    double state = p.counted.front().first;
-    int states = 1;
-    for (const auto& [from, nth] : p.counted) {
-      if (from != state) {
-        state = from;
-        expected = 0;
-        ++states;
-      }
-      CAPTURE(from, nth, expected);
-      REQUIRE(nth == expected);
-      ++expected;
-    }
-    CHECK(states == 3);
-    CHECK(p.counted.front() == std::pair<double, std::uint64_t>{1.0, 0});
-    CHECK(p.counted.back().first == 3.0);
-  });
+  CHECK(arm1() == 10);
 }
 
 TEST_CASE("ThreadedRTMBA: act does not wait for a slow model update", "[threaded][agent]") {

@@ -171,9 +171,7 @@ class ThreadedCheckpoint {
 /// planning. A model thread sleeps until experiences arrive, takes the whole update list, copies
 /// the current immutable snapshot, updates the copy with no lock held, publishes it, hands it to
 /// the planner and shows the planner each experience (`observe`). Planning threads loop on
-/// `plan_step` from the latest current state, at lower OS priority than the caller; a planner
-/// with `plan_step(from, rng, nth)` (UCT) is also told how many plan steps that thread has done
-/// from the same state (UCTConfig::root_tries).
+/// `plan_step` from the latest current state, at lower OS priority than the caller.
 ///
 /// The policy: select_action runs with no agent lock when the planner declares
 /// kConcurrentQueries (its own per-state locks guard it), else between plan steps (then act()
@@ -601,9 +599,6 @@ class ThreadedRTMBA {
       std::uint64_t after = 0;  // plan only from a state newer than this (set after an error)
       std::uint32_t relayed = 0;
       State from;
-      // This thread's own: the state version `nth` counts from, and its plan steps from it.
-      std::uint64_t from_version = 0;
-      std::uint64_t nth = 0;
       while (!st.stop_requested()) {
         updates.relay(relayed);
         const std::uint64_t version = state.read(from);
@@ -611,22 +606,8 @@ class ThreadedRTMBA {
           state.wait_newer(after, st);
           continue;
         }
-        if (version != from_version) {
-          from_version = version;
-          nth = 0;
-        }
         try {
-          // A planner that takes the count of plan steps from the same state is told it (UCT's
-          // root_tries); others plan as they are.
-          const auto plan = [&](P& p) {
-            if constexpr (requires { p.plan_step(from, rng, nth); }) {
-              p.plan_step(from, rng, nth);
-              ++nth;
-            } else {
-              p.plan_step(from, rng);
-            }
-          };
-          if (!policy.step(st, plan)) {
+          if (!policy.step(st, [&](P& p) { p.plan_step(from, rng); })) {
             return;
           }
           after = 0;

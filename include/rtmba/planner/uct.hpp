@@ -28,8 +28,10 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/planner/detail/grid_planner.hpp>
+#include <rtmba/planner/detail/root_turns.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
+#include <rtmba/util/checkpoint_settings.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/state_space.hpp>
@@ -77,11 +79,12 @@ struct UCTConfig {
   /// trying an action whose value fell behind, and that value then stays what an older model and
   /// older values below it made it, above or below what the action is worth now; these rollouts
   /// re-estimate every action at the current state at every step
-  /// (docs/car_study.md#stale-values-at-the-root). plan() counts its own rollouts;
-  /// plan_step(from, rng, nth) is told the count (ThreadedRTMBA counts per planning thread
-  /// from each new state); plan_step(from, rng) never takes a turn. 0: UCB1 from the first
-  /// rollout, as the reference. Not part of the checkpoint (a planner loads values whatever its
-  /// root_tries).
+  /// (docs/car_study.md#stale-values-at-the-root). plan() counts its own rollouts, so each
+  /// call is a plan of its own; plan_step() counts the rollouts from its latest `from`, of every
+  /// thread, and restarts when it is given another state (so the planning threads of a
+  /// ThreadedRTMBA take the turns once in all from each new state, and one thread takes them in
+  /// order). 0: UCB1 from the first rollout, as the reference. Not part of the checkpoint (a
+  /// planner loads values whatever its root_tries; a loaded planner's next root is new).
   int root_tries = 0;
   /// @brief The UCB1 constant c in Q + c * sqrt(ln N(s) / N(s, a)); unset derives the reference's
   /// 2 * max(reward span, 1) / (1 - gamma).
@@ -225,23 +228,17 @@ class UCT : public detail::GridPlanner<M> {
   }
 
   /// @brief One rollout from `from`, drawing from `rng`. A no-op before the first set_model().
+  /// With UCTConfig::root_tries, the first root_tries x |A| rollouts from a new `from` (one
+  /// that differs from the previous plan step's) start with each action in turn.
   /// Thread-safe (kParallelPlanSteps).
   /// @throws std::invalid_argument on a bad `from`, or if the model samples a next state of the
   /// wrong size or a non-finite value (nothing of that rollout is backed up).
-  void plan_step(const State& from, Rng& rng) { plan_step(from, rng, kNoTurn); }
-
-  /// @brief As plan_step(from, rng), for the `nth` rollout (from 0) of a plan from `from`: the
-  /// first root_tries x |A| of them start with action nth mod |A| (UCTConfig::root_tries).
-  /// Thread-safe (kParallelPlanSteps).
-  /// @throws std::invalid_argument as plan_step(from, rng).
-  void plan_step(const State& from, Rng& rng, std::uint64_t nth) {
+  void plan_step(const State& from, Rng& rng) {
     detail::check_state(from, this->num_features(), "UCT::plan_step");
     const auto [model, changes] = model_slot().load_with_changes();
     if (model) {
-      const auto na = static_cast<std::uint64_t>(this->num_actions());
-      const bool turn = nth < static_cast<std::uint64_t>(cfg_.root_tries) * na;
-      rollout(*model, static_cast<std::uint32_t>(changes), from, rng,
-              turn ? static_cast<Action>(nth % na) : kNoAction);
+      const std::uint64_t nth = cfg_.root_tries == 0 ? kNoTurn : roots_.next(from);
+      rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth));
     }
   }
 
@@ -263,7 +260,11 @@ class UCT : public detail::GridPlanner<M> {
     const auto start = std::chrono::steady_clock::now();
     const std::int64_t limit = budget.iterations.value_or(cfg_.max_rollouts_per_plan);
     while (report.iterations < limit) {
-      plan_step(from, rng, static_cast<std::uint64_t>(report.iterations));
+      const auto [model, changes] = model_slot().load_with_changes();
+      if (model) {
+        rollout(*model, static_cast<std::uint32_t>(changes), from, rng,
+                root_action(static_cast<std::uint64_t>(report.iterations)));
+      }
       ++report.iterations;
       if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
         break;
@@ -309,7 +310,8 @@ class UCT : public detail::GridPlanner<M> {
   /// epoch and the statistics (docs/checkpoints.md). Concurrent plan steps leave every cell
   /// whole but not the table consistent as a whole: pause them for a consistent cut.
   void save(BinaryWriter& w) const {
-    settings(&w, nullptr);
+    SettingsCoder settings_out("UCT", w);
+    settings(settings_out);
     this->save_grid(w);
     w.i64(rollouts_.load());
     w.i64(steps_.load());
@@ -320,7 +322,8 @@ class UCT : public detail::GridPlanner<M> {
   /// Needs exclusive access.
   /// @throws CheckpointError naming both values on a mismatch; then this planner is unchanged.
   void load(BinaryReader& r) {
-    settings(nullptr, &r);
+    SettingsCoder settings_in("UCT", r);
+    settings(settings_in);
     auto grid = this->load_grid(r);
     const std::int64_t rollouts =
         r.i64_in("UCT rollouts", 0, std::numeric_limits<std::int64_t>::max());
@@ -329,6 +332,7 @@ class UCT : public detail::GridPlanner<M> {
     this->commit_grid(std::move(grid));
     rollouts_.store(rollouts);
     steps_.store(steps);
+    roots_.reset();
   }
 
   [[nodiscard]] double ucb_constant() const { return ucb_; }
@@ -337,10 +341,18 @@ class UCT : public detail::GridPlanner<M> {
   [[nodiscard]] const UCTConfig& config() const { return cfg_; }
 
  private:
-  // plan_step(from, rng): never a turn at the root.
+  // No turn at the root (root_tries 0).
   static constexpr std::uint64_t kNoTurn = std::numeric_limits<std::uint64_t>::max();
   // rollout(): no action given for the root.
   static constexpr Action kNoAction = -1;
+
+  // The root action of the `nth` rollout (from 0) of a plan: the first root_tries x |A| take
+  // action nth mod |A|, the others UCB1's (kNoAction).
+  [[nodiscard]] Action root_action(std::uint64_t nth) const {
+    const auto na = static_cast<std::uint64_t>(this->num_actions());
+    const bool turn = nth < static_cast<std::uint64_t>(cfg_.root_tries) * na;
+    return turn ? static_cast<Action>(nth % na) : kNoAction;
+  }
 
   struct Step {
     std::int64_t cell;
@@ -354,49 +366,29 @@ class UCT : public detail::GridPlanner<M> {
   using Base::model_slot;
   using Base::table;
 
-  void settings(BinaryWriter* w, BinaryReader* r) const {
-    auto f64 = [&](const char* what, double v) {
-      if (w != nullptr) {
-        w->f64(v);
-      } else {
-        r->same_f64(std::string("UCT ") + what, v);
-      }
-    };
-    auto i64 = [&](const char* what, std::int64_t v) {
-      if (w != nullptr) {
-        w->i64(v);
-      } else {
-        r->same_i64(std::string("UCT ") + what, v);
-      }
-    };
-    const StateSpace& sp = this->space();
-    i64("num_features", sp.num_features());
-    i64("num_actions", this->num_actions());
-    for (int i = 0; i < sp.num_features(); ++i) {
-      f64("grid lo", sp.axis(i).lo);
-      f64("grid hi", sp.axis(i).hi);
-      i64("grid bins", sp.axis(i).bins);
-    }
-    f64("gamma", cfg_.gamma);
-    f64("lambda", cfg_.lambda);
-    i64("max_depth", cfg_.max_depth);
-    f64("ucb_constant", ucb_);
-    f64("step_size_offset", cfg_.step_size_offset);
-    i64("visit_cap_per_action", cfg_.visit_cap_per_action);
-    i64("action_visit_cap", cfg_.action_visit_cap);
-    f64("q_init_lo", cfg_.q_init_lo);
-    f64("q_init_hi", cfg_.q_init_hi);
+  void settings(SettingsCoder& s) const {
+    s.grid(this->space(), this->num_actions());
+    s.f64("gamma", cfg_.gamma);
+    s.f64("lambda", cfg_.lambda);
+    s.i64("max_depth", cfg_.max_depth);
+    s.f64("ucb_constant", ucb_);
+    s.f64("step_size_offset", cfg_.step_size_offset);
+    s.i64("visit_cap_per_action", cfg_.visit_cap_per_action);
+    s.i64("action_visit_cap", cfg_.action_visit_cap);
+    s.f64("q_init_lo", cfg_.q_init_lo);
+    s.f64("q_init_hi", cfg_.q_init_hi);
     // Since checkpoint format version 2; a version-1 file has no prior.
     const std::int64_t prior = cfg_.state_prior ? 1 : 0;
-    if (w != nullptr || r->format_version() == 0 || r->format_version() >= 2) {
-      i64("state_prior", prior);
+    const BinaryReader* r = s.reader();
+    if (r == nullptr || r->format_version() == 0 || r->format_version() >= 2) {
+      s.i64("state_prior", prior);
     } else if (prior != 0) {
-      r->mismatch("UCT state_prior",
+      r->mismatch(s.name("state_prior"),
                   "absent (format version " + std::to_string(r->format_version()) + ")", "1");
     }
-    i64("rollout", static_cast<std::int64_t>(cfg_.rollout));
-    i64("query", static_cast<std::int64_t>(cfg_.query));
-    i64("seed", static_cast<std::int64_t>(cfg_.seed));
+    s.i64("rollout", static_cast<std::int64_t>(cfg_.rollout));
+    s.i64("query", static_cast<std::int64_t>(cfg_.query));
+    s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
   }
 
   // UCTConfig::state_prior with its values clamped to limits::kInitialValue (empty stays empty).
@@ -543,6 +535,9 @@ class UCT : public detail::GridPlanner<M> {
   // Statistics, written by plan_step(), read by stats() on any thread (relaxed atomics).
   detail::RelaxedAtomic<std::int64_t> rollouts_;
   detail::RelaxedAtomic<std::int64_t> steps_;
+
+  // plan_step()'s count from its latest root (root_tries): its own mutex.
+  detail::RootTurns roots_;
 };
 
 }  // namespace rtmba
