@@ -6,24 +6,18 @@
 /// one or more planning threads work in the background.
 ///
 /// The agent is a composition of the paper's Table I, one part per shared variable, each owning
-/// its guard (agent/detail/): the update list (UpdateList: a mutex, woken through an atomic
-/// counter), the current state (CurrentState: a seqlock of atomics), the model (SnapshotSlot: a
-/// mutex around a `shared_ptr<const M>`), the policy (PolicyGate: a shared mutex with a writer
-/// gate), plus the error sink and the worker threads.
-///
-/// Lock order: policy, then update list, taken together only by a checkpoint (save_state()),
-/// which holds the policy exclusively while it reads the update list; no other thread ever
-/// holds two of these locks at once: every part's lock is private to it and no part calls
-/// another while holding its own. The other nesting is PolicyGate running a planner call under
-/// its lock, and that call takes no agent lock. Copying the model and calling update() happen
-/// outside every lock.
+/// its guard (agent/detail/), in one block its threads co-own (detail::ThreadedCore): the update
+/// list (UpdateList: a mutex, woken through an atomic counter), the current state (CurrentState:
+/// a seqlock of atomics), the model (SnapshotSlot: a mutex around a `shared_ptr<const M>`), the
+/// policy (PolicyGate: a shared mutex with a writer gate), the error sink (ErrorSink: a mutex and
+/// atomics) and the threads' lifecycle (Workers: its own mutex). The lock order is
+/// agent/detail/threaded_core.hpp's: no thread holds two agent locks but a checkpoint's cut.
 ///
 /// The action thread takes no lock that a background thread can hold for more than a swap (the
 /// update list's), no condition variable and no system call (see agent/detail/update_list.hpp).
 
 #include <atomic>
 #include <chrono>
-#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -34,15 +28,12 @@
 #include <string>
 #include <string_view>
 #include <utility>
-#include <vector>
 
-#include <rtmba/agent/detail/current_state.hpp>
-#include <rtmba/agent/detail/error_sink.hpp>
 #include <rtmba/agent/detail/input_check.hpp>
 #include <rtmba/agent/detail/part_sizes.hpp>
-#include <rtmba/agent/detail/policy_gate.hpp>
-#include <rtmba/agent/detail/update_list.hpp>
+#include <rtmba/agent/detail/threaded_core.hpp>
 #include <rtmba/agent/detail/workers.hpp>
+#include <rtmba/agent/threaded_checkpoint.hpp>
 #include <rtmba/agent/threaded_config.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
@@ -50,120 +41,10 @@
 #include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/random.hpp>
-#include <rtmba/util/snapshot_slot.hpp>
 #include <rtmba/util/thread_priority.hpp>
 #include <rtmba/util/validate.hpp>
 
 namespace rtmba {
-
-namespace detail {
-
-// The shared part of a ThreadedRTMBA checkpoint: what save_state() cuts under the locks, or what
-// load_state() read.
-template <class M, class P>
-struct ThreadedCut {
-  std::shared_ptr<const M> model;  // the snapshot the planner was given
-  P planner;                       // a copy of the planner
-  std::uint64_t versions = 0;      // the model versions that snapshot counts
-  std::uint64_t learned = 0;       // experiences in that snapshot
-  std::uint64_t dropped = 0;
-  std::vector<Experience> queued;  // experiences not in it, in learning order
-  std::uint64_t plan_steps = 0;
-};
-
-}  // namespace detail
-
-template <Model M, PlannerFor<M> P>
-class ThreadedRTMBA;
-
-/// @brief A consistent cut of a running ThreadedRTMBA, taken by its capture_checkpoint() on the
-/// action thread; immutable, so it may be serialized on any thread (checkpoint_bytes(),
-/// save_checkpoint() of agent/checkpoint.hpp) while the agent goes on acting. The file is the
-/// agent's checkpoint: load it into a ThreadedRTMBA with load_checkpoint().
-///
-/// @par Thread safety
-/// Immutable after capture: any thread may serialize it, several at once.
-template <Model M, PlannerFor<M> P>
-class ThreadedCheckpoint {
- public:
-  /// @brief The agent kind written in checkpoint headers.
-  static constexpr std::string_view kCheckpointKind = "ThreadedRTMBA";
-
-  /// @brief The model type written in checkpoint headers.
-  static constexpr std::string_view checkpoint_model() { return M::kCheckpointType; }
-
-  /// @brief The planner type written in checkpoint headers.
-  static constexpr std::string_view checkpoint_planner() { return P::kCheckpointType; }
-
-  /// @brief The agent's parameters.
-  [[nodiscard]] const ThreadedConfig& config() const { return config_; }
-
-  /// @brief Experiences in the cut that the model has not learned yet (queued in the file).
-  [[nodiscard]] std::size_t queued() const { return cut_.queued.size(); }
-
-  /// @brief Writes the checkpoint payload (docs/checkpoints.md).
-  void save_state(BinaryWriter& w) const {
-    w.i64(config_.num_features);
-    w.i64(config_.num_actions);
-    w.u64(config_.seed);
-    w.i64(config_.planner_threads);
-    cut_.model->save(w);
-    cut_.planner.save(w);
-    w.u64(cut_.versions);
-    w.u64(cut_.learned);
-    w.u64(cut_.dropped);
-    w.size(cut_.queued.size());
-    for (const Experience& e : cut_.queued) {
-      write_state(w, e.state);
-      w.i32(e.action);
-      w.f64(e.reward);
-      w.boolean(e.terminal);
-      w.boolean(e.next.size() != 0);
-      if (e.next.size() != 0) {
-        write_state(w, e.next);
-      }
-    }
-    w.u64(cut_.plan_steps);
-    write_rng(w, rng_);
-    w.boolean(prev_state_.has_value());
-    if (prev_state_) {
-      write_state(w, *prev_state_);
-    }
-    w.i32(prev_action_);
-    w.u64(acts_);
-    w.u64(states_out_);
-    w.u64(rewards_out_);
-  }
-
- private:
-  friend class ThreadedRTMBA<M, P>;
-
-  ThreadedCheckpoint(ThreadedConfig config,
-                     detail::ThreadedCut<M, P> cut,
-                     Rng rng,
-                     std::optional<State> prev_state,
-                     Action prev_action,
-                     std::uint64_t acts,
-                     std::uint64_t states_out,
-                     std::uint64_t rewards_out)
-      : config_(std::move(config)),
-        cut_(std::move(cut)),
-        rng_(rng),
-        prev_state_(std::move(prev_state)),
-        prev_action_(prev_action),
-        acts_(acts),
-        states_out_(states_out),
-        rewards_out_(rewards_out) {}
-
-  ThreadedConfig config_;
-  detail::ThreadedCut<M, P> cut_;
-  Rng rng_;
-  std::optional<State> prev_state_;
-  Action prev_action_;
-  std::uint64_t acts_;
-  std::uint64_t states_out_;
-  std::uint64_t rewards_out_;
-};
 
 /// @brief The real-time model-based architecture (RTMBA) of Hester, Quinlan & Stone (ICRA 2012,
 /// section III): the caller's thread is the action thread; it appends the experience to the
@@ -408,9 +289,8 @@ class ThreadedRTMBA {
   /// queue's; serializing is left to the caller.
   [[nodiscard]] ThreadedCheckpoint<M, P> capture_checkpoint() const {
     const auto [states_out, rewards_out] = core_->input.counts();
-    return ThreadedCheckpoint<M, P>(core_->config, core_->cut(), rng_, prev_state_, prev_action_,
-                                    core_->acts.load(std::memory_order_acquire), states_out,
-                                    rewards_out);
+    return Checkpoint(core_->config, core_->cut(), rng_, prev_state_, prev_action_,
+                      core_->acts.load(std::memory_order_acquire), states_out, rewards_out);
   }
 
   /// @brief Writes the checkpoint payload of capture_checkpoint() (capture and serialization on
@@ -432,233 +312,28 @@ class ThreadedRTMBA {
   /// corruption; std::system_error if the threads cannot be restarted (the state is loaded,
   /// the threads stopped: first_action() or start() retries).
   void load_state(BinaryReader& r) {
-    const ThreadedConfig& cfg = core_->config;
-    r.same_i64("agent num_features", cfg.num_features);
-    r.same_i64("agent num_actions", cfg.num_actions);
-    r.same_u64("agent seed", cfg.seed);
-    // The planner thread count is a resource, not learned state: any count may load.
-    static_cast<void>(r.i64_in("agent planner threads", 1, kMaxPlannerThreads));
-    auto loaded_model = std::make_shared<M>(*core_->model.load());
-    loaded_model->load(r);
-    Cut cut{
-        std::move(loaded_model), core_->policy.exclusive([](P& p) { return p; }), 0, 0, 0, {}, 0};
-    cut.planner.load(r);
-    cut.versions = r.u64("agent model versions");
-    cut.learned = r.u64("agent experiences learned");
-    cut.dropped = r.u64("agent experiences dropped");
-    const auto nf = static_cast<std::size_t>(cfg.num_features);
-    const std::size_t n = r.count("agent queued experiences", kMaxQueuedCheckpoint,
-                                  nf * sizeof(double) + sizeof(std::int32_t) + sizeof(double) + 2);
-    cut.queued.reserve(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      cut.queued.push_back(read_experience(r, cfg.num_features, cfg.num_actions, i));
-    }
-    cut.plan_steps = r.u64("agent plan steps");
-    Rng rng = read_rng(r, "agent generator");
-    std::optional<State> prev;
-    if (r.boolean("agent has a previous state")) {
-      prev = read_state(r, cfg.num_features, "agent previous state");
-    }
-    const Action prev_action = r.i32_in("agent previous action", 0, cfg.num_actions - 1);
-    const std::uint64_t acts = r.u64("agent act calls");
-    const std::uint64_t states_out = r.u64("agent states out of bounds");
-    const std::uint64_t rewards_out = r.u64("agent rewards out of range");
-    r.expect_end("agent payload");
-    auto fresh = std::make_shared<Core>(std::move(cut), acts, states_out, rewards_out, cfg);
-    if (prev) {
-      fresh->state.publish(*prev);  // the planning threads plan from where the episode was
+    Checkpoint ck = Checkpoint::read(r, core_->config, *core_->model.load(),
+                                     core_->policy.exclusive([](P& p) { return p; }));
+    auto fresh = std::make_shared<Core>(std::move(ck.cut_), ck.acts_, ck.states_out_,
+                                        ck.rewards_out_, core_->config);
+    if (ck.prev_state_) {
+      fresh->state.publish(*ck.prev_state_);  // the planning threads plan from where it was
     }
     // Commit: nothing below throws but restarting the threads.
     const bool was_running = workers_.running();
     shutdown();
     core_ = std::move(fresh);
-    rng_ = rng;
-    prev_state_ = std::move(prev);
-    prev_action_ = prev_action;
+    rng_ = ck.rng_;
+    prev_state_ = std::move(ck.prev_state_);
+    prev_action_ = ck.prev_action_;
     if (was_running) {
       start();
     }
   }
 
  private:
-  using Cut = detail::ThreadedCut<M, P>;
-
-  // Everything the background threads touch, one part per shared variable; they co-own it.
-  struct Core {
-    Core(M m, P planner, ThreadedConfig c)
-        : config(std::move(c)),
-          input(config.num_features,
-                config.bounds,
-                config.reward_range,
-                config.strict_bounds,
-                "ThreadedRTMBA"),
-          updates(config.max_update_attempts),
-          state(config.num_features),
-          model(std::make_shared<const M>(std::move(m))),
-          policy(std::move(planner)),
-          errors(config.on_error) {
-      policy.exclusive([&](P& p) {
-        planned = model.load();
-        p.set_model(planned);
-      });
-    }
-
-    // A loaded checkpoint's state; no thread runs on it yet.
-    Core(Cut&& cut,
-         std::uint64_t act_calls,
-         std::uint64_t states_out,
-         std::uint64_t rewards_out,
-         ThreadedConfig c)
-        : config(std::move(c)),
-          input(config.num_features,
-                config.bounds,
-                config.reward_range,
-                config.strict_bounds,
-                "ThreadedRTMBA"),
-          updates(config.max_update_attempts),
-          state(config.num_features),
-          model(cut.model),
-          policy(std::move(cut.planner)),
-          errors(config.on_error),
-          plan_steps(cut.plan_steps),
-          acts(act_calls) {
-      model.restore(cut.model, cut.versions);
-      policy.exclusive([&](P& p) {
-        planned = cut.model;
-        planned_versions = cut.versions;
-        given = cut.learned;
-        p.adopt_model(cut.model);
-      });
-      updates.restore(std::move(cut.queued), cut.learned, cut.dropped);
-      input.restore_counts(states_out, rewards_out);
-    }
-
-    // The consistent cut of save_state(): policy held exclusively, update list read under its
-    // mutex inside (the lock order of the file comment).
-    Cut cut() {
-      return policy.exclusive([&](P& p) {
-        detail::UpdateList::Unlearned u = updates.unlearned(given);
-        return Cut{planned,
-                   p,
-                   planned_versions,
-                   given,
-                   u.dropped,
-                   std::move(u.items),
-                   plan_steps.load(std::memory_order_acquire)};
-      });
-    }
-
-    // Learns `batch` into a copy of the snapshot and publishes it; throws, publishing nothing,
-    // iff copying or updating the model throws. A planner error after publishing is reported.
-    void learn(std::span<const Experience> batch) {
-      M next = *model.load();  // copy and update with no lock held
-      next.update(batch);
-      const std::shared_ptr<const M> fresh = std::make_shared<const M>(std::move(next));
-      model.store(fresh);
-      const std::uint64_t versions = model.changes();  // only this thread stores
-      try {
-        policy.exclusive([&](P& p) {
-          planned = fresh;
-          planned_versions = versions;
-          given += batch.size();
-          p.set_model(fresh);
-          for (const Experience& e : batch) {
-            p.observe(e);
-          }
-        });
-      } catch (...) {
-        errors.report("planner set_model/observe", detail::ErrorSink::current_error());
-      }
-    }
-
-    void model_loop(const std::stop_token& st) {
-      lower_priority();
-      detail::UpdateList::Batch batch;
-      while (updates.take(st, batch)) {
-        std::string error;
-        try {
-          learn(batch.items);
-        } catch (...) {
-          error = detail::ErrorSink::current_error();
-        }
-        const std::size_t dropped = updates.finish(batch, error.empty());
-        if (!error.empty()) {
-          errors.report("model update", error);
-        }
-        if (dropped != 0) {
-          errors.report("model update", "dropped a batch of " + std::to_string(dropped) +
-                                            " experiences after " +
-                                            std::to_string(updates.max_attempts()) + " failures");
-        }
-      }
-    }
-
-    void plan_loop(const std::stop_token& st, std::uint64_t index) {
-      lower_priority();
-      Rng rng = make_rng(config.seed, 1 + index);
-      std::uint64_t after = 0;  // plan only from a state newer than this (set after an error)
-      std::uint32_t relayed = 0;
-      State from;
-      while (!st.stop_requested()) {
-        updates.relay(relayed);
-        const std::uint64_t version = state.read(from);
-        if (version <= after) {  // sleep (no spin) until the action thread publishes a state
-          state.wait_newer(after, st);
-          continue;
-        }
-        try {
-          if (!policy.step(st, [&](P& p) { p.plan_step(from, rng); })) {
-            return;
-          }
-          after = 0;
-          plan_steps.fetch_add(1, std::memory_order_acq_rel);
-        } catch (...) {
-          errors.report("plan_step", detail::ErrorSink::current_error());
-          after = version;
-        }
-      }
-    }
-
-    void lower_priority() {
-      if (config.lower_priority) {
-        PriorityResult r = lower_thread_priority(config.background_nice, config.background_policy);
-        errors.note_priority(r.lowered, std::move(r.error));
-      }
-    }
-
-    const ThreadedConfig config;               // immutable
-    detail::InputCheck input;                  // its own atomics (counts), else immutable
-    detail::UpdateList updates;                // Table I "update list": its own mutex and signal
-    detail::CurrentState state;                // Table I "current state": its own seqlock
-    SnapshotSlot<M> model;                     // Table I "model": its own mutex
-    detail::PolicyGate<P> policy;              // Table I "policy": its own shared mutex and gate
-    detail::ErrorSink errors;                  // its own mutex and atomics
-    std::atomic<std::uint64_t> plan_steps{0};  // atomic
-    std::atomic<std::uint64_t> acts{0};        // atomic
-    // What the planner was given, for checkpoints: set together with set_model().
-    std::shared_ptr<const M> planned;    // guarded by policy's mutex (inside exclusive())
-    std::uint64_t planned_versions = 0;  // guarded by policy's mutex (inside exclusive())
-    std::uint64_t given = 0;             // guarded by policy's mutex: experiences in planned
-  };
-
-  // The most experiences a checkpoint's update list may hold (as ExperienceMemory's limit).
-  static constexpr std::uint64_t kMaxQueuedCheckpoint = std::uint64_t{1} << 32U;
-
-  static Experience read_experience(BinaryReader& r, int features, int actions, std::size_t i) {
-    Experience e;
-    e.state = read_state(r, features, "queued experience state");
-    e.action = r.i32_in("queued experience action", 0, actions - 1);
-    e.reward = r.finite("queued experience reward");
-    e.terminal = r.boolean("queued experience terminal");
-    const bool has_next = r.boolean("queued experience has next");
-    if (!has_next && !e.terminal) {
-      r.fail("queued experience " + std::to_string(i) + " is not terminal but has no next state");
-    }
-    if (has_next) {
-      e.next = read_state(r, features, "queued experience next state");
-    }
-    return e;
-  }
+  using Core = detail::ThreadedCore<M, P>;
+  using Checkpoint = ThreadedCheckpoint<M, P>;
 
   static ThreadedConfig check(ThreadedConfig c, const M& model, const P& planner) {
     constexpr std::string_view kWhere = "ThreadedRTMBA";
