@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <future>
 #include <memory>
+#include <semaphore>
 #include <string>
 #include <thread>
 #include <utility>
@@ -15,6 +16,7 @@
 
 #include <rtmba/agent/threaded_rtmba.hpp>
 
+#include <threaded/blocked.hpp>
 #include <threaded/fakes.hpp>
 
 namespace {
@@ -416,20 +418,65 @@ TEST_CASE("ThreadedRTMBA: a throwing plan_step is reported and retried once per 
   CHECK(agent.stats().at("act_calls") == 100.0);
 }
 
-TEST_CASE("ThreadedRTMBA: with a serial planner act waits for at most about one plan_step",
-          "[threaded][agent]") {
-  SerialPlanner planner;
-  planner.step_time = std::chrono::milliseconds(10);
-  ThreadedRTMBA<FakeModel, SerialPlanner> agent(FakeModel{}, planner, config(2));
-  agent.first_action(st(0.0));
-  double worst = 0.0;
-  for (int i = 1; i < 30; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // planning runs in between
-    const auto t0 = Clock::now();
-    agent.next_action(static_cast<double>(i - 1), st(i));
-    worst = std::max(worst, ms_since(t0));
+namespace {
+
+// A serial planner whose plan steps each take a token first: the test hands them out, so it
+// decides how many plan steps can finish, and a planning thread waits inside a step until then.
+struct TurnstilePlanner : SerialPlanner {
+  std::shared_ptr<std::counting_semaphore<>> tokens =
+      std::make_shared<std::counting_semaphore<>>(0);
+  std::shared_ptr<std::atomic<int>> entered = std::make_shared<std::atomic<int>>(0);
+
+  void plan_step(const State& from, rtmba::Rng& rng) {
+    entered->fetch_add(1);
+    tokens->acquire();
+    SerialPlanner::plan_step(from, rng);
   }
-  CHECK(worst < kPromptMs);  // the gate lets the action thread in after the running step
-  CHECK(rtmba::test::wait_stat(agent, "plan_steps", 1.0));
+};
+
+static_assert(rtmba::PlannerFor<TurnstilePlanner, FakeModel>);
+static_assert(!rtmba::kConcurrentPlanner<TurnstilePlanner>);
+
+}  // namespace
+
+TEST_CASE(
+    "ThreadedRTMBA: with a serial planner act called during a plan step waits for that step "
+    "and not the next",
+    "[threaded][agent]") {
+  TurnstilePlanner planner;
+  const auto tokens = planner.tokens;
+  const auto entered = planner.entered;
+  const auto signal = planner.signal;
+  ThreadedRTMBA<FakeModel, TurnstilePlanner> agent(FakeModel{}, planner, config(1));
+  agent.first_action(st(0.0));
+  // The planning thread is inside its first plan step and cannot finish it: no token yet.
+  const auto until = Clock::now() + kWait;
+  while (entered->load() < 1 && Clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  REQUIRE(entered->load() == 1);
+  rtmba::test::Announced act;
+  std::thread actor([&] {
+    act.announce();
+    agent.next_action(0.0, st(1.0));
+    act.past.store(true);
+  });
+  // The serial planner's policy is busy in that step: act waits for it (it sleeps, and has not
+  // returned).
+  const bool returned_during_the_step = act.wait_past_or_blocked();
+  CHECK_FALSE(returned_during_the_step);
+  // One token: that step finishes, and no later one can. act must get in before the planning
+  // thread's next step (which then waits inside for a token), so it returns with one step done.
+  tokens->release(1);
+  const bool returned = signal->wait_steps(1, kWait) && [&] {
+    const auto deadline = Clock::now() + kWait;
+    while (!act.past.load() && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return act.past.load();
+  }();
+  CHECK(returned);           // with one token given: act did not wait for a second plan step
+  tokens->release(1000000);  // the rest of the test plans freely
+  actor.join();
   agent.stop();
 }
