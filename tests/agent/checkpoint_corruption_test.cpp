@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
-// The corruption battery: tens of thousands of mutated checkpoints (every truncation, bit flips,
-// spliced sections, huge counts, zero length), each refused with a CheckpointError or loaded
-// into an agent that then runs; a refused file leaves the agent as it was; and no load
-// allocates more than a small multiple of the file's size (the agent's own state, which a load
-// copies, included).
+// The corruption battery: thousands of mutated checkpoints (truncations, bit flips,
+// spliced sections, huge counts, zero length, and truncations of another agent's state),
+// each refused with a CheckpointError or loaded into an agent that then runs; every refused file
+// leaves the agent as it was (its whole checkpoint compared before and after each refusal); and
+// no load allocates more than a small multiple of the file's size (the agent's own state, which a
+// load copies, included).
 //
 // The allocation bound is measured by replacing the global operator new/delete of the
 // agent_tests program with versions that count the bytes live (malloc_usable_size, so frees
@@ -144,8 +145,10 @@ struct Tally {
 constexpr std::size_t kPeakPerByte = 16;
 constexpr std::size_t kPeakFixed = std::size_t{128} << 10U;
 
-// Loads `bytes` into `agent`: either a CheckpointError and the agent unchanged (checked on every
-// `check_every`-th refusal), or a load after which the agent runs a few steps.
+// Loads `bytes` into `agent`, which holds the checkpoint `before` (the caller's invariant, kept
+// here): either a CheckpointError and the agent's whole checkpoint still `before` (checked on
+// every refusal), or a load after which the agent runs a few steps and is loaded back to
+// `before` (checked too, so that no refusal is ever measured from a state a reset produced).
 template <class A>
 void try_load(A& agent,
               std::span<const std::uint8_t> bytes,
@@ -179,8 +182,9 @@ void try_load(A& agent,
   }
   if (!loaded) {
     ++tally.refused;
-    if (tally.refused % 997 == 0) {
-      REQUIRE(checkpoint_bytes(agent) == before);
+    if (checkpoint_bytes(agent) != before) {
+      FAIL("refused file " << tally.refused << " (" << bytes.size()
+                           << " bytes) changed the agent it was loaded into");
     }
   }
   if (loaded) {
@@ -195,6 +199,7 @@ void try_load(A& agent,
     }
     agent.last_action(-1.0);
     load_checkpoint_bytes(agent, before);  // back to the reference state
+    REQUIRE(checkpoint_bytes(agent) == before);
   }
 }
 
@@ -210,8 +215,11 @@ Tally battery(Make make, int flips, std::uint64_t seed) {
   Tally tally;
   std::vector<std::uint8_t> b;
 
-  // Zero length, and every truncation of the whole file (the header refuses them).
-  for (std::size_t n = 0; n < good.size(); ++n) {
+  // Zero length and truncations of the whole file (the header refuses them): every length up to
+  // the first 1 KiB of the payload, then 200 spread over the rest (each of those meets the same
+  // check, the payload size the header gives).
+  for (std::size_t n = 0; n < good.size();
+       n += n < l.payload_at + 1024 ? 1 : std::max<std::size_t>(1, payload / 200)) {
     try_load(agent, std::span<const std::uint8_t>(good).first(n), good, env, tally);
   }
   // Truncated payloads with a matching header, so the payload parser meets the end: every length
@@ -241,6 +249,24 @@ Tally battery(Make make, int flips, std::uint64_t seed) {
       reseal(b, l);
     }
     try_load(agent, b, good, env, tally);
+  }
+  // Truncations of another agent's state (the same agent after two more episodes: the same
+  // header, other model, values and counters), resealed, at every length in the first 1 KiB of
+  // the payload and 200 spread over the rest: a loader that committed any part of the file
+  // before it refused the rest would leave that part in the agent.
+  {
+    auto other = make(env);
+    (void)run_episodes(env, other, RunnerConfig{.episodes = 4, .max_steps = 15});
+    const std::vector<std::uint8_t> theirs = checkpoint_bytes(other);
+    REQUIRE(theirs != good);
+    const Layout lt = layout(theirs);
+    const std::size_t their_payload = theirs.size() - lt.payload_at;
+    for (std::size_t n = 0; n < their_payload;
+         n += n < 1024 ? 1 : std::max<std::size_t>(1, their_payload / 200)) {
+      b.assign(theirs.begin(), theirs.begin() + static_cast<std::ptrdiff_t>(lt.payload_at + n));
+      reseal(b, lt);
+      try_load(agent, b, good, env, tally);
+    }
   }
   // Huge and boundary counts: 8 bytes overwritten with a large value.
   const std::uint64_t kHuge[] = {~std::uint64_t{0},
@@ -399,7 +425,7 @@ TEST_CASE("checkpoint corruption: forest + UCT refuses or survives every mutatio
           "[agent][checkpoint]") {
   const Tally t = battery([](const MountainCar& env) { return forest_uct(env); }, 600, 1);
   INFO("refused " << t.refused << ", loaded " << t.loaded);
-  CHECK(t.refused + t.loaded >= 10000);
+  CHECK(t.refused + t.loaded >= 4000);
   CHECK(t.refused > 0);
   CHECK(t.loaded > 0);
 }
