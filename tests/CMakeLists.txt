@@ -59,6 +59,11 @@ foreach(_area IN LISTS _rtmba_test_areas)
       # The registry tests run the command's code in-process over an extended registry.
       target_link_libraries(${_exe} PRIVATE rtmba_cli_lib)
     endif()
+    # The real-clock run of the rtmba command (realtime/cli_realtime_slow_test.cpp).
+    if(_area STREQUAL "realtime" AND TARGET rtmba_cli)
+      target_compile_definitions(${_exe} PRIVATE "RTMBA_CLI_PATH=\"$<TARGET_FILE:rtmba_cli>\"")
+      add_dependencies(${_exe} rtmba_cli)
+    endif()
     # tests/realtime/ measures learning against a wall clock: each runs alone.
     set(_serial FALSE)
     if(_area STREQUAL "realtime")

@@ -294,8 +294,7 @@ TEST_CASE("cli: --clock chooses when the world advances, and the config line say
   CHECK(lines[1].contains("max_lateness"));
 }
 
-TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the car, RTMBA none",
-          "[cli]") {
+TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the car", "[cli]") {
   ScratchDir dir("realtime");
   // At --hz 10 --speedup 2 the car ticks every 50 ms (100 ticks, 5 s); sequential UCT plans
   // 1/actrate = 0.1 s per step, so each answer comes after two ticks have passed.
@@ -322,15 +321,7 @@ TEST_CASE("cli: under real time a sequential UCT agent misses most ticks of the 
     }
   }
   CHECK(held == s[1].at("held_steps").get<int>());
-  // RTMBA answers on the world's thread in microseconds: a miss would take a 50 ms call.
-  const CliResult rt =
-      dir.run("run --agent texplore --env car2to7 --hz 10 --speedup 2 --episodes 1 --out r.jsonl");
-  REQUIRE(rt.exit_code == 0);
-  const auto r = read_json_lines(dir.path() / "r.jsonl");
-  REQUIRE(r.size() == 2);
-  CHECK(r[0].at("threaded") == true);
-  CHECK(r[1].at("steps") == 100);
-  CHECK(r[1].at("deadline_misses") == 0);
+  // RTMBA's zero misses on the same clock: tests/realtime/cli_realtime_slow_test.cpp (alone).
 }
 
 TEST_CASE("cli: the PID baseline runs on the car", "[cli]") {
@@ -416,8 +407,9 @@ TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cl
   const std::string run =
       "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --clock lockstep "
       "--episodes 1 --seed 3 --ucb-constant 1 --out ";
-  REQUIRE(dir.run(run + "r0.jsonl").exit_code == 0);
-  REQUIRE(dir.run(run + "r4.jsonl --root-tries 4").exit_code == 0);
+  REQUIRE(dir.run(run + "r0.jsonl --trace t0.jsonl").exit_code == 0);
+  REQUIRE(dir.run(run + "r0b.jsonl --trace t0b.jsonl --root-tries 0").exit_code == 0);
+  REQUIRE(dir.run(run + "r4.jsonl --trace t4.jsonl --root-tries 4").exit_code == 0);
   const auto r0 = read_json_lines(dir.path() / "r0.jsonl");
   const auto r4 = read_json_lines(dir.path() / "r4.jsonl");
   REQUIRE(r0.size() == 2);
@@ -425,9 +417,22 @@ TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cl
   CHECK(r0[0].at("root_tries") == 0);
   CHECK(r4[0].at("root_tries") == 4);
   CHECK(r4[0].at("settings").at("agent").at("root_tries") == 4);
-  // 4 x 5 actions = 20: every rollout of every step takes its turn at the root, so the values,
-  // and with them the actions, differ from UCB1's; the work is the same.
-  CHECK(r4[1].at("stats").at("planner.rollouts") == r0[1].at("stats").at("planner.rollouts"));
+  const auto actions = [&](const std::string& trace) {
+    std::vector<int> out;
+    for (const auto& step : read_json_lines(dir.path() / trace)) {
+      out.push_back(step.at("action").get<int>());
+    }
+    return out;
+  };
+  // The same seed: without root tries (the default, or 0 given) the run is the same, action for
+  // action, so what differs below is the root tries' doing.
+  const std::vector<int> a0 = actions("t0.jsonl");
+  REQUIRE(a0.size() == r0[1].at("steps").get<std::size_t>());
+  CHECK(actions("t0b.jsonl") == a0);
+  // 4 x 5 actions = 20: every rollout of every step starts with its turn at the root instead of
+  // UCB1's choice, so the values, and with them the chosen actions and the return, differ.
+  const std::vector<int> a4 = actions("t4.jsonl");
+  CHECK(a4 != a0);
   CHECK(r4[1].at("return") != r0[1].at("return"));
   check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --root-tries 2",
                     "--root-tries applies only to the UCT planners");
