@@ -37,7 +37,7 @@ double mean_steps(const std::vector<EpisodeRecord>& records, int first, int last
 
 }  // namespace
 
-TEST_CASE("RTMBA at 25 Hz: learns Mountain Car within 30 episodes and acts in microseconds",
+TEST_CASE("RTMBA at 25 Hz: learns Mountain Car within 30 episodes, median act() under 4 ms",
           "[realtime][slow][threaded]") {
   const std::uint64_t seed = 1;
   CAPTURE(seed);
@@ -56,10 +56,13 @@ TEST_CASE("RTMBA at 25 Hz: learns Mountain Car within 30 episodes and acts in mi
   for (int e = 11; e <= 30; ++e) {
     CHECK(records[static_cast<std::size_t>(e - 1)].terminal);
   }
-  // The action thread answers at once: a median act() far below the 40 ms period.
+  // The action thread answers without waiting for planning: the episodes' median act() stays
+  // under a tenth of the 40 ms period. The bound only catches an act() that plans or waits for
+  // the planner; the latency itself (microseconds) is measured and printed by
+  // benchmarks/micro/bench_agent_latency.cpp (docs/latency.md).
   std::vector<double> medians;
   for (const auto& r : records) {
     medians.push_back(r.act_latency.p50);
   }
-  CHECK(quantile_in_place(medians, 0.5) < 0.004);  // 100x below the period
+  CHECK(quantile_in_place(medians, 0.5) < 0.004);
 }
