@@ -37,6 +37,14 @@ foreach(_src IN LISTS _rtmba_micro)
     endif()
     add_test(NAME bench:${_stem} COMMAND ${_stem} ${_smoke_args})
     set_tests_properties(bench:${_stem} PROPERTIES LABELS bench TIMEOUT 300)
+    if(_stem STREQUAL "bench_agent_latency")
+      # The paced cases that docs/latency.md's figures come from (latency_table.sh runs them
+      # all), each run once: ~50 s of 100 Hz ticks (label bench-slow: the Release run only).
+      add_test(NAME bench:bench_agent_latency_paced
+        COMMAND ${_stem} "--benchmark_filter=/hz:100/")
+      set_tests_properties(bench:bench_agent_latency_paced PROPERTIES LABELS bench-slow
+        TIMEOUT 300)
+    endif()
   endif()
 endforeach()
 

@@ -17,3 +17,15 @@ endforeach()
 
 # The find_package consumer in robot_controller/ is built against an install of rtmba by the
 # package test (tests/CMakeLists.txt), exactly as a separate project would build it.
+
+# Each example runs briefly in the Release test run (label example-slow: they pace real time),
+# and must print its table: the car for one 10-second episode at 20 Hz beside the PID, Mountain
+# Car for one episode at 100 Hz.
+if(RTMBA_BUILD_TESTS AND TARGET example_car AND TARGET example_mountain_car)
+  add_test(NAME example:car COMMAND example_car 1)
+  set_tests_properties(example:car PROPERTIES LABELS example-slow TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "episode  rtmba_return  deadline_misses  pid_return\n      1  ")
+  add_test(NAME example:mountain_car COMMAND example_mountain_car 1 100)
+  set_tests_properties(example:mountain_car PROPERTIES LABELS example-slow TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "episode  steps  wall_s  act_p50_us[^\n]*\n      1  ")
+endif()
