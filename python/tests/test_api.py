@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: MIT
 """The module's API: environments and agents by their CLI names, the protocol calls, stats and
 health, rtmba.run's records, and bad input as ValueError."""
+import time
+
 import numpy as np
 import pytest
 
@@ -141,8 +143,38 @@ def test_a_python_environment_runs_under_every_clock(clock):
         assert r["steps"] <= 30
         assert r["terminal"] or (r["truncated"] and r["steps"] == 30)
         assert r["return"] == -float(r["steps"])
-    if clock == "realtime":
-        assert all(r["held_steps"] >= 0 for r in recs)
+    for r in recs:
+        if clock == "realtime":
+            # Every miss is a held tick; a held tick applies no fresh answer.
+            assert r["deadline_misses"] <= r["held_steps"] <= r["steps"]
+        else:
+            # The world waits for each answer: it never holds an action.
+            assert r["held_steps"] == 0 and r["deadline_misses"] == 0
+
+
+class LateCart(ParkTheCart):
+    """The cart whose step() takes three control periods: the world thread runs late."""
+
+    def __init__(self, period, **kwargs):
+        super().__init__(**kwargs)
+        self.period = period
+
+    def step(self, action):
+        time.sleep(3 * self.period)
+        return super().step(action)
+
+
+def test_ticks_a_late_world_ran_before_asking_are_held():
+    hz = 100.0
+    env = LateCart(1.0 / hz, max_steps=20)
+    agent = rtmba.make_agent("qlearner", env, seed=1, nstates=10)
+    r = rtmba.run(env, agent, 1, clock="realtime", hz=hz, seed=3)[0]
+    # After each tick that applies an answer, step() takes three periods, so the world asks the
+    # agent again only after the next tick's time: that tick holds the action (and is not the
+    # agent's miss). So at least every other tick is held, and the world overran its clock.
+    assert r["clock_overruns"] >= 1
+    assert 2 * r["held_steps"] + 1 >= r["steps"]
+    assert r["held_steps"] <= r["steps"]
 
 
 def manual_episodes(env, agent, episodes):

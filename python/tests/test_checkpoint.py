@@ -160,13 +160,32 @@ def test_an_agent_that_cannot_be_checkpointed_raises_type_error(tmp_path):
     assert all(make(f, o).checkpointable for f, o in FAMILIES)
 
 
-def test_a_threaded_agent_checkpoints_through_the_same_calls():
+def test_a_threaded_agent_restores_what_it_learned():
     # ThreadedRTMBA's checkpoint is a consistent cut taken while its threads run.
-    a = rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
+    def threaded():
+        return rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
+
+    a = threaded()
     assert a.checkpointable
-    b = rtmba.make_agent("texplore", mcar(), seed=SEED, threaded=True, nstates=10)
-    b.restore(a.checkpoint())
+    returns(mcar(), a, 2, max_steps=40, clock="fixed", hz=200.0)  # 0.4 s of ticks
+    learned = a.stats()["experiences_learned"]  # before the cut: its count can only be larger
+    assert learned > 0
+    data = a.checkpoint()
+    fresh = threaded()
+    assert fresh.checkpoint() != data  # what a learned is in its checkpoint
+
+    b = threaded()
+    b.restore(data)
+    # b's threads were never started, so nothing has changed it since: its whole state is a's
+    # cut, byte for byte, and its stats count what a had learned; a fresh agent's count nothing.
+    assert b.checkpoint() == data
+    assert b.stats()["experiences_learned"] >= learned
+    assert b.stats()["act_calls"] == a.stats()["act_calls"] > 0
+    assert fresh.stats()["experiences_learned"] == 0 and fresh.stats()["act_calls"] == 0
     assert rtmba.checkpoint_info(b.checkpoint())["agent"] == "ThreadedRTMBA"
+    c = threaded()
+    c.restore(b.checkpoint())
+    assert c.checkpoint() == data
     assert a.health()["ok"]
 
 
