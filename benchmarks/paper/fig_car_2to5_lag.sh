@@ -29,7 +29,7 @@ fi
 
 TRACE_STEPS=1
 begin_figure car_2to5_lag
-C=(--env car2to7 --start-velocity 2 --target-velocity 5 --lag)
+C=(--preset paper --env car2to7 --start-velocity 2 --target-velocity 5 --lag)
 run_series pid "${EPISODES}" -- --agent pid --clock lockstep "${C[@]}"
 run_series rtmba_20hz "${EPISODES}" -- --agent texplore "${C[@]}"
 wait_all

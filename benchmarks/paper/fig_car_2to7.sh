@@ -29,7 +29,7 @@ if [[ ${#EXTRA_ARGS[@]} -gt 0 ]]; then
 fi
 
 begin_figure car_2to7
-C=(--env car2to7)
+C=(--preset paper --env car2to7)
 run_series pid "${EPISODES}" -- --agent pid --clock lockstep "${C[@]}"
 run_series qlearner "${EPISODES}" -- --agent qlearner "${C[@]}"
 run_series dyna "${EPISODES}" -- --agent dyna --k 1000 "${C[@]}"

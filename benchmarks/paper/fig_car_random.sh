@@ -79,11 +79,11 @@ begin_figure car_random
 for m in "${MODES[@]}"; do
   if [[ "${m}" == lag ]]; then sfx=_lag; lag=(--lag); cells=("${LAG_CELLS[@]}"); ep_s=0.8
   else sfx=""; lag=(); cells=(); ep_s=0.2; fi
-  run_series "pid${sfx}" "${EPISODES}" -- --agent pid --clock lockstep --env carrandom \
+  run_series "pid${sfx}" "${EPISODES}" -- --agent pid --preset paper --clock lockstep --env carrandom \
     "${lag[@]+"${lag[@]}"}"
   run_series "optimum${sfx}" "${EPISODES}" --bin "${OPT_BIN}" --cores 1 --episode-seconds \
     "${ep_s}" -- --env carrandom "${lag[@]+"${lag[@]}"}" "${cells[@]+"${cells[@]}"}"
-  run_series "rtmba${sfx}" "${EPISODES}" -- --agent texplore --speedup "${SPEEDUP}" \
+  run_series "rtmba${sfx}" "${EPISODES}" -- --agent texplore --preset paper --speedup "${SPEEDUP}" \
     --env carrandom "${lag[@]+"${lag[@]}"}" "${EXTRA_RTMBA[@]+"${EXTRA_RTMBA[@]}"}"
 done
 wait_all

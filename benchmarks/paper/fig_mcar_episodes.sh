@@ -47,7 +47,7 @@ if [[ -z "${MF_EPISODES}" ]]; then
 fi
 
 begin_figure mcar_episodes
-M=(--env mcar "${TASK}")
+M=(--preset paper --env mcar "${TASK}")
 run_series qlearner "${MF_EPISODES}" -- --agent qlearner "${M[@]}"
 run_series dyna "${MF_EPISODES}" -- --agent dyna --k 1000 "${M[@]}"
 run_series seq_vi "${EPISODES}" -- --agent modelbased --model forest --planner vi "${M[@]}"

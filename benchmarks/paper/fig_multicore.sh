@@ -30,7 +30,7 @@ for a in "${EXTRA_ARGS[@]+"${EXTRA_ARGS[@]}"}"; do
 done
 
 begin_figure multicore
-M=(--env mcar "${TASK}")
+M=(--preset paper --env mcar "${TASK}")
 run_series rtmba_25hz_1planner "${EPISODES}" -- --agent texplore --actrate 25 --planner-threads 1 "${M[@]}"
 run_series rtmba_25hz_2planners "${EPISODES}" -- --agent texplore --actrate 25 --planner-threads 2 "${M[@]}"
 run_series seq_uct_0.04s "${EPISODES}" -- --agent texplore --planner uct --actrate 25 "${M[@]}"

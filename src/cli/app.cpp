@@ -14,6 +14,7 @@
 #include <optional>
 #include <stop_token>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -44,6 +45,11 @@ std::string entry_list(const std::vector<std::pair<std::string, std::string>>& e
   }
   return out;
 }
+
+// The help section of the study's knobs (OptionSpec::study), shown by --help-all only.
+constexpr const char* kStudyGroup =
+    "Study options (knobs of the car study that the presets set where they help; shown by "
+    "--help-all only)";
 
 // The text of each numeric option as given (or its default), parsed strictly after CLI11 has
 // read the command line (CLI11's own conversion accepts hex, octal and leading spaces).
@@ -131,6 +137,18 @@ void add_experiment_options(CLI::App& run,
                  "from the checkpoint's, --episodes more")
       ->type_name("FILE")
       ->group("Checkpoints");
+  std::vector<std::pair<std::string, std::string>> presets;
+  for (const Preset& p : registry.presets) {
+    presets.emplace_back(p.name, p.help);
+  }
+  run.add_option("--preset", cfg.preset,
+                 "Preset: " + join(registry.preset_names(), "|") +
+                     ", a named set of option values (" + entry_list(presets) +
+                     "). It sets only the options the run accepts; an option given on the "
+                     "command line keeps its value. The config line records \"preset\" and, in "
+                     "\"preset_values\", every value it set (an option given leaves it out)")
+      ->type_name("NAME")
+      ->group("Experiment");
   run.add_option("--trace", cfg.trace,
                  "Also write one JSON line per step (trial, episode, step, state, action, reward, "
                  "next_state, terminal, held) to this file")
@@ -139,10 +157,8 @@ void add_experiment_options(CLI::App& run,
 
 // Registers every option of the registry on `run`, bound to cfg.values; returns them by name
 // so that the given ones can be recorded after parsing.
-std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App& run,
-                                                                       const Registry& registry,
-                                                                       RunConfig& cfg,
-                                                                       RawNumbers& raw) {
+std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(
+    CLI::App& run, const Registry& registry, RunConfig& cfg, RawNumbers& raw, bool help_all) {
   std::vector<std::pair<std::string, CLI::Option*>> opts;
   for (const OptionSpec& spec : registry.options) {
     OptionValue& v = cfg.values.at(spec.name);
@@ -177,7 +193,8 @@ std::vector<std::pair<std::string, CLI::Option*>> add_registry_options(CLI::App&
         !(spec.kind == OptionKind::kText && spec.default_text.empty())) {
       o->capture_default_str();
     }
-    o->group(spec.group);
+    // An empty group hides the option from the help (CLI11); it is still accepted.
+    o->group(!spec.study ? spec.group : help_all ? kStudyGroup : "");
     opts.emplace_back(spec.name, o);
   }
   for (const OptionSpec& spec : registry.options) {
@@ -482,63 +499,125 @@ int checkpoint_info_command(const std::string& path) {
   return 0;
 }
 
+// The `rtmba` command line: the CLI11 app, bound to a configuration.
+struct Command {
+  CLI::App app;
+  RunConfig cfg;
+  RawNumbers raw;
+  CLI::App* run = nullptr;
+  CLI::App* info = nullptr;
+  std::string info_path;
+  std::vector<std::pair<std::string, CLI::Option*>> opts;
+
+  // `help_all`: list the study options (rtmba run --help-all).
+  Command(const Registry& registry, bool help_all)
+      : app("rtmba " + std::string(kVersion) +
+            ": real-time model-based reinforcement learning (Hester, Quinlan & Stone, "
+            "ICRA 2012). Exit codes: 0 ok, 2 bad input (nothing written), 1 run failed (existing "
+            "output files unchanged), 130 / 143 stopped by SIGINT / SIGTERM."),
+        cfg(default_config(registry.options)) {
+    app.name("rtmba");
+    app.set_version_flag("--version", std::string(kVersion));
+    app.require_subcommand(1);
+    run = app.add_subcommand(
+        "run",
+        "Run an agent in an environment for N episodes and write JSON lines, under the clock of "
+        "--clock (the car runs real time at its control rate)");
+    run->set_help_all_flag("--help-all", "Print this help with the study options too and exit");
+    add_experiment_options(*run, registry, cfg, raw);
+    opts = add_registry_options(*run, registry, cfg, raw, help_all);
+    info = app.add_subcommand(
+        "checkpoint-info",
+        "Check a checkpoint of `rtmba run --save` whole (both checksums) and print its header as "
+        "one JSON line: format, library version, episodes done, environment, the agent's kind, "
+        "model, planner and sizes, and the run it continues; exit 2 if it is refused");
+    info->add_option("FILE", info_path, "The checkpoint file")->required();
+    run->footer(
+        "Presets: unless --preset is given, a run uses the best measured preset for its task "
+        "(car-lag for texplore on a car task with --lag, car for texplore on a car task without, "
+        "paper elsewhere); the paper's figures run --preset paper, whose values are the "
+        "reference's. "
+        "Defaults follow the authors' reference runner for the paper (Hester, Quinlan & Stone, "
+        "ICRA 2012): --env mcar is the stochastic task unless --deterministic is given (the "
+        "paper's experiments use --deterministic); the car runs at the paper's 20 Hz for 10 s "
+        "episodes. Each option names, in brackets, the agents or environments it applies to; "
+        "others are refused. Output: the first JSON line is the configuration (type \"config\", "
+        "with version, the clock, the preset and the settings actually built), then one line per "
+        "episode (type \"episode\": trial, episode, return, steps, terminal, stopped, "
+        "wall_seconds, act_latency, "
+        "deadline_misses, held_steps, late_answers, max_lateness, clock_overruns, and stats, the "
+        "agent's cumulative counters). Trials and episodes count from 0. --out and --trace are "
+        "written to a temporary file beside each and renamed into place when the run ends, so a "
+        "refused or failed run leaves existing files as they were (stdout, devices and FIFOs are "
+        "written as they come); each line is written whole. SIGINT or SIGTERM ends the run after "
+        "its current step: the episode in progress is written with \"stopped\": true, the files "
+        "are put in place, and the exit code is 130 / 143; a second signal exits at once, "
+        "discarding the outputs. --save F writes a checkpoint when the run ends (also when a "
+        "signal stops it, after the stopped episode) and with --checkpoint-every N after every "
+        "N-th episode, each time replacing F atomically; --load F resumes: the same options, "
+        "episodes numbered on from the checkpoint's, the config line's \"loaded_from\" naming "
+        "it (docs/checkpoints.md). A progress bar is drawn on stderr when it is a terminal. Seeds: "
+        "docs/seeds.md. --help-all also lists the study options.\n\nExample:\n  rtmba run --agent "
+        "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
+  }
+
+  Command(const Command&) = delete;
+  Command& operator=(const Command&) = delete;
+  Command(Command&&) = delete;
+  Command& operator=(Command&&) = delete;
+  ~Command() = default;
+
+  // After a parse of `run`: records the options given, parses the numbers strictly and applies
+  // the preset. @throws UsageError.
+  void finish(const Registry& registry) {
+    for (const auto& [name, opt] : opts) {
+      if (opt->count() > 0) {
+        cfg.given.insert(name);
+      }
+    }
+    cfg.explicit_options = cfg.given;
+    cfg.speedup_given = run->count("--speedup") > 0;
+    parse_numbers(registry, raw, cfg);
+    apply_preset(registry, cfg);
+  }
+};
+
+bool wants_help_all(int argc, const char* const* argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::string_view(argv[i]) == "--help-all") {  // NOLINT(*-pointer-arithmetic)
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
-int run_main(const Registry& registry, int argc, const char* const* argv) {
-  CLI::App app{
-      "rtmba " + std::string(kVersion) +
-      ": real-time model-based reinforcement learning (Hester, Quinlan & Stone, "
-      "ICRA 2012). Exit codes: 0 ok, 2 bad input (nothing written), 1 run failed (existing "
-      "output files unchanged), 130 / 143 stopped by SIGINT / SIGTERM."};
-  app.name("rtmba");
-  app.set_version_flag("--version", std::string(kVersion));
-  app.require_subcommand(1);
-  RunConfig cfg = default_config(registry.options);
-  RawNumbers raw;
-  CLI::App* run = app.add_subcommand(
-      "run",
-      "Run an agent in an environment for N episodes and write JSON lines, under the clock of "
-      "--clock (the car runs real time at its control rate)");
-  add_experiment_options(*run, registry, cfg, raw);
-  const auto opts = add_registry_options(*run, registry, cfg, raw);
-  CLI::App* info = app.add_subcommand(
-      "checkpoint-info",
-      "Check a checkpoint of `rtmba run --save` whole (both checksums) and print its header as "
-      "one JSON line: format, library version, episodes done, environment, the agent's kind, "
-      "model, planner and sizes, and the run it continues; exit 2 if it is refused");
-  std::string info_path;
-  info->add_option("FILE", info_path, "The checkpoint file")->required();
-  run->footer(
-      "Defaults follow the authors' reference runner for the paper (Hester, Quinlan & Stone, "
-      "ICRA 2012): --env mcar is the stochastic task unless --deterministic is given (the "
-      "paper's experiments use --deterministic); the car runs at the paper's 20 Hz for 10 s "
-      "episodes. Each option names, in brackets, the agents or environments it applies to; "
-      "others are refused. Output: the first JSON line is the configuration (type \"config\", "
-      "with version, the clock and the settings actually built), then one line per episode "
-      "(type \"episode\": trial, episode, return, steps, terminal, stopped, wall_seconds, "
-      "act_latency, "
-      "deadline_misses, held_steps, late_answers, max_lateness, clock_overruns, and stats, the "
-      "agent's cumulative counters). Trials and episodes count from 0. --out and --trace are "
-      "written to a temporary file beside each and renamed into place when the run ends, so a "
-      "refused or failed run leaves existing files as they were (stdout, devices and FIFOs are "
-      "written as they come); each line is written whole. SIGINT or SIGTERM ends the run after "
-      "its current step: the episode in progress is written with \"stopped\": true, the files "
-      "are put in place, and the exit code is 130 / 143; a second signal exits at once, "
-      "discarding the outputs. --save F writes a checkpoint when the run ends (also when a "
-      "signal stops it, after the stopped episode) and with --checkpoint-every N after every "
-      "N-th episode, each time replacing F atomically; --load F resumes: the same options, "
-      "episodes numbered on from the checkpoint's, the config line's \"loaded_from\" naming "
-      "it (docs/checkpoints.md). A progress bar is drawn on stderr when it is a terminal. Seeds: "
-      "docs/seeds.md.\n\nExample:\n  rtmba run --agent "
-      "dyna --env mcar --deterministic --episodes 200 --seed 1 --out d.jsonl");
+RunConfig parse_run_config(const Registry& registry, const std::vector<std::string>& args) {
+  std::vector<const char*> argv{"rtmba", "run"};
+  for (const std::string& a : args) {
+    argv.push_back(a.c_str());
+  }
+  Command c(registry, false);
   try {
-    app.parse(argc, argv);
+    c.app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    throw UsageError(e.what());
+  }
+  c.finish(registry);
+  return c.cfg;
+}
+
+int run_main(const Registry& registry, int argc, const char* const* argv) {
+  Command c(registry, wants_help_all(argc, argv));
+  try {
+    c.app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     // `rtmba --help` lists the options of every command; `rtmba run --help` those of run.
-    std::cout << (run->parsed() ? run->help() : app.help("", CLI::AppFormatMode::All));
+    std::cout << (c.run->parsed() ? c.run->help() : c.app.help("", CLI::AppFormatMode::All));
     return 0;
   } catch (const CLI::CallForAllHelp&) {
-    std::cout << app.help("", CLI::AppFormatMode::All);
+    std::cout << (c.run->parsed() ? c.run->help() : c.app.help("", CLI::AppFormatMode::All));
     return 0;
   } catch (const CLI::CallForVersion&) {
     std::cout << kVersion << '\n';
@@ -547,22 +626,16 @@ int run_main(const Registry& registry, int argc, const char* const* argv) {
     std::cerr << "rtmba: " << e.what() << "\nRun 'rtmba --help' for the options.\n";
     return kExitUsage;
   }
-  if (info->parsed()) {
-    return checkpoint_info_command(info_path);
+  if (c.info->parsed()) {
+    return checkpoint_info_command(c.info_path);
   }
-  for (const auto& [name, opt] : opts) {
-    if (opt->count() > 0) {
-      cfg.given.insert(name);
-    }
-  }
-  cfg.speedup_given = run->count("--speedup") > 0;
   try {
-    parse_numbers(registry, raw, cfg);
+    c.finish(registry);
   } catch (const UsageError& e) {
     std::cerr << "rtmba run: " << e.what() << '\n';
     return kExitUsage;
   }
-  return run_command(registry, cfg);
+  return run_command(registry, c.cfg);
 }
 
 }  // namespace rtmba::cli

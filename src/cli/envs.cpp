@@ -159,6 +159,11 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
   };
   std::vector<OptionSpec> specs;
   if (r.option("--hz") == nullptr) {  // the three car tasks share their options
+    OptionSpec brake_velocity =
+        flag("--brake-velocity",
+             "with --brake-position, also observe the brake actuator's velocity as a sixth "
+             "feature (with --lag the actuator's whole state)");
+    brake_velocity.study = true;
     OptionSpec rate;
     rate.name = "--hz";
     rate.kind = OptionKind::kReal;
@@ -172,10 +177,8 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
              flag("--nolag", "instant brake (default)"),
              flag("--brake-position",
                   "observe the brake's position as a fifth state feature (the paper's car senses "
-                  "its pedals; with --lag it trails the brake target; docs/car_study.md)"),
-             flag("--brake-velocity",
-                  "with --brake-position, also observe the brake actuator's velocity as a sixth "
-                  "feature (with --lag the actuator's whole state; docs/car_study.md)"),
+                  "its pedals; with --lag it trails the brake target; --preset car-lag sets it)"),
+             brake_velocity,
              rate,
              flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)"),
              velocity("--start-velocity", "the start velocity"),

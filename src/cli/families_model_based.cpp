@@ -394,7 +394,8 @@ std::vector<OptionSpec> model_based_specs() {
   OptionSpec depth = spec("--max-depth", OptionKind::kInt,
                           "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
                           "takes the best value of the cell it reached (200: the car's 10-s "
-                          "episode at 20 Hz; docs/car_study.md#the-rollout-depth)");
+                          "episode at 20 Hz; --preset car-lag: 20)");
+  depth.study = true;
   depth.default_integer = UCTConfig{}.max_depth;
   depth.limit = limits::kRolloutDepth;
   OptionSpec root = spec("--root-tries", OptionKind::kInt,
@@ -403,7 +404,8 @@ std::vector<OptionSpec> model_based_specs() {
                          "action's value at the current state is re-estimated at every step (a "
                          "small --ucb-constant otherwise stops trying an action whose value fell "
                          "behind, which then keeps an old model's value); 0: UCB1 from the first "
-                         "rollout, as the reference (docs/car_study.md#stale-values-at-the-root)");
+                         "rollout, as the reference (--preset car-lag: 5)");
+  root.study = true;
   root.default_integer = UCTConfig{}.root_tries;
   root.limit = limits::kRootTries;
   OptionSpec query =
@@ -412,7 +414,8 @@ std::vector<OptionSpec> model_based_specs() {
            "default) or "
            "center (at the centre of its grid cell, the change added to the real-valued state, as "
            "the reference; wrong by up to half a cell, which on a coarse --nstates grid stops "
-           "learning: docs/car_study.md#coarse-grids)");
+           "learning)");
+  query.study = true;
   query.default_text = "actual";
   query.choices = {"actual", "center"};
   OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
@@ -424,12 +427,14 @@ std::vector<OptionSpec> model_based_specs() {
   m.limit = limits::kKnownThreshold;
   OptionSpec ucb = spec("--ucb-constant", OptionKind::kReal,
                         "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
-                        "reference's 2 max(reward span, 1) / (1 - gamma); docs/car_study.md)");
+                        "reference's 2 max(reward span, 1) / (1 - gamma); --preset car-lag: "
+                        "10)");
   ucb.optional = true;
   ucb.limit = limits::kUcbConstant;
   OptionSpec known = spec("--known-reward", OptionKind::kFlag,
                           "plan with the task's own reward function (the car's -10 |v - v*|) "
-                          "instead of the learned reward (default: learned, as in the paper)");
+                          "instead of the learned reward (--preset car and car-lag set it; paper: "
+                          "learned, as in the paper)");
   OptionSpec initial =
       spec("--initial-values", OptionKind::kText,
            "where UCT's value table starts a cell not yet visited: optimistic (at 0 to 0.01, as "
@@ -437,7 +442,8 @@ std::vector<OptionSpec> model_based_specs() {
            "cell looks as good as the goal) or bound (at the task's upper bound on the return "
            "from the cell's centre, plus the same draw: the car's return if the velocity error "
            "closed as fast as the pedals allow; still optimistic, but a cell far from the target "
-           "starts below one near it; docs/car_study.md#initial-values-from-a-return-bound)");
+           "starts below one near it; --preset car-lag: bound)");
+  initial.study = true;
   initial.default_text = "optimistic";
   initial.choices = {"optimistic", "bound"};
   return {model, planner, rollouts, lambda, depth, root, query, initial, nmodels, m, known, ucb};

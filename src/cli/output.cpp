@@ -54,6 +54,9 @@ nlohmann::ordered_json config_json(const Registry& registry,
     j["clock_hz"] = clock.hz;
     j["speedup"] = clock.speedup;
   }
+  j["preset"] =
+      cfg.preset.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.preset);
+  j["preset_values"] = preset_values_json(registry, cfg);
   j["settings"] = settings;
   return j;
 }

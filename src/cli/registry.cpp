@@ -263,7 +263,161 @@ Registry builtin_registry() {
   add_builtin_families(r);
   add_model_based_families(r);
   add_pid_family(r);
+  add_builtin_presets(r);
   return r;
+}
+
+namespace {
+
+// Sets `text` (a PresetValue's) as the value of `spec` in `cfg`; throws UsageError naming the
+// option if it is not a valid value of it.
+void set_value(const OptionSpec& spec, const std::string& text, RunConfig& cfg) {
+  OptionValue& v = cfg.values.at(spec.name);
+  const auto mark = [&](bool on) {
+    if (on) {
+      cfg.given.insert(spec.name);
+    } else {
+      cfg.given.erase(spec.name);
+    }
+  };
+  switch (spec.kind) {
+    case OptionKind::kFlag:
+      if (text != "true" && text != "false") {
+        throw UsageError(spec.name + " is '" + text + "', expected true or false");
+      }
+      v.flag = text == "true";
+      mark(v.flag);
+      return;
+    case OptionKind::kInt:
+    case OptionKind::kInt64:
+    case OptionKind::kReal:
+      if (text.empty()) {
+        if (!spec.optional) {
+          throw UsageError(spec.name + " has a default and cannot be left unset");
+        }
+        mark(false);
+        return;
+      }
+      parse_option(spec, text, v);
+      mark(true);
+      check_value(cfg, spec);
+      return;
+    case OptionKind::kText:
+      v.text = text;
+      mark(true);
+      check_value(cfg, spec);
+      return;
+  }
+}
+
+}  // namespace
+
+void Registry::add_preset(Preset p) {
+  if (preset(p.name) != nullptr) {
+    throw std::logic_error("rtmba registry: preset " + p.name + " is registered twice");
+  }
+  RunConfig scratch = default_config(options);
+  for (const PresetValue& v : p.values) {
+    const OptionSpec* spec = option(v.option);
+    if (spec == nullptr) {
+      throw std::logic_error("rtmba registry: preset " + p.name + " sets " + v.option +
+                             ", which no entry declares");
+    }
+    try {
+      set_value(*spec, v.text, scratch);
+    } catch (const UsageError& e) {
+      throw std::logic_error("rtmba registry: preset " + p.name + ": " + e.what());
+    }
+  }
+  presets.push_back(std::move(p));
+}
+
+const Preset* Registry::preset(const std::string& name) const {
+  return find_entry(presets, name);
+}
+
+std::vector<std::string> Registry::preset_names() const {
+  std::vector<std::string> names;
+  for (const Preset& p : presets) {
+    names.push_back(p.name);
+  }
+  return names;
+}
+
+std::string option_key(const std::string& option) {
+  std::string k = option.rfind("--", 0) == 0 ? option.substr(2) : option;
+  std::replace(k.begin(), k.end(), '-', '_');
+  return k;
+}
+
+void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope) {
+  const FamilyEntry* family = registry.family(cfg.agent);
+  const EnvEntry* env = registry.env(cfg.env);
+  const Preset* chosen = nullptr;
+  if (!cfg.preset.empty()) {
+    chosen = registry.preset(cfg.preset);
+    if (chosen == nullptr) {
+      throw UsageError("--preset is '" + cfg.preset + "', expected one of " +
+                       join(registry.preset_names()));
+    }
+  } else if (!registry.presets.empty()) {
+    chosen = &registry.presets.front();
+    for (const Preset& p : registry.presets) {
+      if (p.is_default && p.is_default(registry, cfg)) {
+        chosen = &p;
+        break;
+      }
+    }
+  }
+  if (chosen == nullptr) {
+    return;
+  }
+  cfg.preset = chosen->name;
+  for (const PresetValue& pv : chosen->values) {
+    if (cfg.explicit_options.count(pv.option) > 0 || cfg.has(pv.option) ||
+        std::find(cfg.preset_options.begin(), cfg.preset_options.end(), pv.option) !=
+            cfg.preset_options.end()) {
+      continue;
+    }
+    const EntryOption* o = nullptr;
+    if (scope != PresetScope::kEnv && family != nullptr) {
+      o = find_option(*family, pv.option);
+    }
+    if (o == nullptr && scope != PresetScope::kAgent && env != nullptr) {
+      o = find_option(*env, pv.option);
+    }
+    if (o == nullptr || (o->applies && !o->applies(cfg))) {
+      continue;
+    }
+    set_value(*registry.option(pv.option), pv.text, cfg);
+    cfg.preset_options.push_back(pv.option);
+  }
+}
+
+nlohmann::ordered_json preset_values_json(const Registry& registry, const RunConfig& cfg) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  for (const std::string& name : cfg.preset_options) {
+    const OptionSpec& spec = *registry.option(name);
+    const std::string key = option_key(name);
+    const bool unset = spec.optional && !cfg.has(name);
+    switch (spec.kind) {
+      case OptionKind::kFlag:
+        j[key] = cfg.flag(name);
+        break;
+      case OptionKind::kInt:
+      case OptionKind::kInt64:
+        j[key] =
+            unset ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.integer(name));
+        break;
+      case OptionKind::kReal:
+        j[key] = unset ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.real(name));
+        break;
+      case OptionKind::kText:
+        j[key] = cfg.text(name);
+        break;
+    }
+  }
+  return j;
 }
 
 void validate(const Registry& registry, const RunConfig& cfg) {

@@ -87,11 +87,33 @@ struct FamilyEntry {
       build;
 };
 
+struct Registry;
+
+/// One value a preset sets: an option and its value as the command line writes it ("10",
+/// "bound"); a flag's is "true" or "false", an optional option's "" leaves it unset.
+struct PresetValue {
+  std::string option;
+  std::string text;
+};
+
+/// A named set of option values (`rtmba run --preset NAME`, Python's preset="NAME"). A preset
+/// sets only the options the configuration accepts (where they apply), and an option the caller
+/// sets itself keeps its value.
+struct Preset {
+  std::string name;
+  std::string help;  ///< one line for the help text
+  std::vector<PresetValue> values;
+  /// Whether it is the best measured preset for this configuration, which then runs with it
+  /// unless told --preset; the first preset that says so wins, else the first preset.
+  std::function<bool(const Registry&, const RunConfig&)> is_default;
+};
+
 /// The agent families, environments and options of `rtmba run`.
 struct Registry {
   std::vector<OptionSpec> options;  ///< every option an entry accepts, in help order
   std::vector<FamilyEntry> families;
   std::vector<EnvEntry> envs;
+  std::vector<Preset> presets;  ///< the first is the fallback (paper)
 
   /// Adds an environment and the options it introduces.
   /// @throws std::logic_error if the name is taken, or an option it accepts is not declared.
@@ -110,6 +132,12 @@ struct Registry {
   /// The tighter limits entries set on `option`, for the help: "--agent texplore, rmax or
   /// modelbased: [0, 1)"; empty if none.
   [[nodiscard]] std::string narrower_limits(const std::string& option) const;
+
+  /// Adds a preset. @throws std::logic_error if its name is taken, or a value names an
+  /// undeclared option or is not a valid value of it.
+  void add_preset(Preset preset);
+  [[nodiscard]] const Preset* preset(const std::string& name) const;
+  [[nodiscard]] std::vector<std::string> preset_names() const;
 
   /// Declares options that several entries share (before the entries that accept them).
   /// @throws std::logic_error if one is declared already, or a numeric option has no limit of
@@ -132,6 +160,26 @@ void add_builtin_families(Registry& registry);
 void add_model_based_families(Registry& registry);
 /// Adds the car's PID baseline (families.cpp).
 void add_pid_family(Registry& registry);
+/// Adds the presets paper, car and car-lag (presets.cpp).
+void add_builtin_presets(Registry& registry);
+
+/// Which options apply_preset() may set: all, or only the environment's or the agent's (Python
+/// builds the environment before the agent).
+enum class PresetScope { kAll, kEnv, kAgent };
+
+/// Applies cfg.preset (empty: the best measured one for this configuration, Preset::is_default)
+/// to every option of it that the configuration accepts and that the caller did not set
+/// (cfg.explicit_options, cfg.given); records the preset's name in cfg.preset and what it set in
+/// cfg.preset_options. Unknown agent or environment names are left to validate().
+/// @throws UsageError naming the value and the presets if cfg.preset names none.
+void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope = PresetScope::kAll);
+
+/// The config-line key of an option, also its Python keyword: "--max-depth" -> "max_depth".
+std::string option_key(const std::string& option);
+
+/// {key: value} of the options the preset set (cfg.preset_options), as the config line writes
+/// them (a flag as a boolean, an unset optional option as null).
+nlohmann::ordered_json preset_values_json(const Registry& registry, const RunConfig& cfg);
 
 /// The options every learning family shares (--nstates, --gamma, --threaded, ...), declared once
 /// by builtin_registry(); `threaded` says whether the family runs threaded.

@@ -164,7 +164,15 @@ void restore(Trial& trial,
              const RunCheckpoint& c,
              const nlohmann::ordered_json& identity,
              const std::string& context) {
-  if (const auto d = first_difference(c.identity, identity, "")) {
+  // The preset's name is recorded but not compared: the values it set are, in their own fields
+  // (a checkpoint written before presets existed, or with the same values given one by one,
+  // resumes).
+  const auto without_preset = [](nlohmann::ordered_json j) {
+    j.erase("preset");
+    j.erase("preset_values");
+    return j;
+  };
+  if (const auto d = first_difference(without_preset(c.identity), without_preset(identity), "")) {
     throw CheckpointError(context + ": it is a checkpoint of another run: " + d->path + " is " +
                           d->in_file + " in the checkpoint but " + d->own +
                           " in this run (resume with the same options)");

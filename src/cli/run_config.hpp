@@ -62,6 +62,9 @@ struct OptionSpec {
   OptionLimit limit;                 ///< the accepted values (every numeric option has one)
   std::vector<std::string> choices;  ///< kText: the accepted values (empty: any)
   std::string excludes;              ///< an option that may not be given with this one
+  /// A knob only the car study needs: listed under "Study options" by `rtmba run --help-all`
+  /// only (still accepted by run and Python).
+  bool study = false;
 };
 
 /// The value of one option (the field its kind names is the live one).
@@ -91,6 +94,12 @@ struct RunConfig {
 
   std::map<std::string, OptionValue> values;
   std::set<std::string> given;
+  /// Options the caller set itself (given, or a flag set false in Python): a preset leaves them.
+  std::set<std::string> explicit_options;
+  /// --preset: as given (empty: none); apply_preset() replaces it by the preset it applied.
+  std::string preset;
+  /// The options the preset set (apply_preset), in its order.
+  std::vector<std::string> preset_options;
 
   [[nodiscard]] bool has(const std::string& option) const { return given.count(option) > 0; }
 

@@ -441,7 +441,7 @@ TEST_CASE(
   ScratchDir dir("known_reward");
   const std::string run =
       "run --agent texplore --planner uct --rollouts 5 --env carrandom --hz 2 --episodes 1 "
-      "--seed 3 --out ";
+      "--seed 3 --preset paper --out ";
   for (const bool known : {false, true}) {
     CAPTURE(known);
     const std::string out = known ? "k.jsonl" : "l.jsonl";

@@ -115,8 +115,8 @@ enum class InitialValues {
   kOptimistic,
   /// The task's upper bound on the return from the cell's centre (TaskDescription::return_bound,
   /// plus the same draw): still optimistic, so unvisited cells are still explored, but a cell far
-  /// from the car's target no longer looks as good as one at it
-  /// (docs/car_study.md#initial-values-from-a-return-bound). Needs TaskDescription::return_bound.
+  /// from the car's target no longer looks as good as one at it. Needs
+  /// TaskDescription::return_bound.
   kReturnBound,
 };
 
@@ -127,12 +127,14 @@ struct TexploreOptions {
   double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
   double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
   /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
-  /// then bootstraps from the grid's values (docs/car_study.md#the-rollout-depth).
+  /// then bootstraps from the grid's values.
   int max_depth = UCTConfig{}.max_depth;
   /// UCT's rollouts per action that start each plan from a new state, the root's action taken in
-  /// turn (UCTConfig::root_tries; docs/car_study.md#stale-values-at-the-root); 0: the reference.
+  /// turn (UCTConfig::root_tries), so that every action's value at the current state is
+  /// re-estimated under the current model; 0: the reference.
   int root_tries = UCTConfig{}.root_tries;
-  /// Where UCT's rollouts query the model (UCTConfig::query; docs/car_study.md#coarse-grids).
+  /// Where UCT's rollouts query the model (UCTConfig::query): the actual state, or the centre of
+  /// its grid cell as the reference (wrong by up to half a cell on a coarse grid).
   QueryPoint uct_query = UCTConfig{}.query;
   /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
   InitialValues initial_values = InitialValues::kOptimistic;
@@ -141,11 +143,38 @@ struct TexploreOptions {
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
   /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
-  /// (docs/car_study.md#what-limits-learning measures smaller ones on the car).
+  /// (smaller ones learn faster on the car: car_lag()).
   std::optional<double> ucb_constant{};
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
+
+  /// @brief The reference's agent, as the paper evaluates it: the defaults above (`rtmba run
+  /// --preset paper`).
+  [[nodiscard]] static TexploreOptions paper() { return TexploreOptions{}; }
+
+  /// @brief The best setting measured on the car without the brake lag (`--preset car`): the
+  /// reference's options, planning with the task's own reward instead of the learned one. That
+  /// part is the model's, not an option: wrap the forest in KnownReward with the car's reward,
+  /// `KnownReward(make_texplore_model(task, o), [](const State& s, Action) { return
+  /// CarVelocity::reward_of(s); })`, and give UCT a model of that type.
+  [[nodiscard]] static TexploreOptions car() { return paper(); }
+
+  /// @brief The best setting measured on the car with the brake lag (`--preset car-lag`): a
+  /// small exploration constant (10), rollouts of 21 steps, initial values from the task's bound
+  /// on the return (the task needs TaskDescription::return_bound: describe_task() takes the
+  /// car's) and 5 tries of each action at every new root. Like car(), it plans with the car's own
+  /// reward (wrap the model in KnownReward), and it observes the brake's position: build the car
+  /// with CarVelocityConfig::observe_brake_position = true (with the lag the brake trails its
+  /// target, so the pedal target alone hides where the brake is).
+  [[nodiscard]] static TexploreOptions car_lag() {
+    TexploreOptions o;
+    o.ucb_constant = 10.0;
+    o.max_depth = 20;
+    o.initial_values = InitialValues::kReturnBound;
+    o.root_tries = 5;
+    return o;
+  }
 };
 
 /// @brief The TEXPLORE random forest for `task`, seeded by the model stream of `options.seed`.

@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: MIT
+// The presets of `rtmba run --preset`: paper (the reference's agent), car and car-lag (the best
+// settings measured on the car, without and with the brake lag). Their UCT values come from the
+// library's TexploreOptions::paper(), car() and car_lag(), so the two cannot drift; the parts
+// that are not TexploreOptions fields (the known reward, the brake's position) are listed here.
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include <rtmba/agent/texplore.hpp>
+
+#include "cli/registry.hpp"
+#include "cli/text.hpp"
+
+namespace rtmba::cli {
+namespace {
+
+// The options a preset sets on UCT, as the command line writes them.
+std::vector<PresetValue> uct_values(const TexploreOptions& o) {
+  return {{"--ucb-constant", o.ucb_constant ? format_number(*o.ucb_constant) : ""},
+          {"--max-depth", format_number(o.max_depth)},
+          {"--initial-values",
+           o.initial_values == InitialValues::kReturnBound ? "bound" : "optimistic"},
+          {"--root-tries", format_number(o.root_tries)}};
+}
+
+// Every preset sets the same options, so that the config line's preset_values shows what each
+// one pins (paper: the reference's values).
+std::vector<PresetValue> preset_values(bool known_reward,
+                                       bool brake_position,
+                                       const TexploreOptions& o) {
+  std::vector<PresetValue> v = {{"--known-reward", known_reward ? "true" : "false"},
+                                {"--brake-position", brake_position ? "true" : "false"}};
+  const std::vector<PresetValue> uct = uct_values(o);
+  v.insert(v.end(), uct.begin(), uct.end());
+  return v;
+}
+
+// The car presets were measured with TEXPLORE (RTMBA) on the car; other agents keep the paper's.
+bool texplore_on_car(const Registry& registry, const RunConfig& cfg, bool lag) {
+  const EnvEntry* env = registry.env(cfg.env);
+  return cfg.agent == "texplore" && env != nullptr &&
+         std::find(env->traits.begin(), env->traits.end(), "car-velocity") != env->traits.end() &&
+         cfg.flag("--lag") == lag;
+}
+
+}  // namespace
+
+void add_builtin_presets(Registry& registry) {
+  registry.add_preset(
+      {"paper",
+       "the reference's agent as the paper evaluates it (the learned reward, UCB constant "
+       "2 max(reward span, 1) / (1 - gamma), rollouts of 201 steps, optimistic initial values); "
+       "the default except for texplore on the car",
+       preset_values(false, false, TexploreOptions::paper()),
+       {}});
+  registry.add_preset(
+      {"car",
+       "the best setting measured for texplore on the car without the brake lag: plan with the "
+       "task's own reward (--known-reward); the default for texplore on a car task without --lag",
+       preset_values(true, false, TexploreOptions::car()),
+       [](const Registry& r, const RunConfig& cfg) { return texplore_on_car(r, cfg, false); }});
+  registry.add_preset(
+      {"car-lag",
+       "the best setting measured for texplore on the car with the brake lag: --known-reward "
+       "--ucb-constant 10 --max-depth 20 --brake-position --initial-values bound --root-tries 5; "
+       "the default for texplore on a car task with --lag",
+       preset_values(true, true, TexploreOptions::car_lag()),
+       [](const Registry& r, const RunConfig& cfg) { return texplore_on_car(r, cfg, true); }});
+}
+
+}  // namespace rtmba::cli
