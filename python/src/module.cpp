@@ -43,6 +43,8 @@ using Json = nlohmann::ordered_json;
 
 /// The name a Python environment has in the registry (validation and messages).
 constexpr const char* kPythonEnvName = "python";
+/// The keyword of make_env and make_agent that names a preset (`rtmba run --preset`).
+constexpr const char* kPresetKeyword = "preset";
 
 // An environment that only describes a task (a Python environment's spaces) to the registry's
 // agent builders; nothing ever steps it.
@@ -170,6 +172,9 @@ void set_options(cli::RunConfig& cfg,
   const cli::Registry& reg = registry();
   for (const auto& [key, value] : kwargs) {
     const auto keyword = key.cast<std::string>();
+    if (keyword == kPresetKeyword) {
+      continue;  // take_preset()
+    }
     const std::string name = option_name(keyword);
     const cli::OptionSpec* spec = reg.option(name);
     if (spec == nullptr) {
@@ -185,6 +190,7 @@ void set_options(cli::RunConfig& cfg,
                                   reg.accepted_by(name) + ", not to " + entry_name);
     }
     cli::OptionValue& v = cfg.values.at(name);
+    cfg.explicit_options.insert(name);
     const std::string got = std::string(py::repr(value));
     const auto refuse = [&](const char* expected) {
       return std::invalid_argument(who + ": " + keyword + " is " + got + ", expected " + expected);
@@ -237,6 +243,29 @@ void set_options(cli::RunConfig& cfg,
   }
 }
 
+// The preset="NAME" keyword of make_env and make_agent, if given; throws unless it is a str.
+std::optional<std::string> take_preset(const py::kwargs& kwargs, const std::string& who) {
+  if (!kwargs.contains(kPresetKeyword)) {
+    return std::nullopt;
+  }
+  const py::object value = kwargs[kPresetKeyword];
+  if (!py::isinstance<py::str>(value)) {
+    throw std::invalid_argument(who + ": preset is " + std::string(py::repr(value)) +
+                                ", expected a str, one of " + cli::join(registry().preset_names()));
+  }
+  return value.cast<std::string>();
+}
+
+// Applies cfg.preset (cli::apply_preset) to the options of `scope`; its UsageError becomes a
+// ValueError starting with `who`.
+void apply_preset(cli::RunConfig& cfg, cli::PresetScope scope, const std::string& who) {
+  try {
+    cli::apply_preset(registry(), cfg, scope);
+  } catch (const cli::UsageError& e) {
+    throw std::invalid_argument(who + ": " + e.what());
+  }
+}
+
 std::uint64_t checked_seed(long long seed, int trial, const std::string& who) {
   if (seed < 0) {
     throw std::invalid_argument(who + ": seed is " + std::to_string(seed) + ", expected >= 0");
@@ -286,6 +315,12 @@ BuiltinEnv make_env(const std::string& name, long long seed, int trial, const py
   e.cfg.env = name;
   e.trial = trial;
   set_options(e.cfg, name, entry->options, kwargs, "make_env");
+  // A preset given here sets the environment's part (the car's brake position); make_agent
+  // applies the agent's part of the same preset.
+  if (const auto preset = take_preset(kwargs, "make_env")) {
+    e.cfg.preset = *preset;
+    apply_preset(e.cfg, cli::PresetScope::kEnv, "make_env");
+  }
   const py::gil_scoped_release nogil;
   e.build(checked_seed(seed, trial, "make_env"));
   return e;
@@ -352,6 +387,10 @@ std::unique_ptr<PyAgent> make_agent(const std::string& family,
     a->cfg = b.cfg;
     set_options(a->cfg, family, entry->options, kwargs, "make_agent");
     a->cfg.agent = family;
+    if (const auto preset = take_preset(kwargs, "make_agent")) {
+      a->cfg.preset = *preset;
+    }
+    apply_preset(a->cfg, cli::PresetScope::kAgent, "make_agent");
     cli::validate(reg, a->cfg);
     // A twin of the environment (same options and seed) for the builder, which keeps it.
     built = reg.env(b.name)->build(a->cfg, trial_seeds(b.seed, b.trial).env);
@@ -362,6 +401,8 @@ std::unique_ptr<PyAgent> make_agent(const std::string& family,
     a->cfg.env = kPythonEnvName;
     set_options(a->cfg, family, entry->options, kwargs, "make_agent");
     a->cfg.agent = family;
+    a->cfg.preset = take_preset(kwargs, "make_agent").value_or("");
+    apply_preset(a->cfg, cli::PresetScope::kAgent, "make_agent");
     cli::validate(reg, a->cfg);
     built = cli::BuiltEnv{cli::AnyEnvironment(DescribedEnv(a->spec)), Json::object(), std::nullopt};
   }
@@ -684,6 +725,13 @@ PYBIND11_MODULE(rtmba, m) {
                                    py::arg("high") = to_array(b.max));
                              })
       .def_property_readonly("settings", [](const BuiltinEnv& e) { return to_python(e.settings); })
+      .def_property_readonly(
+          "preset",
+          [](const BuiltinEnv& e) {
+            return e.cfg.preset.empty() ? py::object(py::none())
+                                        : py::object(py::str(e.cfg.preset));
+          },
+          "the preset make_env applied (preset=...), else None")
       .def_property_readonly("observation",
                              [](const BuiltinEnv& e) { return to_array(e.env->sensation()); })
       .def(
@@ -738,9 +786,12 @@ PYBIND11_MODULE(rtmba, m) {
             Json j = Json::object();
             registry().family(a.family)->config_fields(a.cfg, j);
             j["threaded"] = a.threaded;
+            j["preset"] = a.cfg.preset;
+            j["preset_values"] = rtmba::cli::preset_values_json(registry(), a.cfg);
             return to_python(j);
           },
-          "its effective options, as the CLI's config line writes them")
+          "its effective options, as the CLI's config line writes them, with the preset it "
+          "runs and the values that preset set (make_env's preset sets the environment's)")
       .def(
           "first_action",
           [](PyAgent& a, const py::handle& obs) {
@@ -865,7 +916,9 @@ PYBIND11_MODULE(rtmba, m) {
       "A built-in environment by its `rtmba run --env` name (mcar, car2to7, car7to2, "
       "carrandom), seeded as trial `trial` of the experiment seed `seed` is by the CLI; keyword "
       "options are the CLI's environment options without the dashes (deterministic=True, "
-      "delay=2, hz=10.0, lag=True, start_velocity=3.0, ...).");
+      "delay=2, hz=10.0, lag=True, start_velocity=3.0, ...). preset='NAME' (paper, car, car-lag: "
+      "`rtmba run --preset`) sets the environment's part of a preset (car-lag: "
+      "brake_position=True); an option given keeps its value.");
   m.def(
       "make_agent",
       [](const std::string& family, const py::object& env, long long seed, int trial,
@@ -880,7 +933,12 @@ PYBIND11_MODULE(rtmba, m) {
       "nstates bins per feature, default 100), seeded as trial "
       "`trial` of the experiment seed `seed` is by the CLI. Keyword options are the CLI's agent "
       "options with _ for - (planner='uct', rollouts=100, planner_threads=2, threaded=True, "
-      "nstates=20, gamma=0.99, ...), with the same defaults and checks.");
+      "nstates=20, gamma=0.99, ...), with the same defaults and checks. preset='NAME' (paper, "
+      "car, car-lag) sets the agent's part of a preset, an option given keeping its value; "
+      "without it, the environment's preset (make_env's preset=...), else the CLI's default: car "
+      "or car-lag for texplore on a car task (without or with lag), paper otherwise. The "
+      "environment's part (car-lag observes the brake's position) is make_env's: pass the same "
+      "preset to both for the whole of it. agent.options shows preset and preset_values.");
   m.def("run", &run, py::arg("env"), py::arg("agent"), py::arg("episodes"),
         py::arg("clock") = py::none(), py::arg("speedup") = py::none(), py::arg("hz") = py::none(),
         py::arg("max_steps") = py::none(), py::arg("seed") = py::none(), py::arg("trial") = 0,
