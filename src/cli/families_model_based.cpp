@@ -31,25 +31,58 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
+// Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
+// from (the other options the builders read themselves).
+using Into = void (*)(const RunConfig&, TexploreOptions&);
+const std::array<std::pair<std::string_view, Into>, 11> kTexploreFields{{
+    {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.gamma = c.real("--gamma"); }},
+    {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.lambda = c.real("--lambda"); }},
+    {"--max-depth",
+     [](const RunConfig& c, TexploreOptions& o) { o.max_depth = c.int32("--max-depth"); }},
+    {"--root-tries",
+     [](const RunConfig& c, TexploreOptions& o) { o.root_tries = c.int32("--root-tries"); }},
+    {"--uct-query",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.uct_query =
+           c.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
+     }},
+    {"--initial-values",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.initial_values = c.text("--initial-values") == "bound" ? InitialValues::kReturnBound
+                                                                : InitialValues::kOptimistic;
+     }},
+    {"--actrate", [](const RunConfig& c,
+                     TexploreOptions& o) { o.seconds_per_step = 1.0 / c.real("--actrate"); }},
+    {"--planner-threads",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.planner_threads = c.int32("--planner-threads");
+     }},
+    {"--ucb-constant",
+     [](const RunConfig& c, TexploreOptions& o) {
+       if (c.has("--ucb-constant")) {
+         o.ucb_constant = c.real("--ucb-constant");
+       }
+     }},
+    {"--nmodels",
+     [](const RunConfig& c, TexploreOptions& o) { o.forest.num_trees = c.int32("--nmodels"); }},
+    {"--max-experiences",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.forest.max_experiences = static_cast<std::size_t>(c.integer("--max-experiences"));
+     }},
+}};
+
 TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
-  o.gamma = cfg.real("--gamma");
-  o.lambda = cfg.real("--lambda");
-  o.max_depth = cfg.int32("--max-depth");
-  o.root_tries = cfg.int32("--root-tries");
-  o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
-  o.initial_values = cfg.text("--initial-values") == "bound" ? InitialValues::kReturnBound
-                                                             : InitialValues::kOptimistic;
-  o.seconds_per_step = 1.0 / cfg.real("--actrate");
-  o.planner_threads = cfg.int32("--planner-threads");
-  if (cfg.has("--ucb-constant")) {
-    o.ucb_constant = cfg.real("--ucb-constant");
+  for (const auto& [option, into] : kTexploreFields) {
+    into(cfg, o);
   }
-  o.forest.num_trees = cfg.int32("--nmodels");
-  o.forest.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
   o.seed = seed;
   return o;
 }
+
+// Each choice lists the options it takes (kOptions: on the config line, in this order) and
+// those the agent's settings record (kSettings); both are written from the options'
+// declarations (write_options).
 
 // ---- models -----------------------------------------------------------------------------------
 
@@ -57,18 +90,9 @@ struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
   static constexpr std::array<std::string_view, 2> kOptions{"--nmodels", "--max-experiences"};
+  static constexpr std::array<std::string_view, 2> kSettings = kOptions;
 
-  static void fields(const RunConfig& cfg, Json& j) {
-    j["nmodels"] = cfg.int32("--nmodels");
-    j["max_experiences"] = cfg.integer("--max-experiences");
-  }
-
-  static RandomForest make(const RunConfig& cfg,
-                           const TaskDescription& task,
-                           std::uint64_t seed,
-                           Json& agent) {
-    agent["nmodels"] = cfg.int32("--nmodels");
-    agent["max_experiences"] = cfg.integer("--max-experiences");
+  static RandomForest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_model(task, texplore_options(cfg, seed));
   }
 };
@@ -77,22 +101,15 @@ struct TabularChoice {
   static constexpr std::array<std::string_view, 1> kNames{"tabular"};
   static constexpr std::string_view kType = "TabularModel";
   static constexpr std::array<std::string_view, 2> kOptions{"--m", "--max-experiences"};
-
-  static void fields(const RunConfig& cfg, Json& j) {
-    j["m"] = cfg.int32("--m");
-    j["max_experiences"] = cfg.integer("--max-experiences");
-  }
+  static constexpr std::array<std::string_view, 2> kSettings = kOptions;
 
   static TabularModel make(const RunConfig& cfg,
                            const TaskDescription& task,
-                           std::uint64_t /*seed*/,
-                           Json& agent) {
+                           std::uint64_t /*seed*/) {
     TabularModelConfig tc;
     tc.known_threshold = cfg.int32("--m");
     tc.gamma = cfg.real("--gamma");
     tc.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
-    agent["m"] = cfg.int32("--m");
-    agent["max_experiences"] = cfg.integer("--max-experiences");
     return {task.grid, task.num_actions, task.rewards, tc};
   }
 };
@@ -106,14 +123,12 @@ struct ValueIterationChoice {
   static constexpr std::string_view kType = "ValueIteration";
   static constexpr bool kThreaded = false;  // threaded only with --threaded
   static constexpr std::array<std::string_view, 0> kOptions{};
-
-  static void fields(const RunConfig& /*cfg*/, Json& /*j*/) {}
+  static constexpr std::array<std::string_view, 0> kSettings{};
 
   template <Model M>
   static ValueIteration<M> make(const RunConfig& cfg,
                                 const TaskDescription& task,
-                                std::uint64_t seed,
-                                Json& /*agent*/) {
+                                std::uint64_t seed) {
     ValueIterationConfig vc;
     vc.gamma = cfg.real("--gamma");
     vc.seed = derive_seed(seed, kPlannerSeedStream);
@@ -129,33 +144,14 @@ struct UctChoice {
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
   static constexpr std::array<std::string_view, 8> kOptions{
-      "--actrate",      "--lambda",    "--max-depth",      "--rollouts",
-      "--ucb-constant", "--uct-query", "--initial-values", "--root-tries"};
-
-  static void fields(const RunConfig& cfg, Json& j) {
-    const auto rollouts = cfg.maybe_integer("--rollouts");
-    j["actrate"] = cfg.real("--actrate");
-    j["lambda"] = cfg.real("--lambda");
-    j["max_depth"] = cfg.int32("--max-depth");
-    j["root_tries"] = cfg.int32("--root-tries");
-    j["uct_query"] = cfg.text("--uct-query");
-    j["initial_values"] = cfg.text("--initial-values");
-    j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
-    j["ucb_constant"] =
-        cfg.has("--ucb-constant") ? Json(cfg.real("--ucb-constant")) : Json(nullptr);
-  }
+      "--actrate",   "--lambda",         "--max-depth", "--root-tries",
+      "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant"};
+  // --rollouts is the budget's (budget()); the constant is derived unless given.
+  static constexpr std::array<std::string_view, 6> kSettings{
+      "--lambda", "--max-depth", "--root-tries", "--uct-query", "--initial-values", "--actrate"};
 
   template <Model M>
-  static UCT<M> make(const RunConfig& cfg,
-                     const TaskDescription& task,
-                     std::uint64_t seed,
-                     Json& agent) {
-    agent["lambda"] = cfg.real("--lambda");
-    agent["max_depth"] = cfg.int32("--max-depth");
-    agent["root_tries"] = cfg.int32("--root-tries");
-    agent["uct_query"] = cfg.text("--uct-query");
-    agent["initial_values"] = cfg.text("--initial-values");
-    agent["actrate"] = cfg.real("--actrate");
+  static UCT<M> make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_planner<M>(task, texplore_options(cfg, seed));
   }
 
@@ -223,6 +219,21 @@ std::vector<std::string> choices_taking(std::string_view option) {
   return names;
 }
 
+// Every option some choice takes, each once, in the choices' order.
+template <class Choices>
+std::vector<std::string> all_options() {
+  std::vector<std::string> names;
+  const auto visit = [&](auto c) {
+    for (std::string_view o : decltype(c)::kOptions) {
+      if (std::find(names.begin(), names.end(), o) == names.end()) {
+        names.emplace_back(o);
+      }
+    }
+  };
+  std::apply([&](auto... c) { (visit(c), ...); }, Choices{});
+  return names;
+}
+
 // A model-based family: its name and its default model and planner.
 struct ModelBased {
   std::string name;
@@ -278,15 +289,16 @@ struct ModelBased {
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
       settings["agent"]["known_reward"] = known;
-      KnownReward model(MC::make(cfg, task, seed, settings["agent"]),
-                        known ? env.known_reward : RewardFunction{});
+      write_options(cfg, MC::kSettings, settings["agent"]);
+      KnownReward model(MC::make(cfg, task, seed), known ? env.known_reward : RewardFunction{});
       using M = decltype(model);
       with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
         using PC = decltype(pc);
         settings["agent"]["planner"] = effective_planner(cfg);
         settings["agent"]["gamma"] = cfg.real("--gamma");
         settings["agent"]["state_space"] = describe(task.grid);
-        auto planner = PC::template make<M>(cfg, task, seed, settings["agent"]);
+        write_options(cfg, PC::kSettings, settings["agent"]);
+        auto planner = PC::template make<M>(cfg, task, seed);
         AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
         if (!run.threaded) {
           run.budget = PC::budget(cfg, run.budget_settings);
@@ -320,24 +332,28 @@ struct ModelBased {
     f.options.push_back({"--model", {}, {}});
     f.options.push_back({"--known-reward", {}, {}});
     f.options.push_back({"--planner", {}, {}});
-    f.options.push_back({"--actrate",
-                         [self](const RunConfig& cfg) {
-                           return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
-                         },
-                         "UCT planners and threaded agents"});
-    for (const char* o : {"--lambda", "--max-depth", "--ucb-constant", "--uct-query",
-                          "--initial-values", "--root-tries"}) {
-      f.options.push_back(
-          {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
-           "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
+    // Each choice's options apply where that choice is made.
+    for (const std::string& o : all_options<PlannerChoices>()) {
+      if (o == "--actrate") {  // also the rate of a threaded agent
+        f.options.push_back({o,
+                             [self](const RunConfig& cfg) {
+                               return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
+                             },
+                             "UCT planners and threaded agents"});
+      } else if (o == "--rollouts") {  // a threaded agent plans for its tick
+        f.options.push_back({o,
+                             [self](const RunConfig& cfg) {
+                               return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
+                             },
+                             "the sequential UCT planner (--planner uct; a threaded agent plans "
+                             "for 1/actrate s)"});
+      } else {
+        f.options.push_back(
+            {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
+             "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
+      }
     }
-    f.options.push_back({"--rollouts",
-                         [self](const RunConfig& cfg) {
-                           return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
-                         },
-                         "the sequential UCT planner (--planner uct; a threaded agent plans for "
-                         "1/actrate s)"});
-    for (const char* o : {"--nmodels", "--m", "--max-experiences"}) {
+    for (const std::string& o : all_options<ModelChoices>()) {
       f.options.push_back({o, [self, o](const RunConfig& cfg) { return self.model_takes(cfg, o); },
                            "--model " + join_or(choices_taking<ModelChoices>(o))});
     }
@@ -345,14 +361,12 @@ struct ModelBased {
     f.config_fields = [self](const RunConfig& cfg, Json& j) {
       j["model"] = self.effective_model(cfg);
       j["planner"] = self.effective_planner(cfg);
-      j["gamma"] = cfg.real("--gamma");
-      const auto n = cfg.maybe_integer("--nstates");
-      j["nstates"] = n ? Json(*n) : Json(nullptr);
-      j["known_reward"] = cfg.flag("--known-reward");
+      write_options(cfg, std::array<std::string_view, 3>{"--gamma", "--nstates", "--known-reward"},
+                    j);
       with_choice<PlannerChoices>(self.effective_planner(cfg),
-                                  [&](auto c) { decltype(c)::fields(cfg, j); });
+                                  [&](auto c) { write_options(cfg, decltype(c)::kOptions, j); });
       with_choice<ModelChoices>(self.effective_model(cfg),
-                                [&](auto c) { decltype(c)::fields(cfg, j); });
+                                [&](auto c) { write_options(cfg, decltype(c)::kOptions, j); });
     };
     f.build = [self](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
                      Json settings) {

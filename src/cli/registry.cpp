@@ -344,10 +344,30 @@ std::vector<std::string> Registry::preset_names() const {
   return names;
 }
 
-std::string option_key(const std::string& option) {
-  std::string k = option.rfind("--", 0) == 0 ? option.substr(2) : option;
+std::string option_key(std::string_view option) {
+  std::string k(option.substr(0, 2) == "--" ? option.substr(2) : option);
   std::replace(k.begin(), k.end(), '-', '_');
   return k;
+}
+
+nlohmann::ordered_json option_json(const RunConfig& cfg, std::string_view option) {
+  const std::string name(option);
+  const OptionValue& v = cfg.value(name);
+  if (v.optional && !cfg.has(name)) {
+    return nullptr;
+  }
+  switch (v.kind) {
+    case OptionKind::kFlag:
+      return cfg.flag(name);
+    case OptionKind::kInt:
+    case OptionKind::kInt64:
+      return v.integer;
+    case OptionKind::kReal:
+      return v.real;
+    case OptionKind::kText:
+      return v.text;
+  }
+  return nullptr;
 }
 
 void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope) {
@@ -394,29 +414,9 @@ void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope) {
   }
 }
 
-nlohmann::ordered_json preset_values_json(const Registry& registry, const RunConfig& cfg) {
+nlohmann::ordered_json preset_values_json(const Registry& /*registry*/, const RunConfig& cfg) {
   nlohmann::ordered_json j = nlohmann::ordered_json::object();
-  for (const std::string& name : cfg.preset_options) {
-    const OptionSpec& spec = *registry.option(name);
-    const std::string key = option_key(name);
-    const bool unset = spec.optional && !cfg.has(name);
-    switch (spec.kind) {
-      case OptionKind::kFlag:
-        j[key] = cfg.flag(name);
-        break;
-      case OptionKind::kInt:
-      case OptionKind::kInt64:
-        j[key] =
-            unset ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.integer(name));
-        break;
-      case OptionKind::kReal:
-        j[key] = unset ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.real(name));
-        break;
-      case OptionKind::kText:
-        j[key] = cfg.text(name);
-        break;
-    }
-  }
+  write_options(cfg, cfg.preset_options, j);
   return j;
 }
 

@@ -14,6 +14,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -174,8 +175,21 @@ enum class PresetScope { kAll, kEnv, kAgent };
 /// @throws UsageError naming the value and the presets if cfg.preset names none.
 void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope = PresetScope::kAll);
 
-/// The config-line key of an option, also its Python keyword: "--max-depth" -> "max_depth".
-std::string option_key(const std::string& option);
+/// The config-line key of an option, also its Python keyword and, where the agent's settings
+/// record it, its settings key: "--max-depth" -> "max_depth".
+std::string option_key(std::string_view option);
+
+/// The value of `option` as the config line and the settings write it: a flag as a boolean, an
+/// unset optional option as null, else its number or text.
+nlohmann::ordered_json option_json(const RunConfig& cfg, std::string_view option);
+
+/// Writes option_json() of each of `options` under its option_key() into `j`, in their order.
+template <class Names>
+void write_options(const RunConfig& cfg, const Names& options, nlohmann::ordered_json& j) {
+  for (const auto& o : options) {
+    j[option_key(o)] = option_json(cfg, o);
+  }
+}
 
 /// {key: value} of the options the preset set (cfg.preset_options), as the config line writes
 /// them (a flag as a boolean, an unset optional option as null).

@@ -104,6 +104,8 @@ RunConfig default_config(const std::vector<OptionSpec>& specs) {
     v.integer = s.default_integer;
     v.real = s.default_real;
     v.text = s.default_text;
+    v.kind = s.kind;
+    v.optional = s.optional;
     cfg.values[s.name] = v;
   }
   return cfg;

@@ -73,6 +73,8 @@ struct OptionValue {
   std::int64_t integer = 0;
   double real = 0.0;
   std::string text;
+  OptionKind kind = OptionKind::kFlag;  ///< its OptionSpec's, so the value can be written
+  bool optional = false;                ///< its OptionSpec's: unset unless given
 };
 
 /// Every option of `rtmba run`. `given` holds the long names of the options that were given on
