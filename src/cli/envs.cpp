@@ -19,23 +19,7 @@ namespace {
 /// The reference's car runs at 10 Hz (100 steps per 10-s episode), the paper's at 20 Hz.
 constexpr double kReferenceCarHz = 10.0;
 
-OptionSpec flag(std::string name, std::string help, std::string excludes = "") {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.kind = OptionKind::kFlag;
-  s.group = "Environment";
-  s.help = std::move(help);
-  s.excludes = std::move(excludes);
-  return s;
-}
-
 void add_mountain_car(Registry& r) {
-  OptionSpec delay;
-  delay.name = "--delay";
-  delay.kind = OptionKind::kInt;
-  delay.group = "Environment";
-  delay.limit = limits::kObservationDelay;
-  delay.help = "observation delay in steps";
   EnvEntry e;
   e.name = "mcar";
   e.help = "Mountain Car";
@@ -58,24 +42,21 @@ void add_mountain_car(Registry& r) {
     return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
   };
   r.add_env(std::move(e),
-            {flag("--deterministic", "no action noise, start at (0, 0)", "--stochastic"),
-             flag("--stochastic",
-                  "action noise U(-0.5, 0.5) and random starts (the reference's default, and "
-                  "rtmba's)"),
-             delay});
-}
-
-OptionSpec velocity(std::string name, const std::string& what) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.kind = OptionKind::kReal;
-  s.group = "Environment";
-  s.optional = true;
-  s.limit = limits::kCarVelocity;
-  s.help = what +
-           " of every episode in m/s (default: the task's; on carrandom the other velocity "
-           "stays random)";
-  return s;
+            {OptionSpec{.name = "--deterministic",
+                        .kind = OptionKind::kFlag,
+                        .group = "Environment",
+                        .help = "no action noise, start at (0, 0)",
+                        .excludes = "--stochastic"},
+             OptionSpec{.name = "--stochastic",
+                        .kind = OptionKind::kFlag,
+                        .group = "Environment",
+                        .help = "action noise U(-0.5, 0.5) and random starts (the reference's "
+                                "default, and rtmba's)"},
+             OptionSpec{.name = "--delay",
+                        .kind = OptionKind::kInt,
+                        .group = "Environment",
+                        .help = "observation delay in steps",
+                        .limit = limits::kObservationDelay}});
 }
 
 // The value of an optional real option, or nothing if it was not given.
@@ -159,30 +140,56 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
   };
   std::vector<OptionSpec> specs;
   if (r.option("--hz") == nullptr) {  // the three car tasks share their options
-    OptionSpec brake_velocity =
-        flag("--brake-velocity",
-             "with --brake-position, also observe the brake actuator's velocity as a sixth "
-             "feature (with --lag the actuator's whole state)");
-    brake_velocity.study = true;
-    OptionSpec rate;
-    rate.name = "--hz";
-    rate.kind = OptionKind::kReal;
-    rate.group = "Environment";
-    rate.default_real = kDefaultCarHz;
-    rate.limit = limits::kCarControlHz;
-    rate.help =
-        "control rate in Hz; an episode is 10 s (default 20 Hz = 200 steps, as in the paper)";
-    rate.excludes = "--reference-timing";
-    specs = {flag("--lag", "model the brake actuator's lag", "--nolag"),
-             flag("--nolag", "instant brake (default)"),
-             flag("--brake-position",
-                  "observe the brake's position as a fifth state feature (the paper's car senses "
-                  "its pedals; with --lag it trails the brake target; --preset car-lag sets it)"),
-             brake_velocity,
-             rate,
-             flag("--reference-timing", "the reference's 10 Hz (100 steps per episode)"),
-             velocity("--start-velocity", "the start velocity"),
-             velocity("--target-velocity", "the target velocity")};
+    const std::string fixed =
+        " of every episode in m/s (default: the task's; on carrandom the other velocity stays "
+        "random)";
+    specs = {
+        OptionSpec{.name = "--lag",
+                   .kind = OptionKind::kFlag,
+                   .group = "Environment",
+                   .help = "model the brake actuator's lag",
+                   .excludes = "--nolag"},
+        OptionSpec{.name = "--nolag",
+                   .kind = OptionKind::kFlag,
+                   .group = "Environment",
+                   .help = "instant brake (default)"},
+        OptionSpec{.name = "--brake-position",
+                   .kind = OptionKind::kFlag,
+                   .group = "Environment",
+                   .help = "observe the brake's position as a fifth state feature (the paper's "
+                           "car senses its pedals; with --lag it trails the brake target; "
+                           "--preset car-lag sets it)"},
+        OptionSpec{.name = "--brake-velocity",
+                   .kind = OptionKind::kFlag,
+                   .group = "Environment",
+                   .help = "with --brake-position, also observe the brake actuator's velocity as "
+                           "a sixth feature (with --lag the actuator's whole state)",
+                   .study = true},
+        OptionSpec{.name = "--hz",
+                   .kind = OptionKind::kReal,
+                   .group = "Environment",
+                   .help = "control rate in Hz; an episode is 10 s (default 20 Hz = 200 steps, as "
+                           "in the paper)",
+                   .default_real = kDefaultCarHz,
+                   .limit = limits::kCarControlHz,
+                   .excludes = "--reference-timing"},
+        OptionSpec{.name = "--reference-timing",
+                   .kind = OptionKind::kFlag,
+                   .group = "Environment",
+                   .help = "the reference's 10 Hz (100 steps per episode)"},
+        OptionSpec{.name = "--start-velocity",
+                   .kind = OptionKind::kReal,
+                   .group = "Environment",
+                   .help = "the start velocity" + fixed,
+                   .optional = true,
+                   .limit = limits::kCarVelocity},
+        OptionSpec{.name = "--target-velocity",
+                   .kind = OptionKind::kReal,
+                   .group = "Environment",
+                   .help = "the target velocity" + fixed,
+                   .optional = true,
+                   .limit = limits::kCarVelocity},
+    };
   }
   r.add_env(std::move(e), std::move(specs));
 }

@@ -27,19 +27,6 @@ nlohmann::ordered_json describe(const StateSpace& space) {
 
 namespace {
 
-OptionSpec agent_option(
-    std::string name, OptionKind kind, double def, OptionLimit limit, std::string help) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.kind = kind;
-  s.group = "Agent";
-  s.default_real = def;
-  s.default_integer = static_cast<std::int64_t>(def);
-  s.limit = limit;
-  s.help = std::move(help);
-  return s;
-}
-
 bool tabular_threaded(const RunConfig& cfg) {
   return cfg.flag("--threaded");
 }
@@ -92,13 +79,24 @@ void add_qlearner(Registry& r) {
                       std::move(env), task, NoModel{}, std::move(planner), std::move(settings),
                       "NoModel, QLearning");
   };
-  r.add_family(
-      std::move(f),
-      {agent_option("--alpha", OptionKind::kReal, kDefaultQAlpha, limits::kStepSize, "step size"),
-       agent_option("--epsilon", OptionKind::kReal, kDefaultQEpsilon, limits::kProbability,
-                    "exploration rate"),
-       agent_option("--initialvalue", OptionKind::kReal, kDefaultQInitialValue,
-                    limits::kInitialValue, "initial Q value")});
+  r.add_family(std::move(f), {OptionSpec{.name = "--alpha",
+                                         .kind = OptionKind::kReal,
+                                         .group = "Agent",
+                                         .help = "step size",
+                                         .default_real = kDefaultQAlpha,
+                                         .limit = limits::kStepSize},
+                              OptionSpec{.name = "--epsilon",
+                                         .kind = OptionKind::kReal,
+                                         .group = "Agent",
+                                         .help = "exploration rate",
+                                         .default_real = kDefaultQEpsilon,
+                                         .limit = limits::kProbability},
+                              OptionSpec{.name = "--initialvalue",
+                                         .kind = OptionKind::kReal,
+                                         .group = "Agent",
+                                         .help = "initial Q value",
+                                         .default_real = kDefaultQInitialValue,
+                                         .limit = limits::kInitialValue}});
 }
 
 void add_dyna(Registry& r) {
@@ -128,10 +126,12 @@ void add_dyna(Registry& r) {
                       ExperienceMemory(task.num_features(), task.num_actions, cap),
                       std::move(planner), std::move(settings), "ExperienceMemory, Dyna");
   };
-  OptionSpec k =
-      agent_option("--k", OptionKind::kInt64, 0, limits::kDynaBackups, "replayed backups per step");
-  k.default_integer = kDefaultDynaBackups;
-  r.add_family(std::move(f), {k});
+  r.add_family(std::move(f), {OptionSpec{.name = "--k",
+                                         .kind = OptionKind::kInt64,
+                                         .group = "Agent",
+                                         .help = "replayed backups per step",
+                                         .default_integer = kDefaultDynaBackups,
+                                         .limit = limits::kDynaBackups}});
 }
 
 void add_pid(Registry& r) {

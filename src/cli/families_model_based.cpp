@@ -377,90 +377,106 @@ struct ModelBased {
 };
 
 std::vector<OptionSpec> model_based_specs() {
-  const auto spec = [](std::string name, OptionKind kind, std::string help) {
-    OptionSpec s;
-    s.name = std::move(name);
-    s.kind = kind;
-    s.group = "Model-based";
-    s.help = std::move(help);
-    return s;
-  };
-  OptionSpec model = spec("--model", OptionKind::kText,
-                          join(choice_names<ModelChoices>(), "|") +
-                              " (default: tabular for rmax, else the random forest)");
-  model.choices = choice_names<ModelChoices>();
-  OptionSpec planner =
-      spec("--planner", OptionKind::kText,
-           "vi (value iteration to convergence every step), uct (sequential: model update, then "
-           "1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT in background threads; "
-           "aliases paralleluct, realtimeuct, realtime-uct); default: parallel-uct for "
-           "texplore, vi for modelbased and rmax");
-  planner.choices = choice_names<PlannerChoices>();
-  OptionSpec rollouts = spec("--rollouts", OptionKind::kInt64,
-                             "sequential UCT: this many rollouts per step instead of 1/actrate s "
-                             "(an iteration budget: the run is reproducible bit for bit from "
-                             "--seed)");
-  rollouts.optional = true;
-  rollouts.limit = limits::kRolloutsPerStep;
-  OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
-  lambda.default_real = kDefaultUctLambda;
-  lambda.limit = limits::kProbability;
-  OptionSpec depth = spec("--max-depth", OptionKind::kInt,
-                          "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
-                          "takes the best value of the cell it reached (200: the car's 10-s "
-                          "episode at 20 Hz; --preset car-lag: 20)");
-  depth.study = true;
-  depth.default_integer = UCTConfig{}.max_depth;
-  depth.limit = limits::kRolloutDepth;
-  OptionSpec root = spec("--root-tries", OptionKind::kInt,
-                         "UCT: each plan from a new state starts with this many rollouts per "
+  const std::string group = "Model-based";
+  return {
+      OptionSpec{.name = "--model",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = join(choice_names<ModelChoices>(), "|") +
+                         " (default: tabular for rmax, else the random forest)",
+                 .choices = choice_names<ModelChoices>()},
+      OptionSpec{.name = "--planner",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "vi (value iteration to convergence every step), uct (sequential: model "
+                         "update, then 1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT "
+                         "in background threads; aliases paralleluct, realtimeuct, "
+                         "realtime-uct); default: parallel-uct for texplore, vi for modelbased "
+                         "and rmax",
+                 .choices = choice_names<PlannerChoices>()},
+      OptionSpec{.name = "--rollouts",
+                 .kind = OptionKind::kInt64,
+                 .group = group,
+                 .help = "sequential UCT: this many rollouts per step instead of 1/actrate s (an "
+                         "iteration budget: the run is reproducible bit for bit from --seed)",
+                 .optional = true,
+                 .limit = limits::kRolloutsPerStep},
+      OptionSpec{.name = "--lambda",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "UCT eligibility-trace lambda",
+                 .default_real = kDefaultUctLambda,
+                 .limit = limits::kProbability},
+      OptionSpec{.name = "--max-depth",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
+                         "takes the best value of the cell it reached (200: the car's 10-s "
+                         "episode at 20 Hz; --preset car-lag: 20)",
+                 .default_integer = UCTConfig{}.max_depth,
+                 .limit = limits::kRolloutDepth,
+                 .study = true},
+      OptionSpec{.name = "--root-tries",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT: each plan from a new state starts with this many rollouts per "
                          "action that take the actions in turn at the root (then UCB1), so every "
                          "action's value at the current state is re-estimated at every step (a "
                          "small --ucb-constant otherwise stops trying an action whose value fell "
                          "behind, which then keeps an old model's value); 0: UCB1 from the first "
-                         "rollout, as the reference (--preset car-lag: 5)");
-  root.study = true;
-  root.default_integer = UCTConfig{}.root_tries;
-  root.limit = limits::kRootTries;
-  OptionSpec query =
-      spec("--uct-query", OptionKind::kText,
-           "where UCT's rollouts query the model: actual (at the real-valued rollout state; the "
-           "default) or "
-           "center (at the centre of its grid cell, the change added to the real-valued state, as "
-           "the reference; wrong by up to half a cell, which on a coarse --nstates grid stops "
-           "learning)");
-  query.study = true;
-  query.default_text = "actual";
-  query.choices = {"actual", "center"};
-  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
-  nmodels.default_integer = kDefaultNumTrees;
-  nmodels.limit = limits::kForestTrees;
-  OptionSpec m =
-      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
-  m.default_integer = kDefaultKnownThreshold;
-  m.limit = limits::kKnownThreshold;
-  OptionSpec ucb = spec("--ucb-constant", OptionKind::kReal,
-                        "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
-                        "reference's 2 max(reward span, 1) / (1 - gamma); --preset car-lag: "
-                        "10)");
-  ucb.optional = true;
-  ucb.limit = limits::kUcbConstant;
-  OptionSpec known = spec("--known-reward", OptionKind::kFlag,
-                          "plan with the task's own reward function (the car's -10 |v - v*|) "
-                          "instead of the learned reward (--preset car and car-lag set it; paper: "
-                          "learned, as in the paper)");
-  OptionSpec initial =
-      spec("--initial-values", OptionKind::kText,
-           "where UCT's value table starts a cell not yet visited: optimistic (at 0 to 0.01, as "
-           "the reference: above every return when the rewards are negative, so every unvisited "
-           "cell looks as good as the goal) or bound (at the task's upper bound on the return "
-           "from the cell's centre, plus the same draw: the car's return if the velocity error "
-           "closed as fast as the pedals allow; still optimistic, but a cell far from the target "
-           "starts below one near it; --preset car-lag: bound)");
-  initial.study = true;
-  initial.default_text = "optimistic";
-  initial.choices = {"optimistic", "bound"};
-  return {model, planner, rollouts, lambda, depth, root, query, initial, nmodels, m, known, ucb};
+                         "rollout, as the reference (--preset car-lag: 5)",
+                 .default_integer = UCTConfig{}.root_tries,
+                 .limit = limits::kRootTries,
+                 .study = true},
+      OptionSpec{.name = "--uct-query",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "where UCT's rollouts query the model: actual (at the real-valued "
+                         "rollout state; the default) or center (at the centre of its grid cell, "
+                         "the change added to the real-valued state, as the reference; wrong by "
+                         "up to half a cell, which on a coarse --nstates grid stops learning)",
+                 .default_text = "actual",
+                 .choices = {"actual", "center"},
+                 .study = true},
+      OptionSpec{.name = "--initial-values",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "where UCT's value table starts a cell not yet visited: optimistic (at "
+                         "0 to 0.01, as the reference: above every return when the rewards are "
+                         "negative, so every unvisited cell looks as good as the goal) or bound "
+                         "(at the task's upper bound on the return from the cell's centre, plus "
+                         "the same draw: the car's return if the velocity error closed as fast as "
+                         "the pedals allow; still optimistic, but a cell far from the target "
+                         "starts below one near it; --preset car-lag: bound)",
+                 .default_text = "optimistic",
+                 .choices = {"optimistic", "bound"},
+                 .study = true},
+      OptionSpec{.name = "--nmodels",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "forest: trees per forest",
+                 .default_integer = kDefaultNumTrees,
+                 .limit = limits::kForestTrees},
+      OptionSpec{.name = "--m",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "tabular (R-Max): visits before a state-action is known",
+                 .default_integer = kDefaultKnownThreshold,
+                 .limit = limits::kKnownThreshold},
+      OptionSpec{.name = "--known-reward",
+                 .kind = OptionKind::kFlag,
+                 .group = group,
+                 .help = "plan with the task's own reward function (the car's -10 |v - v*|) "
+                         "instead of the learned reward (--preset car and car-lag set it; paper: "
+                         "learned, as in the paper)"},
+      OptionSpec{.name = "--ucb-constant",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
+                         "reference's 2 max(reward span, 1) / (1 - gamma); --preset car-lag: 10)",
+                 .optional = true,
+                 .limit = limits::kUcbConstant},
+  };
 }
 
 }  // namespace

@@ -40,53 +40,52 @@ std::vector<std::string> accepting(const std::vector<Entry>& entries, const std:
 
 // The options every run of a learning family shares, declared once here.
 std::vector<OptionSpec> shared_learning_specs() {
-  std::vector<OptionSpec> specs(6);
-  specs[0].name = "--nstates";
-  specs[0].kind = OptionKind::kInt;
-  specs[0].group = "Agent";
-  specs[0].optional = true;
-  specs[0].limit = limits::kGridBins;
-  specs[0].help =
-      "bins per state feature of the tabular/planning grid (default: the environment's "
-      "own grid: 100 per feature on mcar as in the paper; the car's grid of 0.5 m/s, 0.1 m/s and "
-      "pedal levels)";
-  specs[1].name = "--gamma";
-  specs[1].aliases = ",--discountfactor";
-  specs[1].kind = OptionKind::kReal;
-  specs[1].group = "Agent";
-  specs[1].default_real = kDefaultGamma;
-  specs[1].limit = limits::kDiscount;
-  specs[1].help = "discount factor";
-  specs[2].name = "--actrate";
-  specs[2].kind = OptionKind::kReal;
-  specs[2].group = "Model-based";
-  specs[2].default_real = kDefaultActRate;
-  specs[2].limit = limits::kActRate;
-  specs[2].help =
-      "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock (--clock fixed or "
-      "realtime; a threaded agent's default: fixed) ticks at this rate on an environment "
-      "without a control rate of its own (mcar; the car ticks at --hz)";
-  specs[3].name = "--threaded";
-  specs[3].kind = OptionKind::kFlag;
-  specs[3].group = "Model-based";
-  specs[3].help =
-      "run the agent as ThreadedRTMBA (act at once; learn and plan in background threads), at "
-      "--actrate Hz on mcar, at the car's --hz on the car";
-  specs[4].name = "--planner-threads";
-  specs[4].kind = OptionKind::kInt;
-  specs[4].group = "Model-based";
-  specs[4].default_integer = kDefaultPlannerThreads;
-  specs[4].limit = limits::kPlannerThreads;
-  specs[4].help = "threaded agents: planning threads";
-  specs[5].name = "--max-experiences";
-  specs[5].kind = OptionKind::kInt64;
-  specs[5].group = "Agent";
-  specs[5].default_integer = 0;
-  specs[5].limit = limits::kMaxExperiences;
-  specs[5].help =
-      "the most experiences the model (forest, tabular; Dyna's memory) keeps, 0: all, as in the "
-      "paper; beyond, the oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)";
-  return specs;
+  return {
+      OptionSpec{.name = "--nstates",
+                 .kind = OptionKind::kInt,
+                 .group = "Agent",
+                 .help = "bins per state feature of the tabular/planning grid (default: the "
+                         "environment's own grid: 100 per feature on mcar as in the paper; the "
+                         "car's grid of 0.5 m/s, 0.1 m/s and pedal levels)",
+                 .optional = true,
+                 .limit = limits::kGridBins},
+      OptionSpec{.name = "--gamma",
+                 .aliases = ",--discountfactor",
+                 .kind = OptionKind::kReal,
+                 .group = "Agent",
+                 .help = "discount factor",
+                 .default_real = kDefaultGamma,
+                 .limit = limits::kDiscount},
+      OptionSpec{.name = "--actrate",
+                 .kind = OptionKind::kReal,
+                 .group = "Model-based",
+                 .help = "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock "
+                         "(--clock fixed or realtime; a threaded agent's default: fixed) ticks at "
+                         "this rate on an environment without a control rate of its own (mcar; "
+                         "the car ticks at --hz)",
+                 .default_real = kDefaultActRate,
+                 .limit = limits::kActRate},
+      OptionSpec{.name = "--threaded",
+                 .kind = OptionKind::kFlag,
+                 .group = "Model-based",
+                 .help = "run the agent as ThreadedRTMBA (act at once; learn and plan in "
+                         "background threads), at --actrate Hz on mcar, at the car's --hz on the "
+                         "car"},
+      OptionSpec{.name = "--planner-threads",
+                 .kind = OptionKind::kInt,
+                 .group = "Model-based",
+                 .help = "threaded agents: planning threads",
+                 .default_integer = kDefaultPlannerThreads,
+                 .limit = limits::kPlannerThreads},
+      OptionSpec{.name = "--max-experiences",
+                 .kind = OptionKind::kInt64,
+                 .group = "Agent",
+                 .help = "the most experiences the model (forest, tabular; Dyna's memory) keeps, "
+                         "0: all, as in the paper; beyond, the oldest are forgotten down to 15/16 "
+                         "of it (docs/models.md#bounded-memory)",
+                 .default_integer = 0,
+                 .limit = limits::kMaxExperiences},
+  };
 }
 
 }  // namespace

@@ -50,18 +50,18 @@ std::string describe_limit(const OptionLimit& limit);
 
 /// One option an entry of the registry declares: its names, kind, default, range and help.
 struct OptionSpec {
-  std::string name;     ///< the long name, "--gamma"; values are looked up by it
-  std::string aliases;  ///< further CLI11 names, ",--discountfactor"; empty if none
+  std::string name{};     ///< the long name, "--gamma"; values are looked up by it
+  std::string aliases{};  ///< further CLI11 names, ",--discountfactor"; empty if none
   OptionKind kind = OptionKind::kFlag;
-  std::string group;      ///< the help section: "Environment", "Agent" or "Model-based"
-  std::string help;       ///< what it does and its range (the help prefixes who takes it)
+  std::string group{};    ///< the help section: "Environment", "Agent" or "Model-based"
+  std::string help{};     ///< what it does and its range (the help prefixes who takes it)
   bool optional = false;  ///< no default: the value is unset unless given
   std::int64_t default_integer = 0;
   double default_real = 0.0;
-  std::string default_text;
-  OptionLimit limit;                 ///< the accepted values (every numeric option has one)
-  std::vector<std::string> choices;  ///< kText: the accepted values (empty: any)
-  std::string excludes;              ///< an option that may not be given with this one
+  std::string default_text{};
+  OptionLimit limit{};                 ///< the accepted values (every numeric option has one)
+  std::vector<std::string> choices{};  ///< kText: the accepted values (empty: any)
+  std::string excludes{};              ///< an option that may not be given with this one
   /// A knob only the car study needs: listed under "Study options" by `rtmba run --help-all`
   /// only (still accepted by run and Python).
   bool study = false;
