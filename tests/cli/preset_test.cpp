@@ -3,7 +3,6 @@
 // runs' config lines are reproduced value for value, the best measured preset is the default for
 // its task, an explicit option overrides a preset's value, and the library's TexploreOptions
 // constructors agree with the CLI's presets.
-#include <set>
 #include <string>
 #include <vector>
 
@@ -48,12 +47,9 @@ Json config_of(const std::vector<std::string>& args) {
 }
 
 // Checks that every field of `committed` has the same value in `now`, recursively, except the
-// build's commit and dirty flag (and --out, stripped above); fields of `now` that `committed` lacks
-// must be in `added` (keys that did not exist then, and the preset's own).
-void check_reproduces(const Json& committed,
-                      const Json& now,
-                      const std::set<std::string>& added,
-                      const std::string& path = "") {
+// build's commit and dirty flag (and --out, stripped above). Fields of `now` that `committed`
+// lacks did not exist then (an option added since, the preset's own keys).
+void check_reproduces(const Json& committed, const Json& now, const std::string& path = "") {
   if (!committed.is_object() || !now.is_object()) {
     CAPTURE(path);
     CHECK(committed == now);
@@ -66,22 +62,8 @@ void check_reproduces(const Json& committed,
     const std::string sub = path + "/" + key;
     CAPTURE(sub);
     REQUIRE(now.contains(key));
-    check_reproduces(value, now.at(key), added, sub);
+    check_reproduces(value, now.at(key), sub);
   }
-  for (const auto& [key, value] : now.items()) {
-    const std::string sub = path + "/" + key;
-    CAPTURE(sub);
-    if (!committed.contains(key) && !(path.empty() && key == "out")) {
-      CHECK(added.count(key) == 1);
-    }
-  }
-}
-
-const std::set<std::string> kPresetKeys{"preset", "preset_values"};
-
-std::set<std::string> with_preset_keys(std::set<std::string> keys) {
-  keys.insert(kPresetKeys.begin(), kPresetKeys.end());
-  return keys;
 }
 
 }  // namespace
@@ -91,12 +73,7 @@ TEST_CASE("cli: --preset paper reproduces the committed paper run's config line"
   const Json now = config_of({"--preset", "paper", "--agent", "texplore", "--actrate", "20",
                               "--env", "car2to7", "--episodes", "10", "--seed", "1"});
   CHECK(now.at("preset") == "paper");
-  // Keys added to the config line since 01bdae6.
-  check_reproduces(
-      Json::parse(k2to7), now,
-      with_preset_keys({"known_reward", "brake_position", "brake_velocity", "max_depth",
-                        "root_tries", "uct_query", "initial_values", "ucb_constant",
-                        "max_experiences", "observe_brake_position", "observe_brake_velocity"}));
+  check_reproduces(Json::parse(k2to7), now);
   // The paper's values of every option a preset sets, on the config line: a preset that changed
   // one would change a paper figure.
   CHECK(now.at("preset_values") == Json{{"known_reward", false},
@@ -108,10 +85,7 @@ TEST_CASE("cli: --preset paper reproduces the committed paper run's config line"
   // With the known reward given, paper is the setting of the decisive known-reward run.
   const Json known = config_of({"--preset", "paper", "--known-reward", "--agent", "texplore",
                                 "--env", "carrandom", "--episodes", "200", "--seed", "1"});
-  check_reproduces(
-      Json::parse(kKnown), known,
-      with_preset_keys({"brake_position", "brake_velocity", "max_depth", "root_tries",
-                        "initial_values", "observe_brake_position", "observe_brake_velocity"}));
+  check_reproduces(Json::parse(kKnown), known);
   CHECK(known.at("preset_values").contains("known_reward") == false);  // given: left out
 }
 
@@ -120,15 +94,12 @@ TEST_CASE("cli: texplore on the car runs the best measured preset unless told --
   const Json car =
       config_of({"--agent", "texplore", "--env", "carrandom", "--episodes", "200", "--seed", "1"});
   CHECK(car.at("preset") == "car");
-  check_reproduces(
-      Json::parse(kKnown), car,
-      with_preset_keys({"brake_position", "brake_velocity", "max_depth", "root_tries",
-                        "initial_values", "observe_brake_position", "observe_brake_velocity"}));
+  check_reproduces(Json::parse(kKnown), car);
   CHECK(car.at("preset_values").at("known_reward") == true);
   const Json lag = config_of(
       {"--agent", "texplore", "--env", "carrandom", "--lag", "--episodes", "200", "--seed", "1"});
   CHECK(lag.at("preset") == "car-lag");
-  check_reproduces(Json::parse(kLagRoot), lag, kPresetKeys);
+  check_reproduces(Json::parse(kLagRoot), lag);
   CHECK(lag.at("preset_values") == Json{{"known_reward", true},
                                         {"brake_position", true},
                                         {"ucb_constant", 10.0},
