@@ -34,7 +34,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 11> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -65,6 +65,10 @@ const std::array<std::pair<std::string_view, Into>, 11> kTexploreFields{{
      }},
     {"--nmodels",
      [](const RunConfig& c, TexploreOptions& o) { o.forest.num_trees = c.int32("--nmodels"); }},
+    {"--instance-probability",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.forest.instance_probability = c.real("--instance-probability");
+     }},
     {"--max-experiences",
      [](const RunConfig& c, TexploreOptions& o) {
        o.forest.max_experiences = static_cast<std::size_t>(c.integer("--max-experiences"));
@@ -89,8 +93,9 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
 struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
-  static constexpr std::array<std::string_view, 2> kOptions{"--nmodels", "--max-experiences"};
-  static constexpr std::array<std::string_view, 2> kSettings = kOptions;
+  static constexpr std::array<std::string_view, 3> kOptions{"--nmodels", "--max-experiences",
+                                                            "--instance-probability"};
+  static constexpr std::array<std::string_view, 3> kSettings = kOptions;
 
   static RandomForest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_model(task, texplore_options(cfg, seed));
@@ -457,6 +462,13 @@ std::vector<OptionSpec> model_based_specs() {
                  .help = "forest: trees per forest",
                  .default_integer = kDefaultNumTrees,
                  .limit = limits::kForestTrees},
+      OptionSpec{.name = "--instance-probability",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "forest: the probability that each tree learns an experience (bagging; "
+                         "one tree does if none drew it)",
+                 .default_real = kDefaultInstanceProbability,
+                 .limit = limits::kProbability},
       OptionSpec{.name = "--m",
                  .kind = OptionKind::kInt,
                  .group = group,
