@@ -351,8 +351,8 @@ std::vector<EpisodeResult> play(const std::vector<CarVelocity>& starts,
   const rtmba::TexploreOptions opts = texplore_defaults(seed);
   const rtmba::TaskDescription task = rtmba::describe_task(starts.front(), grid);
   rtmba::UCTConfig uc;
-  uc.gamma = opts.gamma;
-  uc.lambda = opts.lambda;
+  uc.gamma = opts.uct.gamma;
+  uc.lambda = opts.uct.lambda;
   uc.max_depth = depth;
   uc.ucb_constant = ucb_constant;
   uc.q_init_lo = q_init;
@@ -589,8 +589,8 @@ int run_learn(const PlanOptions& opt, int rollouts, int depth, int window, bool 
     reward = [](const State& s, Action /*a*/) { return CarVelocity::reward_of(s); };
   }
   rtmba::UCTConfig uc;
-  uc.gamma = opts.gamma;
-  uc.lambda = opts.lambda;
+  uc.gamma = opts.uct.gamma;
+  uc.lambda = opts.uct.lambda;
   uc.max_depth = depth;
   uc.ucb_constant = opt.ucb_constant;
   uc.q_init_lo = opt.q_init;
@@ -666,7 +666,7 @@ int run_bound(std::uint64_t seed, int episodes, const std::string& step_list) {
   for (const double k : parse_list(step_list, 0.0, 199.0, "--steps")) {
     steps.push_back(static_cast<int>(k));
   }
-  const double gamma = texplore_defaults(seed).gamma;
+  const double gamma = texplore_defaults(seed).uct.gamma;
   const CarVelocityConfig cc = car_config(true, rtmba::trial_seeds(seed, 0).env, true);
   const std::vector<CarVelocity> starts = rtmba::car_episode_starts(cc, episodes);
   // The lag benchmark's optimum cells and beam (benchmarks/paper/fig_car_random.sh): the default
@@ -792,15 +792,15 @@ LoadedAgent load_agent(const std::string& path) {
   const CarVelocity proto(out.car);
   rtmba::TaskDescription task = rtmba::describe_task(proto);
   rtmba::TexploreOptions o;
-  o.gamma = id.at("gamma").get<double>();
-  o.lambda = id.at("lambda").get<double>();
-  o.max_depth = id.at("max_depth").get<int>();
+  o.uct.gamma = id.at("gamma").get<double>();
+  o.uct.lambda = id.at("lambda").get<double>();
+  o.uct.max_depth = id.at("max_depth").get<int>();
   o.initial_values = text("initial_values") == "bound" ? rtmba::InitialValues::kReturnBound
                                                        : rtmba::InitialValues::kOptimistic;
-  o.uct_query =
+  o.uct.query =
       text("uct_query") == "center" ? rtmba::QueryPoint::kCellCenter : rtmba::QueryPoint::kActual;
   if (!id.at("ucb_constant").is_null()) {
-    o.ucb_constant = id.at("ucb_constant").get<double>();
+    o.uct.ucb_constant = id.at("ucb_constant").get<double>();
   }
   o.forest.num_trees = id.at("nmodels").get<int>();
   o.forest.max_experiences = id.at("max_experiences").get<std::size_t>();

@@ -35,15 +35,15 @@ using Json = nlohmann::ordered_json;
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
 const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
-    {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.gamma = c.real("--gamma"); }},
-    {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.lambda = c.real("--lambda"); }},
+    {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
+    {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
-     [](const RunConfig& c, TexploreOptions& o) { o.max_depth = c.int32("--max-depth"); }},
+     [](const RunConfig& c, TexploreOptions& o) { o.uct.max_depth = c.int32("--max-depth"); }},
     {"--root-tries",
-     [](const RunConfig& c, TexploreOptions& o) { o.root_tries = c.int32("--root-tries"); }},
+     [](const RunConfig& c, TexploreOptions& o) { o.uct.root_tries = c.int32("--root-tries"); }},
     {"--uct-query",
      [](const RunConfig& c, TexploreOptions& o) {
-       o.uct_query =
+       o.uct.query =
            c.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
      }},
     {"--initial-values",
@@ -60,7 +60,7 @@ const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
     {"--ucb-constant",
      [](const RunConfig& c, TexploreOptions& o) {
        if (c.has("--ucb-constant")) {
-         o.ucb_constant = c.real("--ucb-constant");
+         o.uct.ucb_constant = c.real("--ucb-constant");
        }
      }},
     {"--nmodels",

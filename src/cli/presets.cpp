@@ -17,11 +17,11 @@ namespace {
 
 // The options a preset sets on UCT, as the command line writes them.
 std::vector<PresetValue> uct_values(const TexploreOptions& o) {
-  return {{"--ucb-constant", o.ucb_constant ? format_number(*o.ucb_constant) : ""},
-          {"--max-depth", format_number(o.max_depth)},
+  return {{"--ucb-constant", o.uct.ucb_constant ? format_number(*o.uct.ucb_constant) : ""},
+          {"--max-depth", format_number(o.uct.max_depth)},
           {"--initial-values",
            o.initial_values == InitialValues::kReturnBound ? "bound" : "optimistic"},
-          {"--root-tries", format_number(o.root_tries)}};
+          {"--root-tries", format_number(o.uct.root_tries)}};
 }
 
 // Every preset sets the same options, so that the config line's preset_values shows what each

@@ -121,11 +121,12 @@ TEST_CASE("texplore: initial values kReturnBound start the car's cells at its re
   const CarVelocity car;
   TaskDescription task = describe_task(car);
   REQUIRE(task.return_bound);  // describe_task() takes the car's
-  const TexploreOptions options{
-      .gamma = 0.9, .initial_values = InitialValues::kReturnBound, .seed = 5};
+  TexploreOptions plain{.seed = 5};
+  plain.uct.gamma = 0.9;
+  TexploreOptions options = plain;
+  options.initial_values = InitialValues::kReturnBound;
   const auto planner = make_texplore_planner<RandomForest>(task, options);
-  const auto optimistic =
-      make_texplore_planner<RandomForest>(task, TexploreOptions{.gamma = 0.9, .seed = 5});
+  const auto optimistic = make_texplore_planner<RandomForest>(task, plain);
   // A cell starts at the bound of its centre (plus the optimistic draw): below zero off the
   // target, at the draw alone on it.
   const State off = st(7.0, 4.0, 0.0, 0.0);

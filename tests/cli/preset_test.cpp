@@ -147,27 +147,27 @@ TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors
     CAPTURE(preset);
     const Json j = config_of({"--agent", "texplore", "--env", "carrandom", "--lag", "--preset",
                               preset, "--planner", "uct"});
-    if (o.ucb_constant) {
-      CHECK(j.at("ucb_constant") == *o.ucb_constant);
+    if (o.uct.ucb_constant) {
+      CHECK(j.at("ucb_constant") == *o.uct.ucb_constant);
     } else {
       CHECK(j.at("ucb_constant").is_null());
     }
-    CHECK(j.at("max_depth") == o.max_depth);
-    CHECK(j.at("root_tries") == o.root_tries);
+    CHECK(j.at("max_depth") == o.uct.max_depth);
+    CHECK(j.at("root_tries") == o.uct.root_tries);
     CHECK(j.at("initial_values") ==
           (o.initial_values == rtmba::InitialValues::kReturnBound ? "bound" : "optimistic"));
-    CHECK(j.at("lambda") == o.lambda);
-    CHECK(j.at("gamma") == o.gamma);
+    CHECK(j.at("lambda") == o.uct.lambda);
+    CHECK(j.at("gamma") == o.uct.gamma);
     CHECK(j.at("uct_query") ==
-          (o.uct_query == rtmba::QueryPoint::kCellCenter ? "center" : "actual"));
+          (o.uct.query == rtmba::QueryPoint::kCellCenter ? "center" : "actual"));
     CHECK(j.at("nmodels") == o.forest.num_trees);
   };
   check("paper", rtmba::TexploreOptions::paper());
   check("car", rtmba::TexploreOptions::car());
   check("car-lag", rtmba::TexploreOptions::car_lag());
   // The reference's defaults are the paper's.
-  CHECK(rtmba::TexploreOptions::paper().max_depth == rtmba::TexploreOptions{}.max_depth);
-  CHECK(rtmba::TexploreOptions::car_lag().root_tries == 5);
+  CHECK(rtmba::TexploreOptions::paper().uct.max_depth == rtmba::UCTConfig{}.max_depth);
+  CHECK(rtmba::TexploreOptions::car_lag().uct.root_tries == 5);
 }
 
 TEST_CASE("cli: --preset names a preset, --help lists them and --help-all the study options",

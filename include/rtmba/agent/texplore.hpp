@@ -120,31 +120,22 @@ enum class InitialValues {
   kReturnBound,
 };
 
-/// @brief The settings of a TEXPLORE agent: the forest's, UCT's, the threaded agent's and the
-/// agent seed. The sizes (features, actions) come from the task, the component seeds from
+/// @brief The settings of a TEXPLORE agent: UCT's and the forest's configs, the threaded agent's
+/// and the agent seed. The sizes (features, actions) come from the task, the component seeds from
 /// `seed` by the stream layout of this header.
 struct TexploreOptions {
-  double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
-  double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
-  /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
-  /// then bootstraps from the grid's values.
-  int max_depth = UCTConfig{}.max_depth;
-  /// UCT's rollouts per action that start each plan from a new state, the root's action taken in
-  /// turn (UCTConfig::root_tries), so that every action's value at the current state is
-  /// re-estimated under the current model; 0: the reference.
-  int root_tries = UCTConfig{}.root_tries;
-  /// Where UCT's rollouts query the model (UCTConfig::query): the actual state, or the centre of
-  /// its grid cell as the reference (wrong by up to half a cell on a coarse grid).
-  QueryPoint uct_query = UCTConfig{}.query;
-  /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
+  /// UCT's settings (discount, lambda, rollout depth, root tries, exploration constant, query
+  /// point, ...). Its `seed` is replaced by the planner stream of `seed`, its
+  /// `default_plan_time` by seconds_per_step, and its `state_prior` by the task's return bound
+  /// when initial_values is kReturnBound. Its discount must be below 1 unless ucb_constant is
+  /// given (UCTConfig).
+  UCTConfig uct{};
+  /// Where UCT's value table starts an untouched cell (sets UCTConfig::state_prior).
   InitialValues initial_values = InitialValues::kOptimistic;
   /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
-  /// Budget{}): 1/kDefaultActRate s.
+  /// Budget{}): 1/kDefaultActRate s, in limits::kSecondsPerStep.
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
-  /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
-  /// (smaller ones learn faster on the car: car_lag()).
-  std::optional<double> ucb_constant{};
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
@@ -169,10 +160,10 @@ struct TexploreOptions {
   /// target, so the pedal target alone hides where the brake is).
   [[nodiscard]] static TexploreOptions car_lag() {
     TexploreOptions o;
-    o.ucb_constant = 10.0;
-    o.max_depth = 20;
+    o.uct.ucb_constant = 10.0;
+    o.uct.max_depth = 20;
     o.initial_values = InitialValues::kReturnBound;
-    o.root_tries = 5;
+    o.uct.root_tries = 5;
     return o;
   }
 };
@@ -189,21 +180,15 @@ struct TexploreOptions {
 template <Model M>
 [[nodiscard]] UCT<M> make_texplore_planner(const TaskDescription& task,
                                            const TexploreOptions& options) {
-  UCTConfig uc;
-  uc.gamma = options.gamma;
-  uc.lambda = options.lambda;
-  uc.max_depth = options.max_depth;
-  uc.root_tries = options.root_tries;
-  uc.ucb_constant = options.ucb_constant;
-  uc.query = options.uct_query;
+  UCTConfig uc = options.uct;
   if (options.initial_values == InitialValues::kReturnBound) {
     if (!task.return_bound) {
       throw std::invalid_argument(
           "make_texplore_planner: initial values kReturnBound need the task's return bound "
           "(TaskDescription::return_bound is empty)");
     }
-    detail::check_limit(options.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
-    uc.state_prior = [bound = task.return_bound, gamma = options.gamma](const State& s) {
+    detail::check_limit(uc.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
+    uc.state_prior = [bound = task.return_bound, gamma = uc.gamma](const State& s) {
       return bound(s, gamma);
     };
   }
