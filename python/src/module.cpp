@@ -145,12 +145,9 @@ std::string option_name(const std::string& keyword) {
   return n;
 }
 
+// The keyword of an option: its config-line key ("--max-depth" -> "max_depth").
 std::string keyword_name(const std::string& option) {
-  std::string k = option.substr(2);
-  for (char& c : k) {
-    c = c == '-' ? '_' : c;
-  }
-  return k;
+  return cli::option_key(option);
 }
 
 bool entry_takes(const std::vector<cli::EntryOption>& accepted, const std::string& option) {

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The model-free agent families (qlearner, dyna) and the car's PID baseline. To add a family:
 // one registry.add_family() call (its options, config fields and build function) and its tests.
+#include <array>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include <rtmba/agent/pid_controller.hpp>
@@ -27,6 +29,9 @@ nlohmann::ordered_json describe(const StateSpace& space) {
 
 namespace {
 
+// Dyna's options beyond Q-learning's, on its config line and in its settings.
+constexpr std::array<std::string_view, 2> kDynaOptions{"--k", "--max-experiences"};
+
 bool tabular_threaded(const RunConfig& cfg) {
   return cfg.flag("--threaded");
 }
@@ -47,12 +52,10 @@ std::vector<EntryOption> tabular_options() {
 }
 
 void tabular_fields(const RunConfig& cfg, nlohmann::ordered_json& j) {
-  const auto n = cfg.maybe_integer("--nstates");
-  j["nstates"] = n ? nlohmann::ordered_json(*n) : nlohmann::ordered_json(nullptr);
-  j["alpha"] = cfg.real("--alpha");
-  j["epsilon"] = cfg.real("--epsilon");
-  j["gamma"] = cfg.real("--gamma");
-  j["initialvalue"] = cfg.real("--initialvalue");
+  write_options(cfg,
+                std::array<std::string_view, 5>{"--nstates", "--alpha", "--epsilon", "--gamma",
+                                                "--initialvalue"},
+                j);
 }
 
 nlohmann::ordered_json q_settings(const RunConfig& cfg, const StateSpace& space) {
@@ -104,21 +107,20 @@ void add_dyna(Registry& r) {
   f.name = "dyna";
   f.help = "Dyna-Q: Q-learning plus --k replayed backups per step";
   f.options = tabular_options();
-  f.options.push_back({"--k", {}, {}});
-  f.options.push_back({"--max-experiences", {}, {}});
+  for (std::string_view o : kDynaOptions) {
+    f.options.push_back({std::string(o), {}, {}});
+  }
   f.threaded = tabular_threaded;
   f.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
     tabular_fields(cfg, j);
-    j["k"] = cfg.integer("--k");
-    j["max_experiences"] = cfg.integer("--max-experiences");
+    write_options(cfg, kDynaOptions, j);
   };
   f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
                nlohmann::ordered_json settings) {
     const TaskDescription task = planning_task(cfg, env.env);
     settings["agent"] = q_settings(cfg, task.grid);
-    settings["agent"]["k"] = cfg.integer("--k");
+    write_options(cfg, kDynaOptions, settings["agent"]);
     const auto cap = static_cast<std::size_t>(cfg.integer("--max-experiences"));
-    settings["agent"]["max_experiences"] = cap;
     Dyna planner(task.grid, task.num_actions,
                  DynaConfig{q_config(cfg), cfg.integer("--k"), kDefaultDynaBatch});
     return bind_agent(cfg, AgentRun{tabular_threaded(cfg), Budget{}, nullptr, seed, trial},
