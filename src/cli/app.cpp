@@ -293,6 +293,32 @@ void parse_numbers(const Registry& registry, const RawNumbers& raw, RunConfig& c
   }
 }
 
+// A checkpoint written before an option existed lacks its field (on the config line and in the
+// agent's settings): a run that leaves the option at its default resumes it, as if the
+// checkpoint recorded the default. `now` is this run's identity, `old` the checkpoint's.
+void accept_new_defaults(const Registry& registry,
+                         const RunConfig& cfg,
+                         const nlohmann::ordered_json& now,
+                         nlohmann::ordered_json& old) {
+  const auto fill = [](const nlohmann::ordered_json& from, nlohmann::ordered_json& to,
+                       const std::string& key) {
+    if (from.is_object() && to.is_object() && from.contains(key) && !to.contains(key)) {
+      to[key] = from.at(key);
+    }
+  };
+  for (const OptionSpec& spec : registry.options) {
+    if (cfg.has(spec.name)) {
+      continue;
+    }
+    const std::string key = option_key(spec.name);
+    fill(now, old, key);
+    if (now.contains("settings") && now.at("settings").contains("agent") &&
+        old.contains("settings") && old.at("settings").contains("agent")) {
+      fill(now.at("settings").at("agent"), old["settings"]["agent"], key);
+    }
+  }
+}
+
 int run_command(const Registry& registry, const RunConfig& cfg) {
   // Validate and build trial 0 before anything is opened, so a refused run writes nothing.
   Trial current;
@@ -321,7 +347,8 @@ int run_command(const Registry& registry, const RunConfig& cfg) {
     const std::string context = "--load " + cfg.load;
     try {
       const std::vector<std::uint8_t> bytes = read_file(cfg.load, kMaxCheckpointBytes);
-      const RunCheckpoint loaded = decode(bytes, context);
+      RunCheckpoint loaded = decode(bytes, context);
+      accept_new_defaults(registry, cfg, identity, loaded.identity);
       restore(current, loaded, identity, context);
       first_episode = loaded.episodes;
       config["loaded_from"] = {
