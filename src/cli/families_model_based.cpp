@@ -31,44 +31,73 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
+// Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
+// from (the other options the builders read themselves).
+using Into = void (*)(const RunConfig&, TexploreOptions&);
+const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
+    {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
+    {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
+    {"--max-depth",
+     [](const RunConfig& c, TexploreOptions& o) { o.uct.max_depth = c.int32("--max-depth"); }},
+    {"--root-tries",
+     [](const RunConfig& c, TexploreOptions& o) { o.uct.root_tries = c.int32("--root-tries"); }},
+    {"--uct-query",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.uct.query =
+           c.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
+     }},
+    {"--initial-values",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.initial_values = c.text("--initial-values") == "bound" ? InitialValues::kReturnBound
+                                                                : InitialValues::kOptimistic;
+     }},
+    {"--actrate", [](const RunConfig& c,
+                     TexploreOptions& o) { o.seconds_per_step = 1.0 / c.real("--actrate"); }},
+    {"--planner-threads",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.planner_threads = c.int32("--planner-threads");
+     }},
+    {"--ucb-constant",
+     [](const RunConfig& c, TexploreOptions& o) {
+       if (c.has("--ucb-constant")) {
+         o.uct.ucb_constant = c.real("--ucb-constant");
+       }
+     }},
+    {"--nmodels",
+     [](const RunConfig& c, TexploreOptions& o) { o.forest.num_trees = c.int32("--nmodels"); }},
+    {"--instance-probability",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.forest.instance_probability = c.real("--instance-probability");
+     }},
+    {"--max-experiences",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.forest.max_experiences = static_cast<std::size_t>(c.integer("--max-experiences"));
+     }},
+}};
+
 TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
-  o.gamma = cfg.real("--gamma");
-  o.lambda = cfg.real("--lambda");
-  o.max_depth = cfg.int32("--max-depth");
-  o.root_tries = cfg.int32("--root-tries");
-  o.uct_query = cfg.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
-  o.initial_values = cfg.text("--initial-values") == "bound" ? InitialValues::kReturnBound
-                                                             : InitialValues::kOptimistic;
-  o.seconds_per_step = 1.0 / cfg.real("--actrate");
-  o.planner_threads = cfg.int32("--planner-threads");
-  if (cfg.has("--ucb-constant")) {
-    o.ucb_constant = cfg.real("--ucb-constant");
+  for (const auto& [option, into] : kTexploreFields) {
+    into(cfg, o);
   }
-  o.forest.num_trees = cfg.int32("--nmodels");
-  o.forest.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
   o.seed = seed;
   return o;
 }
+
+// Each choice lists the options it takes (kOptions: on the config line, in this order) and
+// those the agent's settings record (kSettings); both are written from the options'
+// declarations (write_options).
 
 // ---- models -----------------------------------------------------------------------------------
 
 struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
-  static constexpr std::array<std::string_view, 2> kOptions{"--nmodels", "--max-experiences"};
+  static constexpr std::array<std::string_view, 3> kOptions{"--nmodels", "--max-experiences",
+                                                            "--instance-probability"};
+  static constexpr std::array<std::string_view, 3> kSettings = kOptions;
 
-  static void fields(const RunConfig& cfg, Json& j) {
-    j["nmodels"] = cfg.int32("--nmodels");
-    j["max_experiences"] = cfg.integer("--max-experiences");
-  }
-
-  static RandomForest make(const RunConfig& cfg,
-                           const TaskDescription& task,
-                           std::uint64_t seed,
-                           Json& agent) {
-    agent["nmodels"] = cfg.int32("--nmodels");
-    agent["max_experiences"] = cfg.integer("--max-experiences");
+  static RandomForest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_model(task, texplore_options(cfg, seed));
   }
 };
@@ -77,22 +106,15 @@ struct TabularChoice {
   static constexpr std::array<std::string_view, 1> kNames{"tabular"};
   static constexpr std::string_view kType = "TabularModel";
   static constexpr std::array<std::string_view, 2> kOptions{"--m", "--max-experiences"};
-
-  static void fields(const RunConfig& cfg, Json& j) {
-    j["m"] = cfg.int32("--m");
-    j["max_experiences"] = cfg.integer("--max-experiences");
-  }
+  static constexpr std::array<std::string_view, 2> kSettings = kOptions;
 
   static TabularModel make(const RunConfig& cfg,
                            const TaskDescription& task,
-                           std::uint64_t /*seed*/,
-                           Json& agent) {
+                           std::uint64_t /*seed*/) {
     TabularModelConfig tc;
     tc.known_threshold = cfg.int32("--m");
     tc.gamma = cfg.real("--gamma");
     tc.max_experiences = static_cast<std::size_t>(cfg.integer("--max-experiences"));
-    agent["m"] = cfg.int32("--m");
-    agent["max_experiences"] = cfg.integer("--max-experiences");
     return {task.grid, task.num_actions, task.rewards, tc};
   }
 };
@@ -106,14 +128,12 @@ struct ValueIterationChoice {
   static constexpr std::string_view kType = "ValueIteration";
   static constexpr bool kThreaded = false;  // threaded only with --threaded
   static constexpr std::array<std::string_view, 0> kOptions{};
-
-  static void fields(const RunConfig& /*cfg*/, Json& /*j*/) {}
+  static constexpr std::array<std::string_view, 0> kSettings{};
 
   template <Model M>
   static ValueIteration<M> make(const RunConfig& cfg,
                                 const TaskDescription& task,
-                                std::uint64_t seed,
-                                Json& /*agent*/) {
+                                std::uint64_t seed) {
     ValueIterationConfig vc;
     vc.gamma = cfg.real("--gamma");
     vc.seed = derive_seed(seed, kPlannerSeedStream);
@@ -129,33 +149,14 @@ struct UctChoice {
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
   static constexpr std::array<std::string_view, 8> kOptions{
-      "--actrate",      "--lambda",    "--max-depth",      "--rollouts",
-      "--ucb-constant", "--uct-query", "--initial-values", "--root-tries"};
-
-  static void fields(const RunConfig& cfg, Json& j) {
-    const auto rollouts = cfg.maybe_integer("--rollouts");
-    j["actrate"] = cfg.real("--actrate");
-    j["lambda"] = cfg.real("--lambda");
-    j["max_depth"] = cfg.int32("--max-depth");
-    j["root_tries"] = cfg.int32("--root-tries");
-    j["uct_query"] = cfg.text("--uct-query");
-    j["initial_values"] = cfg.text("--initial-values");
-    j["rollouts"] = rollouts ? Json(*rollouts) : Json(nullptr);
-    j["ucb_constant"] =
-        cfg.has("--ucb-constant") ? Json(cfg.real("--ucb-constant")) : Json(nullptr);
-  }
+      "--actrate",   "--lambda",         "--max-depth", "--root-tries",
+      "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant"};
+  // --rollouts is the budget's (budget()); the constant is derived unless given.
+  static constexpr std::array<std::string_view, 6> kSettings{
+      "--lambda", "--max-depth", "--root-tries", "--uct-query", "--initial-values", "--actrate"};
 
   template <Model M>
-  static UCT<M> make(const RunConfig& cfg,
-                     const TaskDescription& task,
-                     std::uint64_t seed,
-                     Json& agent) {
-    agent["lambda"] = cfg.real("--lambda");
-    agent["max_depth"] = cfg.int32("--max-depth");
-    agent["root_tries"] = cfg.int32("--root-tries");
-    agent["uct_query"] = cfg.text("--uct-query");
-    agent["initial_values"] = cfg.text("--initial-values");
-    agent["actrate"] = cfg.real("--actrate");
+  static UCT<M> make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_planner<M>(task, texplore_options(cfg, seed));
   }
 
@@ -223,6 +224,21 @@ std::vector<std::string> choices_taking(std::string_view option) {
   return names;
 }
 
+// Every option some choice takes, each once, in the choices' order.
+template <class Choices>
+std::vector<std::string> all_options() {
+  std::vector<std::string> names;
+  const auto visit = [&](auto c) {
+    for (std::string_view o : decltype(c)::kOptions) {
+      if (std::find(names.begin(), names.end(), o) == names.end()) {
+        names.emplace_back(o);
+      }
+    }
+  };
+  std::apply([&](auto... c) { (visit(c), ...); }, Choices{});
+  return names;
+}
+
 // A model-based family: its name and its default model and planner.
 struct ModelBased {
   std::string name;
@@ -278,15 +294,16 @@ struct ModelBased {
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
       settings["agent"]["known_reward"] = known;
-      KnownReward model(MC::make(cfg, task, seed, settings["agent"]),
-                        known ? env.known_reward : RewardFunction{});
+      write_options(cfg, MC::kSettings, settings["agent"]);
+      KnownReward model(MC::make(cfg, task, seed), known ? env.known_reward : RewardFunction{});
       using M = decltype(model);
       with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
         using PC = decltype(pc);
         settings["agent"]["planner"] = effective_planner(cfg);
         settings["agent"]["gamma"] = cfg.real("--gamma");
         settings["agent"]["state_space"] = describe(task.grid);
-        auto planner = PC::template make<M>(cfg, task, seed, settings["agent"]);
+        write_options(cfg, PC::kSettings, settings["agent"]);
+        auto planner = PC::template make<M>(cfg, task, seed);
         AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
         if (!run.threaded) {
           run.budget = PC::budget(cfg, run.budget_settings);
@@ -320,24 +337,28 @@ struct ModelBased {
     f.options.push_back({"--model", {}, {}});
     f.options.push_back({"--known-reward", {}, {}});
     f.options.push_back({"--planner", {}, {}});
-    f.options.push_back({"--actrate",
-                         [self](const RunConfig& cfg) {
-                           return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
-                         },
-                         "UCT planners and threaded agents"});
-    for (const char* o : {"--lambda", "--max-depth", "--ucb-constant", "--uct-query",
-                          "--initial-values", "--root-tries"}) {
-      f.options.push_back(
-          {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
-           "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
+    // Each choice's options apply where that choice is made.
+    for (const std::string& o : all_options<PlannerChoices>()) {
+      if (o == "--actrate") {  // also the rate of a threaded agent
+        f.options.push_back({o,
+                             [self](const RunConfig& cfg) {
+                               return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
+                             },
+                             "UCT planners and threaded agents"});
+      } else if (o == "--rollouts") {  // a threaded agent plans for its tick
+        f.options.push_back({o,
+                             [self](const RunConfig& cfg) {
+                               return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
+                             },
+                             "the sequential UCT planner (--planner uct; a threaded agent plans "
+                             "for 1/actrate s)"});
+      } else {
+        f.options.push_back(
+            {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },
+             "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) + ")"});
+      }
     }
-    f.options.push_back({"--rollouts",
-                         [self](const RunConfig& cfg) {
-                           return self.planner_takes(cfg, "--rollouts") && !self.threaded(cfg);
-                         },
-                         "the sequential UCT planner (--planner uct; a threaded agent plans for "
-                         "1/actrate s)"});
-    for (const char* o : {"--nmodels", "--m", "--max-experiences"}) {
+    for (const std::string& o : all_options<ModelChoices>()) {
       f.options.push_back({o, [self, o](const RunConfig& cfg) { return self.model_takes(cfg, o); },
                            "--model " + join_or(choices_taking<ModelChoices>(o))});
     }
@@ -345,14 +366,12 @@ struct ModelBased {
     f.config_fields = [self](const RunConfig& cfg, Json& j) {
       j["model"] = self.effective_model(cfg);
       j["planner"] = self.effective_planner(cfg);
-      j["gamma"] = cfg.real("--gamma");
-      const auto n = cfg.maybe_integer("--nstates");
-      j["nstates"] = n ? Json(*n) : Json(nullptr);
-      j["known_reward"] = cfg.flag("--known-reward");
+      write_options(cfg, std::array<std::string_view, 3>{"--gamma", "--nstates", "--known-reward"},
+                    j);
       with_choice<PlannerChoices>(self.effective_planner(cfg),
-                                  [&](auto c) { decltype(c)::fields(cfg, j); });
+                                  [&](auto c) { write_options(cfg, decltype(c)::kOptions, j); });
       with_choice<ModelChoices>(self.effective_model(cfg),
-                                [&](auto c) { decltype(c)::fields(cfg, j); });
+                                [&](auto c) { write_options(cfg, decltype(c)::kOptions, j); });
     };
     f.build = [self](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
                      Json settings) {
@@ -363,84 +382,113 @@ struct ModelBased {
 };
 
 std::vector<OptionSpec> model_based_specs() {
-  const auto spec = [](std::string name, OptionKind kind, std::string help) {
-    OptionSpec s;
-    s.name = std::move(name);
-    s.kind = kind;
-    s.group = "Model-based";
-    s.help = std::move(help);
-    return s;
-  };
-  OptionSpec model = spec("--model", OptionKind::kText,
-                          join(choice_names<ModelChoices>(), "|") +
-                              " (default: tabular for rmax, else the random forest)");
-  model.choices = choice_names<ModelChoices>();
-  OptionSpec planner =
-      spec("--planner", OptionKind::kText,
-           "vi (value iteration to convergence every step), uct (sequential: model update, then "
-           "1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT in background threads; "
-           "aliases paralleluct, realtimeuct, realtime-uct); default: parallel-uct for "
-           "texplore, vi for modelbased and rmax");
-  planner.choices = choice_names<PlannerChoices>();
-  OptionSpec rollouts = spec("--rollouts", OptionKind::kInt64,
-                             "sequential UCT: this many rollouts per step instead of 1/actrate s "
-                             "(an iteration budget: the run is reproducible bit for bit from "
-                             "--seed)");
-  rollouts.optional = true;
-  rollouts.limit = limits::kRolloutsPerStep;
-  OptionSpec lambda = spec("--lambda", OptionKind::kReal, "UCT eligibility-trace lambda");
-  lambda.default_real = kDefaultUctLambda;
-  lambda.limit = limits::kProbability;
-  OptionSpec depth = spec("--max-depth", OptionKind::kInt,
-                          "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
-                          "takes the best value of the cell it reached (200: the car's 10-s "
-                          "episode at 20 Hz; docs/car_study.md#the-rollout-depth)");
-  depth.default_integer = UCTConfig{}.max_depth;
-  depth.limit = limits::kRolloutDepth;
-  OptionSpec root = spec("--root-tries", OptionKind::kInt,
-                         "UCT: each plan from a new state starts with this many rollouts per "
+  const std::string group = "Model-based";
+  return {
+      OptionSpec{.name = "--model",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = join(choice_names<ModelChoices>(), "|") +
+                         " (default: tabular for rmax, else the random forest)",
+                 .choices = choice_names<ModelChoices>()},
+      OptionSpec{.name = "--planner",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "vi (value iteration to convergence every step), uct (sequential: model "
+                         "update, then 1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT "
+                         "in background threads; aliases paralleluct, realtimeuct, "
+                         "realtime-uct); default: parallel-uct for texplore, vi for modelbased "
+                         "and rmax",
+                 .choices = choice_names<PlannerChoices>()},
+      OptionSpec{.name = "--rollouts",
+                 .kind = OptionKind::kInt64,
+                 .group = group,
+                 .help = "sequential UCT: this many rollouts per step instead of 1/actrate s (an "
+                         "iteration budget: the run is reproducible bit for bit from --seed)",
+                 .optional = true,
+                 .limit = limits::kRolloutsPerStep},
+      OptionSpec{.name = "--lambda",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "UCT eligibility-trace lambda",
+                 .default_real = kDefaultUctLambda,
+                 .limit = limits::kProbability},
+      OptionSpec{.name = "--max-depth",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT's rollout depth: a rollout simulates max-depth + 1 steps, then "
+                         "takes the best value of the cell it reached (200: the car's 10-s "
+                         "episode at 20 Hz; --preset car-lag: 20)",
+                 .default_integer = UCTConfig{}.max_depth,
+                 .limit = limits::kRolloutDepth,
+                 .study = true},
+      OptionSpec{.name = "--root-tries",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT: each plan from a new state starts with this many rollouts per "
                          "action that take the actions in turn at the root (then UCB1), so every "
                          "action's value at the current state is re-estimated at every step (a "
                          "small --ucb-constant otherwise stops trying an action whose value fell "
                          "behind, which then keeps an old model's value); 0: UCB1 from the first "
-                         "rollout, as the reference (docs/car_study.md#stale-values-at-the-root)");
-  root.default_integer = UCTConfig{}.root_tries;
-  root.limit = limits::kRootTries;
-  OptionSpec query =
-      spec("--uct-query", OptionKind::kText,
-           "where UCT's rollouts query the model: actual (at the real-valued rollout state; the "
-           "default) or "
-           "center (at the centre of its grid cell, the change added to the real-valued state, as "
-           "the reference; wrong by up to half a cell, which on a coarse --nstates grid stops "
-           "learning: docs/car_study.md#coarse-grids)");
-  query.default_text = "actual";
-  query.choices = {"actual", "center"};
-  OptionSpec nmodels = spec("--nmodels", OptionKind::kInt, "forest: trees per forest");
-  nmodels.default_integer = kDefaultNumTrees;
-  nmodels.limit = limits::kForestTrees;
-  OptionSpec m =
-      spec("--m", OptionKind::kInt, "tabular (R-Max): visits before a state-action is known");
-  m.default_integer = kDefaultKnownThreshold;
-  m.limit = limits::kKnownThreshold;
-  OptionSpec ucb = spec("--ucb-constant", OptionKind::kReal,
-                        "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
-                        "reference's 2 max(reward span, 1) / (1 - gamma); docs/car_study.md)");
-  ucb.optional = true;
-  ucb.limit = limits::kUcbConstant;
-  OptionSpec known = spec("--known-reward", OptionKind::kFlag,
-                          "plan with the task's own reward function (the car's -10 |v - v*|) "
-                          "instead of the learned reward (default: learned, as in the paper)");
-  OptionSpec initial =
-      spec("--initial-values", OptionKind::kText,
-           "where UCT's value table starts a cell not yet visited: optimistic (at 0 to 0.01, as "
-           "the reference: above every return when the rewards are negative, so every unvisited "
-           "cell looks as good as the goal) or bound (at the task's upper bound on the return "
-           "from the cell's centre, plus the same draw: the car's return if the velocity error "
-           "closed as fast as the pedals allow; still optimistic, but a cell far from the target "
-           "starts below one near it; docs/car_study.md#initial-values-from-a-return-bound)");
-  initial.default_text = "optimistic";
-  initial.choices = {"optimistic", "bound"};
-  return {model, planner, rollouts, lambda, depth, root, query, initial, nmodels, m, known, ucb};
+                         "rollout, as the reference (--preset car-lag: 5)",
+                 .default_integer = UCTConfig{}.root_tries,
+                 .limit = limits::kRootTries,
+                 .study = true},
+      OptionSpec{.name = "--uct-query",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "where UCT's rollouts query the model: actual (at the real-valued "
+                         "rollout state; the default) or center (at the centre of its grid cell, "
+                         "the change added to the real-valued state, as the reference; wrong by "
+                         "up to half a cell, which on a coarse --nstates grid stops learning)",
+                 .default_text = "actual",
+                 .choices = {"actual", "center"},
+                 .study = true},
+      OptionSpec{.name = "--initial-values",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "where UCT's value table starts a cell not yet visited: optimistic (at "
+                         "0 to 0.01, as the reference: above every return when the rewards are "
+                         "negative, so every unvisited cell looks as good as the goal) or bound "
+                         "(at the task's upper bound on the return from the cell's centre, plus "
+                         "the same draw: the car's return if the velocity error closed as fast as "
+                         "the pedals allow; still optimistic, but a cell far from the target "
+                         "starts below one near it; --preset car-lag: bound)",
+                 .default_text = "optimistic",
+                 .choices = {"optimistic", "bound"},
+                 .study = true},
+      OptionSpec{.name = "--nmodels",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "forest: trees per forest",
+                 .default_integer = kDefaultNumTrees,
+                 .limit = limits::kForestTrees},
+      OptionSpec{.name = "--instance-probability",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "forest: the probability that each tree learns an experience (bagging; "
+                         "one tree does if none drew it)",
+                 .default_real = kDefaultInstanceProbability,
+                 .limit = limits::kProbability},
+      OptionSpec{.name = "--m",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "tabular (R-Max): visits before a state-action is known",
+                 .default_integer = kDefaultKnownThreshold,
+                 .limit = limits::kKnownThreshold},
+      OptionSpec{.name = "--known-reward",
+                 .kind = OptionKind::kFlag,
+                 .group = group,
+                 .help = "plan with the task's own reward function (the car's -10 |v - v*|) "
+                         "instead of the learned reward (--preset car and car-lag set it; paper: "
+                         "learned, as in the paper)"},
+      OptionSpec{.name = "--ucb-constant",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "UCT's exploration constant c in Q + c sqrt(ln N / n) (default: the "
+                         "reference's 2 max(reward span, 1) / (1 - gamma); --preset car-lag: 10)",
+                 .optional = true,
+                 .limit = limits::kUcbConstant},
+  };
 }
 
 }  // namespace

@@ -40,53 +40,52 @@ std::vector<std::string> accepting(const std::vector<Entry>& entries, const std:
 
 // The options every run of a learning family shares, declared once here.
 std::vector<OptionSpec> shared_learning_specs() {
-  std::vector<OptionSpec> specs(6);
-  specs[0].name = "--nstates";
-  specs[0].kind = OptionKind::kInt;
-  specs[0].group = "Agent";
-  specs[0].optional = true;
-  specs[0].limit = limits::kGridBins;
-  specs[0].help =
-      "bins per state feature of the tabular/planning grid (default: the environment's "
-      "own grid: 100 per feature on mcar as in the paper; the car's grid of 0.5 m/s, 0.1 m/s and "
-      "pedal levels)";
-  specs[1].name = "--gamma";
-  specs[1].aliases = ",--discountfactor";
-  specs[1].kind = OptionKind::kReal;
-  specs[1].group = "Agent";
-  specs[1].default_real = kDefaultGamma;
-  specs[1].limit = limits::kDiscount;
-  specs[1].help = "discount factor";
-  specs[2].name = "--actrate";
-  specs[2].kind = OptionKind::kReal;
-  specs[2].group = "Model-based";
-  specs[2].default_real = kDefaultActRate;
-  specs[2].limit = limits::kActRate;
-  specs[2].help =
-      "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock (--clock fixed or "
-      "realtime; a threaded agent's default: fixed) ticks at this rate on an environment "
-      "without a control rate of its own (mcar; the car ticks at --hz)";
-  specs[3].name = "--threaded";
-  specs[3].kind = OptionKind::kFlag;
-  specs[3].group = "Model-based";
-  specs[3].help =
-      "run the agent as ThreadedRTMBA (act at once; learn and plan in background threads), at "
-      "--actrate Hz on mcar, at the car's --hz on the car";
-  specs[4].name = "--planner-threads";
-  specs[4].kind = OptionKind::kInt;
-  specs[4].group = "Model-based";
-  specs[4].default_integer = kDefaultPlannerThreads;
-  specs[4].limit = limits::kPlannerThreads;
-  specs[4].help = "threaded agents: planning threads";
-  specs[5].name = "--max-experiences";
-  specs[5].kind = OptionKind::kInt64;
-  specs[5].group = "Agent";
-  specs[5].default_integer = 0;
-  specs[5].limit = limits::kMaxExperiences;
-  specs[5].help =
-      "the most experiences the model (forest, tabular; Dyna's memory) keeps, 0: all, as in the "
-      "paper; beyond, the oldest are forgotten down to 15/16 of it (docs/models.md#bounded-memory)";
-  return specs;
+  return {
+      OptionSpec{.name = "--nstates",
+                 .kind = OptionKind::kInt,
+                 .group = "Agent",
+                 .help = "bins per state feature of the tabular/planning grid (default: the "
+                         "environment's own grid: 100 per feature on mcar as in the paper; the "
+                         "car's grid of 0.5 m/s, 0.1 m/s and pedal levels)",
+                 .optional = true,
+                 .limit = limits::kGridBins},
+      OptionSpec{.name = "--gamma",
+                 .aliases = ",--discountfactor",
+                 .kind = OptionKind::kReal,
+                 .group = "Agent",
+                 .help = "discount factor",
+                 .default_real = kDefaultGamma,
+                 .limit = limits::kDiscount},
+      OptionSpec{.name = "--actrate",
+                 .kind = OptionKind::kReal,
+                 .group = "Model-based",
+                 .help = "Hz: a sequential UCT agent plans 1/actrate s per step; a paced clock "
+                         "(--clock fixed or realtime; a threaded agent's default: fixed) ticks at "
+                         "this rate on an environment without a control rate of its own (mcar; "
+                         "the car ticks at --hz)",
+                 .default_real = kDefaultActRate,
+                 .limit = limits::kActRate},
+      OptionSpec{.name = "--threaded",
+                 .kind = OptionKind::kFlag,
+                 .group = "Model-based",
+                 .help = "run the agent as ThreadedRTMBA (act at once; learn and plan in "
+                         "background threads), at --actrate Hz on mcar, at the car's --hz on the "
+                         "car"},
+      OptionSpec{.name = "--planner-threads",
+                 .kind = OptionKind::kInt,
+                 .group = "Model-based",
+                 .help = "threaded agents: planning threads",
+                 .default_integer = kDefaultPlannerThreads,
+                 .limit = limits::kPlannerThreads},
+      OptionSpec{.name = "--max-experiences",
+                 .kind = OptionKind::kInt64,
+                 .group = "Agent",
+                 .help = "the most experiences the model (forest, tabular; Dyna's memory) keeps, "
+                         "0: all, as in the paper; beyond, the oldest are forgotten down to 15/16 "
+                         "of it (docs/models.md#bounded-memory)",
+                 .default_integer = 0,
+                 .limit = limits::kMaxExperiences},
+  };
 }
 
 }  // namespace
@@ -263,7 +262,161 @@ Registry builtin_registry() {
   add_builtin_families(r);
   add_model_based_families(r);
   add_pid_family(r);
+  add_builtin_presets(r);
   return r;
+}
+
+namespace {
+
+// Sets `text` (a PresetValue's) as the value of `spec` in `cfg`; throws UsageError naming the
+// option if it is not a valid value of it.
+void set_value(const OptionSpec& spec, const std::string& text, RunConfig& cfg) {
+  OptionValue& v = cfg.values.at(spec.name);
+  const auto mark = [&](bool on) {
+    if (on) {
+      cfg.given.insert(spec.name);
+    } else {
+      cfg.given.erase(spec.name);
+    }
+  };
+  switch (spec.kind) {
+    case OptionKind::kFlag:
+      if (text != "true" && text != "false") {
+        throw UsageError(spec.name + " is '" + text + "', expected true or false");
+      }
+      v.flag = text == "true";
+      mark(v.flag);
+      return;
+    case OptionKind::kInt:
+    case OptionKind::kInt64:
+    case OptionKind::kReal:
+      if (text.empty()) {
+        if (!spec.optional) {
+          throw UsageError(spec.name + " has a default and cannot be left unset");
+        }
+        mark(false);
+        return;
+      }
+      parse_option(spec, text, v);
+      mark(true);
+      check_value(cfg, spec);
+      return;
+    case OptionKind::kText:
+      v.text = text;
+      mark(true);
+      check_value(cfg, spec);
+      return;
+  }
+}
+
+}  // namespace
+
+void Registry::add_preset(Preset p) {
+  if (preset(p.name) != nullptr) {
+    throw std::logic_error("rtmba registry: preset " + p.name + " is registered twice");
+  }
+  RunConfig scratch = default_config(options);
+  for (const PresetValue& v : p.values) {
+    const OptionSpec* spec = option(v.option);
+    if (spec == nullptr) {
+      throw std::logic_error("rtmba registry: preset " + p.name + " sets " + v.option +
+                             ", which no entry declares");
+    }
+    try {
+      set_value(*spec, v.text, scratch);
+    } catch (const UsageError& e) {
+      throw std::logic_error("rtmba registry: preset " + p.name + ": " + e.what());
+    }
+  }
+  presets.push_back(std::move(p));
+}
+
+const Preset* Registry::preset(const std::string& name) const {
+  return find_entry(presets, name);
+}
+
+std::vector<std::string> Registry::preset_names() const {
+  std::vector<std::string> names;
+  for (const Preset& p : presets) {
+    names.push_back(p.name);
+  }
+  return names;
+}
+
+std::string option_key(std::string_view option) {
+  std::string k(option.substr(0, 2) == "--" ? option.substr(2) : option);
+  std::replace(k.begin(), k.end(), '-', '_');
+  return k;
+}
+
+nlohmann::ordered_json option_json(const RunConfig& cfg, std::string_view option) {
+  const std::string name(option);
+  const OptionValue& v = cfg.value(name);
+  if (v.optional && !cfg.has(name)) {
+    return nullptr;
+  }
+  switch (v.kind) {
+    case OptionKind::kFlag:
+      return cfg.flag(name);
+    case OptionKind::kInt:
+    case OptionKind::kInt64:
+      return v.integer;
+    case OptionKind::kReal:
+      return v.real;
+    case OptionKind::kText:
+      return v.text;
+  }
+  return nullptr;
+}
+
+void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope) {
+  const FamilyEntry* family = registry.family(cfg.agent);
+  const EnvEntry* env = registry.env(cfg.env);
+  const Preset* chosen = nullptr;
+  if (!cfg.preset.empty()) {
+    chosen = registry.preset(cfg.preset);
+    if (chosen == nullptr) {
+      throw UsageError("--preset is '" + cfg.preset + "', expected one of " +
+                       join(registry.preset_names()));
+    }
+  } else if (!registry.presets.empty()) {
+    chosen = &registry.presets.front();
+    for (const Preset& p : registry.presets) {
+      if (p.is_default && p.is_default(registry, cfg)) {
+        chosen = &p;
+        break;
+      }
+    }
+  }
+  if (chosen == nullptr) {
+    return;
+  }
+  cfg.preset = chosen->name;
+  for (const PresetValue& pv : chosen->values) {
+    if (cfg.explicit_options.count(pv.option) > 0 || cfg.has(pv.option) ||
+        std::find(cfg.preset_options.begin(), cfg.preset_options.end(), pv.option) !=
+            cfg.preset_options.end()) {
+      continue;
+    }
+    const EntryOption* o = nullptr;
+    if (scope != PresetScope::kEnv && family != nullptr) {
+      o = find_option(*family, pv.option);
+    }
+    if (o == nullptr && scope != PresetScope::kAgent && env != nullptr) {
+      o = find_option(*env, pv.option);
+    }
+    if (o == nullptr || (o->applies && !o->applies(cfg))) {
+      continue;
+    }
+    set_value(*registry.option(pv.option), pv.text, cfg);
+    cfg.preset_options.push_back(pv.option);
+  }
+}
+
+nlohmann::ordered_json preset_values_json(const Registry& /*registry*/, const RunConfig& cfg) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  write_options(cfg, cfg.preset_options, j);
+  return j;
 }
 
 void validate(const Registry& registry, const RunConfig& cfg) {

@@ -50,18 +50,21 @@ std::string describe_limit(const OptionLimit& limit);
 
 /// One option an entry of the registry declares: its names, kind, default, range and help.
 struct OptionSpec {
-  std::string name;     ///< the long name, "--gamma"; values are looked up by it
-  std::string aliases;  ///< further CLI11 names, ",--discountfactor"; empty if none
+  std::string name{};     ///< the long name, "--gamma"; values are looked up by it
+  std::string aliases{};  ///< further CLI11 names, ",--discountfactor"; empty if none
   OptionKind kind = OptionKind::kFlag;
-  std::string group;      ///< the help section: "Environment", "Agent" or "Model-based"
-  std::string help;       ///< what it does and its range (the help prefixes who takes it)
+  std::string group{};    ///< the help section: "Environment", "Agent" or "Model-based"
+  std::string help{};     ///< what it does and its range (the help prefixes who takes it)
   bool optional = false;  ///< no default: the value is unset unless given
   std::int64_t default_integer = 0;
   double default_real = 0.0;
-  std::string default_text;
-  OptionLimit limit;                 ///< the accepted values (every numeric option has one)
-  std::vector<std::string> choices;  ///< kText: the accepted values (empty: any)
-  std::string excludes;              ///< an option that may not be given with this one
+  std::string default_text{};
+  OptionLimit limit{};                 ///< the accepted values (every numeric option has one)
+  std::vector<std::string> choices{};  ///< kText: the accepted values (empty: any)
+  std::string excludes{};              ///< an option that may not be given with this one
+  /// A knob only the car study needs: listed under "Study options" by `rtmba run --help-all`
+  /// only (still accepted by run and Python).
+  bool study = false;
 };
 
 /// The value of one option (the field its kind names is the live one).
@@ -70,6 +73,8 @@ struct OptionValue {
   std::int64_t integer = 0;
   double real = 0.0;
   std::string text;
+  OptionKind kind = OptionKind::kFlag;  ///< its OptionSpec's, so the value can be written
+  bool optional = false;                ///< its OptionSpec's: unset unless given
 };
 
 /// Every option of `rtmba run`. `given` holds the long names of the options that were given on
@@ -91,6 +96,12 @@ struct RunConfig {
 
   std::map<std::string, OptionValue> values;
   std::set<std::string> given;
+  /// Options the caller set itself (given, or a flag set false in Python): a preset leaves them.
+  std::set<std::string> explicit_options;
+  /// --preset: as given (empty: none); apply_preset() replaces it by the preset it applied.
+  std::string preset;
+  /// The options the preset set (apply_preset), in its order.
+  std::vector<std::string> preset_options;
 
   [[nodiscard]] bool has(const std::string& option) const { return given.count(option) > 0; }
 

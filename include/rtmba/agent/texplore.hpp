@@ -120,33 +120,52 @@ enum class InitialValues {
   kReturnBound,
 };
 
-/// @brief The settings of a TEXPLORE agent: the forest's, UCT's, the threaded agent's and the
-/// agent seed. The sizes (features, actions) come from the task, the component seeds from
+/// @brief The settings of a TEXPLORE agent: UCT's and the forest's configs, the threaded agent's
+/// and the agent seed. The sizes (features, actions) come from the task, the component seeds from
 /// `seed` by the stream layout of this header.
 struct TexploreOptions {
-  double gamma = kDefaultGamma;       ///< UCT's discount, in [0, 1)
-  double lambda = kDefaultUctLambda;  ///< UCT's eligibility-trace weight, in [0, 1]
-  /// UCT's rollout depth (UCTConfig::max_depth): a rollout is max_depth + 1 model samples and
-  /// then bootstraps from the grid's values (docs/reference.md#uct-options-rtmba-adds).
-  int max_depth = UCTConfig{}.max_depth;
-  /// UCT's rollouts per action that start each plan from a new state, the root's action taken in
-  /// turn (UCTConfig::root_tries; docs/reference.md#uct-options-rtmba-adds); 0: the reference.
-  int root_tries = UCTConfig{}.root_tries;
-  /// Where UCT's rollouts query the model (UCTConfig::query;
-  /// docs/reference.md#uct-options-rtmba-adds).
-  QueryPoint uct_query = UCTConfig{}.query;
-  /// Where UCT's value table starts an untouched cell (UCTConfig::state_prior).
+  /// UCT's settings (discount, lambda, rollout depth, root tries, exploration constant, query
+  /// point, ...). Its `seed` is replaced by the planner stream of `seed`, its
+  /// `default_plan_time` by seconds_per_step, and its `state_prior` by the task's return bound
+  /// when initial_values is kReturnBound. Its discount must be below 1 unless ucb_constant is
+  /// given (UCTConfig).
+  UCTConfig uct{};
+  /// Where UCT's value table starts an untouched cell (sets UCTConfig::state_prior).
   InitialValues initial_values = InitialValues::kOptimistic;
   /// UCT's planning time per step when a plan() budget sets no limit (sequential agent with
-  /// Budget{}): 1/kDefaultActRate s.
+  /// Budget{}): 1/kDefaultActRate s, in limits::kSecondsPerStep.
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
-  /// UCT's exploration constant; empty: the reference's 2 max(reward span, 1) / (1 - gamma)
-  /// (docs/reference.md#uct-options-rtmba-adds: smaller ones on the car).
-  std::optional<double> ucb_constant{};
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
+
+  /// @brief The reference's agent, as the paper evaluates it: the defaults above (`rtmba run
+  /// --preset paper`).
+  [[nodiscard]] static TexploreOptions paper() { return TexploreOptions{}; }
+
+  /// @brief The best setting measured on the car without the brake lag (`--preset car`): the
+  /// reference's options, planning with the task's own reward instead of the learned one. That
+  /// part is the model's, not an option: wrap the forest in KnownReward with the car's reward,
+  /// `KnownReward(make_texplore_model(task, o), [](const State& s, Action) { return
+  /// CarVelocity::reward_of(s); })`, and give UCT a model of that type.
+  [[nodiscard]] static TexploreOptions car() { return paper(); }
+
+  /// @brief The best setting measured on the car with the brake lag (`--preset car-lag`): a
+  /// small exploration constant (10), rollouts of 21 steps, initial values from the task's bound
+  /// on the return (the task needs TaskDescription::return_bound: describe_task() takes the
+  /// car's) and 5 tries of each action at every new root. Like car(), it plans with the car's own
+  /// reward (wrap the model in KnownReward), and it observes the brake's position: build the car
+  /// with CarVelocityConfig::observe_brake_position = true (with the lag the brake trails its
+  /// target, so the pedal target alone hides where the brake is).
+  [[nodiscard]] static TexploreOptions car_lag() {
+    TexploreOptions o;
+    o.uct.ucb_constant = 10.0;
+    o.uct.max_depth = 20;
+    o.initial_values = InitialValues::kReturnBound;
+    o.uct.root_tries = 5;
+    return o;
+  }
 };
 
 /// @brief The TEXPLORE random forest for `task`, seeded by the model stream of `options.seed`.
@@ -161,21 +180,15 @@ struct TexploreOptions {
 template <Model M>
 [[nodiscard]] UCT<M> make_texplore_planner(const TaskDescription& task,
                                            const TexploreOptions& options) {
-  UCTConfig uc;
-  uc.gamma = options.gamma;
-  uc.lambda = options.lambda;
-  uc.max_depth = options.max_depth;
-  uc.root_tries = options.root_tries;
-  uc.ucb_constant = options.ucb_constant;
-  uc.query = options.uct_query;
+  UCTConfig uc = options.uct;
   if (options.initial_values == InitialValues::kReturnBound) {
     if (!task.return_bound) {
       throw std::invalid_argument(
           "make_texplore_planner: initial values kReturnBound need the task's return bound "
           "(TaskDescription::return_bound is empty)");
     }
-    detail::check_limit(options.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
-    uc.state_prior = [bound = task.return_bound, gamma = options.gamma](const State& s) {
+    detail::check_limit(uc.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
+    uc.state_prior = [bound = task.return_bound, gamma = uc.gamma](const State& s) {
       return bound(s, gamma);
     };
   }
