@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,27 @@ TEST_CASE("binary_io: CRC-32 matches the IEEE check value", "[util][binary_io]")
   const std::span<const std::uint8_t> all(b);
   REQUIRE(crc32(all.subspan(4), crc32(all.first(4))) == 0xCBF43926U);
   REQUIRE(crc32({}) == 0U);
+}
+
+TEST_CASE("binary_io: CRC-32 of longer inputs matches zlib's, from any split point",
+          "[util][binary_io]") {
+  // The checkpoint format's checksum is the standard CRC-32: the values are zlib.crc32's.
+  std::vector<std::uint8_t> bytes(256);
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    bytes[i] = static_cast<std::uint8_t>(i);
+  }
+  const std::span<const std::uint8_t> all(bytes);
+  REQUIRE(crc32(all) == 0x29058C73U);
+  for (std::size_t split = 0; split <= all.size(); ++split) {
+    CAPTURE(split);
+    REQUIRE(crc32(all.subspan(split), crc32(all.first(split))) == 0x29058C73U);
+  }
+  std::vector<std::uint8_t> mib;
+  mib.reserve(std::size_t{1} << 20U);
+  for (int k = 0; k < 4096; ++k) {
+    mib.insert(mib.end(), bytes.begin(), bytes.end());
+  }
+  REQUIRE(crc32(mib) == 0x04D0E435U);
 }
 
 TEST_CASE("binary_io: every value round-trips bit for bit", "[util][binary_io]") {

@@ -25,6 +25,8 @@
 #include <type_traits>
 #include <vector>
 
+#include <boost/crc.hpp>
+
 #include <rtmba/types.hpp>
 #include <rtmba/util/random.hpp>
 
@@ -55,32 +57,19 @@ class CheckpointError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// @brief CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320) of `data`, continuing from `crc`
-/// (0 for a fresh checksum).
+/// @brief CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320: boost::crc_32_type) of `data`,
+/// continuing from `crc` (0 for a fresh checksum).
 [[nodiscard]] inline std::uint32_t crc32(std::span<const std::uint8_t> data,
                                          std::uint32_t crc = 0) noexcept {
-  struct Table {
-    std::uint32_t t[256];
-  };
-
-  static constexpr Table kTable = [] {
-    Table tab{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) {
-        c = (c & 1U) != 0 ? 0xEDB88320U ^ (c >> 1U) : c >> 1U;
-      }
-      tab.t[i] = c;
-    }
-    return tab;
-  }();
-  crc = ~crc;
-  const std::uint8_t* p = data.data();
-  const std::uint8_t* const end = p + data.size();
-  for (; p != end; ++p) {
-    crc = kTable.t[(crc ^ *p) & 0xFFU] ^ (crc >> 8U);
+  // Boost.CRC takes the initial remainder unreflected: continuing from a checksum `crc` starts
+  // from ~crc with its bits reversed (0xFFFFFFFF, the standard start, for crc = 0).
+  std::uint32_t start = 0;
+  for (std::uint32_t rem = ~crc, bit = 0; bit < 32; ++bit, rem >>= 1U) {
+    start = (start << 1U) | (rem & 1U);
   }
-  return ~crc;
+  boost::crc_32_type c(start);
+  c.process_bytes(data.data(), data.size());
+  return c.checksum();
 }
 
 /// @brief Appends little-endian values to a byte buffer.
