@@ -28,6 +28,9 @@ inline constexpr int kMaxFeatures = 1024;
 ///
 /// 15 covers a 7-joint arm (14 joint angles and velocities) plus one, and makes sizeof(State)
 /// exactly 128 bytes (two cache lines); 16 would cost 8 bytes more per State.
+// State keeps its own storage rather than boost::container::small_vector<double, 15>: that one
+// is 144 bytes and made ThreadedRTMBA's act() measurably slower (benchmarks/micro/bench_state.cpp
+// and bench_agent_latency.cpp measure it).
 inline constexpr int kInlineFeatures = 15;
 
 /// @brief A state: a vector of real-valued features whose size is set at run time.
