@@ -197,6 +197,14 @@ void add_car(Registry& r, const std::string& name, CarTask task, const std::stri
 }  // namespace
 
 void add_builtin_envs(Registry& registry) {
+  // Shared by the environments ported from the reference, which list it in their options.
+  registry.add_options({OptionSpec{
+      .name = "--reference-rng",
+      .kind = OptionKind::kFlag,
+      .group = "Environment",
+      .help = "draw from the reference's generator seeded 1 + --seed + trial (its runner's "
+              "seeding, one trial per seed), so that an episode is the reference's; default: "
+              "rtmba's stream of the environment's seed (docs/reference.md#random-numbers)"}});
   add_mountain_car(registry);
   add_car(registry, "car2to7", CarTask::kUp2to7, "car velocity control from 2 to 7 m/s");
   add_car(registry, "car7to2", CarTask::kDown7to2, "car velocity control from 7 to 2 m/s");

@@ -12,10 +12,16 @@ Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial) {
   const FamilyEntry& family = *registry.family(cfg.agent);
   const EnvEntry& env_entry = *registry.env(cfg.env);
   const TrialSeeds seeds = trial_seeds(static_cast<std::uint64_t>(cfg.seed), trial);
-  BuiltEnv env = env_entry.build(cfg, seeds.env);
+  // With --reference-rng the environment's generator is the reference's, seeded as its runner
+  // seeds it for one trial per seed (docs/reference.md#random-numbers).
+  const std::uint64_t env_seed =
+      cfg.flag("--reference-rng")
+          ? static_cast<std::uint64_t>(cfg.seed) + static_cast<std::uint64_t>(trial)
+          : seeds.env;
+  BuiltEnv env = env_entry.build(cfg, env_seed);
   env.clock = choose_clock(registry, cfg);
   nlohmann::ordered_json settings = {
-      {"env_seed", seeds.env}, {"agent_seed", seeds.agent}, {"env", env.settings}};
+      {"env_seed", env_seed}, {"agent_seed", seeds.agent}, {"env", env.settings}};
   return family.build(cfg, std::move(env), seeds.agent, trial, std::move(settings));
 }
 
