@@ -155,6 +155,9 @@ Registry builtin_registry();
 
 /// Adds the built-in environments (envs.cpp).
 void add_builtin_envs(Registry& registry);
+/// Adds the reference's grid domains taxi, tworooms, fourrooms, energy (envs_grid.cpp); called
+/// by add_builtin_envs after mcar, whose options they share.
+void add_grid_envs(Registry& registry);
 /// Adds the model-free families and the PID (families.cpp).
 void add_builtin_families(Registry& registry);
 /// Adds texplore, rmax and modelbased (families_model_based.cpp).
