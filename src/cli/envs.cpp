@@ -210,6 +210,7 @@ void add_builtin_envs(Registry& registry) {
   add_car(registry, "car7to2", CarTask::kDown7to2, "car velocity control from 7 to 2 m/s");
   add_car(registry, "carrandom", CarTask::kRandom,
           "car velocity control between random velocities in 0..11 m/s");
+  add_reference_envs(registry);
 }
 
 }  // namespace rtmba::cli

@@ -155,6 +155,9 @@ Registry builtin_registry();
 
 /// Adds the built-in environments (envs.cpp).
 void add_builtin_envs(Registry& registry);
+/// Adds the reference's domains not built on its grid world (envs_reference.cpp), after mcar,
+/// whose --stochastic and --deterministic they share.
+void add_reference_envs(Registry& registry);
 /// Adds the model-free families and the PID (families.cpp).
 void add_builtin_families(Registry& registry);
 /// Adds texplore, rmax and modelbased (families_model_based.cpp).
