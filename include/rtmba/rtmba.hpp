@@ -12,6 +12,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/env/car_velocity.hpp>
+#include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/experiment/clock.hpp>

@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
-// The reference's domains of `rtmba run` that are not built on its grid world: fuel world
-// (docs/reference.md#fuel-world).
+// The reference's domains of `rtmba run` that are not built on its grid world: fuel world and
+// cart-pole (docs/reference.md#fuel-world, #cart-pole).
 #include <cstdint>
 #include <optional>
 #include <utility>
 
+#include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
 #include <rtmba/util/reference_random.hpp>
 
@@ -54,10 +55,36 @@ void add_fuel_world(Registry& r) {
                                 "(10 or 13 plus 0 to 20, instead of 18 or 21 plus 0 to 4)"}});
 }
 
+void add_cart_pole(Registry& r) {
+  EnvEntry e;
+  e.name = "cartpole";
+  e.help = "Cart-Pole: keep a pole upright on a cart by pushing it left or right";
+  e.options = {{"--deterministic", {}, {}}, {"--stochastic", {}, {}}, {"--reference-rng", {}, {}}};
+  // The reference's runner is stochastic unless told --deterministic.
+  e.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    j["stochastic"] = !cfg.flag("--deterministic");
+    j["reference_rng"] = cfg.flag("--reference-rng");
+  };
+  e.build = [](const RunConfig& cfg, std::uint64_t seed) {
+    CartPoleConfig cc;
+    cc.stochastic = !cfg.flag("--deterministic");
+    cc.rng = env_rng(cfg);
+    cc.seed = seed;
+    CartPole env(cc);
+    nlohmann::ordered_json settings = {{"type", "CartPole"},
+                                       {"stochastic", cc.stochastic},
+                                       {"reference_rng", cc.rng == EnvRng::kReference},
+                                       {"max_steps", env.max_steps()}};
+    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+  };
+  r.add_env(std::move(e));
+}
+
 }  // namespace
 
 void add_reference_envs(Registry& registry) {
   add_fuel_world(registry);
+  add_cart_pole(registry);
 }
 
 }  // namespace rtmba::cli
