@@ -211,6 +211,7 @@ void add_builtin_envs(Registry& registry) {
   add_car(registry, "carrandom", CarTask::kRandom,
           "car velocity control between random velocities in 0..11 m/s");
   add_grid_envs(registry);
+  add_reference_envs(registry);
 }
 
 }  // namespace rtmba::cli
