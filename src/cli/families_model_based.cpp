@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // The model-based agent families texplore, modelbased and rmax (the reference's agents of those
 // names): a model (the TEXPLORE random forest or the R-Max tabular model) and a planner (value
-// iteration or UCT), sequential or threaded (RTMBA), assembled by rtmba/agent/texplore.hpp.
+// iteration, policy iteration, prioritized sweeping or UCT), sequential or threaded (RTMBA),
+// assembled by rtmba/agent/texplore.hpp.
 //
 // Each model and each planner is one "choice" struct below, listed in ModelChoices or
 // PlannerChoices: its names, the options it takes, its config fields and how to build it. To
@@ -19,6 +20,8 @@
 #include <rtmba/model/known_reward.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/model/tabular_model.hpp>
+#include <rtmba/planner/policy_iteration.hpp>
+#include <rtmba/planner/prioritized_sweeping.hpp>
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/planner/value_iteration.hpp>
 
@@ -144,6 +147,52 @@ struct ValueIterationChoice {
   static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
 };
 
+// Policy iteration to a stable policy every step (the reference's "pi").
+struct PolicyIterationChoice {
+  static constexpr std::array<std::string_view, 3> kNames{"pi", "policyiteration",
+                                                          "policy-iteration"};
+  static constexpr std::string_view kType = "PolicyIteration";
+  static constexpr bool kThreaded = false;  // threaded only with --threaded
+  static constexpr std::array<std::string_view, 0> kOptions{};
+  static constexpr std::array<std::string_view, 0> kSettings{};
+
+  template <Model M>
+  static PolicyIteration<M> make(const RunConfig& cfg,
+                                 const TaskDescription& task,
+                                 std::uint64_t seed) {
+    PolicyIterationConfig pc;
+    pc.gamma = cfg.real("--gamma");
+    pc.seed = derive_seed(seed, kPlannerSeedStream);
+    return PolicyIteration<M>(task.grid, task.num_actions, pc);
+  }
+
+  // Policy iteration runs until the policy is stable: the planner's own budget.
+  static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
+};
+
+// Prioritized sweeping until its queue is empty every step (the reference's "sweeping").
+struct PrioritizedSweepingChoice {
+  static constexpr std::array<std::string_view, 3> kNames{"sweeping", "prioritizedsweeping",
+                                                          "prioritized-sweeping"};
+  static constexpr std::string_view kType = "PrioritizedSweeping";
+  static constexpr bool kThreaded = false;  // threaded only with --threaded
+  static constexpr std::array<std::string_view, 0> kOptions{};
+  static constexpr std::array<std::string_view, 0> kSettings{};
+
+  template <Model M>
+  static PrioritizedSweeping<M> make(const RunConfig& cfg,
+                                     const TaskDescription& task,
+                                     std::uint64_t seed) {
+    PrioritizedSweepingConfig pc;
+    pc.gamma = cfg.real("--gamma");
+    pc.seed = derive_seed(seed, kPlannerSeedStream);
+    return PrioritizedSweeping<M>(task.grid, task.num_actions, pc);
+  }
+
+  // Sweeping runs until its queue is empty: the planner's own budget.
+  static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
+};
+
 struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
@@ -179,7 +228,11 @@ struct ParallelUctChoice : UctChoice {
   static constexpr bool kThreaded = true;
 };
 
-using PlannerChoices = std::tuple<ValueIterationChoice, UctChoice, ParallelUctChoice>;
+using PlannerChoices = std::tuple<ValueIterationChoice,
+                                  PolicyIterationChoice,
+                                  PrioritizedSweepingChoice,
+                                  UctChoice,
+                                  ParallelUctChoice>;
 
 // ---- lookups over the choices -----------------------------------------------------------------
 
@@ -393,7 +446,11 @@ std::vector<OptionSpec> model_based_specs() {
       OptionSpec{.name = "--planner",
                  .kind = OptionKind::kText,
                  .group = group,
-                 .help = "vi (value iteration to convergence every step), uct (sequential: model "
+                 .help = "vi (value iteration to convergence every step), pi (policy iteration "
+                         "to a stable policy every step; aliases policyiteration, "
+                         "policy-iteration), sweeping (prioritized sweeping until its queue is "
+                         "empty every step; aliases prioritizedsweeping, prioritized-sweeping), "
+                         "uct (sequential: model "
                          "update, then 1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT "
                          "in background threads; aliases paralleluct, realtimeuct, "
                          "realtime-uct); default: parallel-uct for texplore, vi for modelbased "

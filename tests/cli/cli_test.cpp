@@ -87,8 +87,7 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run " + good + " --nstates 20000", "exceed the table limit"},
       // the model-based agents and the threaded architecture
       {"run --agent texplore --env mcar --model gp", "--model is 'gp', expected one of forest"},
-      {"run --agent texplore --env mcar --planner sweeping",
-       "--planner is 'sweeping', expected one of vi"},
+      {"run --agent texplore --env mcar --planner mbs", "--planner is 'mbs', expected one of vi"},
       {"run --agent texplore --env mcar --lambda 2", "--lambda is 2, expected a value in [0, 1]"},
       {"run --agent texplore --env mcar --planner uct --rollouts 0",
        "--rollouts is 0, expected a value in [1, 10000000]"},
