@@ -202,8 +202,8 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   }
 
   /// @brief Work counters: backups, pops (queue entries processed), queued (the queue's size),
-  /// model_queries, states, max_change (the priority of the last finite pop), table_cells and
-  /// table_bytes. Thread-safe.
+  /// model_queries, states, max_change (the priority of the last finite pop; 0 before one),
+  /// table_cells and table_bytes. Thread-safe.
   [[nodiscard]] Stats stats() const {
     return Stats{{"backups", static_cast<double>(backups_.load())},
                  {"pops", static_cast<double>(pops_.load())},
@@ -534,7 +534,7 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   detail::RelaxedAtomic<std::int64_t> backups_;
   detail::RelaxedAtomic<std::int64_t> pops_;
   detail::RelaxedAtomic<std::int64_t> queued_;
-  detail::RelaxedAtomic<double> last_priority_{std::numeric_limits<double>::infinity()};
+  detail::RelaxedAtomic<double> last_priority_{0.0};
 };
 
 }  // namespace rtmba
