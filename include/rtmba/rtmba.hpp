@@ -12,9 +12,12 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/env/car_velocity.hpp>
+#include <rtmba/env/energy_rooms.hpp>
+#include <rtmba/env/four_rooms.hpp>
 #include <rtmba/env/gridworld.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/env/taxi.hpp>
+#include <rtmba/env/two_rooms.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/results.hpp>
 #include <rtmba/experiment/runner.hpp>
