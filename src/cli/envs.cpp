@@ -45,17 +45,19 @@ void add_mountain_car(Registry& r) {
             {OptionSpec{.name = "--deterministic",
                         .kind = OptionKind::kFlag,
                         .group = "Environment",
-                        .help = "no action noise, start at (0, 0)",
+                        .help = "the deterministic variant (mcar: no action noise, start "
+                                "at (0, 0); grid domains: no slips)",
                         .excludes = "--stochastic"},
              OptionSpec{.name = "--stochastic",
                         .kind = OptionKind::kFlag,
                         .group = "Environment",
-                        .help = "action noise U(-0.5, 0.5) and random starts (the reference's "
-                                "default, and rtmba's)"},
+                        .help = "the stochastic variant, the reference's default and "
+                                "rtmba's (mcar: action noise U(-0.5, 0.5) and random "
+                                "starts; grid domains: moves slip, docs/reference.md)"},
              OptionSpec{.name = "--delay",
                         .kind = OptionKind::kInt,
                         .group = "Environment",
-                        .help = "observation delay in steps",
+                        .help = "delay in steps (mcar: observation; tworooms: action)",
                         .limit = limits::kObservationDelay}});
 }
 

@@ -59,7 +59,7 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run " + good + " --gamma -0.1", "--gamma is -0.1, expected a value in [0, 1]"},
       {"run --agent sarsa --env mcar",
        "--agent is 'sarsa', expected one of qlearner, dyna, texplore, rmax, modelbased, pid"},
-      {"run --agent dyna --env taxi", "--env is 'taxi', expected one of mcar, car2to7"},
+      {"run --agent dyna --env acrobot", "--env is 'acrobot', expected one of mcar, car2to7"},
       {"run " + good + " --nstates 0", "--nstates is 0, expected a value in [1, 1000000]"},
       {"run " + good + " --trials 0", "--trials is 0, expected a value in [1, 1000000]"},
       {"run " + good + " --seed -3", "--seed is -3, expected a value in [0, 18446744073709551615]"},

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -142,6 +143,16 @@ TEST_CASE("FourRooms: the map has four rooms joined by four doorways", "[env][fo
   CHECK(shortest(map, 6, 4) == 15);
   CHECK(shortest(map, 6, 1) == 14);
   CHECK(shortest(map, 10, 0) == 19);
+  int fewest = 1000;
+  int most = 0;
+  for (int row = 6; row <= 10; ++row) {
+    for (int column = 0; column <= 4; ++column) {
+      fewest = std::min(fewest, shortest(map, row, column));
+      most = std::max(most, shortest(map, row, column));
+    }
+  }
+  CHECK(fewest == 13);  // from (8, 4), beside the doorway (8, 5); docs/reference.md#four-rooms
+  CHECK(most == 19);
 }
 
 TEST_CASE("FourRooms: moves pay -1 and reaching the goal pays 0 and ends the episode",
