@@ -187,8 +187,9 @@ inline constexpr Limit<std::int64_t> kPlannerThreads{1, kMaxPlannerThreads};
 /// @brief Steps of one episode (MountainCarConfig::max_steps, the car's episode_seconds *
 /// control_hz, RunnerConfig::max_steps): a step count that fits an int.
 inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::max()};
-/// @brief Mountain Car's observation delay in steps (MountainCarConfig::delay, --delay): at most
-/// ten default episodes (it keeps that many states).
+/// @brief Mountain Car's observation delay and two rooms' action delay in steps
+/// (MountainCarConfig::delay, TwoRoomsConfig::delay, --delay): at most ten default episodes (each
+/// keeps that many states or actions).
 inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
 /// @brief Episodes of one run_episodes() call (RunnerConfig::episodes), which keeps one record
 /// per episode in memory (with the agent's stats, about a kilobyte): at most about a gigabyte.
