@@ -289,7 +289,7 @@ struct BuiltinEnv {
   void build(std::uint64_t experiment_seed) {
     const cli::EnvEntry& entry = *registry().env(name);
     seed = experiment_seed;
-    cli::BuiltEnv b = entry.build(cfg, trial_seeds(seed, trial).env);
+    cli::BuiltEnv b = entry.build(cfg, cli::env_seed_of(cfg, seed, trial));
     env = std::make_shared<cli::AnyEnvironment>(std::move(b.env));
     settings = std::move(b.settings);
     control_hz = b.control_hz;
@@ -390,7 +390,7 @@ std::unique_ptr<PyAgent> make_agent(const std::string& family,
     apply_preset(a->cfg, cli::PresetScope::kAgent, "make_agent");
     cli::validate(reg, a->cfg);
     // A twin of the environment (same options and seed) for the builder, which keeps it.
-    built = reg.env(b.name)->build(a->cfg, trial_seeds(b.seed, b.trial).env);
+    built = reg.env(b.name)->build(a->cfg, cli::env_seed_of(b.cfg, b.seed, b.trial));
     a->spec = PyEnvSpec{built->env.bounds(), built->env.reward_range(), built->env.num_actions()};
   } else {
     a->spec = describe_py_env(env, reward_range);

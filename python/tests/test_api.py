@@ -18,7 +18,23 @@ CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "
 def test_import_and_names():
     assert rtmba.__version__
     assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"]
-    assert rtmba.envs() == ["mcar", "car2to7", "car7to2", "carrandom"]
+    assert rtmba.envs() == ["mcar", "car2to7", "car7to2", "carrandom", "taxi", "tworooms",
+                            "fourrooms", "energy"]
+
+
+def test_grid_domains_build_with_their_options():
+    taxi = rtmba.make_env("taxi", seed=3, reference_rng=True)
+    assert taxi.action_space.n == 6
+    assert taxi.observation_space.low.tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert taxi.observation_space.high.tolist() == [4.0, 4.0, 4.0, 3.0]
+    assert taxi.settings["reference_rng"] is True
+    rooms = rtmba.make_env("tworooms", seed=1, deterministic=True, delay=2)
+    assert rooms.settings["delay"] == 2 and rooms.settings["stochastic"] is False
+    obs, _ = rooms.reset()
+    _, r, terminated, _, _ = rooms.step(3)  # the delay's first step applies no action
+    assert r == 0.0 and not terminated and rooms.observation.tolist() == obs.tolist()
+    assert rtmba.make_env("energy").observation_space.high.tolist() == [10.0, 10.0, 20.0]
+    assert rtmba.make_env("fourrooms").action_space.n == 4
 
 
 def test_builtin_env_has_the_gymnasium_api():

@@ -7,17 +7,17 @@
 
 namespace rtmba::cli {
 
+std::uint64_t env_seed_of(const RunConfig& cfg, std::uint64_t seed, int trial) {
+  return cfg.flag("--reference-rng") ? seed + static_cast<std::uint64_t>(trial)
+                                     : trial_seeds(seed, trial).env;
+}
+
 Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial) {
   validate(registry, cfg);
   const FamilyEntry& family = *registry.family(cfg.agent);
   const EnvEntry& env_entry = *registry.env(cfg.env);
   const TrialSeeds seeds = trial_seeds(static_cast<std::uint64_t>(cfg.seed), trial);
-  // With --reference-rng the environment's generator is the reference's, seeded as its runner
-  // seeds it for one trial per seed (docs/reference.md#random-numbers).
-  const std::uint64_t env_seed =
-      cfg.flag("--reference-rng")
-          ? static_cast<std::uint64_t>(cfg.seed) + static_cast<std::uint64_t>(trial)
-          : seeds.env;
+  const std::uint64_t env_seed = env_seed_of(cfg, static_cast<std::uint64_t>(cfg.seed), trial);
   BuiltEnv env = env_entry.build(cfg, env_seed);
   env.clock = choose_clock(registry, cfg);
   nlohmann::ordered_json settings = {

@@ -210,9 +210,14 @@ Trial bind_trial(AnyEnvironment env,
   return t;
 }
 
+/// The seed trial `trial` of experiment seed `seed` builds its environment with: `seed + trial`
+/// with --reference-rng (the reference runner's seeding, one trial per seed;
+/// docs/reference.md#random-numbers), else trial_seeds(seed, trial).env.
+std::uint64_t env_seed_of(const RunConfig& cfg, std::uint64_t seed, int trial);
+
 /// Builds trial `trial` of `cfg` from the registry's entries for cfg.agent and cfg.env, with the
-/// seeds of rtmba::trial_seeds(cfg.seed, trial). Validates `cfg` first. Throws UsageError or
-/// std::invalid_argument on bad settings.
+/// seeds of rtmba::trial_seeds(cfg.seed, trial) (the environment's: env_seed_of()). Validates `cfg`
+/// first. Throws UsageError or std::invalid_argument on bad settings.
 Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial);
 
 }  // namespace rtmba::cli
