@@ -15,6 +15,7 @@
 #include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
 #include <rtmba/env/mountain_car.hpp>
+#include <rtmba/env/stocks.hpp>
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/experiment/results.hpp>
 #include <rtmba/experiment/runner.hpp>

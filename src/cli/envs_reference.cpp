@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: MIT
-// The reference's domains of `rtmba run` that are not built on its grid world: fuel world and
-// cart-pole (docs/reference.md#fuel-world, #cart-pole).
+// The reference's domains of `rtmba run` that are not built on its grid world: fuel world,
+// cart-pole and stocks (docs/reference.md#fuel-world, #cart-pole, #stocks).
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
+#include <rtmba/env/stocks.hpp>
+#include <rtmba/util/limits.hpp>
 #include <rtmba/util/reference_random.hpp>
 
 #include "cli/registry.hpp"
@@ -80,11 +84,76 @@ void add_cart_pole(Registry& r) {
   r.add_env(std::move(e));
 }
 
+// The stocks configuration of --nsectors and --nstocks; their product with the ownership bits,
+// the state's features, is refused past limits::kStockFeatures in the options' own terms.
+StocksConfig stocks_config(const RunConfig& cfg) {
+  StocksConfig sc;
+  sc.stochastic = !cfg.flag("--deterministic");
+  sc.sectors = cfg.int32("--nsectors");
+  sc.stocks_per_sector = cfg.int32("--nstocks");
+  sc.rng = env_rng(cfg);
+  const std::int64_t features = Stocks::features_of(sc);
+  if (!limits::kStockFeatures.contains(features)) {
+    throw std::invalid_argument("--nsectors " + std::to_string(sc.sectors) + " x (--nstocks " +
+                                std::to_string(sc.stocks_per_sector) + " + 1) is " +
+                                std::to_string(features) + " state features, expected a value in " +
+                                describe(limits::kStockFeatures));
+  }
+  return sc;
+}
+
+void add_stocks(Registry& r) {
+  EnvEntry e;
+  e.name = "stocks";
+  e.help = "Stocks: own the sectors whose stocks are rising (never ends; 1000-step episodes)";
+  e.options = {{"--deterministic", {}, {}},
+               {"--stochastic", {}, {}},
+               {"--nsectors", {}, {}},
+               {"--nstocks", {}, {}},
+               {"--reference-rng", {}, {}}};
+  // The reference's runner is stochastic unless told --deterministic.
+  e.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    const StocksConfig sc = stocks_config(cfg);
+    j["stochastic"] = sc.stochastic;
+    j["nsectors"] = sc.sectors;
+    j["nstocks"] = sc.stocks_per_sector;
+    j["reference_rng"] = sc.rng == EnvRng::kReference;
+  };
+  e.build = [](const RunConfig& cfg, std::uint64_t seed) {
+    StocksConfig sc = stocks_config(cfg);
+    sc.seed = seed;
+    Stocks env(sc);
+    nlohmann::ordered_json settings = {{"type", "Stocks"},
+                                       {"stochastic", sc.stochastic},
+                                       {"sectors", sc.sectors},
+                                       {"stocks_per_sector", sc.stocks_per_sector},
+                                       {"reference_rng", sc.rng == EnvRng::kReference},
+                                       {"max_steps", env.max_steps()}};
+    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+  };
+  r.add_env(std::move(e),
+            {OptionSpec{.name = "--nsectors",
+                        .kind = OptionKind::kInt,
+                        .group = "Environment",
+                        .help = "stocks' sectors (one action each, plus one to do nothing); "
+                                "--nsectors x (--nstocks + 1) state features, in " +
+                                describe(limits::kStockFeatures),
+                        .default_integer = StocksConfig{}.sectors,
+                        .limit = limits::kStockSectors},
+             OptionSpec{.name = "--nstocks",
+                        .kind = OptionKind::kInt,
+                        .group = "Environment",
+                        .help = "stocks per sector",
+                        .default_integer = StocksConfig{}.stocks_per_sector,
+                        .limit = limits::kStocksPerSector}});
+}
+
 }  // namespace
 
 void add_reference_envs(Registry& registry) {
   add_fuel_world(registry);
   add_cart_pole(registry);
+  add_stocks(registry);
 }
 
 }  // namespace rtmba::cli

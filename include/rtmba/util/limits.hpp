@@ -190,6 +190,15 @@ inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::
 /// @brief Mountain Car's observation delay in steps (MountainCarConfig::delay, --delay): at most
 /// ten default episodes (it keeps that many states).
 inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
+/// @brief Sectors of the stocks domain (StocksConfig::sectors, --nsectors): one action each, plus
+/// one to do nothing.
+inline constexpr Limit<std::int64_t> kStockSectors{1, 8};
+/// @brief Stocks per sector of the stocks domain (StocksConfig::stocks_per_sector, --nstocks).
+inline constexpr Limit<std::int64_t> kStocksPerSector{1, 15};
+/// @brief Binary features of the stocks domain, sectors x (stocks per sector + 1): its grid has
+/// 2^features cells (at most 65,536, the order of fuel world's 40,362, which value iteration
+/// sweeps in seconds).
+inline constexpr Limit<std::int64_t> kStockFeatures{2, 16};
 /// @brief Episodes of one run_episodes() call (RunnerConfig::episodes), which keeps one record
 /// per episode in memory (with the agent's stats, about a kilobyte): at most about a gigabyte.
 inline constexpr Limit<std::int64_t> kEpisodes{0, 1'000'000};
