@@ -14,6 +14,7 @@
 #include <rtmba/env/car_velocity.hpp>
 #include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
+#include <rtmba/env/light_world.hpp>
 #include <rtmba/env/mountain_car.hpp>
 #include <rtmba/env/stocks.hpp>
 #include <rtmba/experiment/clock.hpp>

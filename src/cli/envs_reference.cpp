@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The reference's domains of `rtmba run` that are not built on its grid world: fuel world,
-// cart-pole and stocks (docs/reference.md#fuel-world, #cart-pole, #stocks).
+// cart-pole, stocks and light world (docs/reference.md#fuel-world, #cart-pole, #stocks,
+// #light-world).
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -9,6 +10,7 @@
 
 #include <rtmba/env/cart_pole.hpp>
 #include <rtmba/env/fuel_world.hpp>
+#include <rtmba/env/light_world.hpp>
 #include <rtmba/env/stocks.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/reference_random.hpp>
@@ -148,12 +150,41 @@ void add_stocks(Registry& r) {
                         .limit = limits::kStocksPerSector}});
 }
 
+void add_light_world(Registry& r) {
+  EnvEntry e;
+  e.name = "lightworld";
+  e.help =
+      "Light World: find the key, open the lock, leave by the door, room after room "
+      "(never ends; 1000-step episodes)";
+  e.options = {{"--deterministic", {}, {}}, {"--stochastic", {}, {}}, {"--reference-rng", {}, {}}};
+  // The reference's runner is stochastic unless told --deterministic.
+  e.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    j["stochastic"] = !cfg.flag("--deterministic");
+    j["reference_rng"] = cfg.flag("--reference-rng");
+  };
+  e.build = [](const RunConfig& cfg, std::uint64_t seed) {
+    LightWorldConfig lc;
+    lc.stochastic = !cfg.flag("--deterministic");
+    lc.rng = env_rng(cfg);
+    lc.seed = seed;
+    LightWorld env(lc);
+    nlohmann::ordered_json settings = {{"type", "LightWorld"},
+                                       {"stochastic", lc.stochastic},
+                                       {"rooms", LightWorld::kRooms},
+                                       {"reference_rng", lc.rng == EnvRng::kReference},
+                                       {"max_steps", env.max_steps()}};
+    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+  };
+  r.add_env(std::move(e));
+}
+
 }  // namespace
 
 void add_reference_envs(Registry& registry) {
   add_fuel_world(registry);
   add_cart_pole(registry);
   add_stocks(registry);
+  add_light_world(registry);
 }
 
 }  // namespace rtmba::cli
