@@ -133,21 +133,23 @@ void add_stocks(Registry& r) {
                                        {"max_steps", env.max_steps()}};
     return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
   };
-  r.add_env(std::move(e),
-            {OptionSpec{.name = "--nsectors",
-                        .kind = OptionKind::kInt,
-                        .group = "Environment",
-                        .help = "stocks' sectors (one action each, plus one to do nothing); "
-                                "--nsectors x (--nstocks + 1) state features, in " +
-                                describe(limits::kStockFeatures),
-                        .default_integer = StocksConfig{}.sectors,
-                        .limit = limits::kStockSectors},
-             OptionSpec{.name = "--nstocks",
-                        .kind = OptionKind::kInt,
-                        .group = "Environment",
-                        .help = "stocks per sector",
-                        .default_integer = StocksConfig{}.stocks_per_sector,
-                        .limit = limits::kStocksPerSector}});
+  r.add_env(
+      std::move(e),
+      {OptionSpec{
+           .name = "--nsectors",
+           .kind = OptionKind::kInt,
+           .group = "Environment",
+           .help = "sectors of stocks (one action each, plus one to do nothing; the state has "
+                   "--nsectors x (--nstocks + 1) features, at most " +
+                   std::to_string(limits::kStockFeatures.hi) + ")",
+           .default_integer = StocksConfig{}.sectors,
+           .limit = limits::kStockSectors},
+       OptionSpec{.name = "--nstocks",
+                  .kind = OptionKind::kInt,
+                  .group = "Environment",
+                  .help = "stocks per sector",
+                  .default_integer = StocksConfig{}.stocks_per_sector,
+                  .limit = limits::kStocksPerSector}});
 }
 
 void add_light_world(Registry& r) {

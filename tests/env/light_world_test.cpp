@@ -152,7 +152,17 @@ TEST_CASE("LightWorld: starts and keys are drawn inside room 0", "[env][light_wo
   CHECK(cells.begin()->first == std::pair<int, int>{1, 1});
   CHECK(cells.rbegin()->first == std::pair<int, int>{6, 5});
   CHECK(env.seed_experiences().empty());
-  CHECK(env.state_space().size() == 156816);
+  const StateSpace space = env.state_space();
+  CHECK(space.size() == 11664);
+  // The key's N and E sensors: 0, 1..9 and 10 in three bins.
+  for (const int axis : {5, 6}) {
+    CHECK(space.bin(axis, 0.0) == 0);
+    CHECK(space.bin(axis, 3.0) == 1);
+    CHECK(space.bin(axis, 9.0) == 1);
+    CHECK(space.bin(axis, 10.0) == 2);
+  }
+  CHECK(space.bin(0, 8.0) == 8);
+  CHECK(space.bin(4, 3.0) == 3);
 }
 
 // The expected states were produced by compiling the reference's LightWorld.cc with its Random.h

@@ -278,9 +278,10 @@ class LightWorld {
     door_open_ = door_open;
   }
 
-  /// @brief The planning grid: one bin per value of the row, column, key, door, room and the key
-  /// sensors N and E; one bin for each other sensor (9 x 9 x 2 x 2 x 4 x 11 x 11 = 156,816
-  /// cells; one bin per value of every feature would be 4e15, beyond any table).
+  /// @brief The planning grid: one bin per value of the row, column, key, door and room, and
+  /// 3 bins for each of the key's N and E sensors (0, 1 to 9, 10: the key south of, north of or
+  /// level with the agent; west, east or level), one bin for each other sensor: 9 x 9 x 2 x 2 x
+  /// 4 x 3 x 3 = 11,664 cells. One bin per value of every feature would be 4e15 cells.
   [[nodiscard]] StateSpace state_space() const {
     std::vector<Axis> axes;
     const auto exact = [&](int hi) { axes.push_back(Axis{-0.5, hi + 0.5, hi + 1}); };
@@ -289,8 +290,10 @@ class LightWorld {
     exact(1);
     exact(1);
     exact(kRooms - 1);
-    exact(kMaxSense);
-    exact(kMaxSense);
+    // Bins of width 9 from -8.5: [-8.5, 0.5) holds 0, [0.5, 9.5) 1 to 9, [9.5, 18.5] 10.
+    for (int i = 0; i < 2; ++i) {
+      axes.push_back(Axis{0.5 - (kMaxSense - 1), 0.5 + 2 * (kMaxSense - 1), 3});
+    }
     for (int i = 7; i < kNumFeatures; ++i) {
       axes.push_back(Axis{-0.5, kMaxSense + 0.5, 1});
     }
