@@ -80,14 +80,14 @@ TEST_CASE("cli reference envs: stocks' sizes are bounded so that a run finishes"
   ScratchDir dir("reference_envs_limits");
   const std::string q = "--agent qlearner --env stocks --episodes 1";
   const std::vector<std::pair<std::string, std::string>> refused{
-      {q + " --nsectors 0", "--nsectors is 0, expected a value in [1, 8]"},
-      {q + " --nsectors 9 --nstocks 1", "--nsectors is 9, expected a value in [1, 8]"},
+      {q + " --nsectors 0", "--nsectors is 0, expected a value in [1, 4]"},
+      {q + " --nsectors 5 --nstocks 1", "--nsectors is 5, expected a value in [1, 4]"},
       {q + " --nstocks 0", "--nstocks is 0, expected a value in [1, 15]"},
       {q + " --nsectors 1 --nstocks 16", "--nstocks is 16, expected a value in [1, 15]"},
       {q + " --nsectors 4 --nstocks 4",
        "--nsectors 4 x (--nstocks 4 + 1) is 20 state features, expected a value in [2, 16]"},
-      {q + " --nsectors 8 --nstocks 2",
-       "--nsectors 8 x (--nstocks 2 + 1) is 24 state features, expected a value in [2, 16]"},
+      {q + " --nsectors 3 --nstocks 5",
+       "--nsectors 3 x (--nstocks 5 + 1) is 18 state features, expected a value in [2, 16]"},
       {q + " --nstocks 2147483648", "--nstocks is 2147483648, expected a value in [1, 15]"},
       {"--agent qlearner --env mcar --episodes 1 --nstocks 3",
        "--nstocks applies only to --env stocks"},
@@ -100,7 +100,7 @@ TEST_CASE("cli reference envs: stocks' sizes are bounded so that a run finishes"
   }
   // The bounds themselves run.
   for (const std::string sizes :
-       {"--nsectors 8 --nstocks 1", "--nsectors 1 --nstocks 15", "--nsectors 1 --nstocks 1"}) {
+       {"--nsectors 4 --nstocks 3", "--nsectors 1 --nstocks 15", "--nsectors 1 --nstocks 1"}) {
     const auto lines = run_ok(dir, q + " " + sizes);
     CHECK(lines.size() == 2);
   }

@@ -155,7 +155,13 @@ TEST_CASE("cli registry: the built-in entries", "[cli]") {
   const auto r = rtmba::cli::builtin_registry();
   CHECK(r.family_names() ==
         std::vector<std::string>{"qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"});
-  CHECK(r.env_names() == std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom"});
+  const std::vector<std::string> envs = r.env_names();
+  REQUIRE(envs.size() >= 4);
+  CHECK(std::vector<std::string>(envs.begin(), envs.begin() + 4) ==
+        std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom"});
+  for (const std::string name : {"fuelworld", "cartpole", "stocks", "lightworld"}) {
+    CHECK(std::find(envs.begin(), envs.end(), name) != envs.end());
+  }
   // A second entry of the same name, or one that accepts an undeclared option, is a bug.
   auto copy = r;
   rtmba::cli::EnvEntry dup;

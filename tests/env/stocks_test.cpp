@@ -154,16 +154,16 @@ TEST_CASE("Stocks: with the reference's generator an episode is the reference's"
 }
 
 TEST_CASE("Stocks: sizes outside the limits and bad states are refused", "[env][stocks]") {
-  CHECK_THROWS_WITH(Stocks({.sectors = 0}), "Stocks: sectors is 0, expected a value in [1, 8]");
-  CHECK_THROWS_WITH(Stocks({.sectors = 9, .stocks_per_sector = 1}),
-                    "Stocks: sectors is 9, expected a value in [1, 8]");
+  CHECK_THROWS_WITH(Stocks({.sectors = 0}), "Stocks: sectors is 0, expected a value in [1, 4]");
+  CHECK_THROWS_WITH(Stocks({.sectors = 5, .stocks_per_sector = 1}),
+                    "Stocks: sectors is 5, expected a value in [1, 4]");
   CHECK_THROWS_WITH(Stocks({.stocks_per_sector = 16}),
                     "Stocks: stocks_per_sector is 16, expected a value in [1, 15]");
   CHECK_THROWS_WITH(Stocks({.sectors = 4, .stocks_per_sector = 4}),
                     "Stocks: sectors x (stocks_per_sector + 1) is 20, expected a value in [2, 16]");
   CHECK_THROWS_WITH(Stocks({.max_steps = 0}), Contains("max_steps is 0"));
   // The largest accepted markets.
-  CHECK(Stocks({.sectors = 8, .stocks_per_sector = 1}).state_space().size() == 65536);
+  CHECK(Stocks({.sectors = 4, .stocks_per_sector = 3}).state_space().size() == 65536);
   CHECK(Stocks({.sectors = 1, .stocks_per_sector = 15}).state_space().size() == 65536);
   CHECK(Stocks({.sectors = 4, .stocks_per_sector = 3}).num_actions() == 5);
   Stocks env;

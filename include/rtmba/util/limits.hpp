@@ -191,13 +191,14 @@ inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::
 /// ten default episodes (it keeps that many states).
 inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
 /// @brief Sectors of the stocks domain (StocksConfig::sectors, --nsectors): one action each, plus
-/// one to do nothing.
-inline constexpr Limit<std::int64_t> kStockSectors{1, 8};
+/// one to do nothing. Value iteration's work per step grows with the actions: with the random
+/// forest, 4 sectors of 3 stocks take about 7 minutes per 1000-step episode, 8 of 1 (the same
+/// 16 features) over a minute per step.
+inline constexpr Limit<std::int64_t> kStockSectors{1, 4};
 /// @brief Stocks per sector of the stocks domain (StocksConfig::stocks_per_sector, --nstocks).
 inline constexpr Limit<std::int64_t> kStocksPerSector{1, 15};
 /// @brief Binary features of the stocks domain, sectors x (stocks per sector + 1): its grid has
-/// 2^features cells (at most 65,536, the order of fuel world's 40,362, which value iteration
-/// sweeps in seconds).
+/// 2^features cells (at most 65,536, the order of fuel world's 40,362).
 inline constexpr Limit<std::int64_t> kStockFeatures{2, 16};
 /// @brief Episodes of one run_episodes() call (RunnerConfig::episodes), which keeps one record
 /// per episode in memory (with the agent's stats, about a kilobyte): at most about a gigabyte.
