@@ -289,7 +289,12 @@ struct BuiltinEnv {
   void build(std::uint64_t experiment_seed) {
     const cli::EnvEntry& entry = *registry().env(name);
     seed = experiment_seed;
-    cli::BuiltEnv b = entry.build(cfg, trial_seeds(seed, trial).env);
+    // As `rtmba run` (cli/trial.cpp): with reference_rng the reference's generator is seeded
+    // as its runner seeds it, seed + trial (docs/reference.md#random-numbers).
+    const std::uint64_t env_seed = cfg.flag("--reference-rng")
+                                       ? seed + static_cast<std::uint64_t>(trial)
+                                       : trial_seeds(seed, trial).env;
+    cli::BuiltEnv b = entry.build(cfg, env_seed);
     env = std::make_shared<cli::AnyEnvironment>(std::move(b.env));
     settings = std::move(b.settings);
     control_hz = b.control_hz;
