@@ -7,8 +7,10 @@
 /// stocks within limits.
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <rtmba/concepts.hpp>
