@@ -19,7 +19,7 @@ def test_import_and_names():
     assert rtmba.__version__
     assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"]
     assert rtmba.envs() == ["mcar", "car2to7", "car7to2", "carrandom", "taxi", "tworooms",
-                            "fourrooms", "energy"]
+                            "fourrooms", "energy", "fuelworld", "cartpole", "stocks", "lightworld"]
 
 
 def test_grid_domains_build_with_their_options():

@@ -46,14 +46,14 @@ void add_mountain_car(Registry& r) {
                         .kind = OptionKind::kFlag,
                         .group = "Environment",
                         .help = "the deterministic variant (mcar: no action noise, start "
-                                "at (0, 0); grid domains: no slips)",
+                                "at (0, 0); the other domains: no noise, docs/reference.md)",
                         .excludes = "--stochastic"},
              OptionSpec{.name = "--stochastic",
                         .kind = OptionKind::kFlag,
                         .group = "Environment",
                         .help = "the stochastic variant, the reference's default and "
                                 "rtmba's (mcar: action noise U(-0.5, 0.5) and random "
-                                "starts; grid domains: moves slip, docs/reference.md)"},
+                                "starts; the other domains: their noise, docs/reference.md)"},
              OptionSpec{.name = "--delay",
                         .kind = OptionKind::kInt,
                         .group = "Environment",
