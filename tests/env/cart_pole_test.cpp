@@ -231,7 +231,7 @@ TEST_CASE("CartPole: set_state refuses what is not a state", "[env][cart_pole]")
   CHECK(env.state_space(3).size() == 81);
 }
 
-TEST_CASE("CartPole: a loaded copy goes on exactly; another configuration is refused",
+TEST_CASE("CartPole: a loaded copy goes on exactly, another configuration is refused",
           "[env][cart_pole]") {
   for (const EnvRng kind : {EnvRng::kRtmba, EnvRng::kReference}) {
     const CartPoleConfig cfg{.stochastic = true, .rng = kind, .seed = 4};

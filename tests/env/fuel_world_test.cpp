@@ -260,7 +260,7 @@ TEST_CASE("FuelWorld: the state space has one cell per state", "[env][fuel_world
   CHECK(space.bin(2, 60.0) == 61);
 }
 
-TEST_CASE("FuelWorld: a loaded copy goes on exactly; another configuration is refused",
+TEST_CASE("FuelWorld: a loaded copy goes on exactly, another configuration is refused",
           "[env][fuel_world]") {
   for (const EnvRng kind : {EnvRng::kRtmba, EnvRng::kReference}) {
     const FuelWorldConfig cfg{.stochastic = true, .high_variation = true, .rng = kind, .seed = 4};

@@ -267,7 +267,7 @@ TEST_CASE("LightWorld: set_state refuses what is not a state", "[env][light_worl
   CHECK_THROWS_WITH(LightWorld({.max_steps = 0}), Contains("max_steps is 0"));
 }
 
-TEST_CASE("LightWorld: a loaded copy goes on exactly; another configuration is refused",
+TEST_CASE("LightWorld: a loaded copy goes on exactly, another configuration is refused",
           "[env][light_world]") {
   for (const EnvRng kind : {EnvRng::kRtmba, EnvRng::kReference}) {
     const LightWorldConfig cfg{.stochastic = true, .rng = kind, .seed = 4};

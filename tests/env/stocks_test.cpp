@@ -175,7 +175,7 @@ TEST_CASE("Stocks: sizes outside the limits and bad states are refused", "[env][
   CHECK_THROWS_AS(env.apply(-1), std::out_of_range);
 }
 
-TEST_CASE("Stocks: a loaded copy goes on exactly; another configuration is refused",
+TEST_CASE("Stocks: a loaded copy goes on exactly, another configuration is refused",
           "[env][stocks]") {
   for (const EnvRng kind : {EnvRng::kRtmba, EnvRng::kReference}) {
     const StocksConfig cfg{
