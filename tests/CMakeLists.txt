@@ -130,4 +130,10 @@ if(TARGET rtmba_cli)
     COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/segments_test.sh" "$<TARGET_FILE:rtmba_cli>"
       "${CMAKE_CURRENT_BINARY_DIR}/paper-segments")
   set_tests_properties(paper:segments PROPERTIES LABELS paper-slow TIMEOUT 300)
+  # The domain suite (benchmarks/domains/suite.sh) on every registered domain but the car's,
+  # every learning family, 1 trial of 2 episodes: the table, the figures, the ordering mode.
+  add_test(NAME paper:domain_suite
+    COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/domain_suite_test.sh" "$<TARGET_FILE:rtmba_cli>"
+      "${CMAKE_CURRENT_BINARY_DIR}/paper-domain-suite")
+  set_tests_properties(paper:domain_suite PROPERTIES LABELS paper-slow TIMEOUT 900)
 endif()
