@@ -173,9 +173,13 @@ for d in "${ENV_LIST[@]}"; do
     per_ep="$(awk -v s="${steps}" -v c="$(step_seconds "${f}")" 'BEGIN { printf "%.6g\n", s * c }')"
     n="${EPISODES}"
     if [[ ${FULL} -eq 0 && ${COMPARE} -eq 0 && ${EPISODES_GIVEN} -eq 0 ]]; then
-      # --quick: as many episodes (at most EPISODES, at least 2) as fit in the budget
-      n="$(awk -v b="${BUDGET}" -v e="${per_ep}" -v m="${EPISODES}" \
-        'BEGIN { k = (e > 0) ? int(b / e) : m; if (k > m) k = m; if (k < 2) k = 2; print k }')"
+      # --quick: as many episodes (at most EPISODES, at least 2) as fit in the budget, cut
+      # down to the end of a window so that the windows a family reaches are whole
+      n="$(awk -v b="${BUDGET}" -v e="${per_ep}" -v m="${EPISODES}" -v w="${WINDOWS}" 'BEGIN {
+        k = (e > 0) ? int(b / e) : m; if (k > m) k = m; if (k < 2) k = 2
+        nw = split(w, parts, ","); best = 0
+        for (i = 1; i <= nw; i++) { split(parts[i], ab, "-"); if (ab[2] + 0 <= k && ab[2] + 0 > best) best = ab[2] + 0 }
+        print (best > 0 && k < m) ? best : k }')"
     fi
     read -r -a fargs <<<"$(family_args "${f}")"
     run_series "${d}/${f}" "${n}" --episode-seconds "${per_ep}" -- \

@@ -215,7 +215,7 @@ def cmd_table(args):
                 rel = os.path.relpath(os.path.join(args.figures, f"{d}.png"),
                                       os.path.dirname(os.path.abspath(args.out)))
                 f.write(f"![{d}]({rel})\n\n")
-            f.write(f"Episodes end at the goal or after {cap} steps. Data: {data}.\n\n")
+            f.write(f"Episodes end in a terminal state or after {cap} steps. Data: {data}.\n\n")
             write_domain_table(f, rows, windows, threshold, means)
             w.writerows(csv_rows(d, rows, windows, threshold))
         if missing:
@@ -246,7 +246,7 @@ def cmd_ordering(args):
                 f.write(f"![{d}]({rel})\n\n")
             data = paperstats.data_provenance(rows[0]["pattern"], [(rows[0]["pattern"],
                                                                     rows[0]["config"])])
-            f.write(f"Episodes end at the goal or after {rows[0]['max_steps']} steps. "
+            f.write(f"Episodes end in a terminal state or after {rows[0]['max_steps']} steps. "
                     f"Data: {data}.\n\n")
             write_domain_table(f, rows, windows, threshold, means)
             n_ep = min(r["episodes"] for r in rows)
