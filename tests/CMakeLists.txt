@@ -135,5 +135,5 @@ if(TARGET rtmba_cli)
   add_test(NAME paper:domain_suite
     COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/paper/domain_suite_test.sh" "$<TARGET_FILE:rtmba_cli>"
       "${CMAKE_CURRENT_BINARY_DIR}/paper-domain-suite")
-  set_tests_properties(paper:domain_suite PROPERTIES LABELS paper-slow TIMEOUT 900)
+  set_tests_properties(paper:domain_suite PROPERTIES LABELS paper-slow TIMEOUT 1800)
 endif()

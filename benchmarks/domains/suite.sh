@@ -13,9 +13,9 @@
 #   --families   of qlearner, dyna, rmax, modelbased, texplore_seq (TEXPLORE, sequential UCT at
 #                --rollouts per step: reproducible), texplore_threaded (TEXPLORE run by RTMBA at
 #                --actrate Hz, the world waiting no longer than a tick); default: all six
-#   --quick      (default) 2 trials; 10 episodes, fewer for a family whose estimated episode
-#                exceeds --budget / 10 s (at least 2); 100 rollouts per step; 50 Hz; windows
-#                1-2,3-5,6-10; --jobs 2. Under 15 minutes on 2 cores.
+#   --quick      (default) 2 trials; 10 episodes, fewer for a family whose estimated trial
+#                exceeds --budget s (at least 1); 100 rollouts per step; 50 Hz; windows
+#                1-1,2-5,6-10; --jobs 2. Under 15 minutes on 2 cores.
 #   --full       10 trials of 200 episodes; 1000 rollouts per step; 10 Hz (the reference's
 #                --actrate); windows 1-10,11-50,51-100,101-200; --jobs 1. Prints its cost
 #                estimate (sweep.py cost) before it starts.
@@ -92,7 +92,7 @@ if [[ ${FULL} -eq 1 ]]; then
   : "${ROLLOUTS:=1000}" "${ACTRATE:=10}" "${WINDOWS:=1-10,11-50,51-100,101-200}"
   [[ ${JOBS_GIVEN} -eq 1 ]] || JOBS=1
 else
-  : "${ROLLOUTS:=100}" "${ACTRATE:=50}" "${WINDOWS:=1-2,3-5,6-10}"
+  : "${ROLLOUTS:=100}" "${ACTRATE:=50}" "${WINDOWS:=1-1,2-5,6-10}"
   [[ ${JOBS_GIVEN} -eq 1 ]] || JOBS=2
 fi
 if [[ ${COMPARE} -eq 1 ]]; then
@@ -130,7 +130,8 @@ else
 fi
 
 # domain_field DOMAIN COLUMN: the domain's column of domains.tsv (2 steps, 3 threshold,
-# 4 env_args, 5 what the threshold means); a domain not listed: 1000 steps, no threshold.
+# 4 env_args, 5 what the threshold means, 6 costs); a domain not listed: 1000 steps, no
+# threshold, no options, no costs.
 domain_field() {
   awk -F'\t' -v d="$1" -v c="$2" '!/^#/ && $1 == d { print $c; found = 1 }
     END { if (!found) print (c == 2 ? 1000 : "-") }' "${DOMAINS_DIR}/domains.tsv"
@@ -141,7 +142,17 @@ domain_field() {
 # part of the grid), the forest + value iteration ~70 ms (over the 100 x 100 grid every step),
 # sequential TEXPLORE ~44 us per rollout; a threaded agent takes one tick (1/--actrate s) per
 # step. The grid domains' smaller state spaces make the planners cheaper there.
-step_seconds() {
+step_seconds() {  # FAMILY DOMAIN
+  local o
+  o="$(domain_field "$2" 6 | tr ',' '\n' | sed -n "s/^$1=//p")"
+  if [[ -n "${o}" && "${o}" != - ]]; then
+    if [[ "$1" == texplore_seq ]]; then
+      awk -v r="${ROLLOUTS}" -v c="${o}" 'BEGIN { printf "%.6g\n", c * r }'
+    else
+      echo "${o}"
+    fi
+    return 0
+  fi
   case "$1" in
     qlearner) echo 0.000001 ;;
     dyna) echo 0.00004 ;;
@@ -170,13 +181,13 @@ for d in "${ENV_LIST[@]}"; do
   ea="$(domain_field "${d}" 4)"
   [[ "${ea}" == - ]] || read -r -a env_args <<<"${ea}"
   for f in "${FAMILY_LIST[@]}"; do
-    per_ep="$(awk -v s="${steps}" -v c="$(step_seconds "${f}")" 'BEGIN { printf "%.6g\n", s * c }')"
+    per_ep="$(awk -v s="${steps}" -v c="$(step_seconds "${f}" "${d}")" 'BEGIN { printf "%.6g\n", s * c }')"
     n="${EPISODES}"
     if [[ ${FULL} -eq 0 && ${COMPARE} -eq 0 && ${EPISODES_GIVEN} -eq 0 ]]; then
-      # --quick: as many episodes (at most EPISODES, at least 2) as fit in the budget, cut
+      # --quick: as many episodes (at most EPISODES, at least 1) as fit in the budget, cut
       # down to the end of a window so that the windows a family reaches are whole
       n="$(awk -v b="${BUDGET}" -v e="${per_ep}" -v m="${EPISODES}" -v w="${WINDOWS}" 'BEGIN {
-        k = (e > 0) ? int(b / e) : m; if (k > m) k = m; if (k < 2) k = 2
+        k = (e > 0) ? int(b / e) : m; if (k > m) k = m; if (k < 1) k = 1
         nw = split(w, parts, ","); best = 0
         for (i = 1; i <= nw; i++) { split(parts[i], ab, "-"); if (ab[2] + 0 <= k && ab[2] + 0 > best) best = ab[2] + 0 }
         print (best > 0 && k < m) ? best : k }')"

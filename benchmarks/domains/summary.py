@@ -232,6 +232,12 @@ def cmd_ordering(args):
         f.write("Tests: Welch's t-test (scipy.stats.ttest_ind, equal_var=False; "
                 "benchmarks/paper/paperstats.py) of the per-trial mean return over the "
                 "episodes given, two-sided.\n\n")
+        f.write("TEXPLORE here is sequential: each step updates the forest, then runs a fixed "
+                "number of UCT rollouts (reproducible from the seed, independent of the "
+                "machine's load). The reference runner's TEXPLORE is threaded: parallel UCT "
+                "at its default --actrate of 10 Hz (0.1 s of planning per step in the world's "
+                "wall time), random forests of 5 trees, episodes capped at 1000 steps, 1000 "
+                "episodes per run.\n\n")
         for d in domains_of(args):
             threshold, means = table.get(d, (None, ""))
             rows = rows_of(args.runs, d, families, windows, threshold)

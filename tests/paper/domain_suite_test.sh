@@ -20,7 +20,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 rm -rf "${WORK}"
 mkdir -p "${WORK}"
 OUT="${WORK}/out"
-TINY=(--trials 1 --episodes 2 --rollouts 10 --actrate 100 --jobs 2)
+TINY=(--trials 1 --episodes 2 --rollouts 10 --actrate 100 --windows 1-2,3-5,6-10 --jobs 2)
 DOMAINS="$("${BIN}" run --help | sed -n 's/.*--env TEXT REQUIRED *Environment: \([^ ]*\) .*/\1/p' |
   tr '|' '\n' | grep -v '^car' || true)"
 [[ -n "${DOMAINS}" ]] || fail "no domains in ${BIN} run --help"
