@@ -160,12 +160,12 @@ def csv_rows(domain, rows, windows, threshold):
                    "" if not hit else f"{statistics.median(hit):g}"]
 
 
-def plot(domain, rows, figures, episodes_window):
-    """DIR/<domain>.png by benchmarks/paper/plot.py (its summary and CSV beside it)."""
+def plot(name, rows, figures, episodes_window, title):
+    """DIR/<name>.png by benchmarks/paper/plot.py (its summary and CSV beside it)."""
     os.makedirs(figures, exist_ok=True)
     cmd = [sys.executable, os.path.join(PAPER, "plot.py"), "--out",
-           os.path.join(figures, f"{domain}.png"), "--window", str(episodes_window),
-           "--title", f"{domain}: return per episode, every learning family (domain suite)"]
+           os.path.join(figures, f"{name}.png"), "--window", str(episodes_window),
+           "--title", title]
     for r in rows:
         cmd += ["--series", f"{r['label']}={r['pattern']}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
@@ -211,7 +211,8 @@ def cmd_table(args):
             cap = rows[0]["max_steps"]
             f.write(f"## {d}\n\n")
             if args.figures:
-                plot(d, rows, args.figures, max(1, min(r["episodes"] for r in rows) // 20))
+                plot(d, rows, args.figures, max(1, min(r["episodes"] for r in rows) // 20),
+                     f"{d}: return per episode, every learning family (domain suite)")
                 rel = os.path.relpath(os.path.join(args.figures, f"{d}.png"),
                                       os.path.dirname(os.path.abspath(args.out)))
                 f.write(f"![{d}]({rel})\n\n")
@@ -246,7 +247,8 @@ def cmd_ordering(args):
                 f.write("Not run (fewer than two families have runs).\n\n")
                 continue
             if args.figures:
-                plot(d + ".ordering", rows, args.figures, 5)
+                plot(d + ".ordering", rows, args.figures, 5,
+                     f"{d}: TEXPLORE against R-Max and Q-learning")
                 rel = os.path.relpath(os.path.join(args.figures, f"{d}.ordering.png"),
                                       os.path.dirname(os.path.abspath(args.out)))
                 f.write(f"![{d}]({rel})\n\n")
