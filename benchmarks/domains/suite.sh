@@ -120,7 +120,7 @@ REGISTERED="$("${RTMBA_BIN}" run --help | sed -n 's/.*--env TEXT REQUIRED *Envir
 [[ -n "${REGISTERED}" ]] || { echo "error: no environments in ${RTMBA_BIN} run --help" >&2; exit 2; }
 if [[ -z "${ENVS}" ]]; then
   ENV_LIST=()
-  for e in ${REGISTERED}; do [[ "${e}" == car* ]] || ENV_LIST+=("${e}"); done
+  for e in ${REGISTERED}; do [[ "${e}" =~ ^car(2to7|7to2|random)$ ]] || ENV_LIST+=("${e}"); done
 else
   IFS=, read -r -a ENV_LIST <<<"${ENVS}"
   for e in "${ENV_LIST[@]}"; do
