@@ -130,8 +130,8 @@ else
 fi
 
 # domain_field DOMAIN COLUMN: the domain's column of domains.tsv (2 steps, 3 threshold,
-# 4 env_args, 5 what the threshold means, 6 costs); a domain not listed: 1000 steps, no
-# threshold, no options, no costs.
+# 4 env_args, 5 what the threshold means, 6 costs, 7 quick_args); a domain not listed: 1000
+# steps, no threshold, no options, no costs.
 domain_field() {
   awk -F'\t' -v d="$1" -v c="$2" '!/^#/ && $1 == d { print $c; found = 1 }
     END { if (!found) print (c == 2 ? 1000 : "-") }' "${DOMAINS_DIR}/domains.tsv"
@@ -182,6 +182,16 @@ for d in "${ENV_LIST[@]}"; do
   [[ "${ea}" == - ]] || read -r -a env_args <<<"${ea}"
   for f in "${FAMILY_LIST[@]}"; do
     per_ep="$(awk -v s="${steps}" -v c="$(step_seconds "${f}" "${d}")" 'BEGIN { printf "%.6g\n", s * c }')"
+    qargs=()
+    if [[ ${FULL} -eq 0 && ${COMPARE} -eq 0 ]]; then
+      # --quick: domains.tsv's quick_args for this family (value iteration over fuel world's
+      # 31 x 21 x 61 states takes 8 s and more per step: a coarser grid there)
+      qa="$(domain_field "${d}" 7 | tr ';' '\n' | sed -n "s/^${f}=//p")"
+      if [[ -n "${qa}" && "${qa}" != - ]]; then
+        read -r -a qargs <<<"${qa}"
+        per_ep="$(awk -v e="${per_ep}" 'BEGIN { printf "%.6g\n", e / 1000 }')"  # 8 bins: ~1.4 ms per step
+      fi
+    fi
     n="${EPISODES}"
     if [[ ${FULL} -eq 0 && ${COMPARE} -eq 0 && ${EPISODES_GIVEN} -eq 0 ]]; then
       # --quick: as many episodes (at most EPISODES, at least 1) as fit in the budget, cut
@@ -193,6 +203,7 @@ for d in "${ENV_LIST[@]}"; do
         print (best > 0 && k < m) ? best : k }')"
     fi
     read -r -a fargs <<<"$(family_args "${f}")"
+    fargs+=("${qargs[@]+"${qargs[@]}"}")
     run_series "${d}/${f}" "${n}" --episode-seconds "${per_ep}" -- \
       "${fargs[@]}" --env "${d}" "${env_args[@]+"${env_args[@]}"}"
   done
