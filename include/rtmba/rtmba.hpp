@@ -17,7 +17,9 @@
 #include <rtmba/env/four_rooms.hpp>
 #include <rtmba/env/fuel_world.hpp>
 #include <rtmba/env/gridworld.hpp>
+#include <rtmba/env/light_world.hpp>
 #include <rtmba/env/mountain_car.hpp>
+#include <rtmba/env/stocks.hpp>
 #include <rtmba/env/taxi.hpp>
 #include <rtmba/env/two_rooms.hpp>
 #include <rtmba/experiment/clock.hpp>
