@@ -185,8 +185,12 @@ for d in "${ENV_LIST[@]}"; do
     qargs=()
     if [[ ${FULL} -eq 0 && ${COMPARE} -eq 0 ]]; then
       # --quick: domains.tsv's quick_args for this family (value iteration over fuel world's
-      # 31 x 21 x 61 states takes 8 s and more per step: a coarser grid there)
+      # 31 x 21 x 61 states takes 8 s and more per step: a coarser grid there), or "skip"
       qa="$(domain_field "${d}" 7 | tr ';' '\n' | sed -n "s/^${f}=//p")"
+      if [[ "${qa}" == skip ]]; then
+        echo "== --quick leaves out ${f} on ${d} (domains.tsv quick_args: skip)"
+        continue
+      fi
       if [[ -n "${qa}" && "${qa}" != - ]]; then
         read -r -a qargs <<<"${qa}"
         per_ep="$(awk -v e="${per_ep}" 'BEGIN { printf "%.6g\n", e / 1000 }')"  # 8 bins: ~1.4 ms per step

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # The domain suite test (ctest paper:domain_suite): benchmarks/domains/suite.sh on a tiny setting
-# (every registered domain but the car tasks, every learning family, 1 trial of 2 episodes, 10
+# (every registered domain but the car tasks, every learning family but those domains.tsv has
+# --quick leave out, 1 trial of 2 episodes, 10
 # rollouts per step, the threaded agent at 100 Hz) through GNU parallel. Checks that the job
 # list has a line per (domain, family), that the summary table has a section per domain and a
 # row per family, that its CSV's window means are the runs' own (recomputed from the JSON
@@ -30,9 +31,12 @@ FAMILIES=(qlearner dyna rmax modelbased texplore_seq texplore_threaded)
 
 echo "== the suite on ${N_DOMAINS} domains: $(echo ${DOMAINS})"
 "${SUITE}" "${BIN}" "${OUT}" "${TINY[@]}" | tee "${WORK}/run.log"
-grep -q "cost estimate: $((N_DOMAINS * 6)) of $((N_DOMAINS * 6)) trials to run" "${WORK}/run.log" ||
-  fail "no cost estimate for $((N_DOMAINS * 6)) trials"
-[[ "$(wc -l <"${OUT}/runs/jobs.txt")" -eq $((N_DOMAINS * 6)) ]] || fail "jobs.txt: expected a line per (domain, family)"
+# The (domain, family) pairs --quick leaves out (domains.tsv quick_args: skip).
+SKIPPED="$(grep -c '^== --quick leaves out' "${WORK}/run.log" || true)"
+N_RUNS=$((N_DOMAINS * 6 - SKIPPED))
+grep -q "cost estimate: ${N_RUNS} of ${N_RUNS} trials to run" "${WORK}/run.log" ||
+  fail "no cost estimate for ${N_RUNS} trials"
+[[ "$(wc -l <"${OUT}/runs/jobs.txt")" -eq ${N_RUNS} ]] || fail "jobs.txt: expected a line per (domain, family)"
 S="${OUT}/summary.md"
 C="${OUT}/summary.csv"
 [[ -f "${S}" && -f "${C}" ]] || fail "no summary.md / summary.csv"
@@ -42,6 +46,7 @@ for d in ${DOMAINS}; do
   [[ -s "${png}" ]] || fail "no figure ${png}"
   [[ "$(head -c 4 "${png}" | od -An -c | tr -d ' ')" == '211PNG' ]] || fail "${png} is not a PNG"
   for f in "${FAMILIES[@]}"; do
+    grep -q "^== --quick leaves out ${f} on ${d} " "${WORK}/run.log" && continue
     [[ "$(wc -l <"${OUT}/runs/${d}/${f}.t0.jsonl")" -eq 3 ]] ||
       fail "${d}/${f}.t0.jsonl: expected a config line and 2 episodes"
   done
@@ -49,7 +54,7 @@ done
 grep -q "^| TEXPLORE threaded (RTMBA, 100 Hz) | 1 | 2 |" "${S}" || fail "summary.md: no threaded row"
 grep -q "^| TEXPLORE sequential (10 rollouts/step) | 1 | 2 |" "${S}" || fail "summary.md: no sequential row"
 # 3 windows (1-2, 3-5, 6-10) per (domain, family), and the header.
-[[ "$(wc -l <"${C}")" -eq $((N_DOMAINS * 6 * 3 + 1)) ]] || fail "summary.csv: expected 3 rows per (domain, family)"
+[[ "$(wc -l <"${C}")" -eq $((N_RUNS * 3 + 1)) ]] || fail "summary.csv: expected 3 rows per (domain, family)"
 
 echo "== the window means are the runs' own"
 /usr/bin/python3 - "${OUT}" "${DOMAINS}" <<'PY'
@@ -58,6 +63,8 @@ out, domains = sys.argv[1], sys.argv[2].split()
 rows = {(r["domain"], r["family"], r["window"]): r for r in csv.DictReader(open(f"{out}/summary.csv"))}
 for d in domains:
     for f in ("qlearner", "dyna", "rmax", "modelbased", "texplore_seq", "texplore_threaded"):
+        if (d, f, "1-2") not in rows:  # left out by --quick (domains.tsv)
+            continue
         eps = [json.loads(l) for l in open(f"{out}/runs/{d}/{f}.t0.jsonl")][1:]
         want = sum(e["return"] for e in eps) / 2
         got = float(rows[(d, f, "1-2")]["mean_return"])
