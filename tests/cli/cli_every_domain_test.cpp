@@ -24,8 +24,9 @@ using rtmba::cli::Registry;
 constexpr int kSteps = 6;
 
 // The configurations a family runs in: TEXPLORE twice (sequential UCT at a rollout budget, and
-// threaded), Dyna with few backups, value iteration (rmax, modelbased) on a grid of 5 bins per
-// feature (on the car's own grid one step of it takes seconds), the others at their defaults.
+// threaded), Dyna with few backups, value iteration (rmax, modelbased) on a grid of 2 bins per
+// feature (on the car's own grid one step of it takes seconds; light world has 17 features),
+// the others at their defaults.
 std::vector<std::vector<std::string>> configurations(const std::string& family) {
   if (family == "texplore") {
     return {{"--planner", "uct", "--rollouts", "20"}, {}};
@@ -34,7 +35,7 @@ std::vector<std::vector<std::string>> configurations(const std::string& family) 
     return {{"--k", "10"}};
   }
   if (family == "rmax" || family == "modelbased") {
-    return {{"--nstates", "5"}};
+    return {{"--nstates", "2"}};
   }
   return {{}};
 }
