@@ -155,9 +155,9 @@ TEST_CASE("cli registry: the built-in entries", "[cli]") {
   const auto r = rtmba::cli::builtin_registry();
   CHECK(r.family_names() ==
         std::vector<std::string>{"qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"});
-  CHECK(r.env_names() == std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom",
-                                                  "taxi", "tworooms", "fourrooms", "energy",
-                                                  "fuelworld", "cartpole", "stocks", "lightworld"});
+  CHECK(r.env_names() == std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom", "taxi",
+                                                  "tworooms", "fourrooms", "energy", "fuelworld",
+                                                  "cartpole", "stocks", "lightworld"});
   // A second entry of the same name, or one that accepts an undeclared option, is a bug.
   auto copy = r;
   rtmba::cli::EnvEntry dup;
