@@ -51,7 +51,7 @@ void add_fuel_world(Registry& r) {
                                        {"high_variation", fc.high_variation},
                                        {"reference_rng", fc.rng == EnvRng::kReference},
                                        {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+    return BuiltEnv{AnyEnvironment(env), std::move(settings), std::nullopt};
   };
   r.add_env(std::move(e),
             {OptionSpec{.name = "--highvar",
@@ -81,7 +81,7 @@ void add_cart_pole(Registry& r) {
                                        {"stochastic", cc.stochastic},
                                        {"reference_rng", cc.rng == EnvRng::kReference},
                                        {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+    return BuiltEnv{AnyEnvironment(env), std::move(settings), std::nullopt};
   };
   r.add_env(std::move(e));
 }
@@ -131,7 +131,7 @@ void add_stocks(Registry& r) {
                                        {"stocks_per_sector", sc.stocks_per_sector},
                                        {"reference_rng", sc.rng == EnvRng::kReference},
                                        {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+    return BuiltEnv{AnyEnvironment(env), std::move(settings), std::nullopt};
   };
   r.add_env(
       std::move(e),
@@ -175,7 +175,7 @@ void add_light_world(Registry& r) {
                                        {"rooms", LightWorld::kRooms},
                                        {"reference_rng", lc.rng == EnvRng::kReference},
                                        {"max_steps", env.max_steps()}};
-    return BuiltEnv{AnyEnvironment(std::move(env)), std::move(settings), std::nullopt};
+    return BuiltEnv{AnyEnvironment(env), std::move(settings), std::nullopt};
   };
   r.add_env(std::move(e));
 }

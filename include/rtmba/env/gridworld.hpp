@@ -54,8 +54,8 @@ class GridMap {
     detail::check_limit<std::int64_t>(height, Limit<std::int64_t>{1, kMaxSide}, "height",
                                       "GridMap");
     detail::check_limit<std::int64_t>(width, Limit<std::int64_t>{1, kMaxSide}, "width", "GridMap");
-    rows_walls_.assign(static_cast<std::size_t>(width_ * (height_ - 1)), false);
-    column_walls_.assign(static_cast<std::size_t>(height_ * (width_ - 1)), false);
+    rows_walls_.assign(flat(width_, height_ - 1, 0), false);
+    column_walls_.assign(flat(height_, width_ - 1, 0), false);
   }
 
   /// @brief The largest side accepted.
@@ -71,7 +71,7 @@ class GridMap {
   void add_wall_between_rows(int column, int row) {
     check_index(column, width_, "column");
     check_index(row, height_ - 1, "row");
-    rows_walls_[static_cast<std::size_t>(column * (height_ - 1) + row)] = true;
+    rows_walls_[flat(column, height_ - 1, row)] = true;
   }
 
   /// @brief Adds the wall between (row, column) and (row, column + 1) (the reference's
@@ -80,7 +80,7 @@ class GridMap {
   void add_wall_between_columns(int row, int column) {
     check_index(row, height_, "row");
     check_index(column, width_ - 1, "column");
-    column_walls_[static_cast<std::size_t>(row * (width_ - 1) + column)] = true;
+    column_walls_[flat(row, width_ - 1, column)] = true;
   }
 
   /// @brief true if a wall (or the outer edge) blocks `move` from (row, column), the reference's
@@ -91,16 +91,13 @@ class GridMap {
     check_index(column, width_, "column");
     switch (move) {
       case GridMove::kNorth:
-        return row + 1 >= height_ ||
-               rows_walls_[static_cast<std::size_t>(column * (height_ - 1) + row)];
+        return row + 1 >= height_ || rows_walls_[flat(column, height_ - 1, row)];
       case GridMove::kSouth:
-        return row == 0 || rows_walls_[static_cast<std::size_t>(column * (height_ - 1) + row - 1)];
+        return row == 0 || rows_walls_[flat(column, height_ - 1, row - 1)];
       case GridMove::kEast:
-        return column + 1 >= width_ ||
-               column_walls_[static_cast<std::size_t>(row * (width_ - 1) + column)];
+        return column + 1 >= width_ || column_walls_[flat(row, width_ - 1, column)];
       case GridMove::kWest:
-        return column == 0 ||
-               column_walls_[static_cast<std::size_t>(row * (width_ - 1) + column - 1)];
+        return column == 0 || column_walls_[flat(row, width_ - 1, column - 1)];
     }
     throw std::out_of_range("GridMap::wall: move " + std::to_string(static_cast<int>(move)) +
                             " is outside [0, 4)");
@@ -130,6 +127,13 @@ class GridMap {
   }
 
  private:
+  // The flat index major * stride + minor of a wall array, computed in std::size_t (every
+  // argument is a checked, non-negative coordinate or side).
+  static std::size_t flat(int major, int stride, int minor) {
+    return static_cast<std::size_t>(major) * static_cast<std::size_t>(stride) +
+           static_cast<std::size_t>(minor);
+  }
+
   static void check_index(int i, int n, const char* what) {
     if (i < 0 || i >= n) {
       throw std::out_of_range(std::string("GridMap: ") + what + " " + std::to_string(i) +

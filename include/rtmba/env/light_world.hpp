@@ -408,13 +408,13 @@ class LightWorld {
         s[static_cast<std::size_t>(at)] = kMaxSense - (object_row - row);  // N
       }
       if (object_column >= column) {
-        s[static_cast<std::size_t>(at + 1)] = kMaxSense - (object_column - column);  // E
+        s[static_cast<std::size_t>(at) + 1] = kMaxSense - (object_column - column);  // E
       }
       if (object_column <= column) {
-        s[static_cast<std::size_t>(at + 2)] = kMaxSense - (column - object_column);  // W
+        s[static_cast<std::size_t>(at) + 2] = kMaxSense - (column - object_column);  // W
       }
       if (object_row <= row) {
-        s[static_cast<std::size_t>(at + 3)] = kMaxSense - (row - object_row);  // S
+        s[static_cast<std::size_t>(at) + 3] = kMaxSense - (row - object_row);  // S
       }
     };
     if (!have_key) {

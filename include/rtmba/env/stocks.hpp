@@ -218,7 +218,9 @@ class Stocks {
 
  private:
   [[nodiscard]] std::size_t rising_index(int sector, int stock) const {
-    return static_cast<std::size_t>(cfg_.sectors + sector * cfg_.stocks_per_sector + stock);
+    return static_cast<std::size_t>(cfg_.sectors) +
+           static_cast<std::size_t>(sector) * static_cast<std::size_t>(cfg_.stocks_per_sector) +
+           static_cast<std::size_t>(stock);
   }
 
   [[nodiscard]] double reward() const {
