@@ -126,71 +126,44 @@ using ModelChoices = std::tuple<ForestChoice, TabularChoice>;
 
 // ---- planners ---------------------------------------------------------------------------------
 
-struct ValueIterationChoice {
-  static constexpr std::array<std::string_view, 2> kNames{"vi", "valueiteration"};
-  static constexpr std::string_view kType = "ValueIteration";
+// A planner that runs to its own convergence every step (value iteration, policy iteration,
+// prioritized sweeping): it takes --gamma and a seed, no options of its own and no budget.
+template <template <class> class Planner, class Config>
+struct ExactPlannerChoice {
   static constexpr bool kThreaded = false;  // threaded only with --threaded
   static constexpr std::array<std::string_view, 0> kOptions{};
   static constexpr std::array<std::string_view, 0> kSettings{};
 
   template <Model M>
-  static ValueIteration<M> make(const RunConfig& cfg,
-                                const TaskDescription& task,
-                                std::uint64_t seed) {
-    ValueIterationConfig vc;
-    vc.gamma = cfg.real("--gamma");
-    vc.seed = derive_seed(seed, kPlannerSeedStream);
-    return ValueIteration<M>(task.grid, task.num_actions, vc);
+  static Planner<M> make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
+    Config c;
+    c.gamma = cfg.real("--gamma");
+    c.seed = derive_seed(seed, kPlannerSeedStream);
+    return Planner<M>(task.grid, task.num_actions, c);
   }
 
-  // Value iteration runs to convergence: the planner's own budget.
+  // Runs to convergence (a stable policy, an empty queue): the planner's own budget.
   static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
+};
+
+struct ValueIterationChoice : ExactPlannerChoice<ValueIteration, ValueIterationConfig> {
+  static constexpr std::array<std::string_view, 2> kNames{"vi", "valueiteration"};
+  static constexpr std::string_view kType = "ValueIteration";
 };
 
 // Policy iteration to a stable policy every step (the reference's "pi").
-struct PolicyIterationChoice {
+struct PolicyIterationChoice : ExactPlannerChoice<PolicyIteration, PolicyIterationConfig> {
   static constexpr std::array<std::string_view, 3> kNames{"pi", "policyiteration",
                                                           "policy-iteration"};
   static constexpr std::string_view kType = "PolicyIteration";
-  static constexpr bool kThreaded = false;  // threaded only with --threaded
-  static constexpr std::array<std::string_view, 0> kOptions{};
-  static constexpr std::array<std::string_view, 0> kSettings{};
-
-  template <Model M>
-  static PolicyIteration<M> make(const RunConfig& cfg,
-                                 const TaskDescription& task,
-                                 std::uint64_t seed) {
-    PolicyIterationConfig pc;
-    pc.gamma = cfg.real("--gamma");
-    pc.seed = derive_seed(seed, kPlannerSeedStream);
-    return PolicyIteration<M>(task.grid, task.num_actions, pc);
-  }
-
-  // Policy iteration runs until the policy is stable: the planner's own budget.
-  static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
 };
 
 // Prioritized sweeping until its queue is empty every step (the reference's "sweeping").
-struct PrioritizedSweepingChoice {
+struct PrioritizedSweepingChoice
+    : ExactPlannerChoice<PrioritizedSweeping, PrioritizedSweepingConfig> {
   static constexpr std::array<std::string_view, 3> kNames{"sweeping", "prioritizedsweeping",
                                                           "prioritized-sweeping"};
   static constexpr std::string_view kType = "PrioritizedSweeping";
-  static constexpr bool kThreaded = false;  // threaded only with --threaded
-  static constexpr std::array<std::string_view, 0> kOptions{};
-  static constexpr std::array<std::string_view, 0> kSettings{};
-
-  template <Model M>
-  static PrioritizedSweeping<M> make(const RunConfig& cfg,
-                                     const TaskDescription& task,
-                                     std::uint64_t seed) {
-    PrioritizedSweepingConfig pc;
-    pc.gamma = cfg.real("--gamma");
-    pc.seed = derive_seed(seed, kPlannerSeedStream);
-    return PrioritizedSweeping<M>(task.grid, task.num_actions, pc);
-  }
-
-  // Sweeping runs until its queue is empty: the planner's own budget.
-  static Budget budget(const RunConfig& /*cfg*/, Json& /*description*/) { return Budget{}; }
 };
 
 struct UctChoice {
