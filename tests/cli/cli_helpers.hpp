@@ -103,4 +103,13 @@ inline CliResult check_usage_error(const ScratchDir& dir,
   return r;
 }
 
+/// Runs `rtmba run <args> --out ok.jsonl` in `dir`, requires exit code 0 and returns the lines.
+inline std::vector<nlohmann::json> run_ok(const ScratchDir& dir, const std::string& args) {
+  CAPTURE(args);
+  const CliResult r = dir.run("run " + args + " --out ok.jsonl");
+  CAPTURE(r.err);
+  REQUIRE(r.exit_code == 0);
+  return read_json_lines(dir.path() / "ok.jsonl");
+}
+
 }  // namespace rtmba::test

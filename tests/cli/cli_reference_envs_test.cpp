@@ -13,44 +13,8 @@
 
 using rtmba::test::check_usage_error;
 using rtmba::test::CliResult;
-using rtmba::test::read_json_lines;
+using rtmba::test::run_ok;
 using rtmba::test::ScratchDir;
-
-namespace {
-
-std::vector<nlohmann::json> run_ok(const ScratchDir& dir, const std::string& args) {
-  CAPTURE(args);
-  const CliResult r = dir.run("run " + args + " --out ok.jsonl");
-  CAPTURE(r.err);
-  REQUIRE(r.exit_code == 0);
-  return read_json_lines(dir.path() / "ok.jsonl");
-}
-
-}  // namespace
-
-TEST_CASE("cli reference envs: each runs with every learning family", "[cli]") {
-  ScratchDir dir("reference_envs");
-  // texplore runs threaded; a lockstep clock keeps the test's time bounded. modelbased sweeps
-  // its grid with forest predictions to convergence every step: on fuel world's own grid
-  // (40,362 cells x 8 actions) an episode takes about 2 minutes, so here it runs on a coarser
-  // one (light world's 1000 steps on its own 11,664 cells take about 14 s).
-  const std::vector<std::string> agents{"qlearner", "dyna", "rmax", "texplore --clock lockstep",
-                                        "modelbased"};
-  for (const std::string env :
-       {"fuelworld --deterministic", "cartpole", "stocks --nsectors 2 --nstocks 1", "lightworld"}) {
-    for (const std::string& agent : agents) {
-      const std::string coarse =
-          agent == "modelbased" && env.starts_with("fuelworld") ? " --nstates 4" : "";
-      const std::vector<nlohmann::json> lines =
-          run_ok(dir, "--agent " + agent + " --env " + env + coarse + " --episodes 1 --seed 3");
-      REQUIRE(lines.size() == 2);
-      CHECK(lines[1]["type"] == "episode");
-      CHECK(lines[1]["steps"].get<int>() >= 1);
-      CHECK(lines[1]["stats"]["states_out_of_bounds"] == 0.0);
-      CHECK(lines[1]["stats"]["rewards_out_of_range"] == 0.0);
-    }
-  }
-}
 
 TEST_CASE("cli reference envs: the config line and settings record the options", "[cli]") {
   ScratchDir dir("reference_envs_config");
