@@ -39,3 +39,18 @@ def test_mountain_car_matches_the_cli(tmp_path, family, env_options, agent_optio
     assert [r["steps"] for r in py] == [r["steps"] for r in cli]
     counts = lambda stats: {k: v for k, v in stats.items() if "seconds" not in k}  # no timings
     assert [counts(r["stats"]) for r in py] == [counts(r["stats"]) for r in cli]
+
+
+@pytest.mark.skipif(not CLI, reason="RTMBA_CLI (the rtmba command) not given")
+@pytest.mark.parametrize("planner", ["vi", "pi", "sweeping"])
+def test_exact_planners_match_the_cli_and_learn_two_rooms(tmp_path, planner):
+    seed = 5
+    _, cli = cli_episodes(tmp_path, ["--agent", "modelbased", "--env", "tworooms", "--planner",
+                                     planner, "--episodes", "2", "--seed", str(seed)])
+    env = rtmba.make_env("tworooms", seed=seed)
+    agent = rtmba.make_agent("modelbased", env, seed=seed, planner=planner)
+    assert agent.settings["planner"] == planner
+    py = rtmba.run(env, agent, 2)
+    assert [(r["steps"], r["return"]) for r in py] == [(r["steps"], r["return"]) for r in cli]
+    # The room's shortest path is 8 steps; the stochastic moves add a few.
+    assert py[1]["steps"] <= 20
