@@ -23,6 +23,9 @@ inline constexpr double kDefaultQEpsilon = 0.1;
 /// @brief The initial value Q0 of every (state, action) of Q-learning and Dyna.
 inline constexpr double kDefaultQInitialValue = 0.0;
 
+/// @brief Sarsa's eligibility-trace decay lambda (the reference's agent default, as UCT's).
+inline constexpr double kDefaultSarsaLambda = 0.1;
+
 /// @brief Dyna's k: replayed backups per plan() without an iteration budget.
 inline constexpr std::int64_t kDefaultDynaBackups = 1000;
 /// @brief Dyna's backups per plan_step().
