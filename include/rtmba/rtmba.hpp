@@ -32,6 +32,7 @@
 #include <rtmba/model/tabular_model.hpp>
 #include <rtmba/planner/dyna.hpp>
 #include <rtmba/planner/q_learning.hpp>
+#include <rtmba/planner/sarsa.hpp>
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/planner/value_iteration.hpp>
 #include <rtmba/planner/value_table.hpp>

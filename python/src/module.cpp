@@ -925,7 +925,7 @@ PYBIND11_MODULE(rtmba, m) {
       py::arg("family"), py::arg("env"), py::arg("seed") = 0, py::arg("trial") = 0,
       py::arg("reward_range") = py::none(),
       "An agent of a family as `rtmba run --agent` names it (texplore, modelbased, rmax, "
-      "qlearner, dyna, pid) for `env` (a make_env environment, or a Python one with the "
+      "qlearner, dyna, sarsa, pid) for `env` (a make_env environment, or a Python one with the "
       "Gymnasium API; its reward range from `reward_range` or env.reward_range, its planning grid "
       "nstates bins per feature, default 100), seeded as trial "
       "`trial` of the experiment seed `seed` is by the CLI. Keyword options are the CLI's agent "

@@ -17,7 +17,8 @@ CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "
 
 def test_import_and_names():
     assert rtmba.__version__
-    assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"]
+    assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "sarsa",
+                                "pid", "savedpolicy"]
     assert rtmba.envs() == ["mcar", "car2to7", "car7to2", "carrandom", "taxi", "tworooms",
                             "fourrooms", "energy", "fuelworld", "cartpole", "stocks", "lightworld"]
 

@@ -15,6 +15,7 @@ FAMILIES = [
     ("rmax", {"nstates": 10}),
     ("dyna", {}),
     ("qlearner", {"epsilon": 0.2}),
+    ("sarsa", {"epsilon": 0.2, "lambda": 0.5}),
 ]
 SEED = 11
 

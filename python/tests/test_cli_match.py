@@ -23,6 +23,7 @@ def cli_episodes(tmp_path, args):
 @pytest.mark.parametrize("family,env_options,agent_options,episodes", [
     ("dyna", {"deterministic": True}, {}, 4),
     ("qlearner", {}, {"epsilon": 0.2}, 3),  # the stochastic task: the env seed matters too
+    ("sarsa", {}, {"epsilon": 0.2, "lambda": 0.5}, 3),
     ("texplore", {"deterministic": True}, {"planner": "uct", "rollouts": 10, "nmodels": 2}, 2),
 ])
 def test_mountain_car_matches_the_cli(tmp_path, family, env_options, agent_options, episodes):

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// The model-free agent families (qlearner, dyna) and the car's PID baseline. To add a family:
-// one registry.add_family() call (its options, config fields and build function) and its tests.
+// The model-free agent families (qlearner, dyna, sarsa) and the car's PID baseline. To add a
+// family: one registry.add_family() call (its options, config fields and build function) and its
+// tests.
 #include <array>
 #include <string>
 #include <string_view>
@@ -12,6 +13,7 @@
 #include <rtmba/model/no_model.hpp>
 #include <rtmba/planner/dyna.hpp>
 #include <rtmba/planner/q_learning.hpp>
+#include <rtmba/planner/sarsa.hpp>
 
 #include "cli/bind_agent.hpp"
 #include "cli/registry.hpp"
@@ -136,6 +138,32 @@ void add_dyna(Registry& r) {
                                          .limit = limits::kDynaBackups}});
 }
 
+// Sarsa runs sequentially only: it chooses its next action in plan(), which a threaded agent's
+// acting thread never calls.
+void add_sarsa(Registry& r) {
+  FamilyEntry f;
+  f.name = "sarsa";
+  f.help = "tabular Sarsa(lambda) with replacing eligibility traces (sequential)";
+  f.options = {{"--nstates", {}, {}}, {"--gamma", {}, {}},        {"--alpha", {}, {}},
+               {"--epsilon", {}, {}}, {"--initialvalue", {}, {}}, {"--lambda", {}, {}}};
+  f.config_fields = [](const RunConfig& cfg, nlohmann::ordered_json& j) {
+    tabular_fields(cfg, j);
+    write_options(cfg, std::array<std::string_view, 1>{"--lambda"}, j);
+  };
+  f.build = [](const RunConfig& cfg, BuiltEnv env, std::uint64_t seed, int trial,
+               nlohmann::ordered_json settings) {
+    const TaskDescription task = planning_task(cfg, env.env);
+    settings["agent"] = q_settings(cfg, task.grid);
+    settings["agent"]["lambda"] = cfg.real("--lambda");
+    Sarsa planner(task.grid, task.num_actions,
+                  SarsaConfig{cfg.real("--alpha"), cfg.real("--epsilon"), cfg.real("--gamma"),
+                              cfg.real("--initialvalue"), cfg.real("--lambda")});
+    return bind_agent(cfg, AgentRun{false, Budget{}, nullptr, seed, trial}, std::move(env), task,
+                      NoModel{}, std::move(planner), std::move(settings), "NoModel, Sarsa");
+  };
+  r.add_family(std::move(f));
+}
+
 void add_pid(Registry& r) {
   FamilyEntry f;
   f.name = "pid";
@@ -166,6 +194,10 @@ void add_pid(Registry& r) {
 void add_builtin_families(Registry& registry) {
   add_qlearner(registry);
   add_dyna(registry);
+}
+
+void add_sarsa_family(Registry& registry) {
+  add_sarsa(registry);
 }
 
 void add_pid_family(Registry& registry) {

@@ -261,7 +261,9 @@ Registry builtin_registry() {
   r.add_options(shared_learning_specs());
   add_builtin_families(r);
   add_model_based_families(r);
+  add_sarsa_family(r);
   add_pid_family(r);
+  add_saved_policy_family(r);
   add_builtin_presets(r);
   return r;
 }

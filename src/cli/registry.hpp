@@ -149,7 +149,8 @@ struct Registry {
   void check_declared(const std::vector<EntryOption>& options, const std::string& who) const;
 };
 
-/// The built-in registry: families qlearner, dyna, texplore, rmax, modelbased, pid;
+/// The built-in registry: families qlearner, dyna, texplore, rmax, modelbased, sarsa, pid,
+/// savedpolicy;
 /// environments mcar, car2to7, car7to2, carrandom.
 Registry builtin_registry();
 
@@ -165,8 +166,12 @@ void add_reference_envs(Registry& registry);
 void add_builtin_families(Registry& registry);
 /// Adds texplore, rmax and modelbased (families_model_based.cpp).
 void add_model_based_families(Registry& registry);
+/// Adds sarsa (families.cpp), after the model-based families, whose --lambda it shares.
+void add_sarsa_family(Registry& registry);
 /// Adds the car's PID baseline (families.cpp).
 void add_pid_family(Registry& registry);
+/// Adds savedpolicy (families_saved_policy.cpp): a --save checkpoint's agent, frozen.
+void add_saved_policy_family(Registry& registry);
 /// Adds the presets paper, car and car-lag (presets.cpp).
 void add_builtin_presets(Registry& registry);
 

@@ -77,6 +77,10 @@ class AnyAgent {
   virtual Action next_action(double reward, const State& s) = 0;
   virtual void last_action(double reward) = 0;
   [[nodiscard]] virtual Stats stats() const = 0;
+  /// The planner's greedy action at `s` (best_action: no exploration, nothing learned), for
+  /// `--agent savedpolicy`. @throws std::logic_error for an agent without one at hand (a
+  /// threaded agent, whose planner keeps planning, or the PID).
+  [[nodiscard]] virtual Action greedy_action(const State& s) const = 0;
   /// What went wrong in its background threads; empty for an agent without any.
   [[nodiscard]] virtual std::optional<ThreadedHealth> health() const = 0;
   /// Whether checkpoint() and restore() work for this agent (rtmba::Checkpointable).
@@ -113,6 +117,16 @@ class AgentBox final : public AnyAgent {
   void last_action(double reward) override { agent_.last_action(reward); }
 
   [[nodiscard]] Stats stats() const override { return agent_.stats(); }
+
+  [[nodiscard]] Action greedy_action(const State& s) const override {
+    if constexpr (requires { agent_.planner().best_action(s); }) {
+      return agent_.planner().best_action(s);
+    } else {
+      throw std::logic_error(
+          "this agent has no greedy policy to act from (only a sequential "
+          "agent's planner gives one)");
+    }
+  }
 
   [[nodiscard]] std::optional<ThreadedHealth> health() const override {
     if constexpr (requires { agent_.health(); }) {

@@ -58,8 +58,8 @@ TEST_CASE("cli every domain: each environment runs a few steps under every famil
   int runs = 0;
   for (const EnvEntry& env : r.envs) {
     for (const FamilyEntry& family : r.families) {
-      if (!accepts(family, env)) {
-        continue;
+      if (!accepts(family, env) || family.name == "savedpolicy") {
+        continue;  // savedpolicy needs a checkpoint to act from: cli_saved_policy_test.cpp
       }
       for (const std::vector<std::string>& extra : configurations(family.name)) {
         std::vector<std::string> args{"--agent",    family.name, "--env",  env.name,

@@ -153,8 +153,8 @@ TEST_CASE("cli registry: an entry's option is validated and refused for the othe
 
 TEST_CASE("cli registry: the built-in entries", "[cli]") {
   const auto r = rtmba::cli::builtin_registry();
-  CHECK(r.family_names() ==
-        std::vector<std::string>{"qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"});
+  CHECK(r.family_names() == std::vector<std::string>{"qlearner", "dyna", "texplore", "rmax",
+                                                     "modelbased", "sarsa", "pid", "savedpolicy"});
   CHECK(r.env_names() == std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom", "taxi",
                                                   "tworooms", "fourrooms", "energy", "fuelworld",
                                                   "cartpole", "stocks", "lightworld"});

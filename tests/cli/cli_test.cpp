@@ -57,8 +57,9 @@ TEST_CASE("cli: bad input exits 2 with a message naming the value and writes not
       {"run " + good + " --epsilon 1.5", "--epsilon is 1.5, expected a value in [0, 1]"},
       {"run " + good + " --alpha 0", "--alpha is 0, expected a value in (0, 1]"},
       {"run " + good + " --gamma -0.1", "--gamma is -0.1, expected a value in [0, 1]"},
-      {"run --agent sarsa --env mcar",
-       "--agent is 'sarsa', expected one of qlearner, dyna, texplore, rmax, modelbased, pid"},
+      {"run --agent qlambda --env mcar",
+       "--agent is 'qlambda', expected one of qlearner, dyna, texplore, rmax, modelbased, sarsa, "
+       "pid, savedpolicy"},
       {"run --agent dyna --env acrobot", "--env is 'acrobot', expected one of mcar, car2to7"},
       {"run " + good + " --nstates 0", "--nstates is 0, expected a value in [1, 1000000]"},
       {"run " + good + " --trials 0", "--trials is 0, expected a value in [1, 1000000]"},
