@@ -96,12 +96,15 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
 struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
-  static constexpr std::array<std::string_view, 3> kOptions{"--nmodels", "--max-experiences",
-                                                            "--instance-probability"};
-  static constexpr std::array<std::string_view, 3> kSettings = kOptions;
+  static constexpr std::array<std::string_view, 5> kOptions{
+      "--nmodels", "--max-experiences", "--instance-probability", "--reltrans", "--abstrans"};
+  static constexpr std::array<std::string_view, 5> kSettings = kOptions;
 
   static RandomForest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
-    return make_texplore_model(task, texplore_options(cfg, seed));
+    TexploreOptions o = texplore_options(cfg, seed);
+    // Relative transitions (--reltrans) unless --abstrans: the reference's reltrans default.
+    o.forest.relative = !cfg.flag("--abstrans");
+    return make_texplore_model(task, o);
   }
 };
 
@@ -439,7 +442,7 @@ std::vector<OptionSpec> model_based_specs() {
       OptionSpec{.name = "--lambda",
                  .kind = OptionKind::kReal,
                  .group = group,
-                 .help = "UCT eligibility-trace lambda",
+                 .help = "eligibility-trace lambda: UCT's, and Sarsa's trace decay per step",
                  .default_real = kDefaultUctLambda,
                  .limit = limits::kProbability},
       OptionSpec{.name = "--max-depth",
@@ -499,6 +502,17 @@ std::vector<OptionSpec> model_based_specs() {
                          "one tree does if none drew it)",
                  .default_real = kDefaultInstanceProbability,
                  .limit = limits::kProbability},
+      OptionSpec{.name = "--reltrans",
+                 .kind = OptionKind::kFlag,
+                 .group = group,
+                 .help = "forest: each feature's tree learns the change of the feature, next - "
+                         "s (relative transitions, the default, as TEXPLORE's)",
+                 .excludes = "--abstrans"},
+      OptionSpec{.name = "--abstrans",
+                 .kind = OptionKind::kFlag,
+                 .group = group,
+                 .help = "forest: each feature's tree learns the feature's next value (absolute "
+                         "transitions)"},
       OptionSpec{.name = "--m",
                  .kind = OptionKind::kInt,
                  .group = group,
