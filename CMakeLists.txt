@@ -37,6 +37,29 @@ target_include_directories(rtmba INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rtmba INTERFACE Boost::headers Threads::Threads)
 
+# ---- the optional MuJoCo component rtmba::mujoco (docs/mujoco.md) ------------------------------
+# MujocoEnv over any MJCF model and the MuJoCo tasks' baselines: header-only, on Debian's
+# libmujoco-dev (whose config needs libqhull-dev's headers) and nlohmann-json; its MJCF models
+# and descriptions are installed in share/rtmba/mujoco.
+find_package(mujoco CONFIG QUIET)
+option(RTMBA_WITH_MUJOCO "Build the MuJoCo component (needs libmujoco-dev and libqhull-dev)"
+  ${mujoco_FOUND})
+if(RTMBA_WITH_MUJOCO)
+  if(NOT mujoco_FOUND)
+    message(FATAL_ERROR "RTMBA_WITH_MUJOCO is ON but MuJoCo was not found "
+      "(apt-get install libmujoco-dev libqhull-dev)")
+  endif()
+  find_package(nlohmann_json 3.2 REQUIRED)
+  add_library(rtmba_mujoco INTERFACE)
+  add_library(rtmba::mujoco ALIAS rtmba_mujoco)
+  set_target_properties(rtmba_mujoco PROPERTIES EXPORT_NAME mujoco)
+  target_link_libraries(rtmba_mujoco INTERFACE rtmba mujoco::mujoco nlohmann_json::nlohmann_json)
+  # Where the project's MJCF models and descriptions are: the source tree's, or the installed.
+  target_compile_definitions(rtmba_mujoco INTERFACE
+    "$<BUILD_INTERFACE:RTMBA_MUJOCO_DATA_DIR=\"${PROJECT_SOURCE_DIR}/data/mujoco\">"
+    "$<INSTALL_INTERFACE:RTMBA_MUJOCO_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/rtmba/mujoco\">")
+endif()
+
 # ---- warnings for our own programs (tests, tools, examples, benchmarks); never exported ---------
 add_library(rtmba_warnings INTERFACE)
 target_compile_options(rtmba_warnings INTERFACE
@@ -55,7 +78,7 @@ if(RTMBA_BUILD_TESTS)
     RELATIVE "${PROJECT_SOURCE_DIR}/include" "${PROJECT_SOURCE_DIR}/include/rtmba/*.hpp")
   set(_rtmba_header_tus "")
   foreach(_h IN LISTS _rtmba_public_headers)
-    if(_h MATCHES "/detail/")
+    if(_h MATCHES "/detail/" OR (_h MATCHES "^rtmba/mujoco/" AND NOT RTMBA_WITH_MUJOCO))
       continue()
     endif()
     string(MAKE_C_IDENTIFIER "${_h}" _id)
@@ -65,6 +88,9 @@ if(RTMBA_BUILD_TESTS)
   endforeach()
   add_library(rtmba_headers_compile OBJECT ${_rtmba_header_tus})
   target_link_libraries(rtmba_headers_compile PRIVATE rtmba::rtmba rtmba_warnings)
+  if(RTMBA_WITH_MUJOCO)
+    target_link_libraries(rtmba_headers_compile PRIVATE rtmba::mujoco)
+  endif()
 endif()
 
 # ---- provenance of the programs' results: the commit and dirty flag (build tree only) ----------
@@ -143,6 +169,12 @@ if(RTMBA_INSTALL)
   install(FILES "${PROJECT_BINARY_DIR}/rtmbaConfig.cmake" "${PROJECT_BINARY_DIR}/rtmbaConfigVersion.cmake"
     DESTINATION "${RTMBA_CMAKE_DIR}")
   export(EXPORT rtmbaTargets NAMESPACE rtmba:: FILE "${PROJECT_BINARY_DIR}/rtmbaTargets.cmake")
+  # The optional component: find_package(rtmba COMPONENTS mujoco) gives rtmba::mujoco.
+  if(RTMBA_WITH_MUJOCO)
+    install(TARGETS rtmba_mujoco EXPORT rtmbaMujocoTargets)
+    install(EXPORT rtmbaMujocoTargets NAMESPACE rtmba:: DESTINATION "${RTMBA_CMAKE_DIR}")
+    install(DIRECTORY data/mujoco DESTINATION "${CMAKE_INSTALL_DATADIR}/rtmba")
+  endif()
   # The licence, and the docs/ the headers cite (docs/reference.md#..., docs/architecture.md#...).
   install(FILES LICENSE README.md DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtmba")
   install(DIRECTORY docs DESTINATION "${CMAKE_INSTALL_DATADIR}/doc/rtmba")

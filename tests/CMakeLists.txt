@@ -23,6 +23,10 @@ endif()
 # tests); tests/realtime/ runs threaded agents against a wall clock, alone, in the Release run only
 # (label realtime-slow).
 set(_rtmba_test_areas concepts util env model planner agent threaded experiment cli realtime)
+# tests/mujoco/: the MuJoCo component (docs/mujoco.md), with it only.
+if(RTMBA_WITH_MUJOCO)
+  list(APPEND _rtmba_test_areas mujoco)
+endif()
 foreach(_area IN LISTS _rtmba_test_areas)
   file(GLOB _all CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_test.cpp")
   file(GLOB _slow CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_area}/*_slow_test.cpp")
@@ -58,6 +62,14 @@ foreach(_area IN LISTS _rtmba_test_areas)
       add_dependencies(${_exe} rtmba_cli)
       # The registry tests run the command's code in-process over an extended registry.
       target_link_libraries(${_exe} PRIVATE rtmba_cli_lib)
+    endif()
+    if(_area STREQUAL "mujoco")
+      target_link_libraries(${_exe} PRIVATE rtmba::mujoco)
+      if(TARGET rtmba_cli)
+        target_compile_definitions(${_exe} PRIVATE "RTMBA_CLI_PATH=\"$<TARGET_FILE:rtmba_cli>\"")
+        add_dependencies(${_exe} rtmba_cli)
+        target_link_libraries(${_exe} PRIVATE rtmba_cli_lib)
+      endif()
     endif()
     # The real-clock run of the rtmba command (realtime/cli_realtime_slow_test.cpp).
     if(_area STREQUAL "realtime" AND TARGET rtmba_cli)
