@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -148,6 +149,10 @@ class MujocoEnv {
  public:
   /// @brief The largest number of discrete actions a description may declare.
   static constexpr int kMaxActions = 4096;
+  /// @brief The largest episode cap a description may declare (its "max_steps").
+  static constexpr int kMaxEpisodeSteps = 10'000'000;
+  /// @brief The most bins per feature a description's default grid may have (its "bins").
+  static constexpr int kMaxBins = 1000;
   /// @brief The name of save()'s section in a checkpoint.
   static constexpr std::string_view kCheckpointName = "MujocoEnv";
 
@@ -351,7 +356,7 @@ class MujocoEnv {
 
   /// @brief Reads what save() wrote; all or nothing.
   /// @throws CheckpointError if the model's sizes, the action count or the seed differ, or a
-  /// value is not finite.
+  /// value is not finite or the step count negative.
   void load(BinaryReader& r) {
     r.same_i64("MujocoEnv nq", model_->nq);
     r.same_i64("MujocoEnv nv", model_->nv);
@@ -362,9 +367,9 @@ class MujocoEnv {
     Rng rng = read_rng(r, "MujocoEnv generator");
     const double time = r.finite("MujocoEnv time");
     const std::int64_t steps = r.i64("MujocoEnv steps");
-    if (steps < 0 || steps > max_steps_) {
+    if (steps < 0 || steps > std::numeric_limits<int>::max()) {
       r.fail("MujocoEnv steps is " + std::to_string(steps) + ", expected 0 to " +
-             std::to_string(max_steps_));
+             std::to_string(std::numeric_limits<int>::max()));
     }
     std::vector<double> qpos, qvel, act, ctrl, warm;
     const auto get = [&](const char* what, int n, std::vector<double>& out) {
@@ -552,17 +557,18 @@ class MujocoEnv {
     max_steps_ = 1000;
     if (d.contains("max_steps")) {
       const double m = number(d["max_steps"], "max_steps");
-      if (m < 1 || m > 10'000'000 || m != std::floor(m)) {
-        fail("max_steps",
-             "is " + dump(d["max_steps"]) + ", expected a whole number in [1, 10000000]");
+      if (m < 1 || m > kMaxEpisodeSteps || m != std::floor(m)) {
+        fail("max_steps", "is " + dump(d["max_steps"]) + ", expected a whole number in [1, " +
+                              std::to_string(kMaxEpisodeSteps) + "]");
       }
       max_steps_ = static_cast<int>(m);
     }
     bins_ = 10;
     if (d.contains("bins")) {
       const double b = number(d["bins"], "bins");
-      if (b < 1 || b > 1000 || b != std::floor(b)) {
-        fail("bins", "is " + dump(d["bins"]) + ", expected a whole number in [1, 1000]");
+      if (b < 1 || b > kMaxBins || b != std::floor(b)) {
+        fail("bins", "is " + dump(d["bins"]) + ", expected a whole number in [1, " +
+                         std::to_string(kMaxBins) + "]");
       }
       bins_ = static_cast<int>(b);
     }
