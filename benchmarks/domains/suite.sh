@@ -9,7 +9,7 @@
 #          [--actrate HZ] [--budget S] [--jobs N] [--seed S] [--plot-only] [--resume]
 #          [--jobs-file FILE] [--checkpoint-every N]
 #   RTMBA_BIN    default build/release/rtmba; OUT_DIR default benchmarks/domains/results
-#   --envs       the domains (default: every --env of `rtmba run --help` but the car tasks)
+#   --envs       the domains (default: every --env of `rtmba run --help` but the car tasks and the MuJoCo ones, docs/mujoco.md)
 #   --families   of qlearner, dyna, rmax, modelbased, texplore_seq (TEXPLORE, sequential UCT at
 #                --rollouts per step: reproducible), texplore_threaded (TEXPLORE run by RTMBA at
 #                --actrate Hz, the world waiting no longer than a tick); default: all six
@@ -120,7 +120,7 @@ REGISTERED="$("${RTMBA_BIN}" run --help | sed -n 's/.*--env TEXT REQUIRED *Envir
 [[ -n "${REGISTERED}" ]] || { echo "error: no environments in ${RTMBA_BIN} run --help" >&2; exit 2; }
 if [[ -z "${ENVS}" ]]; then
   ENV_LIST=()
-  for e in ${REGISTERED}; do [[ "${e}" =~ ^car(2to7|7to2|random)$ ]] || ENV_LIST+=("${e}"); done
+  for e in ${REGISTERED}; do [[ "${e}" =~ ^(car(2to7|7to2|random)|mujoco.*)$ ]] || ENV_LIST+=("${e}"); done
 else
   IFS=, read -r -a ENV_LIST <<<"${ENVS}"
   for e in "${ENV_LIST[@]}"; do

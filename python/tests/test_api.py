@@ -17,9 +17,15 @@ CLI_EPISODE_KEYS = ["type", "trial", "episode", "return", "steps", "terminal", "
 
 def test_import_and_names():
     assert rtmba.__version__
-    assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"]
+    # With the MuJoCo component (docs/mujoco.md) its tasks and baselines follow.
+    mujoco = "mujoco" in rtmba.envs()
+    assert rtmba.families() == ["qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"] + (
+        ["mjcontrol"] if mujoco else [])
     assert rtmba.envs() == ["mcar", "car2to7", "car7to2", "carrandom", "taxi", "tworooms",
-                            "fourrooms", "energy", "fuelworld", "cartpole", "stocks", "lightworld"]
+                            "fourrooms", "energy", "fuelworld", "cartpole", "stocks",
+                            "lightworld"] + (
+        ["mujoco-pendulum", "mujoco-cartpole", "mujoco-cartpole-swingup", "mujoco-acrobot",
+         "mujoco-reacher", "mujoco"] if mujoco else [])
 
 
 def test_grid_domains_build_with_their_options():

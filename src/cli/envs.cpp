@@ -214,6 +214,9 @@ void add_builtin_envs(Registry& registry) {
           "car velocity control between random velocities in 0..11 m/s");
   add_grid_envs(registry);
   add_reference_envs(registry);
+#ifdef RTMBA_HAVE_MUJOCO
+  add_mujoco_envs(registry);
+#endif
 }
 
 }  // namespace rtmba::cli

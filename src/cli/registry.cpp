@@ -262,6 +262,9 @@ Registry builtin_registry() {
   add_builtin_families(r);
   add_model_based_families(r);
   add_pid_family(r);
+#ifdef RTMBA_HAVE_MUJOCO
+  add_mujoco_families(r);
+#endif
   add_builtin_presets(r);
   return r;
 }

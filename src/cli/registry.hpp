@@ -161,6 +161,12 @@ void add_grid_envs(Registry& registry);
 /// Adds the reference's domains not built on its grid world (envs_reference.cpp), after mcar,
 /// whose --stochastic and --deterministic they share.
 void add_reference_envs(Registry& registry);
+/// Adds the MuJoCo tasks and --env mujoco (envs_mujoco.cpp, built with the MuJoCo component
+/// only); called by add_builtin_envs last.
+void add_mujoco_envs(Registry& registry);
+/// Adds the MuJoCo tasks' control baselines, --agent mjcontrol (envs_mujoco.cpp, with the MuJoCo
+/// component only).
+void add_mujoco_families(Registry& registry);
 /// Adds the model-free families and the PID (families.cpp).
 void add_builtin_families(Registry& registry);
 /// Adds texplore, rmax and modelbased (families_model_based.cpp).

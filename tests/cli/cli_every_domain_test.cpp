@@ -64,6 +64,11 @@ TEST_CASE("cli every domain: each environment runs a few steps under every famil
       for (const std::vector<std::string>& extra : configurations(family.name)) {
         std::vector<std::string> args{"--agent",    family.name, "--env",  env.name,
                                       "--episodes", "3",         "--seed", "7"};
+#ifdef RTMBA_MUJOCO_DATA_DIR
+        if (env.name == "mujoco") {  // a user's own model: here the project's pendulum
+          args.insert(args.end(), {"--mjdesc", RTMBA_MUJOCO_DATA_DIR "/pendulum.json"});
+        }
+#endif
         args.insert(args.end(), extra.begin(), extra.end());
         std::string shown;
         for (const std::string& a : args) {

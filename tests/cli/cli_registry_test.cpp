@@ -153,11 +153,17 @@ TEST_CASE("cli registry: an entry's option is validated and refused for the othe
 
 TEST_CASE("cli registry: the built-in entries", "[cli]") {
   const auto r = rtmba::cli::builtin_registry();
-  CHECK(r.family_names() ==
-        std::vector<std::string>{"qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"});
-  CHECK(r.env_names() == std::vector<std::string>{"mcar", "car2to7", "car7to2", "carrandom", "taxi",
-                                                  "tworooms", "fourrooms", "energy", "fuelworld",
-                                                  "cartpole", "stocks", "lightworld"});
+  std::vector<std::string> families{"qlearner", "dyna", "texplore", "rmax", "modelbased", "pid"};
+  std::vector<std::string> envs{"mcar",      "car2to7",  "car7to2",   "carrandom",
+                                "taxi",      "tworooms", "fourrooms", "energy",
+                                "fuelworld", "cartpole", "stocks",    "lightworld"};
+#ifdef RTMBA_MUJOCO_DATA_DIR  // built with the MuJoCo component (docs/mujoco.md)
+  families.emplace_back("mjcontrol");
+  envs.insert(envs.end(), {"mujoco-pendulum", "mujoco-cartpole", "mujoco-cartpole-swingup",
+                           "mujoco-acrobot", "mujoco-reacher", "mujoco"});
+#endif
+  CHECK(r.family_names() == families);
+  CHECK(r.env_names() == envs);
   // A second entry of the same name, or one that accepts an undeclared option, is a bug.
   auto copy = r;
   rtmba::cli::EnvEntry dup;

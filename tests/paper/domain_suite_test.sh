@@ -23,7 +23,7 @@ mkdir -p "${WORK}"
 OUT="${WORK}/out"
 TINY=(--trials 1 --episodes 2 --rollouts 10 --actrate 100 --windows 1-2,3-5,6-10 --jobs 2)
 DOMAINS="$("${BIN}" run --help | sed -n 's/.*--env TEXT REQUIRED *Environment: \([^ ]*\) .*/\1/p' |
-  tr '|' '\n' | grep -Ev '^car(2to7|7to2|random)$' || true)"
+  tr '|' '\n' | grep -Ev '^(car(2to7|7to2|random)|mujoco.*)$' || true)"
 [[ -n "${DOMAINS}" ]] || fail "no domains in ${BIN} run --help"
 echo "${DOMAINS}" | grep -qx mcar || fail "mcar is not among the domains: ${DOMAINS}"
 N_DOMAINS="$(echo "${DOMAINS}" | wc -l)"
