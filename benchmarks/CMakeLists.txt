@@ -1,7 +1,7 @@
 if(NOT TARGET rtmba::rtmba)
   cmake_minimum_required(VERSION 3.22)
   project(rtmba_benchmarks LANGUAGES CXX)
-  find_package(rtmba CONFIG REQUIRED)
+  find_package(rtmba CONFIG REQUIRED OPTIONAL_COMPONENTS mujoco)
 endif()
 find_package(benchmark REQUIRED)
 
@@ -12,8 +12,15 @@ file(GLOB _rtmba_micro CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/micro/benc
 # output's context (rtmba_commit, rtmba_dirty: build_info_context.cpp).
 foreach(_src IN LISTS _rtmba_micro)
   get_filename_component(_stem "${_src}" NAME_WE)
+  # The MuJoCo simulator's speed, with the MuJoCo component only (docs/mujoco.md).
+  if(_stem STREQUAL "bench_mujoco" AND NOT TARGET rtmba::mujoco)
+    continue()
+  endif()
   add_executable(${_stem} "${_src}")
   target_link_libraries(${_stem} PRIVATE rtmba::rtmba benchmark::benchmark_main)
+  if(_stem STREQUAL "bench_mujoco")
+    target_link_libraries(${_stem} PRIVATE rtmba::mujoco)
+  endif()
   if(TARGET rtmba_build_info)
     target_sources(${_stem} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/build_info_context.cpp")
     target_link_libraries(${_stem} PRIVATE rtmba_build_info)
