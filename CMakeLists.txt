@@ -54,10 +54,10 @@ if(RTMBA_WITH_MUJOCO)
   add_library(rtmba::mujoco ALIAS rtmba_mujoco)
   set_target_properties(rtmba_mujoco PROPERTIES EXPORT_NAME mujoco)
   target_link_libraries(rtmba_mujoco INTERFACE rtmba mujoco::mujoco nlohmann_json::nlohmann_json)
-  # Where the project's MJCF models and descriptions are: the source tree's, or the installed.
+  # Where the project's MJCF models and descriptions are: the source tree's here; an installed
+  # package's rtmbaConfig.cmake sets its own share/rtmba/mujoco, wherever it was installed.
   target_compile_definitions(rtmba_mujoco INTERFACE
-    "$<BUILD_INTERFACE:RTMBA_MUJOCO_DATA_DIR=\"${PROJECT_SOURCE_DIR}/data/mujoco\">"
-    "$<INSTALL_INTERFACE:RTMBA_MUJOCO_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/rtmba/mujoco\">")
+    "$<BUILD_INTERFACE:RTMBA_MUJOCO_DATA_DIR=\"${PROJECT_SOURCE_DIR}/data/mujoco\">")
 endif()
 
 # ---- warnings for our own programs (tests, tools, examples, benchmarks); never exported ---------

@@ -112,6 +112,18 @@ if(RTMBA_INSTALL)
       --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
                       "-DCMAKE_BUILD_TYPE=Release"
       --test-command robot_controller 1)
+  # The MuJoCo component as an installed consumer finds it: find_package(rtmba COMPONENTS mujoco)
+  # and the installed task files (docs/mujoco.md).
+  if(RTMBA_WITH_MUJOCO)
+    add_test(NAME package:find_package_mujoco
+      COMMAND "${CMAKE_CTEST_COMMAND}"
+        --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/package_mujoco" "${PROJECT_BINARY_DIR}/package-mujoco-build"
+        --build-generator "${CMAKE_GENERATOR}"
+        --build-options "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}/pkg" "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+                        "-DCMAKE_BUILD_TYPE=Release"
+        --test-command rtmba_package_mujoco_consumer)
+    set_tests_properties(package:find_package_mujoco PROPERTIES FIXTURES_REQUIRED rtmba_pkg LABELS package TIMEOUT 300)
+  endif()
   # The study (research/) is never installed, and no installed header or doc links into it.
   add_test(NAME package:no_study
     COMMAND "${CMAKE_COMMAND}" "-DPREFIX=${PROJECT_BINARY_DIR}/pkg"

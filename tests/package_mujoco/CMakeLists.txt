@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.22)
+project(rtmba_package_mujoco_test LANGUAGES CXX)
+find_package(rtmba CONFIG REQUIRED COMPONENTS mujoco)
+add_executable(rtmba_package_mujoco_consumer main.cpp)
+target_link_libraries(rtmba_package_mujoco_consumer PRIVATE rtmba::mujoco)
