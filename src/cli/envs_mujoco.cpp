@@ -32,6 +32,7 @@ constexpr const char* kBaselineTrait = "mujoco-baseline";
 // tree's data/mujoco (a build tree), the install prefix's.
 std::vector<fs::path> data_dirs() {
   std::vector<fs::path> dirs;
+  // NOLINTNEXTLINE(concurrency-mt-unsafe): read while the registry is built, before any thread
   if (const char* env = std::getenv("RTMBA_MUJOCO_DATA"); env != nullptr && *env != '\0') {
     dirs.emplace_back(env);
   }

@@ -250,8 +250,10 @@ class MujocoEnv {
       }
     }
     for (int i = 0; i < model_->nu; ++i) {
-      data_->ctrl[i] =
-          mode_ == MujocoActionMode::kIncrements ? std::clamp(0.0, ctrl_lo_[i], ctrl_hi_[i]) : 0.0;
+      data_->ctrl[i] = mode_ == MujocoActionMode::kIncrements
+                           ? std::clamp(0.0, ctrl_lo_[static_cast<std::size_t>(i)],
+                                        ctrl_hi_[static_cast<std::size_t>(i)])
+                           : 0.0;
     }
     mj_forward(model_.get(), data_.get());
     steps_ = 0;
@@ -437,7 +439,7 @@ class MujocoEnv {
 
   static std::string dump(const nlohmann::json& j) { return j.dump(); }
 
-  double number(const nlohmann::json& j, const std::string& field) const {
+  [[nodiscard]] double number(const nlohmann::json& j, const std::string& field) const {
     if (!j.is_number()) {
       fail(field, "is " + dump(j) + ", expected a number");
     }
@@ -448,14 +450,15 @@ class MujocoEnv {
     return x;
   }
 
-  std::string text(const nlohmann::json& j, const std::string& field) const {
+  [[nodiscard]] std::string text(const nlohmann::json& j, const std::string& field) const {
     if (!j.is_string()) {
       fail(field, "is " + dump(j) + ", expected a name");
     }
     return j.get<std::string>();
   }
 
-  std::pair<double, double> range(const nlohmann::json& j, const std::string& field) const {
+  [[nodiscard]] std::pair<double, double> range(const nlohmann::json& j,
+                                                const std::string& field) const {
     if (!j.is_array() || j.size() != 2) {
       fail(field, "is " + dump(j) + ", expected [low, high]");
     }
@@ -467,7 +470,10 @@ class MujocoEnv {
     return {lo, hi};
   }
 
-  int id_of(int type, const std::string& name, const char* kind, const std::string& field) const {
+  [[nodiscard]] int id_of(int type,
+                          const std::string& name,
+                          const char* kind,
+                          const std::string& field) const {
     const int id = mj_name2id(model_.get(), type, name.c_str());
     if (id < 0) {
       fail(field, std::string("no ") + kind + " named '" + name + "' in " + cfg_.model.string());
@@ -476,7 +482,7 @@ class MujocoEnv {
   }
 
   // A hinge or slide joint (one qpos, one qvel).
-  int scalar_joint(const std::string& name, const std::string& field) const {
+  [[nodiscard]] int scalar_joint(const std::string& name, const std::string& field) const {
     const int j = id_of(mjOBJ_JOINT, name, "joint", field);
     const int type = model_->jnt_type[j];
     if (type != mjJNT_HINGE && type != mjJNT_SLIDE) {
@@ -496,9 +502,14 @@ class MujocoEnv {
       if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
         std::string list;
         for (const auto key : keys) {
-          list += (list.empty() ? "" : ", ") + std::string(key);
+          if (!list.empty()) {
+            list += ", ";
+          }
+          list += key;
         }
-        self.fail(field, "unknown key '" + k + "', expected one of " + list);
+        std::string message = "unknown key '" + k + "', expected one of ";
+        message += list;
+        self.fail(field, message);
       }
     }
   }
@@ -511,11 +522,11 @@ class MujocoEnv {
     std::string name;
   };
 
-  JointRef joint_ref(const nlohmann::json& j, const std::string& field) const {
+  [[nodiscard]] JointRef joint_ref(const nlohmann::json& j, const std::string& field) const {
     const bool pos = j.contains("qpos");
     const bool vel = j.contains("qvel");
     if (pos == vel) {
-      fail(field, "needs exactly one of \"qpos\" and \"qvel\" (a joint's name)");
+      fail(field, R"(needs exactly one of "qpos" and "qvel" (a joint's name))");
     }
     const std::string name = text(j[pos ? "qpos" : "qvel"], field + (pos ? ".qpos" : ".qvel"));
     const int jid = scalar_joint(name, field);
@@ -601,7 +612,7 @@ class MujocoEnv {
 
   void parse_actions(const nlohmann::json& a) {
     if (a.is_null()) {
-      fail("actions", "missing (\"levels\" or \"increments\" per actuator)");
+      fail("actions", R"(missing ("levels" or "increments" per actuator))");
     }
     only(a, {"mode", "levels", "steps"}, *this, "actions");
     const std::string mode = a.contains("mode") ? text(a["mode"], "actions.mode") : "levels";
@@ -610,8 +621,10 @@ class MujocoEnv {
     ctrl_hi_.assign(static_cast<std::size_t>(nu), 1e300);
     for (int i = 0; i < nu; ++i) {
       if (model_->actuator_ctrllimited[i] != 0) {
-        ctrl_lo_[static_cast<std::size_t>(i)] = model_->actuator_ctrlrange[2 * i];
-        ctrl_hi_[static_cast<std::size_t>(i)] = model_->actuator_ctrlrange[2 * i + 1];
+        ctrl_lo_[static_cast<std::size_t>(i)] =
+            model_->actuator_ctrlrange[static_cast<std::ptrdiff_t>(2) * i];
+        ctrl_hi_[static_cast<std::size_t>(i)] =
+            model_->actuator_ctrlrange[static_cast<std::ptrdiff_t>(2) * i + 1];
       }
     }
     const auto per_actuator = [&](const char* key) {
@@ -685,7 +698,7 @@ class MujocoEnv {
       }
       num_actions_ = 1 + 2 * nu;
     } else {
-      fail("actions.mode", "is '" + mode + "', expected \"levels\" or \"increments\"");
+      fail("actions.mode", "is '" + mode + R"(', expected "levels" or "increments")");
     }
     // The largest control magnitude of each actuator, for the control-cost term's range.
     for (int i = 0; i < nu; ++i) {
@@ -702,7 +715,7 @@ class MujocoEnv {
     }
   }
 
-  std::string actuator_name(int i) const {
+  [[nodiscard]] std::string actuator_name(int i) const {
     const char* n = mj_id2name(model_.get(), mjOBJ_ACTUATOR, i);
     return n != nullptr ? n : std::to_string(i);
   }
@@ -804,7 +817,7 @@ class MujocoEnv {
       const std::string field = "reward[" + std::to_string(i) + "]";
       const nlohmann::json& t = r[i];
       if (!t.is_object() || !t.contains("term")) {
-        fail(field, "is " + dump(t) + ", expected {\"term\": ..., \"weight\": ...}");
+        fail(field, "is " + dump(t) + R"(, expected {"term": ..., "weight": ...})");
       }
       MujocoRewardTerm term;
       const std::string kind = text(t["term"], field + ".term");
@@ -813,7 +826,7 @@ class MujocoEnv {
       }
       const auto need_range = [&] {
         if (!t.contains("range")) {
-          fail(field, "a \"" + kind + "\" term needs \"range\": [low, high] of its value");
+          fail(field, R"(a ")" + kind + R"(" term needs "range": [low, high] of its value)");
         }
         std::tie(term.lo, term.hi) = range(t["range"], field + ".range");
       };
@@ -825,7 +838,7 @@ class MujocoEnv {
         only(t, {"term", "weight", "joint"}, *this, field);
         term.term = MujocoTerm::kCos;
         if (!t.contains("joint")) {
-          fail(field, "a \"cos\" term needs \"joint\": a hinge joint's name");
+          fail(field, R"(a "cos" term needs "joint": a hinge joint's name)");
         }
         const std::string name = text(t["joint"], field + ".joint");
         const int j = scalar_joint(name, field);
@@ -839,7 +852,7 @@ class MujocoEnv {
         only(t, {"term", "weight", "site", "range"}, *this, field);
         term.term = MujocoTerm::kHeight;
         if (!t.contains("site")) {
-          fail(field, "a \"height\" term needs \"site\"");
+          fail(field, R"(a "height" term needs "site")");
         }
         term.index = id_of(mjOBJ_SITE, text(t["site"], field + ".site"), "site", field);
         need_range();
@@ -847,7 +860,7 @@ class MujocoEnv {
         only(t, {"term", "weight", "site", "to", "range"}, *this, field);
         term.term = MujocoTerm::kDistance;
         if (!t.contains("site") || !t.contains("to")) {
-          fail(field, "a \"distance\" term needs \"site\" and \"to\" (two sites)");
+          fail(field, R"(a "distance" term needs "site" and "to" (two sites))");
         }
         term.index = id_of(mjOBJ_SITE, text(t["site"], field + ".site"), "site", field);
         term.index2 = id_of(mjOBJ_SITE, text(t["to"], field + ".to"), "site", field);
@@ -869,7 +882,7 @@ class MujocoEnv {
         } else {
           term.term = MujocoTerm::kInside;
           if (!t.contains("within")) {
-            fail(field, "an \"inside\" term needs \"within\": [low, high]");
+            fail(field, R"(an "inside" term needs "within": [low, high])");
           }
           std::tie(term.within_lo, term.within_hi) = range(t["within"], field + ".within");
           term.lo = 0.0;
@@ -924,10 +937,10 @@ class MujocoEnv {
       case MujocoTerm::kCos:
         return std::cos(data_->qpos[t.index]);
       case MujocoTerm::kHeight:
-        return data_->site_xpos[3 * t.index + 2];
+        return data_->site_xpos[static_cast<std::ptrdiff_t>(3) * t.index + 2];
       case MujocoTerm::kDistance: {
-        const mjtNum* p = data_->site_xpos + 3 * t.index;
-        const mjtNum* q = data_->site_xpos + 3 * t.index2;
+        const mjtNum* p = data_->site_xpos + static_cast<std::ptrdiff_t>(3) * t.index;
+        const mjtNum* q = data_->site_xpos + static_cast<std::ptrdiff_t>(3) * t.index2;
         return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
                          (p[2] - q[2]) * (p[2] - q[2]));
       }
