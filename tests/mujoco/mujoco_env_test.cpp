@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -299,4 +300,34 @@ TEST_CASE("mujoco baselines: the PD reacher reaches the target within 2 s", "[mu
   rtmba::ReacherPdConfig bad;
   bad.levels = {{-1.0, 1.0}};
   CHECK_THROWS_WITH(rtmba::ReacherPd(bad), Catch::Contains("1 actuators' levels, expected 2"));
+}
+
+TEST_CASE("mujoco env: a user's model reads its sensors as features", "[mujoco]") {
+  // The pendulum with two sensors: the hinge's angle and the tip's position (3 readings).
+  const fs::path xml = fs::temp_directory_path() / "rtmba_mujoco_sensors.xml";
+  {
+    std::ifstream in(kData / "pendulum.xml");
+    std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    model.replace(model.find("</mujoco>"), 9,
+                  "<sensor><jointpos name='angle' joint='hinge'/>"
+                  "<framepos name='tip_pos' objtype='site' objname='tip'/></sensor></mujoco>");
+    std::ofstream(xml) << model;
+  }
+  nlohmann::json d = pendulum_description();
+  d["state"] = {{{"sensor", "angle"}, {"range", {-10, 10}}},
+                {{"sensor", "tip_pos"}, {"range", {-2, 2}}}};
+  MujocoEnv env({xml, {}, 1}, d, "test");
+  fs::remove(xml);
+  CHECK(env.bounds().num_features() == 4);
+  for (int t = 0; t < 20; ++t) {
+    env.apply(4);
+    const State s = env.sensation();
+    CHECK(s[0] == env.data().qpos[0]);  // the angle, unwrapped, of the state after the step
+    // The tip 0.5 m from the pivot at (0, 0, 1), at the hinge's angle.
+    CHECK(s[1] == Approx(0.5 * std::sin(s[0])).margin(1e-9));
+    CHECK(s[3] == Approx(1.0 + 0.5 * std::cos(s[0])).margin(1e-9));
+  }
+  d["state"][0]["sensor"] = "nosuch";
+  CHECK_THROWS_WITH(MujocoEnv({kData / "pendulum.xml", {}, 1}, d, "test"),
+                    Catch::Contains("no sensor named 'nosuch'"));
 }
