@@ -264,6 +264,9 @@ Registry builtin_registry() {
   add_sarsa_family(r);
   add_pid_family(r);
   add_saved_policy_family(r);
+#ifdef RTMBA_HAVE_MUJOCO
+  add_mujoco_families(r);
+#endif
   add_builtin_presets(r);
   return r;
 }
