@@ -8,6 +8,7 @@
 #include <chrono>
 #include <concepts>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -18,6 +19,7 @@
 #include <rtmba/defaults.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/limits.hpp>
+#include <rtmba/util/random.hpp>
 
 namespace rtmba {
 
@@ -70,6 +72,14 @@ concept CountsOverruns = requires(const C& c) {
 template <class C>
 concept MeasuresLateness = requires(const C& c) {
   { c.max_lateness() } -> std::convertible_to<double>;
+};
+
+/// @brief Optional clock hook: the largest jitter of the control period drawn in the episode in
+/// progress (BasicRealTime::max_period_jitter), or nothing when the clock has no jitter. The
+/// runner records it in EpisodeRecord::max_period_jitter.
+template <class C>
+concept JittersPeriod = requires(const C& c) {
+  { c.max_period_jitter() } -> std::convertible_to<std::optional<double>>;
 };
 
 /// @brief The time source of FixedRate: std::chrono::steady_clock, sleeping with
@@ -192,7 +202,8 @@ static_assert(MeasuresLateness<FixedRate>, "FixedRate must report its lateness")
 /// advance its time only when the agent has answered or waits on the time source itself.
 ///
 /// @par Thread safety
-/// The clock itself is read-only after construction; see Time for the time source.
+/// The clock itself is used by the world's thread only (its period jitter, set_period_jitter(),
+/// is drawn there); see Time for the time source.
 ///
 /// @code
 /// auto records = run_episodes(car, agent, cfg, NoObserver{}, RealTime(20.0));
@@ -219,8 +230,9 @@ class BasicRealTime {
         std::chrono::duration<double>(1.0 / (hz * speedup)));
   }
 
-  /// @brief Part of ClockPolicy; the runner's real-time loop keeps its own schedule.
-  void start_episode() {}
+  /// @brief Part of ClockPolicy (the runner's real-time loop keeps its own schedule); restarts
+  /// max_period_jitter().
+  void start_episode() { max_jitter_ = 0.0; }
 
   /// @brief Part of ClockPolicy; the runner's real-time loop keeps its own schedule.
   void tick() {}
@@ -237,6 +249,42 @@ class BasicRealTime {
   /// @brief The time source (shared by the world's thread and the agent's).
   [[nodiscard]] Time& time() { return time_; }
 
+  /// @brief Jitter of the control period, a fault of a real robot's clock (docs/faults.md): from
+  /// now on each period is drawn uniformly in [1 - fraction, 1 + fraction) times period(), from
+  /// a generator seeded with `seed`. 0 (the default) turns it off: every period is period() and
+  /// nothing is drawn.
+  /// @throws std::invalid_argument unless fraction is within limits::kPeriodJitter ([0, 1)).
+  void set_period_jitter(double fraction, std::uint64_t seed) {
+    detail::check_limit(fraction, limits::kPeriodJitter, "period_jitter", "RealTime");
+    jitter_ = fraction;
+    jitter_rng_.seed(seed);
+    max_jitter_ = 0.0;
+  }
+
+  /// @brief The jitter fraction (0: off).
+  [[nodiscard]] double period_jitter() const { return jitter_; }
+
+  /// @brief The wall time to the next tick: period(), or with jitter a period drawn around it.
+  /// Called by the runner's real-time loop on the world's thread only.
+  [[nodiscard]] typename Clock::duration next_period() {
+    if (jitter_ == 0.0) {
+      return period_;
+    }
+    const double f = jitter_ * (2.0 * uniform01(jitter_rng_) - 1.0);
+    const auto p = std::chrono::duration_cast<typename Clock::duration>(
+        std::chrono::duration<double>(period_) * (1.0 + f));
+    const double deviation = std::chrono::duration<double>(p - period_).count() /
+                             std::chrono::duration<double>(period_).count();
+    max_jitter_ = std::max(max_jitter_, deviation < 0.0 ? -deviation : deviation);
+    return p;
+  }
+
+  /// @brief With jitter, the largest |period / period() - 1| drawn since the episode started;
+  /// without, nothing.
+  [[nodiscard]] std::optional<double> max_period_jitter() const {
+    return jitter_ == 0.0 ? std::nullopt : std::optional<double>(max_jitter_);
+  }
+
   /// @brief Slowest world: 100 times slower than wall time.
   static constexpr double kMinSpeedup = limits::kSpeedup.lo;
   /// @brief Fastest world.
@@ -247,6 +295,11 @@ class BasicRealTime {
   double speedup_;
   Time time_;
   typename Clock::duration period_{};
+  // The jitter, its generator and the episode's largest deviation: used by the world's thread
+  // only (next_period(), start_episode()), so no lock.
+  double jitter_ = 0.0;
+  Rng jitter_rng_;
+  double max_jitter_ = 0.0;
 };
 
 /// @brief The RealTime clock policy on the steady clock (see BasicRealTime).

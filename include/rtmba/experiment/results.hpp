@@ -10,6 +10,7 @@
 /// library.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 
 #include <rtmba/types.hpp>
@@ -59,6 +60,12 @@ struct EpisodeRecord {
   /// The worst lateness of an answer past its deadline in this episode, in seconds of wall time
   /// (0 if none was late).
   double max_lateness_seconds = 0;
+  /// Readings the sensors lost in this episode (an environment with dropped readings, Faulty;
+  /// docs/faults.md); nothing for one without the fault.
+  std::optional<std::uint64_t> dropped_readings{};
+  /// RealTime with period jitter: the largest |period / nominal period - 1| of this episode's
+  /// ticks (docs/faults.md); nothing without jitter.
+  std::optional<double> max_period_jitter{};
 };
 
 /// @brief Mean, minimum and maximum of the returns of some episodes.

@@ -48,6 +48,14 @@ inline constexpr int kNoStepCap = std::numeric_limits<int>::max();
 /// @brief An observer with no hooks (the runner's default).
 struct NoObserver {};
 
+/// @brief Optional environment hook: the readings its sensors have lost so far (Faulty), or
+/// nothing for an environment without the fault. The runner records each episode's share in
+/// EpisodeRecord::dropped_readings.
+template <class E>
+concept CountsDroppedReadings = requires(const E& e) {
+  { e.dropped_readings() } -> std::convertible_to<std::optional<std::uint64_t>>;
+};
+
 /// @brief Optional observer hook: called before an episode's first action.
 template <class O>
 concept ObservesEpisodeStart = requires(O& o, int trial, int episode) {
@@ -143,6 +151,10 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
           overruns_before = static_cast<std::uint64_t>(clock.overruns());
         }
         clock.start_episode();
+        std::optional<std::uint64_t> dropped_before;
+        if constexpr (CountsDroppedReadings<E>) {
+          dropped_before = env.dropped_readings();
+        }
         const auto t0 = WallClock::now();
         EpisodeRecord rec;
         rec.trial = cfg.trial;
@@ -185,6 +197,15 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
         if constexpr (MeasuresLateness<Clock>) {
           rec.max_lateness_seconds = static_cast<double>(clock.max_lateness());
         }
+        if constexpr (JittersPeriod<Clock>) {
+          rec.max_period_jitter = clock.max_period_jitter();
+        }
+        if constexpr (CountsDroppedReadings<E>) {
+          const std::optional<std::uint64_t> dropped = env.dropped_readings();
+          if (dropped && dropped_before) {
+            rec.dropped_readings = *dropped - *dropped_before;
+          }
+        }
         env.reset();
         if constexpr (ObservesEpisodeEnd<O>) {
           observer.on_episode_end(rec);
@@ -197,8 +218,9 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
       using Time = std::remove_reference_t<decltype(clock.time())>;
       const auto play_with = [&](auto& caller) {
         run_all([&](EpisodeRecord& rec, const auto& apply) {
-          detail::realtime_episode(env, caller, clock.time(), clock.period(), max_steps, cfg.stop,
-                                   cfg.final_call_on_stop, latencies, rec, apply);
+          detail::realtime_episode(
+              env, caller, clock.time(), clock.period(), [&] { return clock.next_period(); },
+              max_steps, cfg.stop, cfg.final_call_on_stop, latencies, rec, apply);
         });
       };
       if constexpr (answers_at_once_v<A>) {

@@ -191,6 +191,16 @@ inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::
 /// (MountainCarConfig::delay, TwoRoomsConfig::delay, --delay): at most ten default episodes (each
 /// keeps that many states or actions).
 inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
+/// @brief Sensor noise of the fault wrapper (FaultConfig::noise_fraction, --sensor-noise): the
+/// standard deviation as a fraction of each feature's range, at most the whole range.
+inline constexpr Limit<double> kSensorNoise{0.0, 1.0};
+/// @brief Probability that a reading is dropped (FaultConfig::drop_rate, --drop-rate): below 1,
+/// so that some reading gets through.
+inline constexpr Limit<double> kDropRate{0.0, 1.0, false, true};
+/// @brief Jitter of the real-time clock's period (BasicRealTime::set_period_jitter,
+/// --period-jitter): each period is drawn uniformly within this fraction of the nominal one,
+/// below 1 so that a period stays positive.
+inline constexpr Limit<double> kPeriodJitter{0.0, 1.0, false, true};
 /// @brief Sectors of the stocks domain (StocksConfig::sectors, --nsectors): one action each, plus
 /// one to do nothing. Value iteration's work per step grows with the actions: with the random
 /// forest, 4 sectors of 3 stocks take about 7 minutes per 1000-step episode, 8 of 1 (the same

@@ -56,21 +56,22 @@ class InlineCaller {
 /// fills the deadline fields of `rec`; `apply(action, held)` applies one tick's action to the
 /// world and returns its reward (it counts the step into `rec` and reports it).
 ///
-/// Every `period` of `time` the world applies an action: the agent's answer if it came at or
-/// before that tick, else the held action (a deadline miss; before the episode's first answer,
-/// the idle action). An answer takes effect on the first tick after it arrives; the agent is then
-/// asked again with the state of that tick and the sum of the rewards of every tick since the
-/// state it last decided in, held ones included. When the episode ends on a tick (terminal, the
-/// step cap, or `stop`), a call still in progress is waited for at tick boundaries and its answer
-/// discarded; then the agent gets last_action(that sum) if terminal, else (unless stopped: a stop
-/// makes no final call unless `final_call_on_stop`) a discarded next_action(that sum, state),
-/// also through `caller` and
-/// waited for at tick boundaries.
-template <Environment E, class Caller, class Time, class Apply>
+/// Every period of `time` the world applies an action (`next_period()` gives each: the nominal
+/// `period`, or with jitter one drawn around it; lateness is judged against `period`): the agent's
+/// answer if it came at or before that tick, else the held action (a deadline miss; before the
+/// episode's first answer, the idle action). An answer takes effect on the first tick after it
+/// arrives; the agent is then asked again with the state of that tick and the sum of the rewards of
+/// every tick since the state it last decided in, held ones included. When the episode ends on a
+/// tick (terminal, the step cap, or `stop`), a call still in progress is waited for at tick
+/// boundaries and its answer discarded; then the agent gets last_action(that sum) if terminal, else
+/// (unless stopped: a stop makes no final call unless `final_call_on_stop`) a discarded
+/// next_action(that sum, state), also through `caller` and waited for at tick boundaries.
+template <Environment E, class Caller, class Time, class NextPeriod, class Apply>
 void realtime_episode(E& env,
                       Caller& caller,
                       Time& time,
                       typename Time::Clock::duration period,
+                      NextPeriod&& next_period,
                       int max_steps,
                       const std::stop_token& stop,
                       bool final_call_on_stop,
@@ -78,9 +79,9 @@ void realtime_episode(E& env,
                       EpisodeRecord& rec,
                       Apply&& apply) {
   using TimePoint = typename Time::Clock::time_point;
-  TimePoint tick = time.now() + period;  // when the world next applies an action
-  TimePoint asked = time.now();          // when the call in progress was made
-  TimePoint deadline = tick;             // the first tick after `asked`: the call's deadline
+  TimePoint tick = time.now() + next_period();  // when the world next applies an action
+  TimePoint asked = time.now();                 // when the call in progress was made
+  TimePoint deadline = tick;                    // the first tick after `asked`: the call's deadline
   const auto account = [&](const auto& answer) {
     latencies.add(answer.seconds);
     if (answer.at > deadline) {
@@ -112,7 +113,7 @@ void realtime_episode(E& env,
       actuator = answered ? held_action(env, actuator) : idle_action(env);
     }
     reward_since_asked += apply(actuator, !answer);
-    tick += period;
+    tick += next_period();
     if (env.terminal() || rec.steps >= max_steps || stop.stop_requested()) {
       break;
     }
@@ -133,7 +134,7 @@ void realtime_episode(E& env,
     decltype(caller.take(tick)) answer;
     while (!answer && caller.busy()) {
       time.sleep_until(tick);
-      tick += period;
+      tick += next_period();
       answer = caller.take(TimePoint::max());
     }
     return answer;
