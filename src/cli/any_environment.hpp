@@ -4,6 +4,7 @@
 // are compiled once and run in every environment, including ones added later.
 
 #include <concepts>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -29,6 +30,16 @@ concept CheckpointableEnvironment = requires(const E& ce, E& e, BinaryWriter& w,
   e.load(r);
 };
 
+/// A wrapper whose checkpoint section is named at run time by what it wraps (rtmba::Faulty):
+/// `checkpoint_name()` is empty when it cannot be saved, and then save() and load() throw
+/// std::logic_error.
+template <class E>
+concept NamesItsCheckpoint = requires(const E& ce, E& e, BinaryWriter& w, BinaryReader& r) {
+  { ce.checkpoint_name() } -> std::convertible_to<std::string>;
+  ce.save(w);
+  e.load(r);
+};
+
 /// An Environment holding any Environment `E` (moved in). own_grid() is the planning grid of `E`
 /// if it has one (a state_space() member), for describe_task().
 ///
@@ -42,6 +53,10 @@ class AnyEnvironment {
                     { env.state_space() } -> std::convertible_to<StateSpace>;
                   }) {
       grid_.emplace(env.state_space());
+    } else if constexpr (requires {
+                           { env.own_grid() } -> std::convertible_to<std::optional<StateSpace>>;
+                         }) {
+      grid_ = env.own_grid();  // a wrapper of an AnyEnvironment (Faulty)
     }
     impl_ = std::make_unique<Impl<E>>(std::move(env));
   }
@@ -70,11 +85,19 @@ class AnyEnvironment {
   /// The environment's action before a real-time agent's first answer (rtmba::idle_action).
   [[nodiscard]] Action idle_action() const { return impl_->idle_action(); }
 
+  /// The readings its sensors have lost so far (rtmba::Faulty::dropped_readings); nothing for
+  /// an environment without that fault.
+  [[nodiscard]] std::optional<std::uint64_t> dropped_readings() const {
+    return impl_->dropped_readings();
+  }
+
   /// The planning grid of the environment inside, if it has its own.
   [[nodiscard]] const std::optional<StateSpace>& own_grid() const { return grid_; }
 
-  /// The name of the environment's checkpoint section ("MountainCar"); empty if it has none
-  /// (not a CheckpointableEnvironment): save() and load() then throw std::logic_error.
+  /// The name of the environment's checkpoint section ("MountainCar"; a wrapper's, such as
+  /// Faulty's "Faults+MountainCar", from its checkpoint_name()); empty if it has none (neither a
+  /// CheckpointableEnvironment nor a wrapper of one): save() and load() then throw
+  /// std::logic_error.
   [[nodiscard]] std::string checkpoint_name() const { return impl_->checkpoint_name(); }
 
   /// Writes the environment's generator and episode state (E::save).
@@ -102,6 +125,7 @@ class AnyEnvironment {
     virtual std::vector<Experience> seed_experiences() = 0;
     [[nodiscard]] virtual Action held_action(Action last) const = 0;
     [[nodiscard]] virtual Action idle_action() const = 0;
+    [[nodiscard]] virtual std::optional<std::uint64_t> dropped_readings() const = 0;
     [[nodiscard]] virtual std::string checkpoint_name() const = 0;
     virtual void save(BinaryWriter& w) const = 0;
     virtual void load(BinaryReader& r) = 0;
@@ -135,16 +159,28 @@ class AnyEnvironment {
 
     [[nodiscard]] Action idle_action() const override { return rtmba::idle_action(env); }
 
+    [[nodiscard]] std::optional<std::uint64_t> dropped_readings() const override {
+      if constexpr (requires {
+                      { env.dropped_readings() } -> std::convertible_to<std::uint64_t>;
+                    }) {
+        return env.dropped_readings();
+      } else {
+        return std::nullopt;
+      }
+    }
+
     [[nodiscard]] std::string checkpoint_name() const override {
       if constexpr (CheckpointableEnvironment<E>) {
         return std::string(E::kCheckpointName);
+      } else if constexpr (NamesItsCheckpoint<E>) {
+        return env.checkpoint_name();
       } else {
         return {};
       }
     }
 
     void save(BinaryWriter& w) const override {
-      if constexpr (CheckpointableEnvironment<E>) {
+      if constexpr (CheckpointableEnvironment<E> || NamesItsCheckpoint<E>) {
         env.save(w);
       } else {
         static_cast<void>(w);
@@ -153,7 +189,7 @@ class AnyEnvironment {
     }
 
     void load(BinaryReader& r) override {
-      if constexpr (CheckpointableEnvironment<E>) {
+      if constexpr (CheckpointableEnvironment<E> || NamesItsCheckpoint<E>) {
         env.load(r);
       } else {
         static_cast<void>(r);

@@ -40,6 +40,12 @@ ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
   } else {
     throw UsageError("--clock is '" + cfg.clock + "', expected one of " + std::string(kClockNames));
   }
+  c.period_jitter = cfg.real("--period-jitter");
+  if (c.period_jitter != 0.0 && c.kind != ClockChoice::Kind::kRealTime) {
+    throw UsageError("--period-jitter " + str(c.period_jitter) +
+                     " applies only to --clock realtime (the world's period), got --clock " +
+                     c.name());
+  }
   if (c.kind == ClockChoice::Kind::kLockstep) {
     if (cfg.speedup_given) {
       throw UsageError("--speedup " + str(cfg.speedup) +

@@ -3,6 +3,7 @@
 // Which clock policy a run of `rtmba run` uses (--clock, --speedup), and at what rate: the world's
 // own control rate where it has one (the car's --hz), else --actrate.
 
+#include <cstdint>
 #include <string>
 
 #include "cli/run_config.hpp"
@@ -18,6 +19,10 @@ struct ClockChoice {
   Kind kind = Kind::kLockstep;
   double hz = 0.0;       ///< ticks per simulated second; 0 under lockstep
   double speedup = 1.0;  ///< how many times faster than wall time the world runs
+  /// --period-jitter: RealTime's period jitter (BasicRealTime::set_period_jitter); 0 = off
+  double period_jitter = 0.0;
+  /// the seed of the jitter's generator (add_faults: a stream of the environment's seed)
+  std::uint64_t jitter_seed = 0;
 
   /// "lockstep", "fixed" or "realtime", as --clock names them.
   [[nodiscard]] std::string name() const;
@@ -29,7 +34,8 @@ inline constexpr const char* kClockNames = "lockstep|fixed|realtime";
 /// The clock `cfg` asks for, or its default: real time at the environment's control rate where it
 /// has one (the car, for every agent, as the paper's car runs), else the fixed rate of --actrate
 /// for a threaded agent and lockstep for a sequential one (as the paper's Mountain Car runs).
-/// Throws UsageError for an unknown --clock, --speedup with lockstep, or a threaded agent's
+/// Throws UsageError for an unknown --clock, --speedup with lockstep, --period-jitter without
+/// --clock realtime, or a threaded agent's
 /// --actrate that contradicts the environment's control rate. `cfg.agent` and `cfg.env` must
 /// name entries of `registry`.
 ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg);

@@ -3,6 +3,7 @@
 
 #include <rtmba/version.hpp>
 
+#include "cli/faults.hpp"
 #include <rtmba_build_info.hpp>
 #include <unistd.h>
 
@@ -42,6 +43,7 @@ nlohmann::ordered_json config_json(const Registry& registry,
        cfg.trace.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(cfg.trace)}};
   const FamilyEntry& family = *registry.family(cfg.agent);
   registry.env(cfg.env)->config_fields(cfg, j);
+  write_fault_fields(cfg, j);
   family.config_fields(cfg, j);
   const bool threaded = family.threaded && family.threaded(cfg);
   j["threaded"] = threaded;
@@ -66,22 +68,31 @@ nlohmann::ordered_json episode_json(const EpisodeRecord& r) {
   for (const auto& [k, v] : r.agent_stats) {
     stats[k] = v;
   }
-  return {{"type", "episode"},
-          {"trial", r.trial},
-          {"episode", r.episode},
-          {"return", r.episode_return},
-          {"steps", r.steps},
-          {"terminal", r.terminal},
-          {"stopped", r.stopped},
-          {"wall_seconds", r.wall_seconds},
-          {"act_latency",
-           {{"p50", r.act_latency.p50}, {"p99", r.act_latency.p99}, {"max", r.act_latency.max}}},
-          {"deadline_misses", r.deadline_misses},
-          {"held_steps", r.held_steps},
-          {"late_answers", r.late_answers},
-          {"max_lateness", r.max_lateness_seconds},
-          {"clock_overruns", r.clock_overruns},
-          {"stats", std::move(stats)}};
+  nlohmann::ordered_json j = {
+      {"type", "episode"},
+      {"trial", r.trial},
+      {"episode", r.episode},
+      {"return", r.episode_return},
+      {"steps", r.steps},
+      {"terminal", r.terminal},
+      {"stopped", r.stopped},
+      {"wall_seconds", r.wall_seconds},
+      {"act_latency",
+       {{"p50", r.act_latency.p50}, {"p99", r.act_latency.p99}, {"max", r.act_latency.max}}},
+      {"deadline_misses", r.deadline_misses},
+      {"held_steps", r.held_steps},
+      {"late_answers", r.late_answers},
+      {"max_lateness", r.max_lateness_seconds},
+      {"clock_overruns", r.clock_overruns}};
+  // The faults' counts, only where the fault is on (docs/faults.md).
+  if (r.dropped_readings) {
+    j["dropped_readings"] = *r.dropped_readings;
+  }
+  if (r.max_period_jitter) {
+    j["max_period_jitter"] = *r.max_period_jitter;
+  }
+  j["stats"] = std::move(stats);
+  return j;
 }
 
 nlohmann::ordered_json step_json(const StepRecord& r) {

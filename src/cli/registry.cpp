@@ -8,6 +8,7 @@
 #include <utility>
 #include <variant>
 
+#include "cli/faults.hpp"
 #include "cli/text.hpp"
 
 namespace rtmba::cli {
@@ -258,6 +259,7 @@ std::string Registry::accepted_by(const std::string& option) const {
 Registry builtin_registry() {
   Registry r;
   add_builtin_envs(r);
+  add_fault_options(r);  // every environment above accepts the faults
   r.add_options(shared_learning_specs());
   add_builtin_families(r);
   add_model_based_families(r);

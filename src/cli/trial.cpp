@@ -3,6 +3,7 @@
 
 #include <rtmba/agent/texplore.hpp>
 
+#include "cli/faults.hpp"
 #include "cli/registry.hpp"
 
 namespace rtmba::cli {
@@ -20,6 +21,7 @@ Trial make_trial(const Registry& registry, const RunConfig& cfg, int trial) {
   const std::uint64_t env_seed = env_seed_of(cfg, static_cast<std::uint64_t>(cfg.seed), trial);
   BuiltEnv env = env_entry.build(cfg, env_seed);
   env.clock = choose_clock(registry, cfg);
+  add_faults(cfg, env, env_seed);
   nlohmann::ordered_json settings = {
       {"env_seed", env_seed}, {"agent_seed", seeds.agent}, {"env", env.settings}};
   return family.build(cfg, std::move(env), seeds.agent, trial, std::move(settings));

@@ -163,8 +163,13 @@ class AgentBox final : public AnyAgent {
       switch (clock.kind) {
         case ClockChoice::Kind::kFixed:
           return run_episodes(env, agent_, rc, obs, FixedRate(clock.hz * clock.speedup));
-        case ClockChoice::Kind::kRealTime:
-          return run_episodes(env, agent_, rc, obs, RealTime(clock.hz, clock.speedup));
+        case ClockChoice::Kind::kRealTime: {
+          RealTime real_time(clock.hz, clock.speedup);
+          if (clock.period_jitter != 0.0) {
+            real_time.set_period_jitter(clock.period_jitter, clock.jitter_seed);
+          }
+          return run_episodes(env, agent_, rc, obs, real_time);
+        }
         case ClockChoice::Kind::kLockstep:
           break;
       }
