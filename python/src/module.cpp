@@ -26,6 +26,7 @@
 #include <rtmba/experiment/runner.hpp>
 #include <rtmba/version.hpp>
 
+#include "cli/faults.hpp"
 #include "cli/output.hpp"
 #include "cli/registry.hpp"
 #include "cli/text.hpp"
@@ -289,7 +290,9 @@ struct BuiltinEnv {
   void build(std::uint64_t experiment_seed) {
     const cli::EnvEntry& entry = *registry().env(name);
     seed = experiment_seed;
-    cli::BuiltEnv b = entry.build(cfg, cli::env_seed_of(cfg, seed, trial));
+    const std::uint64_t env_seed = cli::env_seed_of(cfg, seed, trial);
+    cli::BuiltEnv b = entry.build(cfg, env_seed);
+    cli::add_faults(cfg, b, env_seed);  // sensor_noise, obs_delay, drop_rate (docs/faults.md)
     env = std::make_shared<cli::AnyEnvironment>(std::move(b.env));
     settings = std::move(b.settings);
     control_hz = b.control_hz;
@@ -540,6 +543,10 @@ cli::ClockChoice run_clock(const PyAgent& agent,
     cfg.speedup_given = true;
   }
   cli::ClockChoice c = cli::choose_clock(reg, cfg);
+  if (builtin != nullptr) {  // make_env's period_jitter, from a stream of its seed
+    c.jitter_seed = rtmba::derive_seed(
+        cli::env_seed_of(builtin->cfg, builtin->seed, builtin->trial), cli::kJitterSeedStream);
+  }
   if (hz) {
     if (c.kind == cli::ClockChoice::Kind::kLockstep) {
       throw std::invalid_argument(
@@ -596,7 +603,7 @@ py::list run(const py::object& env,
         "run: seed applies only to a Python environment (a built-in "
         "one is seeded by make_env, or by its reset(seed=...))");
   }
-  const cli::ClockChoice c = run_clock(agent, builtin, clock, speedup, hz);
+  const cli::ClockChoice clock_choice = run_clock(agent, builtin, clock, speedup, hz);
   RunControl control;
   std::optional<cli::AnyEnvironment> world;
   if (builtin != nullptr) {
@@ -640,6 +647,9 @@ py::list run(const py::object& env,
     rc.seed_agent = seed_agent && i == 0;
     rc.stop = control.next_episode();
     rc.final_call_on_stop = true;  // `truncated` ends the episode as a step cap does
+    // One episode per call: each gets its own stream of the period jitter.
+    cli::ClockChoice c = clock_choice;
+    c.jitter_seed = rtmba::derive_seed(clock_choice.jitter_seed, static_cast<std::uint64_t>(i));
     std::vector<EpisodeRecord> recs;
     {
       // Held for the episode, not across on_episode (which may call agent.stats()).

@@ -342,6 +342,11 @@ class BuiltinRunEnv {
 
   [[nodiscard]] Action idle_action() const { return env_->idle_action(); }
 
+  /// The readings its sensors have lost (make_env's drop_rate; docs/faults.md).
+  [[nodiscard]] std::optional<std::uint64_t> dropped_readings() const {
+    return env_->dropped_readings();
+  }
+
  private:
   cli::AnyEnvironment* env_;
   RunControl* control_;

@@ -24,12 +24,15 @@ def cli_episodes(tmp_path, args):
     ("dyna", {"deterministic": True}, {}, 4),
     ("qlearner", {}, {"epsilon": 0.2}, 3),  # the stochastic task: the env seed matters too
     ("texplore", {"deterministic": True}, {"planner": "uct", "rollouts": 10, "nmodels": 2}, 2),
+    # A real robot's faults (docs/faults.md), seeded from the environment's seed as in the CLI.
+    ("dyna", {"deterministic": True, "sensor_noise": 0.01, "obs_delay": 2, "drop_rate": 0.05}, {}, 3),
 ])
 def test_mountain_car_matches_the_cli(tmp_path, family, env_options, agent_options, episodes):
     seed = 11
     args = ["--agent", family, "--env", "mcar", "--episodes", str(episodes), "--seed", str(seed)]
     for k, v in {**env_options, **agent_options}.items():
-        args += ["--" + k] if v is True else ["--" + k, str(v)]
+        opt = "--" + k.replace("_", "-")
+        args += [opt] if v is True else [opt, str(v)]
     config, cli = cli_episodes(tmp_path, args)
     env = rtmba.make_env("mcar", seed=seed, **env_options)
     agent = rtmba.make_agent(family, env, seed=seed, **agent_options)
@@ -37,5 +40,6 @@ def test_mountain_car_matches_the_cli(tmp_path, family, env_options, agent_optio
     py = rtmba.run(env, agent, episodes)
     assert [r["return"] for r in py] == [r["return"] for r in cli]
     assert [r["steps"] for r in py] == [r["steps"] for r in cli]
+    assert [r.get("dropped_readings") for r in py] == [r.get("dropped_readings") for r in cli]
     counts = lambda stats: {k: v for k, v in stats.items() if "seconds" not in k}  # no timings
     assert [counts(r["stats"]) for r in py] == [counts(r["stats"]) for r in cli]
