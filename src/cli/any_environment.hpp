@@ -161,7 +161,9 @@ class AnyEnvironment {
 
     [[nodiscard]] std::optional<std::uint64_t> dropped_readings() const override {
       if constexpr (requires {
-                      { env.dropped_readings() } -> std::convertible_to<std::uint64_t>;
+                      {
+                        env.dropped_readings()
+                        } -> std::convertible_to<std::optional<std::uint64_t>>;
                     }) {
         return env.dropped_readings();
       } else {
