@@ -188,8 +188,9 @@ inline constexpr Limit<std::int64_t> kPlannerThreads{1, kMaxPlannerThreads};
 /// control_hz, RunnerConfig::max_steps): a step count that fits an int.
 inline constexpr Limit<std::int64_t> kEpisodeSteps{1, std::numeric_limits<int>::max()};
 /// @brief Mountain Car's observation delay and two rooms' action delay in steps
-/// (MountainCarConfig::delay, TwoRoomsConfig::delay, --delay): at most ten default episodes (each
-/// keeps that many states or actions).
+/// (MountainCarConfig::delay, TwoRoomsConfig::delay, --delay), and the fault wrapper's observation
+/// delay (FaultConfig::delay, --obs-delay): at most ten default episodes (each keeps that many
+/// states or actions).
 inline constexpr Limit<std::int64_t> kObservationDelay{0, 10'000};
 /// @brief Sensor noise of the fault wrapper (FaultConfig::noise_fraction, --sensor-noise): the
 /// standard deviation as a fraction of each feature's range, at most the whole range.
