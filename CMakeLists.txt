@@ -24,9 +24,11 @@ option(RTMBA_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 include(GNUInstallDirs)
 
 # What the public headers include, and nothing else: Boost's header-only libraries (CRC checks a
-# checkpoint) and the threads of ThreadedRTMBA.
+# checkpoint), Eigen (the least-squares fits of the M5 model trees' leaves) and the threads of
+# ThreadedRTMBA.
 find_package(Threads REQUIRED)
 find_package(Boost 1.74 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # ---- the library: header-only -------------------------------------------------------------------
 add_library(rtmba INTERFACE)
@@ -35,7 +37,7 @@ target_compile_features(rtmba INTERFACE cxx_std_20)
 target_include_directories(rtmba INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(rtmba INTERFACE Boost::headers Threads::Threads)
+target_link_libraries(rtmba INTERFACE Boost::headers Eigen3::Eigen Threads::Threads)
 
 # ---- warnings for our own programs (tests, tools, examples, benchmarks); never exported ---------
 add_library(rtmba_warnings INTERFACE)
