@@ -12,6 +12,7 @@ import rtmba
 # Sequential agents with an iteration budget (reproducible bit for bit), small enough to be fast.
 FAMILIES = [
     ("texplore", {"planner": "uct", "rollouts": 10, "nmodels": 2}),
+    ("texplore", {"model": "m5tree", "planner": "uct", "rollouts": 10, "nmodels": 2}),
     ("rmax", {"nstates": 10}),
     ("dyna", {}),
     ("qlearner", {"epsilon": 0.2}),

@@ -18,6 +18,7 @@
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/model/known_reward.hpp>
+#include <rtmba/model/m5_forest.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/model/tabular_model.hpp>
 #include <rtmba/planner/policy_iteration.hpp>
@@ -105,6 +106,23 @@ struct ForestChoice {
   }
 };
 
+// M5 model trees (the reference's m5tree): a linear model at each leaf; --nmodels trees per
+// forest, bagged as the random forest's.
+struct M5TreeChoice {
+  static constexpr std::array<std::string_view, 1> kNames{"m5tree"};
+  static constexpr std::string_view kType = "M5Forest";
+  static constexpr std::array<std::string_view, 2> kOptions{"--nmodels", "--instance-probability"};
+  static constexpr std::array<std::string_view, 2> kSettings = kOptions;
+
+  static M5Forest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
+    M5ForestConfig mc;
+    mc.num_trees = cfg.int32("--nmodels");
+    mc.instance_probability = cfg.real("--instance-probability");
+    mc.seed = derive_seed(seed, kModelSeedStream);
+    return {task.num_features(), task.num_actions, task.bounds, task.rewards, mc};
+  }
+};
+
 struct TabularChoice {
   static constexpr std::array<std::string_view, 1> kNames{"tabular"};
   static constexpr std::string_view kType = "TabularModel";
@@ -122,7 +140,7 @@ struct TabularChoice {
   }
 };
 
-using ModelChoices = std::tuple<ForestChoice, TabularChoice>;
+using ModelChoices = std::tuple<ForestChoice, M5TreeChoice, TabularChoice>;
 
 // ---- planners ---------------------------------------------------------------------------------
 
@@ -410,12 +428,14 @@ struct ModelBased {
 std::vector<OptionSpec> model_based_specs() {
   const std::string group = "Model-based";
   return {
-      OptionSpec{.name = "--model",
-                 .kind = OptionKind::kText,
-                 .group = group,
-                 .help = join(choice_names<ModelChoices>(), "|") +
-                         " (default: tabular for rmax, else the random forest)",
-                 .choices = choice_names<ModelChoices>()},
+      OptionSpec{
+          .name = "--model",
+          .kind = OptionKind::kText,
+          .group = group,
+          .help = join(choice_names<ModelChoices>(), "|") +
+                  " (default: tabular for rmax, else the random forest; m5tree: M5 model trees, a "
+                  "linear model at each leaf)",
+          .choices = choice_names<ModelChoices>()},
       OptionSpec{.name = "--planner",
                  .kind = OptionKind::kText,
                  .group = group,
@@ -489,16 +509,17 @@ std::vector<OptionSpec> model_based_specs() {
       OptionSpec{.name = "--nmodels",
                  .kind = OptionKind::kInt,
                  .group = group,
-                 .help = "forest: trees per forest",
+                 .help = "forest, m5tree: trees per forest",
                  .default_integer = kDefaultNumTrees,
                  .limit = limits::kForestTrees},
-      OptionSpec{.name = "--instance-probability",
-                 .kind = OptionKind::kReal,
-                 .group = group,
-                 .help = "forest: the probability that each tree learns an experience (bagging; "
-                         "one tree does if none drew it)",
-                 .default_real = kDefaultInstanceProbability,
-                 .limit = limits::kProbability},
+      OptionSpec{
+          .name = "--instance-probability",
+          .kind = OptionKind::kReal,
+          .group = group,
+          .help = "forest, m5tree: the probability that each tree learns an experience (bagging; "
+                  "one tree does if none drew it)",
+          .default_real = kDefaultInstanceProbability,
+          .limit = limits::kProbability},
       OptionSpec{.name = "--m",
                  .kind = OptionKind::kInt,
                  .group = group,

@@ -111,6 +111,13 @@ TEST_CASE("cli checkpoint: forest + UCT, 10 episodes, --save, --load, 10 more = 
                          kCar);
 }
 
+TEST_CASE("cli checkpoint: M5 model trees + UCT resume exactly", "[cli]") {
+  check_exact_resume("m5_uct",
+                     "run --agent texplore --model m5tree --planner uct --rollouts 2 --nmodels 2 "
+                     "--nstates 4 --seed 3" +
+                         kCar);
+}
+
 TEST_CASE("cli checkpoint: forest + value iteration resumes exactly", "[cli]") {
   check_exact_resume("forest_vi",
                      "run --agent modelbased --nmodels 1 --nstates 3 --gamma 0.9 --seed 4" + kCar);

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include <cmath>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -205,4 +206,16 @@ TEST_CASE("M5Forest: bad settings are refused naming the value and the limit", "
   cfg = {};
   cfg.num_trees = 0;
   CHECK_THROWS_WITH(mountain_car_m5(cfg), Catch::Contains("num_trees"));
+}
+
+TEST_CASE("M5Forest: a linear leaf queried far outside the bounds predicts finite values",
+          "[model][m5]") {
+  M5Forest m = one_tree(1);
+  m.update(reward_data({0.0, 1.0, 2.0, 3.0}, 1, [](double x, int /*a*/) { return 5.0 * x; }));
+  REQUIRE(m.tree(kReward, 0).num_linear_leaves() == 1);
+  // Queries are clamped into [0 - 3, 3 + 3] as the experiences are: 5 * 6 = 30.
+  CHECK(m.predict(st(std::numeric_limits<double>::max()), 0).reward == Approx(30.0));
+  rtmba::Rng rng = rtmba::make_rng(2);
+  CHECK(m.sample(st(-std::numeric_limits<double>::max()), 0, rng).reward ==
+        Approx(-15.0).margin(1e-9));
 }

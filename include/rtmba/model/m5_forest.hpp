@@ -74,7 +74,9 @@ struct M5ForestConfig {
 /// non-empty tree per forest uniformly and its value (termination: above 0.5).
 ///
 /// An empty forest predicts no change, reward 0 and no termination; `known` is false until every
-/// forest has data. Copies share every node and the experience table.
+/// forest has data. The trees see a query clamped into the bounds widened by their width, as the
+/// experiences are learned (docs/models.md#bounded-models), so every prediction of a finite query
+/// is finite. Copies share every node and the experience table.
 ///
 /// @par Thread safety
 /// Thread-compatible: const members may run concurrently; update() needs exclusive access.
@@ -148,8 +150,9 @@ class M5Forest {
     bool known = store_.size() > 0;
     double conf_sum = 0.0;
     std::vector<double> values;
+    const State q = query(s);
     for (int l = 0; l < num_features_ + 2; ++l) {
-      tree_values(l, s, a, values);
+      tree_values(l, q, a, values);
       known = known && !values.empty();
       conf_sum += agreement(l, values);
       std::vector<Weighted> dist = merged(l, values);
@@ -183,24 +186,26 @@ class M5Forest {
   }
 
   /// @brief One outcome for (s, a): per forest one non-empty tree uniformly and its value;
-  /// the features in order, then the reward, then termination. Does not allocate.
+  /// the features in order, then the reward, then termination. Does not allocate (for states of
+  /// up to State's inline size).
   /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
     detail::check_state(s, num_features_, "M5Forest::sample");
     detail::check_action(a, num_actions_, "M5Forest::sample");
     Outcome o;
     o.next = s;
+    const State q = query(s);
     for (int l = 0; l < num_features_; ++l) {
       if (const M5Tree* t = pick_tree(l, rng); t != nullptr) {
-        const double v = t->predict(s, a, cfg_.smoothing);
+        const double v = t->predict(q, a, cfg_.smoothing);
         o.next[l] = cfg_.relative ? detail::saturate(s[l] + v) : v;
       }
     }
     if (const M5Tree* t = pick_tree(num_features_, rng); t != nullptr) {
-      o.reward = t->predict(s, a, cfg_.smoothing);
+      o.reward = t->predict(q, a, cfg_.smoothing);
     }
     if (const M5Tree* t = pick_tree(num_features_ + 1, rng); t != nullptr) {
-      o.terminal = t->predict(s, a, cfg_.smoothing) > 0.5;
+      o.terminal = t->predict(q, a, cfg_.smoothing) > 0.5;
     }
     return o;
   }
@@ -327,6 +332,17 @@ class M5Forest {
     double value = 0.0;
     double weight = 0.0;
   };
+
+  // The query as the trees see it: clamped into the bounds widened by their width, as what they
+  // learned was, so a linear leaf never extrapolates a finite query to an infinite value.
+  [[nodiscard]] State query(const State& s) const {
+    State q = s;
+    bool clamped = false;
+    for (int f = 0; f < num_features_; ++f) {
+      q[f] = detail::clamp_into(s[f], bounds_.min[f], bounds_.max[f], clamped);
+    }
+    return q;
+  }
 
   [[nodiscard]] double range_of(int l) const {
     if (l < num_features_) {
