@@ -1,21 +1,25 @@
 // SPDX-License-Identifier: MIT
 // RandomForest on Mountain Car at 1k, 10k and 100k stored experiences: batch update (10, 100),
-// predict, sample, copy, and memory per experience (issue 3).
+// predict, sample, copy, and memory per experience (issue 3); and beside it the M5 model trees'
+// forest (M5Forest, `--model m5tree`) on the same experiences (issue 30).
 #include <algorithm>
 #include <cstddef>
 #include <map>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
 #include <rtmba/env/mountain_car.hpp>
+#include <rtmba/model/m5_forest.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/util/random.hpp>
 
 namespace {
 
 using rtmba::Experience;
+using rtmba::M5Forest;
 using rtmba::RandomForest;
 
 constexpr std::size_t kBuildBatch = 100;     // batch size used to grow the base models
@@ -39,22 +43,28 @@ std::vector<Experience> transitions(std::size_t n, std::uint64_t seed) {
   return out;
 }
 
-// The base model with n experiences, built once per process (the 100k one takes a while).
-const RandomForest& base_model(std::size_t n) {
-  static std::map<std::size_t, std::unique_ptr<RandomForest>> cache;
+// The base model with n experiences, built once per process (the 100k one takes a while): the
+// random forest in batches of kBuildBatch; the M5 forest, which rebuilds a tree whole whenever a
+// batch holds an instance it mispredicts, from all n at once (the same n experiences: the same
+// trees as built in batches, up to the split-point draws).
+template <class M>
+const M& base_model(std::size_t n) {
+  static std::map<std::size_t, std::unique_ptr<M>> cache;
   auto& slot = cache[n];
   if (!slot) {
     rtmba::MountainCar env;
-    slot = std::make_unique<RandomForest>(2, 3, env.bounds(), env.reward_range());
+    slot = std::make_unique<M>(2, 3, env.bounds(), env.reward_range());
     const auto data = transitions(n, 1);
-    for (std::size_t i = 0; i < n; i += kBuildBatch) {
-      slot->update(std::span<const Experience>(data).subspan(i, std::min(kBuildBatch, n - i)));
+    const std::size_t step = std::is_same_v<M, M5Forest> ? n : kBuildBatch;
+    for (std::size_t i = 0; i < n; i += step) {
+      slot->update(std::span<const Experience>(data).subspan(i, std::min(step, n - i)));
     }
   }
   return *slot;
 }
 
-void add_size_counters(benchmark::State& state, const RandomForest& m) {
+template <class M>
+void add_size_counters(benchmark::State& state, const M& m) {
   const rtmba::Stats s = m.stats();
   state.counters["experiences"] = s.at("model_experiences");
   state.counters["nodes"] = s.at("model_nodes");
@@ -65,13 +75,14 @@ void add_size_counters(benchmark::State& state, const RandomForest& m) {
 // batches until the model has grown by about 10% (at most kStreamBatches), then restarts from a
 // copy of the base model (untimed). The mean thus includes the occasional larger rebuild while
 // the model stays near its nominal size.
+template <class M>
 void BM_Update(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const auto batch = static_cast<std::size_t>(state.range(1));
-  const RandomForest& base = base_model(n);
+  const M& base = base_model<M>(n);
   const std::size_t cycle = std::clamp<std::size_t>(n / 10 / batch, 1, kStreamBatches);
   const auto stream = transitions(batch * cycle, 2);
-  RandomForest m = base;
+  M m = base;
   std::size_t k = 0;
   for (auto _ : state) {
     if (k == cycle) {
@@ -89,8 +100,9 @@ void BM_Update(benchmark::State& state) {
   add_size_counters(state, base);
 }
 
+template <class M>
 void BM_Predict(benchmark::State& state) {
-  const RandomForest& m = base_model(static_cast<std::size_t>(state.range(0)));
+  const M& m = base_model<M>(static_cast<std::size_t>(state.range(0)));
   const auto probes = transitions(1024, 3);
   std::size_t k = 0;
   double outcomes = 0.0;
@@ -103,8 +115,9 @@ void BM_Predict(benchmark::State& state) {
   state.counters["outcomes"] = outcomes / static_cast<double>(state.iterations());
 }
 
+template <class M>
 void BM_Sample(benchmark::State& state) {
-  const RandomForest& m = base_model(static_cast<std::size_t>(state.range(0)));
+  const M& m = base_model<M>(static_cast<std::size_t>(state.range(0)));
   const auto probes = transitions(1024, 4);
   rtmba::Rng rng = rtmba::make_rng(5);
   std::size_t k = 0;
@@ -114,10 +127,11 @@ void BM_Sample(benchmark::State& state) {
   }
 }
 
+template <class M>
 void BM_Copy(benchmark::State& state) {
-  const RandomForest& m = base_model(static_cast<std::size_t>(state.range(0)));
+  const M& m = base_model<M>(static_cast<std::size_t>(state.range(0)));
   for (auto _ : state) {
-    RandomForest copy = m;
+    M copy = m;
     benchmark::DoNotOptimize(copy);
   }
   add_size_counters(state, m);
@@ -125,9 +139,39 @@ void BM_Copy(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Update)
+BENCHMARK_TEMPLATE(BM_Update, RandomForest)
     ->ArgsProduct({{1000, 10000, 100000}, {10, 100}})
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Predict)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kNanosecond);
-BENCHMARK(BM_Sample)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kNanosecond);
-BENCHMARK(BM_Copy)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_Update, M5Forest)
+    ->ArgsProduct({{1000, 10000, 100000}, {10, 100}})
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_Predict, RandomForest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kNanosecond);
+BENCHMARK_TEMPLATE(BM_Predict, M5Forest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kNanosecond);
+BENCHMARK_TEMPLATE(BM_Sample, RandomForest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kNanosecond);
+BENCHMARK_TEMPLATE(BM_Sample, M5Forest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kNanosecond);
+BENCHMARK_TEMPLATE(BM_Copy, RandomForest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_Copy, M5Forest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMicrosecond);
