@@ -284,7 +284,8 @@ class M5Tree {
       for (int j = 0; j < ctx.num_features; ++j) {
         v += n->coef[static_cast<std::size_t>(j)] * ctx.store->feature(id, j);
       }
-      v += n->coef[static_cast<std::size_t>(ctx.num_features + ctx.store->action(id))];
+      v += n->coef[static_cast<std::size_t>(ctx.num_features) +
+                   static_cast<std::size_t>(ctx.store->action(id))];
     }
     return v;
   }
