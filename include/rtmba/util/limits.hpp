@@ -144,6 +144,10 @@ inline constexpr Limit<std::int64_t> kRolloutDepth{0, 100'000};
 /// action taken in turn (UCTConfig::root_tries, --root-tries): a million per action is more than
 /// the largest per-step budget, and each such rollout is an ordinary one.
 inline constexpr Limit<std::int64_t> kRootTries{0, 1'000'000};
+/// @brief The actions a delayed-UCT state remembers (ActionHistory, --history): each one
+/// multiplies the planning grid by |A| + 1 and adds |A| inputs to the model (the grid's own limit
+/// of 2^40 cells may refuse a long history first).
+inline constexpr Limit<std::int64_t> kHistory{0, 10};
 /// @brief Value iteration's sweeps per plan() (ValueIterationConfig::max_sweeps).
 inline constexpr Limit<std::int64_t> kSweeps{1, 1'000'000'000};
 
