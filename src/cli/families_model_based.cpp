@@ -9,12 +9,14 @@
 // add a planner: one struct and its name in PlannerChoices (plus its tests).
 #include <algorithm>
 #include <array>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <tuple>
 #include <utility>
 
+#include <rtmba/agent/action_history.hpp>
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/model/known_reward.hpp>
@@ -201,11 +203,115 @@ struct ParallelUctChoice : UctChoice {
   static constexpr bool kThreaded = true;
 };
 
+// UCT over states extended with the last --history actions (the reference's PO_ETUCT,
+// rtmba/agent/action_history.hpp): the agent, the model and the grid are those of the extended
+// state (build_history()).
+struct DelayedUctChoice : UctChoice {
+  static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
+  static constexpr bool kHistory = true;
+  static constexpr std::array<std::string_view, 9> kOptions{
+      "--actrate",        "--lambda",   "--max-depth",    "--root-tries", "--uct-query",
+      "--initial-values", "--rollouts", "--ucb-constant", "--history"};
+  static constexpr std::array<std::string_view, 7> kSettings{
+      "--lambda",         "--max-depth", "--root-tries", "--uct-query",
+      "--initial-values", "--actrate",   "--history"};
+};
+
+// Delayed UCT in background threads (the reference's PO_ParallelETUCT).
+struct DelayedParallelUctChoice : DelayedUctChoice {
+  static constexpr std::array<std::string_view, 2> kNames{"delayed-parallel-uct",
+                                                          "delayedparalleluct"};
+  static constexpr bool kThreaded = true;
+};
+
 using PlannerChoices = std::tuple<ValueIterationChoice,
                                   PolicyIterationChoice,
                                   PrioritizedSweepingChoice,
                                   UctChoice,
-                                  ParallelUctChoice>;
+                                  ParallelUctChoice,
+                                  DelayedUctChoice,
+                                  DelayedParallelUctChoice>;
+
+template <class PC>
+inline constexpr bool kTakesHistory = requires {
+  requires PC::kHistory;
+};
+
+// A function of the task's state called with an extended state: given its first `features`
+// features.
+template <class R, class... Rest>
+std::function<R(const State&, Rest...)> on_task_state(std::function<R(const State&, Rest...)> f,
+                                                      int features) {
+  if (!f) {
+    return f;
+  }
+  return [f = std::move(f), features](const State& x, Rest... rest) {
+    State s(features);
+    std::copy(x.begin(), x.begin() + features, s.begin());
+    return f(s, rest...);
+  };
+}
+
+// The task of the model's input with --history N: the state, then N one-hot actions.
+TaskDescription history_input_task(const TaskDescription& task, int length) {
+  TaskDescription t = task;
+  t.bounds = ActionHistory::input_bounds(task.bounds, length, task.num_actions);
+  t.grid = ActionHistory::input_grid(task.grid, length, task.num_actions);
+  t.return_bound = on_task_state(task.return_bound, task.num_features());
+  return t;
+}
+
+// The task of the extended state with --history N: the state, then the last N actions.
+TaskDescription history_task(const TaskDescription& task, int length) {
+  TaskDescription t = task;
+  t.bounds = ActionHistory::extended_bounds(task.bounds, length, task.num_actions);
+  t.grid = ActionHistory::extended_grid(task.grid, length, task.num_actions);
+  t.return_bound = on_task_state(task.return_bound, task.num_features());
+  return t;
+}
+
+// bind_agent() for delayed UCT: the agent built for the extended task, run behind an
+// ActionHistoryAgent that extends the environment's states of `features` features.
+template <Model M, PlannerFor<M> P>
+Trial bind_history(const RunConfig& cfg,
+                   const AgentRun& run,
+                   BuiltEnv env,
+                   const TaskDescription& task,
+                   int features,
+                   M model,
+                   P planner,
+                   Json settings,
+                   const std::string& name) {
+  const ActionHistory history(model.length(), task.num_actions);
+  if (run.threaded) {
+    const int threads = cfg.int32("--planner-threads");
+    settings["agent"]["type"] = "ActionHistoryAgent<ThreadedRTMBA<" + name + ">>";
+    settings["agent"]["planner_threads"] = threads;
+    return bind_trial(
+        std::move(env.env),
+        [&] {
+          return ActionHistoryAgent<ThreadedRTMBA<M, P>>(features, history, [&] {
+            ThreadedConfig tc;
+            tc.planner_threads = threads;
+            return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
+          });
+        },
+        run.trial, cfg.episodes, std::move(settings), env.clock);
+  }
+  settings["agent"]["type"] = "ActionHistoryAgent<SequentialAgent<" + name + ">>";
+  if (!run.budget_settings.is_null()) {
+    settings["agent"]["budget"] = run.budget_settings;
+  }
+  return bind_trial(
+      std::move(env.env),
+      [&] {
+        return ActionHistoryAgent<SequentialAgent<M, P>>(features, history, [&] {
+          return assemble_sequential(std::move(model), std::move(planner), task, run.seed,
+                                     run.budget);
+        });
+      },
+      run.trial, cfg.episodes, std::move(settings), env.clock);
+}
 
 // ---- lookups over the choices -----------------------------------------------------------------
 
@@ -316,27 +422,45 @@ struct ModelBased {
       }
       task.return_bound = env.return_bound;
     }
+    // --history N (delayed UCT): the model learns from the state and the last N actions one-hot.
+    const int history = planner_takes(cfg, "--history") ? cfg.int32("--history") : 0;
+    const TaskDescription model_task = history > 0 ? history_input_task(task, history) : task;
+    RewardFunction reward = known ? env.known_reward : RewardFunction{};
+    if (history > 0) {
+      reward = on_task_state(std::move(reward), task.num_features());
+    }
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
       settings["agent"]["known_reward"] = known;
       write_options(cfg, MC::kSettings, settings["agent"]);
-      KnownReward model(MC::make(cfg, task, seed), known ? env.known_reward : RewardFunction{});
-      using M = decltype(model);
+      using M = KnownReward<decltype(MC::make(cfg, model_task, seed))>;
+      M model(MC::make(cfg, model_task, seed), reward);
       with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
         using PC = decltype(pc);
         settings["agent"]["planner"] = effective_planner(cfg);
         settings["agent"]["gamma"] = cfg.real("--gamma");
-        settings["agent"]["state_space"] = describe(task.grid);
+        // Delayed UCT plans on the grid of the extended state.
+        const TaskDescription planning = kTakesHistory<PC> ? history_task(task, history) : task;
+        settings["agent"]["state_space"] = describe(planning.grid);
         write_options(cfg, PC::kSettings, settings["agent"]);
-        auto planner = PC::template make<M>(cfg, task, seed);
         AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
         if (!run.threaded) {
           run.budget = PC::budget(cfg, run.budget_settings);
         }
-        out =
-            bind_agent(cfg, run, std::move(env), task, std::move(model), std::move(planner),
-                       std::move(settings), std::string(MC::kType) + ", " + std::string(PC::kType));
+        if constexpr (kTakesHistory<PC>) {
+          using HM = HistoryModel<M>;
+          HM hm(std::move(model), task.num_features(), history, task.num_actions);
+          auto planner = PC::template make<HM>(cfg, planning, seed);
+          out = bind_history(cfg, run, std::move(env), planning, task.num_features(), std::move(hm),
+                             std::move(planner), std::move(settings),
+                             "History<" + std::string(MC::kType) + ">, " + std::string(PC::kType));
+        } else {
+          auto planner = PC::template make<M>(cfg, task, seed);
+          out = bind_agent(cfg, run, std::move(env), task, std::move(model), std::move(planner),
+                           std::move(settings),
+                           std::string(MC::kType) + ", " + std::string(PC::kType));
+        }
       });
     });
     if (!out) {
@@ -426,8 +550,10 @@ std::vector<OptionSpec> model_based_specs() {
                          "uct (sequential: model "
                          "update, then 1/actrate s or --rollouts of UCT), parallel-uct (RTMBA: UCT "
                          "in background threads; aliases paralleluct, realtimeuct, "
-                         "realtime-uct); default: parallel-uct for texplore, vi for modelbased "
-                         "and rmax",
+                         "realtime-uct), delayed-uct and delayed-parallel-uct (uct and "
+                         "parallel-uct over the state and the last --history actions; aliases "
+                         "delayeduct, delayedparalleluct); default: parallel-uct for texplore, vi "
+                         "for modelbased and rmax",
                  .choices = choice_names<PlannerChoices>()},
       OptionSpec{.name = "--rollouts",
                  .kind = OptionKind::kInt64,
@@ -486,6 +612,14 @@ std::vector<OptionSpec> model_based_specs() {
                  .default_text = "optimistic",
                  .choices = {"optimistic", "bound"},
                  .study = true},
+      OptionSpec{.name = "--history",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "delayed UCT: the last N actions become part of the planner's state "
+                         "and the model's input (for actuator lag or observation delay); each "
+                         "multiplies the planning grid by (actions + 1); 0: plain UCT",
+                 .default_integer = 0,
+                 .limit = limits::kHistory},
       OptionSpec{.name = "--nmodels",
                  .kind = OptionKind::kInt,
                  .group = group,

@@ -111,6 +111,13 @@ TEST_CASE("cli checkpoint: forest + UCT, 10 episodes, --save, --load, 10 more = 
                          kCar);
 }
 
+TEST_CASE("cli checkpoint: delayed UCT with its action history resumes exactly", "[cli]") {
+  check_exact_resume("delayed_uct",
+                     "run --agent texplore --planner delayed-uct --history 2 --rollouts 2 "
+                     "--nmodels 1 --nstates 4 --seed 3" +
+                         kCar);
+}
+
 TEST_CASE("cli checkpoint: forest + value iteration resumes exactly", "[cli]") {
   check_exact_resume("forest_vi",
                      "run --agent modelbased --nmodels 1 --nstates 3 --gamma 0.9 --seed 4" + kCar);

@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: MIT
 // The exact planners behind --planner: value iteration's siblings policy iteration and
-// prioritized sweeping (docs/reference.md#policy-iteration, #prioritized-sweeping).
+// prioritized sweeping (docs/reference.md#policy-iteration, #prioritized-sweeping); and delayed
+// UCT, UCT over the state and the last --history actions (docs/reference.md#delayed-uct).
+#include <filesystem>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
@@ -70,4 +73,65 @@ TEST_CASE("cli: the exact planners run with the forest and refuse the UCT option
     CHECK(bad.exit_code == 2);
     CHECK_THAT(bad.err, Catch::Contains("--lambda applies only to the UCT planners"));
   }
+}
+
+namespace {
+
+// The episode lines of `file` without wall times and latencies.
+std::vector<nlohmann::json> episode_results(const std::filesystem::path& file) {
+  std::vector<nlohmann::json> out;
+  for (const std::string& line : read_lines(file)) {
+    const auto j = nlohmann::json::parse(line);
+    if (j["type"] == "episode") {
+      out.push_back({j["return"], j["steps"], j["stats"]["planner.rollout_steps"]});
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("cli: delayed UCT plans over the extended state; --history 0 is plain UCT", "[cli]") {
+  ScratchDir dir("delayed_uct");
+  const std::string common =
+      " --agent texplore --env mcar --delay 2 --nstates 10 --rollouts 20 --max-depth 20 "
+      "--episodes 2 --seed 4";
+  REQUIRE(dir.run("run --planner uct" + common + " --out plain.jsonl").exit_code == 0);
+  REQUIRE(
+      dir.run("run --planner delayed-uct --history 0" + common + " --out zero.jsonl").exit_code ==
+      0);
+  CHECK(episode_results(dir.path() / "zero.jsonl") == episode_results(dir.path() / "plain.jsonl"));
+
+  const CliResult r = dir.run("run --planner delayeduct --history 2" + common + " --out two.jsonl");
+  REQUIRE(r.exit_code == 0);
+  const auto config = nlohmann::json::parse(read_lines(dir.path() / "two.jsonl").front());
+  CHECK(config["planner"] == "delayed-uct");
+  CHECK(config["history"] == 2);
+  const auto& agent = config["settings"]["agent"];
+  CHECK(agent["type"] == "ActionHistoryAgent<SequentialAgent<History<RandomForest>, UCT>>");
+  CHECK(agent["history"] == 2);
+  // Mountain Car's two features on 10 bins, then a bin per action (3) and one for "none" per slot.
+  REQUIRE(agent["state_space"].size() == 4);
+  CHECK(agent["state_space"][2] == nlohmann::json{{"lo", -1.5}, {"hi", 2.5}, {"bins", 4}});
+  CHECK(episode_results(dir.path() / "two.jsonl") != episode_results(dir.path() / "plain.jsonl"));
+
+  const CliResult threaded = dir.run(
+      "run --agent texplore --env mcar --planner delayed-parallel-uct --history 1 --nstates 10 "
+      "--episodes 1 --clock fixed --actrate 200 --out threaded.jsonl");
+  REQUIRE(threaded.exit_code == 0);
+  const auto tconfig = nlohmann::json::parse(read_lines(dir.path() / "threaded.jsonl").front());
+  CHECK(tconfig["settings"]["agent"]["type"] ==
+        "ActionHistoryAgent<ThreadedRTMBA<History<RandomForest>, UCT>>");
+
+  const CliResult plain = dir.run("run --agent texplore --env mcar --planner uct --history 2");
+  CHECK(plain.exit_code == 2);
+  CHECK_THAT(plain.err, Catch::Contains("--history applies only to the UCT planners (--planner "
+                                        "delayed-uct or delayed-parallel-uct)"));
+  const CliResult vi = dir.run("run --agent rmax --env mcar --history 1");
+  CHECK(vi.exit_code == 2);
+  CHECK_THAT(vi.err, Catch::Contains("--history applies only"));
+  const CliResult big =
+      dir.run("run --agent texplore --env mcar --planner delayed-uct --history 11");
+  CHECK(big.exit_code == 2);
+  CHECK_THAT(big.err, Catch::Contains("--history is 11, expected a value in [0, 10]"));
 }

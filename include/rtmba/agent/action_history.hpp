@@ -175,6 +175,19 @@ class ActionHistory {
     return StateSpace(std::move(axes));
   }
 
+  /// @brief A grid of the model's input (input_bounds()): `grid`'s axes, then two bins per
+  /// one-hot value, centred on 0 and 1 (for a model that keys on cells, the tabular one).
+  [[nodiscard]] static StateSpace input_grid(const StateSpace& grid, int length, int num_actions) {
+    std::vector<Axis> axes;
+    for (int i = 0; i < grid.num_features(); ++i) {
+      axes.push_back(grid.axis(i));
+    }
+    for (int i = 0; i < length * num_actions; ++i) {
+      axes.push_back(Axis{-0.5, 1.5, 2});
+    }
+    return StateSpace(std::move(axes));
+  }
+
   /// @brief Writes the length, the action count and the slots.
   void save(BinaryWriter& w) const {
     w.i64(length_);
