@@ -91,11 +91,12 @@ std::vector<nlohmann::json> episode_results(const std::filesystem::path& file) {
 
 }  // namespace
 
-TEST_CASE("cli: delayed UCT plans over the extended state; --history 0 is plain UCT", "[cli]") {
+TEST_CASE("cli: delayed UCT plans over the extended state, with --history 0 plain UCT", "[cli]") {
   ScratchDir dir("delayed_uct");
+  // The car at 2 Hz: 20-step episodes.
   const std::string common =
-      " --agent texplore --env mcar --delay 2 --nstates 10 --rollouts 20 --max-depth 20 "
-      "--episodes 2 --seed 4";
+      " --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 --nmodels 1 "
+      "--rollouts 20 --max-depth 10 --episodes 2 --seed 4";
   REQUIRE(dir.run("run --planner uct" + common + " --out plain.jsonl").exit_code == 0);
   REQUIRE(
       dir.run("run --planner delayed-uct --history 0" + common + " --out zero.jsonl").exit_code ==
@@ -110,18 +111,20 @@ TEST_CASE("cli: delayed UCT plans over the extended state; --history 0 is plain 
   const auto& agent = config["settings"]["agent"];
   CHECK(agent["type"] == "ActionHistoryAgent<SequentialAgent<History<RandomForest>, UCT>>");
   CHECK(agent["history"] == 2);
-  // Mountain Car's two features on 10 bins, then a bin per action (3) and one for "none" per slot.
-  REQUIRE(agent["state_space"].size() == 4);
-  CHECK(agent["state_space"][2] == nlohmann::json{{"lo", -1.5}, {"hi", 2.5}, {"bins", 4}});
+  // The car's four features on 4 bins, then per slot a bin per action (5) and one for "none".
+  REQUIRE(agent["state_space"].size() == 6);
+  CHECK(agent["state_space"][4] == nlohmann::json{{"lo", -1.5}, {"hi", 4.5}, {"bins", 6}});
   CHECK(episode_results(dir.path() / "two.jsonl") != episode_results(dir.path() / "plain.jsonl"));
 
   const CliResult threaded = dir.run(
-      "run --agent texplore --env mcar --planner delayed-parallel-uct --history 1 --nstates 10 "
-      "--episodes 1 --clock fixed --actrate 200 --out threaded.jsonl");
+      "run --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 "
+      "--nmodels 1 --planner delayed-parallel-uct --history 1 --episodes 1 "
+      "--out threaded.jsonl");
   REQUIRE(threaded.exit_code == 0);
   const auto tconfig = nlohmann::json::parse(read_lines(dir.path() / "threaded.jsonl").front());
   CHECK(tconfig["settings"]["agent"]["type"] ==
         "ActionHistoryAgent<ThreadedRTMBA<History<RandomForest>, UCT>>");
+  CHECK(read_lines(dir.path() / "threaded.jsonl").size() == 2);
 
   const CliResult plain = dir.run("run --agent texplore --env mcar --planner uct --history 2");
   CHECK(plain.exit_code == 2);
