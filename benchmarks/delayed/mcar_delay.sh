@@ -23,4 +23,4 @@ common=(run --agent texplore --env mcar --delay 2 --rollouts "$ROLLOUTS" --max-d
 "$BIN" "${common[@]}" --planner uct --out "$OUT/runs/uct.jsonl" &
 "$BIN" "${common[@]}" --planner delayed-uct --history 2 --out "$OUT/runs/delayed.jsonl" &
 wait
-python3 "$HERE/summary.py" --runs "$OUT/runs" --out "$OUT/mcar_delay.summary.md" --last "$EPISODES"
+/usr/bin/python3 "$HERE/summary.py" --runs "$OUT/runs" --out "$OUT/mcar_delay.summary.md" --last "$EPISODES"

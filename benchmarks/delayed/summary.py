@@ -1,12 +1,12 @@
 #!/usr/bin/python3
 # SPDX-License-Identifier: MIT
-"""The summary of benchmarks/delayed/mcar_delay.sh: per agent (RUNS/uct.jsonl, RUNS/delayed.jsonl,
-`rtmba run` JSON lines) the trials, the mean return over episodes 1-10, 11-LAST and 1-LAST (per
+"""The summary of benchmarks/delayed/mcar_delay.sh: per agent (RUNS/uct*.jsonl, RUNS/delayed*.jsonl,
+`rtmba run` JSON lines: one file of all the trials, or one per seed) the trials, the mean return over episodes 1-10, 11-LAST and 1-LAST (per
 trial the mean over the window, then the mean over the trials with its 95 % confidence interval),
 and Welch's t-test of delayed UCT against plain UCT on each window, with the statistics of
 benchmarks/paper/paperstats.py.
 
-  summary.py --runs RUNS --out SUMMARY.md [--last 50]
+  summary.py --runs RUNS --out SUMMARY.md [--last 50] [--note TEXT]
 """
 
 import argparse
@@ -25,16 +25,17 @@ def main():
     ap.add_argument("--runs", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--last", type=int, default=50)
+    ap.add_argument("--note", default="", help="a sentence added under the protocol")
     args = ap.parse_args()
     trials = {}
     configs = {}
     for key, _ in AGENTS:
-        cfgs, ts = paperstats.read_trials(os.path.join(args.runs, key + ".jsonl"))
+        cfgs, ts = paperstats.read_trials(os.path.join(args.runs, key + "*.jsonl"))
         trials[key] = [t for t in ts if len(t) >= args.last]
         configs[key] = cfgs[0][1]
         if not trials[key]:
             raise SystemExit(f"{key}: no trial has {args.last} episodes")
-    windows = [(1, 10), (11, args.last), (1, args.last)]
+    windows = [(1, 10), (11, args.last), (1, args.last)] if args.last > 10 else [(1, args.last)]
     lines = ["# Mountain Car with a 2-step observation delay: delayed UCT against UCT", ""]
     c = configs["delayed"]
     lines.append(
@@ -44,6 +45,8 @@ def main():
         "the forest, sequential UCT at an iteration budget); regenerate with "
         "`benchmarks/delayed/mcar_delay.sh` (environment TRIALS, EPISODES, ROLLOUTS, MAX_DEPTH, "
         "SEED).")
+    if args.note:
+        lines += ["", args.note]
     lines.append("")
     lines.append("Mean return per episode (per trial over the window, then over the trials; "
                  "95 % CI from Student's t):")
