@@ -118,6 +118,13 @@ TEST_CASE("cli checkpoint: M5 model trees + UCT resume exactly", "[cli]") {
                          kCar);
 }
 
+TEST_CASE("cli checkpoint: delayed UCT with its action history resumes exactly", "[cli]") {
+  check_exact_resume("delayed_uct",
+                     "run --agent texplore --planner delayed-uct --history 2 --rollouts 2 "
+                     "--nmodels 1 --nstates 4 --seed 3" +
+                         kCar);
+}
+
 TEST_CASE("cli checkpoint: forest + value iteration resumes exactly", "[cli]") {
   check_exact_resume("forest_vi",
                      "run --agent modelbased --nmodels 1 --nstates 3 --gamma 0.9 --seed 4" + kCar);
