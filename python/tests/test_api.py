@@ -237,3 +237,16 @@ def test_the_episode_callback_may_use_the_agent():
     stats = []
     rtmba.run(env, agent, 2, on_episode=lambda r: stats.append(agent.stats()))
     assert len(stats) == 2 and all(isinstance(s, dict) for s in stats)
+
+
+def test_explore_options_map_onto_the_cli_options():
+    env = rtmba.make_env("mcar", deterministic=True)
+    a = rtmba.make_agent("texplore", env, seed=1, planner="uct", rollouts=20,
+                         explore="variancenovelty", v=1.0, n=0.5, combo="best")
+    assert a.options["explore"] == "variancenovelty" and a.options["v"] == 1.0
+    assert a.options["n"] == 0.5 and a.options["combo"] == "best"
+    assert a.settings["type"] == "SequentialAgent<Exploration<RandomForest>, UCT>"
+    e = rtmba.make_agent("texplore", env, explore="epsilongreedy", epsilon=0.2)
+    assert e.threaded and e.settings["type"] == "ThreadedRTMBA<RandomForest, UCT>"
+    with pytest.raises(ValueError, match="--n applies only to --explore variancenovelty"):
+        rtmba.make_agent("texplore", env, n=1.0)

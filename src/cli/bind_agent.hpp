@@ -28,6 +28,7 @@ struct AgentRun {
       budget_settings;     ///< its description ("budget" of the settings); null: none
   std::uint64_t seed = 0;  ///< the agent seed
   int trial = 0;
+  double epsilon = 0.0;  ///< epsilon-greedy's probability of a random action (0: greedy)
 };
 
 /// Runs `model` and `planner` (type names in `name`, "RandomForest, UCT") in `env`.
@@ -49,6 +50,7 @@ Trial bind_agent(const RunConfig& cfg,
         [&] {
           ThreadedConfig tc;
           tc.planner_threads = threads;
+          tc.epsilon = run.epsilon;
           return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
         },
         run.trial, cfg.episodes, std::move(settings), env.clock);
@@ -60,8 +62,8 @@ Trial bind_agent(const RunConfig& cfg,
   return bind_trial(
       std::move(env.env),
       [&] {
-        return assemble_sequential(std::move(model), std::move(planner), task, run.seed,
-                                   run.budget);
+        return assemble_sequential(std::move(model), std::move(planner), task, run.seed, run.budget,
+                                   run.epsilon);
       },
       run.trial, cfg.episodes, std::move(settings), env.clock);
 }

@@ -13,6 +13,7 @@
 #include <string>
 #include <string_view>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 
 #include <rtmba/agent/texplore.hpp>
@@ -37,7 +38,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 16> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -76,7 +77,35 @@ const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
      [](const RunConfig& c, TexploreOptions& o) {
        o.forest.max_experiences = static_cast<std::size_t>(c.integer("--max-experiences"));
      }},
+    {"--combo",
+     [](const RunConfig& c, TexploreOptions& o) {
+       const std::string& m = c.text("--combo");
+       o.forest.combo = m == "best"       ? ForestCombo::kBest
+                        : m == "separate" ? ForestCombo::kSeparate
+                                          : ForestCombo::kAverage;
+     }},
+    {"--epsilon", [](const RunConfig& c, TexploreOptions& o) { o.epsilon = c.real("--epsilon"); }},
+    {"--v",
+     [](const RunConfig& c, TexploreOptions& o) {
+       // --b is the reference's other name for --v.
+       o.variance_bonus = c.has("--b") ? c.real("--b") : c.real("--v");
+     }},
+    {"--n", [](const RunConfig& c, TexploreOptions& o) { o.novelty_bonus = c.real("--n"); }},
 }};
+
+// The mode of --explore (given, else unknown for the tabular model and greedy otherwise).
+ExploreMode explore_mode(const std::string& name) {
+  if (name == "epsilongreedy") {
+    return ExploreMode::kEpsilonGreedy;
+  }
+  if (name == "unknown") {
+    return ExploreMode::kUnknown;
+  }
+  if (name == "variancenovelty") {
+    return ExploreMode::kVarianceNovelty;
+  }
+  return ExploreMode::kGreedy;
+}
 
 TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
@@ -96,9 +125,9 @@ TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
 struct ForestChoice {
   static constexpr std::array<std::string_view, 1> kNames{"forest"};
   static constexpr std::string_view kType = "RandomForest";
-  static constexpr std::array<std::string_view, 3> kOptions{"--nmodels", "--max-experiences",
-                                                            "--instance-probability"};
-  static constexpr std::array<std::string_view, 3> kSettings = kOptions;
+  static constexpr std::array<std::string_view, 4> kOptions{"--nmodels", "--max-experiences",
+                                                            "--instance-probability", "--combo"};
+  static constexpr std::array<std::string_view, 4> kSettings = kOptions;
 
   static RandomForest make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
     return make_texplore_model(task, texplore_options(cfg, seed));
@@ -282,6 +311,27 @@ struct ModelBased {
     return out;
   }
 
+  // The canonical --explore: given, else unknown for the tabular model (R-Max's own optimism)
+  // and greedy for the forest.
+  [[nodiscard]] std::string effective_explore(const RunConfig& cfg) const {
+    if (!cfg.text("--explore").empty()) {
+      return cfg.text("--explore");
+    }
+    return effective_model(cfg) == "tabular" ? "unknown" : "greedy";
+  }
+
+  // Writes --explore and the options of its mode (the bonus weights, epsilon) into j.
+  void write_explore(const RunConfig& cfg, Json& j) const {
+    const std::string mode = effective_explore(cfg);
+    j["explore"] = mode;
+    if (mode == "variancenovelty") {
+      j["v"] = cfg.has("--b") ? cfg.real("--b") : cfg.real("--v");
+      j["n"] = cfg.real("--n");
+    } else if (mode == "epsilongreedy") {
+      write_options(cfg, std::array<std::string_view, 1>{"--epsilon"}, j);
+    }
+  }
+
   [[nodiscard]] bool threaded(const RunConfig& cfg) const {
     bool t = cfg.flag("--threaded");
     with_choice<PlannerChoices>(effective_planner(cfg),
@@ -316,28 +366,52 @@ struct ModelBased {
       }
       task.return_bound = env.return_bound;
     }
+    const std::string explore = effective_explore(cfg);
+    if (effective_model(cfg) == "tabular" && explore != "unknown") {
+      throw UsageError("--explore " + explore +
+                       ": --model tabular explores as R-Max does (--explore unknown, its own "
+                       "optimistic values for state-actions visited fewer than --m times)");
+    }
+    if (cfg.has("--b") && cfg.has("--v")) {
+      throw UsageError("--b and --v: --b is another name for --v, give one of them");
+    }
+    TexploreOptions options = texplore_options(cfg, seed);
+    options.explore = explore_mode(explore);
+    // The tabular model's R-Max values are its own: it is not wrapped.
+    const bool wrap = effective_model(cfg) != "tabular" && needs_exploration_model(options);
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
       settings["agent"]["known_reward"] = known;
       write_options(cfg, MC::kSettings, settings["agent"]);
-      KnownReward model(MC::make(cfg, task, seed), known ? env.known_reward : RewardFunction{});
-      using M = decltype(model);
-      with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
-        using PC = decltype(pc);
-        settings["agent"]["planner"] = effective_planner(cfg);
-        settings["agent"]["gamma"] = cfg.real("--gamma");
-        settings["agent"]["state_space"] = describe(task.grid);
-        write_options(cfg, PC::kSettings, settings["agent"]);
-        auto planner = PC::template make<M>(cfg, task, seed);
-        AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
-        if (!run.threaded) {
-          run.budget = PC::budget(cfg, run.budget_settings);
+      write_explore(cfg, settings["agent"]);
+      KnownReward inner(MC::make(cfg, task, seed), known ? env.known_reward : RewardFunction{});
+      const auto plan_with = [&](auto model, const std::string& model_type) {
+        using M = decltype(model);
+        with_choice<PlannerChoices>(effective_planner(cfg), [&](auto pc) {
+          using PC = decltype(pc);
+          settings["agent"]["planner"] = effective_planner(cfg);
+          settings["agent"]["gamma"] = cfg.real("--gamma");
+          settings["agent"]["state_space"] = describe(task.grid);
+          write_options(cfg, PC::kSettings, settings["agent"]);
+          auto planner = PC::template make<M>(cfg, task, seed);
+          AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
+          run.epsilon = agent_epsilon(options);
+          if (!run.threaded) {
+            run.budget = PC::budget(cfg, run.budget_settings);
+          }
+          out = bind_agent(cfg, run, std::move(env), task, std::move(model), std::move(planner),
+                           std::move(settings), model_type + ", " + std::string(PC::kType));
+        });
+      };
+      if constexpr (std::is_same_v<MC, ForestChoice>) {
+        if (wrap) {
+          plan_with(make_exploration_model(std::move(inner), task, options),
+                    "Exploration<" + std::string(MC::kType) + ">");
+          return;
         }
-        out =
-            bind_agent(cfg, run, std::move(env), task, std::move(model), std::move(planner),
-                       std::move(settings), std::string(MC::kType) + ", " + std::string(PC::kType));
-      });
+      }
+      plan_with(std::move(inner), std::string(MC::kType));
     });
     if (!out) {
       throw UsageError("--agent " + name + ": no model " + effective_model(cfg) + " with planner " +
@@ -363,6 +437,18 @@ struct ModelBased {
     f.options.push_back({"--model", {}, {}});
     f.options.push_back({"--known-reward", {}, {}});
     f.options.push_back({"--planner", {}, {}});
+    f.options.push_back({"--explore", {}, {}});
+    for (const char* o : {"--v", "--b", "--n"}) {
+      f.options.push_back({o,
+                           [self](const RunConfig& cfg) {
+                             return self.effective_explore(cfg) == "variancenovelty";
+                           },
+                           "--explore variancenovelty"});
+    }
+    f.options.push_back(
+        {"--epsilon",
+         [self](const RunConfig& cfg) { return self.effective_explore(cfg) == "epsilongreedy"; },
+         "--explore epsilongreedy (and the model-free agents)"});
     // Each choice's options apply where that choice is made.
     for (const std::string& o : all_options<PlannerChoices>()) {
       if (o == "--actrate") {  // also the rate of a threaded agent
@@ -394,6 +480,7 @@ struct ModelBased {
       j["planner"] = self.effective_planner(cfg);
       write_options(cfg, std::array<std::string_view, 3>{"--gamma", "--nstates", "--known-reward"},
                     j);
+      self.write_explore(cfg, j);
       with_choice<PlannerChoices>(self.effective_planner(cfg),
                                   [&](auto c) { write_options(cfg, decltype(c)::kOptions, j); });
       with_choice<ModelChoices>(self.effective_model(cfg),
@@ -429,6 +516,51 @@ std::vector<OptionSpec> model_based_specs() {
                          "realtime-uct); default: parallel-uct for texplore, vi for modelbased "
                          "and rmax",
                  .choices = choice_names<PlannerChoices>()},
+      OptionSpec{.name = "--explore",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "how the agent explores: greedy (act on the planner's values; the "
+                         "default, except for --model tabular), epsilongreedy (a random action "
+                         "with probability --epsilon), unknown (R-Max: a state-action the model "
+                         "does not know is a terminal step worth the largest reward / (1 - "
+                         "gamma); the default and the only mode of --model tabular; the forest "
+                         "knows every state-action once it has data), variancenovelty "
+                         "(TEXPLORE-VANIR: each simulated reward gains --v (1 - the trees' "
+                         "agreement) + --n times the distance to the nearest state where the "
+                         "action was taken; with --v 0 --n 0 it is greedy)",
+                 .choices = {"greedy", "epsilongreedy", "unknown", "variancenovelty"}},
+      OptionSpec{.name = "--v",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "--explore variancenovelty: the weight v of the bonus v (1 - agreement) "
+                         "for state-actions where the forest's trees disagree (agreement: 1 - "
+                         "their mean KL divergence / ln 100, as the model's confidence)",
+                 .default_real = 0.0,
+                 .limit = limits::kExplorationBonus},
+      OptionSpec{.name = "--b",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "another name for --v (the reference's)",
+                 .optional = true,
+                 .limit = limits::kExplorationBonus},
+      OptionSpec{.name = "--n",
+                 .kind = OptionKind::kReal,
+                 .group = group,
+                 .help = "--explore variancenovelty: the weight n of the bonus n d for novel "
+                         "state-actions (d: the L1 distance, each feature divided by its range, "
+                         "to the nearest state where the action was taken; at most the number "
+                         "of features)",
+                 .default_real = 0.0,
+                 .limit = limits::kExplorationBonus},
+      OptionSpec{.name = "--combo",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "forest: how each forest combines its trees: average (their averaged "
+                         "distribution), best (the tree that gave the observed outcome more "
+                         "than half its probability most often), separate (one extra tree that "
+                         "learns every experience, the others only measure the agreement)",
+                 .default_text = "average",
+                 .choices = {"average", "best", "separate"}},
       OptionSpec{.name = "--rollouts",
                  .kind = OptionKind::kInt64,
                  .group = group,

@@ -32,12 +32,14 @@ inline SequentialAgent<RandomForest, UCT<RandomForest>> forest_uct(
     const MountainCar& env,
     std::uint64_t seed = 7,
     std::size_t max_experiences = 0,
-    std::function<double(const State&)> state_prior = {}) {
+    std::function<double(const State&)> state_prior = {},
+    ForestCombo combo = ForestCombo::kAverage) {
   const TaskDescription task = small_task(env);
   TexploreOptions o;
   o.seed = seed;
   o.forest.num_trees = 2;
   o.forest.max_experiences = max_experiences;
+  o.forest.combo = combo;
   UCTConfig uc;
   uc.max_depth = 15;
   uc.seed = derive_seed(seed, kPlannerSeedStream);

@@ -212,30 +212,29 @@ TEST_CASE("checkpoint: save_checkpoint writes a file load_checkpoint reads",
 
 namespace {
 
-// The version-1 file of version-2 checkpoint bytes of forest_uct(env) (seed 7): the same bytes
-// without UCT's state-prior field, which follows its q_init range, with the header's version,
-// payload size and checksum rewritten.
-std::vector<std::uint8_t> as_version_1(const std::vector<std::uint8_t>& v2) {
-  BinaryReader header(v2, "test");
-  const CheckpointInfo info = detail::read_checkpoint_header(header);
-  std::vector<std::uint8_t> payload(v2.begin() + static_cast<std::ptrdiff_t>(header.position()),
-                                    v2.end());
-  const UCTConfig uc;
-  BinaryWriter pattern;  // q_init range, no prior, rollout and query modes, seed
-  pattern.f64(uc.q_init_lo);
-  pattern.f64(uc.q_init_hi);
+// The payload of checkpoint bytes of forest_uct(env) (seed 7) without the forest's combo
+// field (version 3), which follows its reward range and max_experiences.
+std::vector<std::uint8_t> without_combo(std::vector<std::uint8_t> payload) {
+  BinaryWriter pattern;  // reward range, max_experiences 0, combo 0 (the average)
+  pattern.f64(MountainCar::kStepReward);
+  pattern.f64(MountainCar::kGoalReward);
+  pattern.u64(0);
   pattern.i64(0);
-  pattern.i64(static_cast<std::int64_t>(uc.rollout));
-  pattern.i64(static_cast<std::int64_t>(uc.query));
-  pattern.i64(static_cast<std::int64_t>(derive_seed(7, kPlannerSeedStream)));
   const auto at =
       std::search(payload.begin(), payload.end(), pattern.data().begin(), pattern.data().end());
   REQUIRE(at != payload.end());
-  payload.erase(at + 16, at + 24);
+  payload.erase(at + 24, at + 32);
+  return payload;
+}
+
+// `payload` under a header of format `version`, its size and checksum rewritten.
+std::vector<std::uint8_t> with_header(const CheckpointInfo& info,
+                                      std::uint32_t version,
+                                      const std::vector<std::uint8_t>& payload) {
   BinaryWriter w;
   w.bytes(std::span(reinterpret_cast<const std::uint8_t*>(kCheckpointMagic.data()),  // NOLINT
                     kCheckpointMagic.size()));
-  w.u32(1);
+  w.u32(version);
   w.string(info.library_version);
   w.string(info.agent);
   w.string(info.model);
@@ -248,6 +247,39 @@ std::vector<std::uint8_t> as_version_1(const std::vector<std::uint8_t>& v2) {
   return w.take();
 }
 
+// The version-2 file of version-3 checkpoint bytes of forest_uct(env) (seed 7): the same bytes
+// without the forest's combo field.
+std::vector<std::uint8_t> as_version_2(const std::vector<std::uint8_t>& v3) {
+  BinaryReader header(v3, "test");
+  const CheckpointInfo info = detail::read_checkpoint_header(header);
+  std::vector<std::uint8_t> payload(v3.begin() + static_cast<std::ptrdiff_t>(header.position()),
+                                    v3.end());
+  return with_header(info, 2, without_combo(std::move(payload)));
+}
+
+// The version-1 file of version-3 checkpoint bytes of forest_uct(env) (seed 7): the same bytes
+// without the forest's combo field and UCT's state-prior field, which follows its q_init range,
+// with the header's version, payload size and checksum rewritten.
+std::vector<std::uint8_t> as_version_1(const std::vector<std::uint8_t>& v3) {
+  BinaryReader header(v3, "test");
+  const CheckpointInfo info = detail::read_checkpoint_header(header);
+  std::vector<std::uint8_t> payload = without_combo(std::vector<std::uint8_t>(
+      v3.begin() + static_cast<std::ptrdiff_t>(header.position()), v3.end()));
+  const UCTConfig uc;
+  BinaryWriter pattern;  // q_init range, no prior, rollout and query modes, seed
+  pattern.f64(uc.q_init_lo);
+  pattern.f64(uc.q_init_hi);
+  pattern.i64(0);
+  pattern.i64(static_cast<std::int64_t>(uc.rollout));
+  pattern.i64(static_cast<std::int64_t>(uc.query));
+  pattern.i64(static_cast<std::int64_t>(derive_seed(7, kPlannerSeedStream)));
+  const auto at =
+      std::search(payload.begin(), payload.end(), pattern.data().begin(), pattern.data().end());
+  REQUIRE(at != payload.end());
+  payload.erase(at + 16, at + 24);
+  return with_header(info, 1, payload);
+}
+
 }  // namespace
 
 TEST_CASE("checkpoint: a version-1 file loads into a UCT without a state prior, not with one",
@@ -255,13 +287,13 @@ TEST_CASE("checkpoint: a version-1 file loads into a UCT without a state prior, 
   MountainCar env(MountainCarConfig{.stochastic = true, .seed = 3});
   auto a = forest_uct(env);
   (void)run_episodes(env, a, RunnerConfig{.episodes = 2, .max_steps = 30});
-  const std::vector<std::uint8_t> v2 = checkpoint_bytes(a);
-  const std::vector<std::uint8_t> v1 = as_version_1(v2);
-  REQUIRE(v1.size() == v2.size() - 8);
+  const std::vector<std::uint8_t> v3 = checkpoint_bytes(a);
+  const std::vector<std::uint8_t> v1 = as_version_1(v3);
+  REQUIRE(v1.size() == v3.size() - 16);
   REQUIRE(checkpoint_info(v1).format_version == 1);
   auto b = forest_uct(env);
   load_checkpoint_bytes(b, v1);
-  CHECK(checkpoint_bytes(b) == v2);  // the same agent, now written as version 2
+  CHECK(checkpoint_bytes(b) == v3);  // the same agent, now written as version 3
   const auto prior = [](const State& s) { return -std::abs(s[0]); };
   auto with = forest_uct(env, 7, 0, prior);
   const auto before = checkpoint_bytes(with);
@@ -269,10 +301,38 @@ TEST_CASE("checkpoint: a version-1 file loads into a UCT without a state prior, 
       load_checkpoint_bytes(with, v1),
       Contains("UCT state_prior is absent (format version 1) in the checkpoint but 1"));
   CHECK(checkpoint_bytes(with) == before);
-  // Version 2 compares the field both ways.
-  CHECK_THROWS_WITH(load_checkpoint_bytes(with, v2),
+  // Version 2 and later compare the field both ways.
+  CHECK_THROWS_WITH(load_checkpoint_bytes(with, v3),
                     Contains("UCT state_prior is 0 in the checkpoint but 1"));
   auto without = forest_uct(env);
   CHECK_THROWS_WITH(load_checkpoint_bytes(without, before),
                     Contains("UCT state_prior is 1 in the checkpoint but 0"));
+}
+
+TEST_CASE("checkpoint: a version-2 file loads into an averaging forest, not another combo",
+          "[agent][checkpoint]") {
+  MountainCar env(MountainCarConfig{.stochastic = true, .seed = 3});
+  auto a = forest_uct(env);
+  (void)run_episodes(env, a, RunnerConfig{.episodes = 2, .max_steps = 30});
+  const std::vector<std::uint8_t> v3 = checkpoint_bytes(a);
+  const std::vector<std::uint8_t> v2 = as_version_2(v3);
+  REQUIRE(v2.size() == v3.size() - 8);
+  REQUIRE(checkpoint_info(v2).format_version == 2);
+  auto b = forest_uct(env);
+  load_checkpoint_bytes(b, v2);
+  CHECK(checkpoint_bytes(b) == v3);
+  auto best = forest_uct(env, 7, 0, {}, ForestCombo::kBest);
+  const auto before = checkpoint_bytes(best);
+  CHECK_THROWS_WITH(
+      load_checkpoint_bytes(best, v2),
+      Contains("RandomForest combo is absent (format version 2) in the checkpoint but 1"));
+  CHECK(checkpoint_bytes(best) == before);
+  CHECK_THROWS_WITH(load_checkpoint_bytes(best, v3),
+                    Contains("RandomForest combo is 0 in the checkpoint but 1"));
+  // A forest that picks its best tree resumes bit for bit.
+  auto c = forest_uct(env, 7, 0, {}, ForestCombo::kBest);
+  (void)run_episodes(env, c, RunnerConfig{.episodes = 1, .max_steps = 30});
+  auto d = forest_uct(env, 7, 0, {}, ForestCombo::kBest);
+  load_checkpoint_bytes(d, checkpoint_bytes(c));
+  CHECK(checkpoint_bytes(d) == checkpoint_bytes(c));
 }

@@ -27,8 +27,10 @@ inline constexpr std::string_view kCheckpointMagic{"RTMBACK\0", 8};
 /// @brief The format version this library writes; it reads this and every older version.
 /// Version 2 adds to UCT's settings whether its cells start at a state prior
 /// (UCTConfig::state_prior); a version-1 file is read as one without
-/// (docs/checkpoints.md#format-version-2).
-inline constexpr std::uint32_t kCheckpointFormatVersion = 2;
+/// (docs/checkpoints.md#format-version-2). Version 3 adds to RandomForest's settings how its
+/// trees combine (RandomForestConfig::combo); an older file is read as the average
+/// (docs/checkpoints.md#format-version-3).
+inline constexpr std::uint32_t kCheckpointFormatVersion = 3;
 
 /// @brief The largest checkpoint file load_checkpoint() reads (4 GiB).
 inline constexpr std::uint64_t kMaxCheckpointBytes = std::uint64_t{1} << 32U;

@@ -43,6 +43,10 @@ struct SequentialAgentConfig {
   std::optional<FeatureBounds> bounds{};      ///< if set, states outside are counted (or refused)
   std::optional<RewardRange> reward_range{};  ///< if set, rewards outside are counted (or refused)
   bool strict_bounds = false;  ///< refuse (std::invalid_argument) instead of counting
+  /// Epsilon-greedy (`--explore epsilongreedy`): after the planner's action, with this
+  /// probability a uniformly random action instead (the reference's ModelBasedAgent); 0 (the
+  /// default) draws nothing. In limits::kProbability.
+  double epsilon = 0.0;
 };
 
 /// @brief The sequential architecture the paper compares RTMBA with (Hester, Quinlan & Stone,
@@ -302,6 +306,7 @@ class SequentialAgent {
         detail::derive_sizes(c.num_features, c.num_actions, model, planner, kWhere);
     c.num_features = sizes.num_features;
     c.num_actions = sizes.num_actions;
+    detail::check_limit(c.epsilon, limits::kProbability, "epsilon", kWhere);
     return c;
   }
 
@@ -336,7 +341,10 @@ class SequentialAgent {
   Action plan_and_act(const State& s) {
     const PlanReport report = planner_.plan(s, cfg_.budget, rng_);
     plan_iterations_ += report.iterations;
-    const Action a = planner_.select_action(s, rng_);
+    Action a = planner_.select_action(s, rng_);
+    if (cfg_.epsilon > 0.0 && bernoulli(rng_, cfg_.epsilon)) {
+      a = static_cast<Action>(uniform_index(rng_, static_cast<std::uint64_t>(cfg_.num_actions)));
+    }
     prev_state_ = s;
     prev_action_ = a;
     return a;

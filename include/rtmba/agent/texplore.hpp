@@ -29,6 +29,7 @@
 #include <rtmba/agent/threaded_rtmba.hpp>
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/model/exploration.hpp>
 #include <rtmba/model/known_reward.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/planner/uct.hpp>
@@ -120,6 +121,23 @@ enum class InitialValues {
   kReturnBound,
 };
 
+/// @brief How a model-based agent explores (the reference's `--explore`,
+/// docs/reference.md#exploration).
+enum class ExploreMode {
+  /// Act greedily on the planner's values (TEXPLORE's default: its planner's optimistic values
+  /// and UCB1 explore).
+  kGreedy,
+  /// Greedy, but with probability TexploreOptions::epsilon a uniformly random action (the
+  /// agent's config epsilon).
+  kEpsilonGreedy,
+  /// R-Max style: an unknown state-action is a terminal step worth the largest reward / (1 -
+  /// gamma) (an Exploration model, ExplorationBonus::kUnknown).
+  kUnknown,
+  /// TEXPLORE-VANIR: rewards gain v (1 - confidence) + n novelty (an Exploration model,
+  /// ExplorationBonus::kVarianceNovelty); with v = n = 0 it is kGreedy, as in the reference.
+  kVarianceNovelty,
+};
+
 /// @brief The settings of a TEXPLORE agent: UCT's and the forest's configs, the threaded agent's
 /// and the agent seed. The sizes (features, actions) come from the task, the component seeds from
 /// `seed` by the stream layout of this header.
@@ -139,6 +157,15 @@ struct TexploreOptions {
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
+  /// How the agent explores (kUnknown and kVarianceNovelty with a positive weight need the model
+  /// wrapped by make_exploration_model()).
+  ExploreMode explore = ExploreMode::kGreedy;
+  /// kEpsilonGreedy: the probability of a random action, in limits::kProbability.
+  double epsilon = kDefaultQEpsilon;
+  /// kVarianceNovelty: v, the weight of the trees' disagreement (ExplorationConfig).
+  double variance_bonus = 0.0;
+  /// kVarianceNovelty: n, the weight of the novelty (ExplorationConfig).
+  double novelty_bonus = 0.0;
 
   /// @brief The reference's agent, as the paper evaluates it: the defaults above (`rtmba run
   /// --preset paper`).
@@ -167,6 +194,48 @@ struct TexploreOptions {
     return o;
   }
 };
+
+/// @brief The epsilon of the agent's config: options.epsilon under kEpsilonGreedy, else 0 (no
+/// draw).
+/// @throws std::invalid_argument if options.epsilon is outside limits::kProbability.
+[[nodiscard]] inline double agent_epsilon(const TexploreOptions& options) {
+  detail::check_limit(options.epsilon, limits::kProbability, "epsilon", "agent_epsilon");
+  return options.explore == ExploreMode::kEpsilonGreedy ? options.epsilon : 0.0;
+}
+
+/// @brief Whether `options` explore with an exploration reward, so the model must be wrapped
+/// by make_exploration_model(): kUnknown, and kVarianceNovelty with v or n above 0.
+[[nodiscard]] inline bool needs_exploration_model(const TexploreOptions& options) {
+  return options.explore == ExploreMode::kUnknown ||
+         (options.explore == ExploreMode::kVarianceNovelty &&
+          (options.variance_bonus > 0.0 || options.novelty_bonus > 0.0));
+}
+
+/// @brief `inner` with the exploration reward of `options` (kUnknown: the value of an unknown
+/// state-action is the task's largest reward / (1 - options.uct.gamma)).
+/// @throws std::invalid_argument if options.explore is neither kUnknown nor kVarianceNovelty, on
+/// a bad weight, or on a discount of 1 with kUnknown.
+template <Model M>
+[[nodiscard]] Exploration<M> make_exploration_model(M inner,
+                                                    const TaskDescription& task,
+                                                    const TexploreOptions& options) {
+  ExplorationConfig ec;
+  if (options.explore == ExploreMode::kUnknown) {
+    detail::check_limit(options.uct.gamma, limits::kDiscountBelowOne, "gamma",
+                        "make_exploration_model");
+    ec.bonus = ExplorationBonus::kUnknown;
+    ec.unknown_value = task.rewards.max / (1.0 - options.uct.gamma);
+  } else if (options.explore == ExploreMode::kVarianceNovelty) {
+    ec.bonus = ExplorationBonus::kVarianceNovelty;
+    ec.variance_bonus = options.variance_bonus;
+    ec.novelty_bonus = options.novelty_bonus;
+  } else {
+    throw std::invalid_argument(
+        "make_exploration_model: explore mode greedy or epsilon-greedy adds no exploration "
+        "reward (expected unknown or variance-novelty)");
+  }
+  return Exploration<M>(std::move(inner), ec, task.bounds, task.num_actions);
+}
 
 /// @brief The TEXPLORE random forest for `task`, seeded by the model stream of `options.seed`.
 [[nodiscard]] inline RandomForest make_texplore_model(const TaskDescription& task,
@@ -220,16 +289,37 @@ template <Model M, PlannerFor<M> P>
 
 /// @brief Runs any model and planner for `task` as a SequentialAgent planning `budget` per step;
 /// the sizes come from the task and the seed from the agent stream of `agent_seed`.
+/// `epsilon` is the config's (SequentialAgentConfig::epsilon; agent_epsilon()).
 template <Model M, PlannerFor<M> P>
-[[nodiscard]] SequentialAgent<M, P> assemble_sequential(
-    M model, P planner, const TaskDescription& task, std::uint64_t agent_seed, Budget budget) {
-  return SequentialAgent<M, P>(std::move(model), std::move(planner),
-                               SequentialAgentConfig{task.num_features(), task.num_actions, budget,
-                                                     derive_seed(agent_seed, kAgentSeedStream)});
+[[nodiscard]] SequentialAgent<M, P> assemble_sequential(M model,
+                                                        P planner,
+                                                        const TaskDescription& task,
+                                                        std::uint64_t agent_seed,
+                                                        Budget budget,
+                                                        double epsilon = 0.0) {
+  SequentialAgentConfig config{task.num_features(), task.num_actions, budget,
+                               derive_seed(agent_seed, kAgentSeedStream)};
+  config.epsilon = epsilon;
+  return SequentialAgent<M, P>(std::move(model), std::move(planner), std::move(config));
 }
 
+namespace detail {
+inline void require_plain_model(const TexploreOptions& options, const char* where) {
+  if (needs_exploration_model(options)) {
+    throw std::invalid_argument(std::string(where) +
+                                ": explore mode unknown or variance-novelty with a bonus needs "
+                                "the model wrapped by make_exploration_model() (use "
+                                "assemble_threaded or assemble_sequential)");
+  }
+}
+}  // namespace detail
+
 /// @brief The threaded TEXPLORE agent the paper evaluates (RTMBA): random forest + UCT(lambda)
-/// in a ThreadedRTMBA with options.planner_threads planning threads.
+/// in a ThreadedRTMBA with options.planner_threads planning threads, greedy or epsilon-greedy
+/// (options.explore).
+/// @throws std::invalid_argument if options.explore needs an exploration model
+/// (needs_exploration_model(): wrap the forest with make_exploration_model() and use
+/// assemble_threaded()).
 ///
 /// @code
 /// MountainCar env(MountainCarConfig{.seed = seeds.env});
@@ -239,8 +329,10 @@ template <Model M, PlannerFor<M> P>
 /// @endcode
 [[nodiscard]] inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> make_texplore_threaded(
     const TaskDescription& task, const TexploreOptions& options) {
+  detail::require_plain_model(options, "make_texplore_threaded");
   ThreadedConfig config;
   config.planner_threads = options.planner_threads;
+  config.epsilon = agent_epsilon(options);
   return assemble_threaded(make_texplore_model(task, options),
                            make_texplore_planner<RandomForest>(task, options), task, options.seed,
                            std::move(config));
@@ -248,11 +340,13 @@ template <Model M, PlannerFor<M> P>
 
 /// @brief The sequential TEXPLORE agent: the same forest and UCT, planning `budget` per step on
 /// the caller's thread (Budget::iterations_only(n) makes the run reproducible bit for bit).
+/// @throws std::invalid_argument as make_texplore_threaded().
 [[nodiscard]] inline SequentialAgent<RandomForest, UCT<RandomForest>> make_texplore_sequential(
     const TaskDescription& task, const TexploreOptions& options, Budget budget) {
+  detail::require_plain_model(options, "make_texplore_sequential");
   return assemble_sequential(make_texplore_model(task, options),
                              make_texplore_planner<RandomForest>(task, options), task, options.seed,
-                             budget);
+                             budget, agent_epsilon(options));
 }
 
 }  // namespace rtmba

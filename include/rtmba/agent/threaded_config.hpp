@@ -41,6 +41,10 @@ struct ThreadedConfig {
   std::optional<FeatureBounds> bounds;      ///< if set, states outside are counted (or refused)
   std::optional<RewardRange> reward_range;  ///< if set, rewards outside are counted (or refused)
   bool strict_bounds = false;               ///< refuse (std::invalid_argument) instead of counting
+  /// Epsilon-greedy (`--explore epsilongreedy`): after the planner's action, with this
+  /// probability the action thread takes a uniformly random action instead (the reference's
+  /// ModelBasedAgent); 0 (the default) draws nothing. In limits::kProbability.
+  double epsilon = 0.0;
 };
 
 /// @brief What went wrong in the background, if anything (ThreadedRTMBA::health()).

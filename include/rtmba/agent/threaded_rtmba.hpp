@@ -345,6 +345,7 @@ class ThreadedRTMBA {
     detail::check_range(c.background_nice, 0, kMaxNice, "background_nice", kWhere);
     detail::check_range(c.max_update_attempts, 1, std::numeric_limits<int>::max(),
                         "max_update_attempts", kWhere);
+    detail::check_limit(c.epsilon, limits::kProbability, "epsilon", kWhere);
     return c;
   }
 
@@ -359,8 +360,12 @@ class ThreadedRTMBA {
 
   Action act(const State& s) {
     core_->state.publish(s);
-    const Action a = core_->policy.query([&](const P& p) { return p.select_action(s, rng_); });
+    Action a = core_->policy.query([&](const P& p) { return p.select_action(s, rng_); });
     detail::check_action(a, actions(), "ThreadedRTMBA: the planner's select_action");
+    // config is immutable after construction; rng_ is the action thread's own.
+    if (const double eps = core_->config.epsilon; eps > 0.0 && bernoulli(rng_, eps)) {
+      a = static_cast<Action>(uniform_index(rng_, static_cast<std::uint64_t>(actions())));
+    }
     prev_state_ = s;
     prev_action_ = a;
     core_->acts.fetch_add(1, std::memory_order_acq_rel);

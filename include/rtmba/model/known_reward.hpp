@@ -64,6 +64,20 @@ class KnownReward {
     return o;
   }
 
+  /// @brief The inner model's confidence at (s, a) (when it computes one on its own).
+  [[nodiscard]] double confidence(const State& s, Action a) const requires requires(const M& m) {
+    m.confidence(s, a);
+  }
+
+  { return inner_.confidence(s, a); }
+
+  /// @brief Whether the inner model knows (s, a) (when it says so on its own).
+  [[nodiscard]] bool known(const State& s, Action a) const requires requires(const M& m) {
+    m.known(s, a);
+  }
+
+  { return inner_.known(s, a); }
+
   /// @brief The inner model's stats.
   [[nodiscard]] Stats stats() const { return inner_.stats(); }
 

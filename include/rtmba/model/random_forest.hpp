@@ -6,6 +6,7 @@
 /// (docs/reference.md#factored-model, #random-forest, #classification-tree).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -39,6 +40,20 @@ inline constexpr double kDefaultMergeTolerance = 1e-4;
 inline constexpr int kDefaultMaxOutcomes = 64;
 /// @brief Default bound on the change regions one update reports before it says "all".
 inline constexpr int kDefaultMaxChangeRegions = 128;
+
+/// @brief How a forest combines its trees' predictions (the reference's `--combo`,
+/// docs/reference.md#combining-the-trees).
+enum class ForestCombo {
+  /// @brief The average of the non-empty trees' distributions (TEXPLORE's default).
+  kAverage,
+  /// @brief The distribution of the most accurate tree: each tree's accuracy is the fraction of
+  /// the forest's experiences whose target it gave more than half its probability before it
+  /// learned them (ties: the lowest tree index; empty trees are skipped).
+  kBest,
+  /// @brief The distribution of one extra tree per forest that learns every experience of the
+  /// forest (no bagging, no dropped split points); the bagged trees only measure the confidence.
+  kSeparate,
+};
 
 /// @brief Settings of a RandomForest. Defaults are TEXPLORE's
 /// (docs/reference.md#texplore-defaults).
@@ -79,6 +94,9 @@ struct RandomForestConfig {
   /// max_experiences / 16: they leave every tree (RegressionTree::forget) and the sample store
   /// (docs/models.md#bounded-memory).
   std::size_t max_experiences = 0;
+  /// @brief How each forest combines its trees' predictions (predict() and sample()); the
+  /// confidence always measures the disagreement of all the bagged trees.
+  ForestCombo combo = ForestCombo::kAverage;
 };
 
 /// @brief The TEXPLORE model (Hester & Stone, MLJ 2013), as used by RTMBA (Hester, Quinlan &
@@ -170,6 +188,17 @@ class RandomForest {
       for (int t = 0; t < cfg_.num_trees; ++t) {
         learner.trees.emplace_back(
             derive_seed(cfg_.seed, base + 1 + static_cast<std::uint64_t>(t)));
+      }
+      if (cfg_.combo != ForestCombo::kAverage) {
+        ComboState cs;
+        if (cfg_.combo == ForestCombo::kBest) {
+          cs.accuracy.assign(static_cast<std::size_t>(cfg_.num_trees), 0.0);
+        } else {
+          cs.plan = RegressionTree(derive_seed(cfg_.seed, kPlanTreeStream + l));
+          cs.plan_cfg = tc;
+          cs.plan_cfg.split_drop_fraction = 0.0;
+        }
+        combo_.push_back(std::move(cs));
       }
       learners_.push_back(std::move(learner));
     }
@@ -272,6 +301,51 @@ class RandomForest {
     return o;
   }
 
+  /// @brief The confidence predict() reports for (s, a), without building the joint
+  /// distribution: 0 before every forest has data, else the mean over the forests of their
+  /// trees' agreement (see the class comment).
+  /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
+  [[nodiscard]] double confidence(const State& s, Action a) const {
+    detail::check_state(s, num_features_, "RandomForest::confidence");
+    detail::check_action(a, num_actions_, "RandomForest::confidence");
+    if (!known(s, a)) {
+      return 0.0;
+    }
+    double sum = 0.0;
+    std::vector<Weighted> dist;
+    for (int l = 0; l < num_features_ + 2; ++l) {
+      double conf = 1.0;
+      mix(learners_[static_cast<std::size_t>(l)].trees, l, s, a, dist, conf);
+      sum += conf;
+    }
+    return sum / (num_features_ + 2);
+  }
+
+  /// @brief What predict() reports as `known` for (s, a): the model holds experiences and every
+  /// forest has a non-empty tree.
+  [[nodiscard]] bool known(const State& /*s*/, Action /*a*/) const {
+    if (store_.size() == 0) {
+      return false;
+    }
+    for (const Learner& l : learners_) {
+      if (std::all_of(l.trees.begin(), l.trees.end(),
+                      [](const RegressionTree& t) { return t.empty(); })) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  /// @brief The accuracy ForestCombo::kBest ranks tree `t` of forest `learner` by (0 for the
+  /// other combinations, which do not track it).
+  [[nodiscard]] double tree_accuracy(int learner, int t) const {
+    static_cast<void>(tree(learner, t));  // std::out_of_range on a bad index
+    if (cfg_.combo != ForestCombo::kBest) {
+      return 0.0;
+    }
+    return combo_[static_cast<std::size_t>(learner)].accuracy[static_cast<std::size_t>(t)];
+  }
+
   /// @brief Size and work counters: model_experiences (held), model_forgotten (forgotten under
   /// max_experiences), model_trees (all forests' trees: one forest of num_trees per predicted
   /// output, num_features + 2 of them, e.g. 4 x 2 = 8 for Mountain Car with `--nmodels 2`),
@@ -281,7 +355,19 @@ class RandomForest {
     double nodes = 0.0;
     double leaves = 0.0;
     double rebuilt = 0.0;
-    auto bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest));
+    // The combination's state counts only where there is one (the default's estimate is the
+    // forest's without it).
+    auto bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest) - sizeof(combo_));
+    if (!combo_.empty()) {
+      bytes += static_cast<double>(sizeof(combo_));
+      for (const ComboState& cs : combo_) {
+        bytes += static_cast<double>(sizeof(ComboState) + cs.accuracy.size() * sizeof(double) +
+                                     cs.plan.bytes());
+        nodes += static_cast<double>(cs.plan.num_nodes());
+        leaves += static_cast<double>(cs.plan.num_leaves());
+        rebuilt += static_cast<double>(cs.plan.rebuilt_nodes());
+      }
+    }
     for (const Learner& l : learners_) {
       bytes += static_cast<double>(sizeof(Learner));
       for (const RegressionTree& t : l.trees) {
@@ -346,10 +432,25 @@ class RandomForest {
   static constexpr std::uint32_t kMaxExperiences = std::numeric_limits<std::uint32_t>::max() / 2;
   static constexpr double kKlFloor = 0.01;  // docs/reference.md#random-forest: p_j(v) = 0 is 0.01
   static constexpr double kKlScale = 4.605170185988091;  // ln(100)
+  // kSeparate: learner l's plan tree draws from stream kPlanTreeStream + l of the seed (far
+  // above the bagged trees' streams l * (T + 1) + 1 + t).
+  static constexpr std::uint64_t kPlanTreeStream = std::uint64_t{1} << 40;
 
   struct Learner {
     std::vector<RegressionTree> trees;
     Rng rng;  // instance-to-tree assignment draws
+  };
+
+  // What a forest keeps beyond its trees under ForestCombo::kBest or kSeparate (RandomForest
+  // holds none under kAverage, so the default model is what it was).
+  struct ComboState {
+    // kBest: each tree's accuracy and the experiences it was measured on.
+    std::vector<double> accuracy{};
+    std::uint64_t scored = 0;
+    // kSeparate: the tree that learns every experience of this forest, and its settings (the
+    // forest's without dropped split points).
+    RegressionTree plan{};
+    RegressionTreeConfig plan_cfg{};
   };
 
   struct Weighted {
@@ -364,9 +465,27 @@ class RandomForest {
 
   [[nodiscard]] ChangeSet summarize(std::vector<Region> regions, bool was_empty) const;
 
-  // The averaged distribution of forest l at (s, a), merged within the tolerance and sorted by
-  // value, and the forest's confidence. false if every tree is empty.
+  // The combined distribution of forest l at (s, a) (ForestCombo), merged within the tolerance
+  // and sorted by value, and the forest's confidence. false if every tree is empty.
   bool averaged(int l, const State& s, Action a, std::vector<Weighted>& out, double& conf) const;
+
+  // The average of the non-empty trees among `trees` (a range of RegressionTree or of pointers
+  // to them) at (s, a), merged within forest l's tolerance and sorted by value, and their
+  // agreement (1 with fewer than two non-empty trees). false if every tree is empty.
+  template <class Trees>
+  bool mix(const Trees& trees,
+           int l,
+           const State& s,
+           Action a,
+           std::vector<Weighted>& out,
+           double& conf) const;
+
+  // The tree forest l predicts with under kBest (the most accurate non-empty one) or kSeparate
+  // (its plan tree); nullptr under kAverage or if it is empty.
+  [[nodiscard]] const RegressionTree* chosen_tree(int l) const;
+
+  // kBest: scores every tree of every forest on the new rows [base, base + n) before they learn.
+  void score_trees(std::uint32_t base, std::size_t n, std::span<const Experience> batch);
 
   // While the product of the per-feature value counts exceeds max_outcomes, merges the two
   // closest values of the feature with the most values into their probability-weighted mean
@@ -379,6 +498,10 @@ class RandomForest {
 
   // A uniformly chosen non-empty tree's leaf for (s, a) in forest l, or nullptr if all are empty.
   const RegressionTree::Node* pick_leaf(int l, const State& s, Action a, Rng& rng) const {
+    if (cfg_.combo != ForestCombo::kAverage) {
+      const RegressionTree* t = chosen_tree(l);
+      return t == nullptr ? nullptr : t->leaf(s, a);
+    }
     const Learner& learner = learners_[static_cast<std::size_t>(l)];
     std::uint64_t nonempty = 0;
     for (const RegressionTree& t : learner.trees) {
@@ -415,6 +538,7 @@ class RandomForest {
   RandomForestConfig cfg_;
   SampleStore store_;
   std::vector<RegressionTreeConfig> tree_cfg_;
+  std::vector<ComboState> combo_;  // one per forest under kBest and kSeparate, else empty
   std::vector<Learner> learners_;
   std::uint64_t version_ = 0;
   std::uint64_t clamped_states_ = 0;   // experiences learned with a feature clamped to bounds_

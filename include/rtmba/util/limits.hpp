@@ -128,6 +128,10 @@ inline constexpr Limit<double> kInitialValue{-kMaxInitialMagnitude, kMaxInitialM
 /// large as an initial value, so that Q + c sqrt(ln N / n) stays finite.
 inline constexpr Limit<double> kUcbConstant{0.0, kMaxInitialMagnitude};
 
+/// @brief An exploration bonus weight (ExplorationConfig's v and n, `--v`, `--b`, `--n`): a
+/// reward per step, so bounded like an initial value.
+inline constexpr Limit<double> kExplorationBonus{0.0, kMaxInitialMagnitude};
+
 // ---- work per step -----------------------------------------------------------------------------
 
 /// @brief Dyna's replayed backups per step (DynaConfig::backups, --k): ten million take about a

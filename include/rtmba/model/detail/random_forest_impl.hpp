@@ -105,16 +105,22 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
     ctx.changes = &regions;
     return ctx;
   };
+  if (cfg_.combo == ForestCombo::kBest) {
+    score_trees(base, batch.size(), batch);
+  }
+  std::vector<std::uint32_t> every;  // kSeparate: all of this forest's new rows
   for (int l = 0; l < nf + 2; ++l) {
     Learner& learner = learners_[static_cast<std::size_t>(l)];
     for (auto& v : assigned) {
       v.clear();
     }
+    every.clear();
     for (std::size_t i = 0; i < batch.size(); ++i) {
       if (l < nf && batch[i].terminal) {
         continue;
       }
       const auto id = static_cast<std::uint32_t>(base + i);
+      every.push_back(id);
       bool any = false;
       for (std::size_t t = 0; t < num_trees; ++t) {
         if (bernoulli(learner.rng, cfg_.instance_probability)) {
@@ -132,6 +138,13 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
       was_empty = was_empty && tree.empty();
       changed = tree.update(ctx, assigned[t]) || changed;
     }
+    if (cfg_.combo == ForestCombo::kSeparate) {
+      ComboState& cs = combo_[static_cast<std::size_t>(l)];
+      RegressionTree::Context plan_ctx = ctx;
+      plan_ctx.config = &cs.plan_cfg;
+      was_empty = was_empty && cs.plan.empty();
+      changed = cs.plan.update(plan_ctx, every) || changed;
+    }
   }
   const std::size_t keep = detail::experiences_to_keep(store_.size(), cfg_.max_experiences);
   if (keep < store_.size()) {
@@ -140,8 +153,15 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
     const auto first = static_cast<std::uint32_t>(store_.end_id() - keep);
     for (int l = 0; l < nf + 2; ++l) {
       const RegressionTree::Context ctx = context(l);
-      for (RegressionTree& tree : learners_[static_cast<std::size_t>(l)].trees) {
+      Learner& learner = learners_[static_cast<std::size_t>(l)];
+      for (RegressionTree& tree : learner.trees) {
         changed = tree.forget(ctx, first) || changed;
+      }
+      if (cfg_.combo == ForestCombo::kSeparate) {
+        ComboState& cs = combo_[static_cast<std::size_t>(l)];
+        RegressionTree::Context plan_ctx = ctx;
+        plan_ctx.config = &cs.plan_cfg;
+        changed = cs.plan.forget(plan_ctx, first) || changed;
       }
     }
     store_.forget_before(first);
@@ -151,6 +171,44 @@ inline bool RandomForest::learn(std::span<const Experience> batch) {
     last_changes_ = summarize(std::move(regions), was_empty);
   }
   return changed;
+}
+
+inline void RandomForest::score_trees(std::uint32_t base,
+                                      std::size_t n,
+                                      std::span<const Experience> batch) {
+  const int nf = num_features_;
+  State state(nf);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto id = static_cast<std::uint32_t>(base + i);
+    for (int f = 0; f < nf; ++f) {
+      state[f] = store_.feature(id, f);  // as learned: clamped to the bounds
+    }
+    const auto a = static_cast<Action>(batch[i].action);
+    for (int l = 0; l < nf + 2; ++l) {
+      if (l < nf && batch[i].terminal) {
+        continue;  // the feature forests never learn terminal experiences
+      }
+      const Learner& learner = learners_[static_cast<std::size_t>(l)];
+      ComboState& cs = combo_[static_cast<std::size_t>(l)];
+      const double target = store_.target(id, l);
+      const double tol = tree_cfg_[static_cast<std::size_t>(l)].tolerance;
+      const double kept = static_cast<double>(cs.scored);
+      for (std::size_t t = 0; t < learner.trees.size(); ++t) {
+        // Correct: the tree gave the target (within the tolerance) more than half its mass.
+        bool correct = false;
+        if (const RegressionTree::Node* leaf = learner.trees[t].leaf(state, a); leaf != nullptr) {
+          std::uint64_t hits = 0;
+          for (const RegressionTree::ValueCount& vc : leaf->hist) {
+            hits += std::abs(vc.value - target) <= tol ? vc.count : 0U;
+          }
+          correct = 2 * hits > leaf->count;
+        }
+        double& acc = cs.accuracy[t];
+        acc = (acc * kept + (correct ? 1.0 : 0.0)) / (kept + 1.0);
+      }
+      ++cs.scored;
+    }
+  }
 }
 
 inline ChangeSet RandomForest::summarize(std::vector<Region> regions, bool was_empty) const {
@@ -188,9 +246,63 @@ inline ChangeSet RandomForest::summarize(std::vector<Region> regions, bool was_e
   return cs;
 }
 
+namespace detail {
+inline const RegressionTree& forest_tree(const RegressionTree& t) {
+  return t;
+}
+
+inline const RegressionTree& forest_tree(const RegressionTree* t) {
+  return *t;
+}
+}  // namespace detail
+
+inline const RegressionTree* RandomForest::chosen_tree(int l) const {
+  const Learner& learner = learners_[static_cast<std::size_t>(l)];
+  if (cfg_.combo == ForestCombo::kSeparate) {
+    const RegressionTree& plan = combo_[static_cast<std::size_t>(l)].plan;
+    return plan.empty() ? nullptr : &plan;
+  }
+  if (cfg_.combo == ForestCombo::kBest) {
+    const RegressionTree* best = nullptr;
+    double acc = -1.0;
+    const std::vector<double>& accuracy = combo_[static_cast<std::size_t>(l)].accuracy;
+    for (std::size_t t = 0; t < learner.trees.size(); ++t) {
+      if (!learner.trees[t].empty() && accuracy[t] > acc) {
+        acc = accuracy[t];
+        best = &learner.trees[t];
+      }
+    }
+    return best;
+  }
+  return nullptr;
+}
+
 inline bool RandomForest::averaged(
     int l, const State& s, Action a, std::vector<Weighted>& out, double& conf) const {
   const Learner& learner = learners_[static_cast<std::size_t>(l)];
+  if (cfg_.combo == ForestCombo::kAverage) {
+    return mix(learner.trees, l, s, a, out, conf);
+  }
+  // The confidence of all the bagged trees; the distribution of the chosen one.
+  if (!mix(learner.trees, l, s, a, out, conf)) {
+    return false;
+  }
+  const RegressionTree* chosen = chosen_tree(l);
+  if (chosen == nullptr) {
+    return false;
+  }
+  double unused = 1.0;
+  const std::array<const RegressionTree*, 1> one{chosen};
+  return mix(one, l, s, a, out, unused);
+}
+
+template <class Trees>
+bool RandomForest::mix(const Trees& trees,
+                       int l,
+                       const State& s,
+                       Action a,
+                       std::vector<Weighted>& out,
+                       double& conf) const {
   const double tol = tree_cfg_[static_cast<std::size_t>(l)].tolerance;
 
   struct Entry {
@@ -201,16 +313,16 @@ inline bool RandomForest::averaged(
 
   std::vector<Entry> entries;
   std::size_t nonempty = 0;
-  for (const RegressionTree& t : learner.trees) {
-    nonempty += t.empty() ? 0U : 1U;
+  for (const auto& x : trees) {
+    nonempty += detail::forest_tree(x).empty() ? 0U : 1U;
   }
   conf = 1.0;
   if (nonempty == 0) {
     return false;
   }
   std::size_t k = 0;
-  for (const RegressionTree& t : learner.trees) {
-    const RegressionTree::Node* leaf = t.leaf(s, a);
+  for (const auto& x : trees) {
+    const RegressionTree::Node* leaf = detail::forest_tree(x).leaf(s, a);
     if (leaf == nullptr) {
       continue;
     }
@@ -362,6 +474,15 @@ inline void forest_settings(const RandomForestConfig& c,
   s.f64("rewards.min", rw.min);
   s.f64("rewards.max", rw.max);
   s.u64("max_experiences", c.max_experiences);
+  // Since checkpoint format version 3; an older file has the average.
+  const BinaryReader* r = s.reader();
+  if (r == nullptr || r->format_version() == 0 || r->format_version() >= 3) {
+    s.i64("combo", static_cast<std::int64_t>(c.combo));
+  } else if (c.combo != ForestCombo::kAverage) {
+    r->mismatch(s.name("combo"),
+                "absent (format version " + std::to_string(r->format_version()) + ")",
+                std::to_string(static_cast<int>(c.combo)));
+  }
 }
 
 }  // namespace detail
@@ -370,10 +491,20 @@ inline void RandomForest::save(BinaryWriter& w) const {
   SettingsCoder settings_out("RandomForest", w);
   detail::forest_settings(cfg_, bounds_, rewards_, num_features_, num_actions_, settings_out);
   store_.save(w);
-  for (const Learner& l : learners_) {
+  for (std::size_t i = 0; i < learners_.size(); ++i) {
+    const Learner& l = learners_[i];
     write_rng(w, l.rng);
     for (const RegressionTree& t : l.trees) {
       t.save(w);
+    }
+    if (cfg_.combo == ForestCombo::kBest) {
+      w.u64(combo_[i].scored);
+      for (const double acc : combo_[i].accuracy) {
+        w.f64(acc);
+      }
+    }
+    if (cfg_.combo == ForestCombo::kSeparate) {
+      combo_[i].plan.save(w);
     }
   }
   w.u64(version_);
@@ -416,10 +547,23 @@ inline void RandomForest::load(BinaryReader& r) {
              std::to_string(term) + ", expected 0 or 1");
     }
   }
-  for (Learner& l : fresh.learners_) {
+  for (std::size_t i = 0; i < fresh.learners_.size(); ++i) {
+    Learner& l = fresh.learners_[i];
     l.rng = read_rng(r, "forest generator");
     for (RegressionTree& t : l.trees) {
       t.load(r, nf, num_actions_, st.first_id(), st.end_id(), cfg_.max_depth);
+    }
+    if (cfg_.combo == ForestCombo::kBest) {
+      fresh.combo_[i].scored = r.u64("RandomForest scored experiences");
+      for (double& acc : fresh.combo_[i].accuracy) {
+        acc = r.finite("RandomForest tree accuracy");
+        if (acc < 0.0 || acc > 1.0) {
+          r.fail("RandomForest tree accuracy is " + std::to_string(acc) + ", expected 0 to 1");
+        }
+      }
+    }
+    if (cfg_.combo == ForestCombo::kSeparate) {
+      fresh.combo_[i].plan.load(r, nf, num_actions_, st.first_id(), st.end_id(), cfg_.max_depth);
     }
   }
   fresh.version_ = r.u64("RandomForest version");
