@@ -69,6 +69,10 @@ struct RandomForestConfig {
   /// @brief true: feature forests predict the change of the feature (TEXPLORE's default);
   /// false: the absolute next value.
   bool relative = true;
+  /// @brief How each forest combines its trees' predictions (predict() and sample()); the
+  /// confidence always measures the disagreement of all the bagged trees. (Declared here, in
+  /// the padding after `relative`, so the config and the default model keep their size.)
+  ForestCombo combo = ForestCombo::kAverage;
   /// @brief Values closer than merge_tolerance * range merge (feature range for feature
   /// forests, reward range for the reward forest, 1 for termination).
   double merge_tolerance = kDefaultMergeTolerance;
@@ -94,9 +98,6 @@ struct RandomForestConfig {
   /// max_experiences / 16: they leave every tree (RegressionTree::forget) and the sample store
   /// (docs/models.md#bounded-memory).
   std::size_t max_experiences = 0;
-  /// @brief How each forest combines its trees' predictions (predict() and sample()); the
-  /// confidence always measures the disagreement of all the bagged trees.
-  ForestCombo combo = ForestCombo::kAverage;
 };
 
 /// @brief The TEXPLORE model (Hester & Stone, MLJ 2013), as used by RTMBA (Hester, Quinlan &
