@@ -514,6 +514,11 @@ struct ModelBased {
     options.explore = explore_mode(explore);
     // The tabular model's R-Max values are its own: it is not wrapped.
     const bool wrap = effective_model(cfg) != "tabular" && needs_exploration_model(options);
+    if (wrap && effective_model(cfg) != "forest") {
+      throw UsageError("--explore " + explore + ": --model " + effective_model(cfg) +
+                       " has no exploration bonuses; they take the forest (--model forest), or "
+                       "--explore greedy|epsilongreedy");
+    }
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
       using MC = decltype(mc);
