@@ -15,6 +15,8 @@
 #include <rtmba/util/random.hpp>
 #include <rtmba/util/striped_locks.hpp>
 
+#include "support/support.hpp"
+
 using namespace rtmba;
 
 namespace {
@@ -55,7 +57,7 @@ TEST_CASE("ValueTable: untouched cells read their deterministic initial values w
   a.update(1234, [](CellView c) { c.q[2] = 1.0; });
   CHECK(a.value(1234, 1) == before);
   CHECK(a.value(7000, 0) == 5.0);
-  CHECK(a.allocated_cells() == 2 * ValueTable::kPageCells);
+  CHECK(a.allocated_cells() == 2);  // only the cells written
   CHECK(a.best_action(7000) == 0);
   const ValueTableConfig other{0.0, 0.01, 43, 1};
   CHECK(ValueTable(grid(100), 3, other).value(9999, 2) != a.value(9999, 2));
@@ -77,8 +79,8 @@ TEST_CASE("ValueTable: a cell prior offsets every initial value by its value at 
   CHECK(table.best_action(23) == plain.best_action(23));
   CHECK(table.max_value(23) == Approx(base + plain.max_value(23)).epsilon(1e-15));
   CHECK(table.allocated_cells() == 0);
-  // A page allocated by an update holds the same initial values for the cells it did not touch,
-  // and a save writes only the touched cell (the others compare equal to their initial values).
+  // An update leaves the initial values of the cells it did not touch, and a save writes only
+  // the touched cell (the others compare equal to their initial values).
   const double before = table.value(24, 1);
   table.update(23, [](CellView c) { c.q[0] = 5.0; });
   CHECK(table.value(24, 1) == before);
@@ -97,7 +99,7 @@ TEST_CASE("ValueTable: a cell prior offsets every initial value by its value at 
   CHECK(plain_w.take().size() == bytes.size());  // one changed cell in both
 }
 
-TEST_CASE("ValueTable: a save evaluates the cell prior once per cell of an allocated page",
+TEST_CASE("ValueTable: a save evaluates the cell prior once per cell held",
           "[planner][value_table]") {
   ValueTableConfig cfg{0.0, 0.01, 42, 1};
   auto calls = std::make_shared<std::int64_t>(0);
@@ -107,11 +109,11 @@ TEST_CASE("ValueTable: a save evaluates the cell prior once per cell of an alloc
   };
   ValueTable table(grid(10), 5, cfg);
   table.update(3, [](CellView c) { c.q[1] = 1.0; });
-  const std::int64_t cells = std::min<std::int64_t>(ValueTable::kPageCells, table.size());
+  table.update(97, [](CellView c) { c.q[1] = 1.0; });
   *calls = 0;
   BinaryWriter w;
   table.save(w);
-  CHECK(*calls == cells);  // not once per action
+  CHECK(*calls == 2);  // once per cell held, not once per action
 }
 
 TEST_CASE("ValueTable: storage never exceeds the grid", "[planner][value_table]") {
@@ -152,7 +154,7 @@ TEST_CASE("ValueTable: a moved table keeps its values", "[planner][value_table]"
   ValueTable moved(std::move(t));
   CHECK(moved.value(5, 1) == 4.0);
   CHECK(moved.inspect(6, [](const ConstCellView& c) { return c.visits; }) == 3);
-  CHECK(moved.allocated_cells() == 16);
+  CHECK(moved.allocated_cells() == 1);
 }
 
 TEST_CASE("ValueTable: refuses bad ids and actions and settings", "[planner][value_table]") {
@@ -167,8 +169,8 @@ TEST_CASE("ValueTable: refuses bad ids and actions and settings", "[planner][val
   CHECK_THROWS_AS(ValueTable(grid(4), ValueTable::kMaxActions + 1), std::invalid_argument);
   CHECK_THROWS_AS(ValueTable(grid(4), 2, ValueTableConfig{1.0, 0.0, 0, 1}), std::invalid_argument);
   CHECK_THROWS_AS(ValueTable(grid(4), 2, ValueTableConfig{0.0, 0.0, 0, 0}), std::invalid_argument);
-  CHECK_THROWS_AS(ValueTable(StateSpace(std::vector<Axis>(4, Axis{0.0, 1.0, 1000})), 2),
-                  std::invalid_argument);  // 10^12 cells: more pages than the table allows
+  CHECK_THROWS_TYPE_WITH(ValueTable(grid(4), 2, ValueTableConfig{.max_cells = -1}),
+                         std::invalid_argument, Catch::Contains("max_cells"));
   CHECK(t.allocated_cells() == 0);
 }
 
@@ -365,4 +367,95 @@ TEST_CASE("ValueTable: a copy holds the same cells and summaries and is independ
   const ValueTable fresh_copy(fresh);
   CHECK(fresh_copy.allocated_cells() == 0);
   CHECK(fresh_copy.value(7, 1) == fresh.value(7, 1));
+}
+
+TEST_CASE("ValueTable: a 14-feature grid of 20 bins holds only the cells written",
+          "[planner][value_table]") {
+  const StateSpace space(std::vector<Axis>(14, Axis{0.0, 1.0, 20}));
+  REQUIRE(space.size() == 1'638'400'000'000'000'000);
+  const ValueTableConfig cfg{0.0, 0.01, 9, 1};
+  ValueTable t(space, 29, cfg);
+  const ValueTable same(space, 29, cfg);
+  const std::int64_t last = space.size() - 1;
+  CHECK(t.value(last, 28) == same.value(last, 28));
+  CHECK(t.best_action(last) == same.best_action(last));
+  const std::size_t empty_bytes = t.memory_bytes();
+  Rng rng = make_rng(3);
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 5000; ++i) {
+    ids.push_back(static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(space.size())));
+  }
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    t.update(ids[i], [&](CellView c) {
+      c.q[i % 29] = 1.0 + static_cast<double>(i);
+      ++c.visits;
+    });
+  }
+  const std::set<std::int64_t> distinct(ids.begin(), ids.end());
+  CHECK(t.allocated_cells() == static_cast<std::int64_t>(distinct.size()));
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    CHECK(t.best_action(ids[i]) == static_cast<Action>(i % 29));
+  }
+  // Proportional to the cells held: a record of 29 actions and its index slots, well under 1 KB
+  // a cell (a page of 1,024 cells per written cell would be ~360 KB each).
+  const double per_cell = static_cast<double>(t.memory_bytes() - empty_bytes) / 5000.0;
+  CHECK(per_cell > 29 * 12);
+  CHECK(per_cell < 1024);
+  CHECK(t.value(last, 28) == same.value(last, 28));  // untouched cells keep their initial values
+  CHECK(t.evicted_cells() == 0);
+}
+
+TEST_CASE("ValueTable: a full table evicts the least recently written sixteenth",
+          "[planner][value_table]") {
+  const ValueTableConfig cfg{.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 4, .max_cells = 64};
+  ValueTable t(grid(100), 3, cfg);
+  const ValueTable fresh(grid(100), 3, cfg);
+  for (std::int64_t id = 0; id < 64; ++id) {
+    t.update(id, [](CellView c) { c.q[2] = 7.0; });
+  }
+  CHECK(t.allocated_cells() == 64);
+  // Write cells 0..3 again: 4..7 are now the oldest.
+  for (std::int64_t id = 0; id < 4; ++id) {
+    t.update(id, [](CellView c) { c.q[1] = 9.0; });
+  }
+  t.update(500, [](CellView c) { c.q[0] = 3.0; });
+  CHECK(t.evicted_cells() == 4);  // 64 / 16
+  CHECK(t.allocated_cells() == 61);
+  for (std::int64_t id = 4; id < 8; ++id) {
+    CHECK(t.value(id, 2) == fresh.value(id, 2));  // back to the initial values
+    CHECK(t.best_action(id) == fresh.best_action(id));
+    CHECK(t.greedy_mask(id) == fresh.greedy_mask(id));
+  }
+  for (std::int64_t id = 0; id < 4; ++id) {
+    CHECK(t.value(id, 1) == 9.0);
+    CHECK(t.best_action(id) == 1);
+  }
+  CHECK(t.value(8, 2) == 7.0);
+  CHECK(t.best_action(500) == 0);
+  // Writing an evicted cell again brings it back from its initial values.
+  t.update(5, [](CellView c) { c.q[0] += 1.0; });
+  CHECK(t.value(5, 0) == fresh.value(5, 0) + 1.0);
+  CHECK(t.value(5, 2) == fresh.value(5, 2));
+  // The memory of a capped table stays flat however many cells are written.
+  const std::size_t bytes = t.memory_bytes();
+  for (std::int64_t id = 1000; id < 9000; ++id) {
+    t.update(id, [](CellView c) { c.q[0] = 1.0; });
+  }
+  CHECK(t.allocated_cells() <= 64);
+  CHECK(t.memory_bytes() <= bytes + 64 * 16 * 4);
+  CHECK(t.evicted_cells() > 8000 - 64);
+  // A save and load keeps the held cells.
+  BinaryWriter w;
+  t.save(w);
+  const std::vector<std::uint8_t> bytes_saved = w.take();
+  BinaryReader r(bytes_saved, "test");
+  const ValueTable back = t.loaded(r);
+  CHECK(back.allocated_cells() == t.allocated_cells());
+  CHECK(back.value(8999, 0) == 1.0);
+  CHECK(back.value(5, 0) == fresh.value(5, 0));  // evicted long ago
+  // A copy keeps the cells and the cap.
+  const ValueTable copy(t);
+  CHECK(copy.allocated_cells() == t.allocated_cells());
+  CHECK(copy.max_cells() == 64);
+  CHECK(copy.value(8990, 0) == 1.0);
 }

@@ -197,3 +197,67 @@ TEST_CASE("ValueTable: a copy taken while a writer updates holds only whole cell
   writer.join();
   CHECK(torn == 0);
 }
+
+TEST_CASE("ValueTable: concurrent writers and lock-free readers of a capped sparse table",
+          "[threaded][planner][value_table]") {
+  // 6 features of 20 bins (6.4e7 cells), 13 actions, a cap that forces evictions and index
+  // rebuilds while readers probe. A writer sets Q(id, id % 13) = 1, so a reader must see either
+  // the cell's initial greedy action (not written yet, or evicted) or id % 13.
+  constexpr int kActions = 13;
+  constexpr std::int64_t kSpan = 4096;  // cells written: ids in [0, kSpan) * 15,625
+  constexpr int kWrites = 20000;
+  const StateSpace space(std::vector<Axis>(6, Axis{0.0, 1.0, 20}));
+  const ValueTableConfig cfg{.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 2, .max_cells = 512};
+  ValueTable t(space, kActions, cfg);
+  const ValueTable fresh(space, kActions, cfg);
+  const auto cell = [&](std::uint64_t r) {
+    return static_cast<std::int64_t>(r % kSpan) * (space.size() / kSpan);
+  };
+  std::atomic<int> writers_left{2};
+  std::atomic<int> bad{0};
+  const auto writer = [&](std::uint64_t seed) {
+    Rng rng = make_rng(seed);
+    for (int i = 0; i < kWrites; ++i) {
+      const std::int64_t id = cell(rng());
+      t.update(id, [&](CellView c) {
+        c.q[static_cast<std::size_t>(id % kActions)] = 1.0;
+        ++c.visits;
+      });
+    }
+    writers_left.fetch_sub(1);
+  };
+  std::thread w1(writer, 11);
+  std::thread w2(writer, 12);
+  std::thread reader([&] {
+    Rng rng = make_rng(13);
+    Rng pick = make_rng(14);
+    while (writers_left.load() > 0) {
+      const std::int64_t id = cell(rng());
+      const Action a = t.best_action(id);
+      const std::uint64_t mask = t.greedy_mask(id);
+      const Action s = t.select_action(id, pick);
+      const auto written = static_cast<Action>(id % kActions);
+      const Action initial = fresh.best_action(id);
+      if ((a != written && a != initial) ||
+          (mask != (std::uint64_t{1} << written) && mask != fresh.greedy_mask(id)) ||
+          (s != written && s != initial && ((fresh.greedy_mask(id) >> s) & 1U) == 0)) {
+        bad.fetch_add(1);
+      }
+    }
+  });
+  w1.join();
+  w2.join();
+  reader.join();
+  CHECK(bad.load() == 0);
+  CHECK(t.allocated_cells() <= 512);
+  CHECK(t.evicted_cells() > 0);
+  std::int64_t held = 0;
+  for (std::int64_t k = 0; k < kSpan; ++k) {
+    const std::int64_t id = k * (space.size() / kSpan);
+    const bool is_held = t.inspect(id, [](const ConstCellView& c) { return c.visits > 1; });
+    held += is_held ? 1 : 0;
+    CHECK(t.best_action(id) ==
+          (is_held ? static_cast<Action>(id % kActions) : fresh.best_action(id)));
+  }
+  CHECK(held == t.allocated_cells());
+}

@@ -97,34 +97,45 @@ TEST_CASE("StateSpace: the axis count is 1 to kMaxFeatures", "[util][state_space
                          Catch::Contains("1025 axes given, expected 1 to 1024"));
 }
 
-TEST_CASE("StateSpace: the 2^40-cell limit is checked before the product can overflow",
+TEST_CASE("StateSpace: the 2^63 - 1 cell limit is checked before the product can overflow",
           "[util][state_space]") {
-  constexpr int k2p20 = 1 << 20;
-  constexpr std::int64_t kLimit = std::int64_t{1} << 40;
-  // Just at the limit: accepted, and its last cell is reachable.
-  const StateSpace at({Axis{0.0, 1.0, k2p20}, Axis{0.0, 1.0, k2p20}});
-  CHECK(at.size() == kLimit);
-  CHECK(at.index(st(1.0, 1.0)) == kLimit - 1);
-  CHECK(at.index(at.center(kLimit - 1)) == kLimit - 1);
-  const StateSpace at3({Axis{0.0, 1.0, 1 << 10}, Axis{0.0, 1.0, 1 << 20}, Axis{0.0, 1.0, 1 << 10}});
-  CHECK(at3.size() == kLimit);
-  // Just over: refused.
-  CHECK_THROWS_TYPE_WITH(StateSpace({Axis{0.0, 1.0, k2p20 + 1}, Axis{0.0, 1.0, k2p20}}),
-                         std::invalid_argument, Catch::Contains("more than 2^40 cells"));
+  constexpr int k2p31m1 = std::numeric_limits<int>::max();  // 2^31 - 1
+  // (2^31 - 1)^2 * 2 < 2^63: accepted, and its last cell is reachable.
+  const StateSpace at({Axis{0.0, 1.0, 2}, Axis{0.0, 1.0, k2p31m1}, Axis{0.0, 1.0, k2p31m1}});
+  const std::int64_t n = std::int64_t{2} * k2p31m1 * k2p31m1;
+  CHECK(at.size() == n);
+  CHECK(at.index(at.center(n - 1)) == n - 1);
+  // 14 features of 20 bins (20^14 = 1.6e18 cells) fit.
+  const StateSpace fourteen(std::vector<Axis>(14, Axis{0.0, 1.0, 20}));
+  CHECK(fourteen.size() == 1'638'400'000'000'000'000);
+  State top = State::Constant(14, 1.0);
+  CHECK(fourteen.index(top) == fourteen.size() - 1);
+  // 2^62 fits, 2^63 does not.
+  CHECK(StateSpace(std::vector<Axis>(62, Axis{0.0, 1.0, 2})).size() == std::int64_t{1} << 62);
+  CHECK_THROWS_TYPE_WITH(StateSpace(std::vector<Axis>(63, Axis{0.0, 1.0, 2})),
+                         std::invalid_argument, Catch::Contains("more than 2^63 - 1 cells"));
+  // Products that overflow int64 if multiplied first.
   CHECK_THROWS_TYPE_WITH(
-      StateSpace({Axis{0.0, 1.0, 2}, Axis{0.0, 1.0, k2p20}, Axis{0.0, 1.0, k2p20}}),
-      std::invalid_argument, Catch::Contains("limit 1099511627776"));
-  // Products that overflow int64 if multiplied first (INT_MAX * 2^40 wraps to -2^40).
-  const int big = std::numeric_limits<int>::max();
-  CHECK_THROWS_TYPE_WITH(
-      StateSpace({Axis{0.0, 1.0, big}, Axis{0.0, 1.0, k2p20}, Axis{0.0, 1.0, k2p20}}),
-      std::invalid_argument, Catch::Contains("axis 0 with 2147483647 bins"));
-  CHECK_THROWS_AS(StateSpace({Axis{0.0, 1.0, big}, Axis{0.0, 1.0, big}, Axis{0.0, 1.0, big}}),
-                  std::invalid_argument);
-  CHECK_THROWS_AS(StateSpace(std::vector<Axis>(64, Axis{0.0, 1.0, 2})), std::invalid_argument);
-  const StateSpace forty(std::vector<Axis>(40, Axis{0.0, 1.0, 2}));
-  CHECK(forty.size() == kLimit);
-  CHECK_THROWS_AS(StateSpace(std::vector<Axis>(41, Axis{0.0, 1.0, 2})), std::invalid_argument);
+      StateSpace({Axis{0.0, 1.0, 5}, Axis{0.0, 1.0, k2p31m1}, Axis{0.0, 1.0, k2p31m1}}),
+      std::invalid_argument, Catch::Contains("axis 0 with 5 bins"));
+  CHECK_THROWS_AS(
+      StateSpace({Axis{0.0, 1.0, k2p31m1}, Axis{0.0, 1.0, k2p31m1}, Axis{0.0, 1.0, k2p31m1}}),
+      std::invalid_argument);
+}
+
+TEST_CASE("StateSpace: per_feature takes one bin count per feature or one for all",
+          "[util][state_space]") {
+  FeatureBounds b;
+  b.min = State::Zero(3);
+  b.max = State::Constant(3, 1.0);
+  const StateSpace each = StateSpace::per_feature(b, {10, 20, 8});
+  CHECK(each.size() == 10 * 20 * 8);
+  CHECK(each.axis(1).bins == 20);
+  CHECK(StateSpace::per_feature(b, {7}).size() == 343);
+  CHECK_THROWS_TYPE_WITH(StateSpace::per_feature(b, {10, 20}), std::invalid_argument,
+                         Catch::Contains("2 bin counts given for 3 features, expected 1 or 3"));
+  CHECK_THROWS_TYPE_WITH(StateSpace::per_feature(b, {10, 0, 8}), std::invalid_argument,
+                         Catch::Contains("axis 1 has 0 bins"));
 }
 
 TEST_CASE("StateSpace: index() and contains() with a wrong size or NaN", "[util][state_space]") {

@@ -71,7 +71,8 @@ class RelaxedAtomic {
 
 }  // namespace detail
 
-/// @brief How a ValueTable initialises a cell the first time it is touched.
+/// @brief How a ValueTable initialises a cell the first time it is touched, and how many cells it
+/// holds.
 struct ValueTableConfig {
   /// @brief Q(s, a) starts uniform in [q_init_lo, q_init_hi) (the reference: U(0, 0.01)); equal
   /// ends give a constant.
@@ -87,6 +88,11 @@ struct ValueTableConfig {
   /// (UCT's UCTConfig::state_prior). It must be a pure function, safe to call concurrently, that
   /// does not throw and stays finite (the caller bounds it).
   std::function<double(const State&)> cell_prior{};
+  /// @brief The most cells the table holds (limits::kMaxCells; 0: no cap). A write to a new cell
+  /// of a full table first evicts the max_cells / 16 least recently written cells (at least one;
+  /// ties to the lower id); an evicted cell reads as its initial values again
+  /// (docs/planners.md#planning-memory).
+  std::int64_t max_cells = 0;
 };
 
 /// @brief A locked view of one cell, handed to `ValueTable::update()` callbacks.
@@ -113,34 +119,45 @@ struct ConstCellView {
   std::uint32_t epoch;
 };
 
-/// @brief Dense action values over the cells of a StateSpace, allocated lazily in pages of
-/// kPageCells cells and guarded by StripedLocks.
+/// @brief Action values over the cells of a StateSpace that were written, held sparsely (one
+/// record per written cell in a hash index keyed by the cell's id) and guarded by StripedLocks.
 ///
 /// The value function of the paper's planners (Hester, Quinlan & Stone, ICRA 2012, section III:
 /// the planning thread writes it, the action thread reads the policy for the current state).
-/// Memory is bounded by the grid: a cell is addressed by its StateSpace id, never by a float
-/// vector (the reference keys its table by every distinct state vector and grows ~70 MB/s on
-/// Mountain Car). Pages are created on the first write to one of their cells and published with
-/// an atomic pointer, so reads never allocate; an untouched cell reads as its deterministic
-/// initial values.
+/// Memory grows with the cells written, not with the grid: a grid of 20 bins on each of 14
+/// features (20^14 cells) costs nothing until a cell is written, and then one record (about 64
+/// bytes plus 12 per action) and two index slots of 16 bytes. A cell is addressed by its
+/// StateSpace id, never by a float vector (the reference keys its table by every distinct state
+/// vector and grows ~70 MB/s on Mountain Car). An unwritten cell reads as its deterministic
+/// initial values, computed on the fly, so reads never allocate.
+///
+/// With ValueTableConfig::max_cells > 0 the table holds at most that many cells: a write to a new
+/// cell of a full table first evicts the max_cells / 16 least recently written cells (at least
+/// one; "written": the last update(), ties to the lower id), which then read as their initial
+/// values again. Evicted records are reused, so the memory of a capped table stays flat.
 ///
 /// The paper guards each state with a lock that the action thread also takes; that lets a
 /// low-priority planning thread, pre-empted while it holds the lock, stall the real-time action
-/// thread (priority inversion). Here the policy read is wait-free instead: each allocated cell
-/// keeps, beside its values, an atomic bitmask of its greedy actions (those within kTieTolerance
-/// of the maximum) and the atomic index of its first maximum, both recomputed from the values and
+/// thread (priority inversion). Here the policy read is wait-free instead: each record keeps,
+/// beside its values, an atomic bitmask of its greedy actions (those within kTieTolerance of the
+/// maximum) and the atomic index of its first maximum, both recomputed from the values and
 /// stored (release) at the end of every update() of that cell, under its stripe. best_action()
-/// and select_action() load them (acquire) with no lock; an untouched cell's summary is computed
-/// from its deterministic initial values. The results and the draws from `rng` are those of
-/// random_max() / std::max_element over the values the last completed update() left.
+/// and select_action() probe the index and load them (acquire) with no lock, validating the
+/// record with its generation (a sequence count bumped when the record is evicted or reused); an
+/// unwritten or evicted cell's summary is computed from its deterministic initial values. The
+/// results and the draws from `rng` are those of random_max() / std::max_element over the values
+/// the last completed update() left.
 ///
 /// @par Thread safety
 /// Thread-safe for `update()`, `inspect()` and every query. `update()`, `inspect()`, `value()`,
-/// `read_values()` and `max_value()` lock the one stripe of the cell they touch; `best_action()`
-/// and `select_action()` are wait-free (atomic loads, no lock, no allocation). Copying from a
-/// table locks one stripe at a time and may run while it is used; construction, assignment,
-/// moving and destruction need exclusive access to the table constructed, assigned, moved from or
-/// destroyed.
+/// `read_values()` and `max_value()` lock the one stripe of the cell they touch (update() of a
+/// new cell also the insert mutex, before the stripe); `best_action()` and `select_action()` are
+/// wait-free (atomic loads and one atomic reader count, no lock, no allocation). Copying from a
+/// table may run while it is used; construction, assignment, moving and destruction need
+/// exclusive access to the table constructed, assigned, moved from or destroyed.
+///
+/// Lock order: the insert mutex of a table before a stripe of its locks_; a thread never holds
+/// two stripes at once.
 ///
 /// @code
 /// ValueTable table(space, 3, {.q_init_lo = 0.0, .q_init_hi = 0.01, .seed = 7});
@@ -149,24 +166,27 @@ struct ConstCellView {
 /// @endcode
 class ValueTable {
  public:
-  /// @brief The number of cells per lazily allocated page.
+  /// @brief The cells of a page in the checkpoint format (docs/checkpoints.md): save() groups the
+  /// written cells by id / kPageCells.
   static constexpr std::int64_t kPageCells = 1024;
   /// @brief The largest number of actions a table holds (reads use stack buffers of this size,
   /// and the greedy set of a cell is a 64-bit mask, one bit per action).
   static constexpr int kMaxActions = 64;
-  /// @brief The largest number of pages (so the page directory stays small): 2^24 pages of
-  /// kPageCells cells.
-  static constexpr std::int64_t kMaxPages = std::int64_t{1} << 24;
   /// @brief Values within this distance of the maximum count as tied in select_action() (the
   /// reference's random_max_element).
   static constexpr double kTieTolerance = 1e-4;
+  /// @brief A full table evicts max_cells / kEvictFraction cells at once (at least one).
+  static constexpr std::int64_t kEvictFraction = 16;
 
   /// @brief A table for `num_actions` actions over the cells of `space`.
-  /// @throws std::invalid_argument if num_actions is outside [1, kMaxActions], the grid needs more
-  /// than kMaxPages pages, an init bound is not finite or q_init_hi < q_init_lo, or
-  /// initial_visits < 1.
+  /// @throws std::invalid_argument if num_actions is outside [1, kMaxActions], an init bound is
+  /// not finite or q_init_hi < q_init_lo, initial_visits < 1, or max_cells is outside
+  /// limits::kMaxCells.
   ValueTable(StateSpace space, int num_actions, ValueTableConfig cfg = {})
-      : space_(std::move(space)), num_actions_(num_actions), cfg_(std::move(cfg)) {
+      : space_(std::move(space)),
+        num_actions_(num_actions),
+        cfg_(std::move(cfg)),
+        store_(std::make_unique<Store>()) {
     if (num_actions_ < 1 || num_actions_ > kMaxActions) {
       throw std::invalid_argument("ValueTable: num_actions is " + std::to_string(num_actions_) +
                                   ", expected 1 to " + std::to_string(kMaxActions));
@@ -181,31 +201,43 @@ class ValueTable {
       throw std::invalid_argument("ValueTable: initial_visits is " +
                                   std::to_string(cfg_.initial_visits) + ", expected at least 1");
     }
-    num_pages_ = (space_.size() + kPageCells - 1) / kPageCells;
-    if (num_pages_ > kMaxPages) {
-      throw std::invalid_argument("ValueTable: the grid has " + std::to_string(space_.size()) +
-                                  " cells, more than the limit of " +
-                                  std::to_string(kMaxPages * kPageCells));
-    }
-    pages_ = std::make_unique<std::atomic<Page*>[]>(static_cast<std::size_t>(num_pages_));
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      pages_[static_cast<std::size_t>(p)].store(nullptr, std::memory_order_relaxed);
-    }
+    detail::check_limit(cfg_.max_cells, limits::kMaxCells, "max_cells", "ValueTable");
+    num_pages_ = space_.size() / kPageCells + (space_.size() % kPageCells != 0 ? 1 : 0);
+    store_->current = std::make_unique<Index>(kMinIndexSlots);
+    store_->index_bytes.store(static_cast<std::int64_t>(kMinIndexSlots * sizeof(Slot)),
+                              std::memory_order_relaxed);
+    store_->index.store(store_->current.get(), std::memory_order_seq_cst);
   }
 
-  /// @brief An independent table with `other`'s values, visit counts, tags and greedy summaries.
-  /// Each cell is copied whole under its stripe of `other`, so `other` may be updated and queried
-  /// meanwhile: every cell of the copy then holds a state that cell had during the copy.
+  /// @brief An independent table with `other`'s cells (values, visit counts, tags, greedy
+  /// summaries and write order). Each cell is copied whole under its stripe of `other`, so
+  /// `other` may be updated and queried meanwhile (new cells wait for the copy): every cell of
+  /// the copy then holds a state that cell had during the copy.
   ValueTable(const ValueTable& other) : ValueTable(other.space_, other.num_actions_, other.cfg_) {
     // The delegated constructor has completed, so a throw below runs the destructor.
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      const Page* src = other.published_page(p * kPageCells);
-      if (src != nullptr) {
-        pages_[static_cast<std::size_t>(p)].store(other.copy_page(p, *src).release(),
-                                                  std::memory_order_relaxed);
-        allocated_pages_.fetch_add(1, std::memory_order_relaxed);
+    const std::lock_guard ins(other.store_->insert_mutex);
+    for (const Record* src : other.store_->records) {
+      const std::int64_t id = src->key.load(std::memory_order_relaxed);
+      if (id == kNoKey) {
+        continue;
       }
+      std::lock_guard lk(other.locks_.mutex_for(static_cast<std::uint64_t>(id)));
+      Record* dst = fresh_record(id);
+      place(id, dst);
+      const auto na = static_cast<std::size_t>(num_actions_);
+      std::copy_n(src->q, na, dst->q);
+      std::copy_n(src->action_visits, na, dst->action_visits);
+      dst->visits = src->visits;
+      dst->epoch = src->epoch;
+      dst->written.store(src->written.load(std::memory_order_relaxed), std::memory_order_relaxed);
+      dst->greedy.store(src->greedy.load(std::memory_order_relaxed), std::memory_order_relaxed);
+      dst->first_max.store(src->first_max.load(std::memory_order_relaxed),
+                           std::memory_order_relaxed);
     }
+    store_->clock.store(other.store_->clock.load(std::memory_order_relaxed),
+                        std::memory_order_relaxed);
+    store_->evicted.store(other.store_->evicted.load(std::memory_order_relaxed),
+                          std::memory_order_relaxed);
   }
 
   /// @brief Replaces this table by a copy of `other` (as the copy constructor). Needs exclusive
@@ -217,33 +249,15 @@ class ValueTable {
     return *this;
   }
 
-  /// @brief Takes over `other`'s pages; `other` is left empty (only destruction and assignment
+  /// @brief Takes over `other`'s cells; `other` is left empty (only destruction and assignment
   /// are valid). Not thread-safe: nothing may use either table meanwhile.
-  ValueTable(ValueTable&& other) noexcept
-      : space_(std::move(other.space_)),
-        num_actions_(other.num_actions_),
-        cfg_(std::move(other.cfg_)),
-        num_pages_(std::exchange(other.num_pages_, 0)),
-        pages_(std::move(other.pages_)),
-        allocated_pages_(other.allocated_pages_.exchange(0, std::memory_order_relaxed)) {}
+  ValueTable(ValueTable&& other) noexcept = default;
 
-  /// @brief Frees this table's pages and takes over `other`'s, as the move constructor. Not
+  /// @brief Frees this table's cells and takes over `other`'s, as the move constructor. Not
   /// thread-safe: nothing may use either table meanwhile.
-  ValueTable& operator=(ValueTable&& other) noexcept {
-    if (this != &other) {
-      free_pages();
-      space_ = std::move(other.space_);
-      num_actions_ = other.num_actions_;
-      cfg_ = std::move(other.cfg_);
-      num_pages_ = std::exchange(other.num_pages_, 0);
-      pages_ = std::move(other.pages_);
-      allocated_pages_.store(other.allocated_pages_.exchange(0, std::memory_order_relaxed),
-                             std::memory_order_relaxed);
-    }
-    return *this;
-  }
+  ValueTable& operator=(ValueTable&& other) noexcept = default;
 
-  ~ValueTable() { free_pages(); }
+  ~ValueTable() = default;
 
   /// @brief The grid the table covers.
   [[nodiscard]] const StateSpace& space() const { return space_; }
@@ -254,15 +268,23 @@ class ValueTable {
   /// @brief The number of grid cells (an upper bound on allocated_cells()).
   [[nodiscard]] std::int64_t size() const { return space_.size(); }
 
-  /// @brief How many cells have storage (whole pages, never more than size()). Thread-safe.
+  /// @brief The most cells held (ValueTableConfig::max_cells; 0: no cap).
+  [[nodiscard]] std::int64_t max_cells() const { return cfg_.max_cells; }
+
+  /// @brief How many cells the table holds now (written and not evicted). Thread-safe.
   [[nodiscard]] std::int64_t allocated_cells() const {
-    return std::min(allocated_pages_.load(std::memory_order_relaxed) * kPageCells, size());
+    return store_->held.load(std::memory_order_relaxed);
   }
 
-  /// @brief The bytes held by allocated pages. Thread-safe.
+  /// @brief How many cells were evicted under the cap so far. Thread-safe.
+  [[nodiscard]] std::int64_t evicted_cells() const {
+    return store_->evicted.load(std::memory_order_relaxed);
+  }
+
+  /// @brief The bytes held by the cell records and the index. Thread-safe.
   [[nodiscard]] std::size_t memory_bytes() const {
-    const auto pages = static_cast<std::size_t>(allocated_pages_.load(std::memory_order_relaxed));
-    return pages * page_bytes() + static_cast<std::size_t>(num_pages_) * sizeof(void*);
+    return static_cast<std::size_t>(store_->record_bytes.load(std::memory_order_relaxed)) +
+           static_cast<std::size_t>(store_->index_bytes.load(std::memory_order_relaxed));
   }
 
   /// @brief The value an untouched cell starts with: a pure function of (seed, id, action), plus
@@ -271,43 +293,52 @@ class ValueTable {
     return initial_base(id) + initial_noise(id, a);
   }
 
-  /// @brief Runs `f(CellView)` on cell `id` under its stripe lock, allocating its page if needed,
-  /// and returns what `f` returns; then (still under the lock, also if `f` throws) republishes
-  /// the cell's greedy actions for best_action()/select_action(). `f` must not lock anything or
-  /// call back into the table.
+  /// @brief Runs `f(CellView)` on cell `id` under its stripe lock, creating its record if needed
+  /// (evicting under the cap), and returns what `f` returns; then (still under the lock, also if
+  /// `f` throws) republishes the cell's greedy actions for best_action()/select_action(). `f`
+  /// must not lock anything or call back into the table.
   /// @throws std::out_of_range if id is outside [0, size()).
   template <class F>
   decltype(auto) update(std::int64_t id, F&& f) {
     check_id(id, "ValueTable::update");
-    Page* page = ensure_page(id / kPageCells);
-    const auto off = static_cast<std::size_t>(id % kPageCells);
     const auto na = static_cast<std::size_t>(num_actions_);
-    std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
-    // Destroyed before `lk`: the summary is stored after `f` and before the unlock.
-    const Republish republish{page, off, na};
-    return std::forward<F>(f)(CellView{std::span<double>(&page->q[off * na], na),
-                                       std::span<std::int32_t>(&page->action_visits[off * na], na),
-                                       page->visits[off], page->epoch[off]});
+    for (;;) {
+      Record* rec = find(id);
+      if (rec == nullptr) {
+        rec = insert(id);
+      }
+      std::unique_lock lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+      // Under the stripe of `id` the record cannot be evicted; it may have been between the
+      // lookup and the lock, then look again.
+      if (rec->key.load(std::memory_order_relaxed) != id) {
+        continue;
+      }
+      rec->written.store(store_->clock.fetch_add(1, std::memory_order_relaxed) + 1,
+                         std::memory_order_relaxed);
+      // Destroyed before `lk`: the summary is stored after `f` and before the unlock.
+      const Republish republish{rec, na};
+      return std::forward<F>(f)(CellView{std::span<double>(rec->q, na),
+                                         std::span<std::int32_t>(rec->action_visits, na),
+                                         rec->visits, rec->epoch});
+    }
   }
 
   /// @brief Runs `f(ConstCellView)` on a copy-free view of cell `id` under its stripe lock and
-  /// returns what `f` returns; never allocates (an untouched cell shows its initial values).
+  /// returns what `f` returns; never allocates (an unwritten cell shows its initial values).
   /// @throws std::out_of_range if id is outside [0, size()).
   template <class F>
   decltype(auto) inspect(std::int64_t id, F&& f) const {
     check_id(id, "ValueTable::inspect");
     const auto na = static_cast<std::size_t>(num_actions_);
-    const auto off = static_cast<std::size_t>(id % kPageCells);
     std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
-    // Loaded under the lock: a page published after this load still holds the initial values
-    // for this cell until someone writes it, and writes take this same lock.
-    const Page* page =
-        pages_[static_cast<std::size_t>(id / kPageCells)].load(std::memory_order_acquire);
-    if (page != nullptr) {
-      return std::forward<F>(f)(
-          ConstCellView{std::span<const double>(&page->q[off * na], na),
-                        std::span<const std::int32_t>(&page->action_visits[off * na], na),
-                        page->visits[off], page->epoch[off]});
+    // Looked up under the lock: a record is this cell's if its key says so (it cannot change
+    // under this stripe), and every completed write of the cell happened under this stripe
+    // after its record entered the index.
+    const Record* rec = find(id);
+    if (rec != nullptr && rec->key.load(std::memory_order_relaxed) == id) {
+      return std::forward<F>(f)(ConstCellView{std::span<const double>(rec->q, na),
+                                              std::span<const std::int32_t>(rec->action_visits, na),
+                                              rec->visits, rec->epoch});
     }
     std::array<double, kMaxActions> q{};
     std::array<std::int32_t, kMaxActions> nv{};
@@ -347,12 +378,12 @@ class ValueTable {
   /// @throws std::out_of_range if id is outside [0, size()).
   [[nodiscard]] Action best_action(std::int64_t id) const {
     check_id(id, "ValueTable::best_action");
-    const Page* page = published_page(id);
-    if (page == nullptr) {
+    std::uint64_t mask = 0;
+    std::uint8_t first = 0;
+    if (!published_summary(id, mask, first)) {
       return initial_summary(id).first;
     }
-    return static_cast<Action>(
-        page->first_max[static_cast<std::size_t>(id % kPageCells)].load(std::memory_order_acquire));
+    return static_cast<Action>(first);
   }
 
   /// @brief A greedy action of cell id, uniformly among the actions within kTieTolerance of the
@@ -369,11 +400,12 @@ class ValueTable {
   /// @throws std::out_of_range if id is outside [0, size()).
   [[nodiscard]] std::uint64_t greedy_mask(std::int64_t id) const {
     check_id(id, "ValueTable::greedy_mask");
-    const Page* page = published_page(id);
-    if (page == nullptr) {
+    std::uint64_t mask = 0;
+    std::uint8_t first = 0;
+    if (!published_summary(id, mask, first)) {
       return initial_summary(id).second;
     }
-    return page->greedy[static_cast<std::size_t>(id % kPageCells)].load(std::memory_order_acquire);
+    return mask;
   }
 
   /// @brief The bitmask of the indices whose value is within `tolerance` of the maximum (bit i:
@@ -417,60 +449,67 @@ class ValueTable {
     return static_cast<Action>(std::countr_zero(mask));
   }
 
-  /// @brief Writes every allocated page: its index, then the cells that differ from their
-  /// initial state (offset, values, visit counts, epoch; docs/checkpoints.md). Each cell is read
-  /// under its stripe, so concurrent updates leave every cell whole; a consistent cut of the
-  /// whole table needs the writers paused.
+  /// @brief Writes the cells held, grouped in pages of kPageCells ids: the number of pages, then
+  /// per page its index and the cells that differ from their initial state (offset, values, visit
+  /// counts, epoch; docs/checkpoints.md). Each cell is read under its stripe, so concurrent
+  /// updates leave every cell whole; a consistent cut of the whole table needs the writers
+  /// paused. New cells wait for the save.
   void save(BinaryWriter& w) const {
     const auto na = static_cast<std::size_t>(num_actions_);
-    std::int64_t pages = 0;
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      pages += pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire) != nullptr;
+    const std::lock_guard ins(store_->insert_mutex);
+    std::vector<std::pair<std::int64_t, const Record*>> held;
+    held.reserve(store_->records.size());
+    for (const Record* rec : store_->records) {
+      const std::int64_t id = rec->key.load(std::memory_order_relaxed);
+      if (id != kNoKey) {
+        held.emplace_back(id, rec);
+      }
     }
-    w.size(static_cast<std::size_t>(pages));
+    std::sort(held.begin(), held.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::size_t pages = 0;
+    for (std::size_t i = 0; i < held.size(); ++i) {
+      pages += i == 0 || held[i].first / kPageCells != held[i - 1].first / kPageCells;
+    }
+    w.size(pages);
     BinaryWriter cells;
     std::array<double, kMaxActions> init{};
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      const Page* page = pages_[static_cast<std::size_t>(p)].load(std::memory_order_acquire);
-      if (page == nullptr) {
-        continue;
-      }
+    for (std::size_t i = 0; i < held.size();) {
+      const std::int64_t p = held[i].first / kPageCells;
       w.i64(p);
       cells = BinaryWriter();
       std::size_t changed = 0;
-      for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
-        const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
-        if (id >= size()) {
-          break;
-        }
+      for (; i < held.size() && held[i].first / kPageCells == p; ++i) {
+        const auto [id, rec] = held[i];
         // The cell's initial values, computed once (the prior is a pure function of the cell)
         // and before its stripe is taken.
         initial_values(id, std::span<double>(init.data(), na));
         std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
-        bool initial = page->visits[c] == cfg_.initial_visits && page->epoch[c] == 0U;
+        bool initial = rec->visits == cfg_.initial_visits && rec->epoch == 0U;
         for (std::size_t a = 0; initial && a < na; ++a) {
-          initial = std::bit_cast<std::uint64_t>(page->q[c * na + a]) ==
-                        std::bit_cast<std::uint64_t>(init[a]) &&
-                    page->action_visits[c * na + a] == cfg_.initial_visits;
+          initial =
+              std::bit_cast<std::uint64_t>(rec->q[a]) == std::bit_cast<std::uint64_t>(init[a]) &&
+              rec->action_visits[a] == cfg_.initial_visits;
         }
         if (initial) {
           continue;
         }
         ++changed;
-        cells.u32(static_cast<std::uint32_t>(c));
-        cells.f64s(std::span<const double>(&page->q[c * na], na));
+        cells.u32(static_cast<std::uint32_t>(id - p * kPageCells));
+        cells.f64s(std::span<const double>(rec->q, na));
         for (std::size_t a = 0; a < na; ++a) {
-          cells.i32(page->action_visits[c * na + a]);
+          cells.i32(rec->action_visits[a]);
         }
-        cells.i32(page->visits[c]);
-        cells.u32(page->epoch[c]);
+        cells.i32(rec->visits);
+        cells.u32(rec->epoch);
       }
       w.size(changed);
       w.bytes(cells.data());
     }
   }
 
-  /// @brief A table of this grid, action count and config holding what save() wrote.
+  /// @brief A table of this grid, action count and config holding what save() wrote (in id
+  /// order; under a cap smaller than the cells saved the later ones evict the earlier).
   /// @throws CheckpointError on a page index or cell offset out of range or not increasing, a
   /// non-finite value, a visit count below 1, or truncation.
   [[nodiscard]] ValueTable loaded(BinaryReader& r) const {
@@ -480,67 +519,164 @@ class ValueTable {
         r.count("value table pages", static_cast<std::uint64_t>(num_pages_), 16);
     ValueTable fresh(space_, num_actions_, cfg_);
     std::int64_t last = -1;
+    std::array<double, kMaxActions> q{};
+    std::array<std::int32_t, kMaxActions> nv{};
     for (std::size_t i = 0; i < pages; ++i) {
       const std::int64_t p = r.i64_in("value table page", last + 1, num_pages_ - 1);
       last = p;
-      Page* page = fresh.ensure_page(p);  // the initial values of every cell
       const std::int64_t cells_here = std::min(kPageCells, size() - p * kPageCells);
       const std::size_t n =
           r.count("value table cells", static_cast<std::uint64_t>(cells_here), cell_bytes);
       std::int64_t prev = -1;
       for (std::size_t k = 0; k < n; ++k) {
-        const auto c = static_cast<std::size_t>(
-            r.i64_in_u32("value table cell offset", prev + 1, cells_here - 1));
-        prev = static_cast<std::int64_t>(c);
+        const auto c = r.i64_in_u32("value table cell offset", prev + 1, cells_here - 1);
+        prev = c;
         for (std::size_t a = 0; a < na; ++a) {
-          page->q[c * na + a] = r.finite("value");
+          q[a] = r.finite("value");
         }
         for (std::size_t a = 0; a < na; ++a) {
-          page->action_visits[c * na + a] =
-              r.i32_in("action visits", 1, std::numeric_limits<std::int32_t>::max());
+          nv[a] = r.i32_in("action visits", 1, std::numeric_limits<std::int32_t>::max());
         }
-        page->visits[c] = r.i32_in("visits", 1, std::numeric_limits<std::int32_t>::max());
-        page->epoch[c] = r.u32("epoch");
-        const std::span<const double> q(&page->q[c * na], na);
-        page->greedy[c].store(max_mask(q, kTieTolerance), std::memory_order_relaxed);
-        page->first_max[c].store(
-            static_cast<std::uint8_t>(std::max_element(q.begin(), q.end()) - q.begin()),
-            std::memory_order_relaxed);
+        const std::int32_t visits = r.i32_in("visits", 1, std::numeric_limits<std::int32_t>::max());
+        const std::uint32_t epoch = r.u32("epoch");
+        fresh.update(p * kPageCells + c, [&](CellView v) {
+          std::copy_n(q.data(), na, v.q.begin());
+          std::copy_n(nv.data(), na, v.action_visits.begin());
+          v.visits = visits;
+          v.epoch = epoch;
+        });
       }
     }
     return fresh;
   }
 
  private:
-  struct Page {
-    // guarded by the cell's stripe of locks_ (cell id -> StripedLocks::stripe(id))
-    std::unique_ptr<double[]> q;
+  static constexpr std::int64_t kNoKey = -1;
+  static constexpr std::size_t kMinIndexSlots = 64;
+  static constexpr std::size_t kChunkRecords = 64;
+
+  // One written cell. key, gen and the summary are atomics read with no lock; the rest is
+  // guarded by the stripe of locks_ of the cell `key` names.
+  struct Record {
+    // atomic: the cell id this record holds, kNoKey while free; changed only under the insert
+    // mutex and, when it leaves a cell, also under that cell's stripe.
+    std::atomic<std::int64_t> key{kNoKey};
+    // atomic: odd while the record is free or being assigned, bumped on every eviction and
+    // assignment; a lock-free reader trusts a summary only when gen was even and unchanged
+    // around its loads.
+    std::atomic<std::uint64_t> gen{1};
+    // atomic: max_mask(q, kTieTolerance); stored (release) under the cell's stripe by update(),
+    // loaded (acquire) with no lock by select_action()/greedy_mask().
+    std::atomic<std::uint64_t> greedy{0};
+    // atomic (relaxed): the table's write clock at the last update() (the eviction order).
+    std::atomic<std::uint64_t> written{0};
+    // atomic: the first maximum of q; stored (release) under the cell's stripe by update(),
+    // loaded (acquire) with no lock by best_action().
+    std::atomic<std::uint8_t> first_max{0};
     // guarded by the cell's stripe of locks_
-    std::unique_ptr<std::int32_t[]> action_visits;
+    std::int32_t visits = 0;
     // guarded by the cell's stripe of locks_
-    std::unique_ptr<std::int32_t[]> visits;
+    std::uint32_t epoch = 0;
+    // guarded by the cell's stripe of locks_ (arrays of num_actions in the record's chunk)
+    double* q = nullptr;
     // guarded by the cell's stripe of locks_
-    std::unique_ptr<std::uint32_t[]> epoch;
-    // atomic: max_mask(q, kTieTolerance) of each cell; stored (release) only under the cell's
-    // stripe by update(), loaded (acquire) with no lock by select_action()/greedy_mask().
-    std::unique_ptr<std::atomic<std::uint64_t>[]> greedy;
-    // atomic: the first maximum of q of each cell; stored (release) only under the cell's stripe
-    // by update(), loaded (acquire) with no lock by best_action().
-    std::unique_ptr<std::atomic<std::uint8_t>[]> first_max;
+    std::int32_t* action_visits = nullptr;
   };
 
   static_assert(std::atomic<std::uint64_t>::is_always_lock_free &&
+                    std::atomic<std::int64_t>::is_always_lock_free &&
                     std::atomic<std::uint8_t>::is_always_lock_free,
                 "the policy read must be wait-free");
 
-  // Recomputes and publishes the summary of one cell when it goes out of scope (at the end of
+  // kChunkRecords records and their value arrays, allocated together; freed with the table.
+  struct Chunk {
+    std::unique_ptr<Record[]> records;
+    std::unique_ptr<double[]> q;
+    std::unique_ptr<std::int32_t[]> action_visits;
+  };
+
+  // An open-addressing index (linear probing, power-of-two size) from cell id to record. A slot
+  // never becomes empty again: an evicted cell's slot keeps its key with a null record (and may
+  // be taken over by another key whose probe passes it), so no probe stops early.
+  struct Slot {
+    // atomic: kNoKey (empty) or a cell id; written only under the insert mutex (release).
+    std::atomic<std::int64_t> key{kNoKey};
+    // atomic: the record of `key`, or null (being inserted or evicted); written only under the
+    // insert mutex (release).
+    std::atomic<Record*> record{nullptr};
+  };
+
+  struct Index {
+    explicit Index(std::size_t n) : mask(n - 1), slots(std::make_unique<Slot[]>(n)) {}
+
+    [[nodiscard]] std::size_t home(std::int64_t id) const {
+      return static_cast<std::size_t>(splitmix64(static_cast<std::uint64_t>(id))) & mask;
+    }
+
+    std::size_t mask;
+    std::unique_ptr<Slot[]> slots;
+  };
+
+  // The mutable state, behind one pointer so that the table moves by value.
+  struct Store {
+    // Serialises insertions, evictions, index rebuilds, copies and saves.
+    std::mutex insert_mutex;
+    // atomic: the current index; replaced (seq_cst) only under insert_mutex; the one replaced
+    // goes to `retired` until no lock-free reader can still hold it.
+    std::atomic<Index*> index{nullptr};
+    // atomic (seq_cst): the lock-free readers inside the index now (ReadGuard).
+    mutable std::atomic<std::int64_t> readers{0};
+    // guarded by insert_mutex: indexes replaced, freed once `readers` was seen at 0 after.
+    std::vector<std::unique_ptr<Index>> retired;
+    // guarded by insert_mutex: the owner of the current index (index == current.get()).
+    std::unique_ptr<Index> current;
+    // guarded by insert_mutex: every record ever allocated (records reach `free` on eviction).
+    std::vector<Record*> records;
+    // guarded by insert_mutex
+    std::vector<Record*> free;
+    // guarded by insert_mutex
+    std::vector<Chunk> chunks;
+    // guarded by insert_mutex: slots of the current index that are not empty.
+    std::size_t used_slots = 0;
+    // atomic (relaxed): statistics, written under insert_mutex.
+    std::atomic<std::int64_t> held{0};
+    std::atomic<std::int64_t> evicted{0};
+    std::atomic<std::int64_t> record_bytes{0};
+    std::atomic<std::int64_t> index_bytes{0};
+    // atomic (relaxed): the write clock, one tick per update().
+    std::atomic<std::uint64_t> clock{0};
+
+    Store() = default;
+    Store(const Store&) = delete;
+    Store& operator=(const Store&) = delete;
+    Store(Store&&) = delete;
+    Store& operator=(Store&&) = delete;
+    ~Store() = default;
+  };
+
+  // Counts a lock-free reader in the index for its lifetime (wait-free: two atomic adds).
+  struct ReadGuard {
+    explicit ReadGuard(const Store& s) : store(s) {
+      store.readers.fetch_add(1, std::memory_order_seq_cst);
+    }
+
+    ReadGuard(const ReadGuard&) = delete;
+    ReadGuard& operator=(const ReadGuard&) = delete;
+    ReadGuard(ReadGuard&&) = delete;
+    ReadGuard& operator=(ReadGuard&&) = delete;
+
+    ~ReadGuard() { store.readers.fetch_sub(1, std::memory_order_seq_cst); }
+
+    const Store& store;
+  };
+
+  // Recomputes and publishes the summary of one record when it goes out of scope (at the end of
   // update(), under the cell's stripe, also when the callback throws).
   struct Republish {
-    Page* page;
-    std::size_t off;
+    Record* rec;
     std::size_t na;
 
-    Republish(Page* p, std::size_t cell, std::size_t actions) : page(p), off(cell), na(actions) {}
+    Republish(Record* r, std::size_t actions) : rec(r), na(actions) {}
 
     Republish(const Republish&) = delete;
     Republish& operator=(const Republish&) = delete;
@@ -548,27 +684,230 @@ class ValueTable {
     Republish& operator=(Republish&&) = delete;
 
     ~Republish() {
-      const std::span<const double> q(&page->q[off * na], na);
-      page->greedy[off].store(max_mask(q, kTieTolerance), std::memory_order_release);
-      page->first_max[off].store(
+      const std::span<const double> q(rec->q, na);
+      rec->greedy.store(max_mask(q, kTieTolerance), std::memory_order_release);
+      rec->first_max.store(
           static_cast<std::uint8_t>(std::max_element(q.begin(), q.end()) - q.begin()),
           std::memory_order_release);
     }
   };
 
-  [[nodiscard]] std::size_t page_bytes() const {
-    const auto cells = static_cast<std::size_t>(kPageCells);
-    const auto na = static_cast<std::size_t>(num_actions_);
-    return sizeof(Page) + cells * na * (sizeof(double) + sizeof(std::int32_t)) +
-           cells * (sizeof(std::int32_t) + sizeof(std::uint32_t) +
-                    sizeof(std::atomic<std::uint64_t>) + sizeof(std::atomic<std::uint8_t>));
+  // The record the index holds for `id`, or null. Lock-free; the record may be evicted right
+  // after, so callers check its key (under the stripe) or its generation.
+  [[nodiscard]] Record* find(std::int64_t id) const {
+    const ReadGuard guard(*store_);
+    const Index* ix = store_->index.load(std::memory_order_seq_cst);
+    for (std::size_t i = ix->home(id);; i = (i + 1) & ix->mask) {
+      const std::int64_t k = ix->slots[i].key.load(std::memory_order_acquire);
+      if (k == kNoKey) {
+        return nullptr;
+      }
+      if (k == id) {
+        return ix->slots[i].record.load(std::memory_order_acquire);
+      }
+    }
   }
 
-  // The page of cell `id`, or null if none is published yet (then the cell holds its initial
-  // values). Lock-free; the acquire pairs with the release CAS of ensure_page(), so the page's
-  // initial contents are visible. Pages are freed only by the destructor.
-  [[nodiscard]] const Page* published_page(std::int64_t id) const {
-    return pages_[static_cast<std::size_t>(id / kPageCells)].load(std::memory_order_acquire);
+  // The greedy summary cell `id`'s record published, if it has one: false if the cell is not
+  // held (then its initial values stand). Wait-free.
+  bool published_summary(std::int64_t id, std::uint64_t& mask, std::uint8_t& first) const {
+    const Record* rec = find(id);
+    if (rec == nullptr) {
+      return false;
+    }
+    const std::uint64_t g = rec->gen.load(std::memory_order_acquire);
+    if ((g & 1U) != 0 || rec->key.load(std::memory_order_acquire) != id) {
+      return false;
+    }
+    mask = rec->greedy.load(std::memory_order_acquire);
+    first = rec->first_max.load(std::memory_order_acquire);
+    // Evicted (and maybe reused) while we read: the cell reads as its initial values.
+    return rec->gen.load(std::memory_order_acquire) == g;
+  }
+
+  // The record of `id`, created (or reused from an evicted one) if the index has none, evicting
+  // under the cap first. Takes the insert mutex, then stripes one at a time.
+  Record* insert(std::int64_t id) {
+    Store& s = *store_;
+    const std::lock_guard ins(s.insert_mutex);
+    const Index* ix = s.current.get();
+    for (std::size_t i = ix->home(id);; i = (i + 1) & ix->mask) {
+      const std::int64_t k = ix->slots[i].key.load(std::memory_order_relaxed);
+      if (k == kNoKey) {
+        break;
+      }
+      if (k == id) {
+        Record* rec = ix->slots[i].record.load(std::memory_order_relaxed);
+        if (rec != nullptr) {
+          return rec;  // another writer inserted it meanwhile
+        }
+        break;
+      }
+    }
+    if (cfg_.max_cells > 0 && s.held.load(std::memory_order_relaxed) >= cfg_.max_cells) {
+      evict(std::max<std::int64_t>(1, cfg_.max_cells / kEvictFraction));
+    }
+    Record* rec = fresh_record(id);
+    place(id, rec);
+    reclaim();
+    return rec;
+  }
+
+  // Enters the assigned record `rec` of `id` (not in the index yet) into the index: in the slot
+  // that already has the key, else the first evicted cell's slot on its probe, else the empty
+  // slot that ends it (rebuilding a larger index first if that would fill half of it). Under
+  // the insert mutex or with exclusive access.
+  void place(std::int64_t id, Record* rec) {
+    Store& s = *store_;
+    Index* ix = s.current.get();
+    std::size_t target = SIZE_MAX;
+    std::size_t i = ix->home(id);
+    for (;; i = (i + 1) & ix->mask) {
+      const std::int64_t k = ix->slots[i].key.load(std::memory_order_relaxed);
+      if (k == id) {
+        target = i;
+        break;
+      }
+      if (k == kNoKey) {
+        break;
+      }
+      if (target == SIZE_MAX && ix->slots[i].record.load(std::memory_order_relaxed) == nullptr) {
+        target = i;  // an evicted cell's slot, to take over
+      }
+    }
+    if (target == SIZE_MAX) {
+      if ((s.used_slots + 1) * 2 > ix->mask + 1) {
+        rebuild();  // enters every held record, `rec` among them
+        return;
+      }
+      target = i;
+      ++s.used_slots;
+    }
+    // Key first: a reader that sees the key with a null record reads the initial values, which
+    // the fresh record holds.
+    ix->slots[target].key.store(id, std::memory_order_release);
+    ix->slots[target].record.store(rec, std::memory_order_release);
+  }
+
+  // Assigns a free or new record to `id` with its initial values, counted as held; the caller
+  // holds the insert mutex (or has exclusive access) and publishes it in the index. No reader
+  // can reach the record under `id` before that.
+  Record* fresh_record(std::int64_t id) {
+    Store& s = *store_;
+    const auto na = static_cast<std::size_t>(num_actions_);
+    if (s.free.empty()) {
+      Chunk chunk{std::make_unique<Record[]>(kChunkRecords),
+                  std::make_unique<double[]>(kChunkRecords * na),
+                  std::make_unique<std::int32_t[]>(kChunkRecords * na)};
+      for (std::size_t c = kChunkRecords; c-- > 0;) {
+        Record& r = chunk.records[c];
+        r.q = &chunk.q[c * na];
+        r.action_visits = &chunk.action_visits[c * na];
+        s.records.push_back(&r);
+        s.free.push_back(&r);
+      }
+      s.chunks.push_back(std::move(chunk));
+      s.record_bytes.fetch_add(
+          static_cast<std::int64_t>(sizeof(Chunk) +
+                                    kChunkRecords * (sizeof(Record) + sizeof(void*) * 2 +
+                                                     na * (sizeof(double) + sizeof(std::int32_t)))),
+          std::memory_order_relaxed);
+    }
+    Record* rec = s.free.back();
+    s.free.pop_back();
+    {
+      // The stripe of `id`: a writer that found a stale record of `id` checks its key under it.
+      std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+      initial_values(id, std::span<double>(rec->q, na));
+      std::fill_n(rec->action_visits, na, cfg_.initial_visits);
+      rec->visits = cfg_.initial_visits;
+      rec->epoch = 0U;
+      const auto [first, mask] = initial_summary(id);
+      rec->greedy.store(mask, std::memory_order_relaxed);
+      rec->first_max.store(static_cast<std::uint8_t>(first), std::memory_order_relaxed);
+      rec->written.store(s.clock.load(std::memory_order_relaxed), std::memory_order_relaxed);
+      rec->key.store(id, std::memory_order_release);
+      rec->gen.fetch_add(1, std::memory_order_release);  // even: assigned
+    }
+    s.held.fetch_add(1, std::memory_order_relaxed);
+    return rec;
+  }
+
+  // Evicts the `n` least recently written cells (ties to the lower id). Under the insert mutex.
+  void evict(std::int64_t n) {
+    Store& s = *store_;
+    std::vector<std::pair<std::uint64_t, Record*>> order;
+    order.reserve(s.records.size());
+    for (Record* rec : s.records) {
+      if (rec->key.load(std::memory_order_relaxed) != kNoKey) {
+        order.emplace_back(rec->written.load(std::memory_order_relaxed), rec);
+      }
+    }
+    const auto count = std::min(static_cast<std::size_t>(n), order.size());
+    const auto older = [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first < b.first
+                                : a.second->key.load(std::memory_order_relaxed) <
+                                      b.second->key.load(std::memory_order_relaxed);
+    };
+    std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(count), order.end(),
+                     older);
+    Index* ix = s.current.get();
+    for (std::size_t v = 0; v < count; ++v) {
+      Record* rec = order[v].second;
+      const std::int64_t id = rec->key.load(std::memory_order_relaxed);
+      for (std::size_t i = ix->home(id);; i = (i + 1) & ix->mask) {
+        if (ix->slots[i].key.load(std::memory_order_relaxed) == id) {
+          ix->slots[i].record.store(nullptr, std::memory_order_release);
+          break;
+        }
+      }
+      {
+        std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
+        rec->gen.fetch_add(1, std::memory_order_release);  // odd: free
+        rec->key.store(kNoKey, std::memory_order_release);
+      }
+      s.free.push_back(rec);
+    }
+    s.held.fetch_sub(static_cast<std::int64_t>(count), std::memory_order_relaxed);
+    s.evicted.fetch_add(static_cast<std::int64_t>(count), std::memory_order_relaxed);
+  }
+
+  // Replaces the index by one of four times the held cells (at least kMinIndexSlots) holding
+  // only them; the old one is retired. Under the insert mutex.
+  void rebuild() {
+    Store& s = *store_;
+    std::size_t held = 0;
+    for (const Record* rec : s.records) {
+      held += rec->key.load(std::memory_order_relaxed) != kNoKey;
+    }
+    const std::size_t n = std::max(kMinIndexSlots, std::bit_ceil(held * 4));
+    auto fresh = std::make_unique<Index>(n);
+    for (Record* rec : s.records) {
+      const std::int64_t id = rec->key.load(std::memory_order_relaxed);
+      if (id == kNoKey) {
+        continue;
+      }
+      std::size_t i = fresh->home(id);
+      while (fresh->slots[i].key.load(std::memory_order_relaxed) != kNoKey) {
+        i = (i + 1) & fresh->mask;
+      }
+      fresh->slots[i].key.store(id, std::memory_order_relaxed);
+      fresh->slots[i].record.store(rec, std::memory_order_relaxed);
+    }
+    s.used_slots = held;
+    s.index_bytes.store(static_cast<std::int64_t>(n * sizeof(Slot)), std::memory_order_relaxed);
+    s.index.store(fresh.get(), std::memory_order_seq_cst);  // publishes the slots written above
+    s.retired.push_back(std::move(s.current));
+    s.current = std::move(fresh);
+  }
+
+  // Frees the retired indexes once no lock-free reader is inside one: a reader that entered
+  // after the replacing store (seq_cst) sees the new index. Under the insert mutex.
+  void reclaim() {
+    Store& s = *store_;
+    if (!s.retired.empty() && s.readers.load(std::memory_order_seq_cst) == 0) {
+      s.retired.clear();
+    }
   }
 
   // The part of cell `id`'s initial values all its actions share: the prior of its centre.
@@ -612,96 +951,16 @@ class ValueTable {
     }
   }
 
-  // A page with its arrays allocated but not initialised.
-  [[nodiscard]] std::unique_ptr<Page> allocate_page() const {
-    auto page = std::make_unique<Page>();
-    const auto cells = static_cast<std::size_t>(kPageCells);
-    const auto na = static_cast<std::size_t>(num_actions_);
-    page->q = std::make_unique<double[]>(cells * na);
-    page->action_visits = std::make_unique<std::int32_t[]>(cells * na);
-    page->visits = std::make_unique<std::int32_t[]>(cells);
-    page->epoch = std::make_unique<std::uint32_t[]>(cells);
-    page->greedy = std::make_unique<std::atomic<std::uint64_t>[]>(cells);
-    page->first_max = std::make_unique<std::atomic<std::uint8_t>[]>(cells);
-    return page;
-  }
-
-  // A copy of page `p` of this table (`src`), each cell read under its stripe. The copy is
-  // private to the caller until it publishes it, so its atomics are written relaxed.
-  [[nodiscard]] std::unique_ptr<Page> copy_page(std::int64_t p, const Page& src) const {
-    std::unique_ptr<Page> page = allocate_page();
-    const auto na = static_cast<std::size_t>(num_actions_);
-    for (std::size_t c = 0; c < static_cast<std::size_t>(kPageCells); ++c) {
-      const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
-      std::lock_guard lk(locks_.mutex_for(static_cast<std::uint64_t>(id)));
-      std::copy_n(&src.q[c * na], na, &page->q[c * na]);
-      std::copy_n(&src.action_visits[c * na], na, &page->action_visits[c * na]);
-      page->visits[c] = src.visits[c];
-      page->epoch[c] = src.epoch[c];
-      page->greedy[c].store(src.greedy[c].load(std::memory_order_relaxed),
-                            std::memory_order_relaxed);
-      page->first_max[c].store(src.first_max[c].load(std::memory_order_relaxed),
-                               std::memory_order_relaxed);
-    }
-    return page;
-  }
-
-  void free_pages() noexcept {
-    for (std::int64_t p = 0; p < num_pages_; ++p) {
-      delete pages_[static_cast<std::size_t>(p)].load(std::memory_order_relaxed);
-    }
-  }
-
-  // Lock-free publication: a page is fully initialised before the release CAS makes it visible.
-  Page* ensure_page(std::int64_t p) {
-    std::atomic<Page*>& slot = pages_[static_cast<std::size_t>(p)];
-    Page* page = slot.load(std::memory_order_acquire);
-    if (page != nullptr) {
-      return page;
-    }
-    std::unique_ptr<Page> fresh = allocate_page();
-    const auto cells = static_cast<std::size_t>(kPageCells);
-    const auto na = static_cast<std::size_t>(num_actions_);
-    for (std::size_t c = 0; c < cells; ++c) {
-      const std::int64_t id = p * kPageCells + static_cast<std::int64_t>(c);
-      if (id < size()) {
-        initial_values(id, std::span<double>(&fresh->q[c * na], na));
-      }
-      for (std::size_t a = 0; a < na; ++a) {
-        fresh->action_visits[c * na + a] = cfg_.initial_visits;
-      }
-      fresh->visits[c] = cfg_.initial_visits;
-      fresh->epoch[c] = 0U;
-      // Relaxed: nobody else sees the page before the release CAS below publishes it.
-      const auto [first, mask] =
-          id < size() ? initial_summary(id) : std::pair<Action, std::uint64_t>{0, 1};
-      fresh->greedy[c].store(mask, std::memory_order_relaxed);
-      fresh->first_max[c].store(static_cast<std::uint8_t>(first), std::memory_order_relaxed);
-    }
-    Page* expected = nullptr;
-    if (slot.compare_exchange_strong(expected, fresh.get(), std::memory_order_acq_rel,
-                                     std::memory_order_acquire)) {
-      allocated_pages_.fetch_add(1, std::memory_order_relaxed);
-      return fresh.release();
-    }
-    return expected;  // another thread published first; ours is freed
-  }
-
   // space_, num_actions_, cfg_ and num_pages_: set at construction (or by a move or an
   // assignment, with exclusive access), read-only after, so any thread reads them without a lock.
   StateSpace space_;
   int num_actions_;
   ValueTableConfig cfg_;
   std::int64_t num_pages_ = 0;
-  // atomic: each slot is written once (null -> page), by a release CAS in ensure_page() or by the
-  // copy constructor before the table is shared, and loaded with acquire by every reader, with or
-  // without a lock; a page lives until the destructor or an assignment (both with exclusive
-  // access). The cells of a page are guarded as Page says.
-  std::unique_ptr<std::atomic<Page*>[]> pages_;
-  // atomic (relaxed): a statistic, incremented once per published page.
-  std::atomic<std::int64_t> allocated_pages_{0};
-  // Guards the non-atomic fields of every cell (cell id -> stripe) and serialises the writers of
-  // each cell's atomic summary.
+  // Thread-safe as Store says (its insert mutex, atomics and the stripes below).
+  std::unique_ptr<Store> store_;
+  // Guards the non-atomic fields of every record (cell id -> stripe) and serialises the writers
+  // of each record's atomic summary.
   StripedLocks locks_;
 };
 

@@ -167,8 +167,12 @@ inline constexpr Limit<double> kSpeedup{0.01, 1000.0};
 // ---- sizes -------------------------------------------------------------------------------------
 
 /// @brief Bins per feature of a uniform grid (--nstates); the grid as a whole is bounded by
-/// StateSpace (2^40 cells) and by its users' tables.
+/// StateSpace (2^63 - 1 cells) and by its users' tables (the planners' value tables hold only the
+/// cells written, QLearning's table is dense).
 inline constexpr Limit<std::int64_t> kGridBins{1, 1'000'000};
+/// @brief Cells a planner's value table holds (ValueTableConfig::max_cells, UCTConfig::max_cells,
+/// --max-cells); 0 holds every cell written, beyond the least recently written are evicted.
+inline constexpr Limit<std::int64_t> kMaxCells{0, std::int64_t{1} << 40};
 /// @brief Trees per random forest (RandomForestConfig::num_trees, --nmodels).
 inline constexpr Limit<std::int64_t> kForestTrees{1, 100};
 /// @brief Visits before a (cell, action) of R-Max's tabular model is known

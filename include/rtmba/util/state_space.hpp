@@ -55,9 +55,30 @@ class StateSpace {
     return StateSpace(std::move(axes));
   }
 
+  /// @brief Bins per feature over the environment's bounds: `bins` holds one count for every
+  /// feature, or a single count for all of them.
+  /// @throws std::invalid_argument if bins is empty or has another size than 1 or the number of
+  /// features, a count is below 1, or a bound is not finite or empty.
+  static StateSpace per_feature(const FeatureBounds& bounds, const std::vector<int>& bins) {
+    const int n = bounds.num_features();
+    if (bins.size() != 1 && bins.size() != static_cast<std::size_t>(n)) {
+      throw std::invalid_argument("StateSpace: " + std::to_string(bins.size()) +
+                                  " bin counts given for " + std::to_string(n) +
+                                  " features, expected 1 or " + std::to_string(n));
+    }
+    std::vector<Axis> axes;
+    axes.reserve(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      axes.push_back(Axis{bounds.min[i], bounds.max[i],
+                          bins.size() == 1 ? bins[0] : bins[static_cast<std::size_t>(i)]});
+    }
+    return StateSpace(std::move(axes));
+  }
+
   /// @brief One axis per feature.
   /// @throws std::invalid_argument on an empty or non-finite axis, fewer than 1 bin, more than
-  /// kMaxFeatures axes, or more than 2^40 cells in all.
+  /// kMaxFeatures axes, or more than kMaxCells (2^63 - 1) cells in all, so that every id fits in
+  /// 64 bits (20 bins on each of 14 features make 1.6 * 10^18 cells).
   explicit StateSpace(std::vector<Axis> axes) : axes_(std::move(axes)) {
     if (axes_.empty() || axes_.size() > static_cast<std::size_t>(kMaxFeatures)) {
       throw std::invalid_argument("StateSpace: " + std::to_string(axes_.size()) +
@@ -77,10 +98,10 @@ class StateSpace {
                                     "] is empty or not finite");
       }
       strides_[i] = size_;
-      // size_ <= kMaxCells = 2^40 here, so checking before multiplying keeps the product in
-      // range: size_ * bins > kMaxCells iff size_ > kMaxCells / bins (integer division).
+      // size_ <= kMaxCells here, so checking before multiplying keeps the product in range:
+      // size_ * bins > kMaxCells iff size_ > kMaxCells / bins (integer division).
       if (size_ > kMaxCells / ax.bins) {
-        throw std::invalid_argument("StateSpace: more than 2^40 cells (limit " +
+        throw std::invalid_argument("StateSpace: more than 2^63 - 1 cells (limit " +
                                     std::to_string(kMaxCells) + "): axis " + std::to_string(i) +
                                     " with " + std::to_string(ax.bins) + " bins times the " +
                                     std::to_string(size_) + " cells of the later axes");
@@ -155,7 +176,7 @@ class StateSpace {
   }
 
  private:
-  static constexpr std::int64_t kMaxCells = std::int64_t{1} << 40;
+  static constexpr std::int64_t kMaxCells = std::numeric_limits<std::int64_t>::max();
 
   std::vector<Axis> axes_;
   std::vector<std::int64_t> strides_;
