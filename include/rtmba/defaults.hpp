@@ -46,6 +46,35 @@ inline constexpr int kMaxPlannerThreads = 64;
 
 /// @brief Bins per feature of a uniform planning grid (the paper's 100 x 100 Mountain Car grid).
 inline constexpr int kDefaultGridBins = 100;
+/// @brief The fewest bins per feature default_grid_bins() gives.
+inline constexpr int kMinDefaultGridBins = 5;
+
+/// @brief Bins per feature of the default grid of an environment without its own grid, by its
+/// number of features: kDefaultGridBins (the paper's) for one or two, else the most bins that
+/// keep the grid within 10^4 cells, at least kMinDefaultGridBins (3 features: 21, 4: 10, 5: 6,
+/// 6 and more: 5). A coarser grid generalises over more of the state space, which is what lets
+/// the agent reach its goal at all beyond four features (docs/models.md#planning-memory).
+[[nodiscard]] constexpr int default_grid_bins(int features) {
+  if (features <= 2) {
+    return kDefaultGridBins;
+  }
+  int bins = kMinDefaultGridBins;
+  for (int b = bins + 1;; ++b) {
+    std::int64_t cells = 1;
+    for (int i = 0; i < features && cells <= 10'000; ++i) {
+      cells *= b;
+    }
+    if (cells > 10'000) {
+      break;
+    }
+    bins = b;
+  }
+  return bins;
+}
+
+static_assert(default_grid_bins(3) == 21 && default_grid_bins(4) == 10 &&
+              default_grid_bins(5) == 6 && default_grid_bins(6) == 5 &&
+              default_grid_bins(14) == 5 && default_grid_bins(2) == 100);
 /// @brief The car's control rate in Hz (the paper's 20 Hz; the reference simulates 10 Hz).
 inline constexpr double kDefaultCarHz = 20.0;
 

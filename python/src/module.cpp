@@ -206,8 +206,34 @@ void set_options(cli::RunConfig& cfg,
         continue;
       case cli::OptionKind::kInt:
       case cli::OptionKind::kInt64:
+        v.integers.clear();
+        if (spec->list && (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value))) {
+          // One value per feature (nstates=[10, 20, 8]); each checked as a single value.
+          std::vector<std::int64_t> values;
+          for (const py::handle item : value) {
+            if (py::isinstance<py::bool_>(item) || !py::isinstance<py::int_>(item)) {
+              throw refuse("an int or a list of ints");
+            }
+            try {
+              v.integer = item.cast<std::int64_t>();
+            } catch (const py::cast_error&) {
+              throw refuse("ints that fit 64 bits");
+            }
+            cfg.given.insert(name);
+            cli::check_value(cfg, *spec);
+            values.push_back(v.integer);
+          }
+          if (values.empty()) {
+            throw refuse("an int or a non-empty list of ints");
+          }
+          v.integer = values.front();
+          if (values.size() > 1) {
+            v.integers = std::move(values);
+          }
+          break;
+        }
         if (py::isinstance<py::bool_>(value) || !py::isinstance<py::int_>(value)) {
-          throw refuse("an int");
+          throw refuse(spec->list ? "an int or a list of ints" : "an int");
         }
         try {
           v.integer = value.cast<std::int64_t>();

@@ -66,11 +66,26 @@ Trial bind_agent(const RunConfig& cfg,
       run.trial, cfg.episodes, std::move(settings), env.clock);
 }
 
-/// The description of `env` with the grid of --nstates N bins per feature, else its own grid
-/// (describe_task's default when it has none).
+/// The description of `env` with the grid of --nstates (N bins per feature, or a list of one
+/// count per feature), else its own grid (describe_task's default when it has none).
+/// @throws UsageError if a list does not have one count per feature of `env`.
 inline TaskDescription planning_task(const RunConfig& cfg, const AnyEnvironment& env) {
   if (const auto n = cfg.maybe_integer("--nstates")) {
-    return describe_task(env, StateSpace::uniform(env.bounds(), static_cast<int>(*n)));
+    const std::vector<std::int64_t>& list = cfg.value("--nstates").integers;
+    if (list.empty()) {
+      return describe_task(env, StateSpace::uniform(env.bounds(), static_cast<int>(*n)));
+    }
+    const int features = env.bounds().num_features();
+    if (list.size() != static_cast<std::size_t>(features)) {
+      throw UsageError("--nstates has " + std::to_string(list.size()) +
+                       " bin counts, expected 1 or " + std::to_string(features) +
+                       " (one per feature of --env " + cfg.env + ")");
+    }
+    std::vector<int> bins;
+    for (const std::int64_t b : list) {
+      bins.push_back(static_cast<int>(b));  // each within limits::kGridBins (parse_option)
+    }
+    return describe_task(env, StateSpace::per_feature(env.bounds(), bins));
   }
   if (env.own_grid()) {
     return describe_task(env, *env.own_grid());

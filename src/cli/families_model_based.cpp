@@ -37,7 +37,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 13> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -76,6 +76,8 @@ const std::array<std::pair<std::string_view, Into>, 12> kTexploreFields{{
      [](const RunConfig& c, TexploreOptions& o) {
        o.forest.max_experiences = static_cast<std::size_t>(c.integer("--max-experiences"));
      }},
+    {"--max-cells",
+     [](const RunConfig& c, TexploreOptions& o) { o.uct.max_cells = c.integer("--max-cells"); }},
 }};
 
 TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
@@ -170,9 +172,9 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 8> kOptions{
-      "--actrate",   "--lambda",         "--max-depth", "--root-tries",
-      "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant"};
+  static constexpr std::array<std::string_view, 9> kOptions{
+      "--actrate",        "--lambda",   "--max-depth",    "--root-tries", "--uct-query",
+      "--initial-values", "--rollouts", "--ucb-constant", "--max-cells"};
   // --rollouts is the budget's (budget()); the constant is derived unless given.
   static constexpr std::array<std::string_view, 6> kSettings{
       "--lambda", "--max-depth", "--root-tries", "--uct-query", "--initial-values", "--actrate"};
@@ -436,6 +438,16 @@ std::vector<OptionSpec> model_based_specs() {
                          "iteration budget: the run is reproducible bit for bit from --seed)",
                  .optional = true,
                  .limit = limits::kRolloutsPerStep},
+      OptionSpec{.name = "--max-cells",
+                 .kind = OptionKind::kInt64,
+                 .group = group,
+                 .help = "the most cells UCT's value table holds, 0: every cell written (memory "
+                         "grows with the cells visited, not the grid); beyond, the least recently "
+                         "written 1/16 are evicted and start again from their initial values "
+                         "(docs/models.md#planning-memory); the episode lines count "
+                         "planner.table_cells and planner.table_evicted",
+                 .default_integer = 0,
+                 .limit = limits::kMaxCells},
       OptionSpec{.name = "--lambda",
                  .kind = OptionKind::kReal,
                  .group = group,

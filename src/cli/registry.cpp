@@ -44,11 +44,15 @@ std::vector<OptionSpec> shared_learning_specs() {
       OptionSpec{.name = "--nstates",
                  .kind = OptionKind::kInt,
                  .group = "Agent",
-                 .help = "bins per state feature of the tabular/planning grid (default: the "
-                         "environment's own grid: 100 per feature on mcar as in the paper; the "
-                         "car's grid of 0.5 m/s, 0.1 m/s and pedal levels)",
+                 .help = "bins per state feature of the tabular/planning grid: one number for "
+                         "every feature, or a comma-separated list of one per feature (10,20,8) "
+                         "(default: the environment's own grid: 100 per feature on mcar as in "
+                         "the paper; the car's grid of 0.5 m/s, 0.1 m/s and pedal levels); the "
+                         "planners hold only the cells visited, so a fine grid of many features "
+                         "costs memory by the cells visited, not by the grid",
                  .optional = true,
-                 .limit = limits::kGridBins},
+                 .limit = limits::kGridBins,
+                 .list = true},
       OptionSpec{.name = "--gamma",
                  .aliases = ",--discountfactor",
                  .kind = OptionKind::kReal,
@@ -360,6 +364,9 @@ nlohmann::ordered_json option_json(const RunConfig& cfg, std::string_view option
       return cfg.flag(name);
     case OptionKind::kInt:
     case OptionKind::kInt64:
+      if (!v.integers.empty()) {
+        return v.integers;
+      }
       return v.integer;
     case OptionKind::kReal:
       return v.real;

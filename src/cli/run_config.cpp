@@ -77,6 +77,21 @@ void parse_option(const OptionSpec& spec, const std::string& text, OptionValue& 
   switch (spec.kind) {
     case OptionKind::kInt:
     case OptionKind::kInt64:
+      value.integers.clear();
+      if (spec.list && text.find(',') != std::string::npos) {
+        std::size_t start = 0;
+        for (;;) {
+          const std::size_t comma = text.find(',', start);
+          value.integers.push_back(parse_integer(spec.name, text.substr(start, comma - start),
+                                                 std::get<Limit<std::int64_t>>(spec.limit)));
+          if (comma == std::string::npos) {
+            break;
+          }
+          start = comma + 1;
+        }
+        value.integer = value.integers.front();
+        return;
+      }
       value.integer = parse_integer(spec.name, text, std::get<Limit<std::int64_t>>(spec.limit));
       return;
     case OptionKind::kReal:

@@ -65,12 +65,18 @@ struct OptionSpec {
   /// A knob only the car study needs: listed under "Study options" by `rtmba run --help-all`
   /// only (still accepted by run and Python).
   bool study = false;
+  /// kInt: also accepts a comma-separated list of values, each within the limit ("10,20,8": one
+  /// per feature for --nstates); OptionValue::integers holds a list of two or more.
+  bool list = false;
 };
 
 /// The value of one option (the field its kind names is the live one).
 struct OptionValue {
   bool flag = false;
   std::int64_t integer = 0;
+  /// A list given to an OptionSpec::list option (two or more values; `integer` is the first);
+  /// empty for a single value.
+  std::vector<std::int64_t> integers;
   double real = 0.0;
   std::string text;
   OptionKind kind = OptionKind::kFlag;  ///< its OptionSpec's, so the value can be written

@@ -96,7 +96,8 @@ template <Environment E>
 
 /// @brief The description of `env` with its own planning grid: `env.state_space()` when the
 /// environment has one (Mountain Car: the paper's 100 x 100; the car: its per-feature grid),
-/// else kDefaultGridBins bins per feature over its bounds.
+/// else default_grid_bins(features) bins per feature over its bounds (the paper's 100 for one or
+/// two features, coarser beyond).
 template <Environment E>
 [[nodiscard]] TaskDescription describe_task(const E& env) {
   if constexpr (requires {
@@ -104,7 +105,8 @@ template <Environment E>
                 }) {
     return describe_task(env, StateSpace(env.state_space()));
   } else {
-    return describe_task(env, StateSpace::uniform(env.bounds(), kDefaultGridBins));
+    return describe_task(
+        env, StateSpace::uniform(env.bounds(), default_grid_bins(env.bounds().num_features())));
   }
 }
 

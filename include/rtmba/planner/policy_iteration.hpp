@@ -191,7 +191,7 @@ class PolicyIteration : public detail::GridPlanner<M> {
 
   /// @brief Work counters: evaluation_sweeps, improvement_sweeps, policy_changes (state actions
   /// changed by improvements), model_queries, states, max_change (of the last evaluation sweep),
-  /// table_cells and table_bytes. Thread-safe.
+  /// table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
     return Stats{{"evaluation_sweeps", static_cast<double>(eval_total_.load())},
                  {"improvement_sweeps", static_cast<double>(improvements_.load())},
@@ -200,7 +200,8 @@ class PolicyIteration : public detail::GridPlanner<M> {
                  {"states", static_cast<double>(cache_.states())},
                  {"max_change", last_change_.load()},
                  {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
+                 {"table_bytes", static_cast<double>(table().memory_bytes())},
+                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
   }
 
   /// @brief The name of this planner type in checkpoints.

@@ -203,7 +203,7 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
 
   /// @brief Work counters: backups, pops (queue entries processed), queued (the queue's size),
   /// model_queries, states, max_change (the priority of the last finite pop; 0 before one),
-  /// table_cells and table_bytes. Thread-safe.
+  /// table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
     return Stats{{"backups", static_cast<double>(backups_.load())},
                  {"pops", static_cast<double>(pops_.load())},
@@ -212,7 +212,8 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
                  {"states", static_cast<double>(cache_.states())},
                  {"max_change", last_priority_.load()},
                  {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
+                 {"table_bytes", static_cast<double>(table().memory_bytes())},
+                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
   }
 
   /// @brief The name of this planner type in checkpoints.

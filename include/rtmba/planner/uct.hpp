@@ -123,6 +123,10 @@ struct UCTConfig {
   std::int64_t max_rollouts_per_plan = 500000;
   /// @brief Seeds the initial Q values.
   std::uint64_t seed = 0;
+  /// @brief The most cells the value table holds (ValueTableConfig::max_cells; 0: every cell
+  /// written, as the reference). Beyond, the least recently written are evicted and start again
+  /// from their initial values (docs/models.md#planning-memory).
+  std::int64_t max_cells = 0;
 };
 
 /// @brief UCT(lambda) planning on samples of a model, with one Q(s, a) per StateSpace cell shared
@@ -183,7 +187,7 @@ class UCT : public detail::GridPlanner<M> {
              num_actions,
              cfg.bounds_margin_bins,
              ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1,
-                              clamped_prior(cfg.state_prior)}),
+                              clamped_prior(cfg.state_prior), cfg.max_cells}),
         cfg_(cfg) {
     constexpr const char* kWhere = "UCT";
     constexpr double kBig = std::numeric_limits<double>::max();
@@ -293,13 +297,14 @@ class UCT : public detail::GridPlanner<M> {
   }
 
   /// @brief Work counters: rollouts, rollout_steps (model samples), model_changes, table_cells
-  /// and table_bytes. Thread-safe.
+  /// (cells held), table_bytes and table_evicted (cells evicted under max_cells). Thread-safe.
   [[nodiscard]] Stats stats() const {
     return Stats{{"rollouts", static_cast<double>(rollouts_.load())},
                  {"rollout_steps", static_cast<double>(steps_.load())},
                  {"model_changes", static_cast<double>(model_slot().changes())},
                  {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
+                 {"table_bytes", static_cast<double>(table().memory_bytes())},
+                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
   }
 
   /// @brief The UCB1 constant in use.

@@ -182,14 +182,15 @@ class ValueIteration : public detail::GridPlanner<M> {
   }
 
   /// @brief Work counters: sweeps, model_queries (predict calls), states (planned cells),
-  /// max_change (of the last sweep), table_cells and table_bytes. Thread-safe.
+  /// max_change (of the last sweep), table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
     return Stats{{"sweeps", static_cast<double>(sweeps_.load())},
                  {"model_queries", static_cast<double>(cache_.queries())},
                  {"states", static_cast<double>(cache_.states())},
                  {"max_change", last_change_.load()},
                  {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())}};
+                 {"table_bytes", static_cast<double>(table().memory_bytes())},
+                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
   }
 
   /// @brief The name of this planner type in checkpoints.

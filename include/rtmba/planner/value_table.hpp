@@ -91,7 +91,7 @@ struct ValueTableConfig {
   /// @brief The most cells the table holds (limits::kMaxCells; 0: no cap). A write to a new cell
   /// of a full table first evicts the max_cells / 16 least recently written cells (at least one;
   /// ties to the lower id); an evicted cell reads as its initial values again
-  /// (docs/planners.md#planning-memory).
+  /// (docs/models.md#planning-memory).
   std::int64_t max_cells = 0;
 };
 
