@@ -82,8 +82,11 @@ void parse_option(const OptionSpec& spec, const std::string& text, OptionValue& 
         std::size_t start = 0;
         for (;;) {
           const std::size_t comma = text.find(',', start);
-          value.integers.push_back(parse_integer(spec.name, text.substr(start, comma - start),
-                                                 std::get<Limit<std::int64_t>>(spec.limit)));
+          const auto& limit = std::get<Limit<std::int64_t>>(spec.limit);
+          value.integers.push_back(
+              parse_integer(spec.name, text.substr(start, comma - start), limit));
+          // Each value of the list within the limit (check_value checks only the first).
+          check_limit(spec.name, value.integers.back(), limit);
           if (comma == std::string::npos) {
             break;
           }
