@@ -84,6 +84,7 @@ inline TaskDescription planning_task(const RunConfig& cfg, const AnyEnvironment&
                        " (one per feature of --env " + cfg.env + ")");
     }
     std::vector<int> bins;
+    bins.reserve(list.size());
     for (const std::int64_t b : list) {
       bins.push_back(static_cast<int>(b));  // each within limits::kGridBins (parse_option)
     }

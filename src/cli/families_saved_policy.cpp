@@ -78,8 +78,9 @@ RunConfig trained_config(const Registry& registry,
                     : spec.kind == OptionKind::kReal ? v.is_number()
                                                      : v.is_number_integer();
     if (!ok) {
-      throw UsageError(context + ": its " + key + " is " + v.dump() + ", not a value of " +
-                       spec.name);
+      std::string message = context;
+      message += ": its " + key + " is " + v.dump() + ", not a value of " + spec.name;
+      throw UsageError(message);
     }
     switch (spec.kind) {
       case OptionKind::kFlag:

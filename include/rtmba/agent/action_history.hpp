@@ -166,6 +166,7 @@ class ActionHistory {
                                                 int length,
                                                 int num_actions) {
     std::vector<Axis> axes;
+    axes.reserve(static_cast<std::size_t>(grid.num_features()) + static_cast<std::size_t>(length));
     for (int i = 0; i < grid.num_features(); ++i) {
       axes.push_back(grid.axis(i));
     }
@@ -179,6 +180,8 @@ class ActionHistory {
   /// one-hot value, centred on 0 and 1 (for a model that keys on cells, the tabular one).
   [[nodiscard]] static StateSpace input_grid(const StateSpace& grid, int length, int num_actions) {
     std::vector<Axis> axes;
+    axes.reserve(static_cast<std::size_t>(grid.num_features()) +
+                 static_cast<std::size_t>(length) * static_cast<std::size_t>(num_actions));
     for (int i = 0; i < grid.num_features(); ++i) {
       axes.push_back(grid.axis(i));
     }

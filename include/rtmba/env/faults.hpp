@@ -307,8 +307,8 @@ class Faulty {
              std::to_string(sigma_.size()));
     }
     State s(static_cast<State::Index>(n));
-    for (State::Index i = 0; i < s.size(); ++i) {
-      s[i] = r.finite("Faults reading");
+    for (double& x : s) {
+      x = r.finite("Faults reading");
     }
     return s;
   }

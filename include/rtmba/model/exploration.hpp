@@ -119,10 +119,10 @@ class Exploration {
     }
     if (changed || added) {
       ++version_;
-      if (added) {
-        changes_ = ChangeSet{};  // everywhere: the novelty of every state may have dropped
-      } else if constexpr (ReportsChanges<M>) {
-        changes_ = inner_.last_changes();
+      // A new visit changes everywhere (the novelty of every state may have dropped), as does a
+      // model that does not report where it changed.
+      if constexpr (ReportsChanges<M>) {
+        changes_ = added ? ChangeSet{} : inner_.last_changes();
       } else {
         changes_ = ChangeSet{};
       }

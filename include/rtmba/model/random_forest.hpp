@@ -195,7 +195,8 @@ class RandomForest {
         if (cfg_.combo == ForestCombo::kBest) {
           cs.accuracy.assign(static_cast<std::size_t>(cfg_.num_trees), 0.0);
         } else {
-          cs.plan = RegressionTree(derive_seed(cfg_.seed, kPlanTreeStream + l));
+          cs.plan = RegressionTree(
+              derive_seed(cfg_.seed, kPlanTreeStream + static_cast<std::uint64_t>(l)));
           cs.plan_cfg = tc;
           cs.plan_cfg.split_drop_fraction = 0.0;
         }
@@ -358,9 +359,10 @@ class RandomForest {
     double rebuilt = 0.0;
     // The combination's state counts only where there is one (the default's estimate is the
     // forest's without it).
-    auto bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest) - sizeof(combo_));
+    auto bytes = static_cast<double>(store_.bytes() + sizeof(RandomForest) -
+                                     sizeof(std::vector<ComboState>));
     if (!combo_.empty()) {
-      bytes += static_cast<double>(sizeof(combo_));
+      bytes += static_cast<double>(sizeof(std::vector<ComboState>));
       for (const ComboState& cs : combo_) {
         bytes += static_cast<double>(sizeof(ComboState) + cs.accuracy.size() * sizeof(double) +
                                      cs.plan.bytes());

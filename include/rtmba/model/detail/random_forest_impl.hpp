@@ -192,7 +192,7 @@ inline void RandomForest::score_trees(std::uint32_t base,
       ComboState& cs = combo_[static_cast<std::size_t>(l)];
       const double target = store_.target(id, l);
       const double tol = tree_cfg_[static_cast<std::size_t>(l)].tolerance;
-      const double kept = static_cast<double>(cs.scored);
+      const auto kept = static_cast<double>(cs.scored);
       for (std::size_t t = 0; t < learner.trees.size(); ++t) {
         // Correct: the tree gave the target (within the tolerance) more than half its mass.
         bool correct = false;
