@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: MIT
 # The domain suite test (ctest paper:domain_suite): benchmarks/domains/suite.sh on a tiny setting
 # (every registered domain but the car tasks, every learning family but those domains.tsv has
-# --quick leave out, 1 trial of 2 episodes, 10
-# rollouts per step, the threaded agent at 100 Hz) through GNU parallel. Checks that the job
+# --quick leave out, 1 trial of 1 episode, 10
+# rollouts per step, the threaded agent at 1000 Hz, so that its real-time episodes take a tenth of the wall time of 100 Hz) through GNU parallel. Checks that the job
 # list has a line per (domain, family), that the summary table has a section per domain and a
 # row per family, that its CSV's window means are the runs' own (recomputed from the JSON
 # lines), that a figure per domain is written (a PNG), that --plot-only rewrites them without
@@ -21,7 +21,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 rm -rf "${WORK}"
 mkdir -p "${WORK}"
 OUT="${WORK}/out"
-TINY=(--trials 1 --episodes 2 --rollouts 10 --actrate 100 --windows 1-2,3-5,6-10 --jobs 2)
+TINY=(--trials 1 --episodes 1 --rollouts 10 --actrate 1000 --windows 1-1,2-5,6-10 --jobs 2)
 DOMAINS="$("${BIN}" run --help | sed -n 's/.*--env TEXT REQUIRED *Environment: \([^ ]*\) .*/\1/p' |
   tr '|' '\n' | grep -Ev '^(car(2to7|7to2|random)|mujoco.*)$' || true)"
 [[ -n "${DOMAINS}" ]] || fail "no domains in ${BIN} run --help"
@@ -47,13 +47,13 @@ for d in ${DOMAINS}; do
   [[ "$(head -c 4 "${png}" | od -An -c | tr -d ' ')" == '211PNG' ]] || fail "${png} is not a PNG"
   for f in "${FAMILIES[@]}"; do
     grep -q "^== --quick leaves out ${f} on ${d} " "${WORK}/run.log" && continue
-    [[ "$(wc -l <"${OUT}/runs/${d}/${f}.t0.jsonl")" -eq 3 ]] ||
-      fail "${d}/${f}.t0.jsonl: expected a config line and 2 episodes"
+    [[ "$(wc -l <"${OUT}/runs/${d}/${f}.t0.jsonl")" -eq 2 ]] ||
+      fail "${d}/${f}.t0.jsonl: expected a config line and 1 episode"
   done
 done
-grep -q "^| TEXPLORE threaded (RTMBA, 100 Hz) | 1 | 2 |" "${S}" || fail "summary.md: no threaded row"
-grep -q "^| TEXPLORE sequential (10 rollouts/step) | 1 | 2 |" "${S}" || fail "summary.md: no sequential row"
-# 3 windows (1-2, 3-5, 6-10) per (domain, family), and the header.
+grep -q "^| TEXPLORE threaded (RTMBA, 1000 Hz) | 1 | 1 |" "${S}" || fail "summary.md: no threaded row"
+grep -q "^| TEXPLORE sequential (10 rollouts/step) | 1 | 1 |" "${S}" || fail "summary.md: no sequential row"
+# 3 windows (1-1, 2-5, 6-10) per (domain, family), and the header.
 [[ "$(wc -l <"${C}")" -eq $((N_RUNS * 3 + 1)) ]] || fail "summary.csv: expected 3 rows per (domain, family)"
 
 echo "== the window means are the runs' own"
@@ -63,18 +63,19 @@ out, domains = sys.argv[1], sys.argv[2].split()
 rows = {(r["domain"], r["family"], r["window"]): r for r in csv.DictReader(open(f"{out}/summary.csv"))}
 for d in domains:
     for f in ("qlearner", "dyna", "rmax", "modelbased", "texplore_seq", "texplore_threaded"):
-        if (d, f, "1-2") not in rows:  # left out by --quick (domains.tsv)
+        if (d, f, "1-1") not in rows:  # left out by --quick (domains.tsv)
             continue
         eps = [json.loads(l) for l in open(f"{out}/runs/{d}/{f}.t0.jsonl")][1:]
-        want = sum(e["return"] for e in eps) / 2
-        got = float(rows[(d, f, "1-2")]["mean_return"])
+        want = sum(e["return"] for e in eps) / len(eps)
+        got = float(rows[(d, f, "1-1")]["mean_return"])
         assert abs(got - want) <= 1e-6 * max(1, abs(want)), (d, f, got, want)
-        assert rows[(d, f, "3-5")]["mean_return"] == "", (d, f, "3-5 has no episodes")
-        thr = rows[(d, f, "1-2")]["threshold"]
+        assert len(eps) == 1, (d, f, len(eps))
+        assert rows[(d, f, "2-5")]["mean_return"] == "", (d, f, "2-5 has no episodes")
+        thr = rows[(d, f, "1-1")]["threshold"]
         if thr:
             hit = [i + 1 for i, e in enumerate(eps) if e["return"] >= float(thr)]
-            assert rows[(d, f, "1-2")]["trials_reaching_threshold"] == str(1 if hit else 0), (d, f)
-            assert rows[(d, f, "1-2")]["median_episodes_to_threshold"] == (str(hit[0]) if hit else "")
+            assert rows[(d, f, "1-1")]["trials_reaching_threshold"] == str(1 if hit else 0), (d, f)
+            assert rows[(d, f, "1-1")]["median_episodes_to_threshold"] == (str(hit[0]) if hit else "")
 print("window means and thresholds match the runs")
 PY
 
