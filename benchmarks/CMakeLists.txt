@@ -38,6 +38,10 @@ foreach(_src IN LISTS _rtmba_micro)
     elseif(_stem STREQUAL "bench_agent_latency")
       # Likewise: its paced runs sleep through ~50 s; the smoke run takes the unpaced ones.
       list(APPEND _smoke_args "--benchmark_filter=/hz:0/|BM_SequentialStep")
+    elseif(_stem STREQUAL "bench_features")
+      # Its table (benchmarks/features/scaling.sh) learns forests and paces 5 x 5,000 acts at
+      # 1 kHz (~30 s): the smoke run takes the short act() runs (5 x 300 acts, 2 s).
+      list(APPEND _smoke_args "--benchmark_filter=calls:300/")
     elseif(_stem STREQUAL "bench_checkpoint")
       # Its threaded case paces 4 x 300 acts at 100 Hz (~15 s): the smoke run saves and loads.
       list(APPEND _smoke_args "--benchmark_filter=BM_Save|BM_Load")
@@ -70,4 +74,18 @@ foreach(_src IN LISTS _rtmba_paper)
     target_link_libraries(paper_${_stem} PRIVATE rtmba_warnings)
   endif()
   set_target_properties(paper_${_stem} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+endforeach()
+
+# benchmarks/features/<study>.cpp -> features_<study>: the study of learning with many state
+# features (benchmarks/features/README.md).
+file(GLOB _rtmba_features CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/features/*.cpp")
+foreach(_src IN LISTS _rtmba_features)
+  get_filename_component(_stem "${_src}" NAME_WE)
+  add_executable(features_${_stem} "${_src}")
+  target_link_libraries(features_${_stem} PRIVATE rtmba::rtmba)
+  if(TARGET rtmba_warnings)
+    target_link_libraries(features_${_stem} PRIVATE rtmba_warnings)
+  endif()
+  set_target_properties(features_${_stem} PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+    "${PROJECT_BINARY_DIR}/bench")
 endforeach()

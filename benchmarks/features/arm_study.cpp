@@ -1,0 +1,180 @@
+// SPDX-License-Identifier: MIT
+// Learning with many state features (benchmarks/features/README.md): TEXPLORE (random forest +
+// UCT) on the planar arm of arm.hpp with J joints (2J features, 2J + 1 actions), or the arm's
+// hand-written heuristic controller. One line per episode on stdout, tab-separated:
+//   mode joints seed episode steps goal table_cells rss_mb
+// (table_cells: UCT's value table cells held; rss_mb: the process's resident set now, VmRSS, and
+// at the end its peak, VmHWM, on a "# peak_rss_mb" line).
+//
+//   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
+//             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
+// threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
+// agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
+// (default: default_grid_bins(2J)).
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+
+#include <rtmba/agent/texplore.hpp>
+#include <rtmba/defaults.hpp>
+#include <rtmba/experiment/clock.hpp>
+#include <rtmba/experiment/runner.hpp>
+
+#include "arm.hpp"
+
+namespace {
+
+// A field of /proc/self/status in MB (VmRSS, VmHWM), -1 if absent.
+double status_mb(const std::string& field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(field + ":", 0) == 0) {
+      return std::stod(line.substr(field.size() + 1)) / 1024.0;
+    }
+  }
+  return -1.0;
+}
+
+struct Args {
+  std::string mode = "threaded";
+  int joints = 3;
+  std::uint64_t seed = 1;
+  int episodes = 30;
+  double hz = 20.0;
+  std::int64_t rollouts = 50;
+  int bins = 0;
+  std::int64_t max_cells = 0;
+  int depth = -1;
+};
+
+long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
+  std::size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || x < lo || x > hi) {
+    throw std::invalid_argument(flag + " is " + v + ", expected an integer in [" +
+                                std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return x;
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (i + 1 >= argc) {
+      throw std::invalid_argument(flag + " needs a value");
+    }
+    const std::string v = argv[++i];
+    if (flag == "--mode") {
+      if (v != "threaded" && v != "lockstep" && v != "heuristic") {
+        throw std::invalid_argument("--mode is " + v +
+                                    ", expected threaded, lockstep or heuristic");
+      }
+      a.mode = v;
+    } else if (flag == "--joints") {
+      a.joints = static_cast<int>(to_int(flag, v, 1, features::Arm::kMaxJoints));
+    } else if (flag == "--seed") {
+      a.seed = static_cast<std::uint64_t>(to_int(flag, v, 0, 1LL << 62));
+    } else if (flag == "--episodes") {
+      a.episodes = static_cast<int>(to_int(flag, v, 1, 100000));
+    } else if (flag == "--hz") {
+      a.hz = static_cast<double>(to_int(flag, v, 1, 1000));
+    } else if (flag == "--rollouts") {
+      a.rollouts = to_int(flag, v, 1, 1000000);
+    } else if (flag == "--bins") {
+      a.bins = static_cast<int>(to_int(flag, v, 2, 1000));
+    } else if (flag == "--max-cells") {
+      a.max_cells = to_int(flag, v, 0, 1LL << 40);
+    } else if (flag == "--depth") {
+      a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
+    } else {
+      throw std::invalid_argument("unknown flag " + flag);
+    }
+  }
+  return a;
+}
+
+void line(const Args& a, int episode, int steps, bool goal, double cells) {
+  std::printf("%s\t%d\t%llu\t%d\t%d\t%d\t%.0f\t%.1f\n", a.mode.c_str(), a.joints,
+              static_cast<unsigned long long>(a.seed), episode, steps, goal ? 1 : 0, cells,
+              status_mb("VmRSS"));
+  std::fflush(stdout);
+}
+
+template <class Agent, class Clock>
+void learn(const Args& a, features::Arm& env, Agent& agent, Clock clock) {
+  for (int e = 0; e < a.episodes; ++e) {
+    rtmba::RunnerConfig rc;
+    rc.episodes = 1;
+    rc.seed_agent = false;
+    const auto rec = rtmba::run_episodes(env, agent, rc, rtmba::NoObserver{}, clock);
+    const auto& st = rec.front().agent_stats;
+    const auto it = st.find("planner.table_cells");
+    line(a, e, rec.front().steps, rec.front().terminal, it != st.end() ? it->second : -1.0);
+  }
+}
+
+int run(const Args& a) {
+  features::Arm env(features::ArmConfig{.joints = a.joints, .seed = a.seed});
+  const int nf = 2 * a.joints;
+  const int bins = a.bins > 0 ? a.bins : rtmba::default_grid_bins(nf);
+  std::printf(
+      "# mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g rollouts=%lld "
+      "max_cells=%lld\n",
+      a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
+      static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
+      static_cast<long long>(a.max_cells));
+  if (a.mode == "heuristic") {
+    for (int e = 0; e < a.episodes; ++e) {
+      env.reset();
+      int steps = 0;
+      while (!env.terminal() && steps < env.max_steps()) {
+        env.apply(env.heuristic(env.sensation()));
+        ++steps;
+      }
+      line(a, e, steps, env.terminal(), 0.0);
+    }
+  } else {
+    const rtmba::TaskDescription task =
+        rtmba::describe_task(env, rtmba::StateSpace::uniform(env.bounds(), bins));
+    rtmba::TexploreOptions o = rtmba::TexploreOptions::paper();
+    o.seed = a.seed;
+    o.seconds_per_step = 1.0 / a.hz;
+    o.uct.max_cells = a.max_cells;
+    if (a.depth > 0) {
+      o.uct.max_depth = a.depth;
+    }
+    if (a.mode == "threaded") {
+      auto agent = rtmba::make_texplore_threaded(task, o);
+      learn(a, env, agent, rtmba::RealTime(a.hz));
+      agent.stop();
+    } else {
+      auto agent =
+          rtmba::make_texplore_sequential(task, o, rtmba::Budget::iterations_only(a.rollouts));
+      learn(a, env, agent, rtmba::Lockstep{});
+    }
+  }
+  std::printf("# peak_rss_mb\t%.1f\n", status_mb("VmHWM"));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(parse(argc, argv));
+  } catch (const std::exception& e) {
+    std::cerr << "arm_study: " << e.what() << "\n";
+    return 2;
+  }
+}
