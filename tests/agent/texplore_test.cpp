@@ -116,6 +116,34 @@ TEST_CASE("texplore: the same seed gives the same sequential run bit for bit", "
   CHECK((c.actions != a.actions || c.stats != a.stats));
 }
 
+TEST_CASE("texplore: initial values kLowestReturn start every cell at the lowest return",
+          "[agent]") {
+  const MountainCar env;
+  const TaskDescription task = describe_task(env);
+  TexploreOptions plain{.seed = 5};
+  plain.uct.gamma = 0.9;
+  TexploreOptions options = plain;
+  options.initial_values = InitialValues::kLowestReturn;
+  const auto planner = make_texplore_planner<RandomForest>(task, options);
+  const auto optimistic = make_texplore_planner<RandomForest>(task, plain);
+  // Mountain Car's smallest reward is -1: the lowest return at gamma 0.9 is -10, with the same
+  // draw above it as the optimistic start, everywhere.
+  for (const State& s : {st(-0.5, 0.0), st(0.5, 0.06), st(-1.2, -0.07)}) {
+    for (Action a = 0; a < MountainCar::kNumActions; ++a) {
+      CHECK(planner.value(s, a) == Approx(-10.0 + optimistic.value(s, a)).epsilon(1e-12));
+      CHECK(planner.value(s, a) < -9.98);
+    }
+  }
+  // The preset for many features differs from the paper's options there only.
+  const TexploreOptions many = TexploreOptions::many_features();
+  CHECK(many.initial_values == InitialValues::kLowestReturn);
+  CHECK(TexploreOptions::paper().initial_values == InitialValues::kOptimistic);
+  CHECK(many.uct.max_depth == TexploreOptions::paper().uct.max_depth);
+  options.uct.gamma = 1.0;
+  options.uct.ucb_constant = 10.0;
+  CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options), Catch::Contains("gamma"));
+}
+
 TEST_CASE("texplore: initial values kReturnBound start the car's cells at its return bound",
           "[agent]") {
   const CarVelocity car;

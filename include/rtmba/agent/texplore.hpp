@@ -121,6 +121,12 @@ enum class InitialValues {
   /// from the car's target no longer looks as good as one at it
   /// (docs/reference.md#uct-options-rtmba-adds). Needs TaskDescription::return_bound.
   kReturnBound,
+  /// The task's lowest discounted return, rewards.min / (1 - gamma) (UCTConfig::q_init_lo, with
+  /// the same draw above it): pessimistic, so a rollout values a state by the returns the model
+  /// predicts from it, not by whether the table has seen its cell. With many features the grid
+  /// has far more cells than the agent can visit, and optimistic unvisited cells draw every
+  /// rollout to a new one (docs/models.md#many-features). Needs a discount below 1.
+  kLowestReturn,
 };
 
 /// @brief How a model-based agent explores (the reference's `--explore`,
@@ -179,6 +185,15 @@ struct TexploreOptions {
   /// `KnownReward(make_texplore_model(task, o), [](const State& s, Action) { return
   /// CarVelocity::reward_of(s); })`, and give UCT a model of that type.
   [[nodiscard]] static TexploreOptions car() { return paper(); }
+
+  /// @brief For a task of many state features (more than four; `--preset many-features`): the
+  /// reference's options with the initial values of kLowestReturn, measured on planar arms of 3,
+  /// 5 and 7 joints (6, 10 and 14 features, docs/models.md#many-features).
+  [[nodiscard]] static TexploreOptions many_features() {
+    TexploreOptions o = paper();
+    o.initial_values = InitialValues::kLowestReturn;
+    return o;
+  }
 
   /// @brief The best setting measured on the car with the brake lag (`--preset car-lag`): a
   /// small exploration constant (10), rollouts of 21 steps, initial values from the task's bound
@@ -262,6 +277,12 @@ template <Model M>
     uc.state_prior = [bound = task.return_bound, gamma = uc.gamma](const State& s) {
       return bound(s, gamma);
     };
+  }
+  if (options.initial_values == InitialValues::kLowestReturn) {
+    detail::check_limit(uc.gamma, limits::kDiscountBelowOne, "gamma", "make_texplore_planner");
+    const double lowest = task.rewards.min / (1.0 - uc.gamma);
+    uc.q_init_hi = lowest + (uc.q_init_hi - uc.q_init_lo);
+    uc.q_init_lo = lowest;
   }
   uc.seed = derive_seed(options.seed, kPlannerSeedStream);
   detail::check_limit(options.seconds_per_step, limits::kSecondsPerStep, "seconds_per_step",
