@@ -55,8 +55,10 @@ const std::array<std::pair<std::string_view, Into>, 17> kTexploreFields{{
      }},
     {"--initial-values",
      [](const RunConfig& c, TexploreOptions& o) {
-       o.initial_values = c.text("--initial-values") == "bound" ? InitialValues::kReturnBound
-                                                                : InitialValues::kOptimistic;
+       const std::string v = c.text("--initial-values");
+       o.initial_values = v == "bound"    ? InitialValues::kReturnBound
+                          : v == "lowest" ? InitialValues::kLowestReturn
+                                          : InitialValues::kOptimistic;
      }},
     {"--actrate", [](const RunConfig& c,
                      TexploreOptions& o) { o.seconds_per_step = 1.0 / c.real("--actrate"); }},
@@ -781,9 +783,11 @@ std::vector<OptionSpec> model_based_specs() {
                          "(at the task's upper bound on the return from the cell's centre, plus "
                          "the same draw: the car's return if the velocity error closed as fast as "
                          "the pedals allow; still optimistic, but a cell far from the target "
-                         "starts below one near it; --preset car-lag: bound)",
+                         "starts below one near it; --preset car-lag: bound) or lowest (at "
+                         "the lowest discounted return, the smallest reward / (1 - gamma), plus "
+                         "the same draw: pessimistic, for tasks of many features)",
                  .default_text = "optimistic",
-                 .choices = {"optimistic", "bound"},
+                 .choices = {"optimistic", "bound", "lowest"},
                  .study = true},
       OptionSpec{.name = "--history",
                  .kind = OptionKind::kInt,

@@ -19,8 +19,9 @@ namespace {
 std::vector<PresetValue> uct_values(const TexploreOptions& o) {
   return {{"--ucb-constant", o.uct.ucb_constant ? format_number(*o.uct.ucb_constant) : ""},
           {"--max-depth", format_number(o.uct.max_depth)},
-          {"--initial-values",
-           o.initial_values == InitialValues::kReturnBound ? "bound" : "optimistic"},
+          {"--initial-values", o.initial_values == InitialValues::kReturnBound    ? "bound"
+                               : o.initial_values == InitialValues::kLowestReturn ? "lowest"
+                                                                                  : "optimistic"},
           {"--root-tries", format_number(o.uct.root_tries)}};
 }
 
