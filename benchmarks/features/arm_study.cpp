@@ -2,15 +2,18 @@
 // Learning with many state features (benchmarks/features/README.md): TEXPLORE (random forest +
 // UCT) on the planar arm of arm.hpp with J joints (2J features, 2J + 1 actions), or the arm's
 // hand-written heuristic controller. One line per episode on stdout, tab-separated:
-//   mode joints seed episode steps goal table_cells rss_mb
-// (table_cells: UCT's value table cells held; rss_mb: the process's resident set now, VmRSS, and
+//   mode joints seed episode steps goal table_cells rss_mb rollouts
+// (table_cells: UCT's value table cells held; rollouts: UCT's rollouts so far (runs before the
+// column was added have 8 columns); rss_mb: the process's resident set now, VmRSS, and
 // at the end its peak, VmHWM, on a "# peak_rss_mb" line).
 //
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
+//             [--preset many-features|paper]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
-// (default: default_grid_bins(2J)).
+// (default: default_grid_bins(2J)); preset: TexploreOptions::many_features() (the default) or
+// paper().
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -50,6 +53,7 @@ struct Args {
   int bins = 0;
   std::int64_t max_cells = 0;
   int depth = -1;
+  std::string preset = "many-features";
 };
 
 long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
@@ -95,6 +99,11 @@ Args parse(int argc, char** argv) {
       a.bins = static_cast<int>(to_int(flag, v, 2, 1000));
     } else if (flag == "--max-cells") {
       a.max_cells = to_int(flag, v, 0, 1LL << 40);
+    } else if (flag == "--preset") {
+      if (v != "paper" && v != "many-features") {
+        throw std::invalid_argument("--preset is " + v + ", expected paper or many-features");
+      }
+      a.preset = v;
     } else if (flag == "--depth") {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
     } else {
@@ -104,10 +113,10 @@ Args parse(int argc, char** argv) {
   return a;
 }
 
-void line(const Args& a, int episode, int steps, bool goal, double cells) {
-  std::printf("%s\t%d\t%llu\t%d\t%d\t%d\t%.0f\t%.1f\n", a.mode.c_str(), a.joints,
+void line(const Args& a, int episode, int steps, bool goal, double cells, double rollouts) {
+  std::printf("%s\t%d\t%llu\t%d\t%d\t%d\t%.0f\t%.1f\t%.0f\n", a.mode.c_str(), a.joints,
               static_cast<unsigned long long>(a.seed), episode, steps, goal ? 1 : 0, cells,
-              status_mb("VmRSS"));
+              status_mb("VmRSS"), rollouts);
   std::fflush(stdout);
 }
 
@@ -120,7 +129,9 @@ void learn(const Args& a, features::Arm& env, Agent& agent, Clock clock) {
     const auto rec = rtmba::run_episodes(env, agent, rc, rtmba::NoObserver{}, clock);
     const auto& st = rec.front().agent_stats;
     const auto it = st.find("planner.table_cells");
-    line(a, e, rec.front().steps, rec.front().terminal, it != st.end() ? it->second : -1.0);
+    const auto ro = st.find("planner.rollouts");
+    line(a, e, rec.front().steps, rec.front().terminal, it != st.end() ? it->second : -1.0,
+         ro != st.end() ? ro->second : -1.0);
   }
 }
 
@@ -129,9 +140,9 @@ int run(const Args& a) {
   const int nf = 2 * a.joints;
   const int bins = a.bins > 0 ? a.bins : rtmba::default_grid_bins(nf);
   std::printf(
-      "# mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g rollouts=%lld "
-      "max_cells=%lld\n",
-      a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
+      "# preset=%s mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g "
+      "rollouts=%lld max_cells=%lld\n",
+      a.preset.c_str(), a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
       static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
       static_cast<long long>(a.max_cells));
   if (a.mode == "heuristic") {
@@ -142,12 +153,13 @@ int run(const Args& a) {
         env.apply(env.heuristic(env.sensation()));
         ++steps;
       }
-      line(a, e, steps, env.terminal(), 0.0);
+      line(a, e, steps, env.terminal(), 0.0, 0.0);
     }
   } else {
     const rtmba::TaskDescription task =
         rtmba::describe_task(env, rtmba::StateSpace::uniform(env.bounds(), bins));
-    rtmba::TexploreOptions o = rtmba::TexploreOptions::paper();
+    rtmba::TexploreOptions o = a.preset == "paper" ? rtmba::TexploreOptions::paper()
+                                                   : rtmba::TexploreOptions::many_features();
     o.seed = a.seed;
     o.seconds_per_step = 1.0 / a.hz;
     o.uct.max_cells = a.max_cells;
