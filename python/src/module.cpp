@@ -949,7 +949,8 @@ PYBIND11_MODULE(rtmba, m) {
       "A built-in environment by its `rtmba run --env` name (mcar, car2to7, car7to2, "
       "carrandom), seeded as trial `trial` of the experiment seed `seed` is by the CLI; keyword "
       "options are the CLI's environment options without the dashes (deterministic=True, "
-      "delay=2, hz=10.0, lag=True, start_velocity=3.0, ...). preset='NAME' (paper, car, car-lag: "
+      "delay=2, hz=10.0, lag=True, start_velocity=3.0, ...). preset='NAME' (paper, car, car-lag, "
+      "many-features: "
       "`rtmba run --preset`) sets the environment's part of a preset (car-lag: "
       "brake_position=True); an option given keeps its value.");
   m.def(

@@ -51,9 +51,9 @@ def test_paper_preset_and_explicit_false_flags():
 
 
 def test_unknown_preset_is_a_value_error():
-    with pytest.raises(ValueError, match="preset is 'fast', expected one of paper, car, car-lag"):
+    with pytest.raises(ValueError, match="preset is 'fast', expected one of paper, car, car-lag, many-features"):
         rtmba.make_env("mcar", preset="fast")
-    with pytest.raises(ValueError, match="preset is 'fast', expected one of paper, car, car-lag"):
+    with pytest.raises(ValueError, match="preset is 'fast', expected one of paper, car, car-lag, many-features"):
         rtmba.make_agent("texplore", rtmba.make_env("mcar"), preset="fast")
     with pytest.raises(ValueError, match="preset is 3, expected a str"):
         rtmba.make_agent("texplore", rtmba.make_env("mcar"), preset=3)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The presets of `rtmba run --preset`: paper (the reference's agent), car and car-lag (the best
-// settings measured on the car, without and with the brake lag). Their UCT values come from the
+// settings measured on the car, without and with the brake lag), many-features (the best measured
+// on tasks of 6 to 14 features). Their UCT values come from the
 // library's TexploreOptions::paper(), car() and car_lag(), so the two cannot drift; the parts
 // that are not TexploreOptions fields (the known reward, the brake's position) are listed here.
 #include <algorithm>
@@ -68,6 +69,12 @@ void add_builtin_presets(Registry& registry) {
        "the default for texplore on a car task with --lag",
        preset_values(true, true, TexploreOptions::car_lag()),
        [](const Registry& r, const RunConfig& cfg) { return texplore_on_car(r, cfg, true); }});
+  registry.add_preset(
+      {"many-features",
+       "the best setting measured for texplore on planar arms of 6, 10 and 14 state features: "
+       "--initial-values lowest (docs/models.md#many-features); never the default",
+       preset_values(false, false, TexploreOptions::many_features()),
+       {}});
 }
 
 }  // namespace rtmba::cli

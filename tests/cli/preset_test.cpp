@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
-// The presets of `rtmba run --preset` (paper, car, car-lag): the committed paper and benchmark
-// runs' config lines are reproduced value for value, the best measured preset is the default for
-// its task, an explicit option overrides a preset's value, and the library's TexploreOptions
-// constructors agree with the CLI's presets.
+// The presets of `rtmba run --preset` (paper, car, car-lag, many-features): the committed paper and
+// benchmark runs' config lines are reproduced value for value, the best measured preset is the
+// default for its task, an explicit option overrides a preset's value, and the library's
+// TexploreOptions constructors agree with the CLI's presets.
 #include <string>
 #include <vector>
 
@@ -155,7 +155,9 @@ TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors
     CHECK(j.at("max_depth") == o.uct.max_depth);
     CHECK(j.at("root_tries") == o.uct.root_tries);
     CHECK(j.at("initial_values") ==
-          (o.initial_values == rtmba::InitialValues::kReturnBound ? "bound" : "optimistic"));
+          (o.initial_values == rtmba::InitialValues::kReturnBound    ? "bound"
+           : o.initial_values == rtmba::InitialValues::kLowestReturn ? "lowest"
+                                                                     : "optimistic"));
     CHECK(j.at("lambda") == o.uct.lambda);
     CHECK(j.at("gamma") == o.uct.gamma);
     CHECK(j.at("uct_query") ==
@@ -165,6 +167,7 @@ TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors
   check("paper", rtmba::TexploreOptions::paper());
   check("car", rtmba::TexploreOptions::car());
   check("car-lag", rtmba::TexploreOptions::car_lag());
+  check("many-features", rtmba::TexploreOptions::many_features());
   // The reference's defaults are the paper's.
   CHECK(rtmba::TexploreOptions::paper().uct.max_depth == rtmba::UCTConfig{}.max_depth);
   CHECK(rtmba::TexploreOptions::car_lag().uct.root_tries == 5);
@@ -175,12 +178,12 @@ TEST_CASE("cli: --preset names a preset, --help lists them and --help-all the st
   ScratchDir dir("preset");
   const CliResult bad =
       check_usage_error(dir, "run --agent texplore --env mcar --preset fast",
-                        "--preset is 'fast', expected one of paper, car, car-lag");
+                        "--preset is 'fast', expected one of paper, car, car-lag, many-features");
   CHECK(bad.out.empty());
   const CliResult help = dir.run("run --help");
   REQUIRE(help.exit_code == 0);
   CHECK(help.out.find("--preset NAME") != std::string::npos);
-  for (const char* name : {"paper:", "car:", "car-lag:", "--help-all"}) {
+  for (const char* name : {"paper:", "car:", "car-lag:", "many-features:", "--help-all"}) {
     CAPTURE(name);
     CHECK(help.out.find(name) != std::string::npos);
   }
