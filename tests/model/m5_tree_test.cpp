@@ -219,3 +219,145 @@ TEST_CASE("M5Forest: a linear leaf queried far outside the bounds predicts finit
   CHECK(m.sample(st(-std::numeric_limits<double>::max()), 0, rng).reward ==
         Approx(-15.0).margin(1e-9));
 }
+
+namespace {
+
+// The leaf of `t` that (s, a) reaches and the splits on its path.
+const rtmba::M5Tree::Node* leaf_of(const rtmba::M5Tree& t,
+                                   const State& s,
+                                   int a,
+                                   std::vector<std::pair<int, double>>& path) {
+  const rtmba::M5Tree::Node* n = t.root();
+  path.clear();
+  const auto nf = static_cast<int>(s.size());
+  while (!n->is_leaf()) {
+    path.emplace_back(n->feature, n->threshold);
+    const double x = n->feature < nf ? s[n->feature] : (n->feature - nf == a ? 1.0 : 0.0);
+    n = x <= n->threshold ? n->left.get() : n->right.get();
+  }
+  return n;
+}
+
+}  // namespace
+
+namespace {
+
+// For each probe where the trees route it along the same splits to leaves holding the same
+// instances, checks that they predict the same; returns how many probes were compared.
+std::size_t compare_agreeing_leaves(const rtmba::M5Tree& tb,
+                                    const rtmba::M5Tree& ti,
+                                    const std::vector<Experience>& probes) {
+  std::size_t agree = 0;
+  for (const Experience& e : probes) {
+    std::vector<std::pair<int, double>> pb;
+    std::vector<std::pair<int, double>> pi;
+    const auto* lb = leaf_of(tb, e.state, e.action, pb);
+    const auto* li = leaf_of(ti, e.state, e.action, pi);
+    if (pb != pi || *lb->ids != *li->ids) {
+      continue;
+    }
+    ++agree;
+    CHECK(ti.predict(e.state, e.action, 0.0) == tb.predict(e.state, e.action, 0.0));
+  }
+  return agree;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "M5Forest: learned 10 at a time, a leaf reached by the batch tree's splits with the "
+    "batch leaf's instances predicts what the batch tree does",
+    "[model][m5]") {
+  // One tree (no split points dropped, so a build depends on its instances alone). A leaf
+  // rebuilt or refitted incrementally sums its statistics over its instances in increasing id
+  // order, as the batch build does: where both trees route a probe along the same splits to a
+  // leaf holding the same instances, the predictions agree bit for bit.
+  M5ForestConfig cfg;
+  cfg.num_trees = 1;
+  // The car's reward shape -10 |x - 1.5| at 400 random points (random order): two planes.
+  rtmba::Rng rng = rtmba::make_rng(33);
+  std::vector<double> xs;
+  for (int i = 0; i < 400; ++i) {
+    xs.push_back(rtmba::uniform(rng, 0.0, 3.0));
+  }
+  const auto v = [](double x, int /*a*/) { return -10.0 * std::abs(x - 1.5); };
+  const auto vdata = reward_data(xs, 1, v);
+  M5Forest vb = one_tree(1);
+  M5Forest vi = one_tree(1);
+  vb.update(vdata);
+  for (std::size_t i = 0; i < vdata.size(); i += 10) {
+    vi.update(std::span<const Experience>(vdata).subspan(i, 10));
+  }
+  REQUIRE(vi.tree(kReward, 0).builds() > 1);  // grown by partial rebuilds, not one build
+  std::vector<Experience> vprobes;
+  for (int i = 0; i < 300; ++i) {
+    vprobes.push_back(Experience{st(0.01 * i), 0, 0.0, st(0.01 * i), false});
+  }
+  std::size_t agree = compare_agreeing_leaves(vb.tree(kReward, 0), vi.tree(kReward, 0), vprobes);
+  // Mountain Car transitions: every forest.
+  const auto data = mountain_car_transitions(1500, 31);
+  const auto probes = mountain_car_transitions(300, 32);
+  M5Forest batch = mountain_car_m5(cfg);
+  M5Forest inc = mountain_car_m5(cfg);
+  batch.update(data);
+  for (std::size_t i = 0; i < data.size(); i += 10) {
+    inc.update(std::span<const Experience>(data).subspan(i, 10));
+  }
+  for (int l = 0; l < 4; ++l) {
+    REQUIRE(batch.tree(l, 0).count() == inc.tree(l, 0).count());
+    agree += compare_agreeing_leaves(batch.tree(l, 0), inc.tree(l, 0), probes);
+  }
+  // The comparison is not vacuous: the trees agree on many probes.
+  CHECK(agree >= 300);
+  // Elsewhere the splits differ (an incremental tree's upper splits were chosen on the
+  // instances of its last rebuild), and the trees are equally good: on the V, both are exact
+  // away from the vertex; on Mountain Car, the incremental trees' held-out mean absolute error
+  // is within 10% of the batch trees' (measured: 0.98 and 0.91 of it).
+  const rtmba::M5Tree& tvi = vi.tree(kReward, 0);
+  CHECK(tvi.num_linear_leaves() >= 2);
+  for (const Experience& e : vprobes) {
+    if (std::abs(e.state[0] - 1.5) >= 0.1) {
+      CHECK(tvi.predict(e.state, 0, 0.0) == Approx(v(e.state[0], 0)).margin(1e-9));
+      CHECK(vb.tree(kReward, 0).predict(e.state, 0, 0.0) == Approx(v(e.state[0], 0)).margin(1e-9));
+    }
+  }
+  for (int l = 0; l < 2; ++l) {
+    double eb = 0.0;
+    double ei = 0.0;
+    for (const Experience& e : probes) {
+      const double y = e.terminal ? 0.0 : e.next[l] - e.state[l];
+      eb += std::abs(batch.tree(l, 0).predict(e.state, e.action, 0.0) - y);
+      ei += std::abs(inc.tree(l, 0).predict(e.state, e.action, 0.0) - y);
+    }
+    CHECK(ei <= 1.1 * eb);
+  }
+}
+
+TEST_CASE("M5Forest: an update rebuilds only the leaf that misses, not the whole tree",
+          "[model][m5]") {
+  // reward = x on [0, 1.4] and 10 - x on (1.5, 3]: two linear leaves. New points on the first
+  // arm refit its leaf (no build); a point off the second arm rebuilds that leaf alone, leaving
+  // the first leaf's node shared with the tree before the update.
+  std::vector<double> xs;
+  for (int i = 0; i <= 30; ++i) {
+    if (i != 15) {
+      xs.push_back(0.1 * i);
+    }
+  }
+  const auto f = [](double x, int /*a*/) { return x < 1.45 ? x : 10.0 - x; };
+  M5Forest m = one_tree(1);
+  m.update(reward_data(xs, 1, f));
+  // (m.tree() is read after each update: an update replaces the forest's trees.)
+  REQUIRE_FALSE(m.tree(kReward, 0).root()->is_leaf());
+  const std::uint64_t builds = m.tree(kReward, 0).builds();
+  m.update(reward_data({0.05, 0.55}, 1, f));
+  CHECK(m.tree(kReward, 0).builds() == builds);
+  CHECK(m.predict(st(0.3), 0).reward == Approx(0.3).margin(1e-9));
+  const rtmba::M5Tree before = m.tree(kReward, 0);
+  std::vector<std::pair<int, double>> path;
+  const auto* first_leaf = leaf_of(before, st(0.3), 0, path);
+  m.update(reward_data({2.55}, 1, [](double, int) { return 0.0; }));
+  CHECK(m.tree(kReward, 0).builds() == builds + 1);
+  CHECK(leaf_of(m.tree(kReward, 0), st(0.3), 0, path) == first_leaf);
+  CHECK(m.predict(st(0.3), 0).reward == Approx(0.3).margin(1e-9));
+}

@@ -29,8 +29,10 @@ inline constexpr std::string_view kCheckpointMagic{"RTMBACK\0", 8};
 /// (UCTConfig::state_prior); a version-1 file is read as one without
 /// (docs/checkpoints.md#format-version-2). Version 3 adds to RandomForest's settings how its
 /// trees combine (RandomForestConfig::combo); an older file is read as the average
-/// (docs/checkpoints.md#format-version-3).
-inline constexpr std::uint32_t kCheckpointFormatVersion = 3;
+/// (docs/checkpoints.md#format-version-3). Version 4 stores an M5 tree's nodes, as its updates
+/// are incremental; an older file's tree is rebuilt from its instances
+/// (docs/checkpoints.md#format-version-4).
+inline constexpr std::uint32_t kCheckpointFormatVersion = 4;
 
 /// @brief The largest checkpoint file load_checkpoint() reads (4 GiB).
 inline constexpr std::uint64_t kMaxCheckpointBytes = std::uint64_t{1} << 32U;
