@@ -20,6 +20,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/model/detail/bounded.hpp>
+#include <rtmba/model/detail/forest_prediction.hpp>
 #include <rtmba/model/m5_tree.hpp>
 #include <rtmba/model/random_forest.hpp>
 #include <rtmba/types.hpp>
@@ -120,7 +121,7 @@ class M5Forest {
 
   /// @brief Learns a batch of experiences (clamped into the bounds as RandomForest does).
   /// Every experience is checked first; on bad input nothing is learned.
-  /// @return true iff a tree was rebuilt (then version() grew by one).
+  /// @return true iff a tree's predictions may have changed (then version() grew by one).
   /// @throws std::invalid_argument on a non-finite value or wrong state size,
   /// std::out_of_range on an action outside [0, num_actions).
   bool update(std::span<const Experience> batch) {
@@ -143,46 +144,16 @@ class M5Forest {
   /// @brief The model's prediction for (s, a). Pure; allocates the result.
   /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Prediction predict(const State& s, Action a) const {
-    detail::check_state(s, num_features_, "M5Forest::predict");
-    detail::check_action(a, num_actions_, "M5Forest::predict");
-    Prediction p;
-    std::vector<std::vector<Weighted>> features(static_cast<std::size_t>(num_features_));
-    bool known = store_.size() > 0;
-    double conf_sum = 0.0;
+    detail::check_query(s, a, num_features_, num_actions_, "M5Forest::predict");
+    detail::PredictionBuilder builder(s, num_features_, cfg_.relative, store_.size() > 0);
     std::vector<double> values;
     const State q = query(s);
     for (int l = 0; l < num_features_ + 2; ++l) {
       tree_values(l, q, a, values);
-      known = known && !values.empty();
-      conf_sum += agreement(l, values);
-      std::vector<Weighted> dist = merged(l, values);
-      if (l < num_features_) {
-        auto& fd = features[static_cast<std::size_t>(l)];
-        if (dist.empty()) {
-          fd.push_back(Weighted{s[l], 1.0});
-        }
-        for (const Weighted& w : dist) {
-          fd.push_back(
-              Weighted{cfg_.relative ? detail::saturate(s[l] + w.value) : w.value, w.weight});
-        }
-        std::sort(fd.begin(), fd.end(),
-                  [](const Weighted& x, const Weighted& y) { return x.value < y.value; });
-      } else if (l == num_features_) {
-        for (const Weighted& w : dist) {
-          p.reward += w.weight * w.value;
-        }
-      } else {
-        for (const Weighted& w : dist) {
-          p.termination += w.weight * std::clamp(w.value, 0.0, 1.0);
-        }
-      }
+      const std::vector<Weighted> dist = merged(l, values);
+      builder.add(l, dist, !values.empty(), agreement(l, values));
     }
-    p.termination = std::clamp(p.termination, 0.0, 1.0);
-    p.known = known;
-    p.confidence = known ? conf_sum / (num_features_ + 2) : 0.0;
-    bound_outcomes(features);
-    joint(features, p.outcomes);
-    return p;
+    return builder.finish(cfg_.max_outcomes);
   }
 
   /// @brief One outcome for (s, a): per forest one non-empty tree uniformly and its value;
@@ -190,8 +161,7 @@ class M5Forest {
   /// up to State's inline size).
   /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
-    detail::check_state(s, num_features_, "M5Forest::sample");
-    detail::check_action(a, num_actions_, "M5Forest::sample");
+    detail::check_query(s, a, num_features_, num_actions_, "M5Forest::sample");
     Outcome o;
     o.next = s;
     const State q = query(s);
@@ -328,10 +298,7 @@ class M5Forest {
     Rng rng;  // instance-to-tree assignment draws
   };
 
-  struct Weighted {
-    double value = 0.0;
-    double weight = 0.0;
-  };
+  using Weighted = detail::WeightedValue;
 
   // The query as the trees see it: clamped into the bounds widened by their width, as what they
   // learned was, so a linear leaf never extrapolates a finite query to an infinite value.
@@ -528,65 +495,6 @@ class M5Forest {
       }
     }
     return static_cast<double>(agree) / static_cast<double>(n * (n - 1));
-  }
-
-  // RandomForest's bound: merge the two closest values of the feature with the most values.
-  void bound_outcomes(std::vector<std::vector<Weighted>>& features) const {
-    const auto limit = static_cast<double>(cfg_.max_outcomes);
-    auto product = [&] {
-      double prod = 1.0;
-      for (const auto& f : features) {
-        prod *= static_cast<double>(f.size());
-      }
-      return prod;
-    };
-    while (product() > limit) {
-      std::size_t widest = 0;
-      for (std::size_t j = 1; j < features.size(); ++j) {
-        if (features[j].size() > features[widest].size()) {
-          widest = j;
-        }
-      }
-      auto& f = features[widest];
-      std::size_t best = 0;
-      for (std::size_t i = 1; i + 1 < f.size(); ++i) {
-        if (f[i + 1].value - f[i].value < f[best + 1].value - f[best].value) {
-          best = i;
-        }
-      }
-      const double w = f[best].weight + f[best + 1].weight;
-      f[best].value = (f[best].weight * f[best].value + f[best + 1].weight * f[best + 1].value) / w;
-      f[best].weight = w;
-      f.erase(f.begin() + static_cast<std::ptrdiff_t>(best + 1));
-    }
-  }
-
-  void joint(const std::vector<std::vector<Weighted>>& features,
-             std::vector<Transition>& out) const {
-    std::size_t total = 1;
-    for (const auto& f : features) {
-      total *= f.size();
-    }
-    out.reserve(total);
-    std::vector<std::size_t> idx(features.size(), 0);
-    State next(num_features_);
-    for (std::size_t n = 0; n < total; ++n) {
-      double p = 1.0;
-      for (std::size_t j = 0; j < features.size(); ++j) {
-        const Weighted& w = features[j][idx[j]];
-        next[static_cast<State::Index>(j)] = w.value;
-        p *= w.weight;
-      }
-      if (p > 0.0) {
-        out.push_back(Transition{next, p});
-      }
-      for (std::size_t j = features.size(); j-- > 0;) {
-        if (++idx[j] < features[j].size()) {
-          break;
-        }
-        idx[j] = 0;
-      }
-    }
   }
 
   // A uniformly chosen non-empty tree of forest l, or nullptr if all are empty.

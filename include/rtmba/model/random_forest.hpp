@@ -21,6 +21,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/model/detail/bounded.hpp>
+#include <rtmba/model/detail/forest_prediction.hpp>
 #include <rtmba/model/regression_tree.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/checkpoint_settings.hpp>
@@ -237,44 +238,16 @@ class RandomForest {
   /// @brief The model's prediction for (s, a). Pure; allocates the result.
   /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Prediction predict(const State& s, Action a) const {
-    detail::check_state(s, num_features_, "RandomForest::predict");
-    detail::check_action(a, num_actions_, "RandomForest::predict");
-    Prediction p;
-    std::vector<std::vector<Weighted>> features(static_cast<std::size_t>(num_features_));
-    double conf_sum = 0.0;
-    bool known = store_.size() > 0;
+    detail::check_query(s, a, num_features_, num_actions_, "RandomForest::predict");
+    detail::PredictionBuilder builder(s, num_features_, cfg_.relative, store_.size() > 0);
+    std::vector<Weighted> dist;
     for (int l = 0; l < num_features_ + 2; ++l) {
-      std::vector<Weighted> dist;
+      dist.clear();
       double conf = 1.0;
       const bool has_data = averaged(l, s, a, dist, conf);
-      known = known && has_data;
-      conf_sum += conf;
-      if (l < num_features_) {
-        auto& fd = features[static_cast<std::size_t>(l)];
-        if (!has_data) {
-          fd.push_back(Weighted{s[l], 1.0});
-        } else {
-          for (const Weighted& w : dist) {
-            fd.push_back(
-                Weighted{cfg_.relative ? detail::saturate(s[l] + w.value) : w.value, w.weight});
-          }
-        }
-      } else if (l == num_features_) {
-        for (const Weighted& w : dist) {
-          p.reward += w.weight * w.value;
-        }
-      } else {
-        for (const Weighted& w : dist) {
-          p.termination += w.weight * std::clamp(w.value, 0.0, 1.0);
-        }
-      }
+      builder.add(l, dist, has_data, conf);
     }
-    p.termination = std::clamp(p.termination, 0.0, 1.0);
-    p.known = known;
-    p.confidence = known ? conf_sum / (num_features_ + 2) : 0.0;
-    bound_outcomes(features);
-    joint(features, p.outcomes);
-    return p;
+    return builder.finish(cfg_.max_outcomes);
   }
 
   /// @brief One outcome for (s, a), drawn from the averaged per-feature distributions: per
@@ -283,8 +256,7 @@ class RandomForest {
   /// allocate.
   /// @throws std::invalid_argument / std::out_of_range on a bad state or action.
   [[nodiscard]] Outcome sample(const State& s, Action a, Rng& rng) const {
-    detail::check_state(s, num_features_, "RandomForest::sample");
-    detail::check_action(a, num_actions_, "RandomForest::sample");
+    detail::check_query(s, a, num_features_, num_actions_, "RandomForest::sample");
     Outcome o;
     o.next = s;
     for (int l = 0; l < num_features_; ++l) {
@@ -456,10 +428,7 @@ class RandomForest {
     RegressionTreeConfig plan_cfg{};
   };
 
-  struct Weighted {
-    double value = 0.0;
-    double weight = 0.0;
-  };
+  using Weighted = detail::WeightedValue;
 
   void validate_arguments() const;
 
@@ -489,15 +458,6 @@ class RandomForest {
 
   // kBest: scores every tree of every forest on the new rows [base, base + n) before they learn.
   void score_trees(std::uint32_t base, std::size_t n, std::span<const Experience> batch);
-
-  // While the product of the per-feature value counts exceeds max_outcomes, merges the two
-  // closest values of the feature with the most values into their probability-weighted mean
-  // (which keeps every feature's expected value exactly).
-  void bound_outcomes(std::vector<std::vector<Weighted>>& features) const;
-
-  // The product distribution of the per-feature distributions.
-  void joint(const std::vector<std::vector<Weighted>>& features,
-             std::vector<Transition>& out) const;
 
   // A uniformly chosen non-empty tree's leaf for (s, a) in forest l, or nullptr if all are empty.
   const RegressionTree::Node* pick_leaf(int l, const State& s, Action a, Rng& rng) const {

@@ -386,64 +386,6 @@ bool RandomForest::mix(const Trees& trees,
   return true;
 }
 
-inline void RandomForest::bound_outcomes(std::vector<std::vector<Weighted>>& features) const {
-  const auto limit = static_cast<double>(cfg_.max_outcomes);
-  auto product = [&] {
-    double prod = 1.0;
-    for (const auto& f : features) {
-      prod *= static_cast<double>(f.size());
-    }
-    return prod;
-  };
-  while (product() > limit) {
-    std::size_t widest = 0;
-    for (std::size_t j = 1; j < features.size(); ++j) {
-      if (features[j].size() > features[widest].size()) {
-        widest = j;
-      }
-    }
-    auto& f = features[widest];  // sorted by value, at least 2 entries here
-    std::size_t best = 0;
-    for (std::size_t i = 1; i + 1 < f.size(); ++i) {
-      if (f[i + 1].value - f[i].value < f[best + 1].value - f[best].value) {
-        best = i;
-      }
-    }
-    const double w = f[best].weight + f[best + 1].weight;
-    f[best].value = (f[best].weight * f[best].value + f[best + 1].weight * f[best + 1].value) / w;
-    f[best].weight = w;
-    f.erase(f.begin() + static_cast<std::ptrdiff_t>(best + 1));
-  }
-}
-
-inline void RandomForest::joint(const std::vector<std::vector<Weighted>>& features,
-                                std::vector<Transition>& out) const {
-  std::size_t total = 1;
-  for (const auto& f : features) {
-    total *= f.size();
-  }
-  out.reserve(total);
-  std::vector<std::size_t> idx(features.size(), 0);
-  State next(num_features_);
-  for (std::size_t n = 0; n < total; ++n) {
-    double p = 1.0;
-    for (std::size_t j = 0; j < features.size(); ++j) {
-      const Weighted& w = features[j][idx[j]];
-      next[static_cast<State::Index>(j)] = w.value;
-      p *= w.weight;
-    }
-    if (p > 0.0) {
-      out.push_back(Transition{next, p});
-    }
-    for (std::size_t j = features.size(); j-- > 0;) {  // odometer, last feature fastest
-      if (++idx[j] < features[j].size()) {
-        break;
-      }
-      idx[j] = 0;
-    }
-  }
-}
-
 namespace detail {
 
 // The settings of a forest, written to a checkpoint and compared on load.
