@@ -6,7 +6,6 @@
 #include <cstddef>
 #include <map>
 #include <memory>
-#include <type_traits>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -43,10 +42,9 @@ std::vector<Experience> transitions(std::size_t n, std::uint64_t seed) {
   return out;
 }
 
-// The base model with n experiences, built once per process (the 100k one takes a while): the
-// random forest in batches of kBuildBatch; the M5 forest, which rebuilds a tree whole whenever a
-// batch holds an instance it mispredicts, from all n at once (the same n experiences: the same
-// trees as built in batches, up to the split-point draws).
+// The base model with n experiences, built once per process (the 100k one takes a while): both
+// models in batches of kBuildBatch, so the M5 trees are grown as a running agent grows them
+// (incrementally: leaves refitted and rebuilt, subtrees rebuilt when they grew 4x).
 template <class M>
 const M& base_model(std::size_t n) {
   static std::map<std::size_t, std::unique_ptr<M>> cache;
@@ -55,7 +53,7 @@ const M& base_model(std::size_t n) {
     rtmba::MountainCar env;
     slot = std::make_unique<M>(2, 3, env.bounds(), env.reward_range());
     const auto data = transitions(n, 1);
-    const std::size_t step = std::is_same_v<M, M5Forest> ? n : kBuildBatch;
+    const std::size_t step = kBuildBatch;
     for (std::size_t i = 0; i < n; i += step) {
       slot->update(std::span<const Experience>(data).subspan(i, std::min(step, n - i)));
     }
