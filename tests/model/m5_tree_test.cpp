@@ -361,3 +361,56 @@ TEST_CASE("M5Forest: an update rebuilds only the leaf that misses, not the whole
   CHECK(leaf_of(m.tree(kReward, 0), st(0.3), 0, path) == first_leaf);
   CHECK(m.predict(st(0.3), 0).reward == Approx(0.3).margin(1e-9));
 }
+
+TEST_CASE("M5Tree: a format-version-3 tree (instances, no nodes) loads as the tree they build",
+          "[model][m5][checkpoint]") {
+  // 40 rows of one feature and one action, target 3 x + 1 for x < 2, else 0: version 3 stored
+  // the instance ids, how many the last build used (all), the generator before and after it (no
+  // split points dropped: the same) and the build count; the loader rebuilds that tree.
+  rtmba::SampleStore store(1, 1);
+  std::vector<double> rows;
+  for (int i = 0; i < 40; ++i) {
+    const double x = 0.1 * i;
+    rows.insert(rows.end(), {x, 0.0, x < 2.0 ? 3.0 * x + 1.0 : 0.0});
+  }
+  store.append(rows);
+  rtmba::M5TreeConfig cfg;
+  cfg.split_drop_fraction = 0.0;
+  cfg.tolerance = 1e-4;
+  const rtmba::M5Tree::Context ctx{&store, 0, 1, 1, &cfg};
+  std::vector<std::uint32_t> ids(40);
+  for (std::uint32_t i = 0; i < 40; ++i) {
+    ids[i] = i;
+  }
+  rtmba::M5Tree built(5);
+  built.update(ctx, ids);
+  rtmba::BinaryWriter w;
+  w.size(ids.size());
+  for (std::uint32_t id : ids) {
+    w.u32(id);
+  }
+  w.size(ids.size());
+  rtmba::write_rng(w, rtmba::Rng(5));
+  rtmba::write_rng(w, rtmba::Rng(5));
+  w.u64(1);
+  rtmba::BinaryReader r(w.data());
+  r.set_format_version(3);
+  rtmba::M5Tree loaded;
+  loaded.load(r, ctx);
+  r.expect_end("M5 tree");
+  CHECK(loaded.num_nodes() == built.num_nodes());
+  CHECK(loaded.num_linear_leaves() == built.num_linear_leaves());
+  CHECK(loaded.builds() == 1);
+  for (double x : {0.05, 0.9, 1.95, 2.5, 3.8}) {
+    CHECK(loaded.predict(st(x), 0, 0.0) == built.predict(st(x), 0, 0.0));
+  }
+  // And the version-4 layout round-trips the same tree.
+  rtmba::BinaryWriter w4;
+  loaded.save(w4);
+  rtmba::BinaryReader r4(w4.data());
+  rtmba::M5Tree again;
+  again.load(r4, ctx);
+  r4.expect_end("M5 tree");
+  CHECK(again.predict(st(0.9), 0, 0.0) == built.predict(st(0.9), 0, 0.0));
+  CHECK(again.num_nodes() == built.num_nodes());
+}
