@@ -71,3 +71,24 @@ foreach(_src IN LISTS _rtmba_paper)
   endif()
   set_target_properties(paper_${_stem} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
 endforeach()
+
+# benchmarks/mujoco/bench_mujoco_realtime.cpp: RTMBA's act() under the real-time clock in a MuJoCo
+# run, against the car's at the same rate, and the 1-kHz pendulum loop (benchmarks/mujoco/
+# README.md), with the MuJoCo component only. The smoke runs pace 1 s (1 kHz) and 2 x 1 s (50 Hz).
+if(TARGET rtmba::mujoco)
+  add_executable(bench_mujoco_realtime "${CMAKE_CURRENT_SOURCE_DIR}/mujoco/bench_mujoco_realtime.cpp")
+  target_link_libraries(bench_mujoco_realtime PRIVATE rtmba::rtmba rtmba::mujoco)
+  if(TARGET rtmba_warnings)
+    target_link_libraries(bench_mujoco_realtime PRIVATE rtmba_warnings)
+  endif()
+  set_target_properties(bench_mujoco_realtime PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
+  if(BUILD_TESTING OR RTMBA_BUILD_TESTS)
+    add_test(NAME bench:bench_mujoco_realtime_1khz COMMAND bench_mujoco_realtime 1khz 1)
+    set_tests_properties(bench:bench_mujoco_realtime_1khz PROPERTIES LABELS "bench;mujoco"
+      TIMEOUT 120 PASS_REGULAR_EXPRESSION "1 kHz for 1 s: [0-9]+ deadline misses")
+    add_test(NAME bench:bench_mujoco_realtime_latency COMMAND bench_mujoco_realtime latency 1)
+    set_tests_properties(bench:bench_mujoco_realtime_latency PROPERTIES LABELS "bench;mujoco"
+      TIMEOUT 120 PASS_REGULAR_EXPRESSION "act\\(\\) p99 ratio mujoco / car: [0-9.]+")
+  endif()
+endif()
