@@ -42,11 +42,11 @@ import paperstats  # noqa: E402
 
 FAMILIES = ("rtmba", "rtmba_history", "uct", "qlearner", "mjcontrol")
 LABELS = {
-    "rtmba": "RTMBA (threaded TEXPLORE, real time 50 Hz)",
-    "rtmba_history": "RTMBA, --history 2 delayed-parallel-uct (real time 50 Hz)",
-    "uct": "Sequential UCT, 1/50 s per step (real time 50 Hz)",
-    "qlearner": "Q-learning (lockstep)",
-    "mjcontrol": "Baseline --agent mjcontrol (lockstep)",
+    "rtmba": "RTMBA, real time 50 Hz",
+    "rtmba_history": "RTMBA --history 2, real time 50 Hz",
+    "uct": "Sequential UCT, real time 50 Hz",
+    "qlearner": "Q-learning",
+    "mjcontrol": "Baseline (mjcontrol)",
 }
 TASK_TITLES = {
     "pendulum": "MuJoCo pendulum swing-up (mujoco-pendulum)",
@@ -194,7 +194,10 @@ def header(f, title, args, provenance):
             "about 0). Episodes to criterion: the first episode of a trial that meets it (\"-\": "
             "none did); seconds: the interaction up to the end of that episode (PILCO swings a "
             f"cart-pole up from about {PILCO_SECONDS} s); held: the share of the later episodes "
-            "that meet it too. Returns: mean over the trials with its 95 % CI (Student's t).\n\n")
+            "that meet it too. Returns: mean over the trials with its 95 % CI (Student's t). "
+            "RTMBA: --agent texplore (threaded); sequential UCT: --planner uct --actrate 50 "
+            "(1/50 s of planning per step after the model update), both --clock realtime; "
+            "Q-learning and the baseline: --clock lockstep.\n\n")
 
 
 def cmd_table(args):
