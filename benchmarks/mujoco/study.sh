@@ -113,7 +113,7 @@ if [[ ${PLOT_ONLY} -eq 0 ]]; then
     echo "commit: ${GIT_COMMIT} (dirty: ${GIT_DIRTY})"
     echo "date: $(date -u '+%Y-%m-%d %H:%M UTC')"
     echo "host: $(nproc) cores; load average (1, 5, 15 min) before: ${LOAD_BEFORE}; after: $(load_avg)"
-    echo "trials: ${TRIALS}; episodes: ${EPISODES} (sequential UCT: ${UCT_EPISODES}); seed: ${SEED}; jobs: ${JOBS}"
+    echo "trials: ${TRIALS}; episodes: ${EPISODES}$([[ ${FAULTS} -eq 1 ]] || echo " (sequential UCT: ${UCT_EPISODES})"); seed: ${SEED}; jobs: ${JOBS}"
   } >"${PROV}"
 fi
 

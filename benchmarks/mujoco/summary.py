@@ -237,7 +237,7 @@ def cmd_faults(args):
     threshold = args.fraction * baseline_return(clean_base)
     clean = row_of("pendulum", "rtmba", clean_rtmba, threshold)
     clean["threshold"] = threshold
-    clean["label"] = "RTMBA without faults (the clean study)"
+    clean["label"] = "RTMBA, no faults (the clean study)"
     rows = [clean]
     with open(args.out, "w", encoding="utf-8") as f:
         header(f, "MuJoCo pendulum with the faults of a real robot", args, args.provenance)
