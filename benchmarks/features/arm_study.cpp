@@ -9,10 +9,11 @@
 //
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
-//             [--preset many-features|paper]
+//             [--new-cells B] [--preset many-features|paper]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
-// (default: default_grid_bins(2J)); preset: TexploreOptions::many_features() (the default) or
+// (default: default_grid_bins(2J)); new-cells: UCTConfig::max_new_cells (default: the
+// preset's); preset: TexploreOptions::many_features() (the default) or
 // paper().
 #include <cstdint>
 #include <cstdio>
@@ -53,6 +54,7 @@ struct Args {
   int bins = 0;
   std::int64_t max_cells = 0;
   int depth = -1;
+  int new_cells = -1;  // -1: the preset's
   std::string preset = "many-features";
 };
 
@@ -104,6 +106,8 @@ Args parse(int argc, char** argv) {
         throw std::invalid_argument("--preset is " + v + ", expected paper or many-features");
       }
       a.preset = v;
+    } else if (flag == "--new-cells") {
+      a.new_cells = static_cast<int>(to_int(flag, v, 0, 1000000));
     } else if (flag == "--depth") {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
     } else {
@@ -141,10 +145,10 @@ int run(const Args& a) {
   const int bins = a.bins > 0 ? a.bins : rtmba::default_grid_bins(nf);
   std::printf(
       "# preset=%s mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g "
-      "rollouts=%lld max_cells=%lld\n",
+      "rollouts=%lld max_cells=%lld new_cells=%d\n",
       a.preset.c_str(), a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
       static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
-      static_cast<long long>(a.max_cells));
+      static_cast<long long>(a.max_cells), a.new_cells);
   if (a.mode == "heuristic") {
     for (int e = 0; e < a.episodes; ++e) {
       env.reset();
@@ -165,6 +169,9 @@ int run(const Args& a) {
     o.uct.max_cells = a.max_cells;
     if (a.depth > 0) {
       o.uct.max_depth = a.depth;
+    }
+    if (a.new_cells >= 0) {
+      o.uct.max_new_cells = a.new_cells;
     }
     if (a.mode == "threaded") {
       auto agent = rtmba::make_texplore_threaded(task, o);

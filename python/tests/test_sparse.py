@@ -67,3 +67,15 @@ def test_max_cells_caps_the_planners_table_on_a_fine_14_feature_grid():
     stats = recs[0]["stats"]
     assert stats["planner.table_cells"] <= 200
     assert stats["planner.table_evicted"] > 0
+
+
+def test_max_new_cells_bounds_the_cells_added_per_step():
+    env = Reach(14)
+    agent = rtmba.make_agent("texplore", env, seed=1, planner="uct", rollouts=40, max_depth=20,
+                             nstates=20, max_new_cells=2)
+    assert agent.options["max_new_cells"] == 2
+    recs = rtmba.run(env, agent, 1, clock="lockstep", seed=2)
+    # At most 2 new cells per step, where 40 rollouts of up to 21 steps would write hundreds.
+    assert recs[0]["stats"]["planner.table_cells"] <= 2 * recs[0]["steps"]
+    with pytest.raises(ValueError, match=r"--max-new-cells is -1, expected a value in \[0, 1000000\]"):
+        rtmba.make_agent("texplore", env, planner="uct", max_new_cells=-1)

@@ -41,7 +41,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 17> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 18> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -98,6 +98,10 @@ const std::array<std::pair<std::string_view, Into>, 17> kTexploreFields{{
     {"--n", [](const RunConfig& c, TexploreOptions& o) { o.novelty_bonus = c.real("--n"); }},
     {"--max-cells",
      [](const RunConfig& c, TexploreOptions& o) { o.uct.max_cells = c.integer("--max-cells"); }},
+    {"--max-new-cells",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.uct.max_new_cells = c.int32("--max-new-cells");
+     }},
 }};
 
 // The mode of --explore (given, else unknown for the tabular model and greedy otherwise).
@@ -227,9 +231,9 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 9> kOptions{
+  static constexpr std::array<std::string_view, 10> kOptions{
       "--actrate",        "--lambda",   "--max-depth",    "--root-tries", "--uct-query",
-      "--initial-values", "--rollouts", "--ucb-constant", "--max-cells"};
+      "--initial-values", "--rollouts", "--ucb-constant", "--max-cells",  "--max-new-cells"};
   // --rollouts is the budget's (budget()); the constant is derived unless given.
   static constexpr std::array<std::string_view, 6> kSettings{
       "--lambda", "--max-depth", "--root-tries", "--uct-query", "--initial-values", "--actrate"};
@@ -264,9 +268,10 @@ struct ParallelUctChoice : UctChoice {
 struct DelayedUctChoice : UctChoice {
   static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
   static constexpr bool kHistory = true;
-  static constexpr std::array<std::string_view, 9> kOptions{
-      "--actrate",        "--lambda",   "--max-depth",    "--root-tries", "--uct-query",
-      "--initial-values", "--rollouts", "--ucb-constant", "--history"};
+  static constexpr std::array<std::string_view, 11> kOptions{
+      "--actrate",   "--lambda",         "--max-depth", "--root-tries",
+      "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant",
+      "--max-cells", "--max-new-cells",  "--history"};
   static constexpr std::array<std::string_view, 7> kSettings{
       "--lambda",         "--max-depth", "--root-tries", "--uct-query",
       "--initial-values", "--actrate",   "--history"};
@@ -737,6 +742,17 @@ std::vector<OptionSpec> model_based_specs() {
                          "planner.table_cells and planner.table_evicted",
                  .default_integer = 0,
                  .limit = limits::kMaxCells},
+      OptionSpec{.name = "--max-new-cells",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT: the most cells the rollouts from one state add to the value "
+                         "table, 0: every cell they pass (as the reference); with B, the first "
+                         "B rollouts of each step add one cell each and every rollout ends at "
+                         "the first cell it may not add, taking that cell's initial value, so "
+                         "the table grows by at most B + 1 cells per step however many rollouts "
+                         "run (docs/models.md#planning-memory)",
+                 .default_integer = 0,
+                 .limit = limits::kNewCellsPerRoot},
       OptionSpec{.name = "--lambda",
                  .kind = OptionKind::kReal,
                  .group = group,

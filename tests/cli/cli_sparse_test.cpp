@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// `--nstates` as one bin count or a list of one per feature, and `--max-cells`, the cap on UCT's
-// value table with its counters in the episode lines (docs/cli.md, docs/models.md#planning-memory).
+// `--nstates` as one bin count or a list of one per feature, and `--max-cells` and
+// `--max-new-cells`, the bounds on UCT's value table, with its counters in the episode lines
+// (docs/cli.md, docs/models.md#planning-memory).
 #include <string>
 #include <vector>
 
@@ -85,4 +86,29 @@ TEST_CASE("cli sparse: --max-cells caps UCT's table and the episode lines count 
   check_usage_error(dir, base + " --max-cells 2000000000000", "--max-cells");
   check_usage_error(dir, "run --agent qlearner --env mcar --episodes 1 --max-cells 10",
                     "--max-cells");
+}
+
+TEST_CASE("cli sparse: --max-new-cells bounds the cells UCT adds per step", "[cli]") {
+  const ScratchDir dir("sparse_new_cells");
+  const std::string base =
+      "run --agent texplore --env mcar --deterministic --planner uct --rollouts 10 --max-depth 20 "
+      "--episodes 2 --seed 1";
+  const auto r = dir.run(base + " --out o.jsonl --max-new-cells 3");
+  CAPTURE(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto lines = read_json_lines(dir.path() / "o.jsonl");
+  REQUIRE(lines.size() == 3);
+  CHECK(lines[0].at("max_new_cells") == 3);
+  double steps = 0.0;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    steps += lines[i].at("steps").get<double>();
+    const double cells = lines[i].at("stats").at("planner.table_cells").get<double>();
+    CHECK(cells <= 3.0 * steps);
+    CHECK(cells >= 1.0);
+    CHECK(lines[i].at("stats").at("planner.table_evicted") == 0.0);
+  }
+  check_usage_error(dir, base + " --max-new-cells -1", "--max-new-cells");
+  check_usage_error(dir, base + " --max-new-cells 1000001", "--max-new-cells");
+  check_usage_error(dir, "run --agent qlearner --env mcar --episodes 1 --max-new-cells 10",
+                    "--max-new-cells");
 }

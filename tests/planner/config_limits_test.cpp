@@ -90,6 +90,12 @@ TEST_CASE("config limits: work per step is bounded so that a step finishes", "[p
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
         "UCT: root_tries is -1, expected a value in [0, 1000000]");
   uc = UCTConfig{};
+  uc.max_new_cells = 1'000'000;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }).empty());
+  uc.max_new_cells = -1;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
+        "UCT: max_new_cells is -1, expected a value in [0, 1000000]");
+  uc = UCTConfig{};
   uc.max_rollouts_per_plan = 10'000'001;
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
         "UCT: max_rollouts_per_plan is 10000001, expected a value in [1, 10000000]");

@@ -356,6 +356,69 @@ TEST_CASE("UCT: the table never outgrows the grid on a continuous model", "[plan
   CHECK(bytes < 100000.0);
 }
 
+TEST_CASE("UCT: with max_new_cells a rollout adds one cell and ends at the next it may not add",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.rollout = RolloutState::kDiscrete;
+  cfg.max_new_cells = 1;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  const double alpha = 10.0 / 11.0;
+  // The first rollout from 0.25 adds cell 0 (its root), steps to cell 1, which the table does
+  // not hold and it may not add: it ends there with cell 1's initial value, 0.
+  uct.plan_step(st(0.25), rng);
+  CHECK(uct.stats().at("table_cells") == 1.0);
+  CHECK(uct.stats().at("rollout_steps") == 1.0);
+  const double q0 = alpha * 0.5;
+  CHECK(uct.value(st(0.5), 0) == Approx(q0).epsilon(1e-12));
+  // The next rollouts from the same root may add nothing: the same path, no new cell.
+  uct.plan_step(st(0.25), rng);
+  CHECK(uct.stats().at("table_cells") == 1.0);
+  CHECK(uct.stats().at("rollout_steps") == 2.0);
+  CHECK(uct.value(st(0.5), 0) == Approx(q0 + (10.0 / 12.0) * (0.5 - q0)).epsilon(1e-12));
+  // A new root (cell 1) adds itself; the rollout ends at cell 2, not held.
+  uct.plan_step(st(1.2), rng);
+  CHECK(uct.stats().at("table_cells") == 2.0);
+  CHECK(uct.value(st(1.5), 0) == Approx(q0).epsilon(1e-12));
+  // Back at 0.25 (a new root again), the rollout passes cells 0 and 1 and adds cell 2, whose
+  // step ends the episode with reward 1.
+  uct.plan_step(st(0.25), rng);
+  CHECK(uct.stats().at("table_cells") == 3.0);
+  CHECK(uct.value(st(2.5), 0) == Approx(alpha).epsilon(1e-12));
+  // plan() counts its own rollouts: one call adds at most max_new_cells cells.
+  cfg.max_new_cells = 2;
+  auto fresh = planner_for(HalfStepModel{}, cfg);
+  fresh.plan(st(0.25), Budget::iterations_only(10), rng);
+  CHECK(fresh.stats().at("table_cells") == 2.0);
+  CHECK(fresh.value(st(2.5), 0) == 0.0);
+}
+
+TEST_CASE("UCT: max_new_cells bounds the table's growth per root, however many rollouts",
+          "[planner][uct]") {
+  const StateSpace space({Axis{0.0, 1.0, 1000}, Axis{0.0, 1.0, 1000}});
+  const auto cells_after = [&](std::int32_t max_new) {
+    UCTConfig cfg = config();
+    cfg.max_new_cells = max_new;
+    cfg.max_depth = 50;
+    UCT<WalkModel> uct(space, 2, RewardRange{0.0, 1.0}, cfg);
+    uct.set_model(std::make_shared<const WalkModel>());
+    Rng rng = make_rng(3);
+    for (int root = 0; root < 10; ++root) {
+      const State s = st(0.3 + 0.04 * root, 0.5);
+      for (int i = 0; i < 200; ++i) {
+        uct.plan_step(s, rng);
+      }
+    }
+    CHECK(uct.stats().at("rollouts") == 2000.0);
+    return uct.stats().at("table_cells");
+  };
+  // 10 roots x at most 5 cells each, where the reference's rollouts write thousands.
+  CHECK(cells_after(5) <= 50.0);
+  CHECK(cells_after(5) >= 10.0);
+  CHECK(cells_after(0) > 2000.0);
+}
+
 TEST_CASE("UCT: a new snapshot caps the visit counts at 10 per action and 10 times the actions",
           "[planner][uct]") {
   auto uct = planner_for(TwoArmModel{1.0, 0.5});

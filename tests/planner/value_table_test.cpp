@@ -418,9 +418,15 @@ TEST_CASE("ValueTable: a full table evicts the least recently written sixteenth"
   for (std::int64_t id = 0; id < 4; ++id) {
     t.update(id, [](CellView c) { c.q[1] = 9.0; });
   }
+  CHECK_FALSE(t.holds(500));
+  CHECK(t.holds(4));
   t.update(500, [](CellView c) { c.q[0] = 3.0; });
   CHECK(t.evicted_cells() == 4);  // 64 / 16
   CHECK(t.allocated_cells() == 61);
+  CHECK(t.holds(500));
+  CHECK_FALSE(t.holds(4));  // evicted
+  CHECK(t.holds(0));
+  CHECK_THROWS_AS(t.holds(10000), std::out_of_range);
   for (std::int64_t id = 4; id < 8; ++id) {
     CHECK(t.value(id, 2) == fresh.value(id, 2));  // back to the initial values
     CHECK(t.best_action(id) == fresh.best_action(id));

@@ -127,6 +127,16 @@ struct UCTConfig {
   /// written, as the reference). Beyond, the least recently written are evicted and start again
   /// from their initial values (docs/models.md#planning-memory).
   std::int64_t max_cells = 0;
+  /// @brief The most cells the rollouts from one root add to the value table (0: no limit, as
+  /// the reference, whose rollouts write every state they pass). With B > 0 the first B rollouts
+  /// from each root may add one cell each, the first they reach that the table does not hold,
+  /// and go on through held cells; every rollout ends at a cell it may not add, bootstrapping
+  /// from that cell's initial values without writing it (as tree search expands one node per
+  /// simulation). The table then grows by at most B cells per agent step, however many
+  /// rollouts the planning threads do (docs/models.md#planning-memory). A root is plan()'s
+  /// `from`, or plan_step()'s latest (as for root_tries). Not part of the checkpoint (it
+  /// changes which cells are written, not what a cell holds).
+  std::int32_t max_new_cells = 0;
 };
 
 /// @brief UCT(lambda) planning on samples of a model, with one Q(s, a) per StateSpace cell shared
@@ -209,6 +219,7 @@ class UCT : public detail::GridPlanner<M> {
                         limits::kPlanSeconds, "default_plan_time (s)", kWhere);
     detail::check_limit(cfg_.max_rollouts_per_plan, limits::kRolloutsPerStep,
                         "max_rollouts_per_plan", kWhere);
+    detail::check_limit(cfg_.max_new_cells, limits::kNewCellsPerRoot, "max_new_cells", kWhere);
     detail::check_finite(rewards.min, "reward_range.min", kWhere);
     detail::check_finite(rewards.max, "reward_range.max", kWhere);
     detail::check_range(rewards.span(), 0.0, kBig, "reward span", kWhere);
@@ -241,8 +252,10 @@ class UCT : public detail::GridPlanner<M> {
     detail::check_state(from, this->num_features(), "UCT::plan_step");
     const auto [model, changes] = model_slot().load_with_changes();
     if (model) {
-      const std::uint64_t nth = cfg_.root_tries == 0 ? kNoTurn : roots_.next(from);
-      rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth));
+      const bool counted = cfg_.root_tries > 0 || cfg_.max_new_cells > 0;
+      const std::uint64_t nth = counted ? roots_.next(from) : kNoTurn;
+      rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth),
+              new_cells(nth));
     }
   }
 
@@ -266,8 +279,9 @@ class UCT : public detail::GridPlanner<M> {
     while (report.iterations < limit) {
       const auto [model, changes] = model_slot().load_with_changes();
       if (model) {
-        rollout(*model, static_cast<std::uint32_t>(changes), from, rng,
-                root_action(static_cast<std::uint64_t>(report.iterations)));
+        const auto nth = static_cast<std::uint64_t>(report.iterations);
+        rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth),
+                new_cells(nth));
       }
       ++report.iterations;
       if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
@@ -350,6 +364,16 @@ class UCT : public detail::GridPlanner<M> {
   static constexpr std::uint64_t kNoTurn = std::numeric_limits<std::uint64_t>::max();
   // rollout(): no action given for the root.
   static constexpr Action kNoAction = -1;
+  // rollout(): no limit on the cells added.
+  static constexpr std::int32_t kAnyCells = -1;
+
+  // The cells the `nth` rollout (from 0) from a root may add (max_new_cells).
+  [[nodiscard]] std::int32_t new_cells(std::uint64_t nth) const {
+    if (cfg_.max_new_cells == 0) {
+      return kAnyCells;
+    }
+    return nth < static_cast<std::uint64_t>(cfg_.max_new_cells) ? 1 : 0;
+  }
 
   // The root action of the `nth` rollout (from 0) of a plan: the first root_tries x |A| take
   // action nth mod |A|, the others UCB1's (kNoAction).
@@ -474,7 +498,14 @@ class UCT : public detail::GridPlanner<M> {
   }
 
   // One rollout from `from`; its first action is `root` unless that is kNoAction (then UCB1's).
-  void rollout(const M& model, std::uint32_t epoch, const State& from, Rng& rng, Action root) {
+  // It adds at most `may_add` cells to the table (kAnyCells: no limit) and ends at the first
+  // cell beyond them that the table does not hold.
+  void rollout(const M& model,
+               std::uint32_t epoch,
+               const State& from,
+               Rng& rng,
+               Action root,
+               std::int32_t may_add) {
     const StateSpace& sp = this->space();
     const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
     std::vector<Step> path;
@@ -488,6 +519,13 @@ class UCT : public detail::GridPlanner<M> {
       if (depth > cfg_.max_depth) {
         leaf = table().max_value(cell);
         break;
+      }
+      if (may_add != kAnyCells && !table().holds(cell)) {
+        if (may_add == 0) {
+          leaf = table().max_value(cell);  // its initial values: nothing is written
+          break;
+        }
+        --may_add;
       }
       const Action a = depth == 0 && root != kNoAction ? root : select_ucb(cell, epoch, rng);
       const bool first = insert_once(seen, cell);

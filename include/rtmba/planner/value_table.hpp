@@ -373,6 +373,16 @@ class ValueTable {
         id, [](const ConstCellView& c) { return *std::max_element(c.q.begin(), c.q.end()); });
   }
 
+  /// @brief Whether the table holds a record of cell id (written and not evicted since). Another
+  /// thread may write or evict it right after. Wait-free: no lock, no allocation.
+  /// @throws std::out_of_range if id is outside [0, size()).
+  [[nodiscard]] bool holds(std::int64_t id) const {
+    check_id(id, "ValueTable::holds");
+    std::uint64_t mask = 0;
+    std::uint8_t first = 0;
+    return published_summary(id, mask, first);
+  }
+
   /// @brief The greedy action of cell id, ties to the lowest index (std::max_element over the
   /// values). Wait-free: no lock, no allocation.
   /// @throws std::out_of_range if id is outside [0, size()).

@@ -181,6 +181,9 @@ inline constexpr Limit<std::int64_t> kGridBins{1, 1'000'000};
 /// @brief Cells a planner's value table holds (ValueTableConfig::max_cells, UCTConfig::max_cells,
 /// --max-cells); 0 holds every cell written, beyond the least recently written are evicted.
 inline constexpr Limit<std::int64_t> kMaxCells{0, std::int64_t{1} << 40};
+/// @brief Cells UCT's rollouts from one root add to its value table (UCTConfig::max_new_cells,
+/// --max-new-cells); 0: every cell they pass, as the reference.
+inline constexpr Limit<std::int64_t> kNewCellsPerRoot{0, 1'000'000};
 /// @brief Trees per random forest (RandomForestConfig::num_trees, --nmodels).
 inline constexpr Limit<std::int64_t> kForestTrees{1, 100};
 /// @brief Visits before a (cell, action) of R-Max's tabular model is known
