@@ -3,11 +3,11 @@
 # threaded agent (TexploreOptions::many_features()): once with no cap, once with the value table
 # capped at MAX_CELLS cells (UCTConfig::max_cells, `--max-cells`). Writes
 # benchmarks/features/results/rss/{uncapped,capped}.tsv and rss.md (RSS every 10 episodes, peak).
-#   benchmarks/features/rss.sh [build dir, default build/release] [MAX_CELLS, default 100000]
+#   benchmarks/features/rss.sh [build dir, default build/release] [MAX_CELLS, default 20000]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 build="${1:-build/release}"
-cap="${2:-100000}"
+cap="${2:-20000}"
 out="$here/results/rss"
 mkdir -p "$out"
 bin="$build/bench/features_arm_study"

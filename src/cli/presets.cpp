@@ -23,7 +23,8 @@ std::vector<PresetValue> uct_values(const TexploreOptions& o) {
           {"--initial-values", o.initial_values == InitialValues::kReturnBound    ? "bound"
                                : o.initial_values == InitialValues::kLowestReturn ? "lowest"
                                                                                   : "optimistic"},
-          {"--root-tries", format_number(o.uct.root_tries)}};
+          {"--root-tries", format_number(o.uct.root_tries)},
+          {"--max-new-cells", format_number(o.uct.max_new_cells)}};
 }
 
 // Every preset sets the same options, so that the config line's preset_values shows what each
@@ -72,7 +73,8 @@ void add_builtin_presets(Registry& registry) {
   registry.add_preset(
       {"many-features",
        "the best setting measured for texplore on planar arms of 6, 10 and 14 state features: "
-       "--initial-values lowest (docs/models.md#many-features); never the default",
+       "--initial-values lowest --max-new-cells 100 (docs/models.md#many-features); never the "
+       "default",
        preset_values(false, false, TexploreOptions::many_features()),
        {}});
 }

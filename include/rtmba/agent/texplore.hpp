@@ -187,11 +187,13 @@ struct TexploreOptions {
   [[nodiscard]] static TexploreOptions car() { return paper(); }
 
   /// @brief For a task of many state features (more than four; `--preset many-features`): the
-  /// reference's options with the initial values of kLowestReturn, measured on planar arms of 3,
-  /// 5 and 7 joints (6, 10 and 14 features, docs/models.md#many-features).
+  /// reference's options with the initial values of kLowestReturn and rollouts that add at most
+  /// 100 cells per step to the value table (UCTConfig::max_new_cells), measured on planar arms of
+  /// 3, 5 and 7 joints (6, 10 and 14 features, docs/models.md#many-features).
   [[nodiscard]] static TexploreOptions many_features() {
     TexploreOptions o = paper();
     o.initial_values = InitialValues::kLowestReturn;
+    o.uct.max_new_cells = 100;
     return o;
   }
 
