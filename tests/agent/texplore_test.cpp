@@ -134,11 +134,14 @@ TEST_CASE("texplore: initial values kLowestReturn start every cell at the lowest
       CHECK(planner.value(s, a) < -9.98);
     }
   }
-  // The preset for many features differs from the paper's options there only.
+  // The preset for many features differs from the paper's options there and in the cells its
+  // rollouts add per step only.
   const TexploreOptions many = TexploreOptions::many_features();
   CHECK(many.initial_values == InitialValues::kLowestReturn);
   CHECK(TexploreOptions::paper().initial_values == InitialValues::kOptimistic);
   CHECK(many.uct.max_depth == TexploreOptions::paper().uct.max_depth);
+  CHECK(many.uct.max_new_cells == 100);
+  CHECK(TexploreOptions::paper().uct.max_new_cells == 0);
   options.uct.gamma = 1.0;
   options.uct.ucb_constant = 10.0;
   CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options), Catch::Contains("gamma"));
