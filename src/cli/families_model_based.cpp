@@ -749,7 +749,7 @@ std::vector<OptionSpec> model_based_specs() {
                          "table, 0: every cell they pass (as the reference); with B, the first "
                          "B rollouts of each step add one cell each and every rollout ends at "
                          "the first cell it may not add, taking that cell's initial value, so "
-                         "the table grows by at most B + 1 cells per step however many rollouts "
+                         "the table grows by at most B cells per step however many rollouts "
                          "run (docs/models.md#planning-memory)",
                  .default_integer = 0,
                  .limit = limits::kNewCellsPerRoot},
