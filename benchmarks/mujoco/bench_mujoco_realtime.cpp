@@ -6,11 +6,14 @@
 //     on the car (2 to 7 m/s) at the same 50 Hz, in 10-s episodes for SECONDS each, in this
 //     build: act() p50, p99 and max of each run and the ratio of the MuJoCo run's p99 to the
 //     car's (the aim: at most 1.5).
-//   bench_mujoco_realtime 1khz [SECONDS]     (default 600)
+//   bench_mujoco_realtime 1khz [SECONDS] [PRIORITY]   (defaults 600 and 0)
 //     RTMBA on the pendulum at 1,000 Hz (data/mujoco/pendulum_1khz.json: a 1-ms timestep, one
 //     mj_step per tick, 10-s episodes) under the real-time clock for SECONDS: the deadline
 //     misses, held steps, clock overruns (ticks the world thread itself ran a period late: the
 //     machine could not keep up) and act() p99 and max (the aim: 0 misses, max at most 100 us).
+//     PRIORITY 1-99 runs the world's thread under SCHED_FIFO at that priority, as a robot's
+//     torque loop runs (RealTime::set_thread_priority, docs/latency.md#real-time-priority); 0
+//     leaves it an ordinary thread.
 //
 // p50 and p99 are the medians over the episodes of each episode's (the runner's per-episode
 // act() latency), "worst p99" the largest episode's, max the largest single call. The program
@@ -91,7 +94,7 @@ void print(const char* name, const Summary& s) {
 
 // `seconds` of real time in 10-s episodes (the last one shorter), at most `steps_cap` steps each.
 template <class Env>
-Summary run_rtmba(Env& env, double hz, double seconds, TexploreOptions options) {
+Summary run_rtmba(Env& env, double hz, double seconds, TexploreOptions options, int priority = 0) {
   auto agent = make_texplore_threaded(describe_task(env), options);
   const long total = std::max(1L, static_cast<long>(seconds * hz + 0.5));
   const long per_episode = static_cast<long>(kEpisodeSeconds * hz + 0.5);
@@ -100,7 +103,9 @@ Summary run_rtmba(Env& env, double hz, double seconds, TexploreOptions options) 
     const long n = std::min(per_episode, total - done);
     RunnerConfig cfg{.episodes = 1, .max_steps = static_cast<int>(n)};
     cfg.trial = 0;
-    auto records = run_episodes(env, agent, cfg, NoObserver{}, RealTime(hz));
+    RealTime clock(hz);
+    clock.set_thread_priority(priority);
+    auto records = run_episodes(env, agent, cfg, NoObserver{}, clock);
     all.insert(all.end(), records.begin(), records.end());
     done += n;
   }
@@ -126,6 +131,20 @@ double seconds_arg(int argc, char** argv, double fallback) {
   return s;
 }
 
+// PRIORITY, the fourth argument: 0 (the default) or a SCHED_FIFO priority in [1, 99].
+int priority_arg(int argc, char** argv) {
+  if (argc < 4) {
+    return 0;
+  }
+  char* end = nullptr;
+  const long p = std::strtol(argv[3], &end, 10);
+  if (end == argv[3] || *end != '\0' || !limits::kRealtimePriority.contains(p)) {
+    throw std::invalid_argument(std::string("PRIORITY is '") + argv[3] +
+                                "', expected an integer in [0, 99] (0: an ordinary thread)");
+  }
+  return static_cast<int>(p);
+}
+
 int latency(double seconds) {
   const TrialSeeds seeds = trial_seeds(kSeed, 0);
   TexploreOptions options = TexploreOptions::paper();
@@ -147,7 +166,7 @@ int latency(double seconds) {
   return 0;
 }
 
-int loop_1khz(double seconds) {
+int loop_1khz(double seconds, int priority) {
   const TrialSeeds seeds = trial_seeds(kSeed, 0);
   TexploreOptions options = TexploreOptions::paper();
   options.seed = seeds.agent;
@@ -155,10 +174,13 @@ int loop_1khz(double seconds) {
   const fs::path d = data_dir() / "pendulum_1khz.json";
   MujocoEnv env({mujoco_model_of(d), d, seeds.env});
   const double hz = env.control_hz();
-  const Summary s = run_rtmba(env, hz, seconds, options);
+  const Summary s = run_rtmba(env, hz, seconds, options, priority);
   print("mujoco-pendulum 1 kHz", s);
-  std::printf("1 kHz for %.0f s: %llu deadline misses (aim 0), act() max %.1f us (aim <= 100 us)\n",
-              seconds, s.misses, s.max * 1e6);
+  std::printf(
+      "1 kHz for %.0f s, world thread %s: %llu deadline misses (aim 0), act() max %.1f us (aim "
+      "<= 100 us)\n",
+      seconds, priority > 0 ? ("SCHED_FIFO " + std::to_string(priority)).c_str() : "ordinary",
+      s.misses, s.max * 1e6);
   return 0;
 }
 
@@ -171,9 +193,10 @@ int main(int argc, char** argv) {
       return latency(seconds_arg(argc, argv, 60.0));
     }
     if (mode == "1khz") {
-      return loop_1khz(seconds_arg(argc, argv, 600.0));
+      return loop_1khz(seconds_arg(argc, argv, 600.0), priority_arg(argc, argv));
     }
-    std::fprintf(stderr, "usage: bench_mujoco_realtime latency [SECONDS] | 1khz [SECONDS]\n");
+    std::fprintf(stderr,
+                 "usage: bench_mujoco_realtime latency [SECONDS] | 1khz [SECONDS] [PRIORITY]\n");
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_mujoco_realtime: %s\n", e.what());

@@ -264,6 +264,23 @@ class BasicRealTime {
   /// @brief The jitter fraction (0: off).
   [[nodiscard]] double period_jitter() const { return jitter_; }
 
+  /// @brief Runs the world's thread under SCHED_FIFO at `priority` (1 to 99) for each
+  /// run_episodes() with this clock, as a robot's control loop runs, and restores its policy
+  /// after; 0 (the default) leaves the thread's policy alone (docs/latency.md#real-time-priority).
+  /// The agent's background threads are started before the first tick and never inherit it
+  /// (drop_realtime_policy()); an agent whose calls may block is called on a thread of its own,
+  /// which keeps its ordinary policy.
+  /// @throws std::invalid_argument unless priority is within limits::kRealtimePriority ([0,
+  /// 99]). Whether the OS allows it is checked by run_episodes(), which throws
+  /// std::runtime_error before the first episode if not (RealtimePriority).
+  void set_thread_priority(int priority) {
+    detail::check_limit(priority, limits::kRealtimePriority, "thread_priority", "RealTime");
+    thread_priority_ = priority;
+  }
+
+  /// @brief The world thread's SCHED_FIFO priority (0: the thread's policy is left alone).
+  [[nodiscard]] int thread_priority() const { return thread_priority_; }
+
   /// @brief The wall time to the next tick: period(), or with jitter a period drawn around it.
   /// Called by the runner's real-time loop on the world's thread only.
   [[nodiscard]] typename Clock::duration next_period() {
@@ -300,6 +317,7 @@ class BasicRealTime {
   double jitter_ = 0.0;
   Rng jitter_rng_;
   double max_jitter_ = 0.0;
+  int thread_priority_ = 0;  // read by the world's thread only (run_episodes())
 };
 
 /// @brief The RealTime clock policy on the steady clock (see BasicRealTime).

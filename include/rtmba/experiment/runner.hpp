@@ -24,6 +24,7 @@
 #include <rtmba/types.hpp>
 #include <rtmba/util/limits.hpp>
 #include <rtmba/util/stats.hpp>
+#include <rtmba/util/thread_priority.hpp>
 
 namespace rtmba {
 
@@ -75,6 +76,18 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
   o.on_episode_end(r);
 };
 
+namespace detail {
+// The world thread's real-time policy for a run under `clock` (BasicRealTime::thread_priority),
+// or nothing when it asks for none. Throws std::runtime_error if the OS refuses it.
+template <class Clock>
+[[nodiscard]] std::optional<RealtimePriority> world_priority(const Clock& clock) {
+  if (clock.thread_priority() == 0) {
+    return std::nullopt;
+  }
+  return std::optional<RealtimePriority>(std::in_place, clock.thread_priority());
+}
+}  // namespace detail
+
 /// @brief Runs `agent` in `env` for `cfg.episodes` episodes and returns one record per episode.
 ///
 /// The loop is the reference runner's (docs/reference.md#experiment-runner): the agent first learns
@@ -90,11 +103,15 @@ concept ObservesEpisodeEnd = requires(O& o, const EpisodeRecord& r) {
 /// action every tick, the held one while the agent is still computing, and the agent is asked
 /// again once its answer has taken effect (detail::realtime_episode and
 /// docs/architecture.md#real-time give the exact rewards and states a late agent receives); the
-/// records then count the deadline misses. Observer hooks are optional and found with `requires`:
-/// `on_episode_start(trial, episode)`, `on_step(const StepRecord&)` (per step: state, action,
-/// reward, next state, terminal, held) and `on_episode_end(const EpisodeRecord&)`; a missing hook
-/// costs nothing (no StepRecord is even built). Exceptions from the agent (under RealTime also
-/// from its thread), the environment or the observer propagate.
+/// records then count the deadline misses. An agent with a `start()` (ThreadedRTMBA) has its
+/// background threads started before the first tick, and a clock with a thread priority
+/// (BasicRealTime::set_thread_priority) runs the world's thread under SCHED_FIFO for the run
+/// (RealtimePriority; std::runtime_error before the first episode if the OS refuses). Observer
+/// hooks are optional and found with `requires`: `on_episode_start(trial, episode)`, `on_step(const
+/// StepRecord&)` (per step: state, action, reward, next state, terminal, held) and
+/// `on_episode_end(const EpisodeRecord&)`; a missing hook costs nothing (no StepRecord is even
+/// built). Exceptions from the agent (under RealTime also from its thread), the environment or the
+/// observer propagate.
 ///
 /// The observer and the clock are taken by forwarding reference: pass a temporary
 /// (`NoObserver{}`, `FixedRate(25.0)`) or an lvalue, which the runner uses in place, so its state
@@ -223,11 +240,19 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
               max_steps, cfg.stop, cfg.final_call_on_stop, latencies, rec, apply);
         });
       };
+      // The agent's background threads start before the first tick: the first act() does not
+      // pay for creating them, and they do not inherit the world's real-time policy.
+      if constexpr (requires { agent.start(); }) {
+        agent.start();
+      }
       if constexpr (answers_at_once_v<A>) {
         detail::InlineCaller<A, Time> caller(agent, clock.time());
+        const std::optional<RealtimePriority> priority = detail::world_priority(clock);
         play_with(caller);
       } else {
+        // The agent's thread starts before the world's priority is raised: it keeps its policy.
         detail::AgentWorker<A, Time> caller(agent, clock.time());
+        const std::optional<RealtimePriority> priority = detail::world_priority(clock);
         play_with(caller);
       }
     } else {

@@ -217,6 +217,10 @@ inline constexpr Limit<double> kDropRate{0.0, 1.0, false, true};
 /// --period-jitter): each period is drawn uniformly within this fraction of the nominal one,
 /// below 1 so that a period stays positive.
 inline constexpr Limit<double> kPeriodJitter{0.0, 1.0, false, true};
+/// @brief The SCHED_FIFO priority of the real-time runner's world thread
+/// (BasicRealTime::set_thread_priority, RealtimePriority, --rt-priority): 0 leaves the thread's
+/// policy alone, 1 to 99 are Linux's real-time priorities.
+inline constexpr Limit<std::int64_t> kRealtimePriority{0, 99};
 /// @brief Sectors of the stocks domain (StocksConfig::sectors, --nsectors): one action each, plus
 /// one to do nothing. Value iteration's work per step grows with the actions: with the random
 /// forest, 4 sectors of 3 stocks take about 7 minutes per 1000-step episode, 8 of 1 (the same

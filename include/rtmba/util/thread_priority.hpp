@@ -5,10 +5,14 @@
 /// @brief Lowering the calling thread's OS scheduling priority, so that background learning and
 /// planning threads yield the CPU to the control loop (Hester, Quinlan & Stone, ICRA 2012,
 /// section III: the action thread must answer in real time even on a machine with fewer cores
-/// than threads).
+/// than threads), and raising the control loop's own thread to a real-time policy
+/// (docs/latency.md#real-time-priority).
 
+#include <stdexcept>
 #include <string>
 #include <system_error>
+
+#include <rtmba/util/limits.hpp>
 
 #if defined(__linux__)
 #include <cerrno>
@@ -88,5 +92,91 @@ struct PriorityResult {
     return {false, "lower_thread_priority: out of memory"};
   }
 }
+
+/// @brief Moves the calling thread from a real-time policy (SCHED_FIFO or SCHED_RR, inherited
+/// from the thread that created it) to SCHED_OTHER; other policies are kept. Background workers
+/// call it first, so that a thread started by a control loop running under RealtimePriority
+/// never competes with it at its priority. Never throws; returns false if the policy could not be
+/// changed.
+/// @par Thread safety
+/// Thread-safe: it changes only the calling thread.
+inline bool drop_realtime_policy() noexcept {
+#if defined(__linux__)
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) {
+    return false;
+  }
+  if (policy != SCHED_FIFO && policy != SCHED_RR) {
+    return true;
+  }
+  param.sched_priority = 0;
+  return pthread_setschedparam(pthread_self(), SCHED_OTHER, &param) == 0;
+#else
+  return true;
+#endif
+}
+
+/// @brief While alive, the calling thread runs under SCHED_FIFO at `priority` (1 lowest, 99
+/// highest): the scheduling a robot's control loop gets, so that no ordinary thread of the
+/// machine (builds, the agent's own planning) delays a tick. The destructor restores the
+/// thread's previous policy and priority. run_episodes() holds one on the world's thread when
+/// the RealTime clock asks for it (BasicRealTime::set_thread_priority()).
+///
+/// A thread under SCHED_FIFO runs until it blocks: hold it only on a thread that sleeps between
+/// its ticks, as the real-time runner's world does. Threads created meanwhile inherit the policy;
+/// the threaded agent's workers drop it (drop_realtime_policy()).
+///
+/// @par Thread safety
+/// Changes only the thread that constructs it; construct and destroy it on the same thread.
+class RealtimePriority {
+ public:
+  /// @throws std::invalid_argument unless priority is within limits::kRealtimePriority's
+  /// [1, 99] (0 is "off" for the clock, not a FIFO priority); std::runtime_error naming the
+  /// priority and the OS's reason if the policy cannot be set (Linux needs CAP_SYS_NICE or an
+  /// RLIMIT_RTPRIO of at least `priority`, `ulimit -r`), or on other platforms.
+  explicit RealtimePriority(int priority) {
+    if (priority < 1 || !limits::kRealtimePriority.contains(priority)) {
+      throw std::invalid_argument("RealtimePriority: priority is " + std::to_string(priority) +
+                                  ", expected an integer in [1, " +
+                                  std::to_string(limits::kRealtimePriority.hi) + "]");
+    }
+#if defined(__linux__)
+    if (const int rc = pthread_getschedparam(pthread_self(), &old_policy_, &old_param_); rc != 0) {
+      throw std::runtime_error("RealtimePriority: pthread_getschedparam: " +
+                               std::generic_category().message(rc));
+    }
+    sched_param param{};
+    param.sched_priority = priority;
+    if (const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param); rc != 0) {
+      throw std::runtime_error("RealtimePriority: SCHED_FIFO priority " + std::to_string(priority) +
+                               " refused: " + std::generic_category().message(rc) +
+                               " (it needs CAP_SYS_NICE, or an RLIMIT_RTPRIO of at least " +
+                               std::to_string(priority) + ": see `ulimit -r`)");
+    }
+#else
+    throw std::runtime_error("RealtimePriority: not supported on this platform");
+#endif
+  }
+
+  /// @brief Restores the policy and priority the thread had before (best effort: lowering a
+  /// thread's priority is always allowed).
+  ~RealtimePriority() {
+#if defined(__linux__)
+    static_cast<void>(pthread_setschedparam(pthread_self(), old_policy_, &old_param_));
+#endif
+  }
+
+  RealtimePriority(const RealtimePriority&) = delete;
+  RealtimePriority& operator=(const RealtimePriority&) = delete;
+  RealtimePriority(RealtimePriority&&) = delete;
+  RealtimePriority& operator=(RealtimePriority&&) = delete;
+
+ private:
+#if defined(__linux__)
+  int old_policy_ = SCHED_OTHER;
+  sched_param old_param_{};
+#endif
+};
 
 }  // namespace rtmba

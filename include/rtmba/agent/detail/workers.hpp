@@ -17,6 +17,8 @@
 #include <utility>
 #include <vector>
 
+#include <rtmba/util/thread_priority.hpp>
+
 namespace rtmba::detail {
 
 /// @brief Starts `count` threads running a body and stops them within a bounded wait.
@@ -79,6 +81,9 @@ class Workers {
         try {
           threads_.emplace_back([run = run_, body, i](std::stop_token st) {
             const Leave leave(*run);
+            // A worker started by a world thread under RealtimePriority inherits SCHED_FIFO: it
+            // must not compete with that thread (docs/latency.md#real-time-priority).
+            static_cast<void>(drop_realtime_policy());
             body(st, i);
           });
         } catch (...) {
