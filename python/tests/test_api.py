@@ -256,3 +256,20 @@ def test_explore_options_map_onto_the_cli_options():
     assert e.threaded and e.settings["type"] == "ThreadedRTMBA<RandomForest, UCT>"
     with pytest.raises(ValueError, match="--n applies only to --explore variancenovelty"):
         rtmba.make_agent("texplore", env, n=1.0)
+
+
+def test_rt_priority_runs_the_real_time_world_under_sched_fifo_or_says_why_not():
+    # make_env's rt_priority is the CLI's --rt-priority (docs/latency.md#real-time-priority).
+    env = rtmba.make_env("car2to7", seed=1, rt_priority=20)
+    agent = rtmba.make_agent("pid", env)
+    try:
+        records = rtmba.run(env, agent, episodes=1, speedup=50)
+    except RuntimeError as e:  # no CAP_SYS_NICE or rtprio limit here: the OS's refusal, named
+        assert "SCHED_FIFO priority 20 refused" in str(e)
+    else:
+        assert len(records) == 1 and records[0]["steps"] > 0
+    with pytest.raises(ValueError, match="--rt-priority 20 applies only to --clock realtime"):
+        mcar = rtmba.make_env("mcar", seed=1, rt_priority=20)
+        rtmba.run(mcar, rtmba.make_agent("qlearner", mcar), episodes=1)
+    with pytest.raises(ValueError, match=r"\[0, 99\]"):
+        rtmba.make_env("car2to7", seed=1, rt_priority=100)

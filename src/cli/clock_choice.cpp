@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "cli/clock_choice.hpp"
 
+#include <string>
+#include <vector>
+
 #include <rtmba/experiment/clock.hpp>
 #include <rtmba/util/limits.hpp>
 
@@ -19,6 +22,26 @@ std::string ClockChoice::name() const {
       break;
   }
   return "realtime";
+}
+
+void add_clock_options(Registry& registry) {
+  registry.add_options({OptionSpec{
+      .name = "--rt-priority",
+      .kind = OptionKind::kInt,
+      .group = "Experiment",
+      .help = "under --clock realtime, run the world's thread (and an agent that answers at once, "
+              "as the threaded ones) under SCHED_FIFO at this priority, as a robot's control "
+              "loop runs; 0 leaves it an ordinary thread. Needs root, CAP_SYS_NICE or `ulimit "
+              "-r` of at least the priority (docs/latency.md#real-time-priority)",
+      .default_integer = 0,
+      .limit = limits::kRealtimePriority}});
+  for (EnvEntry& e : registry.envs) {
+    e.options.push_back({"--rt-priority", {}, {}});
+  }
+}
+
+void write_clock_fields(const RunConfig& cfg, nlohmann::ordered_json& j) {
+  write_options(cfg, std::vector<std::string>{"--rt-priority"}, j);
 }
 
 ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
@@ -44,6 +67,12 @@ ClockChoice choose_clock(const Registry& registry, const RunConfig& cfg) {
   if (c.period_jitter != 0.0 && c.kind != ClockChoice::Kind::kRealTime) {
     throw UsageError("--period-jitter " + str(c.period_jitter) +
                      " applies only to --clock realtime (the world's period), got --clock " +
+                     c.name());
+  }
+  c.rt_priority = cfg.int32("--rt-priority");
+  if (c.rt_priority != 0 && c.kind != ClockChoice::Kind::kRealTime) {
+    throw UsageError("--rt-priority " + std::to_string(c.rt_priority) +
+                     " applies only to --clock realtime (the world's thread), got --clock " +
                      c.name());
   }
   if (c.kind == ClockChoice::Kind::kLockstep) {

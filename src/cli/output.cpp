@@ -3,6 +3,7 @@
 
 #include <rtmba/version.hpp>
 
+#include "cli/clock_choice.hpp"
 #include "cli/faults.hpp"
 #include <rtmba_build_info.hpp>
 #include <unistd.h>
@@ -44,6 +45,7 @@ nlohmann::ordered_json config_json(const Registry& registry,
   const FamilyEntry& family = *registry.family(cfg.agent);
   registry.env(cfg.env)->config_fields(cfg, j);
   write_fault_fields(cfg, j);
+  write_clock_fields(cfg, j);
   family.config_fields(cfg, j);
   const bool threaded = family.threaded && family.threaded(cfg);
   j["threaded"] = threaded;

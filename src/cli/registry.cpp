@@ -8,6 +8,7 @@
 #include <utility>
 #include <variant>
 
+#include "cli/clock_choice.hpp"
 #include "cli/faults.hpp"
 #include "cli/text.hpp"
 
@@ -264,6 +265,7 @@ Registry builtin_registry() {
   Registry r;
   add_builtin_envs(r);
   add_fault_options(r);  // every environment above accepts the faults
+  add_clock_options(r);  // and the world thread's priority
   r.add_options(shared_learning_specs());
   add_builtin_families(r);
   add_model_based_families(r);

@@ -182,6 +182,7 @@ class AgentBox final : public AnyAgent {
           if (clock.period_jitter != 0.0) {
             real_time.set_period_jitter(clock.period_jitter, clock.jitter_seed);
           }
+          real_time.set_thread_priority(clock.rt_priority);
           return run_episodes(env, agent_, rc, obs, real_time);
         }
         case ClockChoice::Kind::kLockstep:

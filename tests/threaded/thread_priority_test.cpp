@@ -175,10 +175,9 @@ TEST_CASE("thread priority: a worker started under SCHED_FIFO drops it", "[threa
     workers.start(1, [&](const std::stop_token& /*st*/, int /*i*/) {
       in_worker = current_policy();
       done.store(true);
+      done.notify_one();
     });
-    while (!done.load()) {
-      std::this_thread::yield();
-    }
+    done.wait(false);  // blocks: a SCHED_FIFO thread must not spin
     workers.stop();
   });
   world.join();
