@@ -5,35 +5,17 @@
 // file.
 #include <filesystem>
 #include <string>
-#include <thread>
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
 #include "cli/cli_helpers.hpp"
-#include <pthread.h>
-#include <sched.h>
+#include "support/sched_fifo.hpp"
 
 using rtmba::test::check_usage_error;
+using rtmba::test::fifo_allowed;
 using rtmba::test::read_json_lines;
 using rtmba::test::ScratchDir;
-
-namespace {
-
-// Whether a thread of this process may take SCHED_FIFO at `priority` (the CLI's child inherits
-// the same capabilities and limits).
-bool fifo_allowed(int priority) {
-  bool ok = false;
-  std::thread probe([&] {
-    sched_param param{};
-    param.sched_priority = priority;
-    ok = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0;
-  });
-  probe.join();
-  return ok;
-}
-
-}  // namespace
 
 TEST_CASE("cli: --rt-priority is recorded and runs the real-time world, or says why not",
           "[cli][realtime]") {

@@ -18,6 +18,7 @@
 #include <rtmba/util/thread_priority.hpp>
 
 #include "experiment/chain_env.hpp"
+#include "support/sched_fifo.hpp"
 
 #if defined(__linux__)
 #include <pthread.h>
@@ -59,6 +60,8 @@ TEST_CASE("thread priority: a nice value out of range is reported, not thrown",
 }
 
 #if defined(__linux__)
+using rtmba::test::fifo_allowed;
+
 namespace {
 
 // The calling thread's scheduling policy.
@@ -67,19 +70,6 @@ int current_policy() {
   sched_param param{};
   pthread_getschedparam(pthread_self(), &policy, &param);
   return policy;
-}
-
-// Whether this process may use SCHED_FIFO at `priority` (root or CAP_SYS_NICE, or an
-// RLIMIT_RTPRIO that allows it), tried on a thread of its own.
-bool fifo_allowed(int priority) {
-  bool ok = false;
-  std::thread probe([&] {
-    sched_param param{};
-    param.sched_priority = priority;
-    ok = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0;
-  });
-  probe.join();
-  return ok;
 }
 
 // Answers at once on the world's thread; records the policy it was called under and when its
