@@ -104,7 +104,7 @@ if(TARGET rtmba::mujoco)
   if(BUILD_TESTING OR RTMBA_BUILD_TESTS)
     add_test(NAME bench:bench_mujoco_realtime_1khz COMMAND bench_mujoco_realtime 1khz 1)
     set_tests_properties(bench:bench_mujoco_realtime_1khz PROPERTIES LABELS "bench;mujoco"
-      TIMEOUT 120 PASS_REGULAR_EXPRESSION "1 kHz for 1 s: [0-9]+ deadline misses")
+      TIMEOUT 120 PASS_REGULAR_EXPRESSION "1 kHz for 1 s, world thread ordinary: [0-9]+ deadline misses")
     add_test(NAME bench:bench_mujoco_realtime_latency COMMAND bench_mujoco_realtime latency 1)
     set_tests_properties(bench:bench_mujoco_realtime_latency PROPERTIES LABELS "bench;mujoco"
       TIMEOUT 120 PASS_REGULAR_EXPRESSION "act\\(\\) p99 ratio mujoco / car: [0-9.]+")

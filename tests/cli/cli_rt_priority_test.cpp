@@ -38,7 +38,7 @@ TEST_CASE("cli: --rt-priority is recorded and runs the real-time world, or says 
   }
 }
 
-TEST_CASE("cli: --rt-priority outside [0, 99] or without the real-time clock is refused",
+TEST_CASE("cli: --rt-priority outside 0 to 99 or without the real-time clock is refused",
           "[cli][realtime]") {
   ScratchDir dir("rt_priority_bad");
   check_usage_error(dir, "run --agent pid --env car2to7 --episodes 1 --rt-priority 100 --out x",

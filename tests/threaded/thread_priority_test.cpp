@@ -135,7 +135,7 @@ TEST_CASE("thread priority: RealtimePriority runs the thread under SCHED_FIFO an
   }
 }
 
-TEST_CASE("thread priority: RealtimePriority and the clock refuse priorities outside [1, 99]",
+TEST_CASE("thread priority: RealtimePriority and the clock refuse priorities outside 1 to 99",
           "[threaded][util]") {
   CHECK_THROWS_WITH(rtmba::RealtimePriority(0),
                     "RealtimePriority: priority is 0, expected an integer in [1, 99]");
