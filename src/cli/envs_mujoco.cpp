@@ -139,7 +139,7 @@ void add_baseline(Registry& r) {
   f.name = "mjcontrol";
   f.help =
       "the MuJoCo tasks' control baselines: energy swing-up with LQR balance (pendulum, "
-      "cart-pole), PD reacher";
+      "cart-pole, acrobot), PD reacher";
   f.requires_trait = kBaselineTrait;
   f.requirement = "the MuJoCo tasks' control baselines";
   f.config_fields = [](const RunConfig&, nlohmann::ordered_json&) {};
@@ -173,6 +173,21 @@ void add_baseline(Registry& r) {
           std::move(env.env), [&] { return CartPoleSwingUp(c); }, trial, cfg.episodes,
           std::move(settings), env.clock);
     }
+    if (cfg.env == "mujoco-acrobot") {
+      const AcrobotSwingUpConfig c;
+      settings["agent"] = {{"type", "AcrobotSwingUp"},
+                           {"pump_torque", c.pump_torque},
+                           {"k_elbow", c.k_elbow},
+                           {"k_elbow_velocity", c.k_elbow_velocity},
+                           {"k_shoulder", c.k_shoulder},
+                           {"k_elbow_angle", c.k_elbow_angle},
+                           {"k_shoulder_w", c.k_shoulder_w},
+                           {"k_elbow_w", c.k_elbow_w},
+                           {"balance_torque", c.balance_torque}};
+      return bind_trial(
+          std::move(env.env), [&] { return AcrobotSwingUp(c); }, trial, cfg.episodes,
+          std::move(settings), env.clock);
+    }
     const ReacherPdConfig c;
     settings["agent"] = {{"type", "ReacherPd"}, {"kp", c.kp}, {"kd", c.kd}};
     return bind_trial(
@@ -194,7 +209,7 @@ void add_mujoco_envs(Registry& registry) {
   add_task(registry, "mujoco-cartpole-swingup", "cartpole_swingup.json",
            "MuJoCo cart-pole swing-up: swing the pole up from hanging and balance it", true);
   add_task(registry, "mujoco-acrobot", "acrobot.json",
-           "MuJoCo acrobot swing-up: raise the tip of a two-link arm driven at the elbow", false);
+           "MuJoCo acrobot swing-up: raise the tip of a two-link arm driven at the elbow", true);
   add_task(registry, "mujoco-reacher", "reacher.json",
            "MuJoCo reacher: bring a 2-joint arm's fingertip to a random target", true);
   add_task(registry, "mujoco", "",

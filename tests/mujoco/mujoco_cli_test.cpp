@@ -55,6 +55,9 @@ TEST_CASE("mujoco cli: bad MuJoCo options are refused", "[mujoco]") {
       "run --agent qlearner --env mujoco --mjdesc nosuch.json --episodes 1 --clock lockstep");
   CHECK(missing.exit_code != 0);
   CHECK(missing.err.find("cannot read the description nosuch.json") != std::string::npos);
-  check_usage_error(dir, "run --agent mjcontrol --env mujoco-acrobot --episodes 1", "mjcontrol");
+  // A user's own model has no baseline.
+  const std::string desc = std::string(RTMBA_MUJOCO_DATA_DIR) + "/pendulum.json";
+  check_usage_error(dir, "run --agent mjcontrol --env mujoco --mjdesc '" + desc + "' --episodes 1",
+                    "mjcontrol");
   check_usage_error(dir, "run --agent qlearner --env mujoco-pendulum --mjdesc x.json", "--mjdesc");
 }

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
 // MujocoEnv (docs/mujoco.md): determinism by seed, the action-to-control maps, the description's
 // refusals, checkpoints; and the tasks' control baselines in simulation.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
 #include <string>
 #include <vector>
@@ -40,6 +42,12 @@ nlohmann::json pendulum_description() {
 
 std::vector<double> features(const State& s) {
   return {s.data(), s.data() + s.size()};
+}
+
+State state_of(std::initializer_list<double> values) {
+  State s(static_cast<State::Index>(values.size()));
+  std::copy(values.begin(), values.end(), s.data());
+  return s;
 }
 
 void check_refused(const nlohmann::json& d, const std::string& message) {
@@ -282,6 +290,69 @@ TEST_CASE("mujoco baselines: the cart-pole balances 20 s and swings up within 4 
       REQUIRE(std::fabs(states[t][0]) < 2.0);
     }
   }
+}
+
+TEST_CASE("mujoco baselines: the acrobot's energy and balance law by hand", "[mujoco]") {
+  const rtmba::AcrobotSwingUp agent;
+  constexpr double kPi = 3.14159265358979;
+  // At rest: the potential g ((m1 lc1 + m2 l1) cos q1 + m2 lc2 cos(q1 + q2)) = g (1.5 cos q1 +
+  // 0.5 cos(q1 + q2)) on the task's links.
+  CHECK(agent.upright_energy() == Approx(2.0 * 9.81));
+  CHECK(agent.energy(state_of({kPi, 0.0, 0.0, 0.0})) == Approx(-2.0 * 9.81));
+  CHECK(agent.energy(state_of({0.0, kPi, 0.0, 0.0})) == Approx(9.81));
+  // Straight arm turning at 1 rad/s about the shoulder: 1/2 d11 with d11 = m1 lc1^2 + m2 (l1 +
+  // lc2)^2 + I1 + I2 = 0.25 + 2.25 + 0.1666.
+  CHECK(agent.energy(state_of({kPi / 2, 0.0, 1.0, 0.0})) == Approx(0.5 * 2.6666));
+  // The elbow alone at 2 rad/s: 1/2 d22 w2^2, d22 = m2 lc2^2 + I2.
+  CHECK(agent.energy(state_of({kPi / 2, 0.0, 0.0, 2.0})) == Approx(0.5 * 0.3333 * 4.0));
+  // Near the top the LQR's torque is k . s; far from it the pump (against the shoulder's
+  // velocity) at 4 N m.
+  const State near = state_of({0.01, -0.01, 0.0, 0.0});
+  CHECK(agent.balancing(near));
+  CHECK(agent.torque(near) == Approx(0.01 * (224.04185945416248 - 55.307356807819275)));
+  CHECK(agent.torque(state_of({kPi, 0.0, 1.0, 0.0})) == -4.0);
+  CHECK(agent.torque(state_of({kPi, 0.0, -1.0, 0.0})) == 4.0);
+  // With the upright's energy outside the LQR's reach: the PD straightens the elbow.
+  const State coast = state_of({0.0, 0.5, 4.0, 0.0});
+  REQUIRE(agent.energy(coast) > agent.upright_energy());
+  REQUIRE_FALSE(agent.balancing(coast));
+  CHECK(agent.torque(coast) == Approx(-10.0 * 0.5));
+  rtmba::AcrobotSwingUpConfig bad;
+  bad.inertia_lower = 0.0;
+  CHECK_THROWS_WITH(rtmba::AcrobotSwingUp(bad), Catch::Contains("got 0"));
+}
+
+TEST_CASE("mujoco baselines: the acrobot swings up in every episode and balances in some",
+          "[mujoco]") {
+  int balanced = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    CAPTURE(seed);
+    MujocoEnv env = task("acrobot.json", seed);
+    rtmba::AcrobotSwingUp agent;
+    const std::vector<State> states = episode(env, agent);
+    REQUIRE(states.size() == 1000);
+    // The pump brings the energy to the upright's within 10 s, and the tip above 4 m (the
+    // shoulder at 2.5 m, the top at 4.5 m) within the episode.
+    bool energised = false;
+    double highest = 0.0;
+    for (std::size_t t = 0; t < states.size(); ++t) {
+      energised = energised || (t < 500 && agent.energy(states[t]) >= agent.upright_energy());
+      highest =
+          std::max(highest, 2.5 + std::cos(states[t][0]) + std::cos(states[t][0] + states[t][1]));
+    }
+    CHECK(energised);
+    CHECK(highest > 4.0);
+    // Held: both links within 0.1 rad of upright for the last 5 s.
+    bool held = true;
+    for (std::size_t t = 750; t < states.size(); ++t) {
+      held =
+          held && std::cos(states[t][0]) > 0.995 && std::cos(states[t][0] + states[t][1]) > 0.995;
+    }
+    balanced += held ? 1 : 0;
+  }
+  // The LQR's capture region under a 4 N m motor is small: it catches the arm in some episodes.
+  CAPTURE(balanced);
+  CHECK(balanced >= 2);
 }
 
 TEST_CASE("mujoco baselines: the PD reacher reaches the target within 2 s", "[mujoco]") {

@@ -3,10 +3,10 @@
 
 /// @file
 /// @brief The baselines a control engineer would write for the MuJoCo tasks (docs/mujoco.md#
-/// baselines): an energy-based swing-up with an LQR balance for the pendulum and the cart-pole,
-/// and a PD reacher. Each is an Agent that computes a control law on the state and sends the
-/// discrete action whose levels are nearest it (carrying the rounding error into the next tick:
-/// error diffusion), through the same actuators as the learners.
+/// baselines): an energy-based swing-up with an LQR balance for the pendulum, the cart-pole and
+/// the acrobot, and a PD reacher. Each is an Agent that computes a control law on the state and
+/// sends the discrete action whose levels are nearest it (carrying the rounding error into the next
+/// tick: error diffusion), through the same actuators as the learners.
 
 #include <algorithm>
 #include <cmath>
@@ -296,6 +296,153 @@ class CartPoleSwingUp {
   }
 
   CartPoleSwingUpConfig cfg_;
+  detail::LevelModulator mod_{{}};
+};
+
+/// @brief Parameters of AcrobotSwingUp; the defaults fit data/mujoco/acrobot.xml at 50 Hz.
+struct AcrobotSwingUpConfig {
+  double mass_upper = 1.0;        ///< kg
+  double mass_lower = 1.0;        ///< kg
+  double length_upper = 1.0;      ///< shoulder to elbow, m
+  double com_upper = 0.5;         ///< shoulder to the upper link's centre of mass, m
+  double com_lower = 0.5;         ///< elbow to the lower link's centre of mass, m
+  double inertia_upper = 0.0833;  ///< about its centre of mass, kg m^2
+  double inertia_lower = 0.0833;  ///< about its centre of mass, kg m^2
+  double gravity = 9.81;          ///< m/s^2
+  /// The swing-up torque: -pump_torque x sign(shoulder velocity), until the energy reaches the
+  /// upright's less energy_margin (J).
+  double pump_torque = 4.0;
+  double energy_margin = 0.0;
+  /// Then the elbow is straightened: -(k_elbow elbow + k_elbow_velocity elbow velocity).
+  double k_elbow = 10.0;
+  double k_elbow_velocity = 2.0;
+  /// The balance law u = k . [shoulder, elbow, their velocities]: the discrete LQR of the
+  /// acrobot linearized upright, at 50 Hz, Q = I, R = 1 (docs/mujoco.md#baselines).
+  double k_shoulder = 224.04185945416248;
+  double k_elbow_angle = 55.307356807819275;
+  double k_shoulder_w = 81.858725502181;
+  double k_elbow_w = 24.02311132378911;
+  /// Balance while the LQR's torque is below this (N m): near the top, where the law is not
+  /// far beyond the motor's limit.
+  double balance_torque = 8.0;
+  /// The torque levels of the actions.
+  std::vector<double> levels = {-4.0, 0.0, 4.0};
+};
+
+/// @brief Energy-pumping swing-up with an LQR balance for an acrobot (a two-link arm, the
+/// shoulder passive, the elbow driven) whose state is [shoulder angle (0 upright), elbow angle
+/// (relative, 0 straight), shoulder velocity, elbow velocity].
+///
+/// The elbow's torque cannot hold the lower link level (m g l_c = 4.9 N m > 4 N m on the task),
+/// so the swing-up pumps: the torque against the shoulder's velocity, at full strength, raises
+/// the energy E = 1/2 w' D(q) w + g ((m1 lc1 + m2 l1) cos q1 + m2 lc2 cos(q1 + q2)) swing by swing
+/// until it reaches the upright's, g (m1 lc1 + m2 (l1 + lc2)); then a PD law keeps the elbow
+/// straight, so that the arm coasts towards the top, and the LQR takes over where its torque is
+/// within balance_torque. The LQR's capture region under a 4 N m motor is small (about 0.02 rad
+/// of the shoulder at rest), so the catch does not happen on every approach
+/// (docs/mujoco.md#baselines gives its record). Outside the balance the action is the level
+/// nearest the torque; in the balance the rounding error is carried into the next tick.
+///
+/// @par Thread safety
+/// Single-thread.
+class AcrobotSwingUp {
+ public:
+  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
+
+  /// @throws std::invalid_argument for non-finite or non-positive physical parameters or no
+  /// levels.
+  explicit AcrobotSwingUp(AcrobotSwingUpConfig cfg = {}) : cfg_(std::move(cfg)) {
+    constexpr std::string_view where = "AcrobotSwingUp";
+    for (const double x : {cfg_.mass_upper, cfg_.mass_lower, cfg_.length_upper, cfg_.com_upper,
+                           cfg_.com_lower, cfg_.inertia_upper, cfg_.inertia_lower, cfg_.gravity}) {
+      if (!(std::isfinite(x) && x > 0.0)) {
+        throw std::invalid_argument(std::string(where) +
+                                    ": the links' masses, lengths, centres, inertias and "
+                                    "gravity must be positive and finite, got " +
+                                    std::to_string(x));
+      }
+    }
+    detail::check_levels({cfg_.levels}, 1, where);
+    mod_ = detail::LevelModulator({cfg_.levels});
+  }
+
+  /// @brief The mechanical energy of state `s` (J; the shoulder's height is 0).
+  [[nodiscard]] double energy(const State& s) const {
+    const double q1 = s[0];
+    const double q2 = s[1];
+    const double w1 = s[2];
+    const double w2 = s[3];
+    const double m1 = cfg_.mass_upper;
+    const double m2 = cfg_.mass_lower;
+    const double l1 = cfg_.length_upper;
+    const double c1 = cfg_.com_upper;
+    const double c2 = cfg_.com_lower;
+    const double d11 = m1 * c1 * c1 + m2 * (l1 * l1 + c2 * c2 + 2.0 * l1 * c2 * std::cos(q2)) +
+                       cfg_.inertia_upper + cfg_.inertia_lower;
+    const double d12 = m2 * (c2 * c2 + l1 * c2 * std::cos(q2)) + cfg_.inertia_lower;
+    const double d22 = m2 * c2 * c2 + cfg_.inertia_lower;
+    const double kinetic = 0.5 * (d11 * w1 * w1 + 2.0 * d12 * w1 * w2 + d22 * w2 * w2);
+    return kinetic +
+           cfg_.gravity * ((m1 * c1 + m2 * l1) * std::cos(q1) + m2 * c2 * std::cos(q1 + q2));
+  }
+
+  /// @brief The energy of the arm at rest upright (J).
+  [[nodiscard]] double upright_energy() const {
+    return cfg_.gravity * (cfg_.mass_upper * cfg_.com_upper +
+                           cfg_.mass_lower * (cfg_.length_upper + cfg_.com_lower));
+  }
+
+  /// @brief The LQR's torque for state `s` (the angles wrapped).
+  [[nodiscard]] double balance(const State& s) const {
+    return cfg_.k_shoulder * detail::wrap_pi(s[0]) + cfg_.k_elbow_angle * detail::wrap_pi(s[1]) +
+           cfg_.k_shoulder_w * s[2] + cfg_.k_elbow_w * s[3];
+  }
+
+  /// @brief Whether the LQR is in charge at state `s`.
+  [[nodiscard]] bool balancing(const State& s) const {
+    return std::fabs(balance(s)) < cfg_.balance_torque;
+  }
+
+  /// @brief The elbow torque for state `s`.
+  [[nodiscard]] double torque(const State& s) const {
+    if (balancing(s)) {
+      return balance(s);
+    }
+    if (energy(s) < upright_energy() - cfg_.energy_margin) {
+      return s[2] <= 0.0 ? cfg_.pump_torque : -cfg_.pump_torque;
+    }
+    return -(cfg_.k_elbow * detail::wrap_pi(s[1]) + cfg_.k_elbow_velocity * s[3]);
+  }
+
+  void seed(std::span<const Experience> /*seeds*/) {}
+
+  /// @brief Starts an episode (forgets the carried quantization error).
+  Action first_action(const State& s) {
+    mod_.reset();
+    return act(s, "AcrobotSwingUp::first_action");
+  }
+
+  Action next_action(double /*reward*/, const State& s) {
+    return act(s, "AcrobotSwingUp::next_action");
+  }
+
+  void last_action(double /*reward*/) {}
+
+  [[nodiscard]] Stats stats() const { return {}; }
+
+  [[nodiscard]] const AcrobotSwingUpConfig& config() const { return cfg_; }
+
+ private:
+  Action act(const State& s, std::string_view where) {
+    detail::check_state(s, 4, where);
+    if (!balancing(s)) {
+      mod_.reset();  // the swing-up's torques sit on the levels or need no averaging
+    }
+    const double u = torque(s);
+    return mod_.action(std::span<const double>(&u, 1));
+  }
+
+  AcrobotSwingUpConfig cfg_;
   detail::LevelModulator mod_{{}};
 };
 
