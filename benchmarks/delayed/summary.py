@@ -4,7 +4,8 @@
 `rtmba run` JSON lines: one file of all the trials, or one per seed) the trials, the mean return over episodes 1-10, 11-LAST and 1-LAST (per
 trial the mean over the window, then the mean over the trials with its 95 % confidence interval),
 and Welch's t-test of delayed UCT against plain UCT on each window, with the statistics of
-benchmarks/paper/paperstats.py.
+benchmarks/paper/paperstats.py. The title and command name the delay the runs' config lines
+record: Mountain Car's `--delay` variant or the readings' `--obs-delay`.
 
   summary.py --runs RUNS --out SUMMARY.md [--last 50] [--note TEXT]
 """
@@ -36,15 +37,21 @@ def main():
         if not trials[key]:
             raise SystemExit(f"{key}: no trial has {args.last} episodes")
     windows = [(1, 10), (11, args.last), (1, args.last)] if args.last > 10 else [(1, args.last)]
-    lines = ["# Mountain Car with a 2-step observation delay: delayed UCT against UCT", ""]
     c = configs["delayed"]
+    if c.get("obs_delay", 0):
+        option = f"--obs-delay {c['obs_delay']}"
+        title = f"Mountain Car with its readings {c['obs_delay']} steps late ({option})"
+    else:
+        option = f"--delay {c.get('delay', 2)}"
+        title = f"Mountain Car's delay variant ({option})"
+    lines = [f"# {title}: delayed UCT against UCT", ""]
     lines.append(
-        f"`rtmba run --agent texplore --env mcar --delay 2 --rollouts {c['rollouts']} "
+        f"`rtmba run --agent texplore --env mcar {option} --rollouts {c['rollouts']} "
         f"--max-depth {c['max_depth']} --episodes {c['episodes']} --seed {c['seed']}` with "
         "`--planner delayed-uct --history 2` and with `--planner uct` (stochastic Mountain Car, "
         "the forest, sequential UCT at an iteration budget); regenerate with "
-        "`benchmarks/delayed/mcar_delay.sh` (environment TRIALS, EPISODES, ROLLOUTS, MAX_DEPTH, "
-        "SEED).")
+        f"`{'FAULT=obs-delay ' if c.get('obs_delay', 0) else ''}benchmarks/delayed/mcar_delay.sh` "
+        "(environment TRIALS, EPISODES, ROLLOUTS, MAX_DEPTH, SEED).")
     if args.note:
         lines += ["", args.note]
     lines.append("")
