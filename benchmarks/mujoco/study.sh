@@ -15,7 +15,8 @@
 #   --episodes     episodes per trial, default 10 (10 s each: 100 s of interaction)
 #   --uct-episodes episodes of sequential UCT per trial, default 6 (it learns little in them
 #                  and costs real time like RTMBA)
-#   --tasks        of pendulum, cartpole-swingup, cartpole (the balance task; 20-s episodes);
+#   --tasks        of pendulum, cartpole-swingup, cartpole (the balance task; 20-s episodes),
+#                  acrobot (20-s episodes);
 #                  default pendulum,cartpole-swingup
 #   --faults       the faults study instead: the pendulum with --sensor-noise 0.01 --obs-delay 2
 #                  --drop-rate 0.05 (docs/faults.md), RTMBA with and without --history 2
@@ -64,8 +65,8 @@ done
   { echo "error: --uct-episodes needs an episode count in [1, 999999], got '${UCT_EPISODES}'" >&2; exit 2; }
 IFS=, read -r -a TASK_LIST <<<"${TASKS}"
 for t in "${TASK_LIST[@]}"; do
-  [[ " pendulum cartpole-swingup cartpole " == *" ${t} "* ]] ||
-    { echo "error: --tasks: unknown task '${t}' (expected pendulum, cartpole-swingup, cartpole)" >&2; exit 2; }
+  [[ " pendulum cartpole-swingup cartpole acrobot " == *" ${t} "* ]] ||
+    { echo "error: --tasks: unknown task '${t}' (expected pendulum, cartpole-swingup, cartpole, acrobot)" >&2; exit 2; }
 done
 
 RT=(--clock realtime)
@@ -88,12 +89,12 @@ if [[ ${FAULTS} -eq 1 ]]; then
 else
   begin_figure runs
   for t in "${TASK_LIST[@]}"; do
-    secs=10; [[ "${t}" != cartpole ]] || secs=20
+    secs=10; [[ "${t}" != cartpole && "${t}" != acrobot ]] || secs=20
     run_series "${t}/rtmba" "${EPISODES}" --episode-seconds "${secs}" -- \
       --agent texplore --env "mujoco-${t}" "${RT[@]}"
   done
   for t in "${TASK_LIST[@]}"; do
-    secs=10; [[ "${t}" != cartpole ]] || secs=20
+    secs=10; [[ "${t}" != cartpole && "${t}" != acrobot ]] || secs=20
     run_series "${t}/uct" "${UCT_EPISODES}" --episode-seconds "${secs}" -- \
       --agent texplore --planner uct --actrate 50 --env "mujoco-${t}" "${RT[@]}"
     run_series "${t}/qlearner" "${EPISODES}" --episode-seconds 0.01 -- \

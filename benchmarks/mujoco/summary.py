@@ -5,7 +5,8 @@ RUNS/<task>/<family>.t<k>.jsonl, with the statistics of benchmarks/paper/paperst
 
 The criterion "swings up and holds" (docs/mujoco.md#learning): an episode's return is at least
 FRACTION (default 0.75) of the baseline's mean return on the task (--agent mjcontrol, its runs in
-RUNS/<task>/mjcontrol.t*.jsonl). On the pendulum and the cart-pole swing-up the reward is
+RUNS/<task>/mjcontrol.t*.jsonl); on the acrobot, where an arm left hanging earns 562.5, that
+return plus FRACTION of the baseline's gain over it. On the pendulum and the cart-pole swing-up the reward is
 0.5 + 0.5 cos(angle) (less small control and position costs), so a pole that only spins round
 earns about 0.5 per step, 250 of a 500-step episode, and one that hangs earns about 0: 0.75 of the
 baseline's ~400 (~300) needs the pole held near upright for most of the episode. A trial's
@@ -52,7 +53,12 @@ TASK_TITLES = {
     "pendulum": "MuJoCo pendulum swing-up (mujoco-pendulum)",
     "cartpole-swingup": "MuJoCo cart-pole swing-up (mujoco-cartpole-swingup)",
     "cartpole": "MuJoCo cart-pole balance (mujoco-cartpole)",
+    "acrobot": "MuJoCo acrobot swing-up (mujoco-acrobot)",
 }
+# The return of doing nothing where it is not about 0: the acrobot's reward 0.5 + 0.125 (tip
+# height) pays an arm left hanging (tip at 0.5 m) 0.5625 per step, 562.5 per 1000-step episode.
+# The criterion there is this floor plus FRACTION of the baseline's gain over it.
+TASK_FLOORS = {"acrobot": 562.5}
 PILCO_SECONDS = 20
 
 
@@ -191,7 +197,8 @@ def header(f, title, args, provenance):
         f.write("```\n\n")
     f.write(f"Criterion \"swings up and holds\": an episode's return at least {args.fraction:g} of "
             "the baseline's mean return (a spinning pole earns about 250 of 500, a hanging one "
-            "about 0). Episodes to criterion: the first episode of a trial that meets it (\"-\": "
+            "about 0; on the acrobot: the hanging arm's return plus that share of the baseline's "
+            "gain over it). Episodes to criterion: the first episode of a trial that meets it (\"-\": "
             "none did); seconds: the interaction up to the end of that episode (PILCO swings a "
             f"cart-pole up from about {PILCO_SECONDS} s); held: the share of the later episodes "
             "that meet it too. Returns: mean over the trials with its 95 % CI (Student's t). "
@@ -209,8 +216,10 @@ def cmd_table(args):
             if base is None:
                 raise SystemExit(f"summary.py: no baseline runs {args.runs}/{task}/mjcontrol.t*.jsonl")
             b = baseline_return(base)
-            threshold = args.fraction * b
-            f.write(f"## {TASK_TITLES.get(task, task)}\n\nBaseline mean return {b:.1f}; "
+            floor = TASK_FLOORS.get(task, 0.0)
+            threshold = floor + args.fraction * (b - floor)
+            floor_text = f" (the arm left hanging earns {floor:g})" if floor else ""
+            f.write(f"## {TASK_TITLES.get(task, task)}\n\nBaseline mean return {b:.1f}{floor_text}; "
                     f"criterion: return >= {threshold:.1f}.\n\n" + TABLE_HEAD)
             task_rows = []
             for fam in FAMILIES:
