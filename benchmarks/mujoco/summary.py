@@ -59,6 +59,8 @@ TASK_TITLES = {
 # height) pays an arm left hanging (tip at 0.5 m) 0.5625 per step, 562.5 per 1000-step episode.
 # The criterion there is this floor plus FRACTION of the baseline's gain over it.
 TASK_FLOORS = {"acrobot": 562.5}
+# The episode's length where it is not 10 s (500 steps at 50 Hz).
+TASK_SECONDS = {"cartpole": 20, "acrobot": 20}
 PILCO_SECONDS = 20
 
 
@@ -183,7 +185,7 @@ def figure(figures, name, title, rows):
     os.makedirs(figures, exist_ok=True)
     cmd = [sys.executable, os.path.join(PAPER, "plot.py"), "--out",
            os.path.join(figures, f"{name}.png"), "--window", "1", "--title", title,
-           "--ylabel", "Return per 10-s episode"]
+           "--ylabel", f"Return per {TASK_SECONDS.get(name, 10)}-s episode"]
     for r in rows:
         cmd += ["--series", f"{r['label']}={r['pattern']}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
