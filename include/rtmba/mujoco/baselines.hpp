@@ -108,6 +108,43 @@ inline double wrap_pi(double x) {
   return (y < 0.0 ? y + 2.0 * kPi : y) - kPi;
 }
 
+// The Agent calls every baseline shares: each tick the control law of `Derived` on the state,
+// sent as the nearest levels (error diffusion, LevelModulator). `Derived` provides kFeatures,
+// kFirstAction and kNextAction (the names in its errors) and
+// `Action choose(const State&, LevelModulator&)`, and sets its levels in its constructor.
+template <class Derived>
+class BaselineAgent {
+ public:
+  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
+
+  void seed(std::span<const Experience> /*seeds*/) {}
+
+  /// @brief Starts an episode (forgets the carried quantization error).
+  Action first_action(const State& s) {
+    mod_.reset();
+    return act(s, Derived::kFirstAction);
+  }
+
+  Action next_action(double /*reward*/, const State& s) { return act(s, Derived::kNextAction); }
+
+  void last_action(double /*reward*/) {}
+
+  [[nodiscard]] Stats stats() const { return {}; }
+
+ protected:
+  void set_levels(std::vector<std::vector<double>> levels) {
+    mod_ = LevelModulator(std::move(levels));
+  }
+
+ private:
+  Action act(const State& s, std::string_view where) {
+    check_state(s, Derived::kFeatures, where);
+    return static_cast<Derived&>(*this).choose(s, mod_);
+  }
+
+  LevelModulator mod_{{}};
+};
+
 }  // namespace detail
 
 /// @brief Parameters of PendulumSwingUp; the defaults fit data/mujoco/pendulum.xml at 50 Hz.
@@ -139,10 +176,8 @@ struct PendulumSwingUpConfig {
 ///
 /// @par Thread safety
 /// Single-thread.
-class PendulumSwingUp {
+class PendulumSwingUp : public detail::BaselineAgent<PendulumSwingUp> {
  public:
-  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
-
   /// @throws std::invalid_argument for non-finite or non-positive physical parameters or no
   /// levels.
   explicit PendulumSwingUp(PendulumSwingUpConfig cfg = {}) : cfg_(std::move(cfg)) {
@@ -156,7 +191,7 @@ class PendulumSwingUp {
       }
     }
     detail::check_levels({cfg_.levels}, 1, where);
-    mod_ = detail::LevelModulator({cfg_.levels});
+    set_levels({cfg_.levels});
   }
 
   /// @brief The torque for state `s` = [angle, angular velocity].
@@ -174,33 +209,20 @@ class PendulumSwingUp {
     return cfg_.energy_gain * (-e) * pump;
   }
 
-  void seed(std::span<const Experience> /*seeds*/) {}
-
-  /// @brief Starts an episode (forgets the carried quantization error).
-  Action first_action(const State& s) {
-    mod_.reset();
-    return act(s, "PendulumSwingUp::first_action");
-  }
-
-  Action next_action(double /*reward*/, const State& s) {
-    return act(s, "PendulumSwingUp::next_action");
-  }
-
-  void last_action(double /*reward*/) {}
-
-  [[nodiscard]] Stats stats() const { return {}; }
-
   [[nodiscard]] const PendulumSwingUpConfig& config() const { return cfg_; }
 
  private:
-  Action act(const State& s, std::string_view where) {
-    detail::check_state(s, 2, where);
+  friend class detail::BaselineAgent<PendulumSwingUp>;
+  static constexpr int kFeatures = 2;
+  static constexpr std::string_view kFirstAction = "PendulumSwingUp::first_action";
+  static constexpr std::string_view kNextAction = "PendulumSwingUp::next_action";
+
+  Action choose(const State& s, detail::LevelModulator& mod) const {
     const double u = torque(s);
-    return mod_.action(std::span<const double>(&u, 1));
+    return mod.action(std::span<const double>(&u, 1));
   }
 
   PendulumSwingUpConfig cfg_;
-  detail::LevelModulator mod_{{}};
 };
 
 /// @brief Parameters of CartPoleSwingUp; the defaults fit data/mujoco/cartpole.xml at 50 Hz.
@@ -235,10 +257,8 @@ struct CartPoleSwingUpConfig {
 ///
 /// @par Thread safety
 /// Single-thread.
-class CartPoleSwingUp {
+class CartPoleSwingUp : public detail::BaselineAgent<CartPoleSwingUp> {
  public:
-  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
-
   /// @throws std::invalid_argument for non-positive physical parameters or no levels.
   explicit CartPoleSwingUp(CartPoleSwingUpConfig cfg = {}) : cfg_(std::move(cfg)) {
     constexpr std::string_view where = "CartPoleSwingUp";
@@ -251,7 +271,7 @@ class CartPoleSwingUp {
       }
     }
     detail::check_levels({cfg_.levels}, 1, where);
-    mod_ = detail::LevelModulator({cfg_.levels});
+    set_levels({cfg_.levels});
   }
 
   /// @brief The force for state `s`.
@@ -270,33 +290,20 @@ class CartPoleSwingUp {
     return cfg_.energy_gain * e * dir - (cfg_.k_centre * x + cfg_.k_centre_velocity * v);
   }
 
-  void seed(std::span<const Experience> /*seeds*/) {}
-
-  /// @brief Starts an episode (forgets the carried quantization error).
-  Action first_action(const State& s) {
-    mod_.reset();
-    return act(s, "CartPoleSwingUp::first_action");
-  }
-
-  Action next_action(double /*reward*/, const State& s) {
-    return act(s, "CartPoleSwingUp::next_action");
-  }
-
-  void last_action(double /*reward*/) {}
-
-  [[nodiscard]] Stats stats() const { return {}; }
-
   [[nodiscard]] const CartPoleSwingUpConfig& config() const { return cfg_; }
 
  private:
-  Action act(const State& s, std::string_view where) {
-    detail::check_state(s, 4, where);
+  friend class detail::BaselineAgent<CartPoleSwingUp>;
+  static constexpr int kFeatures = 4;
+  static constexpr std::string_view kFirstAction = "CartPoleSwingUp::first_action";
+  static constexpr std::string_view kNextAction = "CartPoleSwingUp::next_action";
+
+  Action choose(const State& s, detail::LevelModulator& mod) const {
     const double u = force(s);
-    return mod_.action(std::span<const double>(&u, 1));
+    return mod.action(std::span<const double>(&u, 1));
   }
 
   CartPoleSwingUpConfig cfg_;
-  detail::LevelModulator mod_{{}};
 };
 
 /// @brief Parameters of AcrobotSwingUp; the defaults fit data/mujoco/acrobot.xml at 50 Hz.
@@ -345,10 +352,8 @@ struct AcrobotSwingUpConfig {
 ///
 /// @par Thread safety
 /// Single-thread.
-class AcrobotSwingUp {
+class AcrobotSwingUp : public detail::BaselineAgent<AcrobotSwingUp> {
  public:
-  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
-
   /// @throws std::invalid_argument for non-finite or non-positive physical parameters or no
   /// levels.
   explicit AcrobotSwingUp(AcrobotSwingUpConfig cfg = {}) : cfg_(std::move(cfg)) {
@@ -363,7 +368,7 @@ class AcrobotSwingUp {
       }
     }
     detail::check_levels({cfg_.levels}, 1, where);
-    mod_ = detail::LevelModulator({cfg_.levels});
+    set_levels({cfg_.levels});
   }
 
   /// @brief The mechanical energy of state `s` (J; the shoulder's height is 0).
@@ -414,36 +419,23 @@ class AcrobotSwingUp {
     return -(cfg_.k_elbow * detail::wrap_pi(s[1]) + cfg_.k_elbow_velocity * s[3]);
   }
 
-  void seed(std::span<const Experience> /*seeds*/) {}
-
-  /// @brief Starts an episode (forgets the carried quantization error).
-  Action first_action(const State& s) {
-    mod_.reset();
-    return act(s, "AcrobotSwingUp::first_action");
-  }
-
-  Action next_action(double /*reward*/, const State& s) {
-    return act(s, "AcrobotSwingUp::next_action");
-  }
-
-  void last_action(double /*reward*/) {}
-
-  [[nodiscard]] Stats stats() const { return {}; }
-
   [[nodiscard]] const AcrobotSwingUpConfig& config() const { return cfg_; }
 
  private:
-  Action act(const State& s, std::string_view where) {
-    detail::check_state(s, 4, where);
+  friend class detail::BaselineAgent<AcrobotSwingUp>;
+  static constexpr int kFeatures = 4;
+  static constexpr std::string_view kFirstAction = "AcrobotSwingUp::first_action";
+  static constexpr std::string_view kNextAction = "AcrobotSwingUp::next_action";
+
+  Action choose(const State& s, detail::LevelModulator& mod) const {
     if (!balancing(s)) {
-      mod_.reset();  // the swing-up's torques sit on the levels or need no averaging
+      mod.reset();  // the swing-up's torques sit on the levels or need no averaging
     }
     const double u = torque(s);
-    return mod_.action(std::span<const double>(&u, 1));
+    return mod.action(std::span<const double>(&u, 1));
   }
 
   AcrobotSwingUpConfig cfg_;
-  detail::LevelModulator mod_{{}};
 };
 
 /// @brief Parameters of ReacherPd; the defaults fit data/mujoco/reacher.xml at 50 Hz.
@@ -463,10 +455,8 @@ struct ReacherPdConfig {
 ///
 /// @par Thread safety
 /// Single-thread.
-class ReacherPd {
+class ReacherPd : public detail::BaselineAgent<ReacherPd> {
  public:
-  static constexpr bool kAnswersAtOnce = true;  ///< one control law per call, never blocks
-
   /// @throws std::invalid_argument for non-positive links or levels not for 2 actuators.
   explicit ReacherPd(ReacherPdConfig cfg = {}) : cfg_(std::move(cfg)) {
     if (!(cfg_.upper > 0.0 && cfg_.lower > 0.0 && std::isfinite(cfg_.upper) &&
@@ -476,7 +466,7 @@ class ReacherPd {
                                   std::to_string(cfg_.lower));
     }
     detail::check_levels(cfg_.levels, 2, "ReacherPd");
-    mod_ = detail::LevelModulator(cfg_.levels);
+    set_levels(cfg_.levels);
   }
 
   /// @brief The joint angles that reach the target of `s` (the target clamped into reach).
@@ -502,31 +492,20 @@ class ReacherPd {
             cfg_.kp * detail::wrap_pi(q2 - s[1]) - cfg_.kd * s[3]};
   }
 
-  void seed(std::span<const Experience> /*seeds*/) {}
-
-  /// @brief Starts an episode (forgets the carried quantization error).
-  Action first_action(const State& s) {
-    mod_.reset();
-    return act(s, "ReacherPd::first_action");
-  }
-
-  Action next_action(double /*reward*/, const State& s) { return act(s, "ReacherPd::next_action"); }
-
-  void last_action(double /*reward*/) {}
-
-  [[nodiscard]] Stats stats() const { return {}; }
-
   [[nodiscard]] const ReacherPdConfig& config() const { return cfg_; }
 
  private:
-  Action act(const State& s, std::string_view where) {
-    detail::check_state(s, 6, where);
+  friend class detail::BaselineAgent<ReacherPd>;
+  static constexpr int kFeatures = 6;
+  static constexpr std::string_view kFirstAction = "ReacherPd::first_action";
+  static constexpr std::string_view kNextAction = "ReacherPd::next_action";
+
+  Action choose(const State& s, detail::LevelModulator& mod) const {
     const std::vector<double> u = controls(s);
-    return mod_.action(u);
+    return mod.action(u);
   }
 
   ReacherPdConfig cfg_;
-  detail::LevelModulator mod_{{}};
 };
 
 }  // namespace rtmba
