@@ -44,7 +44,7 @@ import paperstats  # noqa: E402
 FAMILIES = ("rtmba", "rtmba_history", "uct", "qlearner", "mjcontrol")
 LABELS = {
     "rtmba": "RTMBA, real time 50 Hz",
-    "rtmba_history": "RTMBA --history 2, real time 50 Hz",
+    "rtmba_history": "RTMBA --history 2 --history-key none, real time 50 Hz",
     "uct": "Sequential UCT, real time 50 Hz",
     "qlearner": "Q-learning",
     "mjcontrol": "Baseline (mjcontrol)",
@@ -252,7 +252,8 @@ def cmd_faults(args):
     rows = [clean]
     with open(args.out, "w", encoding="utf-8") as f:
         header(f, "MuJoCo pendulum with the faults of a real robot", args, args.provenance)
-        f.write("Faults: --sensor-noise 0.01 (Gaussian, 1 % of each feature's range) --obs-delay 2 "
+        f.write(f"Faults: --sensor-noise {args.noise:g} (Gaussian, {100 * args.noise:g} % of each feature's "
+                "range) --obs-delay 2 "
                 "--drop-rate 0.05 (docs/faults.md), all three at once. The criterion is the clean "
                 f"task's: return >= {threshold:.1f} ({args.fraction:g} of the baseline's mean "
                 "return without faults).\n\n" + TABLE_HEAD + table_line(clean))
@@ -285,8 +286,9 @@ def cmd_faults(args):
         f.write("\n")
         if args.figures:
             os.makedirs(args.figures, exist_ok=True)
-            figure(args.figures, "pendulum_faults", "MuJoCo pendulum: clean and with faults", rows)
-            f.write("Figure: " + paperstats.repo_relative(os.path.join(args.figures, "pendulum_faults.png"))
+            figure(args.figures, args.figure_name,
+                   f"MuJoCo pendulum: clean and with faults (noise {args.noise:g})", rows)
+            f.write("Figure: " + paperstats.repo_relative(os.path.join(args.figures, args.figure_name + ".png"))
                     + "\n")
     write_csv(os.path.splitext(args.out)[0] + ".csv", rows)
 
@@ -305,6 +307,8 @@ def main():
             p.add_argument("--tasks", default="pendulum,cartpole-swingup")
         else:
             p.add_argument("--clean", required=True)
+            p.add_argument("--noise", type=float, default=0.01)
+            p.add_argument("--figure-name", default="pendulum_faults")
     args = ap.parse_args()
     if not 0 < args.fraction <= 1:
         raise SystemExit(f"summary.py: --fraction must be in (0, 1], got {args.fraction}")

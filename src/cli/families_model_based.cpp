@@ -268,13 +268,13 @@ struct ParallelUctChoice : UctChoice {
 struct DelayedUctChoice : UctChoice {
   static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
   static constexpr bool kHistory = true;
-  static constexpr std::array<std::string_view, 11> kOptions{
+  static constexpr std::array<std::string_view, 12> kOptions{
       "--actrate",   "--lambda",         "--max-depth", "--root-tries",
       "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant",
-      "--max-cells", "--max-new-cells",  "--history"};
-  static constexpr std::array<std::string_view, 7> kSettings{
+      "--max-cells", "--max-new-cells",  "--history",   "--history-key"};
+  static constexpr std::array<std::string_view, 8> kSettings{
       "--lambda",         "--max-depth", "--root-tries", "--uct-query",
-      "--initial-values", "--actrate",   "--history"};
+      "--initial-values", "--actrate",   "--history",    "--history-key"};
 };
 
 // Delayed UCT in background threads (the reference's PO_ParallelETUCT).
@@ -322,10 +322,10 @@ TaskDescription history_input_task(const TaskDescription& task, int length) {
 }
 
 // The task of the extended state with --history N: the state, then the last N actions.
-TaskDescription history_task(const TaskDescription& task, int length) {
+TaskDescription history_task(const TaskDescription& task, int length, HistoryKey key) {
   TaskDescription t = task;
   t.bounds = ActionHistory::extended_bounds(task.bounds, length, task.num_actions);
-  t.grid = ActionHistory::extended_grid(task.grid, length, task.num_actions);
+  t.grid = ActionHistory::extended_grid(task.grid, length, task.num_actions, key);
   t.return_bound = on_task_state(task.return_bound, task.num_features());
   return t;
 }
@@ -505,6 +505,16 @@ struct ModelBased {
     }
     // --history N (delayed UCT): the model learns from the state and the last N actions one-hot.
     const int history = planner_takes(cfg, "--history") ? cfg.int32("--history") : 0;
+    const HistoryKey history_key =
+        planner_takes(cfg, "--history-key") && cfg.text("--history-key") == "none"
+            ? HistoryKey::kNone
+            : HistoryKey::kFull;
+    if (history_key == HistoryKey::kNone && cfg.text("--uct-query") == "center") {
+      throw UsageError(
+          "--history-key none with --uct-query center: a cell's centre carries no action "
+          "history when the table does not key on it; query the model at the actual state "
+          "(--uct-query actual)");
+    }
     const TaskDescription model_task = history > 0 ? history_input_task(task, history) : task;
     RewardFunction reward = known ? env.known_reward : RewardFunction{};
     if (history > 0) {
@@ -542,7 +552,8 @@ struct ModelBased {
           settings["agent"]["planner"] = effective_planner(cfg);
           settings["agent"]["gamma"] = cfg.real("--gamma");
           // Delayed UCT plans on the grid of the extended state.
-          const TaskDescription planning = kTakesHistory<PC> ? history_task(task, history) : task;
+          const TaskDescription planning =
+              kTakesHistory<PC> ? history_task(task, history, history_key) : task;
           settings["agent"]["state_space"] = describe(planning.grid);
           write_options(cfg, PC::kSettings, settings["agent"]);
           AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
@@ -813,6 +824,16 @@ std::vector<OptionSpec> model_based_specs() {
                          "multiplies the planning grid by (actions + 1); 0: plain UCT",
                  .default_integer = 0,
                  .limit = limits::kHistory},
+      OptionSpec{.name = "--history-key",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "delayed UCT: what of the --history the planner's value table keys "
+                         "on: full (the state's cell and every remembered action, as the "
+                         "reference; the grid times (actions + 1) per action) or none (the "
+                         "state's cell alone, values averaged over the histories; the model "
+                         "still sees them: for a coarse grid, docs/reference.md#delayed-uct)",
+                 .default_text = "full",
+                 .choices = {"full", "none"}},
       OptionSpec{.name = "--nmodels",
                  .kind = OptionKind::kInt,
                  .group = group,

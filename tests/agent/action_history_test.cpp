@@ -198,6 +198,13 @@ TEST_CASE("action history: the extended state shifts and resets", "[agent][histo
   CHECK(g.size() == 10 * 4 * 4);
   CHECK(g.center(g.index(st(0.55, -1.0, 2.0))) == st(0.55, -1.0, 2.0));
   CHECK(g.index(st(0.55, 0.0, 1.0)) != g.index(st(0.55, 1.0, 0.0)));
+  // Keyed on the state's cell alone: one bin per slot, every history in the same cell.
+  const StateSpace n =
+      ActionHistory::extended_grid(StateSpace({Axis{0.0, 1.0, 10}}), 2, 3, HistoryKey::kNone);
+  REQUIRE(n.num_features() == 3);
+  CHECK(n.size() == 10);
+  CHECK(n.index(st(0.55, -1.0, 2.0)) == n.index(st(0.55, 1.0, 0.0)));
+  CHECK(n.index(st(0.55, 0.0, 0.0)) != n.index(st(0.45, 0.0, 0.0)));
   const FeatureBounds b = ActionHistory::extended_bounds({st(0.0), st(1.0)}, 2, 3);
   CHECK(b.min == st(0.0, -1.0, -1.0));
   CHECK(b.max == st(1.0, 2.0, 2.0));

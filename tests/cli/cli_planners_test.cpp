@@ -138,3 +138,34 @@ TEST_CASE("cli: delayed UCT plans over the extended state, with --history 0 plai
   CHECK(big.exit_code == 2);
   CHECK_THAT(big.err, Catch::Contains("--history is 11, expected a value in [0, 10]"));
 }
+
+TEST_CASE("cli: --history-key none keys the value table on the state's cell alone", "[cli]") {
+  ScratchDir dir("history_key");
+  const std::string common =
+      " --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 --nmodels 1 "
+      "--rollouts 20 --max-depth 10 --episodes 2 --seed 4 --planner delayed-uct --history 2";
+  REQUIRE(dir.run("run" + common + " --out full.jsonl").exit_code == 0);
+  REQUIRE(dir.run("run" + common + " --history-key full --out full2.jsonl").exit_code == 0);
+  CHECK(episode_results(dir.path() / "full2.jsonl") == episode_results(dir.path() / "full.jsonl"));
+  REQUIRE(dir.run("run" + common + " --history-key none --out none.jsonl").exit_code == 0);
+  const auto config = nlohmann::json::parse(read_lines(dir.path() / "none.jsonl").front());
+  const auto& agent = config["settings"]["agent"];
+  CHECK(agent["history"] == 2);
+  CHECK(agent["history_key"] == "none");
+  // Each slot's axis is one bin: the table's cells are the car's 4^4.
+  REQUIRE(agent["state_space"].size() == 6);
+  CHECK(agent["state_space"][4] == nlohmann::json{{"lo", -1.5}, {"hi", 4.5}, {"bins", 1}});
+  CHECK(agent["state_space"][5] == nlohmann::json{{"lo", -1.5}, {"hi", 4.5}, {"bins", 1}});
+  CHECK(episode_results(dir.path() / "none.jsonl") != episode_results(dir.path() / "full.jsonl"));
+
+  const CliResult center = dir.run("run" + common + " --history-key none --uct-query center");
+  CHECK(center.exit_code == 2);
+  CHECK_THAT(center.err, Catch::Contains("--history-key none with --uct-query center"));
+  const CliResult bad = dir.run("run" + common + " --history-key some");
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Contains("--history-key"));
+  const CliResult plain =
+      dir.run("run --agent texplore --env mcar --planner uct --history-key none");
+  CHECK(plain.exit_code == 2);
+  CHECK_THAT(plain.err, Catch::Contains("--history-key applies only"));
+}

@@ -40,6 +40,15 @@
 
 namespace rtmba {
 
+/// @brief What of the action history the planner's value table keys on
+/// (ActionHistory::extended_grid()).
+enum class HistoryKey {
+  /// @brief The cell of the state and every slot's action (the reference's PO_ETUCT).
+  kFull,
+  /// @brief The cell of the state alone: the history is the model's input only.
+  kNone,
+};
+
 /// @brief The last `length` actions of an episode, oldest first, and the states extended with
 /// them.
 ///
@@ -159,19 +168,28 @@ class ActionHistory {
     return {append(b.min, length * num_actions, 0.0), append(b.max, length * num_actions, 1.0)};
   }
 
-  /// @brief The planning grid of the extended state: `grid`'s axes, then one axis per slot with
-  /// a bin for each action and one for the empty slot (bins centred on -1, 0, ..., |A| - 1).
+  /// @brief The planning grid of the extended state: `grid`'s axes, then one axis per slot.
+  ///
+  /// With HistoryKey::kFull (the reference's PO_ETUCT) a slot's axis has a bin for each action
+  /// and one for the empty slot (bins centred on -1, 0, ..., |A| - 1), so the value table keys
+  /// on the cell of s and the action sequence. With HistoryKey::kNone each slot's axis is one
+  /// bin: the table keys on the cell of s alone, its values averaged over the histories, while
+  /// the model still sees the history (docs/reference.md#delayed-uct). A one-bin axis's centre
+  /// is no action, so plan on such a grid from the actual states (UCTConfig's defaults,
+  /// RolloutState::kActual and QueryPoint::kActual), not from cell centres.
   /// @throws std::invalid_argument if the grid gets more than 2^40 cells or kMaxFeatures axes.
   [[nodiscard]] static StateSpace extended_grid(const StateSpace& grid,
                                                 int length,
-                                                int num_actions) {
+                                                int num_actions,
+                                                HistoryKey key = HistoryKey::kFull) {
     std::vector<Axis> axes;
     axes.reserve(static_cast<std::size_t>(grid.num_features()) + static_cast<std::size_t>(length));
     for (int i = 0; i < grid.num_features(); ++i) {
       axes.push_back(grid.axis(i));
     }
+    const int bins = key == HistoryKey::kFull ? num_actions + 1 : 1;
     for (int i = 0; i < length; ++i) {
-      axes.push_back(Axis{kNoAction - 0.5, num_actions - 0.5, num_actions + 1});
+      axes.push_back(Axis{kNoAction - 0.5, num_actions - 0.5, bins});
     }
     return StateSpace(std::move(axes));
   }
