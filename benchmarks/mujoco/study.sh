@@ -22,8 +22,8 @@
 #   --faults       the faults study instead: the pendulum with --sensor-noise F --obs-delay 2
 #                  --drop-rate 0.05 (docs/faults.md), RTMBA with and without --history 2
 #                  --history-key none --planner delayed-parallel-uct, and the baseline under
-#                  the same faults; runs in OUT_DIR/faults_runs/, summary OUT_DIR/faults.md
-#                  (against the clean runs of OUT_DIR/runs/ when they are there); with a
+#                  the same faults, and both clean beside them (the criterion and the clean
+#                  episodes); runs in OUT_DIR/faults_runs/, summary OUT_DIR/faults.md; with a
 #                  --noise other than 0.01, OUT_DIR/faults_noise<F>_runs/ and faults_noise<F>.md
 #   --noise        the faults study's sensor noise, a fraction of each feature's range in
 #                  [0, 1], default 0.01 (0.001: about a 12-bit angle encoder's, docs/faults.md)
@@ -89,7 +89,10 @@ LOAD_BEFORE="$(load_avg)"
 if [[ ${FAULTS} -eq 1 ]]; then
   TASK_LIST=(pendulum)
   begin_figure "faults${FAULT_TAG}_runs"
-  # The real-time series first, one at a time; the baseline under lockstep last.
+  # The real-time series first, one at a time (the clean RTMBA beside the faulty ones, under
+  # the same load and commit); the baselines under lockstep last.
+  run_series pendulum/rtmba_clean "${EPISODES}" --episode-seconds 10 -- \
+    --agent texplore --env mujoco-pendulum "${RT[@]}"
   run_series pendulum/rtmba "${EPISODES}" --episode-seconds 10 -- \
     --agent texplore --env mujoco-pendulum "${RT[@]}" "${FAULT_ARGS[@]}"
   run_series pendulum/rtmba_history "${EPISODES}" --episode-seconds 10 -- \
@@ -97,6 +100,8 @@ if [[ ${FAULTS} -eq 1 ]]; then
     --env mujoco-pendulum "${RT[@]}" "${FAULT_ARGS[@]}"
   run_series pendulum/mjcontrol "${EPISODES}" --episode-seconds 0.01 -- \
     --agent mjcontrol --env mujoco-pendulum "${LS[@]}" "${FAULT_ARGS[@]}"
+  run_series pendulum/mjcontrol_clean "${EPISODES}" --episode-seconds 0.01 -- \
+    --agent mjcontrol --env mujoco-pendulum "${LS[@]}"
 else
   begin_figure runs
   for t in "${TASK_LIST[@]}"; do

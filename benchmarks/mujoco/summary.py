@@ -241,17 +241,24 @@ def cmd_table(args):
 
 
 def cmd_faults(args):
-    clean_base = load(args.clean, "pendulum", "mjcontrol")
-    clean_rtmba = load(args.clean, "pendulum", "rtmba")
+    # The clean series run beside the faulty ones (study.sh --faults), else the clean study's.
+    clean_base = load(args.runs, "pendulum", "mjcontrol_clean")
+    clean_rtmba = load(args.runs, "pendulum", "rtmba_clean")
+    where = args.runs + "/pendulum/{mjcontrol,rtmba}_clean"
     if clean_base is None or clean_rtmba is None:
-        raise SystemExit(f"summary.py: the clean runs {args.clean}/pendulum/{{mjcontrol,rtmba}}.t*.jsonl are missing")
+        clean_base = load(args.clean, "pendulum", "mjcontrol")
+        clean_rtmba = load(args.clean, "pendulum", "rtmba")
+        where = args.clean + "/pendulum/{mjcontrol,rtmba}"
+    if clean_base is None or clean_rtmba is None:
+        raise SystemExit(f"summary.py: the clean runs {where}.t*.jsonl are missing")
     threshold = args.fraction * baseline_return(clean_base)
     clean = row_of("pendulum", "rtmba", clean_rtmba, threshold)
     clean["threshold"] = threshold
-    clean["label"] = "RTMBA, no faults (the clean study)"
+    clean["label"] = "RTMBA, no faults"
     rows = [clean]
     with open(args.out, "w", encoding="utf-8") as f:
         header(f, "MuJoCo pendulum with the faults of a real robot", args, args.provenance)
+        f.write(f"Clean runs: {paperstats.repo_relative(where)}.t*.jsonl.\n\n")
         f.write(f"Faults: --sensor-noise {args.noise:g} (Gaussian, {100 * args.noise:g} % of each feature's "
                 "range) --obs-delay 2 "
                 "--drop-rate 0.05 (docs/faults.md), all three at once. The criterion is the clean "
