@@ -109,9 +109,12 @@ def main():
         zax.set_ylabel(args.ylabel)
         zax.set_title(f"zoom: episodes 1-{zoom[0]:g}, reward >= {zoom[1]:g}", fontsize=11)
         zax.grid(True, alpha=0.3)
-    fig.legend(*ax.get_legend_handles_labels(), fontsize=9, loc="lower center",
-               ncol=min(4, len(series)), frameon=False)
-    rows_of_legend = (len(series) + 3) // 4
+    handles, labels = ax.get_legend_handles_labels()
+    # four entries a row, two when one is too long for a quarter of the figure's width
+    per_row = 4 if max((len(x) for x in labels), default=0) <= 40 else 2
+    fig.legend(handles, labels, fontsize=9, loc="lower center",
+               ncol=min(per_row, len(series)), frameon=False)
+    rows_of_legend = (len(series) + per_row - 1) // per_row
     fig.tight_layout(rect=(0, 0.045 * rows_of_legend + 0.02, 1, 1))
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     fig.savefig(args.out)
