@@ -17,7 +17,7 @@
 #   --uct-episodes episodes of sequential UCT per trial, default 6 (it learns little in them
 #                  and costs real time like RTMBA)
 #   --tasks        of pendulum, cartpole-swingup, cartpole (the balance task; 20-s episodes),
-#                  acrobot (20-s episodes);
+#                  acrobot (20-s episodes), reacher (5-s episodes);
 #                  default pendulum,cartpole-swingup
 #   --faults       the faults study instead: the pendulum with --sensor-noise F --obs-delay 2
 #                  --drop-rate 0.05 (docs/faults.md), RTMBA with and without --history 2
@@ -76,14 +76,22 @@ FAULT_TAG=""
 [[ "${NOISE}" == 0.01 ]] || FAULT_TAG="_noise${NOISE}"
 IFS=, read -r -a TASK_LIST <<<"${TASKS}"
 for t in "${TASK_LIST[@]}"; do
-  [[ " pendulum cartpole-swingup cartpole acrobot " == *" ${t} "* ]] ||
-    { echo "error: --tasks: unknown task '${t}' (expected pendulum, cartpole-swingup, cartpole, acrobot)" >&2; exit 2; }
+  [[ " pendulum cartpole-swingup cartpole acrobot reacher " == *" ${t} "* ]] ||
+    { echo "error: --tasks: unknown task '${t}' (expected pendulum, cartpole-swingup, cartpole, acrobot, reacher)" >&2; exit 2; }
 done
 
 RT=(--clock realtime)
 LS=(--clock lockstep)
 FAULT_ARGS=(--sensor-noise "${NOISE}" --obs-delay 2 --drop-rate 0.05)
 load_avg() { cut -d' ' -f1-3 /proc/loadavg; }
+# task_seconds TASK: the task's episode in seconds (its description's max_steps at 50 Hz).
+task_seconds() {
+  case "$1" in
+    cartpole|acrobot) echo 20 ;;
+    reacher) echo 5 ;;
+    *) echo 10 ;;
+  esac
+}
 LOAD_BEFORE="$(load_avg)"
 
 if [[ ${FAULTS} -eq 1 ]]; then
@@ -105,12 +113,12 @@ if [[ ${FAULTS} -eq 1 ]]; then
 else
   begin_figure runs
   for t in "${TASK_LIST[@]}"; do
-    secs=10; [[ "${t}" != cartpole && "${t}" != acrobot ]] || secs=20
+    secs="$(task_seconds "${t}")"
     run_series "${t}/rtmba" "${EPISODES}" --episode-seconds "${secs}" -- \
       --agent texplore --env "mujoco-${t}" "${RT[@]}"
   done
   for t in "${TASK_LIST[@]}"; do
-    secs=10; [[ "${t}" != cartpole && "${t}" != acrobot ]] || secs=20
+    secs="$(task_seconds "${t}")"
     run_series "${t}/uct" "${UCT_EPISODES}" --episode-seconds "${secs}" -- \
       --agent texplore --planner uct --actrate 50 --env "mujoco-${t}" "${RT[@]}"
     run_series "${t}/qlearner" "${EPISODES}" --episode-seconds 0.01 -- \

@@ -54,13 +54,19 @@ TASK_TITLES = {
     "cartpole-swingup": "MuJoCo cart-pole swing-up (mujoco-cartpole-swingup)",
     "cartpole": "MuJoCo cart-pole balance (mujoco-cartpole)",
     "acrobot": "MuJoCo acrobot swing-up (mujoco-acrobot)",
+    "reacher": "MuJoCo reacher (mujoco-reacher)",
 }
-# The return of doing nothing where it is not about 0: the acrobot's reward 0.5 + 0.125 (tip
-# height) pays an arm left hanging (tip at 0.5 m) 0.5625 per step, 562.5 per 1000-step episode.
-# The criterion there is this floor plus FRACTION of the baseline's gain over it.
-TASK_FLOORS = {"acrobot": 562.5}
+# The return of doing nothing where it is not about 0, and what doing nothing is. The criterion
+# there is this floor plus FRACTION of the baseline's gain over it.
+# - The acrobot's reward 0.5 + 0.125 (tip height) pays an arm left hanging (tip at 0.5 m) 0.5625
+#   per step, 562.5 per 1000-step episode.
+# - The reacher's -(distance to the target) over 250 steps with both torques 0 (action 4) from
+#   its random starts: -42.7 (mean of 200 episodes, seeds 1-200, standard error 1.4; Python:
+#   rtmba.make_env("mujoco-reacher"), reset(seed=k), step(4) to the end).
+TASK_FLOORS = {"acrobot": 562.5, "reacher": -42.7}
+TASK_FLOOR_TEXT = {"acrobot": "the arm left hanging", "reacher": "the arm held still"}
 # The episode's length where it is not 10 s (500 steps at 50 Hz).
-TASK_SECONDS = {"cartpole": 20, "acrobot": 20}
+TASK_SECONDS = {"cartpole": 20, "acrobot": 20, "reacher": 5}
 PILCO_SECONDS = 20
 
 
@@ -220,7 +226,7 @@ def cmd_table(args):
             b = baseline_return(base)
             floor = TASK_FLOORS.get(task, 0.0)
             threshold = floor + args.fraction * (b - floor)
-            floor_text = f" (the arm left hanging earns {floor:g})" if floor else ""
+            floor_text = f" ({TASK_FLOOR_TEXT[task]} earns {floor:g})" if floor else ""
             f.write(f"## {TASK_TITLES.get(task, task)}\n\nBaseline mean return {b:.1f}{floor_text}; "
                     f"criterion: return >= {threshold:.1f}.\n\n" + TABLE_HEAD)
             task_rows = []
