@@ -111,7 +111,7 @@ def main():
         zax.grid(True, alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
     # four entries a row, two when one is too long for a quarter of the figure's width
-    per_row = 4 if max((len(x) for x in labels), default=0) <= 40 else 2
+    per_row = 4 if max((len(x) for x in labels), default=0) <= 50 else 2
     fig.legend(handles, labels, fontsize=9, loc="lower center",
                ncol=min(per_row, len(series)), frameon=False)
     rows_of_legend = (len(series) + per_row - 1) // per_row
