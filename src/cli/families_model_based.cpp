@@ -819,9 +819,11 @@ std::vector<OptionSpec> model_based_specs() {
       OptionSpec{.name = "--history",
                  .kind = OptionKind::kInt,
                  .group = group,
-                 .help = "delayed UCT: the last N actions become part of the planner's state "
-                         "and the model's input (for actuator lag or observation delay); each "
-                         "multiplies the planning grid by (actions + 1); 0: plain UCT",
+                 .help =
+                     "delayed UCT: the last N actions become part of the planner's state "
+                     "and the model's input (for actuator lag or observation delay); each "
+                     "multiplies the planning grid by (actions + 1) unless --history-key none; 0: "
+                     "plain UCT",
                  .default_integer = 0,
                  .limit = limits::kHistory},
       OptionSpec{.name = "--history-key",
