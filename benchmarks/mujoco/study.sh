@@ -84,13 +84,12 @@ RT=(--clock realtime)
 LS=(--clock lockstep)
 FAULT_ARGS=(--sensor-noise "${NOISE}" --obs-delay 2 --drop-rate 0.05)
 load_avg() { cut -d' ' -f1-3 /proc/loadavg; }
-# task_seconds TASK: the task's episode in seconds (its description's max_steps at 50 Hz).
+# task_seconds TASK: the task's episode in seconds, its description's max_steps / control_hz
+# (data/mujoco/<task>.json, the dash an underscore).
 task_seconds() {
-  case "$1" in
-    cartpole|acrobot) echo 20 ;;
-    reacher) echo 5 ;;
-    *) echo 10 ;;
-  esac
+  python3 -c 'import json, sys
+d = json.load(open(sys.argv[1], encoding="utf-8"))
+print("%g" % (d["max_steps"] / d["control_hz"]))' "${ROOT}/data/mujoco/${1//-/_}.json"
 }
 LOAD_BEFORE="$(load_avg)"
 

@@ -30,6 +30,7 @@ interaction are the steps of the episodes up to and including that one over the 
 import argparse
 import csv
 import glob
+import json
 import math
 import os
 import statistics
@@ -65,8 +66,17 @@ TASK_TITLES = {
 #   rtmba.make_env("mujoco-reacher"), reset(seed=k), step(4) to the end).
 TASK_FLOORS = {"acrobot": 562.5, "reacher": -42.7}
 TASK_FLOOR_TEXT = {"acrobot": "the arm left hanging", "reacher": "the arm held still"}
-# The episode's length where it is not 10 s (500 steps at 50 Hz).
-TASK_SECONDS = {"cartpole": 20, "acrobot": 20, "reacher": 5}
+DESCRIPTIONS = os.path.join(HERE, "..", "..", "data", "mujoco")
+
+
+def task_seconds(task):
+    """The task's episode in seconds: its description's max_steps / control_hz."""
+    path = os.path.join(DESCRIPTIONS, task.replace("-", "_") + ".json")
+    with open(path, encoding="utf-8") as f:
+        d = json.load(f)
+    return d["max_steps"] / d["control_hz"]
+
+
 PILCO_SECONDS = 20
 
 
@@ -191,7 +201,7 @@ def figure(figures, name, title, rows):
     os.makedirs(figures, exist_ok=True)
     cmd = [sys.executable, os.path.join(PAPER, "plot.py"), "--out",
            os.path.join(figures, f"{name}.png"), "--window", "1", "--title", title,
-           "--ylabel", f"Return per {TASK_SECONDS.get(name, 10)}-s episode"]
+           "--ylabel", f"Return per {task_seconds(name):g}-s episode"]
     for r in rows:
         cmd += ["--series", f"{r['label']}={r['pattern']}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
