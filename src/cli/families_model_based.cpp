@@ -41,7 +41,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 18> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 19> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -52,6 +52,11 @@ const std::array<std::pair<std::string_view, Into>, 18> kTexploreFields{{
      [](const RunConfig& c, TexploreOptions& o) {
        o.uct.query =
            c.text("--uct-query") == "center" ? QueryPoint::kCellCenter : QueryPoint::kActual;
+     }},
+    {"--out-of-bounds",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.uct.out_of_bounds =
+           c.text("--out-of-bounds") == "clamp" ? OutOfBounds::kClamp : OutOfBounds::kSelfLoop;
      }},
     {"--initial-values",
      [](const RunConfig& c, TexploreOptions& o) {
@@ -231,12 +236,14 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 10> kOptions{
-      "--actrate",        "--lambda",   "--max-depth",    "--root-tries", "--uct-query",
-      "--initial-values", "--rollouts", "--ucb-constant", "--max-cells",  "--max-new-cells"};
+  static constexpr std::array<std::string_view, 11> kOptions{
+      "--actrate",      "--lambda",        "--max-depth",      "--root-tries",
+      "--uct-query",    "--out-of-bounds", "--initial-values", "--rollouts",
+      "--ucb-constant", "--max-cells",     "--max-new-cells"};
   // --rollouts is the budget's (budget()); the constant is derived unless given.
-  static constexpr std::array<std::string_view, 6> kSettings{
-      "--lambda", "--max-depth", "--root-tries", "--uct-query", "--initial-values", "--actrate"};
+  static constexpr std::array<std::string_view, 7> kSettings{
+      "--lambda",        "--max-depth",      "--root-tries", "--uct-query",
+      "--out-of-bounds", "--initial-values", "--actrate"};
 
   template <Model M>
   static UCT<M> make(const RunConfig& cfg, const TaskDescription& task, std::uint64_t seed) {
@@ -268,12 +275,12 @@ struct ParallelUctChoice : UctChoice {
 struct DelayedUctChoice : UctChoice {
   static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
   static constexpr bool kHistory = true;
-  static constexpr std::array<std::string_view, 12> kOptions{
-      "--actrate",   "--lambda",         "--max-depth", "--root-tries",
-      "--uct-query", "--initial-values", "--rollouts",  "--ucb-constant",
-      "--max-cells", "--max-new-cells",  "--history",   "--history-key"};
-  static constexpr std::array<std::string_view, 8> kSettings{
-      "--lambda",         "--max-depth", "--root-tries", "--uct-query",
+  static constexpr std::array<std::string_view, 13> kOptions{
+      "--actrate",       "--lambda",         "--max-depth",  "--root-tries",   "--uct-query",
+      "--out-of-bounds", "--initial-values", "--rollouts",   "--ucb-constant", "--max-cells",
+      "--max-new-cells", "--history",        "--history-key"};
+  static constexpr std::array<std::string_view, 9> kSettings{
+      "--lambda",         "--max-depth", "--root-tries", "--uct-query",  "--out-of-bounds",
       "--initial-values", "--actrate",   "--history",    "--history-key"};
 };
 
@@ -800,6 +807,19 @@ std::vector<OptionSpec> model_based_specs() {
                          "up to half a cell, which on a coarse --nstates grid stops learning)",
                  .default_text = "actual",
                  .choices = {"actual", "center"},
+                 .study = true},
+      OptionSpec{.name = "--out-of-bounds",
+                 .kind = OptionKind::kText,
+                 .group = group,
+                 .help = "what UCT's rollouts do with a predicted state outside the task's "
+                         "bounds: selfloop (beyond them by more than a bin, the rollout stays "
+                         "where it was, as the reference; a model that has not yet seen the edge "
+                         "of the state space, such as Mountain Car's left wall, predicts states "
+                         "beyond it, and the self-loop's reward per step to the depth limit "
+                         "keeps the agent away from the edge) or clamp (each feature clamped to "
+                         "its bounds: the rollout stops at the edge and goes on from there)",
+                 .default_text = "selfloop",
+                 .choices = {"selfloop", "clamp"},
                  .study = true},
       OptionSpec{.name = "--initial-values",
                  .kind = OptionKind::kText,

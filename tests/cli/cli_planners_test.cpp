@@ -89,14 +89,17 @@ std::vector<nlohmann::json> episode_results(const std::filesystem::path& file) {
   return out;
 }
 
+// The car at 2 Hz (20-step episodes) on a coarse grid, with an iteration budget: the delayed-UCT
+// runs' common options.
+constexpr const char* kSmallCar =
+    " --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 --nmodels 1 "
+    "--rollouts 20 --max-depth 10 --episodes 2 --seed 4";
+
 }  // namespace
 
 TEST_CASE("cli: delayed UCT plans over the extended state, with --history 0 plain UCT", "[cli]") {
   ScratchDir dir("delayed_uct");
-  // The car at 2 Hz: 20-step episodes.
-  const std::string common =
-      " --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 --nmodels 1 "
-      "--rollouts 20 --max-depth 10 --episodes 2 --seed 4";
+  const std::string common = kSmallCar;
   REQUIRE(dir.run("run --planner uct" + common + " --out plain.jsonl").exit_code == 0);
   REQUIRE(
       dir.run("run --planner delayed-uct --history 0" + common + " --out zero.jsonl").exit_code ==
@@ -141,9 +144,7 @@ TEST_CASE("cli: delayed UCT plans over the extended state, with --history 0 plai
 
 TEST_CASE("cli: --history-key none keys the value table on the state's cell alone", "[cli]") {
   ScratchDir dir("history_key");
-  const std::string common =
-      " --agent texplore --env carrandom --hz 2 --clock lockstep --nstates 4 --nmodels 1 "
-      "--rollouts 20 --max-depth 10 --episodes 2 --seed 4 --planner delayed-uct --history 2";
+  const std::string common = std::string(kSmallCar) + " --planner delayed-uct --history 2";
   REQUIRE(dir.run("run" + common + " --out full.jsonl").exit_code == 0);
   REQUIRE(dir.run("run" + common + " --history-key full --out full2.jsonl").exit_code == 0);
   CHECK(episode_results(dir.path() / "full2.jsonl") == episode_results(dir.path() / "full.jsonl"));
@@ -168,4 +169,27 @@ TEST_CASE("cli: --history-key none keys the value table on the state's cell alon
       dir.run("run --agent texplore --env mcar --planner uct --history-key none");
   CHECK(plain.exit_code == 2);
   CHECK_THAT(plain.err, Catch::Contains("--history-key applies only"));
+}
+
+TEST_CASE("cli: --out-of-bounds clamp clamps UCT's rollouts to the bounds, recorded", "[cli]") {
+  ScratchDir dir("out_of_bounds");
+  const std::string common =
+      " --agent texplore --env mcar --deterministic --planner uct --clock lockstep --rollouts 30 "
+      "--max-depth 20 --episodes 1 --seed 5";
+  REQUIRE(dir.run("run" + common + " --out loop.jsonl").exit_code == 0);
+  const auto loop = nlohmann::json::parse(read_lines(dir.path() / "loop.jsonl").front());
+  CHECK(loop["out_of_bounds"] == "selfloop");
+  CHECK(loop["settings"]["agent"]["out_of_bounds"] == "selfloop");
+  REQUIRE(dir.run("run" + common + " --out-of-bounds clamp --out clamp.jsonl").exit_code == 0);
+  const auto clamp = nlohmann::json::parse(read_lines(dir.path() / "clamp.jsonl").front());
+  CHECK(clamp["out_of_bounds"] == "clamp");
+  CHECK(clamp["settings"]["agent"]["out_of_bounds"] == "clamp");
+  CHECK(episode_results(dir.path() / "clamp.jsonl") != episode_results(dir.path() / "loop.jsonl"));
+
+  const CliResult bad = dir.run("run" + common + " --out-of-bounds wrap");
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Contains("--out-of-bounds"));
+  const CliResult vi = dir.run("run --agent rmax --env mcar --out-of-bounds clamp");
+  CHECK(vi.exit_code == 2);
+  CHECK_THAT(vi.err, Catch::Contains("--out-of-bounds applies only"));
 }

@@ -128,6 +128,41 @@ struct CentreAliasModel {
 
 static_assert(Model<CentreAliasModel>);
 
+// One action over [0, 2) (cells of width 1) with a wall at 0: a state below 0.1 ends the episode
+// with reward 1; any other moves 2.5 to the left, beyond the wall by more than the one-bin margin,
+// with reward 0 (a model that has not seen the wall and extrapolates through it).
+struct ThroughWallModel {
+  static constexpr int kActions = 1;
+
+  static StateSpace space() { return StateSpace({Axis{0.0, 2.0, 2}}); }
+
+  static RewardRange rewards() { return {0.0, 1.0}; }
+
+  bool update(std::span<const Experience>) { return false; }
+
+  Prediction predict(const State& s, Action) const {
+    Prediction p;
+    if (s[0] < 0.1) {
+      p.termination = 1.0;
+      p.reward = 1.0;
+    } else {
+      p.outcomes.push_back({st(s[0] - 2.5), 1.0});
+    }
+    return p;
+  }
+
+  Outcome sample(const State& s, Action, Rng&) const {
+    if (s[0] < 0.1) {
+      return {s, 1.0, true};
+    }
+    return {st(s[0] - 2.5), 0.0, false};
+  }
+
+  Stats stats() const { return {}; }
+};
+
+static_assert(Model<ThroughWallModel>);
+
 // A model whose samples are NaN, to check that a bad sample is refused.
 struct NaNModel : HalfStepModel {
   Outcome sample(const State&, Action, Rng&) const {
@@ -266,6 +301,31 @@ TEST_CASE("UCT: the depth limit bootstraps from max Q after max_depth + 1 steps"
   CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
   CHECK(uct.value(st(0.5), 0) == Approx(alpha * (0.5 + 0.9 * ret1)).epsilon(1e-12));
   CHECK(uct.value(st(2.5), 0) == 0.0);
+}
+
+TEST_CASE("UCT: a state beyond the bounds is a self-loop, or with kClamp is clamped to them",
+          "[planner][uct]") {
+  CHECK(UCTConfig{}.out_of_bounds == OutOfBounds::kSelfLoop);
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.max_depth = 3;
+  auto loop = planner_for(ThroughWallModel{}, cfg);
+  cfg.out_of_bounds = OutOfBounds::kClamp;
+  auto clamp = planner_for(ThroughWallModel{}, cfg);
+  Rng rng = make_rng(1);
+  loop.plan_step(st(1.2), rng);
+  clamp.plan_step(st(1.2), rng);
+  // The self-loop stays at 1.2 (cell 1) for max_depth + 1 = 4 steps of reward 0 and never
+  // reaches the wall's cell.
+  CHECK(loop.stats().at("rollout_steps") == 4.0);
+  CHECK(loop.value(st(1.2), 0) == 0.0);
+  CHECK(loop.value(st(0.0), 0) == 0.0);  // untouched
+  // Clamped, -1.3 becomes 0: cell 1 (reward 0), then the wall's cell ends with reward 1.
+  const double alpha = 10.0 / 11.0;
+  CHECK(clamp.stats().at("rollout_steps") == 2.0);
+  CHECK(clamp.visits(st(0.0)) == loop.visits(st(0.0)) + 1);
+  CHECK(clamp.value(st(0.0), 0) == Approx(alpha).epsilon(1e-12));
+  CHECK(clamp.value(st(1.2), 0) == Approx(alpha * 0.9).epsilon(1e-12));
 }
 
 TEST_CASE("UCT: a state prior starts untouched cells at its value and the leaf bootstraps from it",

@@ -64,6 +64,19 @@ enum class QueryPoint {
   kActual,
 };
 
+/// @brief What a rollout does with a predicted next state outside the state space's bounds.
+enum class OutOfBounds {
+  /// @brief Beyond the bounds by more than UCTConfig::bounds_margin_bins bin widths on any
+  /// feature, the rollout stays where it was (a self-loop), as the reference. A model that has
+  /// never seen the edge of the state space (Mountain Car's left wall) predicts states beyond
+  /// it, and the self-loop then costs a reward per step to the depth limit, so the planner
+  /// learns to keep away from the edge whatever is there.
+  kSelfLoop,
+  /// @brief Every feature is clamped to its bounds (the bounds are the task's: no state lies
+  /// outside them), so a rollout that runs into the edge stops at it and goes on from there.
+  kClamp,
+};
+
 /// @brief Parameters of UCT (defaults: the reference, docs/reference.md#uct).
 struct UCTConfig {
   /// @brief The discount factor; below 1 unless ucb_constant is given.
@@ -115,6 +128,8 @@ struct UCTConfig {
   /// @brief A simulated state outside the bounds by more than this many bin widths on any
   /// feature is replaced by the current state (a self-loop; reference ParallelETUCT: one width).
   double bounds_margin_bins = 1.0;
+  /// @brief What a rollout does with a predicted state outside the bounds.
+  OutOfBounds out_of_bounds = OutOfBounds::kSelfLoop;
   /// @brief plan() with a budget that sets neither limit plans this long (reference MAX_TIME:
   /// 1/actrate = 0.1 s).
   std::chrono::nanoseconds default_plan_time = std::chrono::milliseconds(100);
@@ -420,6 +435,15 @@ class UCT : public detail::GridPlanner<M> {
     s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
   }
 
+  // Clamps every feature of `s` to the state space's bounds.
+  void clamp_to_bounds(State& s) const {
+    const StateSpace& sp = this->space();
+    for (int i = 0; i < sp.num_features(); ++i) {
+      const Axis& ax = sp.axis(i);
+      s[i] = std::clamp(s[i], ax.lo, ax.hi);
+    }
+  }
+
   // UCTConfig::state_prior with its values clamped to limits::kInitialValue (empty stays empty).
   [[nodiscard]] static std::function<double(const State&)> clamped_prior(
       std::function<double(const State&)> prior) {
@@ -540,7 +564,9 @@ class UCT : public detail::GridPlanner<M> {
       detail::check_state(o.next, this->num_features(), "UCT::plan_step");
       State next =
           discrete || cfg_.query == QueryPoint::kActual ? o.next : State(x + (o.next - query));
-      if (!in_bounds(next)) {
+      if (cfg_.out_of_bounds == OutOfBounds::kClamp) {
+        clamp_to_bounds(next);
+      } else if (!in_bounds(next)) {
         next = x;  // as the reference: a state far out of bounds is a self-loop
       }
       path.push_back(Step{cell, a, false, first, o.reward});
