@@ -9,7 +9,7 @@
 //
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
-//             [--new-cells B] [--preset many-features|paper]
+//             [--new-cells B] [--preset many-features|paper] [--out-of-bounds selfloop|clamp]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
 // (default: default_grid_bins(2J)); new-cells: UCTConfig::max_new_cells (default: the
@@ -56,6 +56,7 @@ struct Args {
   int depth = -1;
   int new_cells = -1;  // -1: the preset's
   std::string preset = "many-features";
+  bool clamp = false;  // --out-of-bounds clamp
 };
 
 long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
@@ -108,6 +109,11 @@ Args parse(int argc, char** argv) {
       a.preset = v;
     } else if (flag == "--new-cells") {
       a.new_cells = static_cast<int>(to_int(flag, v, 0, 1000000));
+    } else if (flag == "--out-of-bounds") {
+      if (v != "selfloop" && v != "clamp") {
+        throw std::invalid_argument("--out-of-bounds is " + v + ", expected selfloop or clamp");
+      }
+      a.clamp = v == "clamp";
     } else if (flag == "--depth") {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
     } else {
@@ -145,10 +151,10 @@ int run(const Args& a) {
   const int bins = a.bins > 0 ? a.bins : rtmba::default_grid_bins(nf);
   std::printf(
       "# preset=%s mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g "
-      "rollouts=%lld max_cells=%lld new_cells=%d\n",
+      "rollouts=%lld max_cells=%lld new_cells=%d out_of_bounds=%s\n",
       a.preset.c_str(), a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
       static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
-      static_cast<long long>(a.max_cells), a.new_cells);
+      static_cast<long long>(a.max_cells), a.new_cells, a.clamp ? "clamp" : "selfloop");
   if (a.mode == "heuristic") {
     for (int e = 0; e < a.episodes; ++e) {
       env.reset();
@@ -172,6 +178,9 @@ int run(const Args& a) {
     }
     if (a.new_cells >= 0) {
       o.uct.max_new_cells = a.new_cells;
+    }
+    if (a.clamp) {
+      o.uct.out_of_bounds = rtmba::OutOfBounds::kClamp;
     }
     if (a.mode == "threaded") {
       auto agent = rtmba::make_texplore_threaded(task, o);

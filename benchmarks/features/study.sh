@@ -2,15 +2,16 @@
 # The many-features study (docs/models.md#many-features): the threaded TEXPLORE agent at 20 Hz
 # real time (TexploreOptions::many_features()) on the planar arm with 3, 5 and 7 joints (6, 10
 # and 14 features), 30 episodes per seed, one run at a time, and the heuristic controller; writes
-# benchmarks/features/results/learning/<joints>_<seed>.tsv, heuristic_<joints>.tsv and
-# summary.md (benchmarks/features/summary.py, over every run in the directory).
+# <joints>_<seed>.tsv, heuristic_<joints>.tsv and summary.md in the output directory
+# (benchmarks/features/summary.py, over every run in the directory).
 #   benchmarks/features/study.sh [build dir, default build/release] [runs, "J:SEED ...",
 #                                 default "3:1 3:2 3:3 5:1 5:2 5:3 7:1 7:2 7:3"]
+#                                [output dir, default benchmarks/features/results/learning]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 build="${1:-build/release}"
 runs="${2:-3:1 3:2 3:3 5:1 5:2 5:3 7:1 7:2 7:3}"
-out="$here/results/learning"
+out="${3:-$here/results/learning}"
 mkdir -p "$out"
 bin="$build/bench/features_arm_study"
 for run in $runs; do
