@@ -139,11 +139,6 @@ Trial build_saved_policy(const RunConfig& cfg,
                      "', expected a learning agent (" + join(registry.family_names(), ", ") +
                      " but savedpolicy and pid)");
   }
-  if (info.agent != "SequentialAgent") {
-    throw UsageError(context + " holds a " + info.agent +
-                     " agent; savedpolicy acts from a sequential agent's planner (train with "
-                     "--planner uct, vi, pi or sweeping, without --threaded)");
-  }
   const RunConfig trained = trained_config(registry, cfg, saved.identity, context);
   nlohmann::ordered_json inner_settings = settings;
   const ClockChoice clock = env.clock;
@@ -153,6 +148,13 @@ Trial build_saved_policy(const RunConfig& cfg,
           .agent;
   Trial inner =
       entry->build(trained, std::move(env), trained_seed, trial, std::move(inner_settings));
+  if (!inner.agent->has_greedy_policy()) {
+    throw UsageError(context + " holds a " + info.agent + " agent of --planner " +
+                     saved.identity.value("planner", std::string()) +
+                     ", whose states carry its action history; savedpolicy acts from a planner "
+                     "over the environment's own states (train without --planner delayed-uct "
+                     "or delayed-parallel-uct)");
+  }
   try {
     inner.agent->restore(saved.agent, context);
   } catch (const std::exception& e) {

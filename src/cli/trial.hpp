@@ -77,9 +77,13 @@ class AnyAgent {
   virtual Action next_action(double reward, const State& s) = 0;
   virtual void last_action(double reward) = 0;
   [[nodiscard]] virtual Stats stats() const = 0;
+  /// Whether greedy_action() answers: a sequential agent's planner, or a threaded agent's whose
+  /// threads have not started (one restored for `--agent savedpolicy`); not an agent that
+  /// extends its states with an action history, nor the PID.
+  [[nodiscard]] virtual bool has_greedy_policy() const = 0;
   /// The planner's greedy action at `s` (best_action: no exploration, nothing learned), for
-  /// `--agent savedpolicy`. @throws std::logic_error for an agent without one at hand (a
-  /// threaded agent, whose planner keeps planning, or the PID).
+  /// `--agent savedpolicy`. A threaded agent's planner is read under its lock, so call it only
+  /// while its threads do not run. @throws std::logic_error if has_greedy_policy() is false.
   [[nodiscard]] virtual Action greedy_action(const State& s) const = 0;
   /// What went wrong in its background threads; empty for an agent without any.
   [[nodiscard]] virtual std::optional<ThreadedHealth> health() const = 0;
@@ -102,6 +106,15 @@ class AnyAgent {
 /// AnyAgent holding an `A`, built in place from `make_agent()` (a threaded agent is not moved).
 template <Agent A>
 class AgentBox final : public AnyAgent {
+  // The agent's planner answers best_action() at its own states: SequentialAgent's directly,
+  // ThreadedRTMBA's under its lock (inspect_planner()).
+  static constexpr bool kSequentialPolicy = requires(const A& a, const State& s) {
+    a.planner().best_action(s);
+  };
+  static constexpr bool kThreadedPolicy = requires(const A& a) {
+    a.inspect_planner([](const auto& /*planner*/) { return 0; });
+  };
+
  public:
   template <class MakeAgent>
   explicit AgentBox(MakeAgent& make_agent) : agent_(make_agent()) {}
@@ -118,13 +131,19 @@ class AgentBox final : public AnyAgent {
 
   [[nodiscard]] Stats stats() const override { return agent_.stats(); }
 
+  [[nodiscard]] bool has_greedy_policy() const override {
+    return kSequentialPolicy || kThreadedPolicy;
+  }
+
   [[nodiscard]] Action greedy_action(const State& s) const override {
-    if constexpr (requires { agent_.planner().best_action(s); }) {
+    if constexpr (kSequentialPolicy) {
       return agent_.planner().best_action(s);
+    } else if constexpr (kThreadedPolicy) {
+      return agent_.inspect_planner([&s](const auto& p) { return p.best_action(s); });
     } else {
       throw std::logic_error(
-          "this agent has no greedy policy to act from (only a sequential "
-          "agent's planner gives one)");
+          "this agent has no greedy policy to act from (only a sequential or threaded agent's "
+          "planner gives one)");
     }
   }
 

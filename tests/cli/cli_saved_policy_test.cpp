@@ -53,8 +53,11 @@ std::vector<Action> acts(AnyAgent& agent, const std::vector<State>& states) {
 TEST_CASE("cli savedpolicy: acts as the trained agent's greedy policy and learns nothing",
           "[cli]") {
   const ScratchDir dir("saved_policy");
-  const std::string train = "run --agent " + GENERATE(std::string("sarsa"), "qlearner") +
-                            " --env mcar --deterministic --nstates 10 --epsilon 0.3 --seed 3";
+  // The threaded agent's checkpoint too: its planner, restored with the threads never started.
+  const std::string train =
+      "run --agent " +
+      GENERATE(std::string("sarsa"), "qlearner", "qlearner --threaded --clock lockstep") +
+      " --env mcar --deterministic --nstates 10 --epsilon 0.3 --seed 3";
   CAPTURE(train);
   const auto trained_run = dir.run(train + " --episodes 6 --out train.jsonl --save t.ckpt");
   CAPTURE(trained_run.err);
@@ -121,7 +124,7 @@ TEST_CASE("cli savedpolicy: acts as the trained agent's greedy policy and learns
                     "--epsilon applies only to");
 }
 
-TEST_CASE("cli savedpolicy: refuses a checkpoint of another shape or of a threaded agent",
+TEST_CASE("cli savedpolicy: refuses a checkpoint of another shape or with an action history",
           "[cli]") {
   const ScratchDir dir("saved_policy_shape");
   const std::string car = " --env carrandom --hz 2 --clock lockstep --episodes 1";
@@ -134,6 +137,16 @@ TEST_CASE("cli savedpolicy: refuses a checkpoint of another shape or of a thread
   REQUIRE(dir.run("run --agent qlearner --nstates 3 --threaded" + car +
                   " --save th.ckpt --out th.jsonl")
               .exit_code == 0);
-  check_usage_error(dir, "run --agent savedpolicy --filename th.ckpt" + car,
-                    "holds a ThreadedRTMBA agent");
+  REQUIRE(dir.run("run --agent savedpolicy --filename th.ckpt --out tp.jsonl" + car).exit_code ==
+          0);
+  CHECK(read_json_lines(dir.path() / "tp.jsonl").size() == 2);
+  // Delayed UCT's planner keys on the state and the last actions, which the frozen policy does
+  // not keep.
+  REQUIRE(dir.run("run --agent texplore --planner delayed-uct --history 1 --nstates 4 --nmodels 1 "
+                  "--rollouts 10 --max-depth 5" +
+                  car + " --save d.ckpt --out d.jsonl")
+              .exit_code == 0);
+  check_usage_error(dir, "run --agent savedpolicy --filename d.ckpt" + car,
+                    "holds a SequentialAgent agent of --planner delayed-uct, whose states carry "
+                    "its action history");
 }
