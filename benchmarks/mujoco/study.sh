@@ -84,13 +84,9 @@ RT=(--clock realtime)
 LS=(--clock lockstep)
 FAULT_ARGS=(--sensor-noise "${NOISE}" --obs-delay 2 --drop-rate 0.05)
 load_avg() { cut -d' ' -f1-3 /proc/loadavg; }
-# task_seconds TASK: the task's episode in seconds, its description's max_steps / control_hz
-# (data/mujoco/<task>.json, the dash an underscore).
-task_seconds() {
-  python3 -c 'import json, sys
-d = json.load(open(sys.argv[1], encoding="utf-8"))
-print("%g" % (d["max_steps"] / d["control_hz"]))' "${ROOT}/data/mujoco/${1//-/_}.json"
-}
+# task_seconds TASK: the task's episode in seconds (tasks.py: its description's max_steps /
+# control_hz).
+task_seconds() { python3 "${HERE}/tasks.py" "$1"; }
 LOAD_BEFORE="$(load_avg)"
 
 if [[ ${FAULTS} -eq 1 ]]; then

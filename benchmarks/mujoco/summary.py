@@ -30,7 +30,6 @@ interaction are the steps of the episodes up to and including that one over the 
 import argparse
 import csv
 import glob
-import json
 import math
 import os
 import statistics
@@ -41,6 +40,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PAPER = os.path.join(HERE, "..", "paper")
 sys.path.insert(0, PAPER)
 import paperstats  # noqa: E402
+from tasks import task_seconds  # noqa: E402  (beside this file)
 
 FAMILIES = ("rtmba", "rtmba_history", "uct", "qlearner", "mjcontrol")
 LABELS = {
@@ -66,16 +66,6 @@ TASK_TITLES = {
 #   rtmba.make_env("mujoco-reacher"), reset(seed=k), step(4) to the end).
 TASK_FLOORS = {"acrobot": 562.5, "reacher": -42.7}
 TASK_FLOOR_TEXT = {"acrobot": "the arm left hanging", "reacher": "the arm held still"}
-DESCRIPTIONS = os.path.join(HERE, "..", "..", "data", "mujoco")
-
-
-def task_seconds(task):
-    """The task's episode in seconds: its description's max_steps / control_hz."""
-    path = os.path.join(DESCRIPTIONS, task.replace("-", "_") + ".json")
-    with open(path, encoding="utf-8") as f:
-        d = json.load(f)
-    return d["max_steps"] / d["control_hz"]
-
 
 PILCO_SECONDS = 20
 
