@@ -10,18 +10,22 @@
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
 //             [--new-cells B] [--preset many-features|paper] [--out-of-bounds selfloop|clamp]
+//             [--trace E]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
 // (default: default_grid_bins(2J)); new-cells: UCTConfig::max_new_cells (default: the
 // preset's); preset: TexploreOptions::many_features() (the default) or
-// paper().
+// paper(); trace: lockstep only, "terminal" and "step" lines (see Tracer below).
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <rtmba/agent/texplore.hpp>
 #include <rtmba/defaults.hpp>
@@ -57,6 +61,7 @@ struct Args {
   int new_cells = -1;  // -1: the preset's
   std::string preset = "many-features";
   bool clamp = false;  // --out-of-bounds clamp
+  int trace = -1;      // --trace E: the episode whose steps are traced (lockstep only)
 };
 
 long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
@@ -116,12 +121,68 @@ Args parse(int argc, char** argv) {
       a.clamp = v == "clamp";
     } else if (flag == "--depth") {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
+    } else if (flag == "--trace") {
+      a.trace = static_cast<int>(to_int(flag, v, 0, 99999));
     } else {
       throw std::invalid_argument("unknown flag " + flag);
     }
   }
+  if (a.trace >= 0 && a.mode != "lockstep") {
+    throw std::invalid_argument("--trace needs --mode lockstep (a reproducible run), not --mode " +
+                                a.mode);
+  }
   return a;
 }
+
+// --trace: what the sequential agent believed at each step. Every episode gets a "terminal"
+// line: its steps, the steps where the model gave termination a probability above 0 though the
+// real step did not end the episode (hoped terminals), those of a probability of at least 0.5
+// (false terminals), the largest such probability, and the closest miss: the tip's least distance
+// to the target after a step that did not end the episode (the goal radius is Arm::kGoalRadius).
+// The traced episode gets a "step" line per step: the tip's distance to the target, the planner's
+// largest value at the state, the model's probability of termination for the action taken, and
+// whether the step ended the episode. The model and the planner are read after the step and before
+// the agent learns from it.
+template <class Agent>
+struct Tracer {
+  const Args& args;
+  const features::Arm& env;
+  const Agent& agent;
+  int episode = -1;  // learn() runs one episode per run_episodes() call: counted here
+  int hoped_terminals = 0;
+  int false_terminals = 0;
+  double worst = 0.0;
+  double closest = 0.0;
+
+  void on_episode_start(int /*trial*/, int /*episode*/) {
+    ++episode;
+    hoped_terminals = 0;
+    false_terminals = 0;
+    worst = 0.0;
+    closest = std::numeric_limits<double>::infinity();
+  }
+
+  void on_step(const rtmba::StepRecord& r) {
+    const double p = agent.model().predict(r.state, r.action).termination;
+    if (!r.terminal) {
+      closest = std::min(closest, env.distance(r.next_state));
+      hoped_terminals += p > 0.0 ? 1 : 0;
+      false_terminals += p >= 0.5 ? 1 : 0;
+      worst = std::max(worst, p);
+    }
+    if (episode == args.trace) {
+      const std::vector<double> v = agent.planner().values(r.state);
+      std::printf("step\t%d\t%d\t%.4f\t%.2f\t%.3f\t%d\n", episode, r.step + 1,
+                  env.distance(r.state), *std::max_element(v.begin(), v.end()), p,
+                  r.terminal ? 1 : 0);
+    }
+  }
+
+  void on_episode_end(const rtmba::EpisodeRecord& r) const {
+    std::printf("terminal\t%d\t%d\t%d\t%d\t%.3f\t%.4f\n", episode, r.steps, hoped_terminals,
+                false_terminals, worst, closest);
+  }
+};
 
 void line(const Args& a, int episode, int steps, bool goal, double cells, double rollouts) {
   std::printf("%s\t%d\t%llu\t%d\t%d\t%d\t%.0f\t%.1f\t%.0f\n", a.mode.c_str(), a.joints,
@@ -130,13 +191,13 @@ void line(const Args& a, int episode, int steps, bool goal, double cells, double
   std::fflush(stdout);
 }
 
-template <class Agent, class Clock>
-void learn(const Args& a, features::Arm& env, Agent& agent, Clock clock) {
+template <class Agent, class Clock, class Observer = rtmba::NoObserver>
+void learn(const Args& a, features::Arm& env, Agent& agent, Clock clock, Observer&& observer = {}) {
   for (int e = 0; e < a.episodes; ++e) {
     rtmba::RunnerConfig rc;
     rc.episodes = 1;
     rc.seed_agent = false;
-    const auto rec = rtmba::run_episodes(env, agent, rc, rtmba::NoObserver{}, clock);
+    const auto rec = rtmba::run_episodes(env, agent, rc, observer, clock);
     const auto& st = rec.front().agent_stats;
     const auto it = st.find("planner.table_cells");
     const auto ro = st.find("planner.rollouts");
@@ -189,7 +250,11 @@ int run(const Args& a) {
     } else {
       auto agent =
           rtmba::make_texplore_sequential(task, o, rtmba::Budget::iterations_only(a.rollouts));
-      learn(a, env, agent, rtmba::Lockstep{});
+      if (a.trace >= 0) {
+        learn(a, env, agent, rtmba::Lockstep{}, Tracer<decltype(agent)>{a, env, agent});
+      } else {
+        learn(a, env, agent, rtmba::Lockstep{});
+      }
     }
   }
   std::printf("# peak_rss_mb\t%.1f\n", status_mb("VmHWM"));
