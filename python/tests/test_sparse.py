@@ -79,3 +79,18 @@ def test_max_new_cells_bounds_the_cells_added_per_step():
     assert recs[0]["stats"]["planner.table_cells"] <= 2 * recs[0]["steps"]
     with pytest.raises(ValueError, match=r"--max-new-cells is -1, expected a value in \[0, 1000000\]"):
         rtmba.make_agent("texplore", env, planner="uct", max_new_cells=-1)
+
+
+def test_root_min_rollouts_is_an_option_no_preset_sets():
+    env = Reach(6)
+    agent = rtmba.make_agent("texplore", env, seed=1, planner="uct", rollouts=40, max_depth=20,
+                             root_min_rollouts=3)
+    assert agent.options["root_min_rollouts"] == 3
+    recs = rtmba.run(env, agent, 1, clock="lockstep", seed=2)
+    assert recs[0]["steps"] > 0
+    many = rtmba.make_agent("texplore", env, seed=1, planner="uct", rollouts=40,
+                            preset="many-features")
+    assert many.options["preset_values"]["root_min_rollouts"] == 0
+    with pytest.raises(ValueError,
+                       match=r"--root-min-rollouts is 1000001, expected a value in \[0, 1000000\]"):
+        rtmba.make_agent("texplore", env, planner="uct", root_min_rollouts=1000001)

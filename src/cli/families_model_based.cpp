@@ -41,7 +41,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 19> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 20> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -106,6 +106,10 @@ const std::array<std::pair<std::string_view, Into>, 19> kTexploreFields{{
     {"--max-new-cells",
      [](const RunConfig& c, TexploreOptions& o) {
        o.uct.max_new_cells = c.int32("--max-new-cells");
+     }},
+    {"--root-min-rollouts",
+     [](const RunConfig& c, TexploreOptions& o) {
+       o.uct.root_min_rollouts = c.int32("--root-min-rollouts");
      }},
 }};
 
@@ -236,10 +240,10 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 11> kOptions{
+  static constexpr std::array<std::string_view, 12> kOptions{
       "--actrate",      "--lambda",        "--max-depth",      "--root-tries",
       "--uct-query",    "--out-of-bounds", "--initial-values", "--rollouts",
-      "--ucb-constant", "--max-cells",     "--max-new-cells"};
+      "--ucb-constant", "--max-cells",     "--max-new-cells",  "--root-min-rollouts"};
   // --rollouts is the budget's (budget()); the constant is derived unless given.
   static constexpr std::array<std::string_view, 7> kSettings{
       "--lambda",        "--max-depth",      "--root-tries", "--uct-query",
@@ -275,10 +279,10 @@ struct ParallelUctChoice : UctChoice {
 struct DelayedUctChoice : UctChoice {
   static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
   static constexpr bool kHistory = true;
-  static constexpr std::array<std::string_view, 13> kOptions{
-      "--actrate",       "--lambda",         "--max-depth",  "--root-tries",   "--uct-query",
-      "--out-of-bounds", "--initial-values", "--rollouts",   "--ucb-constant", "--max-cells",
-      "--max-new-cells", "--history",        "--history-key"};
+  static constexpr std::array<std::string_view, 14> kOptions{
+      "--actrate",       "--lambda",         "--max-depth",   "--root-tries",       "--uct-query",
+      "--out-of-bounds", "--initial-values", "--rollouts",    "--ucb-constant",     "--max-cells",
+      "--max-new-cells", "--history",        "--history-key", "--root-min-rollouts"};
   static constexpr std::array<std::string_view, 9> kSettings{
       "--lambda",         "--max-depth", "--root-tries", "--uct-query",  "--out-of-bounds",
       "--initial-values", "--actrate",   "--history",    "--history-key"};
@@ -771,6 +775,19 @@ std::vector<OptionSpec> model_based_specs() {
                          "run (docs/models.md#planning-memory)",
                  .default_integer = 0,
                  .limit = limits::kNewCellsPerRoot},
+      OptionSpec{.name = "--root-min-rollouts",
+                 .kind = OptionKind::kInt,
+                 .group = group,
+                 .help = "UCT: with N, the agent acts at its state on that state's own values: "
+                         "an action's mean rollout return from the very state once N rollouts "
+                         "from it began with the action, else the grid cell's value (which every "
+                         "state of the cell shares, so on a coarse grid the states just short of "
+                         "a goal and just past it act alike); 0: the cell's values, as the "
+                         "reference. The threaded agent answers before any rollout from a new "
+                         "state, so there it applies only where a state repeats; it serves the "
+                         "sequential agent (docs/models.md#many-features)",
+                 .default_integer = 0,
+                 .limit = limits::kRootMinRollouts},
       OptionSpec{.name = "--lambda",
                  .kind = OptionKind::kReal,
                  .group = group,

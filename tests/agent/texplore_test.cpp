@@ -142,6 +142,7 @@ TEST_CASE("texplore: initial values kLowestReturn start every cell at the lowest
   CHECK(many.uct.max_depth == TexploreOptions::paper().uct.max_depth);
   CHECK(many.uct.max_new_cells == 100);
   CHECK(TexploreOptions::paper().uct.max_new_cells == 0);
+  CHECK(many.uct.root_min_rollouts == 0);
   options.uct.gamma = 1.0;
   options.uct.ucb_constant = 10.0;
   CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options), Catch::Contains("gamma"));

@@ -15,6 +15,42 @@ using rtmba::test::read_json_lines;
 using rtmba::test::read_lines;
 using rtmba::test::ScratchDir;
 
+namespace {
+
+// Three lockstep runs of UCT on the car (30 or `rollouts` rollouts per step, seed 3, UCB
+// constant 1) in `dir`: without `option`, with it 0 and with it `value`; the result and trace
+// lines of the first and the last, and the actions of all three traces.
+struct OptionRuns {
+  std::vector<nlohmann::json> none, given;
+  std::vector<int> actions_none, actions_zero, actions_given;
+};
+
+OptionRuns run_with_option(ScratchDir& dir, int rollouts, const std::string& option, int value) {
+  const std::string run = "run --agent texplore --planner uct --rollouts " +
+                          std::to_string(rollouts) +
+                          " --env carrandom --hz 2 --clock lockstep --episodes 1 --seed 3 "
+                          "--ucb-constant 1 --out ";
+  REQUIRE(dir.run(run + "none.jsonl --trace none_t.jsonl").exit_code == 0);
+  REQUIRE(dir.run(run + "zero.jsonl --trace zero_t.jsonl " + option + " 0").exit_code == 0);
+  REQUIRE(dir.run(run + "given.jsonl --trace given_t.jsonl " + option + " " + std::to_string(value))
+              .exit_code == 0);
+  const auto actions = [&](const std::string& trace) {
+    std::vector<int> out;
+    for (const auto& step : read_json_lines(dir.path() / trace)) {
+      out.push_back(step.at("action").get<int>());
+    }
+    return out;
+  };
+  OptionRuns r{read_json_lines(dir.path() / "none.jsonl"),
+               read_json_lines(dir.path() / "given.jsonl"), actions("none_t.jsonl"),
+               actions("zero_t.jsonl"), actions("given_t.jsonl")};
+  REQUIRE(r.none.size() == 2);
+  REQUIRE(r.given.size() == 2);
+  return r;
+}
+
+}  // namespace
+
 TEST_CASE("cli: rtmba --help and rtmba run --help list every option", "[cli]") {
   ScratchDir dir("help");
   for (const std::string args : {"--help", "run --help"}) {
@@ -402,38 +438,35 @@ TEST_CASE("cli: --max-depth sets the depth of UCT's rollouts and is recorded", "
                     "--max-depth is -1, expected a value in [0, ");
 }
 
+TEST_CASE("cli: --root-min-rollouts acts on the root's own returns and is recorded", "[cli]") {
+  ScratchDir dir("root_min_rollouts");
+  const OptionRuns r = run_with_option(dir, 30, "--root-min-rollouts", 3);
+  CHECK(r.none[0].at("root_min_rollouts") == 0);
+  CHECK(r.given[0].at("root_min_rollouts") == 3);
+  // The default is 0: the same run, action for action. With 3, the actions at the root are
+  // chosen on its own mean returns, and the planning itself is the same until they differ.
+  CHECK(r.actions_zero == r.actions_none);
+  CHECK(r.actions_given != r.actions_none);
+  check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --root-min-rollouts 2",
+                    "--root-min-rollouts applies only to the UCT planners");
+  check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --root-min-rollouts -1",
+                    "--root-min-rollouts is -1, expected a value in [0, 1000000]");
+}
+
 TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cli]") {
   ScratchDir dir("root_tries");
-  const std::string run =
-      "run --agent texplore --planner uct --rollouts 20 --env carrandom --hz 2 --clock lockstep "
-      "--episodes 1 --seed 3 --ucb-constant 1 --out ";
-  REQUIRE(dir.run(run + "r0.jsonl --trace t0.jsonl").exit_code == 0);
-  REQUIRE(dir.run(run + "r0b.jsonl --trace t0b.jsonl --root-tries 0").exit_code == 0);
-  REQUIRE(dir.run(run + "r4.jsonl --trace t4.jsonl --root-tries 4").exit_code == 0);
-  const auto r0 = read_json_lines(dir.path() / "r0.jsonl");
-  const auto r4 = read_json_lines(dir.path() / "r4.jsonl");
-  REQUIRE(r0.size() == 2);
-  REQUIRE(r4.size() == 2);
-  CHECK(r0[0].at("root_tries") == 0);
-  CHECK(r4[0].at("root_tries") == 4);
-  CHECK(r4[0].at("settings").at("agent").at("root_tries") == 4);
-  const auto actions = [&](const std::string& trace) {
-    std::vector<int> out;
-    for (const auto& step : read_json_lines(dir.path() / trace)) {
-      out.push_back(step.at("action").get<int>());
-    }
-    return out;
-  };
+  const OptionRuns r = run_with_option(dir, 20, "--root-tries", 4);
+  CHECK(r.none[0].at("root_tries") == 0);
+  CHECK(r.given[0].at("root_tries") == 4);
+  CHECK(r.given[0].at("settings").at("agent").at("root_tries") == 4);
   // The same seed: without root tries (the default, or 0 given) the run is the same, action for
   // action, so what differs below is the root tries' doing.
-  const std::vector<int> a0 = actions("t0.jsonl");
-  REQUIRE(a0.size() == r0[1].at("steps").get<std::size_t>());
-  CHECK(actions("t0b.jsonl") == a0);
+  REQUIRE(r.actions_none.size() == r.none[1].at("steps").get<std::size_t>());
+  CHECK(r.actions_zero == r.actions_none);
   // 4 x 5 actions = 20: every rollout of every step starts with its turn at the root instead of
   // UCB1's choice, so the values, and with them the chosen actions and the return, differ.
-  const std::vector<int> a4 = actions("t4.jsonl");
-  CHECK(a4 != a0);
-  CHECK(r4[1].at("return") != r0[1].at("return"));
+  CHECK(r.actions_given != r.actions_none);
+  CHECK(r.given[1].at("return") != r.none[1].at("return"));
   check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --root-tries 2",
                     "--root-tries applies only to the UCT planners");
   check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --root-tries -1",

@@ -82,7 +82,8 @@ TEST_CASE("cli: --preset paper reproduces the committed paper run's config line"
                                         {"max_depth", 200},
                                         {"initial_values", "optimistic"},
                                         {"root_tries", 0},
-                                        {"max_new_cells", 0}});
+                                        {"max_new_cells", 0},
+                                        {"root_min_rollouts", 0}});
   // With the known reward given, paper is the setting of the decisive known-reward run.
   const Json known = config_of({"--preset", "paper", "--known-reward", "--agent", "texplore",
                                 "--env", "carrandom", "--episodes", "200", "--seed", "1"});
@@ -107,7 +108,8 @@ TEST_CASE("cli: texplore on the car runs the best measured preset unless told --
                                         {"max_depth", 20},
                                         {"initial_values", "bound"},
                                         {"root_tries", 5},
-                                        {"max_new_cells", 0}});
+                                        {"max_new_cells", 0},
+                                        {"root_min_rollouts", 0}});
   // Elsewhere, and for the agents the car presets were not measured with: paper.
   CHECK(config_of({"--agent", "texplore", "--env", "mcar"}).at("preset") == "paper");
   const Json pid = config_of({"--agent", "pid", "--env", "carrandom", "--lag"});
@@ -157,6 +159,7 @@ TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors
     CHECK(j.at("max_depth") == o.uct.max_depth);
     CHECK(j.at("root_tries") == o.uct.root_tries);
     CHECK(j.at("max_new_cells") == o.uct.max_new_cells);
+    CHECK(j.at("root_min_rollouts") == o.uct.root_min_rollouts);
     CHECK(j.at("initial_values") ==
           (o.initial_values == rtmba::InitialValues::kReturnBound    ? "bound"
            : o.initial_values == rtmba::InitialValues::kLowestReturn ? "lowest"

@@ -89,6 +89,15 @@ TEST_CASE("config limits: work per step is bounded so that a step finishes", "[p
   uc.root_tries = -1;
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
         "UCT: root_tries is -1, expected a value in [0, 1000000]");
+  uc.root_tries = 0;
+  uc.root_min_rollouts = 1'000'000;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }).empty());
+  uc.root_min_rollouts = 1'000'001;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
+        "UCT: root_min_rollouts is 1000001, expected a value in [0, 1000000]");
+  uc.root_min_rollouts = -1;
+  CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }) ==
+        "UCT: root_min_rollouts is -1, expected a value in [0, 1000000]");
   uc = UCTConfig{};
   uc.max_new_cells = 1'000'000;
   CHECK(error_of([&] { UCT<TabularModel>(grid(), 2, rewards, uc); }).empty());

@@ -584,6 +584,46 @@ TEST_CASE("UCT: plan_step takes the root's turns from each new state it is given
   CHECK(uct.action_visits(st(0.5), 1) == 12);
 }
 
+TEST_CASE("UCT: with root_min_rollouts the root acts on its own mean returns, not its cell's",
+          "[planner][uct]") {
+  // CentreAliasModel's one cell holds 0.2, where action 0 (reward 0) beats action 1 (-1), and
+  // 0.8, where action 1 (1) beats action 0. 200 rollouts from 0.8 make the cell's Q(a1) near 1.
+  // Then 10 rollouts from 0.2, all root tries (a0, a1, a0, ...: five each, returns 0 and -1),
+  // pull Q(a1) down by only a few steps of 10 / (N + 10): the cell still says action 1, while
+  // the root's means are exactly 0 and -1.
+  for (const int min_rollouts : {0, 5, 6}) {
+    UCTConfig cfg = config();
+    cfg.ucb_constant = 1.0;
+    cfg.root_tries = 5;
+    cfg.root_min_rollouts = min_rollouts;
+    auto uct = planner_for(CentreAliasModel{}, cfg);
+    Rng rng = make_rng(8);
+    uct.plan(st(0.8), Budget::iterations_only(200), rng);
+    uct.plan(st(0.2), Budget::iterations_only(10), rng);
+    const std::vector<double> q = uct.values(st(0.2));
+    CAPTURE(min_rollouts, q[0], q[1]);
+    REQUIRE(q[1] > q[0] + 0.1);
+    // 5 rollouts of each action from 0.2: enough for min_rollouts 5, not for 6.
+    const Action at_root = min_rollouts == 5 ? 0 : 1;
+    CHECK(uct.best_action(st(0.2)) == at_root);
+    CHECK(uct.select_action(st(0.2), rng) == at_root);
+    CHECK(uct.best_action(st(0.8)) == 1);  // not the root: the cell's
+    // A copy keeps the root's means; a loaded planner has no root yet.
+    const auto copy = uct;
+    CHECK(copy.best_action(st(0.2)) == at_root);
+    BinaryWriter w;
+    uct.save(w);
+    const std::vector<std::uint8_t> bytes = w.take();
+    BinaryReader r(bytes, "test");
+    uct.load(r);
+    CHECK(uct.best_action(st(0.2)) == 1);
+    // A new root forgets the old one's means.
+    auto moved_on = copy;
+    moved_on.plan(st(0.8), Budget::iterations_only(1), rng);
+    CHECK(moved_on.best_action(st(0.2)) == 1);
+  }
+}
+
 TEST_CASE("UCT: the same seeds and iteration budget give bit-identical values", "[planner][uct]") {
   auto a = planner_for(ChainModel{0.8, 1.0});
   auto b = planner_for(ChainModel{0.8, 1.0});

@@ -50,6 +50,43 @@ TEST_CASE("UCT: planning threads share the root tries of one state", "[threaded]
   CHECK(uct.stats().at("rollouts") == 2.0 * kThreads * kStepsEach);
 }
 
+TEST_CASE("UCT: root means are read wait-free while planning threads change the root",
+          "[threaded][planner][uct]") {
+  // Two threads plan from roots that change every few steps while the main thread queries the
+  // root's greedy action: every answer is an action; once the threads stop, the root of the
+  // last steps (arm 0 pays 1, arm 1 0.5, every rollout's return exactly its reward) acts on its
+  // means.
+  constexpr int kThreads = 2;
+  constexpr int kStepsEach = 2000;
+  UCTConfig cfg = rtmba::test::uct_config();
+  cfg.root_min_rollouts = 3;
+  auto uct = rtmba::test::uct_for(rtmba::test::TwoArmModel{1.0, 0.5}, cfg);
+  std::atomic<int> done{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      Rng rng = make_rng(4, static_cast<std::uint64_t>(t));
+      for (int i = 0; i < kStepsEach; ++i) {
+        uct.plan_step(st(0.25 + 0.5 * ((i / 50) % 2)), rng);
+      }
+      done.fetch_add(1);
+    });
+  }
+  Rng rng = make_rng(5);
+  do {  // at least once, even if the threads are done before this thread gets to run
+    const Action a = uct.select_action(st(0.25), rng);
+    const Action b = uct.best_action(st(0.75));
+    CHECK((a == 0 || a == 1));
+    CHECK((b == 0 || b == 1));
+  } while (done.load() < kThreads);
+  for (std::thread& t : threads) {
+    t.join();
+  }
+  // The last 50 steps of each thread were from 0.75 (steps 1950-1999): its means are 1 and 0.5.
+  CHECK(uct.best_action(st(0.75)) == 0);
+  CHECK(uct.stats().at("rollouts") == double{kThreads * kStepsEach});
+}
+
 TEST_CASE("UCT: two planning threads and a model swapper while the main thread queries",
           "[threaded][planner][uct]") {
   constexpr int kThreads = 2;

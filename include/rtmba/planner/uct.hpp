@@ -28,6 +28,7 @@
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
 #include <rtmba/planner/detail/grid_planner.hpp>
+#include <rtmba/planner/detail/root_returns.hpp>
 #include <rtmba/planner/detail/root_turns.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
@@ -152,6 +153,17 @@ struct UCTConfig {
   /// `from`, or plan_step()'s latest (as for root_tries). Not part of the checkpoint (it
   /// changes which cells are written, not what a cell holds).
   std::int32_t max_new_cells = 0;
+  /// @brief With N > 0, the greedy action at the state the planner plans from now (the root:
+  /// plan()'s `from`, or plan_step()'s latest, as for root_tries) is chosen on the root's own
+  /// values: an action's mean rollout return from that very state once it has at least N
+  /// rollouts from it, else the cell's Q(s, a); at every other state on the cell's values (0:
+  /// always the cell's, as the reference). The value table holds one Q(s, a) per cell, which
+  /// every state of the cell shares; the root's own means tell apart states of one cell, such as
+  /// those just short of a goal and those just past it (docs/models.md#many-features). It serves
+  /// an agent that plans from a state before it acts there (SequentialAgent); ThreadedRTMBA acts
+  /// at once, before any rollout from the new state, so there it applies only where a state
+  /// repeats. Not part of the checkpoint (a loaded planner's next root is new).
+  std::int32_t root_min_rollouts = 0;
 };
 
 /// @brief UCT(lambda) planning on samples of a model, with one Q(s, a) per StateSpace cell shared
@@ -226,6 +238,8 @@ class UCT : public detail::GridPlanner<M> {
     }
     detail::check_limit(cfg_.max_depth, limits::kRolloutDepth, "max_depth", kWhere);
     detail::check_limit(cfg_.root_tries, limits::kRootTries, "root_tries", kWhere);
+    detail::check_limit(cfg_.root_min_rollouts, limits::kRootMinRollouts, "root_min_rollouts",
+                        kWhere);
     detail::check_range(cfg_.step_size_offset, std::numeric_limits<double>::min(), kBig,
                         "step_size_offset", kWhere);
     detail::check_range(cfg_.visit_cap_per_action, 1.0, 1e6, "visit_cap_per_action", kWhere);
@@ -269,8 +283,7 @@ class UCT : public detail::GridPlanner<M> {
     if (model) {
       const bool counted = cfg_.root_tries > 0 || cfg_.max_new_cells > 0;
       const std::uint64_t nth = counted ? roots_.next(from) : kNoTurn;
-      rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth),
-              new_cells(nth));
+      rollout_from_root(*model, static_cast<std::uint32_t>(changes), from, rng, nth);
     }
   }
 
@@ -295,8 +308,7 @@ class UCT : public detail::GridPlanner<M> {
       const auto [model, changes] = model_slot().load_with_changes();
       if (model) {
         const auto nth = static_cast<std::uint64_t>(report.iterations);
-        rollout(*model, static_cast<std::uint32_t>(changes), from, rng, root_action(nth),
-                new_cells(nth));
+        rollout_from_root(*model, static_cast<std::uint32_t>(changes), from, rng, nth);
       }
       ++report.iterations;
       if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
@@ -367,6 +379,34 @@ class UCT : public detail::GridPlanner<M> {
     rollouts_.store(rollouts);
     steps_.store(steps);
     roots_.reset();
+    root_returns_.reset();
+  }
+
+  /// @brief The greedy action at `s`, ties to the lowest index: at the root, with
+  /// UCTConfig::root_min_rollouts, on the root's own values (see there); else the cell's.
+  /// Thread-safe and wait-free.
+  /// @throws std::invalid_argument on a bad state.
+  [[nodiscard]] Action best_action(const State& s) const {
+    std::array<double, ValueTable::kMaxActions> mean{};
+    if (root_means(s, mean)) {
+      const auto na = static_cast<std::ptrdiff_t>(this->num_actions());
+      return static_cast<Action>(std::max_element(mean.begin(), mean.begin() + na) - mean.begin());
+    }
+    return Base::best_action(s);
+  }
+
+  /// @brief A greedy action at `s`: at the root, with UCTConfig::root_min_rollouts, uniform among
+  /// the actions within ValueTable::kTieTolerance of the best of the root's own values (see
+  /// there); else the cell's (GridPlanner::select_action()). Thread-safe and wait-free.
+  /// @throws std::invalid_argument on a bad state.
+  [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
+    std::array<double, ValueTable::kMaxActions> mean{};
+    if (root_means(s, mean)) {
+      return ValueTable::random_max(
+          std::span<const double>(mean.data(), static_cast<std::size_t>(this->num_actions())),
+          ValueTable::kTieTolerance, rng);
+    }
+    return Base::select_action(s, rng);
   }
 
   [[nodiscard]] double ucb_constant() const { return ucb_; }
@@ -521,15 +561,50 @@ class UCT : public detail::GridPlanner<M> {
     }
   }
 
+  // The root's own values (UCTConfig::root_min_rollouts) into `out`, if that is on and `s` is
+  // the root. Checks `s` as the cell queries do.
+  bool root_means(const State& s, std::array<double, ValueTable::kMaxActions>& out) const {
+    detail::check_state(s, this->num_features(), "UCT::select_action");
+    return cfg_.root_min_rollouts > 0 &&
+           root_returns_.values(
+               s, cfg_.root_min_rollouts,
+               std::span<double>(out.data(), static_cast<std::size_t>(this->num_actions())));
+  }
+
+  // The `nth` rollout from the root `from` (kNoTurn: not counted), its return recorded for the
+  // root's means when root_min_rollouts is on.
+  void rollout_from_root(
+      const M& model, std::uint32_t epoch, const State& from, Rng& rng, std::uint64_t nth) {
+    if (cfg_.root_min_rollouts == 0) {
+      rollout(model, epoch, from, rng, root_action(nth), new_cells(nth));
+      return;
+    }
+    const std::uint64_t generation = root_returns_.begin(from);
+    const RootReturn r = rollout(model, epoch, from, rng, root_action(nth), new_cells(nth));
+    if (r.action != kNoAction) {
+      std::array<double, ValueTable::kMaxActions> q{};
+      const std::span<double> cell_q(q.data(), static_cast<std::size_t>(this->num_actions()));
+      table().read_values(this->space().index_unchecked(from), cell_q);
+      root_returns_.add(generation, r.action, r.value, cell_q);
+    }
+  }
+
+  // What a rollout returned from its root: its first action (kNoAction if it took none) and
+  // its return from there.
+  struct RootReturn {
+    Action action = kNoAction;
+    double value = 0.0;
+  };
+
   // One rollout from `from`; its first action is `root` unless that is kNoAction (then UCB1's).
   // It adds at most `may_add` cells to the table (kAnyCells: no limit) and ends at the first
   // cell beyond them that the table does not hold.
-  void rollout(const M& model,
-               std::uint32_t epoch,
-               const State& from,
-               Rng& rng,
-               Action root,
-               std::int32_t may_add) {
+  RootReturn rollout(const M& model,
+                     std::uint32_t epoch,
+                     const State& from,
+                     Rng& rng,
+                     Action root,
+                     std::int32_t may_add) {
     const StateSpace& sp = this->space();
     const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
     std::vector<Step> path;
@@ -575,15 +650,18 @@ class UCT : public detail::GridPlanner<M> {
     }
 
     double ret = leaf;
+    RootReturn from_root;  // path[0]'s action and return
     for (std::size_t i = path.size(); i-- > 0;) {
       const Step& st = path[i];
       if (st.terminal) {
         backup(st.cell, st.action, st.reward, epoch);  // as the reference, even on a repeat
         ret = st.reward;
+        from_root = RootReturn{st.action, ret};
         continue;
       }
       const double target = st.reward + cfg_.gamma * ret;
       ret = target;
+      from_root = RootReturn{st.action, target};
       if (st.first) {
         const double best = backup(st.cell, st.action, target, epoch);
         if (cfg_.lambda < 1.0) {
@@ -592,6 +670,7 @@ class UCT : public detail::GridPlanner<M> {
       }
     }
     rollouts_.add(1);
+    return from_root;
   }
 
   // cfg_, ucb_ and seen_capacity_: set at construction (or by a copy, a move or an assignment,
@@ -607,6 +686,9 @@ class UCT : public detail::GridPlanner<M> {
 
   // plan_step()'s count from its latest root (root_tries): its own mutex.
   detail::RootTurns roots_;
+  // The mean returns from the latest root (root_min_rollouts): its own mutex for the writers,
+  // atomics for the readers.
+  detail::RootReturns<ValueTable::kMaxActions> root_returns_;
 };
 
 }  // namespace rtmba

@@ -148,6 +148,10 @@ inline constexpr Limit<std::int64_t> kRolloutDepth{0, 100'000};
 /// action taken in turn (UCTConfig::root_tries, --root-tries): a million per action is more than
 /// the largest per-step budget, and each such rollout is an ordinary one.
 inline constexpr Limit<std::int64_t> kRootTries{0, 1'000'000};
+/// @brief The rollouts of every action from the agent's real-valued state before it acts on their
+/// mean returns (UCTConfig::root_min_rollouts, --root-min-rollouts); 0: act on the cell's values,
+/// as the reference. A million per action is more than the largest per-step budget.
+inline constexpr Limit<std::int64_t> kRootMinRollouts{0, 1'000'000};
 /// @brief The actions a delayed-UCT state remembers (ActionHistory, --history): each one
 /// multiplies the planning grid by |A| + 1 and adds |A| inputs to the model (the grid's own limit
 /// of 2^40 cells may refuse a long history first).
