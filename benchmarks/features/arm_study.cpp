@@ -10,12 +10,13 @@
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
 //             [--new-cells B] [--preset many-features|paper] [--out-of-bounds selfloop|clamp]
-//             [--trace E]
+//             [--root-min-rollouts N] [--trace E]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
 // (default: default_grid_bins(2J)); new-cells: UCTConfig::max_new_cells (default: the
 // preset's); preset: TexploreOptions::many_features() (the default) or
-// paper(); trace: lockstep only, "terminal" and "step" lines (see Tracer below).
+// paper(); root-min-rollouts: UCTConfig::root_min_rollouts (default: the preset's); trace:
+// lockstep only, "terminal" and "step" lines (see Tracer below).
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -61,6 +62,7 @@ struct Args {
   int new_cells = -1;  // -1: the preset's
   std::string preset = "many-features";
   bool clamp = false;  // --out-of-bounds clamp
+  int root_min = -1;   // --root-min-rollouts N (default: the preset's)
   int trace = -1;      // --trace E: the episode whose steps are traced (lockstep only)
 };
 
@@ -121,6 +123,8 @@ Args parse(int argc, char** argv) {
       a.clamp = v == "clamp";
     } else if (flag == "--depth") {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
+    } else if (flag == "--root-min-rollouts") {
+      a.root_min = static_cast<int>(to_int(flag, v, 0, 1000000));
     } else if (flag == "--trace") {
       a.trace = static_cast<int>(to_int(flag, v, 0, 99999));
     } else {
@@ -239,6 +243,9 @@ int run(const Args& a) {
     }
     if (a.new_cells >= 0) {
       o.uct.max_new_cells = a.new_cells;
+    }
+    if (a.root_min >= 0) {
+      o.uct.root_min_rollouts = a.root_min;
     }
     if (a.clamp) {
       o.uct.out_of_bounds = rtmba::OutOfBounds::kClamp;

@@ -7,11 +7,13 @@
 #   benchmarks/features/study.sh [build dir, default build/release] [runs, "J:SEED ...",
 #                                 default "3:1 3:2 3:3 5:1 5:2 5:3 7:1 7:2 7:3"]
 #                                [output dir, default benchmarks/features/results/learning]
+#                                [features_arm_study flags for the threaded runs...]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 build="${1:-build/release}"
 runs="${2:-3:1 3:2 3:3 5:1 5:2 5:3 7:1 7:2 7:3}"
 out="${3:-$here/results/learning}"
+extra=("${@:4}")
 mkdir -p "$out"
 bin="$build/bench/features_arm_study"
 for run in $runs; do
@@ -19,7 +21,7 @@ for run in $runs; do
   s="${run##*:}"
   "$bin" --mode heuristic --joints "$j" --episodes 30 >"$out/heuristic_$j.tsv"
   { echo "# uptime before: $(uptime)"
-    "$bin" --mode threaded --joints "$j" --seed "$s" --episodes 30 --hz 20
+    "$bin" --mode threaded --joints "$j" --seed "$s" --episodes 30 --hz 20 "${extra[@]}"
     echo "# uptime after: $(uptime)"; } >"$out/${j}_$s.tsv"
 done
 python3 "$here/summary.py" "$out" >"$out/summary.md"
