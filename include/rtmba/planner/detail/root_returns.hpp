@@ -73,15 +73,16 @@ class RootReturns {
     if (g != 0 && root_ == from) {
       return g;
     }
-    generation_.store(g + 1, std::memory_order_relaxed);  // odd: the root is changing
-    std::atomic_thread_fence(std::memory_order_release);
+    // Odd: the root is changing. The stores after it are releases, so a values() that reads any
+    // of them (with an acquire) then reads this or a later generation.
+    generation_.store(g + 1, std::memory_order_relaxed);
     for (std::size_t a = 0; a < kSize; ++a) {
-      sum_[a].store(0.0, std::memory_order_relaxed);
-      count_[a].store(0, std::memory_order_relaxed);
+      sum_[a].store(0.0, std::memory_order_release);
+      count_[a].store(0, std::memory_order_release);
     }
-    filled_.store(false, std::memory_order_relaxed);
+    filled_.store(false, std::memory_order_release);
     root_ = from;
-    hash_.store(hash(from), std::memory_order_relaxed);
+    hash_.store(hash(from), std::memory_order_release);
     g += 2;
     generation_.store(g, std::memory_order_release);
     return g;
@@ -95,10 +96,10 @@ class RootReturns {
       return;
     }
     const auto i = static_cast<std::size_t>(a);
-    sum_[i].store(sum_[i].load(std::memory_order_relaxed) + ret, std::memory_order_relaxed);
-    count_[i].store(count_[i].load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    sum_[i].store(sum_[i].load(std::memory_order_relaxed) + ret, std::memory_order_release);
+    count_[i].store(count_[i].load(std::memory_order_relaxed) + 1, std::memory_order_release);
     for (std::size_t k = 0; k < cell_q.size() && k < kSize; ++k) {
-      q_[k].store(cell_q[k], std::memory_order_relaxed);
+      q_[k].store(cell_q[k], std::memory_order_release);
     }
     filled_.store(true, std::memory_order_release);
   }
@@ -109,8 +110,7 @@ class RootReturns {
     const std::uint64_t g = generation_.load(std::memory_order_relaxed);
     if (g != 0) {
       generation_.store(g + 1, std::memory_order_relaxed);
-      std::atomic_thread_fence(std::memory_order_release);
-      hash_.store(0, std::memory_order_relaxed);
+      hash_.store(0, std::memory_order_release);
       generation_.store(0, std::memory_order_release);
     }
   }
@@ -121,16 +121,17 @@ class RootReturns {
   bool values(const State& s, std::int64_t min_count, std::span<double> out) const {
     const std::uint64_t g = generation_.load(std::memory_order_acquire);
     if (g == 0 || (g & 1U) != 0 || !filled_.load(std::memory_order_acquire) ||
-        hash_.load(std::memory_order_relaxed) != hash(s)) {
+        hash_.load(std::memory_order_acquire) != hash(s)) {
       return false;
     }
     const std::int64_t least = std::max<std::int64_t>(min_count, 1);
     for (std::size_t a = 0; a < out.size() && a < kSize; ++a) {
-      const std::int64_t n = count_[a].load(std::memory_order_relaxed);
-      out[a] = n >= least ? sum_[a].load(std::memory_order_relaxed) / static_cast<double>(n)
-                          : q_[a].load(std::memory_order_relaxed);
+      // Acquires (no fence: GCC's ThreadSanitizer does not take one): the generation is read
+      // after every value, and sees the change of root behind any value it read.
+      const std::int64_t n = count_[a].load(std::memory_order_acquire);
+      out[a] = n >= least ? sum_[a].load(std::memory_order_acquire) / static_cast<double>(n)
+                          : q_[a].load(std::memory_order_acquire);
     }
-    std::atomic_thread_fence(std::memory_order_acquire);
     return generation_.load(std::memory_order_relaxed) == g;
   }
 
