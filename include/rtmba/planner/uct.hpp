@@ -388,7 +388,7 @@ class UCT : public detail::GridPlanner<M> {
   /// @throws std::invalid_argument on a bad state.
   [[nodiscard]] Action best_action(const State& s) const {
     std::array<double, ValueTable::kMaxActions> mean{};
-    if (root_means(s, mean)) {
+    if (root_means(s, mean, "UCT::best_action")) {
       const auto na = static_cast<std::ptrdiff_t>(this->num_actions());
       return static_cast<Action>(std::max_element(mean.begin(), mean.begin() + na) - mean.begin());
     }
@@ -401,7 +401,7 @@ class UCT : public detail::GridPlanner<M> {
   /// @throws std::invalid_argument on a bad state.
   [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
     std::array<double, ValueTable::kMaxActions> mean{};
-    if (root_means(s, mean)) {
+    if (root_means(s, mean, "UCT::select_action")) {
       return ValueTable::random_max(
           std::span<const double>(mean.data(), static_cast<std::size_t>(this->num_actions())),
           ValueTable::kTieTolerance, rng);
@@ -562,9 +562,11 @@ class UCT : public detail::GridPlanner<M> {
   }
 
   // The root's own values (UCTConfig::root_min_rollouts) into `out`, if that is on and `s` is
-  // the root. Checks `s` as the cell queries do.
-  bool root_means(const State& s, std::array<double, ValueTable::kMaxActions>& out) const {
-    detail::check_state(s, this->num_features(), "UCT::select_action");
+  // the root. Checks `s` as the cell queries do, naming `where`.
+  bool root_means(const State& s,
+                  std::array<double, ValueTable::kMaxActions>& out,
+                  std::string_view where) const {
+    detail::check_state(s, this->num_features(), where);
     return cfg_.root_min_rollouts > 0 &&
            root_returns_.values(
                s, cfg_.root_min_rollouts,

@@ -104,14 +104,17 @@ class RootReturns {
     filled_.store(true, std::memory_order_release);
   }
 
-  // Forgets the root: the next rollout's root is new.
+  // Forgets the root: the next rollout's root is new. The generation only grows, so a
+  // values() that began before cannot take a later root's values for its own.
   void reset() {
     const std::lock_guard lock(mutex_);
     const std::uint64_t g = generation_.load(std::memory_order_relaxed);
     if (g != 0) {
       generation_.store(g + 1, std::memory_order_relaxed);
+      filled_.store(false, std::memory_order_release);
       hash_.store(0, std::memory_order_release);
-      generation_.store(0, std::memory_order_release);
+      root_ = State();  // size 0: no state a rollout begins from equals it
+      generation_.store(g + 2, std::memory_order_release);
     }
   }
 
