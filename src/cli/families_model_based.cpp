@@ -364,6 +364,7 @@ Trial bind_history(const RunConfig& cfg,
           return ActionHistoryAgent<ThreadedRTMBA<M, P>>(features, history, [&] {
             ThreadedConfig tc;
             tc.planner_threads = threads;
+            tc.epsilon = run.epsilon;
             return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
           });
         },
@@ -378,7 +379,7 @@ Trial bind_history(const RunConfig& cfg,
       [&] {
         return ActionHistoryAgent<SequentialAgent<M, P>>(features, history, [&] {
           return assemble_sequential(std::move(model), std::move(planner), task, run.seed,
-                                     run.budget);
+                                     run.budget, run.epsilon);
         });
       },
       run.trial, cfg.episodes, std::move(settings), env.clock);

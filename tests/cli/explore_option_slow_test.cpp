@@ -47,3 +47,17 @@ TEST_CASE("cli: --explore and its weights reach the agent and are recorded", "[c
   check_usage_error(dir, run + "v3.jsonl --explore variancenovelty --v 1 --n 3 --load v.ckpt",
                     "n is 2.0 in the checkpoint but 3.0 in this run");
 }
+
+TEST_CASE("cli: --epsilon reaches the delayed UCT agents", "[cli]") {
+  ScratchDir dir("explore_delayed");
+  const std::string run =
+      "run --agent texplore --planner delayed-uct --history 1 --rollouts 5 --env mcar "
+      "--deterministic --episodes 1 --seed 3 --nstates 10 --out ";
+  REQUIRE(dir.run(run + "g.jsonl").exit_code == 0);
+  REQUIRE(dir.run(run + "e.jsonl --explore epsilongreedy --epsilon 1").exit_code == 0);
+  const auto g = read_json_lines(dir.path() / "g.jsonl");
+  const auto e = read_json_lines(dir.path() / "e.jsonl");
+  CHECK(e[0].at("epsilon") == 1.0);
+  // Every action of the second run is a uniformly random one, the first's the planner's.
+  CHECK(e[1].at("return") != g[1].at("return"));
+}
