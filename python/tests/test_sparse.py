@@ -94,3 +94,16 @@ def test_root_min_rollouts_is_an_option_no_preset_sets():
     with pytest.raises(ValueError,
                        match=r"--root-min-rollouts is 1000001, expected a value in \[0, 1000000\]"):
         rtmba.make_agent("texplore", env, planner="uct", root_min_rollouts=1000001)
+
+
+def test_plan_ahead_is_an_option_of_the_threaded_planners_no_preset_sets():
+    env = Reach(6)
+    agent = rtmba.make_agent("texplore", env, seed=1, planner="parallel-uct", plan_ahead=True)
+    assert agent.options["plan_ahead"] is True
+    assert agent.threaded
+    many = rtmba.make_agent("texplore", env, seed=1, planner="parallel-uct",
+                            preset="many-features")
+    assert many.options["plan_ahead"] is False
+    assert many.options["preset_values"]["plan_ahead"] is False
+    with pytest.raises(ValueError, match=r"--plan-ahead applies only to the threaded UCT"):
+        rtmba.make_agent("texplore", env, planner="uct", plan_ahead=True)

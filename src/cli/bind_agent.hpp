@@ -28,7 +28,8 @@ struct AgentRun {
       budget_settings;     ///< its description ("budget" of the settings); null: none
   std::uint64_t seed = 0;  ///< the agent seed
   int trial = 0;
-  double epsilon = 0.0;  ///< epsilon-greedy's probability of a random action (0: greedy)
+  double epsilon = 0.0;     ///< epsilon-greedy's probability of a random action (0: greedy)
+  bool plan_ahead = false;  ///< threaded: ThreadedConfig::plan_ahead
 };
 
 /// Runs `model` and `planner` (type names in `name`, "RandomForest, UCT") in `env`.
@@ -51,6 +52,7 @@ Trial bind_agent(const RunConfig& cfg,
           ThreadedConfig tc;
           tc.planner_threads = threads;
           tc.epsilon = run.epsilon;
+          tc.plan_ahead = run.plan_ahead;
           return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
         },
         run.trial, cfg.episodes, std::move(settings), env.clock);

@@ -41,7 +41,7 @@ using Json = nlohmann::ordered_json;
 // Where each option's value goes in TexploreOptions, the agent the forest and UCT are built
 // from (the other options the builders read themselves).
 using Into = void (*)(const RunConfig&, TexploreOptions&);
-const std::array<std::pair<std::string_view, Into>, 20> kTexploreFields{{
+const std::array<std::pair<std::string_view, Into>, 21> kTexploreFields{{
     {"--gamma", [](const RunConfig& c, TexploreOptions& o) { o.uct.gamma = c.real("--gamma"); }},
     {"--lambda", [](const RunConfig& c, TexploreOptions& o) { o.uct.lambda = c.real("--lambda"); }},
     {"--max-depth",
@@ -111,6 +111,8 @@ const std::array<std::pair<std::string_view, Into>, 20> kTexploreFields{{
      [](const RunConfig& c, TexploreOptions& o) {
        o.uct.root_min_rollouts = c.int32("--root-min-rollouts");
      }},
+    {"--plan-ahead",
+     [](const RunConfig& c, TexploreOptions& o) { o.plan_ahead = c.flag("--plan-ahead"); }},
 }};
 
 // The mode of --explore (given, else unknown for the tabular model and greedy otherwise).
@@ -240,10 +242,11 @@ struct UctChoice {
   static constexpr std::array<std::string_view, 1> kNames{"uct"};
   static constexpr std::string_view kType = "UCT";
   static constexpr bool kThreaded = false;
-  static constexpr std::array<std::string_view, 12> kOptions{
+  static constexpr std::array<std::string_view, 13> kOptions{
       "--actrate",      "--lambda",        "--max-depth",      "--root-tries",
       "--uct-query",    "--out-of-bounds", "--initial-values", "--rollouts",
-      "--ucb-constant", "--max-cells",     "--max-new-cells",  "--root-min-rollouts"};
+      "--ucb-constant", "--max-cells",     "--max-new-cells",  "--root-min-rollouts",
+      "--plan-ahead"};
   // --rollouts is the budget's (budget()); the constant is derived unless given.
   static constexpr std::array<std::string_view, 7> kSettings{
       "--lambda",        "--max-depth",      "--root-tries", "--uct-query",
@@ -279,10 +282,15 @@ struct ParallelUctChoice : UctChoice {
 struct DelayedUctChoice : UctChoice {
   static constexpr std::array<std::string_view, 2> kNames{"delayed-uct", "delayeduct"};
   static constexpr bool kHistory = true;
-  static constexpr std::array<std::string_view, 14> kOptions{
-      "--actrate",       "--lambda",         "--max-depth",   "--root-tries",       "--uct-query",
-      "--out-of-bounds", "--initial-values", "--rollouts",    "--ucb-constant",     "--max-cells",
-      "--max-new-cells", "--history",        "--history-key", "--root-min-rollouts"};
+  static constexpr std::array<std::string_view, 15> kOptions{
+      "--actrate",        "--lambda",
+      "--max-depth",      "--root-tries",
+      "--uct-query",      "--out-of-bounds",
+      "--initial-values", "--rollouts",
+      "--ucb-constant",   "--max-cells",
+      "--max-new-cells",  "--history",
+      "--history-key",    "--root-min-rollouts",
+      "--plan-ahead"};
   static constexpr std::array<std::string_view, 9> kSettings{
       "--lambda",         "--max-depth", "--root-tries", "--uct-query",  "--out-of-bounds",
       "--initial-values", "--actrate",   "--history",    "--history-key"};
@@ -365,6 +373,7 @@ Trial bind_history(const RunConfig& cfg,
             ThreadedConfig tc;
             tc.planner_threads = threads;
             tc.epsilon = run.epsilon;
+            tc.plan_ahead = run.plan_ahead;
             return assemble_threaded(std::move(model), std::move(planner), task, run.seed, tc);
           });
         },
@@ -570,6 +579,7 @@ struct ModelBased {
           write_options(cfg, PC::kSettings, settings["agent"]);
           AgentRun run{threaded(cfg), Budget{}, nullptr, seed, trial};
           run.epsilon = agent_epsilon(options);
+          run.plan_ahead = options.plan_ahead;
           if (!run.threaded) {
             run.budget = PC::budget(cfg, run.budget_settings);
           }
@@ -640,6 +650,13 @@ struct ModelBased {
                                return self.planner_takes(cfg, "--actrate") || self.threaded(cfg);
                              },
                              "UCT planners and threaded agents"});
+      } else if (o == "--plan-ahead") {  // the planning threads plan ahead of the action
+        f.options.push_back({o,
+                             [self](const RunConfig& cfg) {
+                               return self.planner_takes(cfg, "--plan-ahead") && self.threaded(cfg);
+                             },
+                             "the threaded UCT planners (--planner parallel-uct or "
+                             "delayed-parallel-uct)"});
       } else if (o == "--rollouts") {  // a threaded agent plans for its tick
         f.options.push_back({o,
                              [self](const RunConfig& cfg) {
@@ -789,6 +806,15 @@ std::vector<OptionSpec> model_based_specs() {
                          "sequential agent (docs/models.md#many-features)",
                  .default_integer = 0,
                  .limit = limits::kRootMinRollouts},
+      OptionSpec{.name = "--plan-ahead",
+                 .kind = OptionKind::kFlag,
+                 .group = group,
+                 .help = "threaded UCT: the planning threads plan from where the action just "
+                         "taken leads (rollouts start with it at the state and write from the "
+                         "model's next state on), so the values the next step reads are those "
+                         "of the states the model expects there rather than of the state "
+                         "before; without it they plan from the state, as the paper "
+                         "(docs/models.md#many-features)"},
       OptionSpec{.name = "--lambda",
                  .kind = OptionKind::kReal,
                  .group = group,

@@ -25,7 +25,8 @@ std::vector<PresetValue> uct_values(const TexploreOptions& o) {
                                                                                   : "optimistic"},
           {"--root-tries", format_number(o.uct.root_tries)},
           {"--max-new-cells", format_number(o.uct.max_new_cells)},
-          {"--root-min-rollouts", format_number(o.uct.root_min_rollouts)}};
+          {"--root-min-rollouts", format_number(o.uct.root_min_rollouts)},
+          {"--plan-ahead", o.plan_ahead ? "true" : "false"}};
 }
 
 // Every preset sets the same options, so that the config line's preset_values shows what each

@@ -453,6 +453,25 @@ TEST_CASE("cli: --root-min-rollouts acts on the root's own returns and is record
                     "--root-min-rollouts is -1, expected a value in [0, 1000000]");
 }
 
+TEST_CASE("cli: --plan-ahead is the threaded UCT planners' and is recorded", "[cli]") {
+  ScratchDir dir("plan_ahead");
+  const std::string run =
+      "run --agent texplore --env mcar --episodes 1 --planner parallel-uct --actrate 100 "
+      "--speedup 10 --out ";
+  REQUIRE(dir.run(run + "a.jsonl --plan-ahead").exit_code == 0);
+  REQUIRE(dir.run(run + "p.jsonl").exit_code == 0);
+  const auto a = read_json_lines(dir.path() / "a.jsonl");
+  const auto p = read_json_lines(dir.path() / "p.jsonl");
+  CHECK(a[0].at("plan_ahead") == true);
+  CHECK(p[0].at("plan_ahead") == false);
+  CHECK(a[1].at("stats").at("planner.rollouts").get<double>() > 0.0);
+  check_usage_error(dir, "run --agent texplore --env mcar --episodes 1 --planner uct --plan-ahead",
+                    "--plan-ahead applies only to the threaded UCT planners (--planner "
+                    "parallel-uct or delayed-parallel-uct)");
+  check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --plan-ahead",
+                    "--plan-ahead applies only to the threaded UCT planners");
+}
+
 TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cli]") {
   ScratchDir dir("root_tries");
   const OptionRuns r = run_with_option(dir, 20, "--root-tries", 4);

@@ -83,7 +83,8 @@ TEST_CASE("cli: --preset paper reproduces the committed paper run's config line"
                                         {"initial_values", "optimistic"},
                                         {"root_tries", 0},
                                         {"max_new_cells", 0},
-                                        {"root_min_rollouts", 0}});
+                                        {"root_min_rollouts", 0},
+                                        {"plan_ahead", false}});
   // With the known reward given, paper is the setting of the decisive known-reward run.
   const Json known = config_of({"--preset", "paper", "--known-reward", "--agent", "texplore",
                                 "--env", "carrandom", "--episodes", "200", "--seed", "1"});
@@ -109,7 +110,8 @@ TEST_CASE("cli: texplore on the car runs the best measured preset unless told --
                                         {"initial_values", "bound"},
                                         {"root_tries", 5},
                                         {"max_new_cells", 0},
-                                        {"root_min_rollouts", 0}});
+                                        {"root_min_rollouts", 0},
+                                        {"plan_ahead", false}});
   // Elsewhere, and for the agents the car presets were not measured with: paper.
   CHECK(config_of({"--agent", "texplore", "--env", "mcar"}).at("preset") == "paper");
   const Json pid = config_of({"--agent", "pid", "--env", "carrandom", "--lag"});
@@ -174,6 +176,19 @@ TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors
   check("car", rtmba::TexploreOptions::car());
   check("car-lag", rtmba::TexploreOptions::car_lag());
   check("many-features", rtmba::TexploreOptions::many_features());
+  // plan_ahead is the threaded agent's, and no preset sets it (docs/models.md#many-features).
+  for (const auto& [preset, o] :
+       {std::pair{"paper", rtmba::TexploreOptions::paper()},
+        std::pair{"many-features", rtmba::TexploreOptions::many_features()}}) {
+    CAPTURE(preset);
+    const Json j = config_of(
+        {"--agent", "texplore", "--env", "mcar", "--preset", preset, "--planner", "parallel-uct"});
+    CHECK(j.at("threaded") == true);
+    CHECK(j.at("plan_ahead") == o.plan_ahead);
+    CHECK(j.at("preset_values").at("plan_ahead") == false);
+  }
+  CHECK_FALSE(rtmba::TexploreOptions::many_features().plan_ahead);
+  CHECK_FALSE(rtmba::TexploreOptions::paper().plan_ahead);
   // The reference's defaults are the paper's.
   CHECK(rtmba::TexploreOptions::paper().uct.max_depth == rtmba::UCTConfig{}.max_depth);
   CHECK(rtmba::TexploreOptions::car_lag().uct.root_tries == 5);

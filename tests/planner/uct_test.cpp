@@ -172,6 +172,17 @@ struct NaNModel : HalfStepModel {
 
 static_assert(Model<NaNModel>);
 
+// After one rollout of 5 steps on HalfStepModel from 0.25: the values of cells 0, 1 and 2, and
+// one backup of cell 0 (its visits: the initial 1 and one, not one per occurrence).
+void check_one_rollout(const UCT<HalfStepModel>& uct, double q0, double q1, double q2) {
+  CHECK(uct.value(st(0.5), 0) == Approx(q0).epsilon(1e-12));
+  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
+  CHECK(uct.value(st(2.5), 0) == Approx(q2).epsilon(1e-12));
+  CHECK(uct.visits(st(0.5)) == 2);
+  CHECK(uct.stats().at("rollout_steps") == 5.0);
+  CHECK(uct.stats().at("rollouts") == 1.0);
+}
+
 }  // namespace
 
 static_assert(PlannerFor<UCT<ChainModel>, ChainModel>);
@@ -213,13 +224,58 @@ TEST_CASE(
   const double q0 = alpha * (0.5 + 0.9 * ret1);  // 2.0536
   CHECK(q1 == Approx(1.6));
   CHECK(q0 == Approx(2.0536));
-  CHECK(uct.value(st(0.5), 0) == Approx(q0).epsilon(1e-12));
-  CHECK(uct.value(st(1.5), 0) == Approx(q1).epsilon(1e-12));
-  CHECK(uct.value(st(2.5), 0) == Approx(q2).epsilon(1e-12));
-  CHECK(uct.visits(st(0.5)) == 2);  // initial 1, one backup (not one per occurrence)
+  check_one_rollout(uct, q0, q1, q2);
   CHECK(uct.action_visits(st(1.5), 0) == 2);
-  CHECK(uct.stats().at("rollout_steps") == 5.0);
-  CHECK(uct.stats().at("rollouts") == 1.0);
+}
+
+TEST_CASE("UCT: a rollout from where the action taken leads writes nothing at its root",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.query = QueryPoint::kCellCenter;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  uct.plan_step_after(st(0.25), 0, rng);
+  // The path of plan_step(0.25) above, cells 0, 0, 1, 1, 2, but its first step (from 0.25 to
+  // 0.75) is the action taken: cell 0's outermost occurrence is the second, at 0.75, whose
+  // target is 0.5 + 0.9 * 1.616 where plan_step's was 0.5 + 0.9 * 1.9544.
+  const double alpha = 10.0 / 11.0;
+  const double q1 = alpha * 1.76;
+  const double q0 = alpha * (0.5 + 0.9 * (0.1 * 1.76 + 0.9 * q1));
+  CHECK(q0 == Approx(1.7767).epsilon(1e-4));
+  check_one_rollout(uct, q0, q1, alpha);
+}
+
+TEST_CASE("UCT: with max_new_cells a rollout after the action taken adds the next cell",
+          "[planner][uct]") {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.rollout = RolloutState::kDiscrete;
+  cfg.max_new_cells = 1;
+  auto uct = planner_for(HalfStepModel{}, cfg);
+  Rng rng = make_rng(1);
+  // From 0.25 (cell 0) the action taken leads to cell 1: the rollout adds cell 1, not its root,
+  // and ends at cell 2, which it may not add, with cell 2's initial value 0.
+  uct.plan_step_after(st(0.25), 0, rng);
+  CHECK(uct.stats().at("table_cells") == 1.0);
+  CHECK(uct.stats().at("rollout_steps") == 2.0);
+  CHECK(uct.value(st(0.5), 0) == 0.0);
+  CHECK(uct.value(st(1.5), 0) == Approx(10.0 / 11.0 * 0.5).epsilon(1e-12));
+  // The same root again adds nothing; plan_step from it would add the root.
+  uct.plan_step_after(st(0.25), 0, rng);
+  CHECK(uct.stats().at("table_cells") == 1.0);
+  uct.plan_step(st(0.3), rng);
+  CHECK(uct.stats().at("table_cells") == 2.0);
+  CHECK(uct.value(st(0.5), 0) > 0.0);
+}
+
+TEST_CASE("UCT: plan_step_after refuses an action outside the planner's", "[planner][uct]") {
+  auto uct = planner_for(HalfStepModel{});
+  Rng rng = make_rng(1);
+  CHECK_THROWS_WITH(uct.plan_step_after(st(0.25), 1, rng),
+                    Catch::Contains("the action is 1, expected 0 to 0"));
+  CHECK_THROWS_WITH(uct.plan_step_after(st(0.25), -1, rng), Catch::Contains("the action is -1"));
+  CHECK(uct.stats().at("rollouts") == 0.0);
 }
 
 TEST_CASE("UCT: by default a rollout queries the model at its own state and not at the cell centre",

@@ -44,6 +44,22 @@ TEST_CASE("CurrentState: versions count publishes and reads return the latest st
   }
 }
 
+TEST_CASE("CurrentState: a state is read with the action published with it",
+          "[threaded][current_state]") {
+  CurrentState cs(2);
+  State out;
+  rtmba::Action taken = 7;
+  CHECK(cs.read(out, taken) == 0);
+  CHECK(taken == -1);  // nothing published
+  cs.publish(filled(2, 1.0), 3);
+  CHECK(cs.read(out, taken) == 1);
+  CHECK(out == filled(2, 1.0));
+  CHECK(taken == 3);
+  cs.publish(filled(2, 2.0));  // without an action
+  CHECK(cs.read(out, taken) == 2);
+  CHECK(taken == -1);
+}
+
 TEST_CASE("CurrentState: readers never see a torn state", "[threaded][current_state]") {
   const int n = rtmba::kMaxFeatures;
   CurrentState cs(n);

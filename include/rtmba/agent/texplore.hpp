@@ -162,6 +162,9 @@ struct TexploreOptions {
   /// Budget{}): 1/kDefaultActRate s, in limits::kSecondsPerStep.
   double seconds_per_step = 1.0 / kDefaultActRate;
   int planner_threads = kDefaultPlannerThreads;  ///< threaded agent: planning threads
+  /// Threaded agent: plan from where the action taken leads (ThreadedConfig::plan_ahead); the
+  /// sequential agent plans from its state before it acts there and ignores it.
+  bool plan_ahead = false;
   /// The forest's settings; its `seed` is ignored (the model stream of `seed` is used).
   RandomForestConfig forest{};
   std::uint64_t seed = kDefaultExperimentSeed;  ///< the agent seed A
@@ -358,6 +361,7 @@ inline void require_plain_model(const TexploreOptions& options, const char* wher
   ThreadedConfig config;
   config.planner_threads = options.planner_threads;
   config.epsilon = agent_epsilon(options);
+  config.plan_ahead = options.plan_ahead;
   return assemble_threaded(make_texplore_model(task, options),
                            make_texplore_planner<RandomForest>(task, options), task, options.seed,
                            std::move(config));

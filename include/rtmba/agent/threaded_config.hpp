@@ -45,6 +45,12 @@ struct ThreadedConfig {
   /// probability the action thread takes a uniformly random action instead (the reference's
   /// ModelBasedAgent); 0 (the default) draws nothing. In limits::kProbability.
   double epsilon = 0.0;
+  /// Plan from where the action taken leads (`--plan-ahead`): the planning threads' rollouts
+  /// start at the state act() was given with the action it returned, and back up from the
+  /// model's next state on, so the values the next act() reads are those of the states the model
+  /// expects there, not of the state before (docs/models.md#many-features). Needs a planner with
+  /// plan_step_after() (UCT); false (the default) plans from the state, as the paper.
+  bool plan_ahead = false;
 };
 
 /// @brief What went wrong in the background, if anything (ThreadedRTMBA::health()).

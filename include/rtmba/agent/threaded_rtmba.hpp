@@ -359,12 +359,18 @@ class ThreadedRTMBA {
   }
 
   Action act(const State& s) {
-    core_->state.publish(s);
+    const bool ahead = core_->config.plan_ahead;  // immutable after construction
+    if (!ahead) {
+      core_->state.publish(s);
+    }
     Action a = core_->policy.query([&](const P& p) { return p.select_action(s, rng_); });
     detail::check_action(a, actions(), "ThreadedRTMBA: the planner's select_action");
     // config is immutable after construction; rng_ is the action thread's own.
     if (const double eps = core_->config.epsilon; eps > 0.0 && bernoulli(rng_, eps)) {
       a = static_cast<Action>(uniform_index(rng_, static_cast<std::uint64_t>(actions())));
+    }
+    if (ahead) {
+      core_->state.publish(s, a);
     }
     prev_state_ = s;
     prev_action_ = a;

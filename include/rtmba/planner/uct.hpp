@@ -287,6 +287,26 @@ class UCT : public detail::GridPlanner<M> {
     }
   }
 
+  /// @brief One rollout from where `taken` leads from `from` (ThreadedConfig::plan_ahead): its
+  /// first action is `taken`, and it backs up from the model's next state on, writing nothing at
+  /// `from` itself, so the values it leaves are those of the states after the action. `from` is
+  /// the root for root_tries (which it then ignores) and max_new_cells. Thread-safe
+  /// (kParallelPlanSteps). @throws std::invalid_argument on a bad `from` or `taken`, or as
+  /// plan_step().
+  void plan_step_after(const State& from, Action taken, Rng& rng) {
+    detail::check_state(from, this->num_features(), "UCT::plan_step_after");
+    if (taken < 0 || taken >= this->num_actions()) {
+      throw std::invalid_argument("UCT::plan_step_after: the action is " + std::to_string(taken) +
+                                  ", expected 0 to " + std::to_string(this->num_actions() - 1));
+    }
+    const auto [model, changes] = model_slot().load_with_changes();
+    if (model) {
+      const std::uint64_t nth = cfg_.max_new_cells > 0 ? roots_.next(from) : kNoTurn;
+      rollout(*model, static_cast<std::uint32_t>(changes), from, rng, taken, new_cells(nth),
+              /*ahead=*/true);
+    }
+  }
+
   /// @brief Rollouts from `from` until the budget is spent (at least one when a time limit is
   /// set). The iteration unit is one rollout; UCT never reports converged. Without an iteration
   /// limit at most max_rollouts_per_plan rollouts are done; a budget with neither limit means
@@ -606,7 +626,8 @@ class UCT : public detail::GridPlanner<M> {
                      const State& from,
                      Rng& rng,
                      Action root,
-                     std::int32_t may_add) {
+                     std::int32_t may_add,
+                     bool ahead = false) {
     const StateSpace& sp = this->space();
     const bool discrete = cfg_.rollout == RolloutState::kDiscrete;
     std::vector<Step> path;
@@ -621,7 +642,7 @@ class UCT : public detail::GridPlanner<M> {
         leaf = table().max_value(cell);
         break;
       }
-      if (may_add != kAnyCells && !table().holds(cell)) {
+      if (may_add != kAnyCells && !(ahead && depth == 0) && !table().holds(cell)) {
         if (may_add == 0) {
           leaf = table().max_value(cell);  // its initial values: nothing is written
           break;
@@ -629,7 +650,7 @@ class UCT : public detail::GridPlanner<M> {
         --may_add;
       }
       const Action a = depth == 0 && root != kNoAction ? root : select_ucb(cell, epoch, rng);
-      const bool first = insert_once(seen, cell);
+      const bool first = !(ahead && depth == 0) && insert_once(seen, cell);
       const State query = cfg_.query == QueryPoint::kCellCenter ? sp.center(cell) : x;
       const Outcome o = model.sample(query, a, rng);
       steps_.add(1);
@@ -655,6 +676,10 @@ class UCT : public detail::GridPlanner<M> {
     RootReturn from_root;  // path[0]'s action and return
     for (std::size_t i = path.size(); i-- > 0;) {
       const Step& st = path[i];
+      if (ahead && i == 0) {  // the step to the state after the action: nothing is written
+        from_root = RootReturn{st.action, st.terminal ? st.reward : st.reward + cfg_.gamma * ret};
+        break;
+      }
       if (st.terminal) {
         backup(st.cell, st.action, st.reward, epoch);  // as the reference, even on a repeat
         ret = st.reward;

@@ -38,10 +38,12 @@ class CurrentState {
       : size_(num_features),
         x_(std::make_unique<std::atomic<double>[]>(static_cast<std::size_t>(num_features))) {}
 
-  /// @brief Publishes `s` (which has size() features). The writer thread only; never waits.
-  void publish(const State& s) {
+  /// @brief Publishes `s` (which has size() features) and the action taken there (`taken`;
+  /// -1: none). The writer thread only; never waits.
+  void publish(const State& s, Action taken = -1) {
     const std::uint64_t seq = seq_.load(std::memory_order_relaxed);
     seq_.store(seq + 1, std::memory_order_relaxed);  // odd: being written
+    taken_.store(taken, std::memory_order_release);
     for (int i = 0; i < size_; ++i) {
       x_[static_cast<std::size_t>(i)].store(s[i], std::memory_order_release);
     }
@@ -55,9 +57,16 @@ class CurrentState {
   /// @brief Copies the latest state into `out` (resized to size()) and returns its version
   /// (0: nothing published yet, `out` is then all zeros).
   std::uint64_t read(State& out) const {
+    Action taken = -1;
+    return read(out, taken);
+  }
+
+  /// @brief As read(out), and the action published with the state into `taken`.
+  std::uint64_t read(State& out, Action& taken) const {
     out.resize(size_);
     for (;;) {
       const std::uint64_t seq = seq_.load(std::memory_order_acquire);
+      taken = taken_.load(std::memory_order_acquire);
       for (int i = 0; i < size_; ++i) {
         out[i] = x_[static_cast<std::size_t>(i)].load(std::memory_order_acquire);
       }
@@ -87,6 +96,7 @@ class CurrentState {
   const int size_;
   std::atomic<std::uint64_t> seq_{0};         // atomic: odd while written; version seq/2
   std::unique_ptr<std::atomic<double>[]> x_;  // atomics: the features (the array is const)
+  std::atomic<Action> taken_{-1};             // atomic: the action taken at the state
   std::mutex sleep_mu_;                       // for sleep_cv_ only
   std::condition_variable_any sleep_cv_;      // waits on sleep_mu_: readers in wait_newer
   std::atomic<int> sleepers_{0};              // atomic: readers inside wait_newer()

@@ -150,15 +150,16 @@ struct ThreadedCore {
     std::uint64_t after = 0;  // plan only from a state newer than this (set after an error)
     std::uint32_t relayed = 0;
     State from;
+    Action taken = -1;
     while (!st.stop_requested()) {
       updates.relay(relayed);
-      const std::uint64_t version = state.read(from);
+      const std::uint64_t version = state.read(from, taken);
       if (version <= after) {  // sleep (no spin) until the action thread publishes a state
         state.wait_newer(after, st);
         continue;
       }
       try {
-        if (!policy.step(st, [&](P& p) { p.plan_step(from, rng); })) {
+        if (!policy.step(st, [&](P& p) { plan_step(p, from, taken, rng); })) {
           return;
         }
         after = 0;
@@ -168,6 +169,17 @@ struct ThreadedCore {
         after = version;
       }
     }
+  }
+
+  // One plan step from `from`, or, with ThreadedConfig::plan_ahead, from where `taken` leads.
+  void plan_step(P& p, const State& from, Action taken, Rng& rng) const {
+    if constexpr (requires { p.plan_step_after(from, taken, rng); }) {
+      if (config.plan_ahead && taken >= 0) {
+        p.plan_step_after(from, taken, rng);
+        return;
+      }
+    }
+    p.plan_step(from, rng);
   }
 
   void lower_priority() {
