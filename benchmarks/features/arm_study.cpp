@@ -64,6 +64,7 @@ struct Args {
   bool clamp = false;  // --out-of-bounds clamp
   int root_min = -1;   // --root-min-rollouts N (default: the preset's)
   int trace = -1;      // --trace E: the episode whose steps are traced (lockstep only)
+  int ahead = -1;      // --plan-ahead 0|1 (threaded only; default: the preset's)
 };
 
 long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
@@ -125,6 +126,8 @@ Args parse(int argc, char** argv) {
       a.depth = static_cast<int>(to_int(flag, v, 1, 10000));
     } else if (flag == "--root-min-rollouts") {
       a.root_min = static_cast<int>(to_int(flag, v, 0, 1000000));
+    } else if (flag == "--plan-ahead") {
+      a.ahead = static_cast<int>(to_int(flag, v, 0, 1));
     } else if (flag == "--trace") {
       a.trace = static_cast<int>(to_int(flag, v, 0, 99999));
     } else {
@@ -188,6 +191,34 @@ struct Tracer {
   }
 };
 
+// Threaded runs: after every episode an "approach" line on stderr (stdout stays the table):
+// the episode, its steps, the tip's closest distance to the target, its distance at the end,
+// and the steps that left the state unchanged (the arm pressed against its joint limits).
+struct Approach {
+  const features::Arm& env;
+  int episode = -1;
+  double closest = 0.0;
+  double last = 0.0;
+  int still = 0;
+
+  void on_episode_start(int /*trial*/, int /*episode*/) {
+    ++episode;
+    closest = std::numeric_limits<double>::infinity();
+    still = 0;
+  }
+
+  void on_step(const rtmba::StepRecord& r) {
+    last = env.distance(r.next_state);
+    closest = std::min(closest, last);
+    still += r.next_state == r.state ? 1 : 0;
+  }
+
+  void on_episode_end(const rtmba::EpisodeRecord& r) const {
+    std::fprintf(stderr, "approach\t%d\t%d\t%.4f\t%.4f\t%d\n", episode, r.steps, closest, last,
+                 still);
+  }
+};
+
 void line(const Args& a, int episode, int steps, bool goal, double cells, double rollouts) {
   std::printf("%s\t%d\t%llu\t%d\t%d\t%d\t%.0f\t%.1f\t%.0f\n", a.mode.c_str(), a.joints,
               static_cast<unsigned long long>(a.seed), episode, steps, goal ? 1 : 0, cells,
@@ -216,10 +247,12 @@ int run(const Args& a) {
   const int bins = a.bins > 0 ? a.bins : rtmba::default_grid_bins(nf);
   std::printf(
       "# preset=%s mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g "
-      "rollouts=%lld max_cells=%lld new_cells=%d out_of_bounds=%s\n",
+      "rollouts=%lld max_cells=%lld new_cells=%d out_of_bounds=%s root_min_rollouts=%d "
+      "plan_ahead=%d\n",
       a.preset.c_str(), a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
       static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
-      static_cast<long long>(a.max_cells), a.new_cells, a.clamp ? "clamp" : "selfloop");
+      static_cast<long long>(a.max_cells), a.new_cells, a.clamp ? "clamp" : "selfloop", a.root_min,
+      a.ahead);
   if (a.mode == "heuristic") {
     for (int e = 0; e < a.episodes; ++e) {
       env.reset();
@@ -247,12 +280,15 @@ int run(const Args& a) {
     if (a.root_min >= 0) {
       o.uct.root_min_rollouts = a.root_min;
     }
+    if (a.ahead >= 0) {
+      o.plan_ahead = a.ahead == 1;
+    }
     if (a.clamp) {
       o.uct.out_of_bounds = rtmba::OutOfBounds::kClamp;
     }
     if (a.mode == "threaded") {
       auto agent = rtmba::make_texplore_threaded(task, o);
-      learn(a, env, agent, rtmba::RealTime(a.hz));
+      learn(a, env, agent, rtmba::RealTime(a.hz), Approach{env});
       agent.stop();
     } else {
       auto agent =
