@@ -172,6 +172,15 @@ struct NaNModel : HalfStepModel {
 
 static_assert(Model<NaNModel>);
 
+// Discrete rollouts that add one cell per root, every cell starting at 0.
+UCTConfig one_new_cell_config() {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.rollout = RolloutState::kDiscrete;
+  cfg.max_new_cells = 1;
+  return cfg;
+}
+
 // After one rollout of 5 steps on HalfStepModel from 0.25: the values of cells 0, 1 and 2, and
 // one backup of cell 0 (its visits: the initial 1 and one, not one per occurrence).
 void check_one_rollout(const UCT<HalfStepModel>& uct, double q0, double q1, double q2) {
@@ -248,10 +257,7 @@ TEST_CASE("UCT: a rollout from where the action taken leads writes nothing at it
 
 TEST_CASE("UCT: with max_new_cells a rollout after the action taken adds the next cell",
           "[planner][uct]") {
-  UCTConfig cfg = config();
-  cfg.q_init_lo = cfg.q_init_hi = 0.0;
-  cfg.rollout = RolloutState::kDiscrete;
-  cfg.max_new_cells = 1;
+  UCTConfig cfg = one_new_cell_config();
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
   // From 0.25 (cell 0) the action taken leads to cell 1: the rollout adds cell 1, not its root,
@@ -474,10 +480,7 @@ TEST_CASE("UCT: the table never outgrows the grid on a continuous model", "[plan
 
 TEST_CASE("UCT: with max_new_cells a rollout adds one cell and ends at the next it may not add",
           "[planner][uct]") {
-  UCTConfig cfg = config();
-  cfg.q_init_lo = cfg.q_init_hi = 0.0;
-  cfg.rollout = RolloutState::kDiscrete;
-  cfg.max_new_cells = 1;
+  UCTConfig cfg = one_new_cell_config();
   auto uct = planner_for(HalfStepModel{}, cfg);
   Rng rng = make_rng(1);
   const double alpha = 10.0 / 11.0;
