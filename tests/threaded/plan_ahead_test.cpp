@@ -102,3 +102,14 @@ TEST_CASE("ThreadedRTMBA: with plan_ahead the planners write the next state's ce
     CHECK(agent.health().ok());
   }
 }
+
+TEST_CASE("ThreadedRTMBA: plan_ahead is refused with a planner that cannot plan ahead",
+          "[threaded][agent]") {
+  rtmba::ThreadedConfig c = rtmba::test::config();
+  c.plan_ahead = true;
+  using Serial = rtmba::ThreadedRTMBA<rtmba::test::FakeModel, rtmba::test::SerialPlanner>;
+  CHECK_THROWS_WITH(Serial(rtmba::test::FakeModel{}, rtmba::test::SerialPlanner{}, c),
+                    Catch::Contains("plan_ahead needs a planner that plans from an action taken"));
+  c.plan_ahead = false;
+  CHECK_NOTHROW(Serial(rtmba::test::FakeModel{}, rtmba::test::SerialPlanner{}, c));
+}

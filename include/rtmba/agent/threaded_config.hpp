@@ -49,7 +49,8 @@ struct ThreadedConfig {
   /// start at the state act() was given with the action it returned, and back up from the
   /// model's next state on, so the values the next act() reads are those of the states the model
   /// expects there, not of the state before (docs/models.md#many-features). Needs a planner with
-  /// plan_step_after() (UCT); false (the default) plans from the state, as the paper.
+  /// plan_step_after() (UCT; the agent's constructor refuses it with any other); false (the
+  /// default) plans from the state, as the paper.
   bool plan_ahead = false;
 };
 

@@ -171,7 +171,8 @@ struct ThreadedCore {
     }
   }
 
-  // One plan step from `from`, or, with ThreadedConfig::plan_ahead, from where `taken` leads.
+  // One plan step from `from`, or, with ThreadedConfig::plan_ahead (which ThreadedRTMBA accepts
+  // only with a planner that has plan_step_after), from where `taken` leads.
   void plan_step(P& p, const State& from, Action taken, Rng& rng) const {
     if constexpr (requires { p.plan_step_after(from, taken, rng); }) {
       if (config.plan_ahead && taken >= 0) {
