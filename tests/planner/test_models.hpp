@@ -121,4 +121,43 @@ struct TwoArmModel {
 
 static_assert(Model<TwoArmModel>);
 
+/// One action over [0, 3) (cells of width 1): a state at or beyond 2.5 ends the episode with
+/// reward 1; otherwise the state moves `step` right with reward 0.5. update() reports a change
+/// when `learns` is set (so a threaded agent hands its planners the model).
+struct StepModel {
+  double step = 0.5;
+  bool learns = false;
+
+  static constexpr int kActions = 1;
+
+  static StateSpace space() { return StateSpace({Axis{0.0, 3.0, 3}}); }
+
+  static RewardRange rewards() { return {0.0, 1.0}; }
+
+  bool update(std::span<const Experience> /*batch*/) { return learns; }
+
+  Prediction predict(const State& s, Action /*a*/) const {
+    Prediction p;
+    if (s[0] >= 2.5) {
+      p.termination = 1.0;
+      p.reward = 1.0;
+    } else {
+      p.reward = 0.5;
+      p.outcomes.push_back({st(s[0] + step), 1.0});
+    }
+    return p;
+  }
+
+  Outcome sample(const State& s, Action /*a*/, Rng& /*rng*/) const {
+    if (s[0] >= 2.5) {
+      return {s, 1.0, true};
+    }
+    return {st(s[0] + step), 0.5, false};
+  }
+
+  static Stats stats() { return {}; }
+};
+
+static_assert(Model<StepModel>);
+
 }  // namespace rtmba::test

@@ -35,42 +35,10 @@ UCT<M> planner_for(M model, UCTConfig cfg = config()) {
   return rtmba::test::uct_for(model, cfg);
 }
 
-// One action over [0, 3) (cells of width 1): a state at or beyond 2.5 ends the episode with
-// reward 1; otherwise the state moves +0.5 with reward 0.5. Queried at cell centres (0.5, 1.5,
-// 2.5), the predicted change is +0.5 everywhere, so a real-valued rollout from 0.25 visits
-// cells 0, 0, 1, 1, 2 while a discrete one visits 0, 1, 2.
-struct HalfStepModel {
-  static constexpr int kActions = 1;
-
-  static StateSpace space() { return StateSpace({Axis{0.0, 3.0, 3}}); }
-
-  static RewardRange rewards() { return {0.0, 1.0}; }
-
-  bool update(std::span<const Experience>) { return false; }
-
-  Prediction predict(const State& s, Action) const {
-    Prediction p;
-    if (s[0] >= 2.5) {
-      p.termination = 1.0;
-      p.reward = 1.0;
-    } else {
-      p.reward = 0.5;
-      p.outcomes.push_back({st(s[0] + 0.5), 1.0});
-    }
-    return p;
-  }
-
-  Outcome sample(const State& s, Action, Rng&) const {
-    if (s[0] >= 2.5) {
-      return {s, 1.0, true};
-    }
-    return {st(s[0] + 0.5), 0.5, false};
-  }
-
-  Stats stats() const { return {}; }
-};
-
-static_assert(Model<HalfStepModel>);
+// StepModel's half steps: queried at cell centres (0.5, 1.5, 2.5), the predicted change is +0.5
+// everywhere, so a real-valued rollout from 0.25 visits cells 0, 0, 1, 1, 2 while a discrete one
+// visits 0, 1, 2.
+using HalfStepModel = rtmba::test::StepModel;
 
 // A continuous random walk on [0, 1]^2 that never ends: every sampled state is a new float vector.
 struct WalkModel {
@@ -181,6 +149,15 @@ UCTConfig one_new_cell_config() {
   return cfg;
 }
 
+// UCT on HalfStepModel with real-valued rollouts queried at the cell centres, every cell
+// starting at 0.
+UCT<HalfStepModel> centre_query_planner() {
+  UCTConfig cfg = config();
+  cfg.q_init_lo = cfg.q_init_hi = 0.0;
+  cfg.query = QueryPoint::kCellCenter;
+  return planner_for(HalfStepModel{}, cfg);
+}
+
 // After one rollout of 5 steps on HalfStepModel from 0.25: the values of cells 0, 1 and 2, and
 // one backup of cell 0 (its visits: the initial 1 and one, not one per occurrence).
 void check_one_rollout(const UCT<HalfStepModel>& uct, double q0, double q1, double q2) {
@@ -213,10 +190,7 @@ TEST_CASE(
     "UCT: one real-valued rollout queried at cell centres backs up the hand-computed "
     "lambda-returns",
     "[planner][uct]") {
-  UCTConfig cfg = config();
-  cfg.q_init_lo = cfg.q_init_hi = 0.0;
-  cfg.query = QueryPoint::kCellCenter;
-  auto uct = planner_for(HalfStepModel{}, cfg);
+  auto uct = centre_query_planner();
   Rng rng = make_rng(1);
   uct.plan_step(st(0.25), rng);
   // Path: cell 0 (x 0.25), cell 0 again (0.75), cell 1 (1.25), cell 1 again (1.75), cell 2
@@ -239,10 +213,7 @@ TEST_CASE(
 
 TEST_CASE("UCT: a rollout from where the action taken leads writes nothing at its root",
           "[planner][uct]") {
-  UCTConfig cfg = config();
-  cfg.q_init_lo = cfg.q_init_hi = 0.0;
-  cfg.query = QueryPoint::kCellCenter;
-  auto uct = planner_for(HalfStepModel{}, cfg);
+  auto uct = centre_query_planner();
   Rng rng = make_rng(1);
   uct.plan_step_after(st(0.25), 0, rng);
   // The path of plan_step(0.25) above, cells 0, 0, 1, 1, 2, but its first step (from 0.25 to

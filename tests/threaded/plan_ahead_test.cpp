@@ -11,47 +11,14 @@
 #include <rtmba/planner/uct.hpp>
 #include <rtmba/util/state_space.hpp>
 
+#include <planner/test_models.hpp>
 #include <threaded/fakes.hpp>
 
 namespace {
 
-using rtmba::Action;
-using rtmba::State;
-
-State at(double x) {
-  State s(1);
-  s[0] = x;
-  return s;
-}
-
-// One action over [0, 3) in cells of width 1: every step moves +1 with reward 0.5, and a state
-// at or beyond 2.5 ends the episode with reward 1.
-struct StepRightModel {
-  bool update(std::span<const rtmba::Experience> /*batch*/) { return true; }
-
-  [[nodiscard]] static rtmba::Prediction predict(const State& s, Action /*a*/) {
-    rtmba::Prediction p;
-    if (s[0] >= 2.5) {
-      p.termination = 1.0;
-      p.reward = 1.0;
-    } else {
-      p.reward = 0.5;
-      p.outcomes.push_back({at(s[0] + 1.0), 1.0});
-    }
-    return p;
-  }
-
-  [[nodiscard]] static rtmba::Outcome sample(const State& s, Action /*a*/, rtmba::Rng& /*rng*/) {
-    if (s[0] >= 2.5) {
-      return {s, 1.0, true};
-    }
-    return {at(s[0] + 1.0), 0.5, false};
-  }
-
-  [[nodiscard]] static rtmba::Stats stats() { return {}; }
-};
-
-static_assert(rtmba::Model<StepRightModel>);
+// Every step moves +1 with reward 0.5, and a state at or beyond 2.5 ends the episode with reward 1
+// (one action over [0, 3) in cells of width 1).
+using StepRightModel = rtmba::test::StepModel;
 
 using Planner = rtmba::UCT<StepRightModel>;
 using Agent = rtmba::ThreadedRTMBA<StepRightModel, Planner>;
@@ -63,20 +30,20 @@ Agent agent_with(bool plan_ahead) {
   cfg.q_init_lo = cfg.q_init_hi = 0.0;
   cfg.rollout = rtmba::RolloutState::kDiscrete;
   cfg.max_new_cells = 1;
-  const rtmba::StateSpace space({rtmba::Axis{0.0, 3.0, 3}});
   rtmba::ThreadedConfig config;
   config.num_features = 1;
   config.num_actions = 1;
   config.seed = 5;
   config.planner_threads = 2;
   config.plan_ahead = plan_ahead;
-  return Agent(StepRightModel{}, Planner(space, 1, rtmba::RewardRange{0.0, 1.0}, cfg),
+  return Agent(StepRightModel{.step = 1.0, .learns = true},
+               Planner(StepRightModel::space(), 1, StepRightModel::rewards(), cfg),
                std::move(config));
 }
 
 // The value of the only action at `x`, read through the policy.
 double value_at(const Agent& agent, double x) {
-  return agent.inspect_planner([&](const Planner& p) { return p.value(at(x), 0); });
+  return agent.inspect_planner([&](const Planner& p) { return p.value(st(x), 0); });
 }
 
 }  // namespace
@@ -87,7 +54,7 @@ TEST_CASE("ThreadedRTMBA: with plan_ahead the planners write the next state's ce
     CAPTURE(ahead);
     Agent agent = agent_with(ahead);
     CHECK(agent.config().plan_ahead == ahead);
-    CHECK(agent.first_action(at(0.25)) == 0);
+    CHECK(agent.first_action(st(0.25)) == 0);
     REQUIRE(rtmba::test::wait_stat(agent, "plan_steps", 20.0));
     agent.stop();
     // From 0.25 (cell 0) the root's rollouts may add one cell: plain planning adds the root's,

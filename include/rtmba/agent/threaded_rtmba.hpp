@@ -346,7 +346,7 @@ class ThreadedRTMBA {
     detail::check_range(c.max_update_attempts, 1, std::numeric_limits<int>::max(),
                         "max_update_attempts", kWhere);
     detail::check_limit(c.epsilon, limits::kProbability, "epsilon", kWhere);
-    if constexpr (!kPlansAhead) {
+    if constexpr (!detail::PlansAhead<P>) {
       if (c.plan_ahead) {
         throw std::invalid_argument(
             "ThreadedRTMBA: plan_ahead needs a planner that plans from an action taken "
@@ -355,11 +355,6 @@ class ThreadedRTMBA {
     }
     return c;
   }
-
-  // Whether P plans from where an action leads (ThreadedConfig::plan_ahead).
-  static constexpr bool kPlansAhead = requires(P & p, const State& s, Action a, Rng& rng) {
-    p.plan_step_after(s, a, rng);
-  };
 
   [[nodiscard]] int actions() const { return core_->config.num_actions; }
 

@@ -620,7 +620,8 @@ class UCT : public detail::GridPlanner<M> {
 
   // One rollout from `from`; its first action is `root` unless that is kNoAction (then UCB1's).
   // It adds at most `may_add` cells to the table (kAnyCells: no limit) and ends at the first
-  // cell beyond them that the table does not hold.
+  // cell beyond them that the table does not hold. With `ahead` (plan_step_after) nothing is
+  // written at `from` and it returns RootReturn{}.
   RootReturn rollout(const M& model,
                      std::uint32_t epoch,
                      const State& from,
@@ -676,8 +677,8 @@ class UCT : public detail::GridPlanner<M> {
     RootReturn from_root;  // path[0]'s action and return
     for (std::size_t i = path.size(); i-- > 0;) {
       const Step& st = path[i];
-      if (ahead && i == 0) {  // the step to the state after the action: nothing is written
-        from_root = RootReturn{st.action, st.terminal ? st.reward : st.reward + cfg_.gamma * ret};
+      if (ahead && i == 0) {  // the step to the state after the action: nothing is written,
+        from_root = RootReturn{};  // and the root's means take nothing from it
         break;
       }
       if (st.terminal) {

@@ -28,6 +28,12 @@
 
 namespace rtmba::detail {
 
+// Whether a planner plans from where an action taken leads (ThreadedConfig::plan_ahead).
+template <class P>
+concept PlansAhead = requires(P& p, const State& s, Action a, Rng& rng) {
+  p.plan_step_after(s, a, rng);
+};
+
 // The shared part of a ThreadedRTMBA checkpoint: what ThreadedCore::cut() takes under the
 // locks, or what a loaded checkpoint holds.
 template <class M, class P>
@@ -174,7 +180,7 @@ struct ThreadedCore {
   // One plan step from `from`, or, with ThreadedConfig::plan_ahead (which ThreadedRTMBA accepts
   // only with a planner that has plan_step_after), from where `taken` leads.
   void plan_step(P& p, const State& from, Action taken, Rng& rng) const {
-    if constexpr (requires { p.plan_step_after(from, taken, rng); }) {
+    if constexpr (PlansAhead<P>) {
       if (config.plan_ahead && taken >= 0) {
         p.plan_step_after(from, taken, rng);
         return;
