@@ -10,12 +10,15 @@
 //   arm_study --mode threaded|lockstep|heuristic --joints J [--seed S] [--episodes E]
 //             [--hz HZ] [--rollouts N] [--bins B] [--max-cells C] [--depth D]
 //             [--new-cells B] [--preset many-features|paper] [--out-of-bounds selfloop|clamp]
-//             [--root-min-rollouts N] [--trace E]
+//             [--root-min-rollouts N] [--plan-ahead 0|1] [--novelty N] [--variance V]
+//             [--trace E]
 // threaded: ThreadedRTMBA on the RealTime clock at HZ (default 20); lockstep: the sequential
 // agent with N rollouts per step (default 50), reproducible bit for bit; bins: per feature
 // (default: default_grid_bins(2J)); new-cells: UCTConfig::max_new_cells (default: the
 // preset's); preset: TexploreOptions::many_features() (the default) or
-// paper(); root-min-rollouts: UCTConfig::root_min_rollouts (default: the preset's); trace:
+// paper(); root-min-rollouts: UCTConfig::root_min_rollouts (default: the preset's); novelty,
+// variance: --explore variancenovelty with these weights n and v (ExploreMode::kVarianceNovelty,
+// the model wrapped by make_exploration_model(); default: the preset's exploration); trace:
 // lockstep only, "terminal" and "step" lines (see Tracer below).
 #include <algorithm>
 #include <cstdint>
@@ -61,11 +64,28 @@ struct Args {
   int depth = -1;
   int new_cells = -1;  // -1: the preset's
   std::string preset = "many-features";
-  bool clamp = false;  // --out-of-bounds clamp
-  int root_min = -1;   // --root-min-rollouts N (default: the preset's)
-  int trace = -1;      // --trace E: the episode whose steps are traced (lockstep only)
-  int ahead = -1;      // --plan-ahead 0|1 (threaded only; default: the preset's)
+  bool clamp = false;      // --out-of-bounds clamp
+  int root_min = -1;       // --root-min-rollouts N (default: the preset's)
+  int trace = -1;          // --trace E: the episode whose steps are traced (lockstep only)
+  int ahead = -1;          // --plan-ahead 0|1 (threaded only; default: the preset's)
+  double novelty = -1.0;   // --novelty N: explore variancenovelty with n = N (default: preset's)
+  double variance = -1.0;  // --variance V: explore variancenovelty with v = V (default: preset's)
 };
+
+double to_double(const std::string& flag, const std::string& v, double lo, double hi) {
+  std::size_t used = 0;
+  double x = 0.0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || !(x >= lo && x <= hi)) {
+    throw std::invalid_argument(flag + " is " + v + ", expected a number in [" +
+                                std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return x;
+}
 
 long long to_int(const std::string& flag, const std::string& v, long long lo, long long hi) {
   std::size_t used = 0;
@@ -128,6 +148,10 @@ Args parse(int argc, char** argv) {
       a.root_min = static_cast<int>(to_int(flag, v, 0, 1000000));
     } else if (flag == "--plan-ahead") {
       a.ahead = static_cast<int>(to_int(flag, v, 0, 1));
+    } else if (flag == "--novelty") {
+      a.novelty = to_double(flag, v, 0.0, 1000.0);
+    } else if (flag == "--variance") {
+      a.variance = to_double(flag, v, 0.0, 1000.0);
     } else if (flag == "--trace") {
       a.trace = static_cast<int>(to_int(flag, v, 0, 99999));
     } else {
@@ -241,6 +265,20 @@ void learn(const Args& a, features::Arm& env, Agent& agent, Clock clock, Observe
   }
 }
 
+// The threaded agent runs on the RealTime clock at a.hz with the approach lines, the sequential
+// one in lockstep (with the trace when asked).
+template <class Agent>
+void run_agent(const Args& a, features::Arm& env, Agent& agent) {
+  if constexpr (requires { agent.stop(); }) {
+    learn(a, env, agent, rtmba::RealTime(a.hz), Approach{env});
+    agent.stop();
+  } else if (a.trace >= 0) {
+    learn(a, env, agent, rtmba::Lockstep{}, Tracer<Agent>{a, env, agent});
+  } else {
+    learn(a, env, agent, rtmba::Lockstep{});
+  }
+}
+
 int run(const Args& a) {
   features::Arm env(features::ArmConfig{.joints = a.joints, .seed = a.seed});
   const int nf = 2 * a.joints;
@@ -248,11 +286,11 @@ int run(const Args& a) {
   std::printf(
       "# preset=%s mode=%s joints=%d features=%d actions=%d bins=%d seed=%llu hz=%g "
       "rollouts=%lld max_cells=%lld new_cells=%d out_of_bounds=%s root_min_rollouts=%d "
-      "plan_ahead=%d\n",
+      "plan_ahead=%d novelty=%g variance=%g\n",
       a.preset.c_str(), a.mode.c_str(), a.joints, nf, env.num_actions(), bins,
       static_cast<unsigned long long>(a.seed), a.hz, static_cast<long long>(a.rollouts),
       static_cast<long long>(a.max_cells), a.new_cells, a.clamp ? "clamp" : "selfloop", a.root_min,
-      a.ahead);
+      a.ahead, a.novelty, a.variance);
   if (a.mode == "heuristic") {
     for (int e = 0; e < a.episodes; ++e) {
       env.reset();
@@ -286,18 +324,29 @@ int run(const Args& a) {
     if (a.clamp) {
       o.uct.out_of_bounds = rtmba::OutOfBounds::kClamp;
     }
-    if (a.mode == "threaded") {
+    if (a.novelty >= 0.0) {
+      o.novelty_bonus = a.novelty;
+    }
+    if (a.variance >= 0.0) {
+      o.variance_bonus = a.variance;
+    }
+    if (a.novelty >= 0.0 || a.variance >= 0.0) {
+      o.explore = rtmba::ExploreMode::kVarianceNovelty;
+    }
+    if (rtmba::needs_exploration_model(o) && a.mode == "threaded") {
+      auto agent = rtmba::make_exploring_texplore_threaded(task, o);
+      run_agent(a, env, agent);
+    } else if (rtmba::needs_exploration_model(o)) {
+      auto agent = rtmba::make_exploring_texplore_sequential(
+          task, o, rtmba::Budget::iterations_only(a.rollouts));
+      run_agent(a, env, agent);
+    } else if (a.mode == "threaded") {
       auto agent = rtmba::make_texplore_threaded(task, o);
-      learn(a, env, agent, rtmba::RealTime(a.hz), Approach{env});
-      agent.stop();
+      run_agent(a, env, agent);
     } else {
       auto agent =
           rtmba::make_texplore_sequential(task, o, rtmba::Budget::iterations_only(a.rollouts));
-      if (a.trace >= 0) {
-        learn(a, env, agent, rtmba::Lockstep{}, Tracer<decltype(agent)>{a, env, agent});
-      } else {
-        learn(a, env, agent, rtmba::Lockstep{});
-      }
+      run_agent(a, env, agent);
     }
   }
   std::printf("# peak_rss_mb\t%.1f\n", status_mb("VmHWM"));

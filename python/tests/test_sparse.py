@@ -91,6 +91,8 @@ def test_root_min_rollouts_is_an_option_no_preset_sets():
     many = rtmba.make_agent("texplore", env, seed=1, planner="uct", rollouts=40,
                             preset="many-features")
     assert many.options["preset_values"]["root_min_rollouts"] == 0
+    assert many.options["preset_values"]["explore"] == "variancenovelty"
+    assert many.options["preset_values"]["n"] == 0.05
     with pytest.raises(ValueError,
                        match=r"--root-min-rollouts is 1000001, expected a value in \[0, 1000000\]"):
         rtmba.make_agent("texplore", env, planner="uct", root_min_rollouts=1000001)

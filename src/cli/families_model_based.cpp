@@ -619,6 +619,7 @@ struct ModelBased {
     f.name = name;
     f.help = std::move(help);
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
+    f.model = [self](const RunConfig& cfg) { return self.effective_model(cfg); };
     f.options = learning_options(threaded_fn);
     // Value iteration, UCT (with its derived exploration constant) and R-Max's tabular model
     // all need a discount below 1.

@@ -29,8 +29,16 @@ std::vector<PresetValue> uct_values(const TexploreOptions& o) {
           {"--plan-ahead", o.plan_ahead ? "true" : "false"}};
 }
 
+// Whether the configuration learns the random forest, the model that takes exploration bonuses.
+bool learns_forest(const Registry& registry, const RunConfig& cfg) {
+  const FamilyEntry* family = registry.family(cfg.agent);
+  return family != nullptr && family->model && family->model(cfg) == "forest";
+}
+
 // Every preset sets the same options, so that the config line's preset_values shows what each
-// one pins (paper: the reference's values).
+// one pins (paper: the reference's values), except the exploration: a preset that explores with
+// a bonus sets --explore and its weights where the model is the forest, and the others leave the
+// agent's own default (greedy for the forest, unknown for the tabular model).
 std::vector<PresetValue> preset_values(bool known_reward,
                                        bool brake_position,
                                        const TexploreOptions& o) {
@@ -38,6 +46,11 @@ std::vector<PresetValue> preset_values(bool known_reward,
                                 {"--brake-position", brake_position ? "true" : "false"}};
   const std::vector<PresetValue> uct = uct_values(o);
   v.insert(v.end(), uct.begin(), uct.end());
+  if (o.explore == ExploreMode::kVarianceNovelty) {
+    v.push_back({"--explore", "variancenovelty", learns_forest});
+    v.push_back({"--v", format_number(o.variance_bonus), learns_forest});
+    v.push_back({"--n", format_number(o.novelty_bonus), learns_forest});
+  }
   return v;
 }
 
@@ -75,8 +88,8 @@ void add_builtin_presets(Registry& registry) {
   registry.add_preset(
       {"many-features",
        "the best setting measured for texplore on planar arms of 6, 10 and 14 state features: "
-       "--initial-values lowest --max-new-cells 100 (docs/models.md#many-features); never the "
-       "default",
+       "--initial-values lowest --max-new-cells 100 --explore variancenovelty --n 0.05 "
+       "(docs/models.md#many-features); never the default",
        preset_values(false, false, TexploreOptions::many_features()),
        {}});
 }

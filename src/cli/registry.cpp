@@ -421,7 +421,8 @@ void apply_preset(const Registry& registry, RunConfig& cfg, PresetScope scope) {
     if (o == nullptr && scope != PresetScope::kAgent && env != nullptr) {
       o = find_option(*env, pv.option);
     }
-    if (o == nullptr || (o->applies && !o->applies(cfg))) {
+    if (o == nullptr || (o->applies && !o->applies(cfg)) ||
+        (pv.applies && !pv.applies(registry, cfg))) {
       continue;
     }
     set_value(*registry.option(pv.option), pv.text, cfg);

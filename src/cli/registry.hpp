@@ -79,6 +79,8 @@ struct FamilyEntry {
   std::string requirement;           ///< what it is, for the refusal: "the car's PID baseline"
   /// true if this configuration runs the agent as ThreadedRTMBA at --actrate Hz; empty: never.
   std::function<bool(const RunConfig&)> threaded;
+  /// The model this configuration learns (--model, else the family's default); empty: none.
+  std::function<std::string(const RunConfig&)> model;
   /// Adds its fields to the config line.
   std::function<void(const RunConfig&, nlohmann::ordered_json&)> config_fields;
   /// Builds trial `trial` in `env`, agent seed `seed` (split into streams as
@@ -95,6 +97,8 @@ struct Registry;
 struct PresetValue {
   std::string option;
   std::string text;
+  /// Where the preset sets it, beyond where the option applies (empty: wherever it applies).
+  std::function<bool(const Registry&, const RunConfig&)> applies{};
 };
 
 /// A named set of option values (`rtmba run --preset NAME`, Python's preset="NAME"). A preset

@@ -143,6 +143,11 @@ TEST_CASE("texplore: initial values kLowestReturn start every cell at the lowest
   CHECK(many.uct.max_new_cells == 100);
   CHECK(TexploreOptions::paper().uct.max_new_cells == 0);
   CHECK(many.uct.root_min_rollouts == 0);
+  CHECK(many.explore == ExploreMode::kVarianceNovelty);
+  CHECK(many.novelty_bonus == 0.05);
+  CHECK(many.variance_bonus == 0.0);
+  CHECK(needs_exploration_model(many));
+  CHECK_FALSE(needs_exploration_model(TexploreOptions::paper()));
   options.uct.gamma = 1.0;
   options.uct.ucb_constant = 10.0;
   CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options), Catch::Contains("gamma"));
@@ -175,4 +180,37 @@ TEST_CASE("texplore: initial values kReturnBound start the car's cells at its re
   task.return_bound = {};
   CHECK_THROWS_WITH(make_texplore_planner<RandomForest>(task, options),
                     Catch::Contains("need the task's return bound"));
+}
+
+TEST_CASE("texplore: the exploring factories wrap the forest for options with a bonus", "[agent]") {
+  const TaskDescription task = describe_task(MountainCar(MountainCarConfig{.stochastic = false}));
+  TexploreOptions many = TexploreOptions::many_features();
+  many.seed = 4;
+  CHECK_THROWS_WITH(make_texplore_sequential(task, many, Budget::iterations_only(5)),
+                    Catch::Contains("make_exploring_texplore_sequential"));
+  CHECK_THROWS_WITH(make_texplore_threaded(task, many),
+                    Catch::Contains("make_exploring_texplore_threaded"));
+  // Greedy options add no exploration reward: the plain factories are theirs.
+  CHECK_THROWS_WITH(make_exploring_texplore_threaded(task, TexploreOptions::paper()),
+                    Catch::Contains("adds no exploration reward"));
+  CHECK_FALSE(make_exploring_texplore_threaded(task, many).running());
+
+  // The sequential agent learns through the wrapper: every state-action it took is recorded,
+  // and the same seed gives the same actions.
+  const auto run = [&] {
+    MountainCar env(MountainCarConfig{.stochastic = false, .seed = 3});
+    auto agent = make_exploring_texplore_sequential(task, many, Budget::iterations_only(10));
+    std::vector<Action> actions{agent.first_action(env.sensation())};
+    State before = env.sensation();
+    for (int i = 0; i < 30; ++i) {
+      before = env.sensation();
+      const double r = env.apply(actions.back());
+      actions.push_back(agent.next_action(r, env.sensation()));
+    }
+    CHECK(agent.stats().at("model.explore_visited") == 30.0);
+    CHECK(agent.model().novelty(before, actions[29]) == 0.0);
+    CHECK(agent.model().novelty(st(0.4, 0.05), actions[29]) > 0.0);
+    return actions;
+  };
+  CHECK(run() == run());
 }

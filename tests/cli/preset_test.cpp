@@ -148,6 +148,34 @@ TEST_CASE("cli: a preset sets only what the run accepts, and an explicit option 
   CHECK(paper.at("settings").at("agent").at("state_space").size() == 4);
 }
 
+TEST_CASE("cli: many-features explores with the novelty bonus where the model is the forest",
+          "[cli]") {
+  const auto explore_of = [](const Json& j) { return j.at("settings").at("agent").at("explore"); };
+  const Json many = config_of(
+      {"--agent", "texplore", "--env", "mcar", "--preset", "many-features", "--planner", "uct"});
+  CHECK(explore_of(many) == "variancenovelty");
+  CHECK(many.at("settings").at("agent").at("n") == 0.05);
+  CHECK(many.at("settings").at("agent").at("v") == 0.0);
+  CHECK(many.at("preset_values").at("explore") == "variancenovelty");
+  CHECK(many.at("preset_values").at("n") == 0.05);
+  // The other presets leave the agent's own exploration.
+  const Json paper =
+      config_of({"--agent", "texplore", "--env", "mcar", "--preset", "paper", "--planner", "uct"});
+  CHECK(explore_of(paper) == "greedy");
+  CHECK_FALSE(paper.at("preset_values").contains("explore"));
+  // R-Max's tabular model explores as R-Max does; the bonus is not set on it.
+  const Json rmax = config_of({"--agent", "rmax", "--env", "mcar", "--preset", "many-features"});
+  CHECK(explore_of(rmax) == "unknown");
+  CHECK_FALSE(rmax.at("preset_values").contains("explore"));
+  CHECK_FALSE(rmax.at("preset_values").contains("n"));
+  // An explicit --explore wins, and the bonus weights then do not apply.
+  const Json greedy = config_of({"--agent", "texplore", "--env", "mcar", "--preset",
+                                 "many-features", "--planner", "uct", "--explore", "greedy"});
+  CHECK(explore_of(greedy) == "greedy");
+  CHECK_FALSE(greedy.at("preset_values").contains("explore"));
+  CHECK_FALSE(greedy.at("preset_values").contains("n"));
+}
+
 TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors", "[cli]") {
   const auto check = [](const std::string& preset, const rtmba::TexploreOptions& o) {
     CAPTURE(preset);

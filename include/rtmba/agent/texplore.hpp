@@ -190,13 +190,19 @@ struct TexploreOptions {
   [[nodiscard]] static TexploreOptions car() { return paper(); }
 
   /// @brief For a task of many state features (more than four; `--preset many-features`): the
-  /// reference's options with the initial values of kLowestReturn and rollouts that add at most
-  /// 100 cells per step to the value table (UCTConfig::max_new_cells), measured on planar arms of
-  /// 3, 5 and 7 joints (6, 10 and 14 features, docs/models.md#many-features).
+  /// reference's options with the initial values of kLowestReturn, rollouts that add at most
+  /// 100 cells per step to the value table (UCTConfig::max_new_cells) and a small novelty bonus
+  /// (kVarianceNovelty, n = 0.05: until a goal is known the bonus is all that tells one path
+  /// from another, so the agent goes where it has not been), measured on planar arms of 3, 5 and
+  /// 7 joints (6, 10 and 14 features, docs/models.md#many-features). The bonus needs the model
+  /// wrapped by make_exploration_model(): make_exploring_texplore_threaded() and
+  /// make_exploring_texplore_sequential() build the agent.
   [[nodiscard]] static TexploreOptions many_features() {
     TexploreOptions o = paper();
     o.initial_values = InitialValues::kLowestReturn;
     o.uct.max_new_cells = 100;
+    o.explore = ExploreMode::kVarianceNovelty;
+    o.novelty_bonus = 0.05;
     return o;
   }
 
@@ -337,8 +343,18 @@ inline void require_plain_model(const TexploreOptions& options, const char* wher
     throw std::invalid_argument(std::string(where) +
                                 ": explore mode unknown or variance-novelty with a bonus needs "
                                 "the model wrapped by make_exploration_model() (use "
-                                "assemble_threaded or assemble_sequential)");
+                                "make_exploring_texplore_threaded or "
+                                "make_exploring_texplore_sequential)");
   }
+}
+
+// The threaded agent's config from the options: planner threads, epsilon, plan_ahead.
+inline ThreadedConfig threaded_config(const TexploreOptions& options) {
+  ThreadedConfig config;
+  config.planner_threads = options.planner_threads;
+  config.epsilon = agent_epsilon(options);
+  config.plan_ahead = options.plan_ahead;
+  return config;
 }
 }  // namespace detail
 
@@ -358,13 +374,9 @@ inline void require_plain_model(const TexploreOptions& options, const char* wher
 [[nodiscard]] inline ThreadedRTMBA<RandomForest, UCT<RandomForest>> make_texplore_threaded(
     const TaskDescription& task, const TexploreOptions& options) {
   detail::require_plain_model(options, "make_texplore_threaded");
-  ThreadedConfig config;
-  config.planner_threads = options.planner_threads;
-  config.epsilon = agent_epsilon(options);
-  config.plan_ahead = options.plan_ahead;
   return assemble_threaded(make_texplore_model(task, options),
                            make_texplore_planner<RandomForest>(task, options), task, options.seed,
-                           std::move(config));
+                           detail::threaded_config(options));
 }
 
 /// @brief The sequential TEXPLORE agent: the same forest and UCT, planning `budget` per step on
@@ -376,6 +388,36 @@ inline void require_plain_model(const TexploreOptions& options, const char* wher
   return assemble_sequential(make_texplore_model(task, options),
                              make_texplore_planner<RandomForest>(task, options), task, options.seed,
                              budget, agent_epsilon(options));
+}
+
+/// @brief The forest of make_exploring_texplore_threaded() and
+/// make_exploring_texplore_sequential(): TEXPLORE's random forest with an exploration reward.
+using ExploringForest = Exploration<RandomForest>;
+
+/// @brief make_texplore_threaded() for options that explore with an exploration reward
+/// (needs_exploration_model(): explore mode kUnknown, or kVarianceNovelty, as
+/// TexploreOptions::many_features()): the forest wrapped by make_exploration_model().
+/// @throws std::invalid_argument if options.explore is kGreedy or kEpsilonGreedy, or as
+/// make_exploration_model() and make_texplore_threaded().
+[[nodiscard]] inline ThreadedRTMBA<ExploringForest, UCT<ExploringForest>>
+make_exploring_texplore_threaded(const TaskDescription& task, const TexploreOptions& options) {
+  return assemble_threaded(
+      make_exploration_model(make_texplore_model(task, options), task, options),
+      make_texplore_planner<ExploringForest>(task, options), task, options.seed,
+      detail::threaded_config(options));
+}
+
+/// @brief make_texplore_sequential() for options that explore with an exploration reward, as
+/// make_exploring_texplore_threaded().
+/// @throws std::invalid_argument as make_exploring_texplore_threaded().
+[[nodiscard]] inline SequentialAgent<ExploringForest, UCT<ExploringForest>>
+make_exploring_texplore_sequential(const TaskDescription& task,
+                                   const TexploreOptions& options,
+                                   Budget budget) {
+  return assemble_sequential(
+      make_exploration_model(make_texplore_model(task, options), task, options),
+      make_texplore_planner<ExploringForest>(task, options), task, options.seed, budget,
+      agent_epsilon(options));
 }
 
 }  // namespace rtmba
