@@ -677,8 +677,10 @@ class UCT : public detail::GridPlanner<M> {
     RootReturn from_root;  // path[0]'s action and return
     for (std::size_t i = path.size(); i-- > 0;) {
       const Step& st = path[i];
-      if (ahead && i == 0) {  // the step to the state after the action: nothing is written,
-        from_root = RootReturn{};  // and the root's means take nothing from it
+      if (ahead && i == 0) {
+        // The step to the state after the action: nothing is written, and the root's means
+        // take nothing from it.
+        from_root = RootReturn{};
         break;
       }
       if (st.terminal) {
