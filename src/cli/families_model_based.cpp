@@ -30,6 +30,7 @@
 #include <rtmba/planner/value_iteration.hpp>
 
 #include "cli/bind_agent.hpp"
+#include "cli/explore_names.hpp"
 #include "cli/registry.hpp"
 #include "cli/text.hpp"
 
@@ -114,20 +115,6 @@ const std::array<std::pair<std::string_view, Into>, 21> kTexploreFields{{
     {"--plan-ahead",
      [](const RunConfig& c, TexploreOptions& o) { o.plan_ahead = c.flag("--plan-ahead"); }},
 }};
-
-// The mode of --explore (given, else unknown for the tabular model and greedy otherwise).
-ExploreMode explore_mode(const std::string& name) {
-  if (name == "epsilongreedy") {
-    return ExploreMode::kEpsilonGreedy;
-  }
-  if (name == "unknown") {
-    return ExploreMode::kUnknown;
-  }
-  if (name == "variancenovelty") {
-    return ExploreMode::kVarianceNovelty;
-  }
-  return ExploreMode::kGreedy;
-}
 
 TexploreOptions texplore_options(const RunConfig& cfg, std::uint64_t seed) {
   TexploreOptions o;
@@ -490,6 +477,19 @@ struct ModelBased {
     }
   }
 
+  // Whether this configuration explores with the mode `explore` (an --explore name): the
+  // tabular model only as R-Max does (unknown, its own optimistic values); the bonuses (unknown,
+  // variancenovelty) take the forest, the one model an Exploration model wraps; greedy and
+  // epsilongreedy take any other model.
+  [[nodiscard]] bool explores_with(const RunConfig& cfg, const std::string& explore) const {
+    const ExploreMode mode = explore_mode(explore);
+    if (effective_model(cfg) == "tabular") {
+      return mode == ExploreMode::kUnknown;
+    }
+    const bool bonus = mode == ExploreMode::kUnknown || mode == ExploreMode::kVarianceNovelty;
+    return !bonus || effective_model(cfg) == "forest";
+  }
+
   [[nodiscard]] bool threaded(const RunConfig& cfg) const {
     bool t = cfg.flag("--threaded");
     with_choice<PlannerChoices>(effective_planner(cfg),
@@ -541,23 +541,24 @@ struct ModelBased {
     if (history > 0) {
       reward = on_task_state(std::move(reward), task.num_features());
     }
-    const std::string explore = effective_explore(cfg);
-    if (effective_model(cfg) == "tabular" && explore != "unknown") {
-      throw UsageError("--explore " + explore +
-                       ": --model tabular explores as R-Max does (--explore unknown, its own "
-                       "optimistic values for state-actions visited fewer than --m times)");
-    }
     if (cfg.has("--b") && cfg.has("--v")) {
       throw UsageError("--b and --v: --b is another name for --v, give one of them");
     }
+    const std::string explore = effective_explore(cfg);
     TexploreOptions options = texplore_options(cfg, seed);
     options.explore = explore_mode(explore);
+    const bool tabular = effective_model(cfg) == "tabular";
     // The tabular model's R-Max values are its own: it is not wrapped.
-    const bool wrap = effective_model(cfg) != "tabular" && needs_exploration_model(options);
-    if (wrap && effective_model(cfg) != "forest") {
-      throw UsageError("--explore " + explore + ": --model " + effective_model(cfg) +
-                       " has no exploration bonuses; they take the forest (--model forest), or "
-                       "--explore greedy|epsilongreedy");
+    const bool wrap = !tabular && needs_exploration_model(options);
+    // Bonus weights of 0 make variancenovelty greedy, which every model can do.
+    if (!explores_with(cfg, explore) && (tabular || wrap)) {
+      throw UsageError(
+          "--explore " + explore +
+          (tabular ? ": --model tabular explores as R-Max does (--explore unknown, its own "
+                     "optimistic values for state-actions visited fewer than --m times)"
+                   : ": --model " + effective_model(cfg) +
+                         " has no exploration bonuses; they take the forest (--model forest), "
+                         "or --explore greedy|epsilongreedy"));
     }
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
@@ -619,7 +620,9 @@ struct ModelBased {
     f.name = name;
     f.help = std::move(help);
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
-    f.model = [self](const RunConfig& cfg) { return self.effective_model(cfg); };
+    f.explores = [self](const RunConfig& cfg, const std::string& explore) {
+      return self.explores_with(cfg, explore);
+    };
     f.options = learning_options(threaded_fn);
     // Value iteration, UCT (with its derived exploration constant) and R-Max's tabular model
     // all need a discount below 1.
@@ -733,7 +736,7 @@ std::vector<OptionSpec> model_based_specs() {
                          "(TEXPLORE-VANIR: each simulated reward gains --v (1 - the trees' "
                          "agreement) + --n times the distance to the nearest state where the "
                          "action was taken; with --v 0 --n 0 it is greedy)",
-                 .choices = {"greedy", "epsilongreedy", "unknown", "variancenovelty"}},
+                 .choices = explore_names()},
       OptionSpec{.name = "--v",
                  .kind = OptionKind::kReal,
                  .group = group,

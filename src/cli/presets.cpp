@@ -10,6 +10,7 @@
 
 #include <rtmba/agent/texplore.hpp>
 
+#include "cli/explore_names.hpp"
 #include "cli/registry.hpp"
 #include "cli/text.hpp"
 
@@ -29,30 +30,33 @@ std::vector<PresetValue> uct_values(const TexploreOptions& o) {
           {"--plan-ahead", o.plan_ahead ? "true" : "false"}};
 }
 
-// Whether the configuration learns the random forest, the model that takes exploration bonuses.
-bool learns_forest(const Registry& registry, const RunConfig& cfg) {
-  const FamilyEntry* family = registry.family(cfg.agent);
-  return family != nullptr && family->model && family->model(cfg) == "forest";
-}
+}  // namespace
 
-// Every preset sets the same options, so that the config line's preset_values shows what each
-// one pins (paper: the reference's values), except the exploration: a preset that explores with
-// a bonus sets --explore and its weights where the model is the forest, and the others leave the
-// agent's own default (greedy for the forest, unknown for the tabular model).
-std::vector<PresetValue> preset_values(bool known_reward,
-                                       bool brake_position,
-                                       const TexploreOptions& o) {
+std::vector<PresetValue> texplore_preset_values(bool known_reward,
+                                                bool brake_position,
+                                                const TexploreOptions& o) {
   std::vector<PresetValue> v = {{"--known-reward", known_reward ? "true" : "false"},
                                 {"--brake-position", brake_position ? "true" : "false"}};
   const std::vector<PresetValue> uct = uct_values(o);
   v.insert(v.end(), uct.begin(), uct.end());
-  if (o.explore == ExploreMode::kVarianceNovelty) {
-    v.push_back({"--explore", "variancenovelty", learns_forest});
-    v.push_back({"--v", format_number(o.variance_bonus), learns_forest});
-    v.push_back({"--n", format_number(o.novelty_bonus), learns_forest});
+  if (o.explore != TexploreOptions{}.explore) {
+    const std::string mode = explore_name(o.explore);
+    const auto explores = [mode](const Registry& registry, const RunConfig& cfg) {
+      const FamilyEntry* family = registry.family(cfg.agent);
+      return family != nullptr && family->explores && family->explores(cfg, mode);
+    };
+    v.push_back({"--explore", mode, explores});
+    if (o.explore == ExploreMode::kVarianceNovelty) {
+      v.push_back({"--v", format_number(o.variance_bonus), explores});
+      v.push_back({"--n", format_number(o.novelty_bonus), explores});
+    } else if (o.explore == ExploreMode::kEpsilonGreedy) {
+      v.push_back({"--epsilon", format_number(o.epsilon), explores});
+    }
   }
   return v;
 }
+
+namespace {
 
 // The car presets were measured with TEXPLORE (RTMBA) on the car; other agents keep the paper's.
 bool texplore_on_car(const Registry& registry, const RunConfig& cfg, bool lag) {
@@ -70,27 +74,27 @@ void add_builtin_presets(Registry& registry) {
        "the reference's agent as the paper evaluates it (the learned reward, UCB constant "
        "2 max(reward span, 1) / (1 - gamma), rollouts of 201 steps, optimistic initial values); "
        "the default except for texplore on the car",
-       preset_values(false, false, TexploreOptions::paper()),
+       texplore_preset_values(false, false, TexploreOptions::paper()),
        {}});
   registry.add_preset(
       {"car",
        "the best setting measured for texplore on the car without the brake lag: plan with the "
        "task's own reward (--known-reward); the default for texplore on a car task without --lag",
-       preset_values(true, false, TexploreOptions::car()),
+       texplore_preset_values(true, false, TexploreOptions::car()),
        [](const Registry& r, const RunConfig& cfg) { return texplore_on_car(r, cfg, false); }});
   registry.add_preset(
       {"car-lag",
        "the best setting measured for texplore on the car with the brake lag: --known-reward "
        "--ucb-constant 10 --max-depth 20 --brake-position --initial-values bound --root-tries 5; "
        "the default for texplore on a car task with --lag",
-       preset_values(true, true, TexploreOptions::car_lag()),
+       texplore_preset_values(true, true, TexploreOptions::car_lag()),
        [](const Registry& r, const RunConfig& cfg) { return texplore_on_car(r, cfg, true); }});
   registry.add_preset(
       {"many-features",
        "the best setting measured for texplore on planar arms of 6, 10 and 14 state features: "
        "--initial-values lowest --max-new-cells 100 --explore variancenovelty --n 0.05 "
        "(docs/models.md#many-features); never the default",
-       preset_values(false, false, TexploreOptions::many_features()),
+       texplore_preset_values(false, false, TexploreOptions::many_features()),
        {}});
 }
 

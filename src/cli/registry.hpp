@@ -26,6 +26,10 @@
 #include "cli/run_config.hpp"
 #include "cli/trial.hpp"
 
+namespace rtmba {
+struct TexploreOptions;
+}
+
 namespace rtmba::cli {
 
 /// An option an entry accepts. `applies` (empty: always) says whether it applies to the whole
@@ -79,8 +83,9 @@ struct FamilyEntry {
   std::string requirement;           ///< what it is, for the refusal: "the car's PID baseline"
   /// true if this configuration runs the agent as ThreadedRTMBA at --actrate Hz; empty: never.
   std::function<bool(const RunConfig&)> threaded;
-  /// The model this configuration learns (--model, else the family's default); empty: none.
-  std::function<std::string(const RunConfig&)> model;
+  /// Whether this configuration explores with the --explore mode of that name (a preset sets
+  /// --explore only there); empty: the family takes no --explore.
+  std::function<bool(const RunConfig&, const std::string& explore)> explores;
   /// Adds its fields to the config line.
   std::function<void(const RunConfig&, nlohmann::ordered_json&)> config_fields;
   /// Builds trial `trial` in `env`, agent seed `seed` (split into streams as
@@ -182,8 +187,20 @@ void add_sarsa_family(Registry& registry);
 void add_pid_family(Registry& registry);
 /// Adds savedpolicy (families_saved_policy.cpp): a --save checkpoint's agent, frozen.
 void add_saved_policy_family(Registry& registry);
-/// Adds the presets paper, car and car-lag (presets.cpp).
+/// Adds the presets paper, car, car-lag and many-features (presets.cpp).
 void add_builtin_presets(Registry& registry);
+
+/// The values of a preset built on the library's TexploreOptions `o` (presets.cpp). Every such
+/// preset sets the same options, the known reward, the brake's position and UCT's, so that the
+/// config line's preset_values shows what each one pins (paper: the reference's values). The
+/// exploration is the exception: a preset whose mode is not the default (greedy) sets --explore
+/// and that mode's options (--v and --n, or --epsilon) only where the family says the
+/// configuration explores that way (FamilyEntry::explores: the bonuses on the forest only), and
+/// the others leave the agent's own default (greedy for the forest, unknown for the tabular
+/// model).
+std::vector<PresetValue> texplore_preset_values(bool known_reward,
+                                                bool brake_position,
+                                                const TexploreOptions& o);
 
 /// Which options apply_preset() may set: all, or only the environment's or the agent's (Python
 /// builds the environment before the agent).

@@ -176,6 +176,51 @@ TEST_CASE("cli: many-features explores with the novelty bonus where the model is
   CHECK_FALSE(greedy.at("preset_values").contains("n"));
 }
 
+TEST_CASE("cli: a preset's exploration mode is set where the configuration explores that way",
+          "[cli]") {
+  rtmba::cli::Registry registry = rtmba::cli::builtin_registry();
+  rtmba::TexploreOptions eps = rtmba::TexploreOptions::paper();
+  eps.explore = rtmba::ExploreMode::kEpsilonGreedy;
+  eps.epsilon = 0.25;
+  rtmba::TexploreOptions unknown = rtmba::TexploreOptions::paper();
+  unknown.explore = rtmba::ExploreMode::kUnknown;
+  registry.add_preset({"eps", "test", rtmba::cli::texplore_preset_values(false, false, eps), {}});
+  registry.add_preset(
+      {"unknown", "test", rtmba::cli::texplore_preset_values(false, false, unknown), {}});
+  const auto agent_of = [&registry](const std::vector<std::string>& args) {
+    const rtmba::cli::RunConfig cfg = rtmba::cli::parse_run_config(registry, args);
+    const rtmba::cli::Trial trial = rtmba::cli::make_trial(registry, cfg, 0);
+    return Json::parse(rtmba::cli::config_json(registry, cfg, trial.settings).dump());
+  };
+  const Json texplore_eps =
+      agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "eps", "--planner", "uct"});
+  CHECK(texplore_eps.at("settings").at("agent").at("explore") == "epsilongreedy");
+  CHECK(texplore_eps.at("settings").at("agent").at("epsilon") == 0.25);
+  CHECK(texplore_eps.at("preset_values").at("epsilon") == 0.25);
+  // The tabular model explores only as R-Max does: epsilon-greedy is not set on it, its own
+  // mode is.
+  const Json rmax_eps = agent_of({"--agent", "rmax", "--env", "mcar", "--preset", "eps"});
+  CHECK(rmax_eps.at("settings").at("agent").at("explore") == "unknown");
+  CHECK_FALSE(rmax_eps.at("preset_values").contains("explore"));
+  CHECK_FALSE(rmax_eps.at("preset_values").contains("epsilon"));
+  const Json rmax_unknown = agent_of({"--agent", "rmax", "--env", "mcar", "--preset", "unknown"});
+  CHECK(rmax_unknown.at("preset_values").at("explore") == "unknown");
+  // R-Max-style exploration is a bonus: the forest takes it, the model trees do not.
+  const Json forest =
+      agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "unknown", "--planner", "uct"});
+  CHECK(forest.at("settings").at("agent").at("explore") == "unknown");
+  CHECK(forest.at("settings").at("agent").at("type") ==
+        "SequentialAgent<Exploration<RandomForest>, UCT>");
+  const Json m5 = agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "unknown",
+                            "--planner", "uct", "--model", "m5tree"});
+  CHECK(m5.at("settings").at("agent").at("explore") == "greedy");
+  CHECK_FALSE(m5.at("preset_values").contains("explore"));
+  // An explicit --explore refused on the model trees is still refused, with the usual message.
+  CHECK_THROWS_WITH(agent_of({"--agent", "texplore", "--env", "mcar", "--planner", "uct", "--model",
+                              "m5tree", "--explore", "unknown"}),
+                    Catch::Contains("--model m5tree has no exploration bonuses"));
+}
+
 TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors", "[cli]") {
   const auto check = [](const std::string& preset, const rtmba::TexploreOptions& o) {
     CAPTURE(preset);
