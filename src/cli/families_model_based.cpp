@@ -497,6 +497,11 @@ struct ModelBased {
     return t;
   }
 
+  // Whether the planning threads plan ahead of the action (--plan-ahead, where it applies).
+  [[nodiscard]] bool plans_ahead(const RunConfig& cfg) const {
+    return planner_takes(cfg, "--plan-ahead") && threaded(cfg) && cfg.flag("--plan-ahead");
+  }
+
   [[nodiscard]] bool model_takes(const RunConfig& cfg, std::string_view option) const {
     const auto names = choices_taking<ModelChoices>(option);
     return std::find(names.begin(), names.end(), effective_model(cfg)) != names.end();
@@ -668,6 +673,14 @@ struct ModelBased {
                              },
                              "the sequential UCT planner (--planner uct; a threaded agent plans "
                              "for 1/actrate s)"});
+      } else if (o == "--root-tries") {  // a plan ahead of the action takes it at the root
+        f.options.push_back(
+            {o,
+             [self](const RunConfig& cfg) {
+               return self.planner_takes(cfg, "--root-tries") && !self.plans_ahead(cfg);
+             },
+             "the UCT planners (--planner " + join_or(choices_taking<PlannerChoices>(o)) +
+                 ") without --plan-ahead (its rollouts start with the action taken)"});
       } else {
         f.options.push_back(
             {o, [self, o](const RunConfig& cfg) { return self.planner_takes(cfg, o); },

@@ -470,6 +470,17 @@ TEST_CASE("cli: --plan-ahead is the threaded UCT planners' and is recorded", "[c
                     "parallel-uct or delayed-parallel-uct)");
   check_usage_error(dir, "run --agent modelbased --env mcar --episodes 1 --plan-ahead",
                     "--plan-ahead applies only to the threaded UCT planners");
+  // Its rollouts start with the action taken, so turns at the root would be ignored.
+  check_usage_error(dir, run + "r.jsonl --plan-ahead --root-tries 2",
+                    ") without --plan-ahead (its rollouts start with the action taken)");
+  // car-lag's --root-tries 5 is then not set: the run plans ahead as told.
+  REQUIRE(dir.run("run --agent texplore --env carrandom --lag --preset car-lag --episodes 1 "
+                  "--speedup 10 --plan-ahead --out c.jsonl")
+              .exit_code == 0);
+  const auto c = read_json_lines(dir.path() / "c.jsonl");
+  CHECK(c[0].at("plan_ahead") == true);
+  CHECK(c[0].at("root_tries") == 0);
+  CHECK_FALSE(c[0].at("preset_values").contains("root_tries"));
 }
 
 TEST_CASE("cli: --root-tries sets UCT's turns at the root and is recorded", "[cli]") {
