@@ -478,16 +478,10 @@ struct ModelBased {
   }
 
   // Whether this configuration explores with the mode `explore` (an --explore name): the
-  // tabular model only as R-Max does (unknown, its own optimistic values); the bonuses (unknown,
-  // variancenovelty) take the forest, the one model an Exploration model wraps; greedy and
-  // epsilongreedy take any other model.
+  // tabular model only as R-Max does (unknown, its own optimistic values); the forests (forest,
+  // m5tree) every way, the bonuses (unknown, variancenovelty) through an Exploration model.
   [[nodiscard]] bool explores_with(const RunConfig& cfg, const std::string& explore) const {
-    const ExploreMode mode = explore_mode(explore);
-    if (effective_model(cfg) == "tabular") {
-      return mode == ExploreMode::kUnknown;
-    }
-    const bool bonus = mode == ExploreMode::kUnknown || mode == ExploreMode::kVarianceNovelty;
-    return !bonus || effective_model(cfg) == "forest";
+    return effective_model(cfg) != "tabular" || explore_mode(explore) == ExploreMode::kUnknown;
   }
 
   [[nodiscard]] bool threaded(const RunConfig& cfg) const {
@@ -552,18 +546,12 @@ struct ModelBased {
     const std::string explore = effective_explore(cfg);
     TexploreOptions options = texplore_options(cfg, seed);
     options.explore = explore_mode(explore);
-    const bool tabular = effective_model(cfg) == "tabular";
     // The tabular model's R-Max values are its own: it is not wrapped.
-    const bool wrap = !tabular && needs_exploration_model(options);
-    // Bonus weights of 0 make variancenovelty greedy, which every model can do.
-    if (!explores_with(cfg, explore) && (tabular || wrap)) {
-      throw UsageError(
-          "--explore " + explore +
-          (tabular ? ": --model tabular explores as R-Max does (--explore unknown, its own "
-                     "optimistic values for state-actions visited fewer than --m times)"
-                   : ": --model " + effective_model(cfg) +
-                         " has no exploration bonuses; they take the forest (--model forest), "
-                         "or --explore greedy|epsilongreedy"));
+    const bool wrap = effective_model(cfg) != "tabular" && needs_exploration_model(options);
+    if (!explores_with(cfg, explore)) {
+      throw UsageError("--explore " + explore +
+                       ": --model tabular explores as R-Max does (--explore unknown, its own "
+                       "optimistic values for state-actions visited fewer than --m times)");
     }
     std::optional<Trial> out;
     with_choice<ModelChoices>(effective_model(cfg), [&](auto mc) {
@@ -603,7 +591,7 @@ struct ModelBased {
           }
         });
       };
-      if constexpr (std::is_same_v<MC, ForestChoice>) {
+      if constexpr (!std::is_same_v<MC, TabularChoice>) {
         if (wrap) {
           plan_with(make_exploration_model(std::move(inner), model_task, options),
                     "Exploration<" + std::string(MC::kType) + ">");

@@ -205,20 +205,21 @@ TEST_CASE("cli: a preset's exploration mode is set where the configuration explo
   CHECK_FALSE(rmax_eps.at("preset_values").contains("epsilon"));
   const Json rmax_unknown = agent_of({"--agent", "rmax", "--env", "mcar", "--preset", "unknown"});
   CHECK(rmax_unknown.at("preset_values").at("explore") == "unknown");
-  // R-Max-style exploration is a bonus: the forest takes it, the model trees do not.
-  const Json forest =
-      agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "unknown", "--planner", "uct"});
-  CHECK(forest.at("settings").at("agent").at("explore") == "unknown");
-  CHECK(forest.at("settings").at("agent").at("type") ==
-        "SequentialAgent<Exploration<RandomForest>, UCT>");
-  const Json m5 = agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "unknown",
-                            "--planner", "uct", "--model", "m5tree"});
-  CHECK(m5.at("settings").at("agent").at("explore") == "greedy");
-  CHECK_FALSE(m5.at("preset_values").contains("explore"));
-  // An explicit --explore refused on the model trees is still refused, with the usual message.
-  CHECK_THROWS_WITH(agent_of({"--agent", "texplore", "--env", "mcar", "--planner", "uct", "--model",
-                              "m5tree", "--explore", "unknown"}),
-                    Catch::Contains("--model m5tree has no exploration bonuses"));
+  // R-Max-style exploration is a bonus, which both forests take through an Exploration model.
+  for (const char* model : {"forest", "m5tree"}) {
+    CAPTURE(model);
+    const Json j = agent_of({"--agent", "texplore", "--env", "mcar", "--preset", "unknown",
+                             "--planner", "uct", "--model", model});
+    CHECK(j.at("settings").at("agent").at("explore") == "unknown");
+    CHECK(j.at("preset_values").at("explore") == "unknown");
+    CHECK(j.at("settings").at("agent").at("type") ==
+          std::string("SequentialAgent<Exploration<") +
+              (std::string(model) == "forest" ? "RandomForest" : "M5Forest") + ">, UCT>");
+  }
+  // An explicit --explore the tabular model cannot take is refused, with the usual message.
+  CHECK_THROWS_WITH(
+      agent_of({"--agent", "rmax", "--env", "mcar", "--explore", "epsilongreedy"}),
+      Catch::Contains("--explore epsilongreedy: --model tabular explores as R-Max does"));
 }
 
 TEST_CASE("cli: the CLI's presets are the library's TexploreOptions constructors", "[cli]") {
