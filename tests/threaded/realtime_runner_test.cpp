@@ -230,6 +230,23 @@ TEST_CASE("RealTime: a stop request ends the episode after its step and starts n
   CHECK(records[0].stopped);
   CHECK_FALSE(records[0].terminal);
   CHECK(agent.calls.size() == 7);  // 7 decisions: a stop makes no final next_action
+
+  // A stop requested before the run plays no episode and starts no background thread.
+  struct StartingAgent : ThinkingAgent {
+    int starts = 0;
+
+    void start() { ++starts; }
+  };
+
+  StartingAgent idle{{time, 0ms, {}}};
+  CHECK(run_episodes(env, idle, cfg, NoObserver{}, VirtualRealTime(20.0, 1.0, time)).empty());
+  CHECK(idle.starts == 0);
+  CHECK(idle.calls.empty());
+  // Not stopped, the same agent is started once, before its first call.
+  RunnerConfig once{1, 0, 3, false};
+  StartingAgent runs{{time, 0ms, {}}};
+  CHECK(run_episodes(env, runs, once, NoObserver{}, VirtualRealTime(20.0, 1.0, time)).size() == 1);
+  CHECK(runs.starts == 1);
 }
 
 TEST_CASE("RealTime: refuses a rate or speedup out of range", "[threaded][realtime]") {

@@ -119,7 +119,8 @@ template <class Clock>
 /// (CountsOverruns) has each episode's share recorded in EpisodeRecord::clock_overruns.
 ///
 /// `cfg.stop` ends the run early: the episode in progress ends after its current step (recorded
-/// with `stopped`) and no further episode starts. Unlike a step cap, a stop makes no final
+/// with `stopped`) and no further episode starts; requested before the run, it plays no episode
+/// and starts nothing (no background thread, no priority). Unlike a step cap, a stop makes no final
 /// next_action call (a sequential agent would plan once more before the run could end), so the
 /// agent does not learn the stopped episode's last transition; a terminal one still gets its
 /// last_action. A continuing task (one that
@@ -232,6 +233,11 @@ template <Environment E, Agent A, class Observer, class C = Lockstep>
     };
 
     if constexpr (is_real_time_v<Clock>) {
+      // Stopped before the first episode: no episode would run, so no thread starts and no
+      // priority is raised.
+      if (cfg.stop.stop_requested()) {
+        return records;
+      }
       using Time = std::remove_reference_t<decltype(clock.time())>;
       const auto play_with = [&](auto& caller) {
         run_all([&](EpisodeRecord& rec, const auto& apply) {
