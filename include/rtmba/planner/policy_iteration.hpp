@@ -5,9 +5,9 @@
 /// @brief PolicyIteration: policy evaluation and improvement on a model's predictions at the
 /// cells of a StateSpace.
 ///
-/// Lock order: PolicyIteration has the mutex of its detail::ModelCache's pending cells and the
-/// locks of its detail::GridPlanner base: the mutex of the model SnapshotSlot and the
-/// ValueTable's striped cell locks. No thread ever holds two of them at once.
+/// Lock order: PolicyIteration has the locks of its detail::SweepPlanner base (the mutex of the
+/// ModelCache's pending cells, the model SnapshotSlot's mutex and the ValueTable's striped cell
+/// locks) and no other. No thread ever holds two of them at once.
 
 #include <algorithm>
 #include <chrono>
@@ -22,8 +22,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
-#include <rtmba/planner/detail/grid_planner.hpp>
-#include <rtmba/planner/detail/model_cache.hpp>
+#include <rtmba/planner/detail/sweep_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
@@ -93,13 +92,10 @@ struct PolicyIterationConfig {
 /// Action a = pi.best_action(state);
 /// @endcode
 template <Model M>
-class PolicyIteration : public detail::GridPlanner<M> {
-  using Base = detail::GridPlanner<M>;
+class PolicyIteration : public detail::SweepPlanner<M, PolicyIterationConfig> {
+  using Base = detail::SweepPlanner<M, PolicyIterationConfig>;
 
  public:
-  /// @brief best_action() and friends may run concurrently with the mutating members.
-  static constexpr bool kConcurrentQueries = true;
-
   /// @brief A planner for `num_actions` actions over the cells of `space`.
   /// @throws std::invalid_argument on gamma outside [0, 1), a negative or non-finite tolerance,
   /// max_sweeps outside its limit, max_steps_away < 0, a negative margin, or a bad table setting.
@@ -107,28 +103,12 @@ class PolicyIteration : public detail::GridPlanner<M> {
       : Base("PolicyIteration",
              std::move(space),
              num_actions,
-             cfg.bounds_margin_bins,
-             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
-        cfg_(cfg),
-        cache_("PolicyIteration", this->space(), num_actions, cfg.max_steps_away) {
-    detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "PolicyIteration");
-    detail::check_range(cfg_.tolerance, 0.0, std::numeric_limits<double>::max(), "tolerance",
-                        "PolicyIteration");
-    detail::check_limit(cfg_.max_sweeps, limits::kSweeps, "max_sweeps", "PolicyIteration");
-    detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
-                        "PolicyIteration");
-  }
-
-  /// @brief Hands over a new model snapshot. Thread-safe with respect to plan_step().
-  void set_model(std::shared_ptr<const M> model) { model_slot().store(std::move(model)); }
+             cfg,
+             {"tolerance", cfg.tolerance, "max_sweeps", cfg.max_sweeps}) {}
 
   /// @brief Records the cell of `e.state` as visited (a state to plan from).
   /// @throws std::invalid_argument / std::out_of_range on a bad experience (nothing recorded).
-  void observe(const Experience& e) {
-    detail::check_experience(e, this->num_features(), this->num_actions(),
-                             "PolicyIteration::observe");
-    cache_.mark_visited(this->space().index_unchecked(e.state));
-  }
+  void observe(const Experience& e) { this->visit(e, "PolicyIteration::observe"); }
 
   /// @brief One sweep (after re-querying the model where it changed and adding newly visited
   /// and reachable states; any such change restarts the evaluation): an evaluation sweep, or an
@@ -136,29 +116,20 @@ class PolicyIteration : public detail::GridPlanner<M> {
   /// @throws std::invalid_argument on a bad `from` or a bad prediction (the values stay as they
   /// were; the cache stays consistent).
   void plan_step(const State& from, Rng& /*rng*/) {
-    detail::check_state(from, this->num_features(), "PolicyIteration::plan_step");
-    const std::shared_ptr<const M> model = model_slot().load();
-    if (!model) {
-      return;
-    }
     bool changed = false;
-    try {
-      cache_.update(
-          *model, model, this->space().index_unchecked(from), this->space(),
-          [this](const State& s) { return in_bounds(s); },
-          [&changed](std::int32_t, const std::vector<ActionModel>&) { changed = true; });
-    } catch (...) {
-      grow();
-      evaluating_ = true;
-      evaluation_sweeps_ = 0;
-      stable_ = false;
-      throw;
-    }
-    grow();
-    if (changed) {
-      evaluating_ = true;
-      evaluation_sweeps_ = 0;
-      stable_ = false;
+    const bool planned = this->refresh(
+        from, "PolicyIteration::plan_step",
+        [&changed](std::int32_t, const std::vector<ActionModel>&) { changed = true; },
+        [&](bool thrown) {
+          grow();
+          if (changed || thrown) {
+            evaluating_ = true;
+            evaluation_sweeps_ = 0;
+            stable_ = false;
+          }
+        });
+    if (!planned) {
+      return;
     }
     if (evaluating_) {
       evaluate();
@@ -170,38 +141,19 @@ class PolicyIteration : public detail::GridPlanner<M> {
   /// @brief Sweeps until the policy is stable (converged), the budget is spent or max_sweeps
   /// sweeps are done. The iteration unit is one sweep.
   PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
-    detail::check_state(from, this->num_features(), "PolicyIteration::plan");
-    const auto start = std::chrono::steady_clock::now();
-    PlanReport report;
-    const std::int64_t limit =
-        std::min(budget.iterations.value_or(cfg_.max_sweeps), cfg_.max_sweeps);
-    while (report.iterations < limit) {
-      if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
-        break;
-      }
-      plan_step(from, rng);
-      ++report.iterations;
-      if (cache_.nodes().empty() || stable_) {
-        report.converged = !cache_.nodes().empty();
-        break;
-      }
-    }
-    return report;
+    return this->plan_until(
+        from, budget, "PolicyIteration::plan", [&] { plan_step(from, rng); },
+        [this] { return stable_; });
   }
 
   /// @brief Work counters: evaluation_sweeps, improvement_sweeps, policy_changes (state actions
   /// changed by improvements), model_queries, states, max_change (of the last evaluation sweep),
   /// table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
-    return Stats{{"evaluation_sweeps", static_cast<double>(eval_total_.load())},
-                 {"improvement_sweeps", static_cast<double>(improvements_.load())},
-                 {"policy_changes", static_cast<double>(policy_changes_.load())},
-                 {"model_queries", static_cast<double>(cache_.queries())},
-                 {"states", static_cast<double>(cache_.states())},
-                 {"max_change", last_change_.load()},
-                 {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())},
-                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
+    return this->counters({{"evaluation_sweeps", static_cast<double>(eval_total_.load())},
+                           {"improvement_sweeps", static_cast<double>(improvements_.load())},
+                           {"policy_changes", static_cast<double>(policy_changes_.load())}},
+                          last_change_.load());
   }
 
   /// @brief The name of this planner type in checkpoints.
@@ -211,23 +163,20 @@ class PolicyIteration : public detail::GridPlanner<M> {
   /// predictions, the policy, the values, the phase and the statistics (docs/checkpoints.md), so
   /// a loaded planner continues exactly. Needs the plan steps paused.
   void save(BinaryWriter& w) const {
-    SettingsCoder settings_out("PolicyIteration", w);
-    settings(settings_out);
-    this->save_grid(w);
-    cache_.save_nodes(w, model_slot().load());
+    this->save_head(w);
     w.size(policy_.size());
     for (const std::int32_t a : policy_) {
       w.i32(a);
     }
     w.f64s(v_);
-    cache_.save_stale(w);
+    this->cache().save_stale(w);
     w.boolean(evaluating_);
     w.boolean(stable_);
     w.i64(evaluation_sweeps_);
     w.i64(eval_total_.load());
     w.i64(improvements_.load());
     w.i64(policy_changes_.load());
-    cache_.save_queries(w);
+    this->cache().save_queries(w);
     w.f64(last_change_.load());
   }
 
@@ -236,12 +185,8 @@ class PolicyIteration : public detail::GridPlanner<M> {
   /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
   /// corruption; then this planner is unchanged.
   void load(BinaryReader& r) {
-    SettingsCoder settings_in("PolicyIteration", r);
-    settings(settings_in);
-    auto grid = this->load_grid(r);
-    typename Cache::Loaded loaded;
-    cache_.load_nodes(r, loaded);
-    const std::size_t nn = loaded.nodes.size();
+    auto head = this->load_head(r);
+    const std::size_t nn = head.cache.nodes.size();
     const std::size_t np = r.count("PolicyIteration policy", nn, 4);
     if (np != nn) {
       r.fail("PolicyIteration policy has " + std::to_string(np) + " states, expected " +
@@ -253,7 +198,7 @@ class PolicyIteration : public detail::GridPlanner<M> {
     }
     std::vector<double> v;
     r.f64s("PolicyIteration values", nn, v);
-    cache_.load_stale(r, loaded);
+    this->cache().load_stale(r, head.cache);
     const bool evaluating = r.boolean("PolicyIteration evaluating");
     const bool stable = r.boolean("PolicyIteration stable");
     const auto count = [&r](const char* what) {
@@ -263,10 +208,9 @@ class PolicyIteration : public detail::GridPlanner<M> {
     const std::int64_t eval_total = count("PolicyIteration evaluation sweeps");
     const std::int64_t improvements = count("PolicyIteration improvement sweeps");
     const std::int64_t changes = count("PolicyIteration policy changes");
-    cache_.load_queries(r, loaded);
+    this->cache().load_queries(r, head.cache);
     const double last_change = r.f64("PolicyIteration last change");
-    this->commit_grid(std::move(grid));
-    cache_.commit(std::move(loaded));
+    this->commit_head(std::move(head));
     policy_ = std::move(policy);
     v_ = std::move(v);
     evaluating_ = evaluating;
@@ -278,42 +222,27 @@ class PolicyIteration : public detail::GridPlanner<M> {
     last_change_.store(last_change);
   }
 
-  /// @brief Sets the model snapshot without counting a model change (after loading a
-  /// checkpoint); the cached predictions stay linked to it if they were at the save.
-  void adopt_model(std::shared_ptr<const M> model) {
-    cache_.adopt(model);
-    Base::adopt_model(std::move(model));
-  }
-
   /// @brief The policy's action at `s` (a planned state's; else the table's first maximum).
   /// Not thread-safe with plan_step().
   /// @throws std::invalid_argument on a bad state.
   [[nodiscard]] Action policy_action(const State& s) const {
-    const std::int32_t node = cache_.node_of(this->space().index(s));
+    const std::int32_t node = this->cache().node_of(this->space().index(s));
     return node < 0 ? this->best_action(s) : policy_[static_cast<std::size_t>(node)];
   }
 
-  /// @brief The parameters.
-  [[nodiscard]] const PolicyIterationConfig& config() const { return cfg_; }
-
  private:
-  using Cache = detail::ModelCache<M>;
-  using ActionModel = typename Cache::ActionModel;
-  using Successor = typename Cache::Successor;
-
-  using Base::in_bounds;
-  using Base::model_slot;
-  using Base::table;
+  using typename Base::ActionModel;
 
   // A new node's policy is the first maximum of its initial values, its value that maximum.
   void grow() {
     const auto na = static_cast<std::size_t>(this->num_actions());
-    for (std::size_t i = v_.size(); i < cache_.nodes().size(); ++i) {
-      const std::int64_t id = cache_.nodes()[i].id;
+    const auto& nodes = this->cache().nodes();
+    for (std::size_t i = v_.size(); i < nodes.size(); ++i) {
+      const std::int64_t id = nodes[i].id;
       std::size_t best = 0;
-      double best_q = table().initial_value(id, 0);
+      double best_q = this->table().initial_value(id, 0);
       for (std::size_t a = 1; a < na; ++a) {
-        const double q = table().initial_value(id, static_cast<Action>(a));
+        const double q = this->table().initial_value(id, static_cast<Action>(a));
         if (q > best_q) {
           best = a;
           best_q = q;
@@ -324,38 +253,19 @@ class PolicyIteration : public detail::GridPlanner<M> {
     }
   }
 
-  void settings(SettingsCoder& s) const {
-    s.grid(this->space(), this->num_actions());
-    s.f64("gamma", cfg_.gamma);
-    s.f64("tolerance", cfg_.tolerance);
-    s.i64("max_sweeps", cfg_.max_sweeps);
-    s.i64("max_steps_away", cfg_.max_steps_away);
-    s.f64("q_init_lo", cfg_.q_init_lo);
-    s.f64("q_init_hi", cfg_.q_init_hi);
-    s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
-  }
-
-  [[nodiscard]] double backup(const ActionModel& am) const {
-    double future = 0.0;
-    for (const Successor& s : am.successors) {
-      future += s.probability * v_[static_cast<std::size_t>(s.node)];
-    }
-    return am.reward + cfg_.gamma * am.continue_probability * future;
-  }
-
   // One in-place evaluation sweep of the current policy.
   void evaluate() {
-    const auto& nodes = cache_.nodes();
+    const auto& nodes = this->cache().nodes();
     double largest = 0.0;
     for (std::size_t i = 0; i < nodes.size(); ++i) {
-      const double nv = backup(nodes[i].actions[static_cast<std::size_t>(policy_[i])]);
+      const double nv = this->backup(nodes[i].actions[static_cast<std::size_t>(policy_[i])], v_);
       largest = std::max(largest, std::abs(nv - v_[i]));
       v_[i] = nv;
     }
     last_change_.store(largest);
     eval_total_.add(1);
     ++evaluation_sweeps_;
-    if (largest < cfg_.tolerance || evaluation_sweeps_ >= cfg_.max_sweeps) {
+    if (largest < this->config().tolerance || evaluation_sweeps_ >= this->config().max_sweeps) {
       evaluating_ = false;
     }
   }
@@ -363,14 +273,14 @@ class PolicyIteration : public detail::GridPlanner<M> {
   // One improvement sweep; publishes each state's Q(s, ·) to the table.
   void improve() {
     const auto na = static_cast<std::size_t>(this->num_actions());
-    auto& nodes = cache_.nodes();
+    auto& nodes = this->cache().nodes();
     std::vector<double> q(na);
     std::int64_t changes = 0;
     for (std::size_t i = 0; i < nodes.size(); ++i) {
       auto& n = nodes[i];
       std::size_t best = 0;
       for (std::size_t a = 0; a < na; ++a) {
-        q[a] = backup(n.actions[a]);
+        q[a] = this->backup(n.actions[a], v_);
         if (q[a] > q[best]) {
           best = a;
         }
@@ -381,7 +291,7 @@ class PolicyIteration : public detail::GridPlanner<M> {
         v_[i] = q[best];
         ++changes;
       }
-      table().update(n.id, [&](CellView c) { std::copy(q.begin(), q.end(), c.q.begin()); });
+      this->table().update(n.id, [&](CellView c) { std::copy(q.begin(), q.end(), c.q.begin()); });
       n.published = true;
     }
     improvements_.add(1);
@@ -393,14 +303,6 @@ class PolicyIteration : public detail::GridPlanner<M> {
       evaluation_sweeps_ = 0;
     }
   }
-
-  // Set at construction (or by a copy, a move or an assignment, with exclusive access), read-only
-  // after. The published values and the snapshot live in the base.
-  PolicyIterationConfig cfg_;
-
-  // The planned states and the cached predictions (the pending cells are thread-safe; the rest
-  // is owned by the plan_step() caller).
-  detail::ModelCache<M> cache_;
 
   // Owned by the plan_step() caller (plan_step calls never overlap); policy_action() reads them
   // only when no plan step runs.

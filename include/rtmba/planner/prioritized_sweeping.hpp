@@ -6,9 +6,9 @@
 /// their Bellman error, on a model's predictions at the cells of a StateSpace.
 ///
 /// Lock order: PrioritizedSweeping has the mutex of its experienced state-actions
-/// (`experienced_`), the mutex of its detail::ModelCache's pending cells and the locks of its
-/// detail::GridPlanner base: the mutex of the model SnapshotSlot and the ValueTable's striped
-/// cell locks. No thread ever holds two of them at once.
+/// (`experienced_`) and the locks of its detail::SweepPlanner base (the mutex of the
+/// ModelCache's pending cells, the model SnapshotSlot's mutex and the ValueTable's striped cell
+/// locks). No thread ever holds two of them at once.
 
 #include <algorithm>
 #include <chrono>
@@ -25,8 +25,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
-#include <rtmba/planner/detail/grid_planner.hpp>
-#include <rtmba/planner/detail/model_cache.hpp>
+#include <rtmba/planner/detail/sweep_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
@@ -97,13 +96,10 @@ struct PrioritizedSweepingConfig {
 /// Action a = ps.best_action(state);
 /// @endcode
 template <Model M>
-class PrioritizedSweeping : public detail::GridPlanner<M> {
-  using Base = detail::GridPlanner<M>;
+class PrioritizedSweeping : public detail::SweepPlanner<M, PrioritizedSweepingConfig> {
+  using Base = detail::SweepPlanner<M, PrioritizedSweepingConfig>;
 
  public:
-  /// @brief best_action() and friends may run concurrently with the mutating members.
-  static constexpr bool kConcurrentQueries = true;
-
   /// @brief A planner for `num_actions` actions over the cells of `space`.
   /// @throws std::invalid_argument on gamma outside [0, 1), a negative or non-finite threshold,
   /// max_updates outside its limit, max_steps_away < 0, a negative margin, or a bad table
@@ -112,30 +108,14 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
       : Base("PrioritizedSweeping",
              std::move(space),
              num_actions,
-             cfg.bounds_margin_bins,
-             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
-        cfg_(cfg),
-        cache_("PrioritizedSweeping", this->space(), num_actions, cfg.max_steps_away) {
-    detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "PrioritizedSweeping");
-    detail::check_range(cfg_.threshold, 0.0, std::numeric_limits<double>::max(), "threshold",
-                        "PrioritizedSweeping");
-    detail::check_limit(cfg_.max_updates, limits::kSweeps, "max_updates", "PrioritizedSweeping");
-    detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
-                        "PrioritizedSweeping");
-  }
-
-  /// @brief Hands over a new model snapshot. Thread-safe with respect to plan_step().
-  void set_model(std::shared_ptr<const M> model) { model_slot().store(std::move(model)); }
+             cfg,
+             {"threshold", cfg.threshold, "max_updates", cfg.max_updates}) {}
 
   /// @brief Records the cell of `e.state` as visited and (cell, e.action) as the state-action
   /// to put first in the queue at the next plan_step().
   /// @throws std::invalid_argument / std::out_of_range on a bad experience (nothing recorded).
   void observe(const Experience& e) {
-    detail::check_experience(e, this->num_features(), this->num_actions(),
-                             "PrioritizedSweeping::observe");
-    const std::int64_t id = this->space().index_unchecked(e.state);
-    cache_.mark_visited(id);
-    experienced_.push({id, e.action});
+    experienced_.push({this->visit(e, "PrioritizedSweeping::observe"), e.action});
   }
 
   /// @brief Re-queries the model where it changed (backing up what changed), queues the
@@ -144,33 +124,24 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   /// @throws std::invalid_argument on a bad `from` or a bad prediction (the cache stays
   /// consistent).
   void plan_step(const State& from, Rng& /*rng*/) {
-    detail::check_state(from, this->num_features(), "PrioritizedSweeping::plan_step");
-    const std::shared_ptr<const M> model = model_slot().load();
-    if (!model) {
+    std::vector<std::pair<std::int32_t, bool>> refreshed;  // (node, new)
+    const bool planned = this->refresh(
+        from, "PrioritizedSweeping::plan_step",
+        [&](std::int32_t node, const std::vector<ActionModel>& old) {
+          relink(node, old);
+          refreshed.emplace_back(node, old.empty());
+        },
+        [&](bool) {
+          grow();
+          for (const auto& [node, fresh] : refreshed) {
+            back_up_node(node, fresh);
+          }
+        });
+    if (!planned) {
       return;
     }
-    std::vector<std::pair<std::int32_t, bool>> refreshed;  // (node, new)
-    try {
-      cache_.update(
-          *model, model, this->space().index_unchecked(from), this->space(),
-          [this](const State& s) { return in_bounds(s); },
-          [&](std::int32_t node, const std::vector<ActionModel>& old) {
-            relink(node, old);
-            refreshed.emplace_back(node, old.empty());
-          });
-    } catch (...) {
-      grow();
-      for (const auto& [node, fresh] : refreshed) {
-        back_up_node(node, fresh);
-      }
-      throw;
-    }
-    grow();
-    for (const auto& [node, fresh] : refreshed) {
-      back_up_node(node, fresh);
-    }
     for (const auto& [id, a] : experienced_.take()) {
-      const std::int32_t node = cache_.node_of(id);
+      const std::int32_t node = this->cache().node_of(id);
       if (node >= 0) {
         back_up(node, a);
         enqueue(node, a, std::numeric_limits<double>::infinity());
@@ -182,38 +153,19 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   /// @brief Pops until the queue is empty (converged), the budget is spent or max_updates
   /// entries are popped. The iteration unit is one pop.
   PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
-    detail::check_state(from, this->num_features(), "PrioritizedSweeping::plan");
-    const auto start = std::chrono::steady_clock::now();
-    PlanReport report;
-    const std::int64_t limit =
-        std::min(budget.iterations.value_or(cfg_.max_updates), cfg_.max_updates);
-    while (report.iterations < limit) {
-      if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
-        break;
-      }
-      plan_step(from, rng);
-      ++report.iterations;
-      if (cache_.nodes().empty() || queue_.empty()) {
-        report.converged = !cache_.nodes().empty();
-        break;
-      }
-    }
-    return report;
+    return this->plan_until(
+        from, budget, "PrioritizedSweeping::plan", [&] { plan_step(from, rng); },
+        [this] { return queue_.empty(); });
   }
 
   /// @brief Work counters: backups, pops (queue entries processed), queued (the queue's size),
   /// model_queries, states, max_change (the priority of the last finite pop; 0 before one),
   /// table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
-    return Stats{{"backups", static_cast<double>(backups_.load())},
-                 {"pops", static_cast<double>(pops_.load())},
-                 {"queued", static_cast<double>(queued_.load())},
-                 {"model_queries", static_cast<double>(cache_.queries())},
-                 {"states", static_cast<double>(cache_.states())},
-                 {"max_change", last_priority_.load()},
-                 {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())},
-                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
+    return this->counters({{"backups", static_cast<double>(backups_.load())},
+                           {"pops", static_cast<double>(pops_.load())},
+                           {"queued", static_cast<double>(queued_.load())}},
+                          last_priority_.load());
   }
 
   /// @brief The name of this planner type in checkpoints.
@@ -224,12 +176,9 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   /// (docs/checkpoints.md); the predecessors follow from the predictions. A loaded planner
   /// continues exactly. Needs the plan steps paused.
   void save(BinaryWriter& w) const {
-    SettingsCoder settings_out("PrioritizedSweeping", w);
-    settings(settings_out);
-    this->save_grid(w);
-    cache_.save_nodes(w, model_slot().load());
+    this->save_head(w);
     w.f64s(q_);
-    cache_.save_stale(w);
+    this->cache().save_stale(w);
     const auto experienced = experienced_.snapshot();
     w.size(experienced.size());
     for (const auto& [id, a] : experienced) {
@@ -246,7 +195,7 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
     w.u64(seq_);
     w.i64(backups_.load());
     w.i64(pops_.load());
-    cache_.save_queries(w);
+    this->cache().save_queries(w);
     w.f64(last_priority_.load());
   }
 
@@ -255,16 +204,12 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
   /// corruption; then this planner is unchanged.
   void load(BinaryReader& r) {
-    SettingsCoder settings_in("PrioritizedSweeping", r);
-    settings(settings_in);
-    auto grid = this->load_grid(r);
-    typename Cache::Loaded loaded;
-    cache_.load_nodes(r, loaded);
-    const std::size_t nn = loaded.nodes.size();
+    auto head = this->load_head(r);
+    const std::size_t nn = head.cache.nodes.size();
     const int na = this->num_actions();
     std::vector<double> q;
     r.f64s("PrioritizedSweeping values", nn * static_cast<std::size_t>(na), q);
-    cache_.load_stale(r, loaded);
+    this->cache().load_stale(r, head.cache);
     const std::int64_t cells = this->space().size();
     const std::size_t ne =
         r.count("PrioritizedSweeping experienced pairs", static_cast<std::uint64_t>(-1), 12);
@@ -304,10 +249,9 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
     };
     const std::int64_t backups = count("PrioritizedSweeping backups");
     const std::int64_t pops = count("PrioritizedSweeping pops");
-    cache_.load_queries(r, loaded);
+    this->cache().load_queries(r, head.cache);
     const double last_priority = r.f64("PrioritizedSweeping last priority");
-    this->commit_grid(std::move(grid));
-    cache_.commit(std::move(loaded));
+    this->commit_head(std::move(head));
     q_ = std::move(q);
     v_.assign(nn, 0.0);
     for (std::size_t i = 0; i < nn; ++i) {
@@ -324,23 +268,11 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
     last_priority_.store(last_priority);
   }
 
-  /// @brief Sets the model snapshot without counting a model change (after loading a
-  /// checkpoint); the cached predictions stay linked to it if they were at the save.
-  void adopt_model(std::shared_ptr<const M> model) {
-    cache_.adopt(model);
-    Base::adopt_model(std::move(model));
-  }
-
-  /// @brief The parameters.
-  [[nodiscard]] const PrioritizedSweepingConfig& config() const { return cfg_; }
-
  private:
-  using Cache = detail::ModelCache<M>;
-  using ActionModel = typename Cache::ActionModel;
-  using Successor = typename Cache::Successor;
+  using typename Base::ActionModel;
+  using typename Base::Successor;
 
-  using Base::in_bounds;
-  using Base::model_slot;
+  using Base::cache;
   using Base::table;
 
   // A queued state-action: larger priority first, then earlier (smaller seq) first.
@@ -363,28 +295,10 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
            static_cast<std::uint64_t>(a);
   }
 
-  void settings(SettingsCoder& s) const {
-    s.grid(this->space(), this->num_actions());
-    s.f64("gamma", cfg_.gamma);
-    s.f64("threshold", cfg_.threshold);
-    s.i64("max_updates", cfg_.max_updates);
-    s.i64("max_steps_away", cfg_.max_steps_away);
-    s.f64("q_init_lo", cfg_.q_init_lo);
-    s.f64("q_init_hi", cfg_.q_init_hi);
-    s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
-  }
-
   // Appends the initial values of the nodes the cache added since the last call.
   void grow() {
-    const auto na = static_cast<std::size_t>(this->num_actions());
-    for (std::size_t i = v_.size(); i < cache_.nodes().size(); ++i) {
-      const std::int64_t id = cache_.nodes()[i].id;
-      for (std::size_t a = 0; a < na; ++a) {
-        q_.push_back(table().initial_value(id, static_cast<Action>(a)));
-      }
-      v_.push_back(*std::max_element(q_.end() - static_cast<std::ptrdiff_t>(na), q_.end()));
-    }
-    preds_.resize(cache_.nodes().size());
+    this->grow_rows(q_, v_);
+    preds_.resize(cache().nodes().size());
   }
 
   [[nodiscard]] double row_max(std::int32_t node) const {
@@ -396,7 +310,7 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
 
   // Moves (node, a) from the predecessor lists of its old successors to those of its new ones.
   void relink(std::int32_t node, const std::vector<ActionModel>& old) {
-    preds_.resize(cache_.nodes().size());
+    preds_.resize(cache().nodes().size());
     for (std::size_t a = 0; a < old.size(); ++a) {
       const std::uint64_t k = key(node, static_cast<std::int32_t>(a));
       for (const Successor& s : old[a].successors) {
@@ -412,7 +326,7 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
 
   // Adds (node, a) to the predecessor list of each of its successors (non-terminal ones only).
   void link(std::int32_t node) {
-    const auto& actions = cache_.nodes()[static_cast<std::size_t>(node)].actions;
+    const auto& actions = cache().nodes()[static_cast<std::size_t>(node)].actions;
     for (std::size_t a = 0; a < actions.size(); ++a) {
       if (!(actions[a].continue_probability > 0.0)) {
         continue;
@@ -431,8 +345,8 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   // The predecessor lists from the cached predictions (after a load): the same sets, in the
   // same (sorted) order, as the incremental relinks left.
   void relink_all() {
-    preds_.assign(cache_.nodes().size(), {});
-    for (std::size_t i = 0; i < cache_.nodes().size(); ++i) {
+    preds_.assign(cache().nodes().size(), {});
+    for (std::size_t i = 0; i < cache().nodes().size(); ++i) {
       link(static_cast<std::int32_t>(i));
     }
   }
@@ -440,19 +354,14 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   // Backs up (node, a); publishes the row; returns |change|.
   double back_up(std::int32_t node, Action a, double extra = 0.0) {
     const auto na = static_cast<std::size_t>(this->num_actions());
-    const auto& n = cache_.nodes()[static_cast<std::size_t>(node)];
-    const ActionModel& am = n.actions[static_cast<std::size_t>(a)];
-    double future = 0.0;
-    for (const Successor& s : am.successors) {
-      future += s.probability * v_[static_cast<std::size_t>(s.node)];
-    }
-    const double nq = am.reward + cfg_.gamma * am.continue_probability * future + extra;
+    const auto& n = cache().nodes()[static_cast<std::size_t>(node)];
+    const double nq = this->backup(n.actions[static_cast<std::size_t>(a)], v_) + extra;
     double* row = &q_[static_cast<std::size_t>(node) * na];
     const double change = std::abs(nq - row[a]);
     row[a] = nq;
     v_[static_cast<std::size_t>(node)] = row_max(node);
     table().update(n.id, [&](CellView c) { std::copy(row, row + na, c.q.begin()); });
-    cache_.nodes()[static_cast<std::size_t>(node)].published = true;
+    cache().nodes()[static_cast<std::size_t>(node)].published = true;
     backups_.add(1);
     return change;
   }
@@ -461,13 +370,13 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
   // the reference adds U(0, 0.01) after a new state's first backup) and queues those that moved
   // by more than the threshold.
   void back_up_node(std::int32_t node, bool fresh) {
-    if (cache_.nodes()[static_cast<std::size_t>(node)].actions.empty()) {
+    if (cache().nodes()[static_cast<std::size_t>(node)].actions.empty()) {
       return;  // its refresh failed; it stays stale
     }
-    const std::int64_t id = cache_.nodes()[static_cast<std::size_t>(node)].id;
+    const std::int64_t id = cache().nodes()[static_cast<std::size_t>(node)].id;
     for (Action a = 0; a < this->num_actions(); ++a) {
       const double change = back_up(node, a, fresh ? table().initial_value(id, a) : 0.0);
-      if (change > cfg_.threshold) {
+      if (change > this->config().threshold) {
         enqueue(node, a, change);
       }
     }
@@ -505,20 +414,12 @@ class PrioritizedSweeping : public detail::GridPlanner<M> {
       const auto p = static_cast<std::int32_t>(k / na);
       const auto a = static_cast<Action>(k % na);
       const double change = back_up(p, a);
-      if (change > cfg_.threshold) {
+      if (change > this->config().threshold) {
         enqueue(p, a, change);
       }
     }
     queued_.store(static_cast<std::int64_t>(queue_.size()));
   }
-
-  // Set at construction (or by a copy, a move or an assignment, with exclusive access), read-only
-  // after. The published values and the snapshot live in the base.
-  PrioritizedSweepingConfig cfg_;
-
-  // The planned states and the cached predictions (the pending cells are thread-safe; the rest
-  // is owned by the plan_step() caller).
-  detail::ModelCache<M> cache_;
 
   // The observed (cell, action) pairs not yet queued: thread-safe (its own mutex).
   detail::PendingList<std::pair<std::int64_t, Action>> experienced_;

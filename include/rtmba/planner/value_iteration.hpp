@@ -4,10 +4,9 @@
 /// @file
 /// @brief ValueIteration: exact planning on a model's predictions at the cells of a StateSpace.
 ///
-/// Lock order: ValueIteration has the mutex of its detail::ModelCache's pending cells and the
-/// locks of its detail::GridPlanner base: the mutex of the model SnapshotSlot and the ValueTable's
-/// striped cell locks. No thread ever holds two of them at once: each critical section copies or
-/// swaps one datum and releases it before any other lock is taken.
+/// Lock order: ValueIteration has the locks of its detail::SweepPlanner base (the mutex of the
+/// ModelCache's pending cells, the model SnapshotSlot's mutex and the ValueTable's striped cell
+/// locks) and no other. No thread ever holds two of them at once.
 
 #include <algorithm>
 #include <chrono>
@@ -24,8 +23,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
-#include <rtmba/planner/detail/grid_planner.hpp>
-#include <rtmba/planner/detail/model_cache.hpp>
+#include <rtmba/planner/detail/sweep_planner.hpp>
 #include <rtmba/planner/value_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
@@ -97,13 +95,10 @@ struct ValueIterationConfig {
 /// Action a = vi.best_action(state);
 /// @endcode
 template <Model M>
-class ValueIteration : public detail::GridPlanner<M> {
-  using Base = detail::GridPlanner<M>;
+class ValueIteration : public detail::SweepPlanner<M, ValueIterationConfig> {
+  using Base = detail::SweepPlanner<M, ValueIterationConfig>;
 
  public:
-  /// @brief best_action() and friends may run concurrently with the mutating members.
-  static constexpr bool kConcurrentQueries = true;
-
   /// @brief A planner for `num_actions` actions over the cells of `space`.
   /// @throws std::invalid_argument on gamma outside [0, 1) (value iteration with gamma 1 need
   /// not converge), a negative or non-finite tolerance,
@@ -112,85 +107,37 @@ class ValueIteration : public detail::GridPlanner<M> {
       : Base("ValueIteration",
              std::move(space),
              num_actions,
-             cfg.bounds_margin_bins,
-             ValueTableConfig{cfg.q_init_lo, cfg.q_init_hi, cfg.seed, 1}),
-        cfg_(cfg),
-        cache_("ValueIteration", this->space(), num_actions, cfg.max_steps_away) {
-    detail::check_limit(cfg_.gamma, limits::kDiscountBelowOne, "gamma", "ValueIteration");
-    detail::check_range(cfg_.tolerance, 0.0, std::numeric_limits<double>::max(), "tolerance",
-                        "ValueIteration");
-    detail::check_limit(cfg_.max_sweeps, limits::kSweeps, "max_sweeps", "ValueIteration");
-    detail::check_range(cfg_.max_steps_away, 0, std::numeric_limits<int>::max(), "max_steps_away",
-                        "ValueIteration");
-  }
-
-  /// @brief Hands over a new model snapshot. Thread-safe with respect to plan_step(); the cache
-  /// is refreshed at the start of the next plan_step().
-  void set_model(std::shared_ptr<const M> model) { model_slot().store(std::move(model)); }
+             cfg,
+             {"tolerance", cfg.tolerance, "max_sweeps", cfg.max_sweeps}) {}
 
   /// @brief Records the cell of `e.state` as visited (a state to plan from).
   /// @throws std::invalid_argument / std::out_of_range on a bad experience (nothing recorded).
-  void observe(const Experience& e) {
-    detail::check_experience(e, this->num_features(), this->num_actions(),
-                             "ValueIteration::observe");
-    cache_.mark_visited(this->space().index_unchecked(e.state));
-  }
+  void observe(const Experience& e) { this->visit(e, "ValueIteration::observe"); }
 
   /// @brief One sweep over the planned states (after re-querying the model where it changed and
   /// adding newly visited and newly reachable states). A no-op before the first set_model().
   /// @throws std::invalid_argument on a bad `from` or a prediction with a non-finite or
   /// wrongly sized value (the values stay as they were; the cache stays consistent).
   void plan_step(const State& from, Rng& /*rng*/) {
-    detail::check_state(from, this->num_features(), "ValueIteration::plan_step");
-    const std::shared_ptr<const M> model = model_slot().load();
-    if (!model) {
-      return;
+    if (this->refresh(
+            from, "ValueIteration::plan_step", [](std::int32_t, const std::vector<ActionModel>&) {},
+            [this](bool) { this->grow_rows(q_, v_); })) {
+      sweep();
     }
-    try {
-      cache_.update(
-          *model, model, this->space().index_unchecked(from), this->space(),
-          [this](const State& s) { return in_bounds(s); },
-          [](std::int32_t, const std::vector<ActionModel>&) {});
-    } catch (...) {
-      grow();
-      throw;
-    }
-    grow();
-    sweep();
   }
 
   /// @brief Sweeps until converged (the largest change is below tolerance), the budget is spent
   /// or max_sweeps sweeps are done. The iteration unit is one sweep.
   PlanReport plan(const State& from, const Budget& budget, Rng& rng) {
-    detail::check_state(from, this->num_features(), "ValueIteration::plan");
-    const auto start = std::chrono::steady_clock::now();
-    PlanReport report;
-    const std::int64_t limit =
-        std::min(budget.iterations.value_or(cfg_.max_sweeps), cfg_.max_sweeps);
-    while (report.iterations < limit) {
-      if (budget.time && std::chrono::steady_clock::now() - start >= *budget.time) {
-        break;
-      }
-      plan_step(from, rng);
-      ++report.iterations;
-      if (cache_.nodes().empty() || last_change_.load() < cfg_.tolerance) {
-        report.converged = !cache_.nodes().empty();
-        break;
-      }
-    }
-    return report;
+    return this->plan_until(
+        from, budget, "ValueIteration::plan", [&] { plan_step(from, rng); },
+        [this] { return last_change_.load() < this->config().tolerance; });
   }
 
   /// @brief Work counters: sweeps, model_queries (predict calls), states (planned cells),
   /// max_change (of the last sweep), table_cells, table_bytes and table_evicted. Thread-safe.
   [[nodiscard]] Stats stats() const {
-    return Stats{{"sweeps", static_cast<double>(sweeps_.load())},
-                 {"model_queries", static_cast<double>(cache_.queries())},
-                 {"states", static_cast<double>(cache_.states())},
-                 {"max_change", last_change_.load()},
-                 {"table_cells", static_cast<double>(table().allocated_cells())},
-                 {"table_bytes", static_cast<double>(table().memory_bytes())},
-                 {"table_evicted", static_cast<double>(table().evicted_cells())}};
+    return this->counters({{"sweeps", static_cast<double>(sweeps_.load())}}, last_change_.load());
   }
 
   /// @brief The name of this planner type in checkpoints.
@@ -200,15 +147,12 @@ class ValueIteration : public detail::GridPlanner<M> {
   /// predictions, the pending and stale cells and the statistics (docs/checkpoints.md), so a
   /// loaded planner continues exactly. Needs the plan steps paused.
   void save(BinaryWriter& w) const {
-    SettingsCoder settings_out("ValueIteration", w);
-    settings(settings_out);
-    this->save_grid(w);
-    cache_.save_nodes(w, model_slot().load());
+    this->save_head(w);
     w.f64s(q_);
     w.f64s(v_);
-    cache_.save_stale(w);
+    this->cache().save_stale(w);
     w.i64(sweeps_.load());
-    cache_.save_queries(w);
+    this->cache().save_queries(w);
     w.f64(last_change_.load());
   }
 
@@ -218,76 +162,32 @@ class ValueIteration : public detail::GridPlanner<M> {
   /// @throws CheckpointError naming both values on a mismatch, or the value and the limit on
   /// corruption; then this planner is unchanged.
   void load(BinaryReader& r) {
-    SettingsCoder settings_in("ValueIteration", r);
-    settings(settings_in);
-    auto grid = this->load_grid(r);
-    typename Cache::Loaded loaded;
-    cache_.load_nodes(r, loaded);
-    const std::size_t nn = loaded.nodes.size();
+    auto head = this->load_head(r);
+    const std::size_t nn = head.cache.nodes.size();
     const auto na = static_cast<std::size_t>(this->num_actions());
     std::vector<double> q;
     std::vector<double> v;
     r.f64s("ValueIteration values", nn * na, q);
     r.f64s("ValueIteration node values", nn, v);
-    cache_.load_stale(r, loaded);
+    this->cache().load_stale(r, head.cache);
     const std::int64_t sweeps =
         r.i64_in("ValueIteration sweeps", 0, std::numeric_limits<std::int64_t>::max());
-    cache_.load_queries(r, loaded);
+    this->cache().load_queries(r, head.cache);
     const double last_change = r.f64("ValueIteration last change");
-    this->commit_grid(std::move(grid));
-    cache_.commit(std::move(loaded));
+    this->commit_head(std::move(head));
     q_ = std::move(q);
     v_ = std::move(v);
     sweeps_.store(sweeps);
     last_change_.store(last_change);
   }
 
-  /// @brief Sets the model snapshot without counting a model change (after loading a
-  /// checkpoint); the cached predictions stay linked to it if they were at the save.
-  void adopt_model(std::shared_ptr<const M> model) {
-    cache_.adopt(model);
-    Base::adopt_model(std::move(model));
-  }
-
-  /// @brief The parameters.
-  [[nodiscard]] const ValueIterationConfig& config() const { return cfg_; }
-
  private:
-  using Cache = detail::ModelCache<M>;
-  using ActionModel = typename Cache::ActionModel;
-  using Successor = typename Cache::Successor;
-
-  using Base::in_bounds;
-  using Base::model_slot;
-  using Base::table;
-
-  // Appends the initial values of the nodes the cache added since the last call.
-  void grow() {
-    const auto na = static_cast<std::size_t>(this->num_actions());
-    for (std::size_t i = v_.size(); i < cache_.nodes().size(); ++i) {
-      const std::int64_t id = cache_.nodes()[i].id;
-      for (std::size_t a = 0; a < na; ++a) {
-        q_.push_back(table().initial_value(id, static_cast<Action>(a)));
-      }
-      v_.push_back(*std::max_element(q_.end() - static_cast<std::ptrdiff_t>(na), q_.end()));
-    }
-  }
-
-  void settings(SettingsCoder& s) const {
-    s.grid(this->space(), this->num_actions());
-    s.f64("gamma", cfg_.gamma);
-    s.f64("tolerance", cfg_.tolerance);
-    s.i64("max_sweeps", cfg_.max_sweeps);
-    s.i64("max_steps_away", cfg_.max_steps_away);
-    s.f64("q_init_lo", cfg_.q_init_lo);
-    s.f64("q_init_hi", cfg_.q_init_hi);
-    s.i64("seed", static_cast<std::int64_t>(cfg_.seed));
-  }
+  using typename Base::ActionModel;
 
   // One in-place (Gauss-Seidel) sweep; publishes each changed row to the table.
   void sweep() {
     const auto na = static_cast<std::size_t>(this->num_actions());
-    auto& nodes = cache_.nodes();
+    auto& nodes = this->cache().nodes();
     double largest = 0.0;
     for (std::size_t i = 0; i < nodes.size(); ++i) {
       auto& n = nodes[i];
@@ -295,12 +195,7 @@ class ValueIteration : public detail::GridPlanner<M> {
       double row_change = 0.0;
       double best = -std::numeric_limits<double>::infinity();
       for (std::size_t a = 0; a < na; ++a) {
-        const ActionModel& am = n.actions[a];
-        double future = 0.0;
-        for (const Successor& s : am.successors) {
-          future += s.probability * v_[static_cast<std::size_t>(s.node)];
-        }
-        const double nq = am.reward + cfg_.gamma * am.continue_probability * future;
+        const double nq = this->backup(n.actions[a], v_);
         row_change = std::max(row_change, std::abs(nq - q[a]));
         q[a] = nq;
         best = std::max(best, nq);
@@ -308,21 +203,13 @@ class ValueIteration : public detail::GridPlanner<M> {
       v_[i] = best;
       largest = std::max(largest, row_change);
       if (row_change > 0.0 || !n.published) {
-        table().update(n.id, [&](CellView c) { std::copy(q, q + na, c.q.begin()); });
+        this->table().update(n.id, [&](CellView c) { std::copy(q, q + na, c.q.begin()); });
         n.published = true;
       }
     }
     last_change_.store(largest);
     sweeps_.add(1);
   }
-
-  // Set at construction (or by a copy, a move or an assignment, with exclusive access), read-only
-  // after. The values and the snapshot live in the base.
-  ValueIterationConfig cfg_;
-
-  // The planned states and the cached predictions (the pending cells are thread-safe; the rest
-  // is owned by the plan_step() caller, as q_ and v_).
-  detail::ModelCache<M> cache_;
 
   // Owned by the plan_step() caller (plan_step calls never overlap); no other member reads them.
   std::vector<double> q_;  // node * num_actions + a
