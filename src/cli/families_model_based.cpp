@@ -477,11 +477,11 @@ struct ModelBased {
     }
   }
 
-  // Whether this configuration explores with the mode `explore` (an --explore name): the
-  // tabular model only as R-Max does (unknown, its own optimistic values); the forests (forest,
-  // m5tree) every way, the bonuses (unknown, variancenovelty) through an Exploration model.
-  [[nodiscard]] bool explores_with(const RunConfig& cfg, const std::string& explore) const {
-    return effective_model(cfg) != "tabular" || explore_mode(explore) == ExploreMode::kUnknown;
+  // Whether this configuration explores with the mode `explore`: the tabular model only as
+  // R-Max does (unknown, its own optimistic values); the forests (forest, m5tree) every way, the
+  // bonuses (unknown, variancenovelty) through an Exploration model.
+  [[nodiscard]] bool explores_with(const RunConfig& cfg, ExploreMode explore) const {
+    return effective_model(cfg) != "tabular" || explore == ExploreMode::kUnknown;
   }
 
   [[nodiscard]] bool threaded(const RunConfig& cfg) const {
@@ -548,7 +548,7 @@ struct ModelBased {
     options.explore = explore_mode(explore);
     // The tabular model's R-Max values are its own: it is not wrapped.
     const bool wrap = effective_model(cfg) != "tabular" && needs_exploration_model(options);
-    if (!explores_with(cfg, explore)) {
+    if (!explores_with(cfg, options.explore)) {
       throw UsageError("--explore " + explore +
                        ": --model tabular explores as R-Max does (--explore unknown, its own "
                        "optimistic values for state-actions visited fewer than --m times)");
@@ -614,7 +614,7 @@ struct ModelBased {
     f.help = std::move(help);
     const auto threaded_fn = [self](const RunConfig& cfg) { return self.threaded(cfg); };
     f.explores = [self](const RunConfig& cfg, const std::string& explore) {
-      return self.explores_with(cfg, explore);
+      return self.explores_with(cfg, explore_mode(explore));
     };
     f.options = learning_options(threaded_fn);
     // Value iteration, UCT (with its derived exploration constant) and R-Max's tabular model

@@ -196,8 +196,8 @@ void add_builtin_presets(Registry& registry);
 /// exploration is the exception: a preset whose mode is not the default (greedy) sets --explore
 /// and that mode's options (--v and --n, or --epsilon) only where the family says the
 /// configuration explores that way (FamilyEntry::explores: not the tabular model's), and
-/// the others leave the agent's own default (greedy for the forest, unknown for the tabular
-/// model).
+/// the others leave the agent's own default (greedy for the forests, forest and m5tree; unknown
+/// for the tabular model).
 std::vector<PresetValue> texplore_preset_values(bool known_reward,
                                                 bool brake_position,
                                                 const TexploreOptions& o);

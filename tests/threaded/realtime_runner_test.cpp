@@ -242,7 +242,7 @@ TEST_CASE("RealTime: a stop request ends the episode after its step and starts n
   CHECK(run_episodes(env, idle, cfg, NoObserver{}, VirtualRealTime(20.0, 1.0, time)).empty());
   CHECK(idle.starts == 0);
   CHECK(idle.calls.empty());
-  // Not stopped, the same agent is started once, before its first call.
+  // Not stopped, an agent of the same kind is started once, before its first call.
   RunnerConfig once{1, 0, 3, false};
   StartingAgent runs{{time, 0ms, {}}};
   CHECK(run_episodes(env, runs, once, NoObserver{}, VirtualRealTime(20.0, 1.0, time)).size() == 1);
