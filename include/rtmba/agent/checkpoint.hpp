@@ -110,9 +110,17 @@ inline void check_header_fields(const BinaryReader& r,
                                 std::string_view planner,
                                 std::int64_t num_features,
                                 std::int64_t num_actions) {
+  // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on "'" + std::string(...) where
+  // it inlines this into some callers.
+  const auto quoted = [](std::string_view text) {
+    std::string out(1, '\'');
+    out += text;
+    out += '\'';
+    return out;
+  };
   auto same = [&](std::string_view what, const std::string& file, std::string_view own) {
     if (file != own) {
-      r.mismatch(what, "'" + file + "'", "'" + std::string(own) + "'");
+      r.mismatch(what, quoted(file), quoted(own));
     }
   };
   same("agent kind", info.agent, agent);

@@ -20,6 +20,7 @@
 
 #include <rtmba/concepts.hpp>
 #include <rtmba/defaults.hpp>
+#include <rtmba/planner/detail/dense_q_table.hpp>
 #include <rtmba/types.hpp>
 #include <rtmba/util/binary_io.hpp>
 #include <rtmba/util/checkpoint_settings.hpp>
@@ -73,31 +74,21 @@ struct SarsaConfig {
 class Sarsa {
  public:
   /// @brief The largest table (cells x actions) Sarsa allocates: 2^27 doubles (1 GiB).
-  static constexpr std::int64_t kMaxTableEntries = std::int64_t{1} << 27;
+  static constexpr std::int64_t kMaxTableEntries = detail::DenseQTable::kMaxEntries;
 
   /// @brief The largest reward magnitude a backup uses (as QLearning::kMaxBackupReward).
-  static constexpr double kMaxBackupReward = 1e100;
+  static constexpr double kMaxBackupReward = detail::DenseQTable::kMaxBackupReward;
 
   /// @brief A table over `space` for `num_actions` actions, every value `cfg.initial_value`.
   /// @throws std::invalid_argument if num_actions < 1, a parameter is outside its range (named
   /// with the limit), or the table would exceed kMaxTableEntries.
   Sarsa(StateSpace space, int num_actions, SarsaConfig cfg = {})
-      : space_(std::move(space)), num_actions_(num_actions), cfg_(cfg) {
-    if (num_actions < 1) {
-      throw std::invalid_argument("Sarsa: num_actions is " + std::to_string(num_actions) +
-                                  ", expected at least 1");
-    }
+      : table_("Sarsa", std::move(space), num_actions, cfg.initial_value), cfg_(cfg) {
     detail::check_limit(cfg.alpha, limits::kStepSize, "alpha", "Sarsa");
     detail::check_limit(cfg.epsilon, limits::kProbability, "epsilon", "Sarsa");
     detail::check_limit(cfg.gamma, limits::kDiscount, "gamma", "Sarsa");
     detail::check_limit(cfg.initial_value, limits::kInitialValue, "initial_value", "Sarsa");
     detail::check_limit(cfg.lambda, limits::kProbability, "lambda", "Sarsa");
-    if (space_.size() > kMaxTableEntries / num_actions) {
-      throw std::invalid_argument("Sarsa: " + std::to_string(space_.size()) + " cells x " +
-                                  std::to_string(num_actions) + " actions exceed the table limit " +
-                                  std::to_string(kMaxTableEntries));
-    }
-    q_.assign(static_cast<std::size_t>(space_.size() * num_actions), cfg.initial_value);
   }
 
   /// @brief Accepts (and ignores) any model snapshot: Sarsa learns from real steps only.
@@ -114,12 +105,14 @@ class Sarsa {
   /// @throws std::invalid_argument / std::out_of_range on a bad state, reward or action (then
   /// nothing changes).
   void observe(const Experience& e) {
-    detail::check_experience(e, space_.num_features(), num_actions_, "Sarsa::observe");
-    const double r = std::clamp(e.reward, -kMaxBackupReward, kMaxBackupReward);
+    detail::check_experience(e, num_features(), num_actions(), "Sarsa::observe");
     if (!has_chosen_ || pending_ || e.action != chosen_action_ || !(e.state == chosen_state_)) {
-      seed_backup(e, r);
+      // The reference's seeding backup: one-step Q-learning, no traces.
+      table_.q_backup(e, cfg_.alpha, cfg_.gamma);
+      ++backups_;
       return;
     }
+    const double r = detail::DenseQTable::clamped_reward(e.reward);
     if (e.terminal) {
       backup_traces(r, /*decay=*/false);
       traces_.clear();
@@ -138,10 +131,11 @@ class Sarsa {
   /// Reports 0 iterations, converged.
   /// @throws std::invalid_argument on a bad state (then nothing changes).
   PlanReport plan(const State& from, const Budget& /*budget*/, Rng& rng) {
-    const std::size_t row = row_of(space_.index(from));
-    const Action a = epsilon_greedy(row, rng);
+    const std::size_t row = table_.row(from);
+    const Action a = table_.epsilon_greedy(row, cfg_.epsilon, rng);
     if (pending_) {
-      const double target = pending_reward_ + cfg_.gamma * q_[row + static_cast<std::size_t>(a)];
+      const double target =
+          pending_reward_ + cfg_.gamma * table_.at(row + static_cast<std::size_t>(a));
       backup_traces(target, /*decay=*/true);
       pending_ = false;
     } else {
@@ -163,46 +157,34 @@ class Sarsa {
 
   /// @brief The greedy action at `s`; ties go to the lowest index.
   /// @throws std::invalid_argument on a bad state.
-  [[nodiscard]] Action best_action(const State& s) const {
-    const std::size_t row = row_of(space_.index(s));
-    Action best = 0;
-    for (Action a = 1; a < num_actions_; ++a) {
-      if (q_[row + static_cast<std::size_t>(a)] > q_[row + static_cast<std::size_t>(best)]) {
-        best = a;
-      }
-    }
-    return best;
-  }
+  [[nodiscard]] Action best_action(const State& s) const { return table_.greedy(table_.row(s)); }
 
   /// @brief The action plan() chose at `s` if it was the last state planned from; otherwise an
   /// epsilon-greedy action (drawn from `rng`) that nothing learns from.
   /// @throws std::invalid_argument on a bad state.
   [[nodiscard]] Action select_action(const State& s, Rng& rng) const {
-    const std::size_t row = row_of(space_.index(s));
+    const std::size_t row = table_.row(s);
     if (has_chosen_ && !pending_ && s == chosen_state_) {
       return chosen_action_;
     }
-    return epsilon_greedy(row, rng);
+    return table_.epsilon_greedy(row, cfg_.epsilon, rng);
   }
 
   /// @brief Q(s, a).
   /// @throws std::invalid_argument on a bad state, std::out_of_range on a bad action.
   [[nodiscard]] double value(const State& s, Action a) const {
-    detail::check_action(a, num_actions_, "Sarsa::value");
-    return q_[row_of(space_.index(s)) + static_cast<std::size_t>(a)];
+    return table_.value(s, a, "Sarsa::value");
   }
 
   /// @brief Q(s, .) for every action.
   /// @throws std::invalid_argument on a bad state.
-  [[nodiscard]] std::span<const double> values(const State& s) const {
-    return {q_.data() + row_of(space_.index(s)), static_cast<std::size_t>(num_actions_)};
-  }
+  [[nodiscard]] std::span<const double> values(const State& s) const { return table_.values(s); }
 
   /// @brief The eligibility trace of (s, a) (0 if none).
   /// @throws std::invalid_argument on a bad state, std::out_of_range on a bad action.
   [[nodiscard]] double trace(const State& s, Action a) const {
-    detail::check_action(a, num_actions_, "Sarsa::trace");
-    const std::size_t key = row_of(space_.index(s)) + static_cast<std::size_t>(a);
+    detail::check_action(a, num_actions(), "Sarsa::trace");
+    const std::size_t key = table_.row(s) + static_cast<std::size_t>(a);
     for (const Trace& t : traces_) {
       if (t.key == key) {
         return t.weight;
@@ -216,7 +198,7 @@ class Sarsa {
   [[nodiscard]] Stats stats() const {
     return Stats{{"sarsa_backups", static_cast<double>(backups_)},
                  {"sarsa_traces", static_cast<double>(traces_.size())},
-                 {"q_cells", static_cast<double>(space_.size())}};
+                 {"q_cells", static_cast<double>(space().size())}};
   }
 
   /// @brief The name of this planner type in checkpoints.
@@ -227,8 +209,7 @@ class Sarsa {
   void save(BinaryWriter& w) const {
     SettingsCoder settings_out("Sarsa", w);
     settings(settings_out);
-    w.size(q_.size());
-    w.f64s(q_);
+    table_.save(w);
     w.size(traces_.size());
     for (const Trace& t : traces_) {
       w.u64(t.key);
@@ -251,21 +232,14 @@ class Sarsa {
   void load(BinaryReader& r) {
     SettingsCoder settings_in("Sarsa", r);
     settings(settings_in);
-    r.expect_count("Sarsa values", q_.size());
-    std::vector<double> q;
-    r.f64s("Sarsa values", q_.size(), q);
-    for (const double v : q) {
-      if (!std::isfinite(v)) {
-        r.fail("Sarsa value is not finite");
-      }
-    }
-    const std::size_t n = r.count("Sarsa traces", q_.size(), 16);
+    std::vector<double> q = table_.read(r, "Sarsa");
+    const std::size_t n = r.count("Sarsa traces", table_.size(), 16);
     std::vector<Trace> traces(n);
     for (Trace& t : traces) {
       const std::uint64_t key = r.u64("Sarsa trace entry");
-      if (key >= q_.size()) {
+      if (key >= table_.size()) {
         r.fail("Sarsa trace entry is " + std::to_string(key) + ", expected below " +
-               std::to_string(q_.size()));
+               std::to_string(table_.size()));
       }
       t.key = static_cast<std::size_t>(key);
       t.weight = r.finite("Sarsa trace");
@@ -277,8 +251,8 @@ class Sarsa {
     State chosen;
     Action chosen_action = 0;
     if (has_chosen) {
-      chosen = read_state(r, space_.num_features(), "Sarsa chosen state");
-      chosen_action = r.i32_in("Sarsa chosen action", 0, num_actions_ - 1);
+      chosen = read_state(r, num_features(), "Sarsa chosen state");
+      chosen_action = r.i32_in("Sarsa chosen action", 0, num_actions() - 1);
     }
     const bool pending = r.boolean("Sarsa step pending");
     if (pending && !has_chosen) {
@@ -287,7 +261,7 @@ class Sarsa {
     const double pending_reward = r.finite("Sarsa pending reward");
     const std::int64_t backups =
         r.i64_in("Sarsa backups", 0, std::numeric_limits<std::int64_t>::max());
-    q_ = std::move(q);
+    table_.replace(std::move(q));
     traces_ = std::move(traces);
     has_chosen_ = has_chosen;
     chosen_state_ = std::move(chosen);
@@ -298,13 +272,13 @@ class Sarsa {
   }
 
   /// @brief The discretization of the table.
-  [[nodiscard]] const StateSpace& space() const { return space_; }
+  [[nodiscard]] const StateSpace& space() const { return table_.space(); }
 
   /// @brief The number of state features (the grid's axes).
-  [[nodiscard]] int num_features() const { return space_.num_features(); }
+  [[nodiscard]] int num_features() const { return space().num_features(); }
 
   /// @brief The number of actions.
-  [[nodiscard]] int num_actions() const { return num_actions_; }
+  [[nodiscard]] int num_actions() const { return table_.num_actions(); }
 
   /// @brief The parameters.
   [[nodiscard]] const SarsaConfig& config() const { return cfg_; }
@@ -316,7 +290,7 @@ class Sarsa {
   };
 
   void settings(SettingsCoder& s) const {
-    s.grid(space_, num_actions_);
+    s.grid(space(), num_actions());
     s.f64("alpha", cfg_.alpha);
     s.f64("epsilon", cfg_.epsilon);
     s.f64("gamma", cfg_.gamma);
@@ -324,41 +298,11 @@ class Sarsa {
     s.f64("lambda", cfg_.lambda);
   }
 
-  [[nodiscard]] std::size_t row_of(std::int64_t cell) const {
-    return static_cast<std::size_t>(cell) * static_cast<std::size_t>(num_actions_);
-  }
-
-  [[nodiscard]] double max_value(std::size_t row) const {
-    double best = q_[row];
-    for (std::size_t a = 1; a < static_cast<std::size_t>(num_actions_); ++a) {
-      best = q_[row + a] > best ? q_[row + a] : best;
-    }
-    return best;
-  }
-
-  [[nodiscard]] Action epsilon_greedy(std::size_t row, Rng& rng) const {
-    if (cfg_.epsilon > 0.0 && bernoulli(rng, cfg_.epsilon)) {
-      return static_cast<Action>(uniform_index(rng, static_cast<std::uint64_t>(num_actions_)));
-    }
-    const double best = max_value(row);
-    std::uint64_t ties = 0;
-    for (Action a = 0; a < num_actions_; ++a) {
-      ties += q_[row + static_cast<std::size_t>(a)] == best ? 1U : 0U;
-    }
-    std::uint64_t pick = ties > 1 ? uniform_index(rng, ties) : 0;
-    for (Action a = 0; a < num_actions_; ++a) {
-      if (q_[row + static_cast<std::size_t>(a)] == best && pick-- == 0) {
-        return a;
-      }
-    }
-    return 0;  // unreachable: some action attains the maximum
-  }
-
   // Every traced entry moves by alpha * trace toward `target`; with `decay` its trace is then
   // multiplied by lambda and dropped once it is exactly 0.
   void backup_traces(double target, bool decay) {
     for (Trace& t : traces_) {
-      double& q = q_[t.key];
+      double& q = table_.at(t.key);
       q += cfg_.alpha * t.weight * (target - q);
       ++backups_;
       if (decay) {
@@ -370,22 +314,8 @@ class Sarsa {
     }
   }
 
-  // The reference's seeding backup: one-step Q-learning, no traces.
-  void seed_backup(const Experience& e, double r) {
-    const std::size_t row = row_of(space_.index_unchecked(e.state));
-    double target = r;
-    if (!e.terminal) {
-      target += cfg_.gamma * max_value(row_of(space_.index_unchecked(e.next)));
-    }
-    double& q = q_[row + static_cast<std::size_t>(e.action)];
-    q += cfg_.alpha * (target - q);
-    ++backups_;
-  }
-
-  StateSpace space_;
-  int num_actions_;
+  detail::DenseQTable table_;
   SarsaConfig cfg_;
-  std::vector<double> q_;      // row-major: cell * num_actions + action
   std::vector<Trace> traces_;  // the entries with a positive trace, in the order first traced
   State chosen_state_;         // where plan() last chose an action
   Action chosen_action_ = 0;
