@@ -599,10 +599,14 @@ struct Command {
   void finish(const Registry& registry) {
     for (const auto& [name, opt] : opts) {
       if (opt->count() > 0) {
-        cfg.given.insert(name);
+        cfg.explicit_options.insert(name);
+        // A flag given as --flag=false is off (RunConfig::flag is "given"), and a preset
+        // leaves it off (explicit_options).
+        if (cfg.values.at(name).kind != OptionKind::kFlag || cfg.values.at(name).flag) {
+          cfg.given.insert(name);
+        }
       }
     }
-    cfg.explicit_options = cfg.given;
     cfg.speedup_given = run->count("--speedup") > 0;
     parse_numbers(registry, raw, cfg);
     apply_preset(registry, cfg);

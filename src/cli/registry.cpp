@@ -477,7 +477,9 @@ void validate(const Registry& registry, const RunConfig& cfg) {
   // every agent.
   const bool actrate_paces = clock.kind != ClockChoice::Kind::kLockstep && !env->control_hz;
   for (const OptionSpec& spec : registry.options) {
-    if (!cfg.has(spec.name) || (spec.name == "--actrate" && actrate_paces)) {
+    // An option set off (--flag=false) is refused where it does not apply, as one set on.
+    const bool set = cfg.has(spec.name) || cfg.explicit_options.count(spec.name) > 0;
+    if (!set || (spec.name == "--actrate" && actrate_paces)) {
       continue;
     }
     const EntryOption* o = find_option(*family, spec.name);

@@ -158,6 +158,9 @@ TEST_CASE("cli: --brake-position and --brake-velocity add the brake actuator to 
   CHECK(c6[1].at("steps") == 30);
   check_usage_error(dir, "run --agent qlearner --env mcar --brake-position --episodes 1",
                     "--brake-position");
+  // Given off, it is refused where it does not apply, as given on.
+  check_usage_error(dir, "run --agent qlearner --env mcar --brake-position=false --episodes 1",
+                    "--brake-position applies only to");
   check_usage_error(dir, pid + " --brake-velocity", "--brake-velocity needs --brake-position");
   check_usage_error(dir, pid + " --brake-position --brake-velocity --hz 2",
                     "--brake-velocity needs --hz >= 3, got 2");

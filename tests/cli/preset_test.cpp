@@ -138,6 +138,17 @@ TEST_CASE("cli: a preset sets only what the run accepts, and an explicit option 
   CHECK(lag.at("preset_values").contains("root_tries") == false);
   CHECK(lag.at("preset_values").contains("ucb_constant") == false);
   CHECK(lag.at("preset_values").at("max_depth") == 20);
+  // A flag given off (--flag=false) is off, and the preset leaves it off.
+  const Json off =
+      config_of({"--agent", "texplore", "--env", "carrandom", "--lag", "--brake-position=false"});
+  CHECK(off.at("preset") == "car-lag");
+  CHECK(off.at("brake_position") == false);
+  CHECK(off.at("preset_values").contains("brake_position") == false);
+  CHECK(off.at("settings").at("agent").at("state_space").size() == 4);
+  const Json on =
+      config_of({"--agent", "texplore", "--env", "carrandom", "--lag", "--brake-position=true"});
+  CHECK(on.at("brake_position") == true);
+  CHECK(on.at("settings").at("agent").at("state_space").size() == 5);
   // --preset paper on the lagged car: the reference's agent, the brake's position unobserved.
   const Json paper =
       config_of({"--agent", "texplore", "--env", "carrandom", "--lag", "--preset", "paper"});
